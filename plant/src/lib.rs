@@ -1,0 +1,438 @@
+//! The plant: true states of the leader and the n followers under eq. (1), integrated with
+//! RK4 while each vehicle's control is held over the sample; what the onboard sensors measure;
+//! and the ground truth (`/plant/truth`).
+//!
+//! Per step k the plant is used in this order: [`Plant::truth`] and [`Plant::sense`] describe
+//! the state at t_k, then [`Plant::apply`] integrates to t_k+1 with the controls of step k.
+//!
+//! ```
+//! use plant::Plant;
+//! use platoon_model::{Control, Scenario, SensorSample};
+//! let scenario = Scenario::paper_sim();
+//! let mut plant = Plant::new(&scenario);
+//! let mut sensors = vec![SensorSample::default(); plant.vehicles()];
+//! plant.sense(&mut sensors);
+//! assert_eq!(sensors[1].has_predecessor, 1);
+//! let controls = vec![Control::default(); plant.vehicles()];
+//! plant.apply(&controls);
+//! assert_eq!(plant.step(), 1);
+//! ```
+
+mod disturbance;
+mod noise;
+
+pub use disturbance::{evaluate as evaluate_profile, DisturbanceValues, VehicleDisturbances};
+pub use noise::SensorNoise;
+
+use platoon_model::geometry::{
+    arc_angle, path_curvature, relative_errors, relative_pose, target_posture, CurvatureFilter,
+    Posture,
+};
+use platoon_model::{Control, ErrorTruth, Scenario, SensorSample, TruthSample, VehicleTruth};
+
+/// State of one vehicle in (1): position, heading and speed.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct VehicleState {
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+    pub v: f64,
+}
+
+impl VehicleState {
+    pub fn posture(&self) -> Posture {
+        Posture::new(self.x, self.y, self.theta)
+    }
+}
+
+/// Right-hand side of (1) for one vehicle with its control held: `omega + omega_dot (t - t0)`
+/// is the angular-velocity input.
+fn vehicle_rate(
+    s: &VehicleState,
+    t: f64,
+    t0: f64,
+    c: &Control,
+    d: &VehicleDisturbances,
+) -> VehicleState {
+    let w = d.at(t, s.v);
+    let speed = s.v + w.delta_v;
+    VehicleState {
+        x: speed * s.theta.cos(),
+        y: speed * s.theta.sin(),
+        theta: c.omega + c.omega_dot * (t - t0) + w.delta_omega,
+        v: c.u + w.accel,
+    }
+}
+
+fn axpy(s: &VehicleState, h: f64, k: &VehicleState) -> VehicleState {
+    VehicleState {
+        x: s.x + h * k.x,
+        y: s.y + h * k.y,
+        theta: s.theta + h * k.theta,
+        v: s.v + h * k.v,
+    }
+}
+
+/// One classical RK4 step of (1) from `t` over `h`, control held from `t0`.
+pub fn rk4_step(
+    s: &VehicleState,
+    t: f64,
+    h: f64,
+    t0: f64,
+    c: &Control,
+    d: &VehicleDisturbances,
+) -> VehicleState {
+    let k1 = vehicle_rate(s, t, t0, c, d);
+    let k2 = vehicle_rate(&axpy(s, 0.5 * h, &k1), t + 0.5 * h, t0, c, d);
+    let k3 = vehicle_rate(&axpy(s, 0.5 * h, &k2), t + 0.5 * h, t0, c, d);
+    let k4 = vehicle_rate(&axpy(s, h, &k3), t + h, t0, c, d);
+    VehicleState {
+        x: s.x + h / 6.0 * (k1.x + 2.0 * k2.x + 2.0 * k3.x + k4.x),
+        y: s.y + h / 6.0 * (k1.y + 2.0 * k2.y + 2.0 * k3.y + k4.y),
+        theta: s.theta + h / 6.0 * (k1.theta + 2.0 * k2.theta + 2.0 * k3.theta + k4.theta),
+        v: s.v + h / 6.0 * (k1.v + 2.0 * k2.v + 2.0 * k3.v + k4.v),
+    }
+}
+
+/// The platoon's physics, its sensors and its ground truth.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    dt: f64,
+    substeps: u32,
+    look_ahead: f64,
+    step: u64,
+    states: Vec<VehicleState>,
+    /// Control applied over the last interval (initially: omega(0), no acceleration).
+    held: Vec<Control>,
+    disturbances: Vec<VehicleDisturbances>,
+    noise: SensorNoise,
+    /// Low-pass on each vehicle's true curvature, for the ground-truth alpha of its follower.
+    truth_curvature: Vec<CurvatureFilter>,
+}
+
+impl Plant {
+    pub fn new(scenario: &Scenario) -> Plant {
+        let postures = scenario.initial_postures();
+        let omega0 = scenario.initial.omega_deg.to_radians();
+        let states: Vec<VehicleState> = postures
+            .iter()
+            .enumerate()
+            .map(|(i, p)| VehicleState {
+                x: p[0],
+                y: p[1],
+                theta: p[2],
+                v: if i == 0 {
+                    scenario.leader.speed
+                } else {
+                    scenario.initial.speed
+                },
+            })
+            .collect();
+        let n = states.len();
+        let held = (0..n)
+            .map(|i| Control {
+                step: 0,
+                vehicle: i as u32,
+                omega: omega0,
+                ..Control::default()
+            })
+            .collect();
+        Plant {
+            dt: scenario.time.dt,
+            substeps: scenario.plant.substeps,
+            look_ahead: scenario.platoon.look_ahead,
+            step: 0,
+            states,
+            held,
+            disturbances: (0..n)
+                .map(|i| VehicleDisturbances::for_vehicle(scenario, i))
+                .collect(),
+            noise: SensorNoise::new(&scenario.noise, scenario.seed),
+            truth_curvature: (0..n)
+                .map(|_| CurvatureFilter::new(scenario.plant.truth_curvature_tau, scenario.time.dt))
+                .collect(),
+        }
+    }
+
+    /// Number of vehicles, leader included (n + 1).
+    pub fn vehicles(&self) -> usize {
+        self.states.len()
+    }
+
+    /// The current step k (the state is at t_k).
+    pub fn step(&self) -> u64 {
+        self.step
+    }
+
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+
+    pub fn states(&self) -> &[VehicleState] {
+        &self.states
+    }
+
+    /// True yaw rate theta-dot of vehicle `i` at t_k, from the control of the last interval
+    /// (its value at the interval's end) and the disturbance at t_k.
+    pub fn yaw_rate(&self, i: usize) -> f64 {
+        let c = &self.held[i];
+        let held_end = if self.step == 0 {
+            c.omega
+        } else {
+            c.omega + c.omega_dot * self.dt
+        };
+        held_end + self.disturbances[i].at(self.time(), self.states[i].v).delta_omega
+    }
+
+    /// Fills `out[i]` with what vehicle i's sensors measure at t_k (draws this step's noise).
+    pub fn sense(&mut self, out: &mut [SensorSample]) {
+        for i in 0..self.states.len() {
+            let c = &self.held[i];
+            let omega_input = if self.step == 0 {
+                c.omega
+            } else {
+                c.omega + c.omega_dot * self.dt
+            };
+            let me = self.states[i];
+            let (v, omega) = self.noise.odometry(me.v, omega_input);
+            let sample = &mut out[i];
+            sample.step = self.step;
+            sample.vehicle = i as u32;
+            sample.v = v;
+            sample.omega = omega;
+            if i == 0 {
+                sample.has_predecessor = 0;
+                sample.predecessor = Default::default();
+            } else {
+                let rel = relative_pose(&me.posture(), &self.states[i - 1].posture());
+                sample.has_predecessor = 1;
+                sample.predecessor = self.noise.relative_pose(rel);
+            }
+        }
+    }
+
+    /// Ground truth at t_k: states, true yaw rates, and the true errors (2)-(3) of every
+    /// follower, with alpha from the low-passed true curvature of its predecessor.
+    pub fn truth(&mut self, out: &mut TruthSample) {
+        let n = self.states.len();
+        out.step = self.step;
+        out.t = self.time();
+        out.vehicles.clear();
+        out.errors.clear();
+        for i in 0..n {
+            let s = self.states[i];
+            let omega = self.yaw_rate(i);
+            out.vehicles.push(VehicleTruth {
+                id: i as u32,
+                x: s.x,
+                y: s.y,
+                theta: s.theta,
+                v: s.v,
+                omega,
+            });
+            self.truth_curvature[i].update(path_curvature(s.v, omega));
+        }
+        for i in 1..n {
+            let pred = self.states[i - 1].posture();
+            let alpha = arc_angle(self.look_ahead, self.truth_curvature[i - 1].value());
+            let e = relative_errors(
+                &self.states[i].posture(),
+                &target_posture(&pred, self.look_ahead, alpha),
+            );
+            out.errors.push(ErrorTruth {
+                id: i as u32,
+                e_x: e.e_x,
+                e_y: e.e_y,
+                e_theta: e.e_theta,
+            });
+        }
+    }
+
+    /// Integrates (1) over [t_k, t_k+1) with `controls[i]` held for vehicle i.
+    pub fn apply(&mut self, controls: &[Control]) {
+        let t0 = self.time();
+        let h = self.dt / self.substeps as f64;
+        for (i, state) in self.states.iter_mut().enumerate() {
+            let c = &controls[i];
+            let d = &self.disturbances[i];
+            let mut s = *state;
+            for j in 0..self.substeps {
+                s = rk4_step(&s, t0 + j as f64 * h, h, t0, c, d);
+            }
+            *state = s;
+            self.held[i] = *c;
+        }
+        self.step += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn no_disturbance() -> VehicleDisturbances {
+        VehicleDisturbances::default()
+    }
+
+    #[test]
+    fn rk4_drives_an_exact_circle_with_constant_inputs() {
+        // v = 3, omega = 0.6: circle of radius 5; after a quarter turn the pose is known.
+        let c = Control {
+            omega: 0.6,
+            ..Control::default()
+        };
+        let mut s = VehicleState {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+            v: 3.0,
+        };
+        let t_quarter = std::f64::consts::FRAC_PI_2 / 0.6;
+        let steps = 2000;
+        let h = t_quarter / steps as f64;
+        for k in 0..steps {
+            s = rk4_step(&s, k as f64 * h, h, k as f64 * h, &c, &no_disturbance());
+        }
+        assert!((s.x - 5.0).abs() < 1e-10, "x {}", s.x);
+        assert!((s.y - 5.0).abs() < 1e-10, "y {}", s.y);
+        assert!((s.theta - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert_eq!(s.v, 3.0);
+    }
+
+    #[test]
+    fn rk4_is_fourth_order() {
+        // linearly growing yaw rate: error ratio of h and h/2 about 16
+        let c = Control {
+            u: 0.5,
+            omega: 0.2,
+            omega_dot: 0.7,
+            ..Control::default()
+        };
+        let s0 = VehicleState {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.0,
+            v: 2.0,
+        };
+        let run = |n: usize| {
+            let h = 1.0 / n as f64;
+            let mut s = s0;
+            for k in 0..n {
+                s = rk4_step(&s, k as f64 * h, h, 0.0, &c, &no_disturbance());
+            }
+            s
+        };
+        let exact = run(4096);
+        let e1 = (run(8).x - exact.x).abs();
+        let e2 = (run(16).x - exact.x).abs();
+        let ratio = e1 / e2;
+        assert!(ratio > 12.0 && ratio < 20.0, "ratio {ratio}");
+        // the heading is a quadratic in t: exact
+        assert!((run(8).theta - (0.2 + 0.35)).abs() < 1e-14);
+    }
+
+    #[test]
+    fn kinematic_disturbances_enter_as_in_eq_1() {
+        // delta_v = 0.5 constant, delta_omega = 0.1 constant, delta_a = -0.2
+        let mut s = Scenario::paper_sim();
+        s.platoon.followers = 1;
+        s.disturbances = toml::from_str::<DistList>(
+            r#"d = [
+            { channel = "delta_v", vehicles = [1], profile = { kind = "constant", value = 0.5 } },
+            { channel = "delta_omega", vehicles = [1], profile = { kind = "constant", value = 0.1 } },
+            { channel = "delta_a", vehicles = [1], profile = { kind = "constant", value = -0.2 } },
+        ]"#,
+        )
+        .unwrap()
+        .d;
+        let d = VehicleDisturbances::for_vehicle(&s, 1);
+        let st = VehicleState {
+            x: 0.0,
+            y: 0.0,
+            theta: 0.3,
+            v: 2.0,
+        };
+        let c = Control {
+            u: 1.0,
+            omega: 0.4,
+            ..Control::default()
+        };
+        let r = vehicle_rate(&st, 0.0, 0.0, &c, &d);
+        assert!((r.x - 2.5 * 0.3f64.cos()).abs() < 1e-15);
+        assert!((r.y - 2.5 * 0.3f64.sin()).abs() < 1e-15);
+        assert!((r.theta - 0.5).abs() < 1e-15);
+        assert!((r.v - 0.8).abs() < 1e-15);
+    }
+
+    #[derive(serde::Deserialize)]
+    struct DistList {
+        d: Vec<platoon_model::DisturbanceSpec>,
+    }
+
+    #[test]
+    fn truth_errors_are_zero_for_a_platoon_placed_on_its_targets() {
+        let mut s = Scenario::paper_sim();
+        s.noise.velocity_ratio = 0.0;
+        s.disturbances.clear();
+        s.platoon.followers = 3;
+        // straight line along x at spacing l: every follower sits on its target
+        s.initial.postures = (0..4).map(|i| [10.0 - 0.5 * i as f64, 2.0, 0.0]).collect();
+        let mut plant = Plant::new(&s);
+        let mut truth = TruthSample::default();
+        plant.truth(&mut truth);
+        assert_eq!(truth.vehicles.len(), 4);
+        assert_eq!(truth.errors.len(), 3);
+        for e in &truth.errors {
+            assert!(e.e_x.abs() < 1e-12 && e.e_y.abs() < 1e-12 && e.e_theta.abs() < 1e-12);
+        }
+        // driving straight at equal speeds keeps them there
+        let controls: Vec<Control> = (0..4)
+            .map(|i| Control {
+                vehicle: i,
+                ..Control::default()
+            })
+            .collect();
+        for _ in 0..100 {
+            plant.apply(&controls);
+        }
+        plant.truth(&mut truth);
+        for e in &truth.errors {
+            assert!(e.e_x.abs() < 1e-12 && e.e_y.abs() < 1e-12);
+        }
+        assert!((truth.vehicles[0].x - (10.0 + 3.0 * 0.1)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sensors_see_the_predecessor_in_the_body_frame_and_noise_is_bounded() {
+        let s = Scenario::paper_sim();
+        let mut plant = Plant::new(&s);
+        let mut out = vec![SensorSample::default(); plant.vehicles()];
+        let mut max_ratio: f64 = 0.0;
+        for _ in 0..500 {
+            plant.sense(&mut out);
+            for o in &out {
+                max_ratio = max_ratio.max((o.v / 3.0 - 1.0).abs());
+            }
+        }
+        assert!(max_ratio <= 0.02 + 1e-12 && max_ratio > 0.005, "{max_ratio}");
+        // vehicle 1 at (6.6, 3.4) heading 0 sees the leader at (7.7, 4.0): (1.1, 0.6)
+        assert!((out[1].predecessor.x - 1.1).abs() < 1e-12);
+        assert!((out[1].predecessor.y - 0.6).abs() < 1e-12);
+        assert_eq!(out[0].has_predecessor, 0);
+    }
+
+    #[test]
+    fn same_seed_same_noise_other_seed_other_noise() {
+        let s = Scenario::paper_sim();
+        let sample = |seed: u64| {
+            let mut s = s.clone();
+            s.seed = seed;
+            let mut p = Plant::new(&s);
+            let mut out = vec![SensorSample::default(); p.vehicles()];
+            p.sense(&mut out);
+            out
+        };
+        assert_eq!(sample(1), sample(1));
+        assert_ne!(sample(1), sample(2));
+    }
+}

@@ -1,0 +1,135 @@
+//! Measurement noise of the onboard sensors, from one seeded stream per run.
+//!
+//! The paper's "zero-mean Gaussian noise with a maximum of 2% of the corresponding values" on
+//! the velocity information is read as multiplicative noise on every odometry speed and
+//! angular velocity: `x (1 + n)`, `n ~ N(0, (ratio/3)^2)` clipped to `[-ratio, ratio]`.
+//! The sensed relative pose gets additive Gaussian noise (none in the paper).
+//!
+//! Every step draws the same count of numbers per vehicle, whatever the noise levels, so the
+//! stream stays aligned when a level is changed.
+
+use platoon_model::geometry::{wrap_angle, RelativePose};
+use platoon_model::NoiseSpec;
+use rand_chacha::ChaCha8Rng;
+use rand_core::{RngCore, SeedableRng};
+
+/// Stream id of the sensor noise (other random streams of a run use other ids).
+const SENSOR_STREAM: u64 = 1;
+
+#[derive(Debug, Clone)]
+pub struct SensorNoise {
+    spec: NoiseSpec,
+    rng: ChaCha8Rng,
+    spare: Option<f64>,
+}
+
+impl SensorNoise {
+    pub fn new(spec: &NoiseSpec, seed: u64) -> Self {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(SENSOR_STREAM);
+        SensorNoise {
+            spec: spec.clone(),
+            rng,
+            spare: None,
+        }
+    }
+
+    /// A standard normal number (Box-Muller, both outputs used).
+    pub fn standard_normal(&mut self) -> f64 {
+        if let Some(z) = self.spare.take() {
+            return z;
+        }
+        let u1 = ((self.rng.next_u64() >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
+        let u2 = (self.rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let r = (-2.0 * u1.ln()).sqrt();
+        let (s, c) = (std::f64::consts::TAU * u2).sin_cos();
+        self.spare = Some(r * s);
+        r * c
+    }
+
+    fn factor(&mut self) -> f64 {
+        let r = self.spec.velocity_ratio;
+        1.0 + (self.standard_normal() * r / 3.0).clamp(-r, r)
+    }
+
+    /// Measured (speed, angular velocity).
+    pub fn odometry(&mut self, v: f64, omega: f64) -> (f64, f64) {
+        let fv = self.factor();
+        let fw = self.factor();
+        (v * fv, omega * fw)
+    }
+
+    /// Measured relative pose.
+    pub fn relative_pose(&mut self, p: RelativePose) -> RelativePose {
+        let (sp, sh) = (
+            self.spec.relative_position_sigma,
+            self.spec.relative_heading_sigma,
+        );
+        let nx = self.standard_normal();
+        let ny = self.standard_normal();
+        let nt = self.standard_normal();
+        RelativePose {
+            x: p.x + sp * nx,
+            y: p.y + sp * ny,
+            theta: wrap_angle(p.theta + sh * nt),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn standard_normal_has_unit_variance_and_zero_mean() {
+        let spec = NoiseSpec {
+            velocity_ratio: 0.02,
+            relative_position_sigma: 0.0,
+            relative_heading_sigma: 0.0,
+        };
+        let mut n = SensorNoise::new(&spec, 42);
+        let k = 200_000;
+        let xs: Vec<f64> = (0..k).map(|_| n.standard_normal()).collect();
+        let mean = xs.iter().sum::<f64>() / k as f64;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / k as f64;
+        assert!(mean.abs() < 0.01, "mean {mean}");
+        assert!((var - 1.0).abs() < 0.01, "var {var}");
+    }
+
+    #[test]
+    fn velocity_noise_is_clipped_at_the_ratio_and_has_sigma_ratio_over_three() {
+        let spec = NoiseSpec {
+            velocity_ratio: 0.02,
+            relative_position_sigma: 0.0,
+            relative_heading_sigma: 0.0,
+        };
+        let mut n = SensorNoise::new(&spec, 3);
+        let k = 100_000;
+        let mut sum2 = 0.0;
+        for _ in 0..k {
+            let (v, _) = n.odometry(1.0, 1.0);
+            assert!((v - 1.0).abs() <= 0.02 + 1e-15);
+            sum2 += (v - 1.0) * (v - 1.0);
+        }
+        let sd = (sum2 / k as f64).sqrt();
+        // clipping at 3 sigma removes 0.27% of the mass: sd just below 0.02/3
+        assert!((sd - 0.02 / 3.0).abs() < 0.0002, "sd {sd}");
+    }
+
+    #[test]
+    fn zero_levels_give_exact_measurements() {
+        let spec = NoiseSpec {
+            velocity_ratio: 0.0,
+            relative_position_sigma: 0.0,
+            relative_heading_sigma: 0.0,
+        };
+        let mut n = SensorNoise::new(&spec, 3);
+        assert_eq!(n.odometry(3.0, -0.25), (3.0, -0.25));
+        let p = RelativePose {
+            x: 0.5,
+            y: -0.1,
+            theta: 0.2,
+        };
+        assert_eq!(n.relative_pose(p), p);
+    }
+}

@@ -1,0 +1,14 @@
+//! Shared by every platoon process: the scenario schema, the messages, and the relative
+//! posture geometry of the paper's Section III.
+
+pub mod geometry;
+mod messages;
+mod scenario;
+
+pub use messages::{Beacon, Control, ErrorTruth, ObserverTelemetry, SensorSample, TruthSample, VehicleTruth};
+pub use scenario::{
+    AccelSegment, Channel, ControllerKind, ControllerSpec, Discretisation, DisturbanceSpec,
+    InitialSpec, LeaderSpec, LookAheadGains, MetricsSpec, NoiseSpec, ObserverSpec, PlantSpec,
+    PlatoonSpec, Profile, ProposedGains, ReferenceResult, Scenario, ScenarioError,
+    ScenarioSource, SmcGains, TimeSpec, YawSegment, PAPER_SIM_TOML,
+};
