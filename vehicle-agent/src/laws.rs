@@ -1,0 +1,443 @@
+//! The control laws behind one trait, [`PlatoonController`], and the pieces they share:
+//! Phi of (7), the coupled errors (8), the robust term of (22)/(28) and the pseudo variables
+//! (24).
+
+use crate::observer::Aismdob;
+use platoon_model::geometry::{wrap_angle, RelativeErrors};
+use platoon_model::{
+    ControllerSpec, Discretisation, LookAheadGains, ObserverTelemetry, ProposedGains, SmcGains,
+};
+
+/// The known terms Phi_x, Phi_y, Phi_theta of (7).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Phi {
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+}
+
+/// Phi of (7) from the predecessor's speed and angular velocity, alpha, alpha-dot and the
+/// relative errors:
+/// - Phi_x = (omega - alpha') e_y - v cos(alpha) - l (omega - alpha'/2) sin(alpha/2)
+/// - Phi_y = (alpha' - omega) e_x - v sin(alpha) + l (omega - alpha'/2) cos(alpha/2)
+/// - Phi_theta = -omega + alpha'
+pub fn phi(
+    v_pred: f64,
+    omega_pred: f64,
+    alpha: f64,
+    alpha_dot: f64,
+    l: f64,
+    e: &RelativeErrors,
+) -> Phi {
+    let w = omega_pred - 0.5 * alpha_dot;
+    Phi {
+        x: (omega_pred - alpha_dot) * e.e_y - v_pred * alpha.cos() - l * w * (0.5 * alpha).sin(),
+        y: (alpha_dot - omega_pred) * e.e_x - v_pred * alpha.sin() + l * w * (0.5 * alpha).cos(),
+        theta: -omega_pred + alpha_dot,
+    }
+}
+
+/// Coupled relative spacing error (8): `lambda e_i - q e_i+1` (q = 0 at the tail).
+pub fn coupled_error(lambda: f64, q: f64, own: f64, rear: f64) -> f64 {
+    lambda * own - q * rear
+}
+
+/// The matrix Q of (37), `e-bar = Q e` for the stacked errors of n followers (Remark 4).
+pub fn coupling_matrix(n: usize, lambda: f64, q: f64) -> nalgebra::DMatrix<f64> {
+    nalgebra::DMatrix::from_fn(n, n, |i, j| {
+        if i == j {
+            lambda
+        } else if j == i + 1 {
+            -q
+        } else {
+            0.0
+        }
+    })
+}
+
+/// The robust term `k e + kbar^2 e / (|e| kbar + exp(-varsigma t))` of (22) and (28) (with
+/// the sign left to the caller); `decay = exp(-varsigma t)`.
+pub fn robust_term(k: f64, kbar: f64, e: f64, decay: f64) -> f64 {
+    k * e + kbar * kbar * e / (e.abs() * kbar + decay)
+}
+
+/// Pseudo longitudinal velocity and heading of (24):
+/// `v_pse = (X cos e_theta + Y sin e_theta) / lambda`, `theta_pse = atan2(Y, X)`.
+pub fn pseudo_variables(x: f64, y: f64, e_theta: f64, lambda: f64) -> (f64, f64) {
+    (
+        (x * e_theta.cos() + y * e_theta.sin()) / lambda,
+        y.atan2(x),
+    )
+}
+
+/// The u line of (28), `u = -k e - kbar^2 e / (|e| kbar + decay)`, applied to the velocity
+/// error e-bar-v, either as printed or by backward Euler of e-bar-v' = u: the implicit form
+/// solves `e+ (1 + h k) + h kbar^2 e+ / (|e+| kbar + decay) = e` for e+ (a quadratic in |e+|,
+/// root with the sign of e) and returns `(e+ - e) / h`. Its small-signal gain
+/// k + kbar^2 / decay reaches ~2950 1/s at t = 20 s with Table 1's gains, where the explicit
+/// form alternates in sign every sample (period-2 chatter) once h exceeds 2 / gain.
+pub fn velocity_input(k: f64, kbar: f64, e: f64, decay: f64, h: f64, d: Discretisation) -> f64 {
+    match d {
+        Discretisation::Explicit => -robust_term(k, kbar, e, decay),
+        Discretisation::Implicit => {
+            let m = e.abs();
+            let a = (1.0 + h * k) * kbar;
+            let b = (1.0 + h * k) * decay + h * kbar * kbar - m * kbar;
+            let c = m * decay;
+            let disc = (b * b + 4.0 * a * c).sqrt();
+            let root = if b >= 0.0 {
+                if b + disc == 0.0 {
+                    0.0
+                } else {
+                    2.0 * c / (b + disc)
+                }
+            } else {
+                (-b + disc) / (2.0 * a)
+            };
+            let e_next = root.copysign(e);
+            (e_next - e) / h
+        }
+    }
+}
+
+/// Everything a follower's law needs at one step, formed from its own sensor and its
+/// neighbours' beacons (no global position).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FollowerStep {
+    pub t: f64,
+    /// Own odometry speed.
+    pub v: f64,
+    /// Relative posture errors (3).
+    pub e: RelativeErrors,
+    /// Coupled spacing errors (8).
+    pub e_bar_x: f64,
+    pub e_bar_y: f64,
+    pub phi: Phi,
+    pub v_pred: f64,
+    pub omega_pred: f64,
+    pub alpha_dot: f64,
+}
+
+/// What a law commands: the inputs of (1) and its internals for telemetry.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Command {
+    pub u: f64,
+    pub omega: f64,
+}
+
+/// A follower's platoon control law. One implementation per method of the paper.
+pub trait PlatoonController {
+    /// Computes this step's command; fills the law's fields of `telemetry`.
+    fn control(&mut self, step: &FollowerStep, telemetry: &mut ObserverTelemetry) -> Command;
+}
+
+/// Proposed method (AISMDOB (15)-(20), (22), (24), (28)); with `adaptive = false`, C1.
+#[derive(Debug, Clone)]
+pub struct ProposedLaw {
+    gains: ProposedGains,
+    lambda: f64,
+    h: f64,
+    observers: [Aismdob; 3],
+}
+
+impl ProposedLaw {
+    pub fn new(spec: &ControllerSpec, adaptive: bool, h: f64) -> Self {
+        let obs = Aismdob::new(&spec.observer, adaptive, h);
+        ProposedLaw {
+            gains: spec.proposed.clone(),
+            lambda: spec.lambda,
+            h,
+            observers: [obs.clone(), obs.clone(), obs],
+        }
+    }
+}
+
+impl PlatoonController for ProposedLaw {
+    fn control(&mut self, k: &FollowerStep, tm: &mut ObserverTelemetry) -> Command {
+        let g = &self.gains;
+        let lambda = self.lambda;
+        let decay = (-g.varsigma * k.t).exp();
+        // Algorithm 1, steps 3-6, in causal order: x, y observers -> X, Y -> theta_pse ->
+        // e-bar-theta -> theta observer -> omega.
+        let dx = self.observers[0].estimate(k.e_bar_x, k.t);
+        let dy = self.observers[1].estimate(k.e_bar_y, k.t);
+        // (22)
+        let x = -robust_term(g.k_x, g.kbar_x, k.e_bar_x, decay) - lambda * k.phi.x - dx;
+        let y = -robust_term(g.k_y, g.kbar_y, k.e_bar_y, decay) - lambda * k.phi.y - dy;
+        // (24), (9)
+        let (v_pse, theta_pse) = pseudo_variables(x, y, k.e.e_theta, lambda);
+        let e_bar_theta = wrap_angle(k.e.e_theta - theta_pse);
+        let dth = self.observers[2].estimate(e_bar_theta, k.t);
+        // (28)
+        let se = e_bar_theta.sin();
+        let omega = -g.k_theta * se
+            - g.kbar_theta * g.kbar_theta * se / (se.abs() * g.kbar_theta + decay)
+            - k.phi.theta
+            - dth;
+        let e_v = k.v - v_pse;
+        let u = velocity_input(g.k_v, g.kbar_v, e_v, decay, self.h, g.u_discretisation);
+        // Gamma of (13) for the observers' next prediction (15)
+        let gamma = [
+            lambda * k.v * k.e.e_theta.cos() + lambda * k.phi.x,
+            lambda * k.v * k.e.e_theta.sin() + lambda * k.phi.y,
+            omega + k.phi.theta,
+        ];
+        for (p, obs) in self.observers.iter_mut().enumerate() {
+            let st = obs.state();
+            tm.delta_hat[p] = st.delta_hat;
+            tm.gamma_hat[p] = st.gamma_hat;
+            tm.s[p] = st.s;
+            tm.s_bar[p] = st.s_bar;
+            obs.advance(gamma[p]);
+        }
+        tm.e_bar = [k.e_bar_x, k.e_bar_y, e_bar_theta];
+        tm.gamma = gamma;
+        tm.v_pse = v_pse;
+        tm.theta_pse = theta_pse;
+        Command { u, omega }
+    }
+}
+
+fn sat(x: f64) -> f64 {
+    x.clamp(-1.0, 1.0)
+}
+
+/// SMC law (39) on the coupled errors (C2), without observer; with alpha = 0 and q = 0 it is
+/// the previous-vehicle following of ref. [26] (Fig. 4a). The velocity command v_pse of (24)
+/// is tracked by a speed loop `u = k (v_pse - v)` (C2 commands velocities, Section V-A).
+#[derive(Debug, Clone)]
+pub struct SmcLaw {
+    gains: SmcGains,
+    lambda: f64,
+    servo: f64,
+}
+
+impl SmcLaw {
+    pub fn new(spec: &ControllerSpec) -> Self {
+        SmcLaw {
+            gains: spec.c2.clone(),
+            lambda: spec.lambda,
+            servo: spec.velocity_servo_gain,
+        }
+    }
+}
+
+impl PlatoonController for SmcLaw {
+    fn control(&mut self, k: &FollowerStep, tm: &mut ObserverTelemetry) -> Command {
+        let g = &self.gains;
+        let lambda = self.lambda;
+        // (39), first line
+        let x = -g.a * (k.e_bar_x / g.a).tanh() - g.a_bar * sat(k.e_bar_x / g.d) - lambda * k.phi.x;
+        let y = -g.a * (k.e_bar_y / g.a).tanh() - g.a_bar * sat(k.e_bar_y / g.d) - lambda * k.phi.y;
+        let (v_pse, theta_pse) = pseudo_variables(x, y, k.e.e_theta, lambda);
+        let e_bar_theta = wrap_angle(k.e.e_theta - theta_pse);
+        // (39), second line
+        let omega = -k.phi.theta - g.b * e_bar_theta.sin() - g.b_bar * sat(e_bar_theta / g.d);
+        let u = self.servo * (v_pse - k.v);
+        tm.e_bar = [k.e_bar_x, k.e_bar_y, e_bar_theta];
+        tm.gamma = [
+            lambda * k.v * k.e.e_theta.cos() + lambda * k.phi.x,
+            lambda * k.v * k.e.e_theta.sin() + lambda * k.phi.y,
+            omega + k.phi.theta,
+        ];
+        tm.v_pse = v_pse;
+        tm.theta_pse = theta_pse;
+        Command { u, omega }
+    }
+}
+
+/// Extended look-ahead tracking (C3, ref. [24]): the target posture (2) is tracked with
+/// Kanayama's kinematic law, uncoupled and without observer. With the target's error in the
+/// follower's frame, `x_e = -(e_x cos e_theta + e_y sin e_theta)`,
+/// `y_e = e_x sin e_theta - e_y cos e_theta`, `theta_e = -e_theta`, and the target moving at
+/// the predecessor's speed v_r with heading rate omega_r = omega_pred - alpha-dot:
+/// `v_cmd = v_r cos theta_e + k_x x_e`, `omega = omega_r + v_r (k_y y_e + k_theta sin theta_e)`,
+/// and a speed loop `u = k (v_cmd - v)`.
+#[derive(Debug, Clone)]
+pub struct LookAheadLaw {
+    gains: LookAheadGains,
+    servo: f64,
+}
+
+impl LookAheadLaw {
+    pub fn new(spec: &ControllerSpec) -> Self {
+        LookAheadLaw {
+            gains: spec.c3.clone(),
+            servo: spec.velocity_servo_gain,
+        }
+    }
+}
+
+impl PlatoonController for LookAheadLaw {
+    fn control(&mut self, k: &FollowerStep, tm: &mut ObserverTelemetry) -> Command {
+        let g = &self.gains;
+        let (c, s) = (k.e.e_theta.cos(), k.e.e_theta.sin());
+        let x_e = -(k.e.e_x * c + k.e.e_y * s);
+        let y_e = k.e.e_x * s - k.e.e_y * c;
+        let theta_e = -k.e.e_theta;
+        let v_r = k.v_pred;
+        let omega_r = k.omega_pred - k.alpha_dot;
+        let v_cmd = v_r * theta_e.cos() + g.k_x * x_e;
+        let omega = omega_r + v_r * (g.k_y * y_e + g.k_theta * theta_e.sin());
+        tm.e_bar = [k.e_bar_x, k.e_bar_y, k.e.e_theta];
+        tm.v_pse = v_cmd;
+        Command {
+            u: self.servo * (v_cmd - k.v),
+            omega,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use platoon_model::geometry::{relative_errors, target_posture, Posture};
+
+    /// e of (3) for a follower and predecessor moving with constant inputs from given poses,
+    /// with an arbitrary smooth alpha(t).
+    fn errors_at(t: f64, alpha: &dyn Fn(f64) -> f64) -> RelativeErrors {
+        // predecessor: v = 2.5, omega = 0.4 (circle) from (1, 2, 0.3)
+        let (vp, wp) = (2.5, 0.4);
+        let th_p = 0.3 + wp * t;
+        let pred = Posture::new(
+            1.0 + vp / wp * (th_p.sin() - 0.3f64.sin()),
+            2.0 - vp / wp * (th_p.cos() - 0.3f64.cos()),
+            th_p,
+        );
+        // follower: v = 2.0, omega = -0.2 from (0.2, 1.5, 0.1)
+        let (vf, wf) = (2.0, -0.2);
+        let th_f = 0.1 + wf * t;
+        let me = Posture::new(
+            0.2 + vf / wf * (th_f.sin() - 0.1f64.sin()),
+            1.5 - vf / wf * (th_f.cos() - 0.1f64.cos()),
+            th_f,
+        );
+        relative_errors(&me, &target_posture(&pred, 0.5, alpha(t)))
+    }
+
+    #[test]
+    fn phi_of_eq_7_gives_the_derivative_of_the_relative_errors_of_eq_3() {
+        // (4)-(6) without disturbances: e' = (v cos e_theta + Phi_x, v sin e_theta + Phi_y,
+        // omega + Phi_theta), for any alpha(t), here a time-varying one.
+        let alpha = |t: f64| 0.1 + 0.05 * (3.0 * t).sin();
+        let alpha_dot = |t: f64| 0.15 * (3.0 * t).cos();
+        for t in [0.0, 0.4, 1.3] {
+            let h = 1e-6;
+            let (a, b) = (errors_at(t - h, &alpha), errors_at(t + h, &alpha));
+            let fd = [
+                (b.e_x - a.e_x) / (2.0 * h),
+                (b.e_y - a.e_y) / (2.0 * h),
+                (b.e_theta - a.e_theta) / (2.0 * h),
+            ];
+            let e = errors_at(t, &alpha);
+            let p = phi(2.5, 0.4, alpha(t), alpha_dot(t), 0.5, &e);
+            let model = [
+                2.0 * e.e_theta.cos() + p.x,
+                2.0 * e.e_theta.sin() + p.y,
+                -0.2 + p.theta,
+            ];
+            for j in 0..3 {
+                assert!((fd[j] - model[j]).abs() < 1e-6, "t {t} row {j}: {} vs {}", fd[j], model[j]);
+            }
+        }
+    }
+
+    #[test]
+    fn coupling_matrix_of_eq_37_is_invertible_and_matches_eq_8() {
+        let (n, lambda, q) = (6, 0.99, 1.0);
+        let qm = coupling_matrix(n, lambda, q);
+        // upper bidiagonal: det = lambda^n, never 0 for lambda > 0
+        assert!((qm.determinant() - lambda.powi(n as i32)).abs() < 1e-12);
+        // the per-vehicle form (8) with q = 0 at the tail is Q e
+        let e = nalgebra::DVector::from_vec(vec![0.1, -0.2, 0.05, 0.3, -0.1, 0.02]);
+        let e_bar = &qm * &e;
+        for i in 0..n {
+            let rear = if i + 1 < n { e[i + 1] } else { 0.0 };
+            let q_i = if i + 1 < n { q } else { 0.0 };
+            assert!((e_bar[i] - coupled_error(lambda, q_i, e[i], rear)).abs() < 1e-15);
+        }
+        // Q^-1 has the closed form (1/lambda) (q/lambda)^(j-i) above the diagonal
+        let inv = qm.clone().try_inverse().expect("invertible");
+        for i in 0..n {
+            for j in 0..n {
+                let expected = if j >= i {
+                    (q / lambda).powi((j - i) as i32) / lambda
+                } else {
+                    0.0
+                };
+                assert!((inv[(i, j)] - expected).abs() < 1e-12);
+            }
+        }
+        // Theorem 2: e-bar_i = 0 for i < n forces e_i+1 / e_i = lambda / q (<= 1)
+        let mut e_bar = nalgebra::DVector::zeros(n);
+        e_bar[n - 1] = lambda * 0.01;
+        let e = inv * e_bar;
+        for i in 0..n - 1 {
+            assert!((e[i + 1] / e[i] - lambda / q).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn pseudo_variables_of_eq_24_zero_the_residuals_xi_of_eq_26() {
+        for (x, y) in [(2.9, 0.1), (-0.5, 1.2), (3.0, -0.7)] {
+            let lambda = 0.99;
+            let (v_pse, th) = pseudo_variables(x, y, 0.0, lambda);
+            // atan2 property: X sin theta_pse = Y cos theta_pse
+            assert!((x * th.sin() - y * th.cos()).abs() < 1e-12);
+            // with e_theta = theta_pse and v = v_pse, lambda v (cos, sin) e_theta = (X, Y)
+            let (v2, _) = pseudo_variables(x, y, th, lambda);
+            assert!((lambda * v2 * th.cos() - x).abs() < 1e-12);
+            assert!((lambda * v2 * th.sin() - y).abs() < 1e-12);
+            let _ = v_pse;
+        }
+    }
+
+    #[test]
+    fn implicit_velocity_input_solves_the_backward_euler_equation_and_tends_to_eq_28() {
+        let (k, kbar, decay) = (50.0, 20.0, (-0.1f64 * 20.0).exp());
+        for e in [-0.3, -1e-4, 0.0, 2e-5, 0.01, 1.5] {
+            for h in [0.001, 0.005] {
+                let u = velocity_input(k, kbar, e, decay, h, Discretisation::Implicit);
+                let e_next = e + h * u;
+                let residual = e_next + h * robust_term(k, kbar, e_next, decay) - e;
+                assert!(residual.abs() < 1e-12, "e {e} h {h}: residual {residual}");
+                // never overshoots through zero: no period-2 chatter
+                assert!(e_next * e >= 0.0 && e_next.abs() <= e.abs());
+            }
+            let u_fine = velocity_input(k, kbar, e, decay, 1e-9, Discretisation::Implicit);
+            let u_explicit = velocity_input(k, kbar, e, decay, 1e-9, Discretisation::Explicit);
+            assert!((u_fine - u_explicit).abs() <= 1e-5 * (1.0 + u_explicit.abs()));
+        }
+    }
+
+    #[test]
+    fn explicit_velocity_input_chatters_where_the_implicit_one_does_not() {
+        // e' = u at h = 1 ms and t = 20 s: the explicit loop gain exceeds 2
+        let (k, kbar, decay, h) = (50.0, 20.0, (-2.0f64).exp(), 0.001);
+        let run = |d| {
+            let mut e: f64 = 1e-4;
+            let mut flips = 0;
+            for _ in 0..50 {
+                let next = e + h * velocity_input(k, kbar, e, decay, h, d);
+                if next * e < 0.0 {
+                    flips += 1;
+                }
+                e = next;
+            }
+            flips
+        };
+        assert!(run(Discretisation::Explicit) > 40);
+        assert_eq!(run(Discretisation::Implicit), 0);
+    }
+
+    #[test]
+    fn robust_term_satisfies_the_bound_of_eq_32() {
+        // -kbar^2 e^2 / (|e| kbar + eps) < -kbar |e| + eps
+        for e in [-1.0, -0.01, 0.0, 1e-5, 0.3] {
+            for (kbar, eps) in [(0.5, 0.1), (20.0, 1e-3)] {
+                let lhs = -(robust_term(0.0, kbar, e, eps) * e);
+                assert!(lhs < -kbar * f64::abs(e) + eps);
+            }
+        }
+    }
+}

@@ -1,0 +1,339 @@
+//! The adaptive integral sliding mode disturbance observer (AISMDOB), eqs. (15)-(20), one
+//! channel p in {x, y, theta}; with the adaptive law (17) frozen it is the ISMDOB of C1.
+//!
+//! Continuous time, with c(t) = a + b t and the estimation error eps = e-bar - e-hat:
+//! - (15) e-hat' = Gamma + Delta-hat
+//! - (16) s = eps - eps(0) + int gamma-hat tanh(c eps)
+//! - (17) gamma-hat' = mu [ s tanh(c s) + |s-bar| c sech^2(c s) ]
+//! - (18) s-bar = nu + tanh(c s)
+//! - (19) nu' = -eta-bar sgn(s-bar) - s + sech^2(c s) [ c (Delta-hat - gamma-hat tanh(c eps)) - b s ]
+//!   - gamma-hat c sech^2(c s) sgn(s-bar)
+//! - (20) Delta-hat = eta s - nu + gamma-hat [ tanh(c eps) + tanh(c s) ]
+//!
+//! (17) and (19) print sec^2; differentiating (18) shows that the factor is the derivative of
+//! tanh, sech^2 (sec^2 would be singular at |c s| = pi/2). Initial values: e-hat(0) = e-bar(0),
+//! so eps(0) = 0, nu(0) = 0 and s(0) = s-bar(0) = 0.
+//!
+//! # Discretisation
+//! [`Discretisation::Explicit`] is forward Euler of all of the above. It chatters: s-bar never
+//! reaches 0 in discrete time, both terms of (17) are >= 0, so gamma-hat only grows, and with
+//! the one-sample neighbour latency the loop diverges at 1-5 ms.
+//!
+//! [`Discretisation::Implicit`] (the default) treats the two set-valued sgn(s-bar) terms of
+//! (19) by backward Euler, in the spirit of Acary and Brogliato's implicit sliding-mode
+//! discretisation. With G = eta-bar + gamma-hat c sech^2(c s) and nu~ the explicit update of
+//! the smooth part of (19), the inclusion
+//! `nu_k+1 = nu~ - h G sigma, sigma in Sgn(s-bar_k+1), s-bar_k+1 = nu_k+1 + tanh(c s_k+1)`
+//! has the unique solution `sigma = sat(z / (h G))`, `z = nu~ + tanh(c s_k+1)`: s-bar lands
+//! exactly on 0 whenever one step can reach it, and (17) is driven by that s-bar. The smooth
+//! parts, (15) and the integral of (16), stay explicit. This keeps gamma-hat bounded at 1, 2
+//! and 5 ms (tests pin it).
+
+use platoon_model::{Discretisation, ObserverSpec};
+
+fn sech2(x: f64) -> f64 {
+    let c = x.cosh();
+    1.0 / (c * c)
+}
+
+fn sgn(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// One channel of the AISMDOB (15)-(20).
+#[derive(Debug, Clone)]
+pub struct Aismdob {
+    a: f64,
+    b: f64,
+    mu: f64,
+    eta: f64,
+    eta_bar: f64,
+    adaptive: bool,
+    implicit: bool,
+    h: f64,
+    initialized: bool,
+    /// e-hat of (15), predicted for the current sample.
+    e_hat: f64,
+    /// The integral of (16), up to the current sample.
+    integral: f64,
+    /// nu of (19) at the current sample.
+    nu: f64,
+    /// Smooth part of the nu update, carried to the next sample (implicit form).
+    nu_smooth_next: f64,
+    gamma_hat: f64,
+    /// Values at the current sample.
+    c: f64,
+    eps: f64,
+    s: f64,
+    s_bar: f64,
+    delta_hat: f64,
+    /// s and c of the previous sample, for the first term of (17) (implicit form).
+    s_prev: f64,
+    c_prev: f64,
+}
+
+/// The observer's state at the current sample, for telemetry.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ObserverState {
+    pub delta_hat: f64,
+    pub gamma_hat: f64,
+    pub s: f64,
+    pub s_bar: f64,
+    pub eps: f64,
+}
+
+impl Aismdob {
+    /// `adaptive = false` freezes gamma-hat at `gamma0` (the ISMDOB of C1).
+    pub fn new(spec: &ObserverSpec, adaptive: bool, h: f64) -> Self {
+        Aismdob {
+            a: spec.a,
+            b: spec.b,
+            mu: spec.mu,
+            eta: spec.eta,
+            eta_bar: spec.eta_bar,
+            adaptive,
+            implicit: spec.discretisation == Discretisation::Implicit,
+            h,
+            initialized: false,
+            e_hat: 0.0,
+            integral: 0.0,
+            nu: 0.0,
+            nu_smooth_next: 0.0,
+            gamma_hat: spec.gamma0,
+            c: spec.a,
+            eps: 0.0,
+            s: 0.0,
+            s_bar: 0.0,
+            delta_hat: 0.0,
+            s_prev: 0.0,
+            c_prev: spec.a,
+        }
+    }
+
+    /// Takes the coupled error e-bar measured at time `t` and returns Delta-hat (20).
+    /// Call [`Aismdob::advance`] once the sample's Gamma is known.
+    pub fn estimate(&mut self, e_bar: f64, t: f64) -> f64 {
+        let c = self.a + self.b * t;
+        self.c = c;
+        if !self.initialized {
+            // e-hat(0) = e-bar(0): eps(0) = 0, s(0) = 0, nu(0) = 0, s-bar(0) = 0
+            self.initialized = true;
+            self.e_hat = e_bar;
+            self.eps = 0.0;
+            self.s = 0.0;
+            self.nu = 0.0;
+            self.s_bar = 0.0;
+        } else {
+            self.eps = e_bar - self.e_hat;
+            self.s = self.eps + self.integral; // eps(0) = 0
+            let tanh_cs = (c * self.s).tanh();
+            let sech2_cs = sech2(c * self.s);
+            if self.implicit {
+                let g = self.eta_bar + self.gamma_hat * c * sech2_cs;
+                let z = self.nu_smooth_next + tanh_cs;
+                let sigma = (z / (self.h * g)).clamp(-1.0, 1.0);
+                self.nu = self.nu_smooth_next - self.h * g * sigma;
+                self.s_bar = z - self.h * g * sigma;
+                if self.adaptive {
+                    self.gamma_hat += self.h
+                        * self.mu
+                        * (self.s_prev * (self.c_prev * self.s_prev).tanh()
+                            + self.s_bar.abs() * c * sech2_cs);
+                }
+            } else {
+                // nu was advanced explicitly in `advance`
+                self.s_bar = self.nu + tanh_cs;
+            }
+        }
+        let c_eps = (c * self.eps).tanh();
+        self.delta_hat =
+            self.eta * self.s - self.nu + self.gamma_hat * (c_eps + (c * self.s).tanh());
+        self.delta_hat
+    }
+
+    /// Advances the observer to the next sample with this sample's Gamma of (13)-(14).
+    pub fn advance(&mut self, gamma: f64) {
+        let (h, c, s, eps) = (self.h, self.c, self.s, self.eps);
+        let tanh_c_eps = (c * eps).tanh();
+        let sech2_cs = sech2(c * s);
+        let smooth =
+            -s + sech2_cs * (c * (self.delta_hat - self.gamma_hat * tanh_c_eps) - self.b * s);
+        // (15) and the integral of (16): explicit
+        self.e_hat += h * (gamma + self.delta_hat);
+        let gamma_hat_now = self.gamma_hat;
+        if self.implicit {
+            self.nu_smooth_next = self.nu + h * smooth;
+        } else {
+            let sg = sgn(self.s_bar);
+            self.nu += h
+                * (smooth - self.eta_bar * sg - self.gamma_hat * c * sech2_cs * sg);
+            if self.adaptive {
+                self.gamma_hat += h
+                    * self.mu
+                    * (s * (c * s).tanh() + self.s_bar.abs() * c * sech2_cs);
+            }
+        }
+        self.integral += h * gamma_hat_now * tanh_c_eps;
+        self.s_prev = s;
+        self.c_prev = c;
+    }
+
+    pub fn state(&self) -> ObserverState {
+        ObserverState {
+            delta_hat: self.delta_hat,
+            gamma_hat: self.gamma_hat,
+            s: self.s,
+            s_bar: self.s_bar,
+            eps: self.eps,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spec(discretisation: Discretisation) -> ObserverSpec {
+        ObserverSpec {
+            a: 2.5,
+            b: 0.001,
+            gamma0: 0.01,
+            mu: 8.0,
+            eta: 10.0,
+            eta_bar: 10.0,
+            discretisation,
+        }
+    }
+
+    /// Runs e-bar' = Gamma(t) + Delta(t) through the observer, with `delta_int` the integral
+    /// of Delta; returns the largest |Delta-hat - Delta| after `settle` seconds (Delta as its
+    /// mean over the sample) and the largest gamma-hat.
+    fn track(
+        d: Discretisation,
+        adaptive: bool,
+        h: f64,
+        delta_int: impl Fn(f64) -> f64,
+        settle: f64,
+        duration: f64,
+    ) -> (f64, f64) {
+        let mut obs = Aismdob::new(&spec(d), adaptive, h);
+        let gamma_int = |t: f64| 0.15 * (2.0 * t).sin(); // integral of the known part
+        let mut worst: f64 = 0.0;
+        let mut max_gamma_hat: f64 = 0.0;
+        let steps = (duration / h).round() as usize;
+        for k in 0..steps {
+            let t = k as f64 * h;
+            let e_bar = 0.2 + gamma_int(t) + delta_int(t);
+            let est = obs.estimate(e_bar, t);
+            // the observer estimates the mean of Delta over the next sample
+            let target = (delta_int(t + h) - delta_int(t)) / h;
+            let g = (gamma_int(t + h) - gamma_int(t)) / h;
+            if t >= settle {
+                worst = worst.max((est - target).abs());
+            }
+            max_gamma_hat = max_gamma_hat.max(obs.state().gamma_hat);
+            obs.advance(g);
+        }
+        (worst, max_gamma_hat)
+    }
+
+    #[test]
+    fn implicit_observer_converges_to_a_constant_disturbance() {
+        // Lemma 1 iv): Delta-hat -> Delta. s stays off 0 while gamma-hat < |Delta| (the
+        // equivalent control needs gamma-hat >= |Delta|), and gamma-hat grows toward it.
+        for h in [0.001, 0.002, 0.005] {
+            let (err_1s, g) = track(Discretisation::Implicit, true, h, |t| 0.4 * t, 1.0, 20.0);
+            assert!(err_1s < 0.006, "h {h}: error after 1 s {err_1s}");
+            let (err_15s, _) = track(Discretisation::Implicit, true, h, |t| 0.4 * t, 15.0, 20.0);
+            assert!(err_15s < 1e-4, "h {h}: error after 15 s {err_15s}");
+            assert!(g < 0.4, "h {h}: gamma-hat {g}");
+        }
+    }
+
+    #[test]
+    fn implicit_observer_tracks_a_harmonic_disturbance_within_its_bandwidth_bound() {
+        // Delta = 0.5 sin(t): the lag error is bounded by max|Delta'| / eta = 0.05
+        let (err, g) = track(
+            Discretisation::Implicit,
+            true,
+            0.001,
+            |t| 0.5 * (1.0 - t.cos()),
+            2.0,
+            12.0,
+        );
+        assert!(err < 0.05, "error {err}");
+        assert!(g < 1.0, "gamma-hat {g}");
+    }
+
+    #[test]
+    fn ismdob_of_c1_keeps_gamma_hat_at_its_initial_value_and_still_converges() {
+        // with gamma = 0.01 < |Delta| the error is small but does not vanish as fast as with
+        // the adaptive law (17)
+        let (err, g) = track(Discretisation::Implicit, false, 0.001, |t| -0.3 * t, 2.0, 20.0);
+        let (err_adaptive, _) = track(Discretisation::Implicit, true, 0.001, |t| -0.3 * t, 15.0, 20.0);
+        assert!(err < 1e-3, "error {err}");
+        assert!(err_adaptive < err, "{err_adaptive} vs {err}");
+        assert_eq!(g, 0.01);
+    }
+
+    #[test]
+    fn explicit_observer_converges_at_small_steps() {
+        let (err, _) = track(Discretisation::Explicit, true, 0.0002, |t| 0.4 * t, 2.0, 4.0);
+        assert!(err < 0.05, "error {err}");
+    }
+
+    #[test]
+    fn regression_explicit_adaptive_gain_grows_without_bound_after_the_disturbance_ends() {
+        // The discretisation bug this pins: with forward Euler, s-bar chatters around 0
+        // instead of reaching it, both terms of (17) are >= 0, and gamma-hat grows forever
+        // (and with it the estimation error). The implicit form lands on s-bar = 0 and
+        // gamma-hat stops once the disturbance (0.4 for t < 1 s) is gone.
+        let run = |d| {
+            let mut obs = Aismdob::new(&spec(d), true, 0.005);
+            let mut gamma_hat = Vec::new();
+            for k in 0..4000 {
+                let t = k as f64 * 0.005;
+                obs.estimate(0.4 * t.min(1.0), t);
+                gamma_hat.push(obs.state().gamma_hat);
+                obs.advance(0.0);
+            }
+            gamma_hat
+        };
+        let explicit = run(Discretisation::Explicit);
+        let implicit = run(Discretisation::Implicit);
+        assert!(explicit[3999] > 10.0, "explicit gamma-hat {}", explicit[3999]);
+        assert!(explicit[3999] > explicit[2000] + 5.0);
+        assert!(implicit[3999] < 0.1, "implicit gamma-hat {}", implicit[3999]);
+        assert!((implicit[3999] - implicit[1000]).abs() < 1e-9);
+    }
+
+    #[test]
+    fn implicit_projection_lands_on_the_sliding_surface_when_one_step_reaches_it() {
+        let mut obs = Aismdob::new(&spec(Discretisation::Implicit), true, 0.001);
+        obs.estimate(0.0, 0.0);
+        obs.advance(0.0);
+        // a small measured deviation: |z| <= h G, so s-bar is exactly 0
+        obs.estimate(1e-4, 0.001);
+        assert_eq!(obs.state().s_bar, 0.0);
+        // a large one cannot be absorbed in one step: s-bar keeps its sign, shrunk by h G
+        let mut obs2 = obs.clone();
+        obs2.advance(0.0);
+        obs2.estimate(0.5, 0.002);
+        let st = obs2.state();
+        assert!(st.s_bar > 0.0);
+    }
+
+    #[test]
+    fn initial_sample_has_zero_sliding_surfaces() {
+        let mut obs = Aismdob::new(&spec(Discretisation::Implicit), true, 0.001);
+        let d = obs.estimate(0.7, 0.0);
+        let st = obs.state();
+        assert_eq!((st.s, st.s_bar, st.eps, d), (0.0, 0.0, 0.0, 0.0));
+    }
+}
