@@ -164,7 +164,10 @@ mod tests {
 
     #[test]
     fn step_ramp_constant_and_drag() {
-        let step = Profile::Step { value: 2.0, at: 1.0 };
+        let step = Profile::Step {
+            value: 2.0,
+            at: 1.0,
+        };
         assert_eq!(evaluate(&step, 0.99, 0.0, 1, 0, 0), 0.0);
         assert_eq!(evaluate(&step, 1.0, 0.0, 1, 0, 0), 2.0);
         let ramp = Profile::Ramp {
@@ -180,7 +183,10 @@ mod tests {
             quadratic: 0.02,
         };
         assert!((evaluate(&drag, 0.0, -3.0, 1, 0, 0) - (0.3 + 0.18)).abs() < 1e-15);
-        assert_eq!(evaluate(&Profile::Constant { value: -0.4 }, 7.0, 1.0, 1, 0, 0), -0.4);
+        assert_eq!(
+            evaluate(&Profile::Constant { value: -0.4 }, 7.0, 1.0, 1, 0, 0),
+            -0.4
+        );
     }
 
     #[test]
@@ -190,16 +196,27 @@ mod tests {
             correlation_time: 0.5,
         };
         // same key, same value; another seed or vehicle, another value
-        assert_eq!(evaluate(&p, 3.21, 0.0, 2, 7, 0), evaluate(&p, 3.21, 0.0, 2, 7, 0));
-        assert_ne!(evaluate(&p, 3.21, 0.0, 2, 7, 0), evaluate(&p, 3.21, 0.0, 2, 8, 0));
-        assert_ne!(evaluate(&p, 3.21, 0.0, 2, 7, 0), evaluate(&p, 3.21, 0.0, 3, 7, 0));
+        assert_eq!(
+            evaluate(&p, 3.21, 0.0, 2, 7, 0),
+            evaluate(&p, 3.21, 0.0, 2, 7, 0)
+        );
+        assert_ne!(
+            evaluate(&p, 3.21, 0.0, 2, 7, 0),
+            evaluate(&p, 3.21, 0.0, 2, 8, 0)
+        );
+        assert_ne!(
+            evaluate(&p, 3.21, 0.0, 2, 7, 0),
+            evaluate(&p, 3.21, 0.0, 3, 7, 0)
+        );
         // continuous across a knot
         let a = evaluate(&p, 1.0 - 1e-9, 0.0, 1, 7, 0);
         let b = evaluate(&p, 1.0 + 1e-9, 0.0, 1, 7, 0);
         assert!((a - b).abs() < 1e-6);
         // knots are N(0, sigma^2): sample standard deviation within 5% over 20000 knots
         let n = 20_000;
-        let vals: Vec<f64> = (0..n).map(|k| evaluate(&p, k as f64 * 0.5, 0.0, 1, 7, 0)).collect();
+        let vals: Vec<f64> = (0..n)
+            .map(|k| evaluate(&p, k as f64 * 0.5, 0.0, 1, 7, 0))
+            .collect();
         let mean = vals.iter().sum::<f64>() / n as f64;
         let sd = (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
         assert!(mean.abs() < 0.01, "mean {mean}");

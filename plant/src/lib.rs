@@ -181,12 +181,15 @@ impl Plant {
         } else {
             c.omega + c.omega_dot * self.dt
         };
-        held_end + self.disturbances[i].at(self.time(), self.states[i].v).delta_omega
+        held_end
+            + self.disturbances[i]
+                .at(self.time(), self.states[i].v)
+                .delta_omega
     }
 
     /// Fills `out[i]` with what vehicle i's sensors measure at t_k (draws this step's noise).
     pub fn sense(&mut self, out: &mut [SensorSample]) {
-        for i in 0..self.states.len() {
+        for (i, sample) in out.iter_mut().enumerate().take(self.states.len()) {
             let c = &self.held[i];
             let omega_input = if self.step == 0 {
                 c.omega
@@ -195,7 +198,6 @@ impl Plant {
             };
             let me = self.states[i];
             let (v, omega) = self.noise.odometry(me.v, omega_input);
-            let sample = &mut out[i];
             sample.step = self.step;
             sample.vehicle = i as u32;
             sample.v = v;
@@ -414,7 +416,10 @@ mod tests {
                 max_ratio = max_ratio.max((o.v / 3.0 - 1.0).abs());
             }
         }
-        assert!(max_ratio <= 0.02 + 1e-12 && max_ratio > 0.005, "{max_ratio}");
+        assert!(
+            max_ratio <= 0.02 + 1e-12 && max_ratio > 0.005,
+            "{max_ratio}"
+        );
         // vehicle 1 at (6.6, 3.4) heading 0 sees the leader at (7.7, 4.0): (1.1, 0.6)
         assert!((out[1].predecessor.x - 1.1).abs() < 1e-12);
         assert!((out[1].predecessor.y - 0.6).abs() < 1e-12);

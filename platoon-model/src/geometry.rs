@@ -190,7 +190,10 @@ mod tests {
         let l: f64 = 0.5;
         for kappa in [-2.0f64, -0.7, 0.0, 0.1, 1.3, 3.0] {
             let printed = 2.0 * (l * kappa / (4.0 - l * l * kappa * kappa).sqrt()).atan();
-            assert!((arc_angle(l, kappa) - printed).abs() < 1e-14, "kappa {kappa}");
+            assert!(
+                (arc_angle(l, kappa) - printed).abs() < 1e-14,
+                "kappa {kappa}"
+            );
         }
     }
 
@@ -205,7 +208,11 @@ mod tests {
             for phi in [0.0, 0.7, 2.5, -1.9] {
                 // position on the circle and tangent heading
                 let p = c + r * Vector2::new(f64::cos(phi), f64::sin(phi));
-                let theta = if ccw { phi + FRAC_PI_2 } else { phi - FRAC_PI_2 };
+                let theta = if ccw {
+                    phi + FRAC_PI_2
+                } else {
+                    phi - FRAC_PI_2
+                };
                 let pred = Posture::new(p.x, p.y, theta);
                 let d = target_posture(&pred, l, alpha);
                 let dp = Vector2::new(d.x, d.y);
@@ -214,8 +221,15 @@ mod tests {
                 // behind the predecessor: the target is where the predecessor was a time
                 // l_arc / v ago; its tangent heading there is theta_d of (2).
                 let phi_d = (dp.y - c.y).atan2(dp.x - c.x);
-                let tangent = if ccw { phi_d + FRAC_PI_2 } else { phi_d - FRAC_PI_2 };
-                assert!(wrap_angle(tangent - d.theta).abs() < 1e-12, "tangent heading");
+                let tangent = if ccw {
+                    phi_d + FRAC_PI_2
+                } else {
+                    phi_d - FRAC_PI_2
+                };
+                assert!(
+                    wrap_angle(tangent - d.theta).abs() < 1e-12,
+                    "tangent heading"
+                );
                 // and it is behind, not ahead: moving along the heading brings it closer
                 let ahead = Vector2::new(f64::cos(d.theta), f64::sin(d.theta));
                 assert!((p - dp).dot(&ahead) > 0.0);
@@ -273,7 +287,11 @@ mod tests {
         assert_eq!((e.e_x, e.e_y, e.e_theta), (0.0, 0.0, 0.0));
         // 0.1 m ahead of the target along its heading and 0.05 m to its left
         let (c, s) = (d.theta.cos(), d.theta.sin());
-        let v = Posture::new(d.x + 0.1 * c - 0.05 * s, d.y + 0.1 * s + 0.05 * c, d.theta + 0.02);
+        let v = Posture::new(
+            d.x + 0.1 * c - 0.05 * s,
+            d.y + 0.1 * s + 0.05 * c,
+            d.theta + 0.02,
+        );
         let e = relative_errors(&v, &d);
         assert!((e.e_x - 0.1).abs() < 1e-12 && (e.e_y - 0.05).abs() < 1e-12);
         assert!((e.e_theta - 0.02).abs() < 1e-12);

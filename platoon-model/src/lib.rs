@@ -5,10 +5,12 @@ pub mod geometry;
 mod messages;
 mod scenario;
 
-pub use messages::{Beacon, Control, ErrorTruth, ObserverTelemetry, SensorSample, TruthSample, VehicleTruth};
+pub use messages::{
+    Beacon, Control, ErrorTruth, ObserverTelemetry, SensorSample, TruthSample, VehicleTruth,
+};
 pub use scenario::{
     AccelSegment, Channel, ControllerKind, ControllerSpec, Discretisation, DisturbanceSpec,
     InitialSpec, LeaderSpec, LookAheadGains, MetricsSpec, NoiseSpec, ObserverSpec, PlantSpec,
-    PlatoonSpec, Profile, ProposedGains, ReferenceResult, Scenario, ScenarioError,
-    ScenarioSource, SmcGains, TimeSpec, YawSegment, PAPER_SIM_TOML,
+    PlatoonSpec, Profile, ProposedGains, ReferenceResult, Scenario, ScenarioError, ScenarioSource,
+    SmcGains, TimeSpec, YawSegment, PAPER_SIM_TOML,
 };

@@ -328,8 +328,9 @@ pub struct LookAheadGains {
 pub struct MetricsSpec {
     /// `[start, end]` of the disturbance window for peak errors and the mesh ratio [s].
     pub disturbance_window: [f64; 2],
-    /// Path departure is measured from this time on [s].
-    pub path_departure_from: f64,
+    /// `[start, end]` over which the path departure is measured [s] (a curve without
+    /// disturbance, once the start-up transient is over).
+    pub path_departure_window: [f64; 2],
     /// k_0 of eq. (42) [s]; peak and settling time are taken over `[0, observer_from]`.
     pub observer_from: f64,
     /// Interval whose 3-sigma band defines the observer settling time [s].
@@ -395,7 +396,10 @@ impl Scenario {
 
     /// Reads `source` on top of the built-in scenario, applies `overrides` (`key.path=value`),
     /// deserializes and validates.
-    pub fn resolve(source: ScenarioSource, overrides: &[String]) -> Result<Scenario, ScenarioError> {
+    pub fn resolve(
+        source: ScenarioSource,
+        overrides: &[String],
+    ) -> Result<Scenario, ScenarioError> {
         let mut doc = parse_table("<built-in paper-sim>", PAPER_SIM_TOML)?;
         let label = source.label();
         if let ScenarioSource::File(path) = &source {
@@ -426,11 +430,13 @@ impl Scenario {
                 key,
             }
         })?;
-        scenario.validate().map_err(|(key, message)| ScenarioError::Invalid {
-            origin: origin_of(&key),
-            key,
-            message,
-        })?;
+        scenario
+            .validate()
+            .map_err(|(key, message)| ScenarioError::Invalid {
+                origin: origin_of(&key),
+                key,
+                message,
+            })?;
         Ok(scenario)
     }
 
@@ -463,7 +469,11 @@ impl Scenario {
         while out.len() < n + 1 {
             let last = *out.last().expect("non-empty");
             let s = self.initial.spacing;
-            out.push([last[0] - s * last[2].cos(), last[1] - s * last[2].sin(), last[2]]);
+            out.push([
+                last[0] - s * last[2].cos(),
+                last[1] - s * last[2].sin(),
+                last[2],
+            ]);
         }
         out
     }
@@ -479,7 +489,10 @@ impl Scenario {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err((key.to_string(), format!("expected a positive number, got {v}")))
+                Err((
+                    key.to_string(),
+                    format!("expected a positive number, got {v}"),
+                ))
             }
         }
         fn non_negative(key: &str, v: f64) -> Result<(), (String, String)> {
@@ -493,7 +506,10 @@ impl Scenario {
             if v.is_finite() {
                 Ok(())
             } else {
-                Err((key.to_string(), format!("expected a finite number, got {v}")))
+                Err((
+                    key.to_string(),
+                    format!("expected a finite number, got {v}"),
+                ))
             }
         }
         if self.platoon.followers == 0 {
@@ -505,7 +521,10 @@ impl Scenario {
         if self.platoon.followers > 512 {
             return Err((
                 "platoon.followers".into(),
-                format!("expected at most 512 followers, got {}", self.platoon.followers),
+                format!(
+                    "expected at most 512 followers, got {}",
+                    self.platoon.followers
+                ),
             ));
         }
         positive("platoon.look_ahead", self.platoon.look_ahead)?;
@@ -644,7 +663,10 @@ impl Scenario {
         if self.noise.velocity_ratio >= 1.0 {
             return Err((
                 "noise.velocity_ratio".into(),
-                format!("expected a ratio below 1, got {}", self.noise.velocity_ratio),
+                format!(
+                    "expected a ratio below 1, got {}",
+                    self.noise.velocity_ratio
+                ),
             ));
         }
         non_negative(
@@ -695,6 +717,7 @@ impl Scenario {
         for (n, w) in [
             ("disturbance_window", m.disturbance_window),
             ("observer_steady", m.observer_steady),
+            ("path_departure_window", m.path_departure_window),
         ] {
             if !(w[0].is_finite() && w[1].is_finite() && w[0] < w[1]) {
                 return Err((
@@ -703,7 +726,6 @@ impl Scenario {
                 ));
             }
         }
-        non_negative("metrics.path_departure_from", m.path_departure_from)?;
         non_negative("metrics.observer_from", m.observer_from)?;
         Ok(())
     }
@@ -824,5 +846,188 @@ fn parse_override_value(raw: &str) -> toml::Value {
     match format!("v = {raw}").parse::<toml::Table>() {
         Ok(mut t) => t.remove("v").expect("parsed key"),
         Err(_) => toml::Value::String(raw.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Write;
+
+    fn file_with(text: &str) -> (tempdir::TempFile, PathBuf) {
+        let f = tempdir::TempFile::new(text);
+        let p = f.path.clone();
+        (f, p)
+    }
+
+    /// A scenario file that removes itself.
+    mod tempdir {
+        use super::*;
+        pub struct TempFile {
+            pub path: PathBuf,
+        }
+        impl TempFile {
+            pub fn new(text: &str) -> Self {
+                use std::sync::atomic::{AtomicU64, Ordering};
+                static N: AtomicU64 = AtomicU64::new(0);
+                let path = std::env::temp_dir().join(format!(
+                    "platoon-scenario-test-{}-{}.toml",
+                    std::process::id(),
+                    N.fetch_add(1, Ordering::Relaxed)
+                ));
+                let mut f = std::fs::File::create(&path).unwrap();
+                f.write_all(text.as_bytes()).unwrap();
+                TempFile { path }
+            }
+        }
+        impl Drop for TempFile {
+            fn drop(&mut self) {
+                let _ = std::fs::remove_file(&self.path);
+            }
+        }
+    }
+
+    fn resolve_text(text: &str, overrides: &[&str]) -> Result<Scenario, ScenarioError> {
+        let (_f, p) = file_with(text);
+        let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        Scenario::resolve(ScenarioSource::File(p), &o)
+    }
+
+    #[test]
+    fn committed_json_schema_is_up_to_date() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../scenarios/scenario.schema.json"
+        );
+        let fresh = Scenario::json_schema();
+        if std::env::var_os("PLATOON_UPDATE_SCHEMA").is_some() {
+            std::fs::write(path, &fresh).unwrap();
+        }
+        let committed = std::fs::read_to_string(path).unwrap_or_default();
+        assert!(
+            committed == fresh,
+            "scenarios/scenario.schema.json is stale: run `PLATOON_UPDATE_SCHEMA=1 cargo test -p platoon-model`"
+        );
+    }
+
+    #[test]
+    fn built_in_scenario_is_table_1() {
+        let s = Scenario::paper_sim();
+        assert_eq!(s.platoon.followers, 6);
+        assert_eq!(s.platoon.look_ahead, 0.5);
+        assert_eq!(s.controller.lambda, 0.99);
+        assert_eq!(s.controller.observer.mu, 8.0);
+        assert_eq!(s.controller.proposed.kbar_v, 20.0);
+        assert_eq!(s.initial_postures()[6], [2.6, 1.9, 0.0]);
+        assert_eq!(s.time.steps(), 20_000);
+    }
+
+    #[test]
+    fn paper_experiment_file_resolves() {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../scenarios/paper-experiment.toml"
+        );
+        let s = Scenario::resolve(ScenarioSource::File(path.into()), &[]).unwrap();
+        assert_eq!(s.platoon.followers, 3);
+        assert_eq!(s.platoon.look_ahead, 0.2);
+        assert_eq!(s.controller.observer.eta, 3.0);
+        assert_eq!(s.initial_postures().len(), 4);
+    }
+
+    #[test]
+    fn a_partial_file_inherits_the_rest_and_the_resolved_scenario_round_trips() {
+        let s = resolve_text("[controller]\nkind = \"c2\"\n", &[]).unwrap();
+        assert_eq!(s.controller.kind, ControllerKind::C2);
+        assert_eq!(s.platoon.followers, 6);
+        let again = resolve_text(&s.to_toml(), &[]).unwrap();
+        assert_eq!(again, s);
+    }
+
+    #[test]
+    fn overrides_reach_any_key_including_array_entries() {
+        let s = Scenario::resolve(
+            ScenarioSource::BuiltIn,
+            &[
+                "controller.kind=c3".into(),
+                "disturbances.1.profile.amplitude=0.2".into(),
+                "time.dt=0.002".into(),
+            ],
+        )
+        .unwrap();
+        assert_eq!(s.controller.kind, ControllerKind::C3);
+        assert_eq!(s.time.dt, 0.002);
+        match &s.disturbances[1].profile {
+            Profile::WindowedSine { amplitude, .. } => assert_eq!(*amplitude, 0.2),
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn more_followers_than_listed_are_placed_by_the_spacing_rule() {
+        let s =
+            Scenario::resolve(ScenarioSource::BuiltIn, &["platoon.followers=64".into()]).unwrap();
+        let p = s.initial_postures();
+        assert_eq!(p.len(), 65);
+        assert!((p[7][0] - (2.6 - 0.6)).abs() < 1e-12 && (p[7][1] - 1.9).abs() < 1e-12);
+    }
+
+    #[test]
+    fn unknown_key_names_the_file_and_the_key() {
+        let (_f, p) = file_with("[controller]\nkindd = \"c2\"\n");
+        let e = Scenario::resolve(ScenarioSource::File(p.clone()), &[]).unwrap_err();
+        let msg = e.to_string();
+        assert!(msg.contains(&p.display().to_string()), "{msg}");
+        assert!(msg.contains("kindd"), "{msg}");
+        assert!(msg.contains("controller"), "{msg}");
+    }
+
+    #[test]
+    fn syntax_error_names_the_line() {
+        let e = resolve_text("[time]\ndt = = 0.1\n", &[]).unwrap_err();
+        assert!(matches!(e, ScenarioError::Syntax { .. }));
+        assert!(e.to_string().contains("line 2"), "{e}");
+    }
+
+    #[test]
+    fn invalid_values_name_the_key_and_what_was_expected() {
+        for (text, key) in [
+            ("[time]\ndt = -0.001\n", "time.dt"),
+            ("[time]\ndt = 0\n", "time.dt"),
+            ("[platoon]\nfollowers = 0\n", "platoon.followers"),
+            ("[controller]\nkind = \"c9\"\n", "controller.kind"),
+            ("[time]\ndt = \"fast\"\n", "time.dt"),
+        ] {
+            let e = resolve_text(text, &[]).unwrap_err();
+            let msg = e.to_string();
+            assert!(matches!(e, ScenarioError::Invalid { .. }), "{msg}");
+            assert!(msg.contains(key), "{text}: {msg}");
+            assert!(msg.contains("expected"), "{text}: {msg}");
+        }
+    }
+
+    #[test]
+    fn bad_overrides_are_attributed_to_the_override() {
+        for (spec, needle) in [
+            ("time.dt", "key.path=value"),
+            ("time.dtt=1", "unknown key"),
+            ("=1", "dotted key"),
+            ("disturbances.9.channel=f", "entries"),
+        ] {
+            let e = Scenario::resolve(ScenarioSource::BuiltIn, &[spec.into()]).unwrap_err();
+            let msg = e.to_string();
+            assert!(msg.contains(spec), "{msg}");
+            assert!(msg.contains(needle), "{spec}: {msg}");
+        }
+        let e = Scenario::resolve(ScenarioSource::BuiltIn, &["time.dt=-1".into()]).unwrap_err();
+        assert!(e.to_string().starts_with("--set `time.dt=-1`"), "{e}");
+    }
+
+    #[test]
+    fn missing_file_is_a_read_error_naming_it() {
+        let e =
+            Scenario::resolve(ScenarioSource::File("/nonexistent/x.toml".into()), &[]).unwrap_err();
+        assert!(matches!(e, ScenarioError::Read { .. }));
+        assert!(e.to_string().contains("/nonexistent/x.toml"));
     }
 }

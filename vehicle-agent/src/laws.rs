@@ -64,10 +64,7 @@ pub fn robust_term(k: f64, kbar: f64, e: f64, decay: f64) -> f64 {
 /// Pseudo longitudinal velocity and heading of (24):
 /// `v_pse = (X cos e_theta + Y sin e_theta) / lambda`, `theta_pse = atan2(Y, X)`.
 pub fn pseudo_variables(x: f64, y: f64, e_theta: f64, lambda: f64) -> (f64, f64) {
-    (
-        (x * e_theta.cos() + y * e_theta.sin()) / lambda,
-        y.atan2(x),
-    )
+    ((x * e_theta.cos() + y * e_theta.sin()) / lambda, y.atan2(x))
 }
 
 /// The u line of (28), `u = -k e - kbar^2 e / (|e| kbar + decay)`, applied to the velocity
@@ -337,7 +334,12 @@ mod tests {
                 -0.2 + p.theta,
             ];
             for j in 0..3 {
-                assert!((fd[j] - model[j]).abs() < 1e-6, "t {t} row {j}: {} vs {}", fd[j], model[j]);
+                assert!(
+                    (fd[j] - model[j]).abs() < 1e-6,
+                    "t {t} row {j}: {} vs {}",
+                    fd[j],
+                    model[j]
+                );
             }
         }
     }

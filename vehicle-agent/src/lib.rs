@@ -122,6 +122,8 @@ pub struct FollowerAgent {
 }
 
 /// The method a follower runs; each variant implements [`PlatoonController`].
+// One law per agent, stepped in place: no boxing, no indirection on the per-step path.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Law {
     /// Proposed (adaptive) or C1 (frozen adaptive gain).
@@ -265,6 +267,7 @@ impl FollowerAgent {
 }
 
 /// The leader (vehicle 0) drives the reference; followers run the scenario's method.
+#[allow(clippy::large_enum_variant)] // one agent per process, held by value
 #[derive(Debug, Clone)]
 pub enum VehicleAgent {
     Leader { reference: LeaderReference, h: f64 },
@@ -391,7 +394,11 @@ mod tests {
             for k in 0..50 {
                 let out = f.step(&SensorSample { step: k, ..sensor }, Some(&pred), None);
                 assert!(out.control.u.abs() < 1e-9, "{kind}: u {}", out.control.u);
-                assert!(out.control.omega.abs() < 1e-9, "{kind}: omega {}", out.control.omega);
+                assert!(
+                    out.control.omega.abs() < 1e-9,
+                    "{kind}: omega {}",
+                    out.control.omega
+                );
             }
         }
     }

@@ -171,12 +171,10 @@ impl Aismdob {
             self.nu_smooth_next = self.nu + h * smooth;
         } else {
             let sg = sgn(self.s_bar);
-            self.nu += h
-                * (smooth - self.eta_bar * sg - self.gamma_hat * c * sech2_cs * sg);
+            self.nu += h * (smooth - self.eta_bar * sg - self.gamma_hat * c * sech2_cs * sg);
             if self.adaptive {
-                self.gamma_hat += h
-                    * self.mu
-                    * (s * (c * s).tanh() + self.s_bar.abs() * c * sech2_cs);
+                self.gamma_hat +=
+                    h * self.mu * (s * (c * s).tanh() + self.s_bar.abs() * c * sech2_cs);
             }
         }
         self.integral += h * gamma_hat_now * tanh_c_eps;
@@ -275,8 +273,22 @@ mod tests {
     fn ismdob_of_c1_keeps_gamma_hat_at_its_initial_value_and_still_converges() {
         // with gamma = 0.01 < |Delta| the error is small but does not vanish as fast as with
         // the adaptive law (17)
-        let (err, g) = track(Discretisation::Implicit, false, 0.001, |t| -0.3 * t, 2.0, 20.0);
-        let (err_adaptive, _) = track(Discretisation::Implicit, true, 0.001, |t| -0.3 * t, 15.0, 20.0);
+        let (err, g) = track(
+            Discretisation::Implicit,
+            false,
+            0.001,
+            |t| -0.3 * t,
+            2.0,
+            20.0,
+        );
+        let (err_adaptive, _) = track(
+            Discretisation::Implicit,
+            true,
+            0.001,
+            |t| -0.3 * t,
+            15.0,
+            20.0,
+        );
         assert!(err < 1e-3, "error {err}");
         assert!(err_adaptive < err, "{err_adaptive} vs {err}");
         assert_eq!(g, 0.01);
@@ -284,7 +296,14 @@ mod tests {
 
     #[test]
     fn explicit_observer_converges_at_small_steps() {
-        let (err, _) = track(Discretisation::Explicit, true, 0.0002, |t| 0.4 * t, 2.0, 4.0);
+        let (err, _) = track(
+            Discretisation::Explicit,
+            true,
+            0.0002,
+            |t| 0.4 * t,
+            2.0,
+            4.0,
+        );
         assert!(err < 0.05, "error {err}");
     }
 
@@ -307,9 +326,17 @@ mod tests {
         };
         let explicit = run(Discretisation::Explicit);
         let implicit = run(Discretisation::Implicit);
-        assert!(explicit[3999] > 10.0, "explicit gamma-hat {}", explicit[3999]);
+        assert!(
+            explicit[3999] > 10.0,
+            "explicit gamma-hat {}",
+            explicit[3999]
+        );
         assert!(explicit[3999] > explicit[2000] + 5.0);
-        assert!(implicit[3999] < 0.1, "implicit gamma-hat {}", implicit[3999]);
+        assert!(
+            implicit[3999] < 0.1,
+            "implicit gamma-hat {}",
+            implicit[3999]
+        );
         assert!((implicit[3999] - implicit[1000]).abs() < 1e-9);
     }
 

@@ -1,0 +1,345 @@
+//! The `platoon` command line (the contract of DESIGN.md) and what each subcommand does.
+
+use crate::fused::{run_fused, FusedEnd};
+use crate::metrics::{MetricsAccumulator, RunMetrics};
+use crate::report;
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use platoon_model::{ControllerKind, Scenario, ScenarioError, ScenarioSource};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "platoon",
+    version,
+    about = "Multi-process simulator of a vehicle platoon under the robust bidirectional controller of Boo, Jo, Chwa"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a scenario (default: the paper's simulation scenario, built in).
+    Run(RunArgs),
+    /// Run several controllers on one scenario and tabulate them next to the paper's numbers.
+    Compare(CompareArgs),
+    /// Print the resolved scenario (after every override) as TOML.
+    Show(ScenarioArgs),
+    /// Print the JSON Schema of a resolved scenario.
+    Schema,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mode {
+    /// The plant and every agent in one process (the reference for process runs).
+    Fused,
+}
+
+impl Mode {
+    fn name(self) -> &'static str {
+        match self {
+            Mode::Fused => "fused",
+        }
+    }
+}
+
+/// Options that shape the scenario.
+#[derive(Debug, Clone, Args)]
+pub struct ScenarioArgs {
+    /// Scenario TOML file, read on top of the built-in paper-sim scenario.
+    pub scenario: Option<PathBuf>,
+    /// Platoon control method.
+    #[arg(long, value_parser = parse_controller)]
+    pub controller: Option<ControllerKind>,
+    /// Number of followers.
+    #[arg(long)]
+    pub followers: Option<usize>,
+    /// Seed of every random stream.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Simulated time [s].
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Control period [s].
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Override any scenario key: `key.path=value` (repeatable; array entries by index, e.g.
+    /// `disturbances.0.profile.amplitude=0.2`). Applied before the named options above.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// How the platoon is run.
+    #[arg(long, value_enum, default_value_t = Mode::Fused)]
+    pub mode: Mode,
+    /// Write the metrics JSON here.
+    #[arg(long, value_name = "FILE")]
+    pub metrics_json: Option<PathBuf>,
+    /// Print nothing but errors.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Comma-separated methods to compare.
+    #[arg(long, value_delimiter = ',', value_parser = parse_controller,
+          default_value = "proposed,c1,c2,c3")]
+    pub controllers: Vec<ControllerKind>,
+    /// Directory for compare.md and compare.json.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+fn parse_controller(s: &str) -> Result<ControllerKind, String> {
+    ControllerKind::parse(s).ok_or_else(|| {
+        format!(
+            "unknown controller `{s}`: expected one of {}",
+            ControllerKind::ALL.map(|k| k.name()).join(", ")
+        )
+    })
+}
+
+/// How a command failed: bad input (exit 2) or a run that failed (exit 1).
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error("{path}: cannot write: {source}")]
+    Write {
+        path: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{0}")]
+    RunFailed(String),
+}
+
+impl CliError {
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            CliError::Scenario(_) | CliError::Write { .. } => 2,
+            CliError::RunFailed(_) => 1,
+        }
+    }
+}
+
+impl ScenarioArgs {
+    /// The scenario after the file, the `--set` overrides and the named options.
+    pub fn resolve(&self) -> Result<Scenario, ScenarioError> {
+        let source = match &self.scenario {
+            Some(p) => ScenarioSource::File(p.clone()),
+            None => ScenarioSource::BuiltIn,
+        };
+        let mut overrides = self.set.clone();
+        if let Some(k) = self.controller {
+            overrides.push(format!("controller.kind=\"{}\"", k.name()));
+        }
+        if let Some(n) = self.followers {
+            overrides.push(format!("platoon.followers={n}"));
+        }
+        if let Some(s) = self.seed {
+            overrides.push(format!("seed={s}"));
+        }
+        if let Some(d) = self.duration {
+            overrides.push(format!("time.duration={d:?}"));
+        }
+        if let Some(d) = self.dt {
+            overrides.push(format!("time.dt={d:?}"));
+        }
+        Scenario::resolve(source, &overrides)
+    }
+}
+
+/// The metrics JSON of DESIGN.md (plus the details of [`RunMetrics`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct MetricsReport {
+    pub scenario: String,
+    pub controller: ControllerKind,
+    pub mode: &'static str,
+    pub followers: usize,
+    pub seed: u64,
+    pub steps: u64,
+    pub dt: f64,
+    pub look_ahead: f64,
+    pub e_xy_mae_cm: f64,
+    pub e_theta_mae_deg: f64,
+    pub e_xy_rmse_cm: f64,
+    pub e_theta_rmse_deg: f64,
+    pub wall_s: f64,
+    pub steps_per_s: f64,
+    pub deadline_misses: u64,
+    pub events: Vec<String>,
+    pub diverged: bool,
+    pub details: RunMetrics,
+}
+
+/// Runs `scenario` fused and gathers its metrics.
+pub fn run_and_measure(scenario: &Scenario) -> MetricsReport {
+    let started = Instant::now();
+    let mut metrics = MetricsAccumulator::new(scenario);
+    let end = run_fused(scenario, |truth, outputs| {
+        metrics.push_truth(truth);
+        for o in outputs {
+            if let Some(t) = &o.telemetry {
+                metrics.push_observer(t);
+            }
+        }
+    });
+    let wall_s = started.elapsed().as_secs_f64();
+    let details = metrics.finish();
+    let mut events = Vec::new();
+    let diverged = match end {
+        FusedEnd::Completed { .. } => false,
+        FusedEnd::Diverged { step, t } => {
+            events.push(format!("diverged at step {step} (t = {t:.3} s)"));
+            true
+        }
+    };
+    MetricsReport {
+        scenario: scenario.name.clone(),
+        controller: scenario.controller.kind,
+        mode: Mode::Fused.name(),
+        followers: scenario.platoon.followers,
+        seed: scenario.seed,
+        steps: details.steps,
+        dt: scenario.time.dt,
+        look_ahead: scenario.platoon.look_ahead,
+        e_xy_mae_cm: details.e_xy_mae_cm,
+        e_theta_mae_deg: details.e_theta_mae_deg,
+        e_xy_rmse_cm: details.e_xy_rmse_cm,
+        e_theta_rmse_deg: details.e_theta_rmse_deg,
+        wall_s,
+        steps_per_s: details.steps as f64 / wall_s.max(1e-9),
+        deadline_misses: 0,
+        events,
+        diverged,
+        details,
+    }
+}
+
+/// Writes `text` to `path` through a temporary file in the same directory, so that a reader
+/// never sees half a file.
+pub fn write_atomically(path: &Path, text: &str) -> Result<(), CliError> {
+    let err = |source| CliError::Write {
+        path: path.display().to_string(),
+        source,
+    };
+    let file_name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{file_name}.tmp-{}", std::process::id()));
+    std::fs::write(&tmp, text).map_err(err)?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        err(e)
+    })
+}
+
+fn check_writable_dir(path: &Path) -> Result<(), CliError> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if dir.is_dir() {
+        Ok(())
+    } else {
+        Err(CliError::Write {
+            path: path.display().to_string(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!("directory {} does not exist", dir.display()),
+            ),
+        })
+    }
+}
+
+pub fn execute(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Run(args) => run(args),
+        Command::Compare(args) => compare(args),
+        Command::Show(args) => {
+            print!("{}", args.resolve()?.to_toml());
+            Ok(())
+        }
+        Command::Schema => {
+            print!("{}", Scenario::json_schema());
+            Ok(())
+        }
+    }
+}
+
+fn run(args: RunArgs) -> Result<(), CliError> {
+    let scenario = args.scenario.resolve()?;
+    if let Some(p) = &args.metrics_json {
+        check_writable_dir(p)?;
+    }
+    if !args.quiet {
+        eprintln!(
+            "platoon: {} ({}), {} followers, {} steps of {} s, mode {}",
+            scenario.name,
+            scenario.controller.kind,
+            scenario.platoon.followers,
+            scenario.time.steps(),
+            scenario.time.dt,
+            args.mode.name()
+        );
+    }
+    let report = run_and_measure(&scenario);
+    if let Some(p) = &args.metrics_json {
+        let json = serde_json::to_string_pretty(&report).expect("metrics serialize");
+        write_atomically(p, &(json + "\n"))?;
+    }
+    if !args.quiet {
+        print!("{}", report::run_table(&scenario, &report));
+    }
+    if report.diverged {
+        return Err(CliError::RunFailed(format!(
+            "the platoon diverged: {}",
+            report.events.join("; ")
+        )));
+    }
+    Ok(())
+}
+
+fn compare(args: CompareArgs) -> Result<(), CliError> {
+    let base = args.scenario.resolve()?;
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir).map_err(|source| CliError::Write {
+            path: dir.display().to_string(),
+            source,
+        })?;
+    }
+    let mut rows = Vec::new();
+    for kind in &args.controllers {
+        let mut s = base.clone();
+        s.controller.kind = *kind;
+        if !args.quiet {
+            eprintln!("platoon compare: running {kind} on {}", s.name);
+        }
+        rows.push(run_and_measure(&s));
+    }
+    let md = report::compare_markdown(&base, &rows);
+    if let Some(dir) = &args.out {
+        write_atomically(&dir.join("compare.md"), &md)?;
+        let json = serde_json::to_string_pretty(&rows).expect("metrics serialize");
+        write_atomically(&dir.join("compare.json"), &(json + "\n"))?;
+    }
+    if !args.quiet {
+        print!("{md}");
+    }
+    Ok(())
+}

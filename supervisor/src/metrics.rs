@@ -1,0 +1,1003 @@
+//! Run metrics, computed on the fly from `/plant/truth` and the observer telemetry.
+//!
+//! - The paper's average MAE and RMSE of the relative posture errors, eq. (41) (Tables 2, 4).
+//! - The MAE and RMSE of the disturbance-estimation errors, eq. (42), with the peak error and
+//!   the settling time of Table 3.
+//! - Ours: per-vehicle peak errors over the disturbance window and their ratio between
+//!   neighbours (string stability, "mesh ratio"), the followers' departure from the leader's
+//!   path, and the adaptive gains gamma-hat of (17).
+//!
+//! Nothing per step is stored but the leader's positions (for the path departure) and the
+//! vehicle-averaged estimation errors (3 values per step, for the settling time).
+
+use platoon_model::{ObserverTelemetry, Scenario, TruthSample};
+use serde::Serialize;
+
+/// Metres to centimetres.
+const CM_PER_M: f64 = 100.0;
+/// Time comparisons against the metric windows allow this fraction of a control period, so a
+/// sample time `k dt` computed in floating point lands on the intended side of a boundary.
+const TIME_TOLERANCE: f64 = 1e-6;
+/// At most this many per-step entries are reserved up front (amortized pushes beyond).
+const MAX_RESERVE: usize = 1 << 20;
+
+/// The metrics of one run.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RunMetrics {
+    /// Truth samples pushed (N of (41)).
+    pub steps: u64,
+    /// e_xy^MAE of eq. (41) [cm].
+    pub e_xy_mae_cm: f64,
+    /// e_theta^MAE of eq. (41) [deg].
+    pub e_theta_mae_deg: f64,
+    /// e_xy^RMSE of eq. (41) [cm]: the mean over the followers of each one's RMS error.
+    pub e_xy_rmse_cm: f64,
+    /// e_theta^RMSE of eq. (41) [deg].
+    pub e_theta_rmse_deg: f64,
+    /// False if any truth error or state (or any telemetry value) was NaN or infinite.
+    pub finite: bool,
+    /// One per follower 1..=n.
+    pub vehicles: Vec<VehicleMetrics>,
+    /// Estimation errors of the disturbance observer, eq. (42); None when no telemetry was
+    /// pushed.
+    pub observer: Option<ObserverMetrics>,
+}
+
+/// The metrics of one follower.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct VehicleMetrics {
+    pub id: u32,
+    /// This vehicle alone: e_xy^MAE of eq. (41) with n = 1 [cm].
+    pub e_xy_mae_cm: f64,
+    /// This vehicle alone: e_theta^MAE of eq. (41) with n = 1 [deg].
+    pub e_theta_mae_deg: f64,
+    /// max |e_x| over the disturbance window (inclusive) [cm].
+    pub peak_e_x_cm: f64,
+    /// max |e_y| over the disturbance window (inclusive) [cm].
+    pub peak_e_y_cm: f64,
+    /// max |e_theta| over the disturbance window (inclusive) [deg].
+    pub peak_e_theta_deg: f64,
+    /// peak |e_x| of vehicle i+1 over peak |e_x| of vehicle i; None for the tail vehicle n and
+    /// when vehicle i's peak is 0.
+    pub mesh_ratio_x: Option<f64>,
+    /// The same for e_y.
+    pub mesh_ratio_y: Option<f64>,
+    /// Largest distance from the leader's path over t in `metrics.path_departure_window` [cm].
+    pub path_departure_cm: f64,
+    /// Largest distance from the leader's path over the whole run [cm].
+    pub path_departure_all_cm: f64,
+    /// Last adaptive gains gamma-hat of (17) from telemetry (x, y, theta).
+    pub final_gamma_hat: Option<[f64; 3]>,
+    /// Largest adaptive gains gamma-hat of (17) from telemetry, per channel.
+    pub max_gamma_hat: Option<[f64; 3]>,
+}
+
+/// Estimation errors of the disturbance observer per channel, eq. (42) and Table 3.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ObserverMetrics {
+    /// Delta-tilde_x [cm/s].
+    pub x: ChannelEstimation,
+    /// Delta-tilde_y [cm/s].
+    pub y: ChannelEstimation,
+    /// Delta-tilde_theta [deg/s].
+    pub theta: ChannelEstimation,
+}
+
+/// The Table 3 figures of one channel p of the vehicle-averaged estimation error
+/// Delta-tilde_p(k) = sum_i |Delta-tilde_pi(k)| / n (units: cm/s for x and y, deg/s for theta).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ChannelEstimation {
+    /// MAE of eq. (42): mean of |Delta-tilde_p(k)| over k >= k_0 (t >= `metrics.observer_from`).
+    pub mae: f64,
+    /// RMSE of eq. (42): sqrt of the mean of Delta-tilde_p(k)^2 over k >= k_0.
+    pub rmse: f64,
+    /// max |Delta-tilde_p(k)| over t in [0, `metrics.observer_from`).
+    pub peak: f64,
+    /// Earliest t in [0, `metrics.observer_from`) from which |Delta-tilde_p| stays within the
+    /// band 3 sigma_p up to `metrics.observer_from`, sigma_p being the standard deviation over
+    /// `metrics.observer_steady`; None if it never settles or there are no samples.
+    pub settling_time_s: Option<f64>,
+}
+
+/// Accumulates ground truth (and optionally observer telemetry) of one run, step by step.
+pub struct MetricsAccumulator {
+    dt: f64,
+    windows: Windows,
+    steps: u64,
+    finite: bool,
+    followers: Vec<FollowerAccumulator>,
+    leader_path: LeaderPath,
+    estimation: EstimationAccumulator,
+}
+
+impl MetricsAccumulator {
+    /// An empty accumulator for `scenario` (`platoon.followers`, `time.dt`, `metrics.*`).
+    pub fn new(scenario: &Scenario) -> Self {
+        let n = scenario.platoon.followers;
+        let m = &scenario.metrics;
+        let reserve = usize::try_from(scenario.time.steps())
+            .unwrap_or(usize::MAX)
+            .saturating_add(1)
+            .min(MAX_RESERVE);
+        Self {
+            dt: scenario.time.dt,
+            windows: Windows {
+                tolerance: TIME_TOLERANCE * scenario.time.dt.abs(),
+                disturbance: m.disturbance_window,
+                path_departure: m.path_departure_window,
+                observer_from: m.observer_from,
+                observer_steady: m.observer_steady,
+            },
+            steps: 0,
+            finite: true,
+            followers: (1..=n).map(FollowerAccumulator::new).collect(),
+            leader_path: LeaderPath {
+                points: Vec::with_capacity(reserve),
+                backward: [-1.0, 0.0],
+            },
+            estimation: EstimationAccumulator {
+                received: false,
+                pending: None,
+                series: Vec::with_capacity(reserve),
+            },
+        }
+    }
+
+    /// Adds the ground truth of the next step (k = 0, 1, 2, ... in order).
+    pub fn push_truth(&mut self, truth: &TruthSample) {
+        self.steps += 1;
+        let t = truth.t;
+        self.finite &= t.is_finite();
+        let n = self.followers.len();
+
+        let in_disturbance_window = self.windows.in_disturbance_window(t);
+        for e in &truth.errors {
+            self.finite &= e.e_x.is_finite() && e.e_y.is_finite() && e.e_theta.is_finite();
+            if let Some(i) = follower_index(e.id, n) {
+                self.followers[i].push_error(e.e_x, e.e_y, e.e_theta, in_disturbance_window);
+            }
+        }
+
+        // The leader first: its current position is part of the path the followers are
+        // measured against.
+        for v in &truth.vehicles {
+            self.finite &= [v.x, v.y, v.theta, v.v, v.omega]
+                .iter()
+                .all(|value| value.is_finite());
+            if v.id == 0 {
+                self.leader_path.push(v.x, v.y, v.theta);
+            }
+        }
+
+        let counts_for_departure = self.windows.within(t, self.windows.path_departure);
+        for v in &truth.vehicles {
+            let Some(i) = follower_index(v.id, n) else {
+                continue;
+            };
+            if !(v.x.is_finite() && v.y.is_finite()) {
+                continue;
+            }
+            let follower = &mut self.followers[i];
+            if let Some(distance) = self
+                .leader_path
+                .distance([v.x, v.y], &mut follower.path_segment)
+            {
+                follower.path_departure_all = follower.path_departure_all.max(distance);
+                if counts_for_departure {
+                    follower.path_departure = follower.path_departure.max(distance);
+                }
+            }
+        }
+    }
+
+    /// Adds one follower's telemetry of one step (steps in order, vehicles in any order within
+    /// a step).
+    pub fn push_observer(&mut self, t: &ObserverTelemetry) {
+        self.estimation.received = true;
+        self.finite &= t
+            .e_bar
+            .iter()
+            .chain(&t.gamma)
+            .chain(&t.delta_hat)
+            .chain(&t.gamma_hat)
+            .all(|value| value.is_finite());
+        let Some(i) = follower_index(t.vehicle, self.followers.len()) else {
+            return;
+        };
+        let follower = &mut self.followers[i];
+        if let Some(previous) = follower.last_telemetry {
+            if previous.step.checked_add(1) == Some(t.step) {
+                self.estimation
+                    .add(previous.step, estimation_error(&previous, t, self.dt));
+            }
+        }
+        follower.max_gamma_hat = Some(match follower.max_gamma_hat {
+            Some(max) => [
+                max[0].max(t.gamma_hat[0]),
+                max[1].max(t.gamma_hat[1]),
+                max[2].max(t.gamma_hat[2]),
+            ],
+            None => t.gamma_hat,
+        });
+        follower.last_telemetry = Some(*t);
+    }
+
+    /// The metrics of the run.
+    pub fn finish(mut self) -> RunMetrics {
+        self.estimation.flush();
+        let n = self.followers.len() as f64;
+        let samples = self.steps as f64;
+        // Eq. (41); 0 when there is nothing to average.
+        let average = |sum: f64, denominator: f64| {
+            if denominator > 0.0 {
+                sum / denominator
+            } else {
+                0.0
+            }
+        };
+        let e_xy_mae = average(
+            self.followers.iter().map(|f| f.sum_abs_e_xy).sum(),
+            n * samples,
+        );
+        let e_theta_mae = average(
+            self.followers.iter().map(|f| f.sum_abs_e_theta).sum(),
+            n * samples,
+        );
+        let e_xy_rmse = self
+            .followers
+            .iter()
+            .map(|f| average(f.sum_sq_e_xy, n * n * samples).sqrt())
+            .sum::<f64>();
+        let e_theta_rmse = self
+            .followers
+            .iter()
+            .map(|f| average(f.sum_sq_e_theta, n * n * samples).sqrt())
+            .sum::<f64>();
+
+        let vehicles = self
+            .followers
+            .iter()
+            .enumerate()
+            .map(|(i, f)| {
+                let next = self.followers.get(i + 1);
+                let mesh_ratio = |p: usize| {
+                    next.and_then(|next| (f.peak[p] > 0.0).then_some(next.peak[p] / f.peak[p]))
+                };
+                VehicleMetrics {
+                    id: f.id,
+                    e_xy_mae_cm: average(f.sum_abs_e_xy, samples) * CM_PER_M,
+                    e_theta_mae_deg: average(f.sum_abs_e_theta, samples).to_degrees(),
+                    peak_e_x_cm: f.peak[0] * CM_PER_M,
+                    peak_e_y_cm: f.peak[1] * CM_PER_M,
+                    peak_e_theta_deg: f.peak[2].to_degrees(),
+                    mesh_ratio_x: mesh_ratio(0),
+                    mesh_ratio_y: mesh_ratio(1),
+                    path_departure_cm: f.path_departure * CM_PER_M,
+                    path_departure_all_cm: f.path_departure_all * CM_PER_M,
+                    final_gamma_hat: f.last_telemetry.map(|t| t.gamma_hat),
+                    max_gamma_hat: f.max_gamma_hat,
+                }
+            })
+            .collect();
+
+        let observer = self.estimation.received.then(|| {
+            let series = &self.estimation.series;
+            let channel = |p| channel_estimation(series, p, self.dt, &self.windows);
+            ObserverMetrics {
+                x: channel(0),
+                y: channel(1),
+                theta: channel(2),
+            }
+        });
+
+        RunMetrics {
+            steps: self.steps,
+            e_xy_mae_cm: e_xy_mae * CM_PER_M,
+            e_theta_mae_deg: e_theta_mae.to_degrees(),
+            e_xy_rmse_cm: e_xy_rmse * CM_PER_M,
+            e_theta_rmse_deg: e_theta_rmse.to_degrees(),
+            finite: self.finite,
+            vehicles,
+            observer,
+        }
+    }
+}
+
+/// The metric windows of the scenario, compared with a tolerance of a small fraction of dt.
+#[derive(Debug, Clone, Copy)]
+struct Windows {
+    tolerance: f64,
+    disturbance: [f64; 2],
+    path_departure: [f64; 2],
+    observer_from: f64,
+    observer_steady: [f64; 2],
+}
+
+impl Windows {
+    fn within(&self, t: f64, window: [f64; 2]) -> bool {
+        (window[0] - self.tolerance..=window[1] + self.tolerance).contains(&t)
+    }
+
+    fn at_or_after(&self, t: f64, from: f64) -> bool {
+        t >= from - self.tolerance
+    }
+
+    fn in_disturbance_window(&self, t: f64) -> bool {
+        self.within(t, self.disturbance)
+    }
+
+    /// k >= k_0 of (42): t >= `observer_from`.
+    fn in_observer_steady_state(&self, t: f64) -> bool {
+        self.at_or_after(t, self.observer_from)
+    }
+}
+
+/// Index into the followers of vehicle `id` (1..=n).
+fn follower_index(id: u32, n: usize) -> Option<usize> {
+    usize::try_from(id).ok()?.checked_sub(1).filter(|&i| i < n)
+}
+
+/// The running sums of one follower.
+struct FollowerAccumulator {
+    id: u32,
+    /// sum_k |e_x(k)| + |e_y(k)| [m].
+    sum_abs_e_xy: f64,
+    /// sum_k |e_theta(k)| [rad].
+    sum_abs_e_theta: f64,
+    /// sum_k e_x(k)^2 + e_y(k)^2 [m^2].
+    sum_sq_e_xy: f64,
+    /// sum_k e_theta(k)^2 [rad^2].
+    sum_sq_e_theta: f64,
+    /// max |e_x|, |e_y|, |e_theta| over the disturbance window [m, m, rad].
+    peak: [f64; 3],
+    /// Index of the leader-path segment nearest to this follower; only moves forward.
+    path_segment: usize,
+    /// [m]
+    path_departure: f64,
+    /// [m]
+    path_departure_all: f64,
+    /// The telemetry of the latest step, for the one-sample residual of (14).
+    last_telemetry: Option<ObserverTelemetry>,
+    max_gamma_hat: Option<[f64; 3]>,
+}
+
+impl FollowerAccumulator {
+    fn new(id: usize) -> Self {
+        Self {
+            id: u32::try_from(id).unwrap_or(u32::MAX),
+            sum_abs_e_xy: 0.0,
+            sum_abs_e_theta: 0.0,
+            sum_sq_e_xy: 0.0,
+            sum_sq_e_theta: 0.0,
+            peak: [0.0; 3],
+            path_segment: 0,
+            path_departure: 0.0,
+            path_departure_all: 0.0,
+            last_telemetry: None,
+            max_gamma_hat: None,
+        }
+    }
+
+    fn push_error(&mut self, e_x: f64, e_y: f64, e_theta: f64, in_disturbance_window: bool) {
+        self.sum_abs_e_xy += e_x.abs() + e_y.abs();
+        self.sum_abs_e_theta += e_theta.abs();
+        self.sum_sq_e_xy += e_x * e_x + e_y * e_y;
+        self.sum_sq_e_theta += e_theta * e_theta;
+        if in_disturbance_window {
+            self.peak[0] = self.peak[0].max(e_x.abs());
+            self.peak[1] = self.peak[1].max(e_y.abs());
+            self.peak[2] = self.peak[2].max(e_theta.abs());
+        }
+    }
+}
+
+/// The leader's path so far: the polyline through its positions, extended backwards from the
+/// first position by a ray along minus its initial heading.
+struct LeaderPath {
+    /// Distinct consecutive positions (a standing leader adds no zero-length segment).
+    points: Vec<[f64; 2]>,
+    /// Unit direction of the backward ray, -(cos theta_0, sin theta_0).
+    backward: [f64; 2],
+}
+
+impl LeaderPath {
+    fn push(&mut self, x: f64, y: f64, theta: f64) {
+        if !(x.is_finite() && y.is_finite()) {
+            return;
+        }
+        match self.points.last() {
+            None if !theta.is_finite() => return,
+            None => self.backward = [-theta.cos(), -theta.sin()],
+            Some(last) if *last == [x, y] => return,
+            Some(_) => {}
+        }
+        self.points.push([x, y]);
+    }
+
+    /// Distance from `q` to the path, None while the path is empty. `segment` is the caller's
+    /// monotone pointer to the nearest segment: it advances while the next segment is at least
+    /// as close (segment 0 also covers the backward ray), so following a vehicle costs O(1)
+    /// amortized per step.
+    fn distance(&self, q: [f64; 2], segment: &mut usize) -> Option<f64> {
+        let first = *self.points.first()?;
+        let segments = self.points.len() - 1;
+        let candidate = |j: usize| {
+            let to_segment = if j < segments {
+                segment_distance(q, self.points[j], self.points[j + 1])
+            } else {
+                f64::INFINITY
+            };
+            if j == 0 {
+                to_segment.min(ray_distance(q, first, self.backward))
+            } else {
+                to_segment
+            }
+        };
+        let mut best = candidate(*segment);
+        while *segment + 1 < segments {
+            let next = candidate(*segment + 1);
+            if next <= best {
+                *segment += 1;
+                best = next;
+            } else {
+                break;
+            }
+        }
+        Some(best)
+    }
+}
+
+fn point_distance(q: [f64; 2], p: [f64; 2]) -> f64 {
+    (q[0] - p[0]).hypot(q[1] - p[1])
+}
+
+/// Distance from `q` to the segment `[a, b]` (a point if `a == b`).
+fn segment_distance(q: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
+    let ab = [b[0] - a[0], b[1] - a[1]];
+    let aq = [q[0] - a[0], q[1] - a[1]];
+    let length_sq = ab[0] * ab[0] + ab[1] * ab[1];
+    if length_sq <= 0.0 {
+        return point_distance(q, a);
+    }
+    let u = ((aq[0] * ab[0] + aq[1] * ab[1]) / length_sq).clamp(0.0, 1.0);
+    point_distance(q, [a[0] + u * ab[0], a[1] + u * ab[1]])
+}
+
+/// Distance from `q` to the ray from `origin` along the unit vector `direction`.
+fn ray_distance(q: [f64; 2], origin: [f64; 2], direction: [f64; 2]) -> f64 {
+    let w = [q[0] - origin[0], q[1] - origin[1]];
+    let along = w[0] * direction[0] + w[1] * direction[1];
+    if along <= 0.0 {
+        point_distance(q, origin)
+    } else {
+        (w[0] * direction[1] - w[1] * direction[0]).abs()
+    }
+}
+
+/// |Delta-tilde_pi(k)| for p = x, y, theta [m/s, m/s, rad/s] from the telemetry of steps k and
+/// k+1: the true lumped disturbance over the sample is the residual of eq. (14),
+/// Delta_p(k) = (e-bar_p(k+1) - e-bar_p(k)) / dt - Gamma_p(k), and
+/// Delta-tilde_pi(k) = Delta_p(k) - Delta-hat_p(k).
+fn estimation_error(now: &ObserverTelemetry, next: &ObserverTelemetry, dt: f64) -> [f64; 3] {
+    std::array::from_fn(|p| {
+        let disturbance = (next.e_bar[p] - now.e_bar[p]) / dt - now.gamma[p];
+        (disturbance - now.delta_hat[p]).abs()
+    })
+}
+
+/// Builds the vehicle-averaged estimation error series Delta-tilde_p(k).
+struct EstimationAccumulator {
+    received: bool,
+    /// The step whose per-vehicle errors are still arriving.
+    pending: Option<PendingStep>,
+    series: Vec<EstimationSample>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct PendingStep {
+    step: u64,
+    /// sum_i |Delta-tilde_pi(k)| [m/s, m/s, rad/s].
+    sum_abs: [f64; 3],
+    vehicles: u32,
+}
+
+/// Delta-tilde_p(k) = sum_i |Delta-tilde_pi(k)| / n [cm/s, cm/s, deg/s].
+#[derive(Debug, Clone, Copy)]
+struct EstimationSample {
+    step: u64,
+    value: [f64; 3],
+}
+
+impl EstimationAccumulator {
+    fn add(&mut self, step: u64, abs_error: [f64; 3]) {
+        if let Some(pending) = self.pending.as_mut().filter(|p| p.step == step) {
+            for (sum, e) in pending.sum_abs.iter_mut().zip(abs_error) {
+                *sum += e;
+            }
+            pending.vehicles += 1;
+            return;
+        }
+        self.flush();
+        self.pending = Some(PendingStep {
+            step,
+            sum_abs: abs_error,
+            vehicles: 1,
+        });
+    }
+
+    /// Closes the pending step. The average is over the followers that reported both k and
+    /// k+1: n when every follower reports every step.
+    fn flush(&mut self) {
+        if let Some(pending) = self.pending.take() {
+            let vehicles = f64::from(pending.vehicles);
+            let [x, y, theta] = pending.sum_abs.map(|sum| sum / vehicles);
+            self.series.push(EstimationSample {
+                step: pending.step,
+                value: [x * CM_PER_M, y * CM_PER_M, theta.to_degrees()],
+            });
+        }
+    }
+}
+
+/// Eq. (42) and the transient figures of Table 3 for channel `p` of the series.
+fn channel_estimation(
+    series: &[EstimationSample],
+    p: usize,
+    dt: f64,
+    windows: &Windows,
+) -> ChannelEstimation {
+    let samples = move || series.iter().map(move |s| (s.step as f64 * dt, s.value[p]));
+
+    // sigma_p over the steady interval: the settling band is 3 sigma_p.
+    let steady = move || {
+        samples()
+            .filter(move |&(t, _)| windows.within(t, windows.observer_steady))
+            .map(|(_, value)| value)
+    };
+    let steady_count = steady().count();
+    let band = (steady_count > 0).then(|| {
+        let count = steady_count as f64;
+        let mean = steady().sum::<f64>() / count;
+        let variance = steady().map(|v| (v - mean) * (v - mean)).sum::<f64>() / count;
+        3.0 * variance.sqrt()
+    });
+
+    let mut sum_abs = 0.0;
+    let mut sum_sq = 0.0;
+    let mut count = 0_u64;
+    let mut peak = 0.0_f64;
+    let mut settled_since = None;
+    for (t, value) in samples() {
+        let magnitude = value.abs();
+        if windows.in_observer_steady_state(t) {
+            sum_abs += magnitude;
+            sum_sq += magnitude * magnitude;
+            count += 1;
+        } else {
+            peak = peak.max(magnitude);
+            if let Some(band) = band {
+                if magnitude <= band {
+                    settled_since.get_or_insert(t);
+                } else {
+                    settled_since = None;
+                }
+            }
+        }
+    }
+    let (mae, rmse) = if count > 0 {
+        let count = count as f64;
+        (sum_abs / count, (sum_sq / count).sqrt())
+    } else {
+        (0.0, 0.0)
+    };
+    ChannelEstimation {
+        mae,
+        rmse,
+        peak,
+        settling_time_s: settled_since,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use platoon_model::{ErrorTruth, VehicleTruth};
+
+    fn scenario(followers: usize, dt: f64) -> Scenario {
+        let mut s = Scenario::paper_sim();
+        s.platoon.followers = followers;
+        s.time.dt = dt;
+        s
+    }
+
+    /// A truth sample; `vehicles[j]` is vehicle j as (x, y, theta), `errors[j]` follower j+1
+    /// as (e_x, e_y, e_theta).
+    fn truth(
+        step: u64,
+        dt: f64,
+        vehicles: &[(f64, f64, f64)],
+        errors: &[(f64, f64, f64)],
+    ) -> TruthSample {
+        TruthSample {
+            step,
+            t: step as f64 * dt,
+            vehicles: vehicles
+                .iter()
+                .enumerate()
+                .map(|(j, &(x, y, theta))| VehicleTruth {
+                    id: j as u32,
+                    x,
+                    y,
+                    theta,
+                    v: 1.0,
+                    omega: 0.0,
+                })
+                .collect(),
+            errors: errors
+                .iter()
+                .enumerate()
+                .map(|(j, &(e_x, e_y, e_theta))| ErrorTruth {
+                    id: j as u32 + 1,
+                    e_x,
+                    e_y,
+                    e_theta,
+                })
+                .collect(),
+        }
+    }
+
+    #[track_caller]
+    fn assert_close(actual: f64, expected: f64, tolerance: f64) {
+        assert!(
+            (actual - expected).abs() <= tolerance,
+            "expected {expected}, got {actual} (tolerance {tolerance})"
+        );
+    }
+
+    #[test]
+    fn constant_errors_give_the_hand_computed_averages_of_41() {
+        let dt = 0.1;
+        let mut acc = MetricsAccumulator::new(&scenario(2, dt));
+        for k in 0..4 {
+            acc.push_truth(&truth(
+                k,
+                dt,
+                &[],
+                &[(0.01, -0.02, 0.1), (0.03, 0.04, -0.3)],
+            ));
+        }
+        let m = acc.finish();
+        assert_eq!(m.steps, 4);
+        assert!(m.finite);
+        assert_eq!(m.observer, None);
+        // (0.03 + 0.07) / 2 m
+        assert_close(m.e_xy_mae_cm, 5.0, 1e-9);
+        assert_close(
+            m.e_xy_rmse_cm,
+            (0.0005_f64.sqrt() + 0.0025_f64.sqrt()) / 2.0 * 100.0,
+            1e-9,
+        );
+        assert_close(m.e_theta_mae_deg, 0.2_f64.to_degrees(), 1e-9);
+        assert_close(m.e_theta_rmse_deg, 0.2_f64.to_degrees(), 1e-9);
+        assert_eq!(m.vehicles.len(), 2);
+        assert_eq!(m.vehicles[0].id, 1);
+        assert_eq!(m.vehicles[1].id, 2);
+        assert_close(m.vehicles[0].e_xy_mae_cm, 3.0, 1e-9);
+        assert_close(m.vehicles[1].e_xy_mae_cm, 7.0, 1e-9);
+        assert_close(m.vehicles[0].e_theta_mae_deg, 0.1_f64.to_degrees(), 1e-9);
+        assert_close(m.vehicles[1].e_theta_mae_deg, 0.3_f64.to_degrees(), 1e-9);
+        assert_eq!(m.vehicles[0].final_gamma_hat, None);
+        assert_eq!(m.vehicles[0].max_gamma_hat, None);
+        assert!(serde_json::to_string(&m).is_ok());
+    }
+
+    #[test]
+    fn rmse_of_41_sums_over_vehicles_outside_the_root() {
+        let dt = 0.1;
+        let mut acc = MetricsAccumulator::new(&scenario(2, dt));
+        for k in 0..4 {
+            let first = if k == 0 {
+                (0.03, 0.0, 0.2)
+            } else {
+                (0.0, 0.0, 0.0)
+            };
+            acc.push_truth(&truth(k, dt, &[], &[first, (0.04, 0.0, 0.05)]));
+        }
+        let m = acc.finish();
+        // Per-vehicle RMS: sqrt(0.0009 / 4) = 0.015 m and 0.04 m; mean 0.0275 m.
+        assert_close(m.e_xy_rmse_cm, 2.75, 1e-9);
+        let pooled_cm = ((0.0009_f64 + 4.0 * 0.0016) / 8.0).sqrt() * 100.0;
+        assert!((m.e_xy_rmse_cm - pooled_cm).abs() > 0.2, "pooled form used");
+        // Per-vehicle RMS: 0.1 rad and 0.05 rad; mean 0.075 rad.
+        assert_close(m.e_theta_rmse_deg, 0.075_f64.to_degrees(), 1e-9);
+        let pooled_deg = ((0.04_f64 + 4.0 * 0.0025) / 8.0).sqrt().to_degrees();
+        assert!(
+            (m.e_theta_rmse_deg - pooled_deg).abs() > 0.1,
+            "pooled form used"
+        );
+        // MAE: (0.03 + 0.16) / 8 m.
+        assert_close(m.e_xy_mae_cm, 0.19 / 8.0 * 100.0, 1e-9);
+    }
+
+    #[test]
+    fn peaks_over_the_inclusive_disturbance_window_and_mesh_ratio() {
+        let dt = 0.5;
+        let mut s = scenario(3, dt);
+        s.metrics.disturbance_window = [1.0, 2.0];
+        let mut acc = MetricsAccumulator::new(&s);
+        for k in 0..=6 {
+            let mut errors = [(0.0, 0.0, 0.0); 3];
+            match k {
+                // t = 0.5 and 2.5: outside the window.
+                1 => errors = [(10.0, 10.0, 10.0); 3],
+                5 => errors[2] = (5.0, -5.0, 5.0),
+                // t = 1.0: the window's start.
+                2 => {
+                    errors[0] = (-0.02, 0.0, 0.1);
+                    errors[1] = (0.0, 0.05, 0.0);
+                }
+                3 => {
+                    errors[1] = (0.01, 0.0, 0.0);
+                    errors[2] = (0.0, -0.02, 0.0);
+                }
+                // t = 2.0: the window's end.
+                4 => errors[2] = (0.03, 0.0, 0.0),
+                _ => {}
+            }
+            acc.push_truth(&truth(k, dt, &[], &errors));
+        }
+        let m = acc.finish();
+        let v = &m.vehicles;
+        assert_close(v[0].peak_e_x_cm, 2.0, 1e-9);
+        assert_close(v[0].peak_e_y_cm, 0.0, 0.0);
+        assert_close(v[0].peak_e_theta_deg, 0.1_f64.to_degrees(), 1e-9);
+        assert_close(v[1].peak_e_x_cm, 1.0, 1e-9);
+        assert_close(v[1].peak_e_y_cm, 5.0, 1e-9);
+        assert_close(v[2].peak_e_x_cm, 3.0, 1e-9);
+        assert_close(v[2].peak_e_y_cm, 2.0, 1e-9);
+        assert_close(v[0].mesh_ratio_x.unwrap(), 0.5, 1e-12);
+        assert_eq!(v[0].mesh_ratio_y, None, "peak of vehicle 1 is 0");
+        assert_close(v[1].mesh_ratio_x.unwrap(), 3.0, 1e-12);
+        assert_close(v[1].mesh_ratio_y.unwrap(), 0.4, 1e-12);
+        assert_eq!(v[2].mesh_ratio_x, None, "tail vehicle");
+        assert_eq!(v[2].mesh_ratio_y, None, "tail vehicle");
+    }
+
+    #[test]
+    fn path_departure_from_a_straight_path_and_its_backward_ray() {
+        let dt = 0.1;
+        let mut s = scenario(2, dt);
+        s.metrics.path_departure_window = [0.5, 1.0e9];
+        let mut acc = MetricsAccumulator::new(&s);
+        for k in 0..=30_u64 {
+            // Moves along +x at 1 m/s, stands still over steps 5..=8.
+            let leader_x = match k {
+                0..=5 => k as f64 * 0.1,
+                6..=8 => 0.5,
+                _ => 0.5 + (k - 8) as f64 * 0.1,
+            };
+            // 1 m behind, 0.3 m to the left (1 m at the start, before path_departure_from).
+            let follower_y = if k == 0 { 1.0 } else { 0.3 };
+            let vehicles = [
+                (leader_x, 0.0, 0.0),
+                (leader_x - 1.0, follower_y, 0.0),
+                // Behind the path's start: 0.5 m from the backward ray, 2.06 m from its start.
+                (-2.0, -0.5, 0.0),
+            ];
+            acc.push_truth(&truth(k, dt, &vehicles, &[(0.0, 0.0, 0.0); 2]));
+        }
+        let m = acc.finish();
+        assert_close(m.vehicles[0].path_departure_cm, 30.0, 1e-9);
+        assert_close(m.vehicles[0].path_departure_all_cm, 100.0, 1e-9);
+        assert_close(m.vehicles[1].path_departure_cm, 50.0, 1e-9);
+        assert_close(m.vehicles[1].path_departure_all_cm, 50.0, 1e-9);
+    }
+
+    #[test]
+    fn backward_ray_follows_the_leaders_initial_heading() {
+        let dt = 0.1;
+        let mut s = scenario(1, dt);
+        s.metrics.path_departure_window = [0.0, 1.0e9];
+        let mut acc = MetricsAccumulator::new(&s);
+        let heading = std::f64::consts::FRAC_PI_2;
+        for k in 0..10 {
+            let vehicles = [(0.0, k as f64 * 0.1, heading), (0.2, -1.0, heading)];
+            acc.push_truth(&truth(k, dt, &vehicles, &[(0.0, 0.0, 0.0)]));
+        }
+        let m = acc.finish();
+        assert_close(m.vehicles[0].path_departure_cm, 20.0, 1e-9);
+    }
+
+    #[test]
+    fn path_departure_from_a_circular_path() {
+        let dt = 0.1;
+        let radius = 10.0;
+        let mut s = scenario(2, dt);
+        s.metrics.path_departure_window = [5.0, 1.0e9];
+        let mut acc = MetricsAccumulator::new(&s);
+        // Centre (0, R): the leader starts at the origin heading along +x and turns left.
+        let on_circle = |r: f64, angle: f64| (r * angle.sin(), radius - r * angle.cos(), angle);
+        for k in 0..=200 {
+            let phi = k as f64 * 0.01;
+            let vehicles = [
+                on_circle(radius, phi),
+                on_circle(radius + 0.5, phi - 0.2),
+                on_circle(radius - 0.5, phi - 0.4),
+            ];
+            acc.push_truth(&truth(k, dt, &vehicles, &[(0.0, 0.0, 0.0); 2]));
+        }
+        let m = acc.finish();
+        // 0.5 m from the arc; the chords of 0.01 rad sag by R (1 - cos 0.005) = 0.0125 cm.
+        assert_close(m.vehicles[0].path_departure_cm, 50.0, 0.02);
+        assert_close(m.vehicles[1].path_departure_cm, 50.0, 0.02);
+        assert!(m.vehicles[0].path_departure_all_cm < 50.02);
+    }
+
+    #[test]
+    fn estimation_error_is_the_residual_of_14_minus_the_estimate() {
+        let dt = 0.1;
+        let mut s = scenario(2, dt);
+        s.metrics.observer_from = 0.5;
+        s.metrics.observer_steady = [0.5, 0.9];
+        let mut acc = MetricsAccumulator::new(&s);
+        // e-bar(k) = c k dt, so Delta = c - Gamma.
+        let c = [0.5, -0.2, 0.1];
+        // Vehicle 1: Delta = (0.3, -0.3, 0.1), Delta-tilde = (0.05, 0, 0.05).
+        // Vehicle 2: Delta = (0.4, -0.1, -0.1), Delta-tilde = (-0.05, -0.1, 0).
+        let gamma = [[0.2, 0.1, 0.0], [0.1, -0.1, 0.2]];
+        let delta_hat = [[0.25, -0.3, 0.05], [0.45, 0.0, -0.1]];
+        for k in 0..=10_u64 {
+            for vehicle in [2_u32, 1] {
+                let i = vehicle as usize - 1;
+                let g = 0.1 * k.min(10 - k) as f64;
+                acc.push_observer(&ObserverTelemetry {
+                    step: k,
+                    vehicle,
+                    e_bar: c.map(|c| c * k as f64 * dt),
+                    gamma: gamma[i],
+                    delta_hat: delta_hat[i],
+                    gamma_hat: if vehicle == 1 {
+                        [g, 2.0 * g, 3.0 * g]
+                    } else {
+                        [1.0; 3]
+                    },
+                    ..Default::default()
+                });
+            }
+        }
+        let m = acc.finish();
+        assert_eq!(m.steps, 0);
+        assert!(m.finite);
+        let o = m.observer.expect("telemetry was pushed");
+        // sum_i |Delta-tilde_pi| / n: 0.05 m/s, 0.05 m/s, 0.025 rad/s.
+        for (channel, expected) in [(&o.x, 5.0), (&o.y, 5.0), (&o.theta, 0.025_f64.to_degrees())] {
+            assert_close(channel.mae, expected, 1e-9);
+            assert_close(channel.rmse, expected, 1e-9);
+            assert_close(channel.peak, expected, 1e-9);
+        }
+        let v = &m.vehicles;
+        let final_1 = v[0].final_gamma_hat.unwrap();
+        let max_1 = v[0].max_gamma_hat.unwrap();
+        for actual in final_1 {
+            assert_close(actual, 0.0, 1e-12);
+        }
+        for (actual, expected) in max_1.into_iter().zip([0.5, 1.0, 1.5]) {
+            assert_close(actual, expected, 1e-12);
+        }
+        assert_eq!(v[1].final_gamma_hat, Some([1.0; 3]));
+        assert_eq!(v[1].max_gamma_hat, Some([1.0; 3]));
+    }
+
+    #[test]
+    fn estimation_error_takes_gamma_and_delta_hat_of_the_earlier_sample() {
+        let dt = 0.1;
+        let mut s = scenario(1, dt);
+        s.metrics.observer_from = 0.5;
+        let mut acc = MetricsAccumulator::new(&s);
+        for k in 0..=10_u64 {
+            // e-bar_x(k) = 0.5 k dt, Gamma_x(k) = 0.1 k, Delta-hat = 0:
+            // Delta-tilde_x(k) = 0.5 - 0.1 k.
+            acc.push_observer(&ObserverTelemetry {
+                step: k,
+                vehicle: 1,
+                e_bar: [0.5 * k as f64 * dt, 0.0, 0.0],
+                gamma: [0.1 * k as f64, 0.0, 0.0],
+                ..Default::default()
+            });
+        }
+        let x = acc.finish().observer.unwrap().x;
+        // Steps 5..=9: |Delta-tilde_x| = 0, 0.1, 0.2, 0.3, 0.4 m/s.
+        assert_close(x.mae, 20.0, 1e-9);
+        assert_close(x.rmse, 0.06_f64.sqrt() * 100.0, 1e-9);
+        // Steps 0..=4: 0.5 down to 0.1 m/s.
+        assert_close(x.peak, 50.0, 1e-9);
+    }
+
+    #[test]
+    fn settling_time_into_the_steady_noise_band() {
+        let dt = 0.1;
+        let mut s = scenario(1, dt);
+        s.metrics.observer_from = 2.0;
+        s.metrics.observer_steady = [2.0, 2.95];
+        let mut acc = MetricsAccumulator::new(&s);
+        // Steady interval (steps 20..=29): 0.01, 0.03 alternating, mean 0.02, sigma 0.01,
+        // band 0.03; then 0.02 up to step 39.
+        let steady = |k: u64| match k {
+            20..=29 => [0.01, 0.03][k as usize % 2],
+            _ => 0.02,
+        };
+        // x: decays, leaves the band for the last time at step 7 (t = 0.7), then noise.
+        let x = |k: u64| match k {
+            0..=5 => 0.5_f64.powi(k as i32),
+            6 => 0.02,
+            7 => 0.035,
+            8..=19 => [0.015, 0.025][k as usize % 2],
+            _ => steady(k),
+        };
+        // y: still outside the band at the last transient sample.
+        let y = |k: u64| if k < 20 { 0.5 } else { steady(k) };
+        // theta: always inside the band.
+        let theta = |k: u64| if k < 20 { 0.02 } else { steady(k) };
+        for k in 0..=40 {
+            // e-bar = Gamma = 0, so Delta-tilde = -Delta-hat.
+            acc.push_observer(&ObserverTelemetry {
+                step: k,
+                vehicle: 1,
+                delta_hat: [-x(k), -y(k), -theta(k)],
+                ..Default::default()
+            });
+        }
+        let o = acc.finish().observer.unwrap();
+        // Over steps 20..=39: mean 0.02; mean square (5e-4 + 45e-4 + 40e-4) / 20.
+        let rmse = (0.009_f64 / 20.0).sqrt();
+        assert_close(o.x.mae, 2.0, 1e-9);
+        assert_close(o.x.rmse, rmse * 100.0, 1e-9);
+        assert_close(o.x.peak, 100.0, 1e-9);
+        assert_close(o.x.settling_time_s.unwrap(), 0.8, 1e-9);
+        assert_close(o.y.peak, 50.0, 1e-9);
+        assert_eq!(o.y.settling_time_s, None);
+        assert_close(o.theta.mae, 0.02_f64.to_degrees(), 1e-9);
+        assert_close(o.theta.rmse, rmse.to_degrees(), 1e-9);
+        assert_close(o.theta.peak, 0.02_f64.to_degrees(), 1e-9);
+        assert_close(o.theta.settling_time_s.unwrap(), 0.0, 1e-12);
+    }
+
+    #[test]
+    fn non_finite_values_are_flagged_without_panicking() {
+        let dt = 0.1;
+        let mut acc = MetricsAccumulator::new(&scenario(1, dt));
+        acc.push_truth(&truth(
+            0,
+            dt,
+            &[(0.0, 0.0, 0.0), (-1.0, 0.0, 0.0)],
+            &[(0.0, 0.0, 0.0)],
+        ));
+        acc.push_truth(&truth(
+            1,
+            dt,
+            &[(f64::NAN, 0.0, 0.0), (f64::INFINITY, 0.0, 0.0)],
+            &[(f64::NAN, 0.0, 0.0)],
+        ));
+        acc.push_observer(&ObserverTelemetry {
+            step: 0,
+            vehicle: 1,
+            ..Default::default()
+        });
+        let m = acc.finish();
+        assert!(!m.finite);
+        assert_eq!(m.steps, 2);
+        assert!(m.observer.is_some());
+    }
+
+    #[test]
+    fn an_empty_run_gives_zeros() {
+        let m = MetricsAccumulator::new(&scenario(3, 0.1)).finish();
+        assert_eq!(m.steps, 0);
+        assert!(m.finite);
+        assert_close(m.e_xy_mae_cm, 0.0, 0.0);
+        assert_close(m.e_xy_rmse_cm, 0.0, 0.0);
+        assert_close(m.vehicles[0].path_departure_all_cm, 0.0, 0.0);
+        assert_eq!(m.vehicles.len(), 3);
+        assert_eq!(m.observer, None);
+    }
+}

@@ -1,0 +1,203 @@
+//! Readable tables of a run and of a comparison, next to the paper's numbers.
+
+use crate::cli::MetricsReport;
+use platoon_model::{ControllerKind, Scenario};
+use std::fmt::Write;
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    match v {
+        Some(x) => format!("{x:.digits$}"),
+        None => "-".to_string(),
+    }
+}
+
+/// The summary and per-vehicle table printed after `platoon run`.
+pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "{} | {} | {} | {} followers | {} steps of {} s | {:.3} s wall | {:.0} steps/s",
+        r.scenario, r.controller, r.mode, r.followers, r.steps, r.dt, r.wall_s, r.steps_per_s
+    );
+    let _ = writeln!(s, "eq. (41)          MAE        RMSE");
+    let _ = writeln!(
+        s,
+        "  e_xy [cm]   {:>9.4}   {:>9.4}",
+        r.e_xy_mae_cm, r.e_xy_rmse_cm
+    );
+    let _ = writeln!(
+        s,
+        "  e_th [deg]  {:>9.4}   {:>9.4}",
+        r.e_theta_mae_deg, r.e_theta_rmse_deg
+    );
+    if let Some(p) = scenario.reference(r.controller) {
+        let _ = writeln!(
+            s,
+            "  paper:      e_xy {:.4} / {:.4} cm, e_th {:.4} / {:.4} deg",
+            p.e_xy_mae_cm, p.e_xy_rmse_cm, p.e_theta_mae_deg, p.e_theta_rmse_deg
+        );
+    }
+    let w = scenario.metrics.disturbance_window;
+    let _ = writeln!(
+        s,
+        "vehicle  MAE xy[cm] th[deg]  peak in [{}, {}] s: x[cm] y[cm] th[deg]  mesh x   mesh y   path dep.[cm]  gamma-hat max",
+        w[0], w[1]
+    );
+    for v in &r.details.vehicles {
+        let g = v
+            .max_gamma_hat
+            .map(|g| format!("{:.3} {:.3} {:.3}", g[0], g[1], g[2]))
+            .unwrap_or_else(|| "-".into());
+        let _ = writeln!(
+            s,
+            "{:>7}  {:>10.4} {:>7.4}  {:>29.3} {:>5.3} {:>7.3}  {:>7} {:>7}  {:>13.2}  {}",
+            v.id,
+            v.e_xy_mae_cm,
+            v.e_theta_mae_deg,
+            v.peak_e_x_cm,
+            v.peak_e_y_cm,
+            v.peak_e_theta_deg,
+            opt(v.mesh_ratio_x, 3),
+            opt(v.mesh_ratio_y, 3),
+            v.path_departure_cm,
+            g
+        );
+    }
+    if let Some(o) = &r.details.observer {
+        let _ = writeln!(
+            s,
+            "eq. (42) from t = {} s   MAE    RMSE   peak [0,{}] s   settling [s]   (x, y: cm/s; theta: deg/s)",
+            scenario.metrics.observer_from, scenario.metrics.observer_from
+        );
+        for (name, c) in [("x", &o.x), ("y", &o.y), ("theta", &o.theta)] {
+            let _ = writeln!(
+                s,
+                "  {:<5}  {:>13.3} {:>7.3} {:>14.3} {:>14}",
+                name,
+                c.mae,
+                c.rmse,
+                c.peak,
+                opt(c.settling_time_s, 2)
+            );
+        }
+    }
+    for e in &r.events {
+        let _ = writeln!(s, "event: {e}");
+    }
+    s
+}
+
+/// A Markdown Table-2-style comparison, ours next to the paper's, plus Table-3-style
+/// observer metrics for the methods that have an observer.
+pub fn compare_markdown(scenario: &Scenario, rows: &[MetricsReport]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Scenario `{}` ({} followers, dt = {} s, {} s, seed {}), fused mode.\n",
+        scenario.name,
+        scenario.platoon.followers,
+        scenario.time.dt,
+        scenario.time.duration,
+        scenario.seed
+    );
+    let _ = writeln!(
+        s,
+        "| Method | e_xy MAE [cm] | paper | e_th MAE [deg] | paper | e_xy RMSE [cm] | paper | e_th RMSE [deg] | paper | max path departure [cm] | worst mesh ratio |"
+    );
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for r in rows {
+        let p = scenario.reference(r.controller);
+        let pv = |f: fn(&platoon_model::ReferenceResult) -> f64| {
+            p.map(|p| format!("{:.4}", f(p)))
+                .unwrap_or_else(|| "-".into())
+        };
+        let departure = r
+            .details
+            .vehicles
+            .iter()
+            .map(|v| v.path_departure_cm)
+            .fold(0.0, f64::max);
+        let mesh = r
+            .details
+            .vehicles
+            .iter()
+            .flat_map(|v| [v.mesh_ratio_x, v.mesh_ratio_y])
+            .flatten()
+            .fold(f64::NAN, f64::max);
+        let flag = if r.diverged { " (diverged)" } else { "" };
+        let _ = writeln!(
+            s,
+            "| {}{} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.2} | {} |",
+            r.controller,
+            flag,
+            r.e_xy_mae_cm,
+            pv(|p| p.e_xy_mae_cm),
+            r.e_theta_mae_deg,
+            pv(|p| p.e_theta_mae_deg),
+            r.e_xy_rmse_cm,
+            pv(|p| p.e_xy_rmse_cm),
+            r.e_theta_rmse_deg,
+            pv(|p| p.e_theta_rmse_deg),
+            departure,
+            if mesh.is_nan() {
+                "-".to_string()
+            } else {
+                format!("{mesh:.3}")
+            }
+        );
+    }
+    let with_observer: Vec<&MetricsReport> = rows
+        .iter()
+        .filter(|r| {
+            r.details.observer.is_some()
+                && matches!(r.controller, ControllerKind::Proposed | ControllerKind::C1)
+        })
+        .collect();
+    if !with_observer.is_empty() {
+        let _ = writeln!(
+            s,
+            "\nObserver estimation errors, eq. (42) from t = {} s; peak and settling time over [0, {}) s (x, y in cm/s, theta in deg/s):\n",
+            scenario.metrics.observer_from, scenario.metrics.observer_from
+        );
+        let _ = writeln!(
+            s,
+            "| Method | MAE x | MAE y | MAE th | RMSE x | RMSE y | RMSE th | peak x | peak y | peak th | settle x [s] | settle y [s] | settle th [s] | max gamma-hat x, y, th |"
+        );
+        let _ = writeln!(
+            s,
+            "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|"
+        );
+        for r in with_observer {
+            let o = r.details.observer.as_ref().expect("filtered");
+            let g = r
+                .details
+                .vehicles
+                .iter()
+                .filter_map(|v| v.max_gamma_hat)
+                .fold([0.0f64; 3], |a, g| {
+                    [a[0].max(g[0]), a[1].max(g[1]), a[2].max(g[2])]
+                });
+            let _ = writeln!(
+                s,
+                "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {:.3}, {:.3}, {:.3} |",
+                r.controller,
+                o.x.mae,
+                o.y.mae,
+                o.theta.mae,
+                o.x.rmse,
+                o.y.rmse,
+                o.theta.rmse,
+                o.x.peak,
+                o.y.peak,
+                o.theta.peak,
+                opt(o.x.settling_time_s, 2),
+                opt(o.y.settling_time_s, 2),
+                opt(o.theta.settling_time_s, 2),
+                g[0],
+                g[1],
+                g[2]
+            );
+        }
+    }
+    s
+}

@@ -1,0 +1,176 @@
+//! The paper's claims, checked on the built-in scenarios in fused mode (Section V, Table 2).
+
+use platoon::{run_and_measure, run_fused, FusedEnd, MetricsReport};
+use platoon_model::{ControllerKind, Scenario, ScenarioSource, TruthSample};
+
+fn paper_sim(kind: ControllerKind) -> Scenario {
+    let mut s = Scenario::paper_sim();
+    s.controller.kind = kind;
+    s
+}
+
+fn measure(kind: ControllerKind) -> MetricsReport {
+    run_and_measure(&paper_sim(kind))
+}
+
+#[test]
+fn proposed_reproduces_table_2_within_15_percent_and_beats_c2_and_c3() {
+    let proposed = measure(ControllerKind::Proposed);
+    let paper = 2.7423;
+    assert!(
+        (proposed.e_xy_mae_cm - paper).abs() <= 0.15 * paper,
+        "e_xy MAE {} cm vs the paper's {paper}",
+        proposed.e_xy_mae_cm
+    );
+    assert!(!proposed.diverged && proposed.details.finite);
+    for other in [ControllerKind::C2, ControllerKind::C3] {
+        let r = measure(other);
+        assert!(
+            proposed.e_xy_mae_cm < r.e_xy_mae_cm,
+            "proposed {} cm vs {other} {} cm",
+            proposed.e_xy_mae_cm,
+            r.e_xy_mae_cm
+        );
+    }
+}
+
+#[test]
+fn proposed_errors_converge_after_the_disturbance() {
+    let s = paper_sim(ControllerKind::Proposed);
+    let mut last = TruthSample::default();
+    let mut peak_late: f64 = 0.0;
+    let end = run_fused(&s, |truth, _| {
+        if truth.t >= 18.0 {
+            for e in &truth.errors {
+                peak_late = peak_late.max(e.e_x.hypot(e.e_y));
+            }
+        }
+        last = truth.clone();
+    });
+    assert!(matches!(end, FusedEnd::Completed { steps: 20_000 }));
+    // starting errors are ~1 m; after the curves and the disturbance all are below 5 mm
+    assert!(
+        peak_late < 0.005,
+        "largest |e| over the last 2 s: {peak_late} m"
+    );
+    assert_eq!(last.errors.len(), 6);
+}
+
+#[test]
+fn mesh_ratio_is_at_most_one_for_every_vehicle_in_the_disturbance_window() {
+    let r = measure(ControllerKind::Proposed);
+    for v in &r.details.vehicles {
+        for ratio in [v.mesh_ratio_x, v.mesh_ratio_y].into_iter().flatten() {
+            assert!(ratio <= 1.0, "vehicle {}: mesh ratio {ratio}", v.id);
+        }
+    }
+}
+
+#[test]
+fn previous_vehicle_following_departs_from_the_path_in_curves_where_proposed_does_not() {
+    let proposed = measure(ControllerKind::Proposed);
+    let follow = measure(ControllerKind::Follow);
+    let worst = |r: &MetricsReport| {
+        r.details
+            .vehicles
+            .iter()
+            .map(|v| v.path_departure_cm)
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        worst(&proposed) < 2.0,
+        "proposed departs {} cm",
+        worst(&proposed)
+    );
+    assert!(
+        worst(&follow) > 10.0,
+        "follow departs {} cm",
+        worst(&follow)
+    );
+    // and the departure grows down the platoon for follow (cutting corners accumulates)
+    let f = &follow.details.vehicles;
+    assert!(f[5].path_departure_cm > 3.0 * f[0].path_departure_cm);
+}
+
+#[test]
+fn proposed_stays_bounded_at_1_2_and_5_ms() {
+    let mut base = None;
+    for dt in [0.001, 0.002, 0.005] {
+        let mut s = paper_sim(ControllerKind::Proposed);
+        s.time.dt = dt;
+        let r = run_and_measure(&s);
+        assert!(!r.diverged && r.details.finite, "dt {dt}: diverged");
+        let mae = r.e_xy_mae_cm;
+        let base = *base.get_or_insert(mae);
+        assert!(
+            mae <= 1.5 * base,
+            "dt {dt}: e_xy MAE {mae} cm vs {base} cm at 1 ms"
+        );
+        for v in &r.details.vehicles {
+            let g = v.max_gamma_hat.expect("telemetry");
+            assert!(g.iter().all(|g| *g < 1.0), "dt {dt}: gamma-hat {g:?}");
+        }
+    }
+}
+
+#[test]
+fn regression_explicit_observer_discretisation_degrades_where_the_implicit_one_holds() {
+    // The literal forward-Euler port of (15)-(20) at 5 ms: gamma-hat keeps growing.
+    let mut s = paper_sim(ControllerKind::Proposed);
+    s.time.dt = 0.005;
+    s.controller.observer.discretisation = platoon_model::Discretisation::Explicit;
+    let explicit = run_and_measure(&s);
+    s.controller.observer.discretisation = platoon_model::Discretisation::Implicit;
+    let implicit = run_and_measure(&s);
+    let max_gamma = |r: &MetricsReport| {
+        r.details
+            .vehicles
+            .iter()
+            .filter_map(|v| v.max_gamma_hat)
+            .flatten()
+            .fold(0.0, f64::max)
+    };
+    assert!(
+        explicit.diverged || max_gamma(&explicit) > 10.0 * max_gamma(&implicit),
+        "explicit gamma-hat {} vs implicit {}",
+        max_gamma(&explicit),
+        max_gamma(&implicit)
+    );
+}
+
+#[test]
+fn same_seed_same_run_other_seed_other_noise() {
+    let a = measure(ControllerKind::Proposed);
+    let b = measure(ControllerKind::Proposed);
+    assert_eq!(a.details, b.details);
+    let mut s = paper_sim(ControllerKind::Proposed);
+    s.seed = 2;
+    let c = run_and_measure(&s);
+    assert_ne!(a.details, c.details);
+}
+
+#[test]
+fn paper_experiment_runs_for_every_method_and_the_papers_gains_destabilise_the_coupled_observer_loop(
+) {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/paper-experiment.toml"
+    );
+    let base = Scenario::resolve(ScenarioSource::File(path.into()), &[]).unwrap();
+    for kind in ControllerKind::ALL {
+        let mut s = base.clone();
+        s.controller.kind = kind;
+        let r = run_and_measure(&s);
+        match kind {
+            // Documented in the README: with the experiment's gains (eta = 3, l = 0.2 m,
+            // v = 0.15 m/s) the observer is fast against (lambda + q) v / l = 1.5 1/s and the
+            // coupled loop is unstable; C1 does not blow up within 80 s but is far off.
+            ControllerKind::Proposed => assert!(r.diverged, "proposed: {}", r.e_xy_mae_cm),
+            ControllerKind::C1 => assert!(r.e_xy_mae_cm > 100.0, "c1: {}", r.e_xy_mae_cm),
+            _ => {
+                assert!(!r.diverged, "{kind} diverged");
+                assert!(r.e_xy_mae_cm < 10.0, "{kind}: {} cm", r.e_xy_mae_cm);
+            }
+        }
+    }
+}
