@@ -155,6 +155,7 @@ fn a_short_fused_run_writes_the_metrics_json_contract() {
         "7",
         "--metrics-json",
         out.to_str().unwrap(),
+        "--no-record",
         "--quiet",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
@@ -189,7 +190,7 @@ fn a_short_fused_run_writes_the_metrics_json_contract() {
 
 #[test]
 fn the_readable_table_shows_ours_next_to_the_paper() {
-    let o = platoon(&["run", "--duration", "1"]);
+    let o = platoon(&["run", "--duration", "1", "--no-record"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let table = String::from_utf8_lossy(&o.stdout);
     assert!(

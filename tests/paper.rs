@@ -39,7 +39,7 @@ fn proposed_errors_converge_after_the_disturbance() {
     let s = paper_sim(ControllerKind::Proposed);
     let mut last = TruthSample::default();
     let mut peak_late: f64 = 0.0;
-    let end = run_fused(&s, |truth, _| {
+    let end = run_fused(&s, |truth, _, _| {
         if truth.t >= 18.0 {
             for e in &truth.errors {
                 peak_late = peak_late.max(e.e_x.hypot(e.e_y));

@@ -20,9 +20,11 @@
 
 mod disturbance;
 mod noise;
+mod process;
 
 pub use disturbance::{evaluate as evaluate_profile, DisturbanceValues, VehicleDisturbances};
 pub use noise::SensorNoise;
+pub use process::{run_plant_process, Pacing, PlantProcessError};
 
 use platoon_model::geometry::{
     arc_angle, path_curvature, relative_errors, relative_pose, target_posture, CurvatureFilter,

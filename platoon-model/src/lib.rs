@@ -4,9 +4,11 @@
 pub mod geometry;
 mod messages;
 mod scenario;
+pub mod services;
 
 pub use messages::{
-    Beacon, Control, ErrorTruth, ObserverTelemetry, SensorSample, TruthSample, VehicleTruth,
+    phase, plant_event, AgentStep, Beacon, Control, ErrorTruth, ObserverTelemetry, PlantEvent,
+    SensorSample, TruthRow, TruthSample, VehicleTruth,
 };
 pub use scenario::{
     AccelSegment, Channel, ControllerKind, ControllerSpec, Discretisation, DisturbanceSpec,

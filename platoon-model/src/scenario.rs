@@ -440,6 +440,27 @@ impl Scenario {
         Ok(scenario)
     }
 
+    /// Resolves a scenario given as TOML text (e.g. handed to a child process), named `label`
+    /// in errors.
+    pub fn resolve_text(label: &str, text: &str) -> Result<Scenario, ScenarioError> {
+        let mut doc = parse_table("<built-in paper-sim>", PAPER_SIM_TOML)?;
+        merge_tables(&mut doc, parse_table(label, text)?);
+        let scenario: Scenario = serde_path_to_error::deserialize(toml::Value::Table(doc))
+            .map_err(|e| ScenarioError::Invalid {
+                origin: label.to_string(),
+                key: e.path().to_string(),
+                message: e.into_inner().to_string(),
+            })?;
+        scenario
+            .validate()
+            .map_err(|(key, message)| ScenarioError::Invalid {
+                origin: label.to_string(),
+                key,
+                message,
+            })?;
+        Ok(scenario)
+    }
+
     /// The resolved scenario as TOML.
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a scenario serializes to TOML")

@@ -2,7 +2,9 @@
 
 use crate::fused::{run_fused, FusedEnd};
 use crate::metrics::{MetricsAccumulator, RunMetrics};
+use crate::recording::Recorder;
 use crate::report;
+use crate::runtime::{run_processes, Pacing, ProcessRun};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use platoon_model::{ControllerKind, Scenario, ScenarioError, ScenarioSource};
 use serde::Serialize;
@@ -30,18 +32,45 @@ pub enum Command {
     Show(ScenarioArgs),
     /// Print the JSON Schema of a resolved scenario.
     Schema,
+    /// (internal) Run the plant of a supervised run.
+    #[command(name = "__plant", hide = true)]
+    Plant(PlantRoleArgs),
+    /// (internal) Run one vehicle agent of a supervised run.
+    #[command(name = "__vehicle-agent", hide = true)]
+    VehicleAgent(AgentRoleArgs),
+}
+
+/// Arguments of the plant process (the scenario and namespace come in the environment).
+#[derive(Debug, Clone, Args)]
+pub struct PlantRoleArgs {
+    #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
+    pub mode: Mode,
+}
+
+/// Arguments of a vehicle-agent process.
+#[derive(Debug, Clone, Args)]
+pub struct AgentRoleArgs {
+    /// Vehicle id (0 = leader).
+    #[arg(long)]
+    pub vehicle: usize,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Mode {
+    /// 1 plant + n+1 agent processes; the plant is the clock (deterministic).
+    Lockstep,
+    /// 1 plant + n+1 agent processes; steps paced on the wall clock at dt.
+    Realtime,
     /// The plant and every agent in one process (the reference for process runs).
     Fused,
 }
 
 impl Mode {
-    fn name(self) -> &'static str {
+    pub fn name(self) -> &'static str {
         match self {
+            Mode::Lockstep => "lockstep",
+            Mode::Realtime => "realtime",
             Mode::Fused => "fused",
         }
     }
@@ -78,8 +107,14 @@ pub struct RunArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
     /// How the platoon is run.
-    #[arg(long, value_enum, default_value_t = Mode::Fused)]
+    #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
     pub mode: Mode,
+    /// The MCAP recording [default: <scenario name>.mcap].
+    #[arg(long, value_name = "FILE.mcap")]
+    pub out: Option<PathBuf>,
+    /// Do not record.
+    #[arg(long, conflicts_with = "out")]
+    pub no_record: bool,
     /// Write the metrics JSON here.
     #[arg(long, value_name = "FILE")]
     pub metrics_json: Option<PathBuf>,
@@ -125,6 +160,8 @@ pub enum CliError {
     },
     #[error("{0}")]
     RunFailed(String),
+    #[error("interrupted by signal {0}; the recording was finished")]
+    Interrupted(i32),
 }
 
 impl CliError {
@@ -132,6 +169,7 @@ impl CliError {
         match self {
             CliError::Scenario(_) | CliError::Write { .. } => 2,
             CliError::RunFailed(_) => 1,
+            CliError::Interrupted(sig) => 128 + sig,
         }
     }
 }
@@ -188,16 +226,38 @@ pub struct MetricsReport {
 
 /// Runs `scenario` fused and gathers its metrics.
 pub fn run_and_measure(scenario: &Scenario) -> MetricsReport {
+    run_fused_recorded(scenario, None).expect("no recorder, no recording error")
+}
+
+/// Runs `scenario` fused, recording to `recorder` if given, and gathers its metrics.
+pub fn run_fused_recorded(
+    scenario: &Scenario,
+    mut recorder: Option<Recorder>,
+) -> Result<MetricsReport, CliError> {
     let started = Instant::now();
     let mut metrics = MetricsAccumulator::new(scenario);
-    let end = run_fused(scenario, |truth, outputs| {
+    let mut record_error = None;
+    let scene_every = ((0.05 / scenario.time.dt).round() as u64).max(1);
+    let end = run_fused(scenario, |truth, sensors, outputs| {
         metrics.push_truth(truth);
         for o in outputs {
             if let Some(t) = &o.telemetry {
                 metrics.push_observer(t);
             }
         }
+        if let (Some(r), None) = (recorder.as_mut(), &record_error) {
+            if let Err(e) = record_fused_step(r, truth, sensors, outputs, scene_every) {
+                record_error = Some(e);
+            }
+        }
     });
+    let recording = match recorder {
+        Some(r) => Some(r.finish().map_err(|e| CliError::RunFailed(e.to_string()))?),
+        None => None,
+    };
+    if let Some(e) = record_error {
+        return Err(CliError::RunFailed(format!("recording: {e}")));
+    }
     let wall_s = started.elapsed().as_secs_f64();
     let details = metrics.finish();
     let mut events = Vec::new();
@@ -208,7 +268,8 @@ pub fn run_and_measure(scenario: &Scenario) -> MetricsReport {
             true
         }
     };
-    MetricsReport {
+    let _ = recording;
+    Ok(MetricsReport {
         scenario: scenario.name.clone(),
         controller: scenario.controller.kind,
         mode: Mode::Fused.name(),
@@ -227,7 +288,32 @@ pub fn run_and_measure(scenario: &Scenario) -> MetricsReport {
         events,
         diverged,
         details,
+    })
+}
+
+fn record_fused_step(
+    r: &mut Recorder,
+    truth: &platoon_model::TruthSample,
+    sensors: &[platoon_model::SensorSample],
+    outputs: &[vehicle_agent::AgentOutput],
+    scene_every: u64,
+) -> Result<(), crate::recording::RecordError> {
+    let t = truth.t;
+    r.truth(truth)?;
+    if truth.step.is_multiple_of(scene_every) {
+        r.scene(truth)?;
     }
+    for s in sensors {
+        r.sensor(t, s)?;
+    }
+    for o in outputs {
+        r.control(t, &o.control)?;
+        r.beacon(t, &o.beacon)?;
+        if let Some(tm) = &o.telemetry {
+            r.observer(t, tm)?;
+        }
+    }
+    Ok(())
 }
 
 /// Writes `text` to `path` through a temporary file in the same directory, so that a reader
@@ -279,7 +365,16 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             print!("{}", Scenario::json_schema());
             Ok(())
         }
+        Command::Plant(args) => crate::roles::plant_role(&args),
+        Command::VehicleAgent(args) => crate::roles::agent_role(&args),
     }
+}
+
+fn scenario_text(args: &ScenarioArgs, resolved: &Scenario) -> String {
+    args.scenario
+        .as_ref()
+        .and_then(|p| std::fs::read_to_string(p).ok())
+        .unwrap_or_else(|| resolved.to_toml())
 }
 
 fn run(args: RunArgs) -> Result<(), CliError> {
@@ -287,18 +382,74 @@ fn run(args: RunArgs) -> Result<(), CliError> {
     if let Some(p) = &args.metrics_json {
         check_writable_dir(p)?;
     }
+    let record = if args.no_record {
+        None
+    } else {
+        Some(
+            args.out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from(format!("{}.mcap", scenario.name))),
+        )
+    };
+    if let Some(p) = &record {
+        check_writable_dir(p)?;
+    }
     if !args.quiet {
         eprintln!(
-            "platoon: {} ({}), {} followers, {} steps of {} s, mode {}",
+            "platoon: {} ({}), {} followers, {} steps of {} s, mode {}{}",
             scenario.name,
             scenario.controller.kind,
             scenario.platoon.followers,
             scenario.time.steps(),
             scenario.time.dt,
-            args.mode.name()
+            args.mode.name(),
+            record
+                .as_ref()
+                .map(|p| format!(", recording to {}", p.display()))
+                .unwrap_or_default()
         );
     }
-    let report = run_and_measure(&scenario);
+    let text = scenario_text(&args.scenario, &scenario);
+    let report = match args.mode {
+        Mode::Fused => {
+            let recorder = match &record {
+                Some(p) => Some(
+                    Recorder::create(p, &scenario, &text, Mode::Fused.name())
+                        .map_err(|e| CliError::RunFailed(e.to_string()))?,
+                ),
+                None => None,
+            };
+            run_fused_recorded(&scenario, recorder)?
+        }
+        Mode::Lockstep | Mode::Realtime => {
+            let pacing = if args.mode == Mode::Lockstep {
+                Pacing::Lockstep
+            } else {
+                Pacing::Realtime
+            };
+            let run = ProcessRun {
+                pacing,
+                record: record.clone(),
+                scenario_text: text,
+                progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
+                echo_logs: !args.quiet,
+            };
+            let out =
+                run_processes(&scenario, &run).map_err(|e| CliError::RunFailed(e.to_string()))?;
+            if out.interrupted {
+                if let Some(r) = &out.recording {
+                    eprintln!(
+                        "platoon: interrupted; recording finished in {}",
+                        r.path.display()
+                    );
+                }
+                return Err(CliError::Interrupted(
+                    crate::runtime::stop_signal().unwrap_or(2),
+                ));
+            }
+            process_report(&scenario, args.mode, out)
+        }
+    };
     if let Some(p) = &args.metrics_json {
         let json = serde_json::to_string_pretty(&report).expect("metrics serialize");
         write_atomically(p, &(json + "\n"))?;
@@ -313,6 +464,34 @@ fn run(args: RunArgs) -> Result<(), CliError> {
         )));
     }
     Ok(())
+}
+
+fn process_report(
+    scenario: &Scenario,
+    mode: Mode,
+    out: crate::runtime::ProcessOutcome,
+) -> MetricsReport {
+    let d = out.metrics;
+    MetricsReport {
+        scenario: scenario.name.clone(),
+        controller: scenario.controller.kind,
+        mode: mode.name(),
+        followers: scenario.platoon.followers,
+        seed: scenario.seed,
+        steps: d.steps,
+        dt: scenario.time.dt,
+        look_ahead: scenario.platoon.look_ahead,
+        e_xy_mae_cm: d.e_xy_mae_cm,
+        e_theta_mae_deg: d.e_theta_mae_deg,
+        e_xy_rmse_cm: d.e_xy_rmse_cm,
+        e_theta_rmse_deg: d.e_theta_rmse_deg,
+        wall_s: out.wall_s,
+        steps_per_s: d.steps as f64 / out.wall_s.max(1e-9),
+        deadline_misses: out.deadline_misses,
+        diverged: !d.finite,
+        events: out.events,
+        details: d,
+    }
 }
 
 fn compare(args: CompareArgs) -> Result<(), CliError> {

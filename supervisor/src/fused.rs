@@ -18,11 +18,11 @@ pub enum FusedEnd {
     Diverged { step: u64, t: f64 },
 }
 
-/// Runs `scenario` in one process. `observe` sees, at every step k, the ground truth at t_k and
-/// every agent's output for step k (index = vehicle id).
+/// Runs `scenario` in one process. `observe` sees, at every step k, the ground truth at t_k, the
+/// sensor samples of step k and every agent's output for step k (index = vehicle id).
 pub fn run_fused(
     scenario: &Scenario,
-    mut observe: impl FnMut(&TruthSample, &[AgentOutput]),
+    mut observe: impl FnMut(&TruthSample, &[SensorSample], &[AgentOutput]),
 ) -> FusedEnd {
     let mut plant = Plant::new(scenario);
     let n = plant.vehicles();
@@ -59,7 +59,7 @@ pub fn run_fused(
             let rear = beacons.get(i + 1);
             outputs[i] = agents[i].step(&sensors[i], pred, rear);
         }
-        observe(&truth, &outputs);
+        observe(&truth, &sensors, &outputs);
         for i in 0..n {
             beacons[i] = outputs[i].beacon;
             controls[i] = outputs[i].control;

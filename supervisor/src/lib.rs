@@ -4,10 +4,18 @@
 mod cli;
 mod fused;
 mod metrics;
+mod recording;
 mod report;
+mod roles;
+mod runtime;
 
-pub use cli::{execute, run_and_measure, Cli, CliError, Command, MetricsReport, Mode};
+pub use cli::{
+    execute, run_and_measure, run_fused_recorded, Cli, CliError, Command, MetricsReport, Mode,
+};
 pub use fused::{diverged, run_fused, FusedEnd, DIVERGENCE_LIMIT_M};
 pub use metrics::{
     ChannelEstimation, MetricsAccumulator, ObserverMetrics, RunMetrics, VehicleMetrics,
 };
+pub use recording::{RecordError, RecordSummary, Recorder};
+pub use roles::{plant_main, vehicle_agent_main};
+pub use runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun, RuntimeError};

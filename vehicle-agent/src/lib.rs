@@ -17,12 +17,14 @@
 
 mod laws;
 mod observer;
+mod process;
 
 pub use laws::{
     coupled_error, coupling_matrix, phi, pseudo_variables, robust_term, velocity_input, Command,
     FollowerStep, LookAheadLaw, Phi, PlatoonController, ProposedLaw, SmcLaw,
 };
 pub use observer::{Aismdob, ObserverState};
+pub use process::{run_agent_process, AgentProcessError};
 
 use platoon_model::geometry::{
     arc_angle, arc_angle_rate, path_curvature, relative_errors_from_sensed, CurvatureFilter,
@@ -386,6 +388,7 @@ mod tests {
                 },
                 v: 3.0,
                 omega: 0.0,
+                ..SensorSample::default()
             };
             let pred = Beacon {
                 v: 3.0,

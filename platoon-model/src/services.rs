@@ -1,0 +1,292 @@
+//! The iceoryx2 set-up every process of a run shares: one configuration (a run-unique prefix,
+//! capacities from the platoon size) and the services with their quality of service. The
+//! supervisor creates every service before it starts the plant and the agents, so its settings
+//! are the ones in force; the others open them.
+//!
+//! Services of a run with n followers (vehicles 0..=n):
+//! - `platoon/sensor/<i>` ([`SensorSample`]): plant -> agent i, collector
+//! - `platoon/agent/<i>` ([`AgentStep`]): agent i -> plant, agents i-1 and i+1, collector
+//! - `platoon/truth` (slice of [`TruthRow`]): plant -> collector
+//! - `platoon/events` ([`PlantEvent`]): plant -> collector
+//! - event `platoon/tick`: the plant published sensor samples (agents, collector wake)
+//! - event `platoon/done`: an agent published its step (plant, collector wake)
+//!
+//! Every publish-subscribe service is lossless: safe overflow off and publishers retry until
+//! delivered, so a slow reader slows the writer instead of losing samples.
+
+use crate::messages::{AgentStep, PlantEvent, SensorSample, TruthRow};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use std::fmt;
+
+pub type Ipc = ipc::Service;
+
+/// Samples a process-facing subscriber (plant, agent) buffers: it consumes one per step.
+pub const PORT_BUFFER: usize = 8;
+/// Samples the collector buffers per publisher before a lagging recorder slows the platoon.
+pub const COLLECTOR_BUFFER: usize = 4096;
+
+/// Why the iceoryx2 set-up failed, with the service or port it concerns.
+#[derive(Debug)]
+pub struct IpcError {
+    pub what: String,
+    pub cause: String,
+}
+
+impl fmt::Display for IpcError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "iceoryx2: {}: {}", self.what, self.cause)
+    }
+}
+
+impl std::error::Error for IpcError {}
+
+fn ipc_err(what: impl Into<String>) -> impl FnOnce(&dyn fmt::Debug) -> IpcError {
+    let what = what.into();
+    move |cause| IpcError {
+        what,
+        cause: format!("{cause:?}"),
+    }
+}
+
+/// Identity of a run's shared resources: every file iceoryx2 creates starts with `prefix`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunNamespace {
+    pub prefix: String,
+    pub followers: usize,
+}
+
+impl RunNamespace {
+    /// A fresh namespace for a run started by process `pid`.
+    pub fn fresh(followers: usize) -> Self {
+        use std::time::{SystemTime, UNIX_EPOCH};
+        let nanos = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map(|d| d.subsec_nanos() ^ (d.as_secs() as u32))
+            .unwrap_or(0);
+        RunNamespace {
+            prefix: format!("plt{}x{:08x}_", std::process::id(), nanos),
+            followers,
+        }
+    }
+
+    /// The configuration every process of the run uses.
+    pub fn config(&self) -> Result<Config, IpcError> {
+        let mut c = Config::default();
+        c.global.prefix = FileName::new(self.prefix.as_bytes())
+            .map_err(|e| ipc_err(format!("prefix `{}`", self.prefix))(&e))?;
+        let n = self.followers + 1;
+        c.defaults.publish_subscribe.max_nodes = n + 8;
+        c.defaults.publish_subscribe.max_publishers = 2;
+        c.defaults.publish_subscribe.max_subscribers = 6;
+        c.defaults.event.max_nodes = n + 8;
+        c.defaults.event.max_listeners = n + 4;
+        c.defaults.event.max_notifiers = n + 4;
+        Ok(c)
+    }
+
+    /// Environment passed to the children so that they rebuild the same namespace.
+    pub const ENV_PREFIX: &'static str = "PLATOON_IOX_PREFIX";
+
+    /// Files of this run in `dir` (for clean-up and leak checks).
+    pub fn files_in(&self, dir: &std::path::Path) -> Vec<std::path::PathBuf> {
+        let mut out = Vec::new();
+        let Ok(entries) = std::fs::read_dir(dir) else {
+            return out;
+        };
+        for e in entries.flatten() {
+            let path = e.path();
+            let name = e.file_name();
+            let name = name.to_string_lossy();
+            if name.starts_with(&self.prefix) {
+                out.push(path);
+            } else if path.is_dir() {
+                out.extend(self.files_in(&path));
+            }
+        }
+        out
+    }
+
+    /// Where iceoryx2 keeps this run's files: shared memory and its root directory.
+    pub fn resource_dirs(&self) -> Vec<std::path::PathBuf> {
+        let root = Config::default().global.root_path().to_string();
+        vec!["/dev/shm".into(), root.into()]
+    }
+
+    /// Removes every file of this run that is left (after every process exited).
+    pub fn remove_leftovers(&self) -> usize {
+        let mut removed = 0;
+        for d in self.resource_dirs() {
+            for f in self.files_in(&d) {
+                if std::fs::remove_file(&f).is_ok() {
+                    removed += 1;
+                }
+            }
+        }
+        removed
+    }
+}
+
+/// Names of a run's services.
+pub fn sensor_service(i: usize) -> String {
+    format!("platoon/sensor/{i}")
+}
+pub fn agent_service(i: usize) -> String {
+    format!("platoon/agent/{i}")
+}
+pub const TRUTH_SERVICE: &str = "platoon/truth";
+pub const EVENTS_SERVICE: &str = "platoon/events";
+pub const TICK_EVENT: &str = "platoon/tick";
+pub const DONE_EVENT: &str = "platoon/done";
+
+fn service_name(name: &str) -> Result<ServiceName, IpcError> {
+    ServiceName::new(name).map_err(|e| ipc_err(format!("service name `{name}`"))(&e))
+}
+
+/// A node of the run (`name` shows in iceoryx2's node list).
+pub fn create_node(
+    ns: &RunNamespace,
+    name: &str,
+    signals: SignalHandlingMode,
+) -> Result<Node<Ipc>, IpcError> {
+    let config = ns.config()?;
+    let node_name = NodeName::new(name).map_err(|e| ipc_err(format!("node name `{name}`"))(&e))?;
+    NodeBuilder::new()
+        .config(&config)
+        .name(&node_name)
+        .signal_handling_mode(signals)
+        .create::<Ipc>()
+        .map_err(|e| ipc_err(format!("node `{name}`"))(&e))
+}
+
+/// The services of one run, opened (or, by the supervisor, created) with one set of settings.
+pub struct Services {
+    pub sensors: Vec<PubSubFactory<Ipc, SensorSample, ()>>,
+    pub agents: Vec<PubSubFactory<Ipc, AgentStep, ()>>,
+    pub truth: PubSubFactory<Ipc, [TruthRow], ()>,
+    pub events: PubSubFactory<Ipc, PlantEvent, ()>,
+    pub tick: EventFactory<Ipc>,
+    pub done: EventFactory<Ipc>,
+}
+
+impl Services {
+    /// Opens (or creates) every service of the run.
+    pub fn open(node: &Node<Ipc>, followers: usize) -> Result<Services, IpcError> {
+        let n = followers + 1;
+        let mut sensors = Vec::with_capacity(n);
+        let mut agents = Vec::with_capacity(n);
+        for i in 0..n {
+            sensors.push(open_pubsub::<SensorSample>(
+                node,
+                &sensor_service(i),
+                1,
+                3,
+                n,
+            )?);
+            agents.push(open_pubsub::<AgentStep>(node, &agent_service(i), 1, 5, n)?);
+        }
+        let truth = node
+            .service_builder(&service_name(TRUTH_SERVICE)?)
+            .publish_subscribe::<[TruthRow]>()
+            .max_publishers(1)
+            .max_subscribers(2)
+            .max_nodes(n + 8)
+            .history_size(0)
+            .subscriber_max_buffer_size(COLLECTOR_BUFFER)
+            .enable_safe_overflow(false)
+            .open_or_create()
+            .map_err(|e| ipc_err(TRUTH_SERVICE)(&e))?;
+        let events = open_pubsub::<PlantEvent>(node, EVENTS_SERVICE, 1, 2, n)?;
+        let tick = open_event(node, TICK_EVENT, n)?;
+        let done = open_event(node, DONE_EVENT, n)?;
+        Ok(Services {
+            sensors,
+            agents,
+            truth,
+            events,
+            tick,
+            done,
+        })
+    }
+}
+
+fn open_pubsub<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<Ipc>,
+    name: &str,
+    publishers: usize,
+    subscribers: usize,
+    vehicles: usize,
+) -> Result<PubSubFactory<Ipc, T, ()>, IpcError> {
+    node.service_builder(&service_name(name)?)
+        .publish_subscribe::<T>()
+        .max_publishers(publishers)
+        .max_subscribers(subscribers)
+        .max_nodes(vehicles + 8)
+        .history_size(0)
+        .subscriber_max_buffer_size(COLLECTOR_BUFFER)
+        .enable_safe_overflow(false)
+        .open_or_create()
+        .map_err(|e| ipc_err(name)(&e))
+}
+
+fn open_event(
+    node: &Node<Ipc>,
+    name: &str,
+    vehicles: usize,
+) -> Result<EventFactory<Ipc>, IpcError> {
+    node.service_builder(&service_name(name)?)
+        .event()
+        .max_listeners(vehicles + 4)
+        .max_notifiers(vehicles + 4)
+        .max_nodes(vehicles + 8)
+        .open_or_create()
+        .map_err(|e| ipc_err(name)(&e))
+}
+
+/// A lossless publisher (retries until every subscriber has room).
+pub fn publisher<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    f: &PubSubFactory<Ipc, T, ()>,
+    what: &str,
+) -> Result<Publisher<Ipc, T, ()>, IpcError> {
+    f.publisher_builder()
+        .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+        .create()
+        .map_err(|e| ipc_err(format!("publisher {what}"))(&e))
+}
+
+/// A subscriber with `buffer` samples of room.
+pub fn subscriber<T: std::fmt::Debug + ZeroCopySend + 'static>(
+    f: &PubSubFactory<Ipc, T, ()>,
+    buffer: usize,
+    what: &str,
+) -> Result<Subscriber<Ipc, T, ()>, IpcError> {
+    f.subscriber_builder()
+        .buffer_size(buffer)
+        .create()
+        .map_err(|e| ipc_err(format!("subscriber {what}"))(&e))
+}
+
+/// The lossless truth publisher for `rows` rows per step.
+pub fn truth_publisher(
+    f: &PubSubFactory<Ipc, [TruthRow], ()>,
+    rows: usize,
+) -> Result<Publisher<Ipc, [TruthRow], ()>, IpcError> {
+    f.publisher_builder()
+        .initial_max_slice_len(rows)
+        .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+        .create()
+        .map_err(|e| ipc_err("publisher truth")(&e))
+}
+
+/// The collector's truth subscriber.
+pub fn truth_subscriber(
+    f: &PubSubFactory<Ipc, [TruthRow], ()>,
+) -> Result<Subscriber<Ipc, [TruthRow], ()>, IpcError> {
+    f.subscriber_builder()
+        .buffer_size(COLLECTOR_BUFFER)
+        .create()
+        .map_err(|e| ipc_err("subscriber truth")(&e))
+}

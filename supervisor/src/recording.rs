@@ -1,0 +1,1485 @@
+//! The MCAP recording of a run (DESIGN.md, "Recording (MCAP)").
+//!
+//! Every channel uses message encoding `json` and schema encoding `jsonschema`, so any MCAP reader
+//! and Foxglove can open a run:
+//!
+//! | topic                   | schema                          | one message per            |
+//! |-------------------------|---------------------------------|----------------------------|
+//! | `/plant/truth`          | `platoon.TruthSample`           | step (the DESIGN contract) |
+//! | `/vehicle/<i>/sensor`   | `platoon.SensorSample`          | step, vehicles 0..=n       |
+//! | `/vehicle/<i>/control`  | `platoon.Control`               | step, vehicles 0..=n       |
+//! | `/vehicle/<i>/v2v`      | `platoon.Beacon`                | step, vehicles 0..=n       |
+//! | `/vehicle/<i>/observer` | `platoon.ObserverTelemetry`     | step, followers 1..=n      |
+//! | `/platoon/events`       | `platoon.Event`                 | event                      |
+//! | `/log`                  | `foxglove.Log`                  | log line                   |
+//! | `/scene`                | `foxglove.SceneUpdate`          | `scene()` call             |
+//! | `/tf`                   | `foxglove.FrameTransform`       | vehicle per `scene()` call |
+//!
+//! `log_time` = `publish_time` = simulation time in ns, `sequence` counts per channel from 1.
+//! The message body is `serde_json` of the whole struct, so the same message always gives the
+//! same bytes; the schemas of our own topics are written by hand below and a unit test keeps them
+//! in sync with the structs. The Foxglove schemas are vendored from npm `@foxglove/schemas`
+//! (`../schemas/foxglove/`).
+//!
+//! The file is written as `FILE.partial` and renamed to `FILE` by [`Recorder::finish`]. Chunks
+//! are assembled in memory and written whole (zstd, ~1 MiB uncompressed), so no placeholder
+//! chunk header sits in the file while a chunk is open: a killed writer leaves `FILE.partial`
+//! with every chunk written out by [`Recorder::flush`] readable by a linear reader that ignores
+//! the missing end magic (Rust `MessageStream` with `Options::IgnoreEndMagic`, Python
+//! `NonSeekingReader`); of what followed the last flush, chunks closed by size may be there too,
+//! and readers stop at the first incomplete record.
+//! A `Recorder` dropped without `finish()` (an error path, a panic) still completes the MCAP
+//! summary (the crate's `Drop`), but leaves the file under the `.partial` name.
+
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
+use platoon_model::{Beacon, Control, ObserverTelemetry, Scenario, SensorSample, TruthSample};
+use serde::ser::{SerializeSeq, Serializer};
+use serde::Serialize;
+use serde_json::{json, Value};
+
+const SCENE_UPDATE_SCHEMA: &str = include_str!("../schemas/foxglove/SceneUpdate.json");
+const FRAME_TRANSFORM_SCHEMA: &str = include_str!("../schemas/foxglove/FrameTransform.json");
+const LOG_SCHEMA: &str = include_str!("../schemas/foxglove/Log.json");
+
+/// Target uncompressed chunk size.
+const CHUNK_SIZE: u64 = 1024 * 1024;
+/// The leader path of `/scene` gets a new point once the leader is this far from the last one [m].
+const PATH_STEP: f64 = 0.05;
+/// Vehicle box of `/scene` (length, width, height) [m].
+const VEHICLE_SIZE: (f64, f64, f64) = (0.3, 0.2, 0.1);
+
+/// Writes one run to an MCAP file.
+pub struct Recorder {
+    sink: Sink,
+    /// The final path (the file is written at `sink.path` until `finish()`).
+    path: PathBuf,
+    chans: Vec<Chan>,
+    truth_ch: usize,
+    events_ch: usize,
+    log_ch: usize,
+    scene_ch: usize,
+    tf_ch: usize,
+    /// Per vehicle 0..=n: its channels.
+    vehicles: Vec<VehicleChans>,
+    /// `vehicle_<i>`, the frame and entity names of `/scene` and `/tf`, for i = 0..=n.
+    frames: Vec<String>,
+    /// `<i>`, the text label of each vehicle in `/scene`.
+    labels: Vec<String>,
+    /// Decimated leader path (x, y) for `/scene`.
+    leader_path: Vec<[f64; 2]>,
+}
+
+/// The MCAP writer and what every message write shares.
+struct Sink {
+    writer: Writer<BufWriter<File>>,
+    /// The file being written (`FILE.partial`).
+    path: PathBuf,
+    /// Reused JSON buffer.
+    buf: Vec<u8>,
+    messages: u64,
+}
+
+struct Chan {
+    id: u16,
+    sequence: u32,
+}
+
+struct VehicleChans {
+    sensor: usize,
+    control: usize,
+    v2v: usize,
+    observer: Option<usize>,
+}
+
+/// Every schema and channel of a recording, registered up front (indices into `chans`).
+struct Layout {
+    chans: Vec<Chan>,
+    truth_ch: usize,
+    events_ch: usize,
+    log_ch: usize,
+    scene_ch: usize,
+    tf_ch: usize,
+    vehicles: Vec<VehicleChans>,
+}
+
+impl Layout {
+    /// Registers the schemas and the channels of a platoon of `n` followers.
+    fn register(w: &mut Writer<BufWriter<File>>, n: usize) -> Result<Layout, McapError> {
+        let mut schema = |name: &str, data: &[u8]| w.add_schema(name, "jsonschema", data);
+        let own = |v: Value| serde_json::to_vec(&v).expect("a JSON value serializes");
+        let truth_s = schema("platoon.TruthSample", &own(truth_schema()))?;
+        let sensor_s = schema("platoon.SensorSample", &own(sensor_schema()))?;
+        let control_s = schema("platoon.Control", &own(control_schema()))?;
+        let beacon_s = schema("platoon.Beacon", &own(beacon_schema()))?;
+        let observer_s = schema("platoon.ObserverTelemetry", &own(observer_schema()))?;
+        let event_s = schema("platoon.Event", &own(event_schema()))?;
+        let log_s = schema("foxglove.Log", LOG_SCHEMA.as_bytes())?;
+        let scene_s = schema("foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA.as_bytes())?;
+        let tf_s = schema("foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA.as_bytes())?;
+
+        let mut chans = Vec::new();
+        let no_metadata = BTreeMap::new();
+        let mut channel = |schema_id: u16, topic: &str| -> Result<usize, McapError> {
+            let id = w.add_channel(schema_id, topic, "json", &no_metadata)?;
+            chans.push(Chan { id, sequence: 0 });
+            Ok(chans.len() - 1)
+        };
+        let truth_ch = channel(truth_s, "/plant/truth")?;
+        let mut vehicles = Vec::with_capacity(n + 1);
+        for i in 0..=n {
+            let sensor = channel(sensor_s, &format!("/vehicle/{i}/sensor"))?;
+            let control = channel(control_s, &format!("/vehicle/{i}/control"))?;
+            let v2v = channel(beacon_s, &format!("/vehicle/{i}/v2v"))?;
+            let observer = match i {
+                0 => None,
+                _ => Some(channel(observer_s, &format!("/vehicle/{i}/observer"))?),
+            };
+            vehicles.push(VehicleChans {
+                sensor,
+                control,
+                v2v,
+                observer,
+            });
+        }
+        let events_ch = channel(event_s, "/platoon/events")?;
+        let log_ch = channel(log_s, "/log")?;
+        let scene_ch = channel(scene_s, "/scene")?;
+        let tf_ch = channel(tf_s, "/tf")?;
+        Ok(Layout {
+            chans,
+            truth_ch,
+            events_ch,
+            log_ch,
+            scene_ch,
+            tf_ch,
+            vehicles,
+        })
+    }
+}
+
+/// What a finished recording holds.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RecordSummary {
+    pub path: PathBuf,
+    pub messages: u64,
+    pub bytes: u64,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("cannot create recording {}: {source}", .path.display())]
+    Create {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("recording {}: {source}", .path.display())]
+    Mcap { path: PathBuf, source: McapError },
+    #[error("recording {}: {source}", .path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("recording {}: cannot encode a {what} message as JSON: {source}", .path.display())]
+    Json {
+        path: PathBuf,
+        what: &'static str,
+        source: serde_json::Error,
+    },
+    #[error(
+        "recording {}: no {topic} channel for vehicle {vehicle} (channels exist for vehicles {first}..={last})",
+        .path.display()
+    )]
+    UnknownVehicle {
+        path: PathBuf,
+        topic: &'static str,
+        vehicle: u32,
+        first: u32,
+        last: u32,
+    },
+    #[error("recording {}: cannot rename {} to it: {source}", .to.display(), .from.display())]
+    Rename {
+        from: PathBuf,
+        to: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// `FILE` -> `FILE.partial`.
+fn partial_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push(".partial");
+    PathBuf::from(s)
+}
+
+/// Simulation time [s] -> MCAP time [ns] (0 for negative or non-finite times).
+fn time_ns(t: f64) -> u64 {
+    if t.is_finite() && t > 0.0 {
+        // `as` saturates beyond u64::MAX ns (585 years).
+        (t * 1e9).round() as u64
+    } else {
+        0
+    }
+}
+
+impl Sink {
+    fn mcap_err(&self, source: McapError) -> RecordError {
+        RecordError::Mcap {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    /// Serializes `msg` into the reused buffer and writes it on `chan` at `ns`.
+    fn write<T: Serialize + ?Sized>(
+        &mut self,
+        chan: &mut Chan,
+        ns: u64,
+        what: &'static str,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        self.buf.clear();
+        if let Err(source) = serde_json::to_writer(&mut self.buf, msg) {
+            return Err(RecordError::Json {
+                path: self.path.clone(),
+                what,
+                source,
+            });
+        }
+        let header = MessageHeader {
+            channel_id: chan.id,
+            sequence: chan.sequence.wrapping_add(1),
+            log_time: ns,
+            publish_time: ns,
+        };
+        self.writer
+            .write_to_known_channel(&header, &self.buf)
+            .map_err(|e| self.mcap_err(e))?;
+        chan.sequence = header.sequence;
+        self.messages += 1;
+        Ok(())
+    }
+}
+
+impl Recorder {
+    /// Creates the recording `path`: the file is written as `path.partial` (replacing a stale one)
+    /// and renamed to `path` by [`Recorder::finish`]. Registers every schema and channel (per
+    /// vehicle 0..=n, observer for followers 1..=n), writes the metadata record `scenario` (keys
+    /// `name`, `seed`, `followers`, `look_ahead`, `mode`, `resolved_toml`) and the attachment
+    /// `scenario.toml` (`application/toml`, `scenario_text`), then flushes, so even a writer killed
+    /// before its first message leaves a readable file.
+    pub fn create(
+        path: &Path,
+        scenario: &Scenario,
+        scenario_text: &str,
+        mode: &str,
+    ) -> Result<Recorder, RecordError> {
+        let partial = partial_path(path);
+        let file = File::create(&partial).map_err(|source| RecordError::Create {
+            path: partial.clone(),
+            source,
+        })?;
+        let mk_err = |source| RecordError::Mcap {
+            path: partial.clone(),
+            source,
+        };
+        let writer = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .chunk_size(Some(CHUNK_SIZE))
+            // Compress on the writing thread: the machine has 2 cores and the simulation uses them.
+            .compression_threads(0)
+            // Assemble each chunk in memory and write it whole, instead of streaming it behind a
+            // placeholder header: an open chunk never sits half-written in the file (module docs).
+            .disable_seeking(true)
+            .create(BufWriter::with_capacity(256 * 1024, file))
+            .map_err(mk_err)?;
+        let mut sink = Sink {
+            writer,
+            path: partial.clone(),
+            buf: Vec::with_capacity(16 * 1024),
+            messages: 0,
+        };
+
+        let n = scenario.platoon.followers;
+        let layout = Layout::register(&mut sink.writer, n).map_err(mk_err)?;
+
+        let metadata = Metadata {
+            name: "scenario".into(),
+            metadata: BTreeMap::from([
+                ("name".to_string(), scenario.name.clone()),
+                ("seed".to_string(), scenario.seed.to_string()),
+                ("followers".to_string(), n.to_string()),
+                (
+                    "look_ahead".to_string(),
+                    scenario.platoon.look_ahead.to_string(),
+                ),
+                ("mode".to_string(), mode.to_string()),
+                ("resolved_toml".to_string(), scenario.to_toml()),
+            ]),
+        };
+        // Writing the metadata closes the chunk that holds the schemas and channels.
+        sink.writer.write_metadata(&metadata).map_err(mk_err)?;
+        sink.writer
+            .attach(&Attachment {
+                // Fixed times keep the file reproducible: same run, same bytes.
+                log_time: 0,
+                create_time: 0,
+                name: "scenario.toml".into(),
+                media_type: "application/toml".into(),
+                data: Cow::Borrowed(scenario_text.as_bytes()),
+            })
+            .map_err(mk_err)?;
+        sink.writer.flush().map_err(mk_err)?;
+
+        let Layout {
+            chans,
+            truth_ch,
+            events_ch,
+            log_ch,
+            scene_ch,
+            tf_ch,
+            vehicles,
+        } = layout;
+        Ok(Recorder {
+            sink,
+            path: path.to_path_buf(),
+            chans,
+            truth_ch,
+            events_ch,
+            log_ch,
+            scene_ch,
+            tf_ch,
+            vehicles,
+            frames: (0..=n).map(|i| format!("vehicle_{i}")).collect(),
+            labels: (0..=n).map(|i| i.to_string()).collect(),
+            leader_path: Vec::new(),
+        })
+    }
+
+    fn vehicle(&self, topic: &'static str, vehicle: u32) -> Result<&VehicleChans, RecordError> {
+        let found = self
+            .vehicles
+            .get(vehicle as usize)
+            .filter(|v| topic != "observer" || v.observer.is_some());
+        found.ok_or_else(|| RecordError::UnknownVehicle {
+            path: self.sink.path.clone(),
+            topic,
+            vehicle,
+            first: if topic == "observer" { 1 } else { 0 },
+            last: self.vehicles.len() as u32 - 1,
+        })
+    }
+
+    /// `/plant/truth`, at `truth.t`.
+    pub fn truth(&mut self, truth: &TruthSample) -> Result<(), RecordError> {
+        let chan = &mut self.chans[self.truth_ch];
+        self.sink.write(chan, time_ns(truth.t), "truth", truth)
+    }
+
+    /// `/vehicle/<s.vehicle>/sensor`.
+    pub fn sensor(&mut self, t: f64, s: &SensorSample) -> Result<(), RecordError> {
+        let i = self.vehicle("sensor", s.vehicle)?.sensor;
+        self.sink.write(&mut self.chans[i], time_ns(t), "sensor", s)
+    }
+
+    /// `/vehicle/<c.vehicle>/control`.
+    pub fn control(&mut self, t: f64, c: &Control) -> Result<(), RecordError> {
+        let i = self.vehicle("control", c.vehicle)?.control;
+        self.sink
+            .write(&mut self.chans[i], time_ns(t), "control", c)
+    }
+
+    /// `/vehicle/<b.vehicle>/v2v`.
+    pub fn beacon(&mut self, t: f64, b: &Beacon) -> Result<(), RecordError> {
+        let i = self.vehicle("v2v", b.vehicle)?.v2v;
+        self.sink.write(&mut self.chans[i], time_ns(t), "v2v", b)
+    }
+
+    /// `/vehicle/<o.vehicle>/observer` (followers only).
+    pub fn observer(&mut self, t: f64, o: &ObserverTelemetry) -> Result<(), RecordError> {
+        let i = self
+            .vehicle("observer", o.vehicle)?
+            .observer
+            .expect("vehicle() checked the observer channel");
+        self.sink
+            .write(&mut self.chans[i], time_ns(t), "observer", o)
+    }
+
+    /// `/platoon/events`: `{"t", "kind", "vehicle", "detail"}`, `vehicle` -1 when the event
+    /// concerns no single vehicle.
+    pub fn event(
+        &mut self,
+        t: f64,
+        kind: &str,
+        vehicle: Option<u32>,
+        detail: &str,
+    ) -> Result<(), RecordError> {
+        let msg = EventMsg {
+            t,
+            kind,
+            vehicle: vehicle.map_or(-1, i64::from),
+            detail,
+        };
+        let chan = &mut self.chans[self.events_ch];
+        self.sink.write(chan, time_ns(t), "event", &msg)
+    }
+
+    /// `/log` as `foxglove.Log`; `level` 1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL (0 UNKNOWN;
+    /// above 5 is written as 5).
+    pub fn log(&mut self, t: f64, level: u8, name: &str, message: &str) -> Result<(), RecordError> {
+        let ns = time_ns(t);
+        let msg = LogMsg {
+            timestamp: Time::from_ns(ns),
+            level: level.min(5),
+            message,
+            name,
+            file: "",
+            line: 0,
+        };
+        let chan = &mut self.chans[self.log_ch];
+        self.sink.write(chan, ns, "log", &msg)
+    }
+
+    /// `/scene` (`foxglove.SceneUpdate`: a box per vehicle, the leader's in another colour, and
+    /// the line strip `leader_path`) and `/tf` (`foxglove.FrameTransform` `world` ->
+    /// `vehicle_<i>` per vehicle), at `truth.t`. The caller decides how often (~every 50 ms).
+    pub fn scene(&mut self, truth: &TruthSample) -> Result<(), RecordError> {
+        if let Some(leader) = truth.vehicles.iter().find(|v| v.id == 0) {
+            let moved = self
+                .leader_path
+                .last()
+                .is_none_or(|p| (leader.x - p[0]).hypot(leader.y - p[1]) > PATH_STEP);
+            if moved && leader.x.is_finite() && leader.y.is_finite() {
+                self.leader_path.push([leader.x, leader.y]);
+            }
+        }
+        let ns = time_ns(truth.t);
+        let timestamp = Time::from_ns(ns);
+        let update = SceneUpdate {
+            deletions: [],
+            entities: Entities {
+                timestamp,
+                truth,
+                frames: &self.frames,
+                labels: &self.labels,
+                leader_path: &self.leader_path,
+            },
+        };
+        let chan = &mut self.chans[self.scene_ch];
+        self.sink.write(chan, ns, "scene", &update)?;
+        for v in &truth.vehicles {
+            let child = name_of(&self.frames, v.id, "vehicle_");
+            let tf = FrameTransform {
+                timestamp,
+                parent_frame_id: "world",
+                child_frame_id: &child,
+                translation: Vec3 {
+                    x: v.x,
+                    y: v.y,
+                    z: 0.0,
+                },
+                rotation: Quat::yaw(v.theta),
+            };
+            let chan = &mut self.chans[self.tf_ch];
+            self.sink.write(chan, ns, "tf", &tf)?;
+        }
+        Ok(())
+    }
+
+    /// Closes the current chunk and flushes the file: everything written so far survives a kill.
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        let r = self.sink.writer.flush();
+        r.map_err(|e| self.sink.mcap_err(e))
+    }
+
+    /// Writes the summary and index, syncs the file and renames `FILE.partial` to `FILE`.
+    pub fn finish(self) -> Result<RecordSummary, RecordError> {
+        let Recorder { mut sink, path, .. } = self;
+        let partial = sink.path.clone();
+        sink.writer.finish().map_err(|e| sink.mcap_err(e))?;
+        let io_err = |source| RecordError::Io {
+            path: partial.clone(),
+            source,
+        };
+        let file = sink
+            .writer
+            .into_inner()
+            .into_inner()
+            .map_err(|e| io_err(e.into_error()))?;
+        file.sync_all().map_err(io_err)?;
+        let bytes = file.metadata().map_err(io_err)?.len();
+        drop(file);
+        std::fs::rename(&partial, &path).map_err(|source| RecordError::Rename {
+            from: partial.clone(),
+            to: path.clone(),
+            source,
+        })?;
+        Ok(RecordSummary {
+            path,
+            messages: sink.messages,
+            bytes,
+        })
+    }
+
+    /// Messages written so far, on every topic.
+    pub fn messages_written(&self) -> u64 {
+        self.sink.messages
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Message bodies of our own topics besides the platoon-model structs.
+
+/// `/platoon/events`.
+#[derive(Serialize)]
+struct EventMsg<'a> {
+    t: f64,
+    kind: &'a str,
+    /// The vehicle concerned, -1 for none.
+    vehicle: i64,
+    detail: &'a str,
+}
+
+// ---------------------------------------------------------------------------------------------
+// Foxglove messages (field names and nesting of the vendored JSON schemas).
+
+/// `time` of the Foxglove schemas; also their `duration` (then 0 = forever).
+#[derive(Serialize, Clone, Copy, Default)]
+struct Time {
+    sec: u64,
+    nsec: u32,
+}
+
+impl Time {
+    fn from_ns(ns: u64) -> Time {
+        Time {
+            sec: ns / 1_000_000_000,
+            nsec: (ns % 1_000_000_000) as u32,
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct LogMsg<'a> {
+    timestamp: Time,
+    level: u8,
+    message: &'a str,
+    name: &'a str,
+    file: &'a str,
+    line: u32,
+}
+
+#[derive(Serialize, Clone, Copy)]
+struct Vec3 {
+    x: f64,
+    y: f64,
+    z: f64,
+}
+
+#[derive(Serialize, Clone, Copy)]
+struct Quat {
+    x: f64,
+    y: f64,
+    z: f64,
+    w: f64,
+}
+
+impl Quat {
+    const IDENTITY: Quat = Quat {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        w: 1.0,
+    };
+
+    /// Rotation by `theta` about z.
+    fn yaw(theta: f64) -> Quat {
+        let (s, c) = (0.5 * theta).sin_cos();
+        Quat {
+            x: 0.0,
+            y: 0.0,
+            z: s,
+            w: c,
+        }
+    }
+}
+
+#[derive(Serialize, Clone, Copy)]
+struct Pose {
+    position: Vec3,
+    orientation: Quat,
+}
+
+#[derive(Serialize, Clone, Copy)]
+struct Color {
+    r: f64,
+    g: f64,
+    b: f64,
+    a: f64,
+}
+
+const LEADER_COLOR: Color = Color {
+    r: 0.90,
+    g: 0.25,
+    b: 0.20,
+    a: 1.0,
+};
+const FOLLOWER_COLOR: Color = Color {
+    r: 0.20,
+    g: 0.50,
+    b: 0.90,
+    a: 1.0,
+};
+const PATH_COLOR: Color = Color {
+    r: 0.90,
+    g: 0.25,
+    b: 0.20,
+    a: 0.6,
+};
+const LABEL_COLOR: Color = Color {
+    r: 1.0,
+    g: 1.0,
+    b: 1.0,
+    a: 1.0,
+};
+
+#[derive(Serialize)]
+struct FrameTransform<'a> {
+    timestamp: Time,
+    parent_frame_id: &'a str,
+    child_frame_id: &'a str,
+    translation: Vec3,
+    rotation: Quat,
+}
+
+#[derive(Serialize)]
+struct SceneUpdate<'a> {
+    deletions: [(); 0],
+    entities: Entities<'a>,
+}
+
+/// The entities of one `/scene` message, serialized straight from the truth sample.
+struct Entities<'a> {
+    timestamp: Time,
+    truth: &'a TruthSample,
+    frames: &'a [String],
+    labels: &'a [String],
+    leader_path: &'a [[f64; 2]],
+}
+
+/// A primitive array of a `SceneEntity` holding zero or one element.
+struct Prims<T>(Option<T>);
+
+impl<T: Serialize> Serialize for Prims<T> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(self.0.iter())
+    }
+}
+
+#[derive(Serialize)]
+struct KeyValue<'a> {
+    key: &'a str,
+    value: &'a str,
+}
+
+#[derive(Serialize)]
+struct Cube {
+    pose: Pose,
+    size: Vec3,
+    color: Color,
+}
+
+#[derive(Serialize)]
+struct Text<'a> {
+    pose: Pose,
+    billboard: bool,
+    font_size: f64,
+    scale_invariant: bool,
+    color: Color,
+    text: &'a str,
+}
+
+#[derive(Serialize)]
+struct Line<'a> {
+    /// 0 = LINE_STRIP.
+    #[serde(rename = "type")]
+    kind: u8,
+    pose: Pose,
+    thickness: f64,
+    scale_invariant: bool,
+    points: Points<'a>,
+    color: Color,
+    colors: [(); 0],
+    indices: [(); 0],
+}
+
+struct Points<'a>(&'a [[f64; 2]]);
+
+impl Serialize for Points<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(self.0.iter().map(|p| Vec3 {
+            x: p[0],
+            y: p[1],
+            z: 0.0,
+        }))
+    }
+}
+
+/// A `foxglove.SceneEntity`: every array field present, unused ones empty.
+#[derive(Serialize)]
+struct Entity<'a> {
+    timestamp: Time,
+    frame_id: &'a str,
+    id: &'a str,
+    lifetime: Time,
+    frame_locked: bool,
+    metadata: [KeyValue<'a>; 1],
+    arrows: [(); 0],
+    cubes: Prims<Cube>,
+    spheres: [(); 0],
+    cylinders: [(); 0],
+    lines: Prims<Line<'a>>,
+    triangles: [(); 0],
+    texts: Prims<Text<'a>>,
+    models: [(); 0],
+}
+
+/// `names[id]`, or `<prefix><id>` for an id beyond the platoon.
+fn name_of<'a>(names: &'a [String], id: u32, prefix: &str) -> Cow<'a, str> {
+    match names.get(id as usize) {
+        Some(n) => Cow::Borrowed(n.as_str()),
+        None => Cow::Owned(format!("{prefix}{id}")),
+    }
+}
+
+impl Serialize for Entities<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut seq = s.serialize_seq(Some(self.truth.vehicles.len() + 1))?;
+        for v in &self.truth.vehicles {
+            let id = name_of(self.frames, v.id, "vehicle_");
+            let label = name_of(self.labels, v.id, "");
+            let leader = v.id == 0;
+            let orientation = Quat::yaw(v.theta);
+            let (l, w, h) = VEHICLE_SIZE;
+            seq.serialize_element(&Entity {
+                timestamp: self.timestamp,
+                frame_id: "world",
+                id: &id,
+                lifetime: Time::default(),
+                frame_locked: false,
+                metadata: [KeyValue {
+                    key: "role",
+                    value: if leader { "leader" } else { "follower" },
+                }],
+                arrows: [],
+                cubes: Prims(Some(Cube {
+                    pose: Pose {
+                        position: Vec3 {
+                            x: v.x,
+                            y: v.y,
+                            z: 0.5 * h,
+                        },
+                        orientation,
+                    },
+                    size: Vec3 { x: l, y: w, z: h },
+                    color: if leader { LEADER_COLOR } else { FOLLOWER_COLOR },
+                })),
+                spheres: [],
+                cylinders: [],
+                lines: Prims(None),
+                triangles: [],
+                texts: Prims(Some(Text {
+                    pose: Pose {
+                        position: Vec3 {
+                            x: v.x,
+                            y: v.y,
+                            z: h + 0.1,
+                        },
+                        orientation: Quat::IDENTITY,
+                    },
+                    billboard: true,
+                    font_size: 14.0,
+                    scale_invariant: true,
+                    color: LABEL_COLOR,
+                    text: &label,
+                })),
+                models: [],
+            })?;
+        }
+        seq.serialize_element(&Entity {
+            timestamp: self.timestamp,
+            frame_id: "world",
+            id: "leader_path",
+            lifetime: Time::default(),
+            frame_locked: false,
+            metadata: [KeyValue {
+                key: "role",
+                value: "path",
+            }],
+            arrows: [],
+            cubes: Prims(None),
+            spheres: [],
+            cylinders: [],
+            lines: Prims(Some(Line {
+                kind: 0,
+                pose: Pose {
+                    position: Vec3 {
+                        x: 0.0,
+                        y: 0.0,
+                        z: 0.0,
+                    },
+                    orientation: Quat::IDENTITY,
+                },
+                thickness: 0.02,
+                scale_invariant: false,
+                points: Points(self.leader_path),
+                color: PATH_COLOR,
+                colors: [],
+                indices: [],
+            })),
+            triangles: [],
+            texts: Prims(None),
+            models: [],
+        })?;
+        seq.end()
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// JSON Schemas of our own topics, by hand; `tests::schemas_match_the_structs` keeps them in sync.
+
+fn uint() -> Value {
+    json!({ "type": "integer", "minimum": 0 })
+}
+
+fn num() -> Value {
+    json!({ "type": "number" })
+}
+
+fn string() -> Value {
+    json!({ "type": "string" })
+}
+
+fn vec3() -> Value {
+    json!({ "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3 })
+}
+
+fn array(items: Value) -> Value {
+    json!({ "type": "array", "items": items })
+}
+
+/// A closed object: every listed key required, no other key allowed.
+fn object(title: &str, description: &str, props: Vec<(&str, Value)>) -> Value {
+    let required: Vec<&str> = props.iter().map(|(k, _)| *k).collect();
+    let properties: serde_json::Map<String, Value> =
+        props.into_iter().map(|(k, v)| (k.to_string(), v)).collect();
+    json!({
+        "$schema": "https://json-schema.org/draft/2020-12/schema",
+        "title": title,
+        "description": description,
+        "type": "object",
+        "properties": properties,
+        "additionalProperties": false,
+        "required": required,
+    })
+}
+
+/// A nested object: like [`object`] without `$schema`.
+fn sub_object(title: &str, description: &str, props: Vec<(&str, Value)>) -> Value {
+    let mut v = object(title, description, props);
+    v.as_object_mut().expect("an object").remove("$schema");
+    v
+}
+
+fn truth_schema() -> Value {
+    object(
+        "platoon.TruthSample",
+        "Ground truth at one step (SI units: m, rad, s); errors (2)-(3) for followers 1..n",
+        vec![
+            ("step", uint()),
+            ("t", num()),
+            (
+                "vehicles",
+                array(sub_object(
+                    "platoon.VehicleTruth",
+                    "True state of one vehicle; omega is the true yaw rate",
+                    vec![
+                        ("id", uint()),
+                        ("x", num()),
+                        ("y", num()),
+                        ("theta", num()),
+                        ("v", num()),
+                        ("omega", num()),
+                    ],
+                )),
+            ),
+            (
+                "errors",
+                array(sub_object(
+                    "platoon.ErrorTruth",
+                    "True relative posture errors of follower id",
+                    vec![
+                        ("id", uint()),
+                        ("e_x", num()),
+                        ("e_y", num()),
+                        ("e_theta", num()),
+                    ],
+                )),
+            ),
+        ],
+    )
+}
+
+fn sensor_schema() -> Value {
+    object(
+        "platoon.SensorSample",
+        "Onboard measurements of one vehicle at one step: predecessor pose in the own body frame, odometry",
+        vec![
+            ("step", uint()),
+            ("vehicle", uint()),
+            ("has_predecessor", uint()),
+            ("phase", uint()),
+            (
+                "predecessor",
+                sub_object(
+                    "platoon.RelativePose",
+                    "Pose of the predecessor in the vehicle's body frame [m, m, rad]",
+                    vec![("x", num()), ("y", num()), ("theta", num())],
+                ),
+            ),
+            ("v", num()),
+            ("omega", num()),
+        ],
+    )
+}
+
+fn control_schema() -> Value {
+    object(
+        "platoon.Control",
+        "Control of one vehicle for the interval [t_step, t_step+1)",
+        vec![
+            ("step", uint()),
+            ("vehicle", uint()),
+            ("u", num()),
+            ("omega", num()),
+            ("omega_dot", num()),
+        ],
+    )
+}
+
+fn beacon_schema() -> Value {
+    object(
+        "platoon.Beacon",
+        "V2V broadcast of one vehicle after computing a step",
+        vec![
+            ("step", uint()),
+            ("vehicle", uint()),
+            ("v", num()),
+            ("omega", num()),
+            ("e_x", num()),
+            ("e_y", num()),
+            ("e_theta", num()),
+        ],
+    )
+}
+
+fn observer_schema() -> Value {
+    object(
+        "platoon.ObserverTelemetry",
+        "Observer and controller internals of a follower at one step ([x, y, theta] channels)",
+        vec![
+            ("step", uint()),
+            ("vehicle", uint()),
+            ("coupled", uint()),
+            ("e_bar", vec3()),
+            ("gamma", vec3()),
+            ("delta_hat", vec3()),
+            ("gamma_hat", vec3()),
+            ("s", vec3()),
+            ("s_bar", vec3()),
+            ("v_pse", num()),
+            ("theta_pse", num()),
+            ("kappa", num()),
+            ("alpha", num()),
+            ("alpha_dot", num()),
+        ],
+    )
+}
+
+fn event_schema() -> Value {
+    object(
+        "platoon.Event",
+        "Something that happened in the run; vehicle is -1 when no single vehicle is concerned",
+        vec![
+            ("t", num()),
+            ("kind", string()),
+            ("vehicle", json!({ "type": "integer", "minimum": -1 })),
+            ("detail", string()),
+        ],
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use mcap::read::{LinearReader, Options};
+    use mcap::records::Record;
+    use mcap::MessageStream;
+    use platoon_model::{ErrorTruth, VehicleTruth};
+    use std::collections::HashMap;
+
+    /// A unique path in the temp dir, removed (with its `.partial`) on drop.
+    struct TempPath(PathBuf);
+
+    impl TempPath {
+        fn new(tag: &str) -> TempPath {
+            let nanos = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map(|d| d.as_nanos())
+                .unwrap_or(0);
+            TempPath(std::env::temp_dir().join(format!(
+                "platoon-recording-{tag}-{}-{nanos}.mcap",
+                std::process::id()
+            )))
+        }
+    }
+
+    impl Drop for TempPath {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_file(&self.0);
+            let _ = std::fs::remove_file(partial_path(&self.0));
+        }
+    }
+
+    fn scenario(followers: usize) -> Scenario {
+        let mut s = Scenario::paper_sim();
+        s.platoon.followers = followers;
+        s
+    }
+
+    fn truth_at(step: u64, n: usize) -> TruthSample {
+        let t = step as f64 * 0.001;
+        TruthSample {
+            step,
+            t,
+            vehicles: (0..=n as u32)
+                .map(|id| VehicleTruth {
+                    id,
+                    x: 3.0 * t - 0.6 * id as f64,
+                    y: 0.1 * id as f64,
+                    theta: 0.01 * step as f64,
+                    v: 3.0,
+                    omega: 0.0,
+                })
+                .collect(),
+            errors: (1..=n as u32)
+                .map(|id| ErrorTruth {
+                    id,
+                    e_x: 0.01,
+                    e_y: -0.02,
+                    e_theta: 0.001,
+                })
+                .collect(),
+        }
+    }
+
+    /// One step on every per-step topic; returns the number of messages written.
+    fn write_step(rec: &mut Recorder, step: u64, n: usize) -> u64 {
+        let truth = truth_at(step, n);
+        let t = truth.t;
+        let before = rec.messages_written();
+        rec.truth(&truth).unwrap();
+        for i in 0..=n as u32 {
+            rec.sensor(
+                t,
+                &SensorSample {
+                    step,
+                    vehicle: i,
+                    has_predecessor: (i > 0).into(),
+                    v: 3.0,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            rec.control(
+                t,
+                &Control {
+                    step,
+                    vehicle: i,
+                    u: 0.5,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            rec.beacon(
+                t,
+                &Beacon {
+                    step,
+                    vehicle: i,
+                    v: 3.0,
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+            if i > 0 {
+                rec.observer(
+                    t,
+                    &ObserverTelemetry {
+                        step,
+                        vehicle: i,
+                        e_bar: [1.0, 2.0, 3.0],
+                        ..Default::default()
+                    },
+                )
+                .unwrap();
+            }
+        }
+        rec.messages_written() - before
+    }
+
+    /// Keys and types of `value` against `schema`: every key declared, every required key
+    /// present, `integer`/`number`/`string`/`boolean`/`array`/`object` as declared, recursively.
+    fn check(schema: &Value, value: &Value, at: &str) {
+        if let Some(ty) = schema.get("type").and_then(Value::as_str) {
+            let ok = match ty {
+                "integer" => value.is_i64() || value.is_u64(),
+                "number" => value.is_number(),
+                "string" => value.is_string(),
+                "boolean" => value.is_boolean(),
+                "array" => value.is_array(),
+                "object" => value.is_object(),
+                _ => true,
+            };
+            assert!(ok, "{at}: {value} is not of type {ty}");
+        }
+        if let (Some(props), Some(obj)) = (
+            schema.get("properties").and_then(Value::as_object),
+            value.as_object(),
+        ) {
+            for (k, v) in obj {
+                let sub = props
+                    .get(k)
+                    .unwrap_or_else(|| panic!("{at}: key `{k}` is not declared in the schema"));
+                check(sub, v, &format!("{at}.{k}"));
+            }
+            for k in schema["required"].as_array().into_iter().flatten() {
+                let k = k.as_str().unwrap();
+                assert!(obj.contains_key(k), "{at}: required key `{k}` is missing");
+            }
+        }
+        if let (Some(items), Some(arr)) = (schema.get("items"), value.as_array()) {
+            for (i, v) in arr.iter().enumerate() {
+                check(items, v, &format!("{at}[{i}]"));
+            }
+        }
+    }
+
+    /// Our own schemas: closed objects, required = all properties, recursively, and the `Default`
+    /// value of each message has exactly the declared keys, with the declared types (`number`
+    /// for f64, `integer` for the integer fields).
+    fn check_exact(schema: &Value, value: &Value, at: &str) {
+        match schema["type"].as_str() {
+            Some("object") => {
+                let props = schema["properties"].as_object().unwrap();
+                let obj = value
+                    .as_object()
+                    .unwrap_or_else(|| panic!("{at}: not an object"));
+                assert_eq!(schema["additionalProperties"], json!(false), "{at}");
+                let sorted = |mut v: Vec<String>| {
+                    v.sort_unstable();
+                    v
+                };
+                let declared = sorted(props.keys().cloned().collect());
+                let required = sorted(
+                    schema["required"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .map(|k| k.as_str().unwrap().to_string())
+                        .collect(),
+                );
+                assert_eq!(
+                    declared, required,
+                    "{at}: required must list every property"
+                );
+                let present = sorted(obj.keys().cloned().collect());
+                assert_eq!(
+                    declared, present,
+                    "{at}: schema properties vs serialized keys"
+                );
+                for (k, sub) in props {
+                    check_exact(sub, &obj[k], &format!("{at}.{k}"));
+                }
+            }
+            Some("array") => {
+                let arr = value
+                    .as_array()
+                    .unwrap_or_else(|| panic!("{at}: not an array"));
+                assert!(!arr.is_empty(), "{at}: give the test a non-empty array");
+                for (i, v) in arr.iter().enumerate() {
+                    check_exact(&schema["items"], v, &format!("{at}[{i}]"));
+                }
+            }
+            Some("integer") => assert!(value.is_u64() || value.is_i64(), "{at}: {value}"),
+            Some("number") => assert!(value.is_f64(), "{at}: {value} should be an f64 field"),
+            Some("string") => assert!(value.is_string(), "{at}: {value}"),
+            other => panic!("{at}: unexpected type {other:?}"),
+        }
+    }
+
+    #[test]
+    fn schemas_match_the_structs() {
+        let truth = TruthSample {
+            vehicles: vec![VehicleTruth::default()],
+            errors: vec![ErrorTruth::default()],
+            ..Default::default()
+        };
+        let event = EventMsg {
+            t: 0.0,
+            kind: "k",
+            vehicle: -1,
+            detail: "",
+        };
+        let cases = [
+            (truth_schema(), serde_json::to_value(&truth).unwrap()),
+            (
+                sensor_schema(),
+                serde_json::to_value(SensorSample::default()).unwrap(),
+            ),
+            (
+                control_schema(),
+                serde_json::to_value(Control::default()).unwrap(),
+            ),
+            (
+                beacon_schema(),
+                serde_json::to_value(Beacon::default()).unwrap(),
+            ),
+            (
+                observer_schema(),
+                serde_json::to_value(ObserverTelemetry::default()).unwrap(),
+            ),
+            (event_schema(), serde_json::to_value(&event).unwrap()),
+        ];
+        for (schema, value) in &cases {
+            let title = schema["title"].as_str().unwrap();
+            check_exact(schema, value, title);
+        }
+    }
+
+    #[test]
+    fn vendored_foxglove_schemas_parse() {
+        for (text, title) in [
+            (SCENE_UPDATE_SCHEMA, "foxglove.SceneUpdate"),
+            (FRAME_TRANSFORM_SCHEMA, "foxglove.FrameTransform"),
+            (LOG_SCHEMA, "foxglove.Log"),
+        ] {
+            let v: Value = serde_json::from_str(text).unwrap();
+            assert_eq!(v["title"], json!(title));
+        }
+    }
+
+    #[test]
+    fn time_conversion() {
+        assert_eq!(time_ns(0.0), 0);
+        assert_eq!(time_ns(-1.0), 0);
+        assert_eq!(time_ns(f64::NAN), 0);
+        assert_eq!(time_ns(0.001), 1_000_000);
+        let t = Time::from_ns(time_ns(3.999_999_999_9));
+        assert_eq!((t.sec, t.nsec), (4, 0));
+        let t = Time::from_ns(12_999_999_999);
+        assert_eq!((t.sec, t.nsec), (12, 999_999_999));
+    }
+
+    #[test]
+    fn records_reads_back() {
+        let n = 2;
+        let tmp = TempPath::new("full");
+        let sc = scenario(n);
+        let text = "# my scenario\n[platoon]\nfollowers = 2\n";
+        let mut rec = Recorder::create(&tmp.0, &sc, text, "fused").unwrap();
+        assert!(partial_path(&tmp.0).exists());
+        assert!(!tmp.0.exists());
+        let steps = 5u64;
+        let mut expected = 0;
+        for k in 0..steps {
+            expected += write_step(&mut rec, k, n);
+            if k % 2 == 0 {
+                rec.scene(&truth_at(k, n)).unwrap();
+                expected += 1 + (n as u64 + 1);
+            }
+            if k == 3 {
+                rec.flush().unwrap();
+            }
+        }
+        rec.event(0.002, "dropout", Some(1), "sensor lost").unwrap();
+        rec.event(0.003, "start", None, "").unwrap();
+        rec.log(0.004, 2, "supervisor", "hello").unwrap();
+        rec.log(0.004, 9, "supervisor", "clamped").unwrap();
+        expected += 4;
+        assert_eq!(rec.messages_written(), expected);
+        // Unknown vehicles are errors, not silent drops.
+        let bad = SensorSample {
+            vehicle: 7,
+            ..Default::default()
+        };
+        let err = rec.sensor(0.0, &bad).unwrap_err().to_string();
+        assert!(
+            err.contains("vehicle 7") && err.contains(".partial"),
+            "{err}"
+        );
+        let bad = ObserverTelemetry::default(); // vehicle 0 has no observer
+        assert!(rec.observer(0.0, &bad).is_err());
+
+        let summary = rec.finish().unwrap();
+        assert_eq!(summary.path, tmp.0);
+        assert_eq!(summary.messages, expected);
+        assert!(!partial_path(&tmp.0).exists());
+        let buf = std::fs::read(&tmp.0).unwrap();
+        assert_eq!(summary.bytes, buf.len() as u64);
+
+        // Every message: encodings, schema, sequence, time, JSON against its schema.
+        let mut counts: HashMap<String, u64> = HashMap::new();
+        let mut last_seq: HashMap<u16, u32> = HashMap::new();
+        let mut truth_steps = Vec::new();
+        let mut schemas: HashMap<String, String> = HashMap::new();
+        for m in MessageStream::new(&buf).unwrap() {
+            let m = m.unwrap();
+            let ch = &m.channel;
+            assert_eq!(ch.message_encoding, "json");
+            let schema = ch.schema.as_ref().expect("every channel has a schema");
+            assert_eq!(schema.encoding, "jsonschema");
+            schemas.insert(ch.topic.clone(), schema.name.clone());
+            let seq = last_seq.entry(ch.id).or_insert(0);
+            assert_eq!(m.sequence, *seq + 1, "{}", ch.topic);
+            *seq = m.sequence;
+            assert_eq!(m.log_time, m.publish_time);
+            let value: Value = serde_json::from_slice(&m.data).unwrap();
+            let schema_json: Value = serde_json::from_slice(&schema.data).unwrap();
+            check(&schema_json, &value, &ch.topic);
+            if ch.topic == "/plant/truth" {
+                truth_steps.push(value["step"].as_u64().unwrap());
+                assert_eq!(m.log_time, time_ns(value["t"].as_f64().unwrap()));
+            }
+            if ch.topic == "/scene" {
+                let entities = value["entities"].as_array().unwrap();
+                assert_eq!(entities.len(), n + 2);
+                assert_eq!(entities[n + 1]["id"], json!("leader_path"));
+                let ts = &entities[0]["timestamp"];
+                let ns = ts["sec"].as_u64().unwrap() * 1_000_000_000 + ts["nsec"].as_u64().unwrap();
+                assert_eq!(ns, m.log_time);
+            }
+            if ch.topic == "/log" {
+                assert!(value["level"].as_u64().unwrap() <= 5);
+            }
+            *counts.entry(ch.topic.clone()).or_insert(0) += 1;
+        }
+        assert_eq!(truth_steps, (0..steps).collect::<Vec<_>>());
+        for i in 0..=n {
+            for s in ["sensor", "control", "v2v"] {
+                assert_eq!(counts[&format!("/vehicle/{i}/{s}")], steps, "{i} {s}");
+            }
+            let observer = counts.get(&format!("/vehicle/{i}/observer")).copied();
+            assert_eq!(observer, if i == 0 { None } else { Some(steps) });
+        }
+        assert_eq!(counts["/scene"], 3);
+        assert_eq!(counts["/tf"], 3 * (n as u64 + 1));
+        assert_eq!(counts["/platoon/events"], 2);
+        assert_eq!(counts["/log"], 2);
+        assert_eq!(schemas["/scene"], "foxglove.SceneUpdate");
+        assert_eq!(schemas["/tf"], "foxglove.FrameTransform");
+        assert_eq!(schemas["/log"], "foxglove.Log");
+        assert_eq!(schemas["/vehicle/1/observer"], "platoon.ObserverTelemetry");
+
+        // The summary: every channel up front (also the ones without messages), stats.
+        let sum = mcap::Summary::read(&buf).unwrap().expect("a summary");
+        let stats = sum.stats.as_ref().unwrap();
+        assert_eq!(stats.message_count, expected);
+        assert_eq!(stats.channel_count as usize, 1 + 3 * (n + 1) + n + 4);
+        assert_eq!(stats.attachment_count, 1);
+        assert_eq!(stats.metadata_count, 1);
+        let md = mcap::read::metadata(&buf, &sum.metadata_indexes[0]).unwrap();
+        assert_eq!(md.name, "scenario");
+        assert_eq!(md.metadata["name"], sc.name);
+        assert_eq!(md.metadata["seed"], sc.seed.to_string());
+        assert_eq!(md.metadata["followers"], "2");
+        assert_eq!(md.metadata["mode"], "fused");
+        assert_eq!(md.metadata["resolved_toml"], sc.to_toml());
+        let att = mcap::read::attachment(&buf, &sum.attachment_indexes[0]).unwrap();
+        assert_eq!(att.name, "scenario.toml");
+        assert_eq!(att.media_type, "application/toml");
+        assert_eq!(&att.data[..], text.as_bytes());
+    }
+
+    #[test]
+    fn same_messages_same_bytes() {
+        let n = 1;
+        let files: Vec<Vec<u8>> = (0..2)
+            .map(|k| {
+                let tmp = TempPath::new(&format!("det{k}"));
+                let sc = scenario(n);
+                let mut rec = Recorder::create(&tmp.0, &sc, "x = 1\n", "fused").unwrap();
+                for step in 0..20 {
+                    write_step(&mut rec, step, n);
+                    rec.scene(&truth_at(step, n)).unwrap();
+                }
+                rec.finish().unwrap();
+                std::fs::read(&tmp.0).unwrap()
+            })
+            .collect();
+        assert!(
+            files[0] == files[1],
+            "two identical runs give different files"
+        );
+    }
+
+    #[test]
+    fn killed_writer_leaves_the_flushed_prefix() {
+        let n = 2;
+        let tmp = TempPath::new("killed");
+        let mut rec = Recorder::create(&tmp.0, &scenario(n), "a = 1\n", "fused").unwrap();
+        let mut flushed = 0;
+        for k in 0..10 {
+            flushed += write_step(&mut rec, k, n);
+        }
+        rec.flush().unwrap();
+        // Plenty more that never gets flushed: part of it reaches the file.
+        for k in 10..3000 {
+            write_step(&mut rec, k, n);
+        }
+        // A kill: no finish(), no Drop (which would complete the file).
+        std::mem::forget(rec);
+
+        assert!(!tmp.0.exists(), "only finish() gives the final name");
+        let buf = std::fs::read(partial_path(&tmp.0)).unwrap();
+        assert!(
+            !buf.ends_with(mcap::MAGIC),
+            "the file must not look finished"
+        );
+        let mut read = 0;
+        let mut topics = std::collections::BTreeSet::new();
+        for m in MessageStream::new_with_options(&buf, Options::IgnoreEndMagic.into()).unwrap() {
+            let Ok(m) = m else { break };
+            topics.insert(m.channel.topic.clone());
+            read += 1;
+        }
+        assert!(read >= flushed, "read {read} of {flushed} flushed messages");
+        assert!(topics.contains("/plant/truth") && topics.contains("/vehicle/2/observer"));
+        // The metadata and the attachment are in the prefix too.
+        let mut names = Vec::new();
+        for r in LinearReader::new_with_options(&buf, Options::IgnoreEndMagic.into()).unwrap() {
+            match r {
+                Ok(Record::Metadata(m)) => names.push(m.name),
+                Ok(Record::Attachment { header, .. }) => names.push(header.name),
+                Ok(_) => {}
+                Err(_) => break,
+            }
+        }
+        assert_eq!(names, ["scenario", "scenario.toml"]);
+    }
+}

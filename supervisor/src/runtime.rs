@@ -1,0 +1,739 @@
+//! The multi-process runtime: the supervisor creates the run's iceoryx2 services, starts the
+//! plant and one vehicle-agent process per vehicle, collects (and records) every message in
+//! step order on a thread of its own, watches the children, and stops and cleans everything up
+//! on success, on failure and on SIGINT/SIGTERM.
+
+use crate::metrics::MetricsAccumulator;
+use crate::recording::{RecordSummary, Recorder};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use platoon_model::services::{
+    create_node, subscriber, truth_subscriber, Ipc, IpcError, RunNamespace, Services,
+    COLLECTOR_BUFFER,
+};
+use platoon_model::{phase, plant_event, AgentStep, Scenario, SensorSample, TruthSample};
+use std::io::{BufRead, BufReader};
+use std::os::unix::process::CommandExt;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicI32, AtomicU64, Ordering};
+use std::sync::mpsc;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Environment variable that carries the resolved scenario (TOML) to the children.
+pub const ENV_SCENARIO: &str = "PLATOON_SCENARIO";
+
+/// How the plant paces a process run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pacing {
+    Lockstep,
+    Realtime,
+}
+
+impl Pacing {
+    pub fn name(self) -> &'static str {
+        match self {
+            Pacing::Lockstep => "lockstep",
+            Pacing::Realtime => "realtime",
+        }
+    }
+}
+
+/// What a process run is asked to do.
+#[derive(Debug, Clone)]
+pub struct ProcessRun {
+    pub pacing: Pacing,
+    /// Record to this MCAP file; `None` with `--no-record`.
+    pub record: Option<PathBuf>,
+    /// The scenario file's text (attached to the recording), or the resolved TOML.
+    pub scenario_text: String,
+    pub progress: bool,
+    /// Print the children's log lines on stderr (warnings and errors are always printed).
+    pub echo_logs: bool,
+}
+
+/// What a process run produced.
+#[derive(Debug)]
+pub struct ProcessOutcome {
+    pub metrics: crate::metrics::RunMetrics,
+    pub steps: u64,
+    pub deadline_misses: u64,
+    pub events: Vec<String>,
+    pub recording: Option<RecordSummary>,
+    pub wall_s: f64,
+    pub interrupted: bool,
+}
+
+/// Why a process run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    #[error("cannot start {what}: {source}")]
+    Spawn {
+        what: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("recording: {0}")]
+    Record(String),
+    #[error("{0}")]
+    ChildFailed(String),
+}
+
+static STOP_SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+extern "C" fn on_stop_signal(sig: libc::c_int) {
+    STOP_SIGNAL.store(sig, Ordering::SeqCst);
+}
+
+/// Routes SIGINT and SIGTERM to a flag the supervisor polls.
+fn install_stop_handlers() {
+    for sig in [libc::SIGINT, libc::SIGTERM] {
+        // SAFETY: a handler that only stores into an atomic is async-signal-safe.
+        unsafe {
+            let mut action: libc::sigaction = std::mem::zeroed();
+            action.sa_sigaction = on_stop_signal as *const () as usize;
+            libc::sigemptyset(&mut action.sa_mask);
+            action.sa_flags = 0;
+            libc::sigaction(sig, &action, std::ptr::null_mut());
+        }
+    }
+}
+
+/// The signal that asked the supervisor to stop, if any.
+pub fn stop_signal() -> Option<i32> {
+    match STOP_SIGNAL.load(Ordering::SeqCst) {
+        0 => None,
+        s => Some(s),
+    }
+}
+
+/// Messages from the supervisor's main thread (and the children's log readers) to the
+/// collector, recorded in the run's time base.
+enum Note {
+    Log {
+        process: String,
+        line: String,
+    },
+    Event {
+        kind: String,
+        vehicle: Option<u32>,
+        detail: String,
+    },
+}
+
+struct ChildProc {
+    name: String,
+    vehicle: Option<u32>,
+    child: Child,
+    exited: Option<std::process::ExitStatus>,
+}
+
+fn spawn_child(
+    name: &str,
+    display: &str,
+    args: &[String],
+    scenario_toml: &str,
+    ns: &RunNamespace,
+    notes: &mpsc::Sender<Note>,
+) -> Result<Child, RuntimeError> {
+    let exe = std::env::current_exe().map_err(|source| RuntimeError::Spawn {
+        what: name.to_string(),
+        source,
+    })?;
+    // SAFETY: getpid has no preconditions.
+    let supervisor = unsafe { libc::getpid() };
+    let mut cmd = Command::new(exe);
+    cmd.arg0(name)
+        .args(args)
+        .env(ENV_SCENARIO, scenario_toml)
+        .env(RunNamespace::ENV_PREFIX, &ns.prefix)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    // SAFETY: prctl and getppid are async-signal-safe; nothing else runs between fork and exec.
+    unsafe {
+        cmd.pre_exec(move || {
+            // The child gets SIGTERM when the supervisor dies, even by SIGKILL.
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            if libc::getppid() != supervisor {
+                libc::_exit(1);
+            }
+            Ok(())
+        });
+    }
+    let mut child = cmd.spawn().map_err(|source| RuntimeError::Spawn {
+        what: name.to_string(),
+        source,
+    })?;
+    if let Some(stderr) = child.stderr.take() {
+        let tx = notes.clone();
+        let process = display.to_string();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                if tx
+                    .send(Note::Log {
+                        process: process.clone(),
+                        line,
+                    })
+                    .is_err()
+                {
+                    break;
+                }
+            }
+        });
+    }
+    Ok(child)
+}
+
+/// Runs `scenario` as 1 plant + n+1 agent processes.
+pub fn run_processes(
+    scenario: &Scenario,
+    run: &ProcessRun,
+) -> Result<ProcessOutcome, RuntimeError> {
+    let started = Instant::now();
+    install_stop_handlers();
+    let ns = RunNamespace::fresh(scenario.platoon.followers);
+    let result = supervise(scenario, run, &ns, started);
+    // Whatever happened, nothing of this run stays in /dev/shm or the iceoryx2 directories.
+    ns.remove_leftovers();
+    result
+}
+
+fn supervise(
+    scenario: &Scenario,
+    run: &ProcessRun,
+    ns: &RunNamespace,
+    started: Instant,
+) -> Result<ProcessOutcome, RuntimeError> {
+    let n = scenario.platoon.followers + 1;
+    let scenario_toml = scenario.to_toml();
+    let (notes_tx, notes_rx) = mpsc::channel::<Note>();
+    let abort = Arc::new(AtomicBool::new(false));
+    let progress = Arc::new(AtomicU64::new(0));
+    let (ready_tx, ready_rx) = mpsc::channel::<Result<(), RuntimeError>>();
+
+    let collector = {
+        let scenario = scenario.clone();
+        let ns = ns.clone();
+        let abort = abort.clone();
+        let progress = progress.clone();
+        let run = run.clone();
+        std::thread::spawn(move || {
+            collect(&scenario, &ns, &run, &abort, &progress, notes_rx, ready_tx)
+        })
+    };
+    match ready_rx.recv() {
+        Ok(Ok(())) => {}
+        Ok(Err(e)) => {
+            let _ = collector.join();
+            return Err(e);
+        }
+        Err(_) => {
+            return Err(RuntimeError::ChildFailed(
+                "the collector thread ended before it was ready".into(),
+            ))
+        }
+    }
+
+    let mode_arg = run.pacing.name().to_string();
+    let mut children: Vec<ChildProc> = Vec::with_capacity(n + 1);
+    let mut failure: Option<String> = None;
+    for i in 0..n {
+        match spawn_child(
+            "vehicle-agent",
+            &format!("vehicle-agent {i}"),
+            &["__vehicle-agent".into(), "--vehicle".into(), i.to_string()],
+            &scenario_toml,
+            ns,
+            &notes_tx,
+        ) {
+            Ok(child) => {
+                let _ = notes_tx.send(Note::Event {
+                    kind: "process_start".into(),
+                    vehicle: Some(i as u32),
+                    detail: format!("vehicle-agent {i} started"),
+                });
+                children.push(ChildProc {
+                    name: format!("vehicle-agent {i}"),
+                    vehicle: Some(i as u32),
+                    child,
+                    exited: None,
+                });
+            }
+            Err(e) => {
+                failure = Some(e.to_string());
+                break;
+            }
+        }
+    }
+    if failure.is_none() {
+        match spawn_child(
+            "plant",
+            "plant",
+            &["__plant".into(), "--mode".into(), mode_arg],
+            &scenario_toml,
+            ns,
+            &notes_tx,
+        ) {
+            Ok(child) => {
+                let _ = notes_tx.send(Note::Event {
+                    kind: "process_start".into(),
+                    vehicle: None,
+                    detail: "plant started".into(),
+                });
+                children.push(ChildProc {
+                    name: "plant".into(),
+                    vehicle: None,
+                    child,
+                    exited: None,
+                });
+            }
+            Err(e) => failure = Some(e.to_string()),
+        }
+    }
+
+    let bar = run.progress.then(|| {
+        let b = indicatif::ProgressBar::new(scenario.time.steps());
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} steps ({per_sec})",
+            )
+            .expect("valid template"),
+        );
+        b
+    });
+    let mut interrupted = false;
+    while failure.is_none() {
+        if stop_signal().is_some() {
+            interrupted = true;
+            break;
+        }
+        for c in children.iter_mut().filter(|c| c.exited.is_none()) {
+            if let Ok(Some(status)) = c.child.try_wait() {
+                c.exited = Some(status);
+                let _ = notes_tx.send(Note::Event {
+                    kind: "process_exit".into(),
+                    vehicle: c.vehicle,
+                    detail: format!("{} exited: {status}", c.name),
+                });
+                if !status.success() {
+                    failure = Some(format!(
+                        "{} (pid {}) {}",
+                        c.name,
+                        c.child.id(),
+                        describe(status)
+                    ));
+                }
+            }
+        }
+        if collector.is_finished() {
+            break;
+        }
+        if let Some(b) = &bar {
+            b.set_position(progress.load(Ordering::Relaxed));
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    if failure.is_some() || interrupted {
+        abort.store(true, Ordering::SeqCst);
+    }
+    drop(notes_tx);
+    let collected = collector
+        .join()
+        .map_err(|_| RuntimeError::ChildFailed("the collector thread panicked".into()))?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    stop_children(&mut children);
+    let wall_s = started.elapsed().as_secs_f64();
+    if let Some(f) = failure {
+        // the recording (if any) was finished by the collector; report the failure
+        if let Ok(c) = &collected {
+            if let Some(r) = &c.recording {
+                tracing::warn!("the recording of the failed run is in {}", r.path.display());
+            }
+        }
+        return Err(RuntimeError::ChildFailed(f));
+    }
+    let c = collected?;
+    Ok(ProcessOutcome {
+        metrics: c.metrics,
+        steps: c.steps,
+        deadline_misses: c.deadline_misses,
+        events: c.events,
+        recording: c.recording,
+        wall_s,
+        interrupted,
+    })
+}
+
+fn describe(status: std::process::ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exited with status {code}"),
+        (None, Some(sig)) => format!("was killed by signal {sig}"),
+        _ => "ended".into(),
+    }
+}
+
+/// SIGTERM to every child still running, SIGKILL after a grace period, and reap them all.
+fn stop_children(children: &mut [ChildProc]) {
+    let grace = Instant::now() + Duration::from_secs(2);
+    for c in children.iter_mut().filter(|c| c.exited.is_none()) {
+        // SAFETY: sending a signal to our own child.
+        unsafe {
+            libc::kill(c.child.id() as libc::pid_t, libc::SIGTERM);
+        }
+    }
+    loop {
+        let mut running = 0;
+        for c in children.iter_mut().filter(|c| c.exited.is_none()) {
+            match c.child.try_wait() {
+                Ok(Some(s)) => c.exited = Some(s),
+                _ => running += 1,
+            }
+        }
+        if running == 0 {
+            return;
+        }
+        if Instant::now() > grace {
+            for c in children.iter_mut().filter(|c| c.exited.is_none()) {
+                let _ = c.child.kill();
+                if let Ok(s) = c.child.wait() {
+                    c.exited = Some(s);
+                }
+            }
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+struct Collected {
+    metrics: crate::metrics::RunMetrics,
+    steps: u64,
+    deadline_misses: u64,
+    events: Vec<String>,
+    recording: Option<RecordSummary>,
+}
+
+fn ipc<T, E: std::fmt::Debug>(what: &str, r: Result<T, E>) -> Result<T, IpcError> {
+    r.map_err(|e| IpcError {
+        what: what.to_string(),
+        cause: format!("{e:?}"),
+    })
+}
+
+/// Parses a `tracing` line (`LEVEL target: message`) into a Foxglove log level.
+fn log_level(line: &str) -> u8 {
+    match line.split_whitespace().next() {
+        Some("TRACE") | Some("DEBUG") => 1,
+        Some("INFO") => 2,
+        Some("WARN") => 3,
+        Some("ERROR") => 4,
+        _ => 2,
+    }
+}
+
+struct Collector<'a> {
+    waitset: &'a WaitSet<Ipc>,
+    tick: &'a iceoryx2::port::listener::Listener<Ipc>,
+    done: &'a iceoryx2::port::listener::Listener<Ipc>,
+    abort: &'a AtomicBool,
+}
+
+/// Why the collector stopped waiting.
+enum Stop {
+    Aborted,
+    Ipc(IpcError),
+}
+
+impl From<IpcError> for Stop {
+    fn from(e: IpcError) -> Self {
+        Stop::Ipc(e)
+    }
+}
+
+impl Collector<'_> {
+    /// Blocks (event driven) until `receive` yields a value.
+    fn next<T>(&self, mut receive: impl FnMut() -> Result<Option<T>, IpcError>) -> Result<T, Stop> {
+        let mut yields = 0;
+        loop {
+            if let Some(v) = receive()? {
+                return Ok(v);
+            }
+            if self.abort.load(Ordering::Relaxed) {
+                return Err(Stop::Aborted);
+            }
+            if yields < 20 {
+                yields += 1;
+                std::thread::yield_now();
+                continue;
+            }
+            ipc(
+                "collector wait",
+                self.waitset.wait_and_process_once_with_timeout(
+                    |_| {
+                        self.tick.try_wait(|_| {}).ok();
+                        self.done.try_wait(|_| {}).ok();
+                        CallbackProgression::Continue
+                    },
+                    Duration::from_millis(50),
+                ),
+            )?;
+        }
+    }
+}
+
+fn collect(
+    scenario: &Scenario,
+    ns: &RunNamespace,
+    run: &ProcessRun,
+    abort: &AtomicBool,
+    progress: &AtomicU64,
+    notes: mpsc::Receiver<Note>,
+    ready: mpsc::Sender<Result<(), RuntimeError>>,
+) -> Result<Collected, RuntimeError> {
+    let n = scenario.platoon.followers + 1;
+    let setup = || -> Result<_, RuntimeError> {
+        let node = create_node(ns, "supervisor", SignalHandlingMode::Disabled)?;
+        let services = Services::open(&node, scenario.platoon.followers)?;
+        let mut sensors: Vec<Subscriber<Ipc, SensorSample, ()>> = Vec::with_capacity(n);
+        let mut agents: Vec<Subscriber<Ipc, AgentStep, ()>> = Vec::with_capacity(n);
+        for i in 0..n {
+            sensors.push(subscriber(
+                &services.sensors[i],
+                COLLECTOR_BUFFER,
+                "collector sensor",
+            )?);
+            agents.push(subscriber(
+                &services.agents[i],
+                COLLECTOR_BUFFER,
+                "collector agent",
+            )?);
+        }
+        let truth = truth_subscriber(&services.truth)?;
+        let events = subscriber(&services.events, COLLECTOR_BUFFER, "collector events")?;
+        let tick = ipc("collector tick", services.tick.listener_builder().create())?;
+        let done = ipc("collector done", services.done.listener_builder().create())?;
+        let recorder = match &run.record {
+            Some(path) => Some(
+                Recorder::create(path, scenario, &run.scenario_text, run.pacing.name())
+                    .map_err(|e| RuntimeError::Record(e.to_string()))?,
+            ),
+            None => None,
+        };
+        Ok((
+            node, services, sensors, agents, truth, events, tick, done, recorder,
+        ))
+    };
+    let (_node, _services, sensors, agents, truth_sub, events_sub, tick, done, mut recorder) =
+        match setup() {
+            Ok(v) => {
+                let _ = ready.send(Ok(()));
+                v
+            }
+            Err(e) => {
+                let _ = ready.send(Err(RuntimeError::ChildFailed(e.to_string())));
+                return Err(e);
+            }
+        };
+    let waitset = ipc(
+        "collector waitset",
+        WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>(),
+    )?;
+    let _g1 = ipc("attach tick", waitset.attach_notification(&tick))?;
+    let _g2 = ipc("attach done", waitset.attach_notification(&done))?;
+    let c = Collector {
+        waitset: &waitset,
+        tick: &tick,
+        done: &done,
+        abort,
+    };
+
+    let mut metrics = MetricsAccumulator::new(scenario);
+    let mut truth = TruthSample::default();
+    let steps = scenario.time.steps();
+    let dt = scenario.time.dt;
+    let scene_every = ((0.05 / dt).round() as u64).max(1);
+    let mut deadline_misses = 0u64;
+    let mut events: Vec<String> = Vec::new();
+    let mut last_flush = Instant::now();
+    let mut t_now = 0.0;
+    let rec_err = |e: crate::recording::RecordError| RuntimeError::Record(e.to_string());
+
+    let outcome: Result<u64, Stop> = (|| {
+        // The announcement round: recorded as events (it is not a step).
+        for (i, sub) in agents.iter().enumerate() {
+            let s = c.next(|| ipc("receive", sub.receive()).map(|o| o.map(|s| *s)))?;
+            if let Some(r) = recorder.as_mut() {
+                let b = s.beacon;
+                let detail = format!(
+                    "{{\"v\":{},\"omega\":{},\"e_x\":{},\"e_y\":{},\"e_theta\":{}}}",
+                    b.v, b.omega, b.e_x, b.e_y, b.e_theta
+                );
+                r.event(0.0, "announce", Some(i as u32), &detail)
+                    .map_err(|e| {
+                        Stop::Ipc(IpcError {
+                            what: "record".into(),
+                            cause: e.to_string(),
+                        })
+                    })?;
+            }
+        }
+        for sub in &sensors {
+            // the announcement's sensor sample (the same values as step 0's)
+            c.next(|| ipc("receive", sub.receive()).map(|o| o.map(|s| *s)))?;
+        }
+        for k in 0..steps {
+            let rows_ok = c.next(|| {
+                ipc("receive truth", truth_sub.receive()).map(|o| {
+                    o.map(|s| {
+                        truth.from_rows(s.payload());
+                    })
+                })
+            });
+            rows_ok?;
+            t_now = truth.t;
+            metrics.push_truth(&truth);
+            let record =
+                |r: &mut Option<Recorder>,
+                 f: &mut dyn FnMut(&mut Recorder) -> Result<(), crate::recording::RecordError>|
+                 -> Result<(), Stop> {
+                    if let Some(r) = r.as_mut() {
+                        f(r).map_err(|e| {
+                            Stop::Ipc(IpcError {
+                                what: "record".into(),
+                                cause: e.to_string(),
+                            })
+                        })?;
+                    }
+                    Ok(())
+                };
+            record(&mut recorder, &mut |r| r.truth(&truth))?;
+            if k.is_multiple_of(scene_every) {
+                record(&mut recorder, &mut |r| r.scene(&truth))?;
+            }
+            let t = k as f64 * dt;
+            for sub in &sensors {
+                let s = c.next(|| ipc("receive", sub.receive()).map(|o| o.map(|s| *s)))?;
+                debug_assert_eq!(s.phase, phase::CONTROL);
+                record(&mut recorder, &mut |r| r.sensor(t, &s))?;
+            }
+            for sub in &agents {
+                let s = c.next(|| ipc("receive", sub.receive()).map(|o| o.map(|s| *s)))?;
+                record(&mut recorder, &mut |r| r.control(t, &s.control))?;
+                record(&mut recorder, &mut |r| r.beacon(t, &s.beacon))?;
+                if s.has_telemetry != 0 {
+                    metrics.push_observer(&s.telemetry);
+                    record(&mut recorder, &mut |r| r.observer(t, &s.telemetry))?;
+                }
+            }
+            while let Some(e) = ipc("receive event", events_sub.receive())? {
+                if e.kind == plant_event::DEADLINE_MISS {
+                    deadline_misses += 1;
+                    record(&mut recorder, &mut |r| {
+                        r.event(
+                            e.t,
+                            "deadline_miss",
+                            Some(e.vehicle),
+                            "control late: last control held",
+                        )
+                    })?;
+                }
+            }
+            while let Ok(note) = notes.try_recv() {
+                handle_note(recorder.as_mut(), t, &note, &mut events, run.echo_logs).map_err(
+                    |e| {
+                        Stop::Ipc(IpcError {
+                            what: "record".into(),
+                            cause: e.to_string(),
+                        })
+                    },
+                )?;
+            }
+            progress.store(k + 1, Ordering::Relaxed);
+            if k.is_multiple_of(256) && last_flush.elapsed() > Duration::from_millis(500) {
+                record(&mut recorder, &mut |r| r.flush())?;
+                last_flush = Instant::now();
+            }
+        }
+        Ok(steps)
+    })();
+    // Notes that arrived at the end (process exits, last logs).
+    while let Ok(note) = notes.try_recv() {
+        handle_note(recorder.as_mut(), t_now, &note, &mut events, run.echo_logs)
+            .map_err(rec_err)?;
+    }
+    let done_steps = match outcome {
+        Ok(s) => s,
+        Err(Stop::Aborted) => progress.load(Ordering::Relaxed),
+        Err(Stop::Ipc(e)) => {
+            if let Some(r) = recorder {
+                let _ = r.finish();
+            }
+            return Err(e.into());
+        }
+    };
+    if abort.load(Ordering::Relaxed) {
+        events.push(format!("stopped early after {done_steps} steps"));
+        if let Some(r) = recorder.as_mut() {
+            r.event(t_now, "stopped", None, "run stopped before its last step")
+                .map_err(rec_err)?;
+        }
+    }
+    let recording = match recorder {
+        Some(r) => Some(r.finish().map_err(rec_err)?),
+        None => None,
+    };
+    Ok(Collected {
+        metrics: metrics.finish(),
+        steps: done_steps,
+        deadline_misses,
+        events,
+        recording,
+    })
+}
+
+/// Echoes a child's log line (warnings and errors always, the rest when `echo`), keeps the
+/// run's notable events, and records both.
+fn handle_note(
+    recorder: Option<&mut Recorder>,
+    t: f64,
+    note: &Note,
+    events: &mut Vec<String>,
+    echo: bool,
+) -> Result<(), crate::recording::RecordError> {
+    match note {
+        Note::Log { process, line } => {
+            let level = log_level(line);
+            if echo || level >= 3 {
+                eprintln!("[{process}] {line}");
+            }
+            match recorder {
+                Some(r) => r.log(t, level, process, line),
+                None => Ok(()),
+            }
+        }
+        Note::Event {
+            kind,
+            vehicle,
+            detail,
+        } => {
+            if kind != "process_start" && kind != "process_exit" {
+                events.push(format!("{kind}: {detail}"));
+            }
+            match recorder {
+                Some(r) => r.event(t, kind, *vehicle, detail),
+                None => Ok(()),
+            }
+        }
+    }
+}

@@ -1,0 +1,343 @@
+#!/usr/bin/env python3
+"""Independent check of a platoon MCAP recording (for CI).
+
+    python3 tests/validate_mcap.py FILE.mcap [--expect-steps N] [--expect-vehicles V]
+                                             [--expect-followers n] [--partial]
+                                             [--validate-every K] [-v]
+
+Reads FILE with the PyPI `mcap` package (not the Rust crate that wrote it), decodes every
+message as JSON and validates it with `jsonschema` against the schema embedded in the file
+(the schema's own `$schema` draft, 2020-12 when it names none). Also checks that every channel
+uses message encoding `json` and schema encoding `jsonschema`, that sequences count 1, 2, ... per
+channel, that log_time == publish_time and never decreases on a channel, that the metadata
+record `scenario` and the attachment `scenario.toml` exist, and that the summary's message count
+matches what was read.
+
+--expect-steps N: exactly N messages on /plant/truth, with steps 0..N-1 in order, and on every
+  /vehicle/<i>/sensor, /control, /v2v (i = 0..V-1) and /vehicle/<i>/observer (i = 1..V-1), each
+  step 0..N-1 exactly once; no /vehicle/<i>/... topic outside those.
+--expect-vehicles V: V vehicles in all, the leader included (ids 0..V-1, followers 1..V-1);
+  --expect-followers n is the same as --expect-vehicles n+1. Without either, V is taken from the
+  metadata key `followers` (+1). Given, it must agree with that key, and every /plant/truth
+  message must list vehicles 0..V-1 and errors 1..V-1.
+--validate-every K: validate only every K-th message per topic against its schema (a long run
+  has ~10^6 messages and jsonschema checks ~10^4 per second); the other checks see every message.
+--partial: FILE was not finished (a killed writer): read linearly up to the first incomplete
+  record instead of through the summary; the summary checks are skipped.
+
+Prints "N messages, M topics, all valid" and exits 0, or prints what failed and exits 1.
+Requires: pip install mcap jsonschema (zstd support comes with `mcap`).
+"""
+
+import argparse
+import json
+import re
+import sys
+from collections import defaultdict
+
+try:
+    import jsonschema
+    from jsonschema.validators import validator_for
+    from mcap.exceptions import McapError
+    from mcap.reader import make_reader
+    from mcap.records import Attachment, Channel, Message, Metadata, Schema
+    from mcap.stream_reader import StreamReader
+except ImportError as e:  # pragma: no cover
+    print(f"validate_mcap: {e}; install with `pip install mcap jsonschema`", file=sys.stderr)
+    sys.exit(2)
+
+VEHICLE_TOPIC = re.compile(r"^/vehicle/(\d+)/(sensor|control|v2v|observer)$")
+PER_STEP_STREAMS = ("sensor", "control", "v2v")
+MAX_REPORTS = 20  # failures printed per kind
+
+
+class Checker:
+    # Failures of these kinds explain the others: print them first.
+    FIRST = ("file", "args", "metadata", "schema", "channel")
+
+    def __init__(self, validate_every=1):
+        self.failures = []  # (kind, message)
+        self.kind_counts = defaultdict(int)
+        self.validate_every = validate_every
+
+    def fail(self, kind, message):
+        self.kind_counts[kind] += 1
+        n = self.kind_counts[kind]
+        if n <= MAX_REPORTS:
+            self.failures.append((kind, message))
+        elif n == MAX_REPORTS + 1:
+            self.failures.append((kind, f"... more failures of kind '{kind}' not shown"))
+
+    def sorted_failures(self):
+        first = [m for k, m in self.failures if k in self.FIRST]
+        return first + [m for k, m in self.failures if k not in self.FIRST]
+
+
+def compile_schema(schema, chk):
+    """A validator for the schema record `schema`, or None (after reporting) if unusable."""
+    where = f"schema {schema.id} '{schema.name}'"
+    if schema.encoding != "jsonschema":
+        chk.fail("schema", f"{where}: encoding '{schema.encoding}', expected 'jsonschema'")
+        return None
+    try:
+        doc = json.loads(bytes(schema.data))
+    except ValueError as e:
+        chk.fail("schema", f"{where}: not JSON: {e}")
+        return None
+    cls = validator_for(doc, default=jsonschema.Draft202012Validator)
+    try:
+        cls.check_schema(doc)
+    except jsonschema.SchemaError as e:
+        chk.fail("schema", f"{where}: not a valid {cls.__name__} schema: {e.message}")
+        return None
+    return cls(doc)
+
+
+class Reading:
+    """Everything gathered from one pass over the messages."""
+
+    def __init__(self):
+        self.messages = 0
+        self.per_topic = defaultdict(int)
+        self.topics = set()  # every channel's topic, with or without messages
+        self.truth_steps = []
+        self.vehicle_steps = defaultdict(list)  # topic -> steps
+        self.metadata = {}  # name -> dict
+        self.attachments = {}  # name -> (media_type, bytes)
+        self.summary_count = None
+
+
+def check_message(schema, channel, message, validators, state, rd, chk, expect_vehicles):
+    topic = channel.topic
+    rd.messages += 1
+    rd.per_topic[topic] += 1
+    where = f"{topic} #{rd.per_topic[topic]}"
+
+    last_seq, last_time = state.get(channel.id, (0, None))
+    if message.sequence != last_seq + 1:
+        chk.fail("sequence", f"{where}: sequence {message.sequence}, expected {last_seq + 1}")
+    if message.log_time != message.publish_time:
+        chk.fail("time", f"{where}: log_time {message.log_time} != publish_time {message.publish_time}")
+    if last_time is not None and message.log_time < last_time:
+        chk.fail("time", f"{where}: log_time {message.log_time} goes back from {last_time}")
+    state[channel.id] = (message.sequence, message.log_time)
+
+    try:
+        value = json.loads(bytes(message.data))
+    except ValueError as e:
+        chk.fail("json", f"{where}: not JSON: {e}")
+        return
+    if schema is None:
+        chk.fail("schema", f"{where}: channel {channel.id} has no schema")
+        return
+    validator = validators.get(schema.id)  # None: an unusable schema, reported already
+    n = rd.per_topic[topic]
+    if validator is not None and (n - 1) % chk.validate_every == 0 and not validator.is_valid(value):
+        err = jsonschema.exceptions.best_match(validator.iter_errors(value))
+        path = "/".join(str(p) for p in err.absolute_path) or "(root)"
+        chk.fail("invalid", f"{where}: against '{schema.name}' at {path}: {err.message}")
+    if not isinstance(value, dict):
+        return
+
+    if topic == "/plant/truth":
+        step = value.get("step")
+        rd.truth_steps.append(step)
+        t = value.get("t")
+        if isinstance(t, (int, float)) and message.log_time != max(0, round(t * 1e9)):
+            chk.fail("time", f"{where}: log_time {message.log_time} is not t = {t} s")
+        if expect_vehicles is not None:
+            ids = [v.get("id") for v in value.get("vehicles", [])]
+            if ids != list(range(expect_vehicles)):
+                chk.fail("truth", f"{where}: vehicle ids {ids}, expected 0..{expect_vehicles - 1}")
+            ids = [e.get("id") for e in value.get("errors", [])]
+            if ids != list(range(1, expect_vehicles)):
+                chk.fail("truth", f"{where}: error ids {ids}, expected 1..{expect_vehicles - 1}")
+        return
+    m = VEHICLE_TOPIC.match(topic)
+    if m:
+        if value.get("vehicle") != int(m.group(1)):
+            chk.fail("vehicle", f"{where}: field vehicle = {value.get('vehicle')}")
+        rd.vehicle_steps[topic].append(value.get("step"))
+
+
+def read_finished(path, chk, expect_vehicles):
+    rd = Reading()
+    validators, state = {}, {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        try:
+            summary = reader.get_summary()
+        except Exception as e:  # no footer: a killed writer
+            chk.fail("file", f"{path}: cannot read the summary ({e}); unfinished? try --partial")
+            return rd
+        if summary is None:
+            chk.fail("file", f"{path}: the file has no summary section")
+        else:
+            for sid, schema in summary.schemas.items():
+                validators[sid] = compile_schema(schema, chk)
+            for ch in summary.channels.values():
+                rd.topics.add(ch.topic)
+                check_channel(ch, summary.schemas, chk)
+            if summary.statistics is not None:
+                rd.summary_count = summary.statistics.message_count
+        try:
+            for schema, channel, message in reader.iter_messages(log_time_order=False):
+                if schema is not None and schema.id not in validators:
+                    validators[schema.id] = compile_schema(schema, chk)
+                rd.topics.add(channel.topic)
+                check_message(schema, channel, message, validators, state, rd, chk, expect_vehicles)
+            for md in reader.iter_metadata():
+                rd.metadata[md.name] = dict(md.metadata)
+            for att in reader.iter_attachments():
+                rd.attachments[att.name] = (att.media_type, bytes(att.data))
+        except McapError as e:
+            chk.fail("file", f"{path}: read error after {rd.messages} messages: {e}")
+    return rd
+
+
+def check_channel(ch, schemas, chk):
+    if ch.message_encoding != "json":
+        chk.fail("channel", f"{ch.topic}: message encoding '{ch.message_encoding}', expected 'json'")
+    if ch.schema_id == 0 or ch.schema_id not in schemas:
+        chk.fail("channel", f"{ch.topic}: no schema (id {ch.schema_id})")
+
+
+def read_partial(path, chk, expect_vehicles):
+    """One linear pass over the records, stopping quietly at the first incomplete one."""
+    rd = Reading()
+    validators, state, schemas, channels = {}, {}, {}, {}
+    with open(path, "rb") as f:
+        records = StreamReader(f, skip_magic=False, validate_crcs=False).records
+        while True:
+            try:
+                record = next(records)
+            except StopIteration:
+                break
+            except Exception as e:
+                print(f"note: {path}: reading stops after {rd.messages} messages: {e!r}")
+                break
+            if isinstance(record, Schema):
+                schemas[record.id] = record
+                validators[record.id] = compile_schema(record, chk)
+            elif isinstance(record, Channel):
+                channels[record.id] = record
+                rd.topics.add(record.topic)
+                check_channel(record, schemas, chk)
+            elif isinstance(record, Message):
+                ch = channels.get(record.channel_id)
+                if ch is None:
+                    chk.fail("channel", f"message on unknown channel {record.channel_id}")
+                    continue
+                check_message(schemas.get(ch.schema_id), ch, record, validators, state, rd, chk,
+                              expect_vehicles)
+            elif isinstance(record, Metadata):
+                rd.metadata[record.name] = dict(record.metadata)
+            elif isinstance(record, Attachment):
+                rd.attachments[record.name] = (record.media_type, bytes(record.data))
+    return rd
+
+
+def check_expectations(rd, chk, steps, vehicles):
+    if vehicles is not None:
+        for topic in sorted(rd.topics):
+            m = VEHICLE_TOPIC.match(topic)
+            if m and int(m.group(1)) >= vehicles:
+                chk.fail("topics", f"{topic}: vehicle {m.group(1)} outside 0..{vehicles - 1}")
+        if "/vehicle/0/observer" in rd.topics:
+            chk.fail("topics", "/vehicle/0/observer: the leader has no observer")
+    if steps is None:
+        return
+    expected_topics = ["/plant/truth"]
+    if vehicles is not None:
+        for i in range(vehicles):
+            expected_topics += [f"/vehicle/{i}/{s}" for s in PER_STEP_STREAMS]
+            if i > 0:
+                expected_topics.append(f"/vehicle/{i}/observer")
+    else:
+        chk.fail("args", "--expect-steps needs --expect-vehicles (or the metadata key `followers`)")
+    for topic in expected_topics:
+        n = rd.per_topic.get(topic, 0)
+        if n != steps:
+            chk.fail("count", f"{topic}: {n} messages, expected {steps}")
+    if rd.truth_steps != list(range(steps)):
+        bad = next((k for k, s in enumerate(rd.truth_steps) if s != k), len(rd.truth_steps))
+        got = rd.truth_steps[bad] if bad < len(rd.truth_steps) else "end"
+        chk.fail("steps", f"/plant/truth: steps are not 0..{steps - 1} in order "
+                          f"(message {bad + 1} has step {got})")
+    for topic in expected_topics[1:]:
+        got = rd.vehicle_steps.get(topic, [])
+        if len(got) == steps and sorted(got) != list(range(steps)):
+            missing = sorted(set(range(steps)) - set(got))[:5]
+            chk.fail("steps", f"{topic}: not one message per step 0..{steps - 1} "
+                              f"(missing e.g. {missing})")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("file")
+    ap.add_argument("--expect-steps", type=int, metavar="N")
+    g = ap.add_mutually_exclusive_group()
+    g.add_argument("--expect-vehicles", type=int, metavar="V",
+                   help="vehicles in all, leader included (ids 0..V-1)")
+    g.add_argument("--expect-followers", type=int, metavar="n",
+                   help="followers (ids 1..n), same as --expect-vehicles n+1")
+    ap.add_argument("--partial", action="store_true",
+                    help="the file is unfinished: read linearly up to the first incomplete record")
+    ap.add_argument("--validate-every", type=int, default=1, metavar="K",
+                    help="validate only every K-th message of each topic against its schema "
+                         "(default 1: all; jsonschema does ~10k messages/s); every message is "
+                         "still decoded, counted and checked otherwise")
+    ap.add_argument("-v", "--verbose", action="store_true", help="print messages per topic")
+    args = ap.parse_args(argv)
+
+    vehicles = args.expect_vehicles
+    if args.expect_followers is not None:
+        vehicles = args.expect_followers + 1
+    if args.validate_every < 1:
+        ap.error("--validate-every must be >= 1")
+    chk = Checker(args.validate_every)
+    try:
+        read = read_partial if args.partial else read_finished
+        rd = read(args.file, chk, vehicles)
+    except (OSError, McapError) as e:
+        print(f"FAILED: {args.file}: {e}")
+        return 1
+
+    meta = rd.metadata.get("scenario")
+    if meta is None:
+        chk.fail("metadata", "no metadata record named 'scenario'")
+    else:
+        for key in ("name", "seed", "followers", "resolved_toml"):
+            if key not in meta:
+                chk.fail("metadata", f"metadata 'scenario' lacks key '{key}'")
+        followers = meta.get("followers", "")
+        if followers.isdigit():
+            if vehicles is None:
+                vehicles = int(followers) + 1
+            elif int(followers) + 1 != vehicles:
+                chk.fail("metadata", f"metadata says {followers} followers ({int(followers) + 1} "
+                                     f"vehicles), expected {vehicles} vehicles")
+        elif "followers" in meta:
+            chk.fail("metadata", f"metadata 'followers' = {followers!r} is not a number")
+    if "scenario.toml" not in rd.attachments:
+        chk.fail("attachment", "no attachment named 'scenario.toml'")
+    if rd.summary_count is not None and rd.summary_count != rd.messages:
+        chk.fail("count", f"summary counts {rd.summary_count} messages, read {rd.messages}")
+    check_expectations(rd, chk, args.expect_steps, vehicles)
+
+    if args.verbose:
+        for topic in sorted(rd.topics):
+            print(f"{rd.per_topic.get(topic, 0):10d}  {topic}")
+    if chk.failures:
+        for line in chk.sorted_failures():
+            print(f"FAILED: {line}")
+        total = sum(chk.kind_counts.values())
+        print(f"{rd.messages} messages, {len(rd.topics)} topics, {total} failures")
+        return 1
+    sampled = "" if args.validate_every == 1 else f" (every {args.validate_every}th validated)"
+    print(f"{rd.messages} messages, {len(rd.topics)} topics, all valid{sampled}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
