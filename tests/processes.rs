@@ -31,8 +31,62 @@ impl Drop for TempDir {
     }
 }
 
+/// Runs `platoon ARGS` to completion, in a process group of its own that is killed if the run
+/// hangs past two minutes.
 fn run(args: &[&str]) -> Output {
-    platoon().args(args).output().expect("run platoon")
+    let mut child = Group::spawn(
+        platoon()
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    );
+    let status = wait_with_timeout(&mut child.0, Duration::from_secs(120));
+    let mut out = Vec::new();
+    let mut err = Vec::new();
+    use std::io::Read;
+    child
+        .0
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_end(&mut out)
+        .unwrap();
+    child
+        .0
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_end(&mut err)
+        .unwrap();
+    Output {
+        status,
+        stdout: out,
+        stderr: err,
+    }
+}
+
+/// A `platoon` process in a new process group; the whole group is killed when this drops, so
+/// a failing test leaves no platoon behind.
+struct Group(Child);
+
+impl Group {
+    fn spawn(cmd: &mut Command) -> Group {
+        use std::os::unix::process::CommandExt;
+        Group(cmd.process_group(0).spawn().expect("spawn platoon"))
+    }
+    fn pid(&self) -> u32 {
+        self.0.id()
+    }
+}
+
+impl Drop for Group {
+    fn drop(&mut self) {
+        // SAFETY: signalling the process group this test created.
+        unsafe {
+            libc::kill(-(self.0.id() as libc::pid_t), libc::SIGKILL);
+        }
+        let _ = self.0.wait();
+    }
 }
 
 fn stderr(o: &Output) -> String {
@@ -120,26 +174,24 @@ fn leftovers_of(pid: u32) -> Vec<PathBuf> {
     out
 }
 
-/// Starts a long lockstep run and waits until its 1 + n+1 children are up. The caller waits
-/// for (or kills) the returned child.
-#[allow(clippy::zombie_processes)]
-fn start_long_run(out: &Path, followers: usize) -> (Child, Vec<u32>) {
-    let child = platoon()
-        .args([
-            "run",
-            "--duration",
-            "3000",
-            "--followers",
-            &followers.to_string(),
-            "--out",
-            out.to_str().unwrap(),
-            "--quiet",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn platoon");
-    let pid = child.id();
+/// Starts a long lockstep run and waits until its 1 + n+1 children are up.
+fn start_long_run(out: &Path, followers: usize) -> (Group, Vec<u32>) {
+    let child = Group::spawn(
+        platoon()
+            .args([
+                "run",
+                "--duration",
+                "3000",
+                "--followers",
+                &followers.to_string(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped()),
+    );
+    let pid = child.pid();
     let deadline = Instant::now() + Duration::from_secs(20);
     loop {
         let kids = children_of(pid);
@@ -289,16 +341,17 @@ fn an_independent_reader_validates_every_message_against_its_embedded_schema() {
 }
 
 #[test]
-fn sigint_mid_run_finishes_a_readable_recording_and_leaves_nothing_behind() {
+fn sigint_to_the_process_group_mid_run_finishes_a_readable_recording_and_leaves_nothing_behind() {
     let dir = TempDir::new("sigint");
     let out = dir.path("run.mcap");
     let (mut child, kids) = start_long_run(&out, 3);
-    let pid = child.id();
-    // SAFETY: signalling our own child.
+    let pid = child.pid();
+    // like Ctrl-C in a terminal: SIGINT to the whole process group, children included
+    // SAFETY: signalling the process group of this test's run.
     unsafe {
-        libc::kill(pid as libc::pid_t, libc::SIGINT);
+        libc::kill(-(pid as libc::pid_t), libc::SIGINT);
     }
-    let status = wait_with_timeout(&mut child, Duration::from_secs(15));
+    let status = wait_with_timeout(&mut child.0, Duration::from_secs(15));
     assert_eq!(status.code(), Some(130), "exit status {status:?}");
     for k in &kids {
         assert!(!alive(*k), "child {k} survived");
@@ -319,8 +372,8 @@ fn sigkill_of_the_supervisor_leaves_no_orphans() {
     let dir = TempDir::new("sigkill");
     let out = dir.path("run.mcap");
     let (mut child, kids) = start_long_run(&out, 3);
-    child.kill().unwrap();
-    child.wait().unwrap();
+    child.0.kill().unwrap();
+    child.0.wait().unwrap();
     let deadline = Instant::now() + Duration::from_millis(1500);
     while kids.iter().any(|k| alive(*k)) {
         assert!(
@@ -351,7 +404,7 @@ fn a_killed_agent_fails_the_run_with_status_1_naming_it_and_leaves_nothing_behin
     let dir = TempDir::new("killed-agent");
     let out = dir.path("run.mcap");
     let (mut child, kids) = start_long_run(&out, 3);
-    let pid = child.id();
+    let pid = child.pid();
     // the first child started is vehicle-agent 0; kill the last agent started before the plant
     let victim = kids
         .iter()
@@ -366,10 +419,11 @@ fn a_killed_agent_fails_the_run_with_status_1_naming_it_and_leaves_nothing_behin
     unsafe {
         libc::kill(victim as libc::pid_t, libc::SIGKILL);
     }
-    let status = wait_with_timeout(&mut child, Duration::from_secs(15));
+    let status = wait_with_timeout(&mut child.0, Duration::from_secs(15));
     let mut err = String::new();
     use std::io::Read;
     child
+        .0
         .stderr
         .take()
         .unwrap()
@@ -436,11 +490,14 @@ fn realtime_mode_paces_on_the_wall_clock() {
         "--quiet",
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // 500 steps of 1 ms on the wall clock: not faster than real time
     assert!(started.elapsed() >= Duration::from_millis(500));
     let m = metrics(&json);
     assert_eq!(m["mode"], "realtime");
     assert_eq!(m["steps"], 500);
-    assert!(m["deadline_misses"].as_u64().is_some());
+    assert!(m["wall_s"].as_f64().unwrap() >= 0.5);
+    // a miss is counted per vehicle and step at most
+    assert!(m["deadline_misses"].as_u64().unwrap() <= 500 * 3);
 }
 
 #[test]

@@ -8,8 +8,8 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use platoon_model::services::{
-    create_node, publisher, subscriber, truth_publisher, Ipc, IpcError, RunNamespace, Services,
-    PORT_BUFFER,
+    create_node, install_child_signal_handling, publisher, subscriber, termination_requested,
+    truth_publisher, yields_before_blocking, Ipc, IpcError, RunNamespace, Services, PORT_BUFFER,
 };
 use platoon_model::{
     phase, plant_event, AgentStep, Control, PlantEvent, Scenario, SensorSample, TruthRow,
@@ -37,8 +37,6 @@ pub enum PlantProcessError {
     Terminated,
 }
 
-/// Yields before blocking: a few `yield_now` calls catch an answer that is microseconds away.
-const YIELDS_BEFORE_BLOCKING: usize = 20;
 /// Longest single block in a wait, after which the plant checks that its supervisor lives.
 const WAIT_SLICE: Duration = Duration::from_millis(200);
 const STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
@@ -70,10 +68,11 @@ pub fn run_plant_process(
     ns: &RunNamespace,
     pacing: Pacing,
 ) -> Result<u64, PlantProcessError> {
+    install_child_signal_handling();
     // SAFETY: getppid has no preconditions.
     let ppid = unsafe { libc::getppid() };
     let n = scenario.platoon.followers + 1;
-    let node = create_node(ns, "plant", SignalHandlingMode::HandleTerminationRequests)?;
+    let node = create_node(ns, "plant", SignalHandlingMode::Disabled)?;
     let services = Services::open(&node, scenario.platoon.followers)?;
     let mut sensors = Vec::with_capacity(n);
     let mut agents = Vec::with_capacity(n);
@@ -93,7 +92,12 @@ pub fn run_plant_process(
         tick: ipc("notifier tick", services.tick.notifier_builder().create())?,
         done: ipc("listener done", services.done.listener_builder().create())?,
     };
-    let waitset = ipc("waitset", WaitSetBuilder::new().create::<Ipc>())?;
+    let waitset = ipc(
+        "waitset",
+        WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>(),
+    )?;
     let _guard = ipc("waitset attach", waitset.attach_notification(&ports.done))?;
 
     // Every agent and the collector must be connected before the first sample: samples sent
@@ -115,7 +119,7 @@ pub fn run_plant_process(
         if started.elapsed() > STARTUP_TIMEOUT {
             return Err(PlantProcessError::StartupTimeout(STARTUP_TIMEOUT));
         }
-        if !supervisor_alive(ppid) {
+        if termination_requested() || !supervisor_alive(ppid) {
             return Err(PlantProcessError::Terminated);
         }
         std::thread::sleep(Duration::from_millis(1));
@@ -230,6 +234,7 @@ fn wait_for_agents(
     received: &mut [bool],
     deadline: Option<Instant>,
 ) -> Result<usize, PlantProcessError> {
+    let max_yields = yields_before_blocking(received.len());
     received.iter_mut().for_each(|r| *r = false);
     let mut missing = received.len();
     let mut yields = 0;
@@ -256,7 +261,7 @@ fn wait_for_agents(
                 return Ok(missing);
             }
         }
-        if yields < YIELDS_BEFORE_BLOCKING {
+        if yields < max_yields {
             yields += 1;
             std::thread::yield_now();
             continue;
@@ -272,10 +277,9 @@ fn wait_for_agents(
                 slice,
             ),
         )?;
-        if matches!(
-            result,
-            WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-        ) || !supervisor_alive(ppid)
+        if termination_requested()
+            || !supervisor_alive(ppid)
+            || matches!(result, WaitSetRunResult::TerminationRequest)
         {
             return Err(PlantProcessError::Terminated);
         }

@@ -26,8 +26,12 @@ pub type Ipc = ipc::Service;
 
 /// Samples a process-facing subscriber (plant, agent) buffers: it consumes one per step.
 pub const PORT_BUFFER: usize = 8;
-/// Samples the collector buffers per publisher before a lagging recorder slows the platoon.
-pub const COLLECTOR_BUFFER: usize = 4096;
+/// Samples the collector buffers per publisher before a lagging recorder slows the platoon:
+/// 4096 for small platoons, less for large ones (every publisher's shared-memory segment is
+/// sized for it), at least 512.
+pub fn collector_buffer(vehicles: usize) -> usize {
+    (65_536 / vehicles.max(1)).clamp(512, 4096)
+}
 
 /// Why the iceoryx2 set-up failed, with the service or port it concerns.
 #[derive(Debug)]
@@ -91,43 +95,92 @@ impl RunNamespace {
     /// Environment passed to the children so that they rebuild the same namespace.
     pub const ENV_PREFIX: &'static str = "PLATOON_IOX_PREFIX";
 
-    /// Files of this run in `dir` (for clean-up and leak checks).
-    pub fn files_in(&self, dir: &std::path::Path) -> Vec<std::path::PathBuf> {
-        let mut out = Vec::new();
-        let Ok(entries) = std::fs::read_dir(dir) else {
-            return out;
-        };
-        for e in entries.flatten() {
-            let path = e.path();
-            let name = e.file_name();
-            let name = name.to_string_lossy();
-            if name.starts_with(&self.prefix) {
-                out.push(path);
-            } else if path.is_dir() {
-                out.extend(self.files_in(&path));
-            }
-        }
-        out
-    }
-
-    /// Where iceoryx2 keeps this run's files: shared memory and its root directory.
-    pub fn resource_dirs(&self) -> Vec<std::path::PathBuf> {
-        let root = Config::default().global.root_path().to_string();
-        vec!["/dev/shm".into(), root.into()]
-    }
-
-    /// Removes every file of this run that is left (after every process exited).
+    /// Removes every file of this run that is left (after every process exited), and the
+    /// node directories (named by node id, not by prefix) that this empties.
     pub fn remove_leftovers(&self) -> usize {
+        remove_prefixed(&self.prefix)
+    }
+
+    /// Removes what runs of supervisors that are no longer alive left behind (a supervisor
+    /// killed by SIGKILL cannot clean up after itself).
+    pub fn sweep_stale_runs() -> usize {
         let mut removed = 0;
-        for d in self.resource_dirs() {
-            for f in self.files_in(&d) {
-                if std::fs::remove_file(&f).is_ok() {
-                    removed += 1;
-                }
+        let mut prefixes = std::collections::BTreeSet::new();
+        for d in [
+            "/dev/shm".to_string(),
+            Config::default().global.root_path().to_string(),
+        ] {
+            collect_run_prefixes(std::path::Path::new(&d), &mut prefixes);
+        }
+        for (pid, prefix) in prefixes {
+            // SAFETY: kill with signal 0 only checks whether the process exists.
+            let alive = unsafe { libc::kill(pid as libc::pid_t, 0) } == 0;
+            if !alive {
+                removed += remove_prefixed(&prefix);
             }
         }
         removed
     }
+}
+
+/// `(pid, prefix)` of every run namespace (`plt<pid>x<nonce>_`) with files under `dir`.
+fn collect_run_prefixes(
+    dir: &std::path::Path,
+    out: &mut std::collections::BTreeSet<(u32, String)>,
+) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if let Some(rest) = name.strip_prefix("plt") {
+            if let (Some(x), Some(u)) = (rest.find('x'), rest.find('_')) {
+                if let Ok(pid) = rest[..x].parse::<u32>() {
+                    if x < u {
+                        out.insert((pid, format!("plt{}_", &rest[..u])));
+                    }
+                }
+            }
+        } else if e.path().is_dir() {
+            collect_run_prefixes(&e.path(), out);
+        }
+    }
+}
+
+fn remove_prefixed(prefix: &str) -> usize {
+    let root = Config::default().global.root_path().to_string();
+    let mut removed = 0;
+    for d in ["/dev/shm".to_string(), root] {
+        removed += remove_prefixed_in(std::path::Path::new(&d), prefix, 0);
+    }
+    removed
+}
+
+fn remove_prefixed_in(dir: &std::path::Path, prefix: &str, depth: usize) -> usize {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return 0;
+    };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let path = e.path();
+        let name = e.file_name();
+        if name.to_string_lossy().starts_with(prefix) {
+            let ok = if path.is_dir() {
+                std::fs::remove_dir_all(&path).is_ok()
+            } else {
+                std::fs::remove_file(&path).is_ok()
+            };
+            removed += usize::from(ok);
+        } else if path.is_dir() {
+            let inner = remove_prefixed_in(&path, prefix, depth + 1);
+            removed += inner;
+            // a node directory (named by node id) that held only this run's files
+            if inner > 0 && depth > 0 {
+                let _ = std::fs::remove_dir(&path);
+            }
+        }
+    }
+    removed
 }
 
 /// Names of a run's services.
@@ -173,20 +226,14 @@ pub struct Services {
 }
 
 impl Services {
-    /// Opens (or creates) every service of the run.
+    /// Opens (or creates) every service of the run (the supervisor and the plant).
     pub fn open(node: &Node<Ipc>, followers: usize) -> Result<Services, IpcError> {
         let n = followers + 1;
         let mut sensors = Vec::with_capacity(n);
         let mut agents = Vec::with_capacity(n);
         for i in 0..n {
-            sensors.push(open_pubsub::<SensorSample>(
-                node,
-                &sensor_service(i),
-                1,
-                3,
-                n,
-            )?);
-            agents.push(open_pubsub::<AgentStep>(node, &agent_service(i), 1, 5, n)?);
+            sensors.push(open_sensor(node, followers, i)?);
+            agents.push(open_agent(node, followers, i)?);
         }
         let truth = node
             .service_builder(&service_name(TRUTH_SERVICE)?)
@@ -195,22 +242,48 @@ impl Services {
             .max_subscribers(2)
             .max_nodes(n + 8)
             .history_size(0)
-            .subscriber_max_buffer_size(COLLECTOR_BUFFER)
+            .subscriber_max_buffer_size(collector_buffer(n))
             .enable_safe_overflow(false)
             .open_or_create()
             .map_err(|e| ipc_err(TRUTH_SERVICE)(&e))?;
         let events = open_pubsub::<PlantEvent>(node, EVENTS_SERVICE, 1, 2, n)?;
-        let tick = open_event(node, TICK_EVENT, n)?;
-        let done = open_event(node, DONE_EVENT, n)?;
         Ok(Services {
             sensors,
             agents,
             truth,
             events,
-            tick,
-            done,
+            tick: open_tick(node, followers)?,
+            done: open_done(node, followers)?,
         })
     }
+}
+
+/// `platoon/sensor/<i>`: plant -> agent i, collector.
+pub fn open_sensor(
+    node: &Node<Ipc>,
+    followers: usize,
+    i: usize,
+) -> Result<PubSubFactory<Ipc, SensorSample, ()>, IpcError> {
+    open_pubsub::<SensorSample>(node, &sensor_service(i), 1, 3, followers + 1)
+}
+
+/// `platoon/agent/<i>`: agent i -> plant, agents i-1 and i+1, collector.
+pub fn open_agent(
+    node: &Node<Ipc>,
+    followers: usize,
+    i: usize,
+) -> Result<PubSubFactory<Ipc, AgentStep, ()>, IpcError> {
+    open_pubsub::<AgentStep>(node, &agent_service(i), 1, 5, followers + 1)
+}
+
+/// Event `platoon/tick`.
+pub fn open_tick(node: &Node<Ipc>, followers: usize) -> Result<EventFactory<Ipc>, IpcError> {
+    open_event(node, TICK_EVENT, followers + 1)
+}
+
+/// Event `platoon/done`.
+pub fn open_done(node: &Node<Ipc>, followers: usize) -> Result<EventFactory<Ipc>, IpcError> {
+    open_event(node, DONE_EVENT, followers + 1)
 }
 
 fn open_pubsub<T: std::fmt::Debug + ZeroCopySend + 'static>(
@@ -226,7 +299,7 @@ fn open_pubsub<T: std::fmt::Debug + ZeroCopySend + 'static>(
         .max_subscribers(subscribers)
         .max_nodes(vehicles + 8)
         .history_size(0)
-        .subscriber_max_buffer_size(COLLECTOR_BUFFER)
+        .subscriber_max_buffer_size(collector_buffer(vehicles))
         .enable_safe_overflow(false)
         .open_or_create()
         .map_err(|e| ipc_err(name)(&e))
@@ -284,9 +357,47 @@ pub fn truth_publisher(
 /// The collector's truth subscriber.
 pub fn truth_subscriber(
     f: &PubSubFactory<Ipc, [TruthRow], ()>,
+    vehicles: usize,
 ) -> Result<Subscriber<Ipc, [TruthRow], ()>, IpcError> {
     f.subscriber_builder()
-        .buffer_size(COLLECTOR_BUFFER)
+        .buffer_size(collector_buffer(vehicles))
         .create()
         .map_err(|e| ipc_err("subscriber truth")(&e))
+}
+
+static TERMINATE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+extern "C" fn on_terminate(_: libc::c_int) {
+    TERMINATE.store(true, std::sync::atomic::Ordering::SeqCst);
+}
+
+/// Signal handling of the plant and agent processes: SIGINT is ignored (a Ctrl-C in a terminal
+/// reaches the whole process group; the supervisor alone decides how the run ends) and SIGTERM
+/// (sent by the supervisor, or by the kernel when the supervisor dies) asks for a clean exit,
+/// seen by [`termination_requested`] at the next wake-up.
+pub fn install_child_signal_handling() {
+    // SAFETY: the handler only stores into an atomic; SIG_IGN needs no handler.
+    unsafe {
+        libc::signal(libc::SIGINT, libc::SIG_IGN);
+        let mut action: libc::sigaction = std::mem::zeroed();
+        action.sa_sigaction = on_terminate as *const () as usize;
+        libc::sigemptyset(&mut action.sa_mask);
+        libc::sigaction(libc::SIGTERM, &action, std::ptr::null_mut());
+    }
+}
+
+/// True once SIGTERM arrived (see [`install_child_signal_handling`]).
+pub fn termination_requested() -> bool {
+    TERMINATE.load(std::sync::atomic::Ordering::SeqCst)
+}
+
+/// How many `yield_now` calls a waiting process makes before it blocks. Yielding catches an
+/// answer that is microseconds away: about 2x faster end to end at 6 followers, and at 64
+/// followers 1357 against 696 steps/s (recorded: 668 against 20, where blocked publishers
+/// starved the recorder). `PLATOON_YIELDS` overrides.
+pub fn yields_before_blocking(_vehicles: usize) -> usize {
+    std::env::var("PLATOON_YIELDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(20)
 }

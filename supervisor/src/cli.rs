@@ -32,12 +32,26 @@ pub enum Command {
     Show(ScenarioArgs),
     /// Print the JSON Schema of a resolved scenario.
     Schema,
+    /// Measure steps/s per platoon size: fused, the process floor, lockstep, lockstep recorded.
+    Bench(BenchArgs),
     /// (internal) Run the plant of a supervised run.
     #[command(name = "__plant", hide = true)]
     Plant(PlantRoleArgs),
     /// (internal) Run one vehicle agent of a supervised run.
     #[command(name = "__vehicle-agent", hide = true)]
     VehicleAgent(AgentRoleArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Comma-separated platoon sizes (followers).
+    #[arg(long, value_delimiter = ',', default_value = "6")]
+    pub sizes: Vec<usize>,
+    /// Write the bench JSON here.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
 }
 
 /// Arguments of the plant process (the scenario and namespace come in the environment).
@@ -53,6 +67,11 @@ pub struct AgentRoleArgs {
     /// Vehicle id (0 = leader).
     #[arg(long)]
     pub vehicle: usize,
+    /// Answer every step at once with a zero control (no math): the benchmark floor.
+    #[arg(long)]
+    pub floor: bool,
+    #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
+    pub mode: Mode,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
@@ -365,6 +384,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
             print!("{}", Scenario::json_schema());
             Ok(())
         }
+        Command::Bench(args) => bench(args),
         Command::Plant(args) => crate::roles::plant_role(&args),
         Command::VehicleAgent(args) => crate::roles::agent_role(&args),
     }
@@ -433,6 +453,7 @@ fn run(args: RunArgs) -> Result<(), CliError> {
                 scenario_text: text,
                 progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
                 echo_logs: !args.quiet,
+                floor: false,
             };
             let out =
                 run_processes(&scenario, &run).map_err(|e| CliError::RunFailed(e.to_string()))?;
@@ -519,6 +540,110 @@ fn compare(args: CompareArgs) -> Result<(), CliError> {
     }
     if !args.quiet {
         print!("{md}");
+    }
+    Ok(())
+}
+
+/// One row of `platoon bench` (the bench JSON contract of DESIGN.md, plus wall times).
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchRow {
+    pub followers: usize,
+    pub steps: u64,
+    pub fused_steps_per_s: f64,
+    /// Same processes and messages, agents answer at once, no math, no recording.
+    pub floor_steps_per_s: f64,
+    pub lockstep_steps_per_s: f64,
+    pub lockstep_recorded_steps_per_s: f64,
+    /// Launch to finished recording, lockstep recorded [s].
+    pub lockstep_recorded_wall_s: f64,
+    pub lockstep_wall_s: f64,
+    pub recording_bytes: u64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    pub scenario: String,
+    pub dt: f64,
+    pub duration: f64,
+    pub rows: Vec<BenchRow>,
+}
+
+fn bench(args: BenchArgs) -> Result<(), CliError> {
+    let base = args.scenario.resolve()?;
+    if let Some(p) = &args.json {
+        check_writable_dir(p)?;
+    }
+    let tmp = std::env::temp_dir().join(format!("platoon-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).map_err(|source| CliError::Write {
+        path: tmp.display().to_string(),
+        source,
+    })?;
+    let mut rows = Vec::new();
+    let result = (|| -> Result<(), CliError> {
+        for &n in &args.sizes {
+            let mut s = base.clone();
+            s.platoon.followers = n;
+            s.validate().map_err(|(key, message)| {
+                CliError::Scenario(ScenarioError::Invalid {
+                    origin: "--sizes".into(),
+                    key,
+                    message,
+                })
+            })?;
+            let text = s.to_toml();
+            let fused = run_and_measure(&s);
+            let process = |record: Option<PathBuf>, floor: bool| {
+                let run = ProcessRun {
+                    pacing: Pacing::Lockstep,
+                    record,
+                    scenario_text: text.clone(),
+                    progress: false,
+                    echo_logs: false,
+                    floor,
+                };
+                run_processes(&s, &run).map_err(|e| CliError::RunFailed(e.to_string()))
+            };
+            let floor = process(None, true)?;
+            let lockstep = process(None, false)?;
+            let file = tmp.join(format!("bench-{n}.mcap"));
+            let recorded = process(Some(file.clone()), false)?;
+            let _ = std::fs::remove_file(&file);
+            let rate = |o: &crate::runtime::ProcessOutcome| o.steps as f64 / o.wall_s;
+            let row = BenchRow {
+                followers: n,
+                steps: fused.steps,
+                fused_steps_per_s: fused.steps_per_s,
+                floor_steps_per_s: rate(&floor),
+                lockstep_steps_per_s: rate(&lockstep),
+                lockstep_recorded_steps_per_s: rate(&recorded),
+                lockstep_recorded_wall_s: recorded.wall_s,
+                lockstep_wall_s: lockstep.wall_s,
+                recording_bytes: recorded.recording.as_ref().map_or(0, |r| r.bytes),
+            };
+            eprintln!(
+                "{n:>4} followers: fused {:>9.0}  floor {:>7.0}  lockstep {:>7.0}  recorded {:>7.0} steps/s ({:.2} s end to end)",
+                row.fused_steps_per_s,
+                row.floor_steps_per_s,
+                row.lockstep_steps_per_s,
+                row.lockstep_recorded_steps_per_s,
+                row.lockstep_recorded_wall_s
+            );
+            rows.push(row);
+        }
+        Ok(())
+    })();
+    let _ = std::fs::remove_dir_all(&tmp);
+    result?;
+    let report = BenchReport {
+        scenario: base.name.clone(),
+        dt: base.time.dt,
+        duration: base.time.duration,
+        rows,
+    };
+    print!("{}", report::bench_markdown(&report));
+    if let Some(p) = &args.json {
+        let json = serde_json::to_string_pretty(&report).expect("bench serializes");
+        write_atomically(p, &(json + "\n"))?;
     }
     Ok(())
 }

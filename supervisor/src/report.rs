@@ -201,3 +201,32 @@ pub fn compare_markdown(scenario: &Scenario, rows: &[MetricsReport]) -> String {
     }
     s
 }
+
+/// The bench table (steps/s per platoon size).
+pub fn bench_markdown(b: &crate::cli::BenchReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Scenario `{}`, {} s at dt = {} s per run.\n",
+        b.scenario, b.duration, b.dt
+    );
+    let _ = writeln!(
+        s,
+        "| followers | fused [steps/s] | floor [steps/s] | lockstep [steps/s] | lockstep recorded [steps/s] | recorded, launch to finished MCAP [s] | MCAP [MB] |"
+    );
+    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|");
+    for r in &b.rows {
+        let _ = writeln!(
+            s,
+            "| {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2} | {:.1} |",
+            r.followers,
+            r.fused_steps_per_s,
+            r.floor_steps_per_s,
+            r.lockstep_steps_per_s,
+            r.lockstep_recorded_steps_per_s,
+            r.lockstep_recorded_wall_s,
+            r.recording_bytes as f64 / 1e6
+        );
+    }
+    s
+}

@@ -52,12 +52,18 @@ pub fn plant_role(args: &PlantRoleArgs) -> Result<(), CliError> {
 pub fn agent_role(args: &AgentRoleArgs) -> Result<(), CliError> {
     init_child_logging();
     let (scenario, ns) = from_environment()?;
-    vehicle_agent::run_agent_process(&scenario, &ns, args.vehicle)
-        .map(|_| ())
-        .map_err(|e| {
-            tracing::error!("vehicle-agent {}: {e}", args.vehicle);
-            CliError::RunFailed(format!("vehicle-agent {}: {e}", args.vehicle))
-        })
+    vehicle_agent::run_agent_process(
+        &scenario,
+        &ns,
+        args.vehicle,
+        args.mode == Mode::Lockstep,
+        args.floor,
+    )
+    .map(|_| ())
+    .map_err(|e| {
+        tracing::error!("vehicle-agent {}: {e}", args.vehicle);
+        CliError::RunFailed(format!("vehicle-agent {}: {e}", args.vehicle))
+    })
 }
 
 #[derive(Debug, clap::Parser)]

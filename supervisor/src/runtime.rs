@@ -8,8 +8,8 @@ use crate::recording::{RecordSummary, Recorder};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use platoon_model::services::{
-    create_node, subscriber, truth_subscriber, Ipc, IpcError, RunNamespace, Services,
-    COLLECTOR_BUFFER,
+    collector_buffer, create_node, subscriber, truth_subscriber, Ipc, IpcError, RunNamespace,
+    Services,
 };
 use platoon_model::{phase, plant_event, AgentStep, Scenario, SensorSample, TruthSample};
 use std::io::{BufRead, BufReader};
@@ -51,6 +51,8 @@ pub struct ProcessRun {
     pub progress: bool,
     /// Print the children's log lines on stderr (warnings and errors are always printed).
     pub echo_logs: bool,
+    /// Agents answer at once with a zero control, without their controllers (bench floor).
+    pub floor: bool,
 }
 
 /// What a process run produced.
@@ -156,8 +158,9 @@ fn spawn_child(
     // SAFETY: prctl and getppid are async-signal-safe; nothing else runs between fork and exec.
     unsafe {
         cmd.pre_exec(move || {
-            // The child gets SIGTERM when the supervisor dies, even by SIGKILL.
-            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) != 0 {
+            // The child dies with the supervisor, even by SIGKILL (a child blocked in a
+            // lossless send could not act on a gentler signal).
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) != 0 {
                 return Err(std::io::Error::last_os_error());
             }
             if libc::getppid() != supervisor {
@@ -190,6 +193,20 @@ fn spawn_child(
     Ok(child)
 }
 
+fn agent_args(vehicle: usize, pacing: Pacing, floor: bool) -> Vec<String> {
+    let mut a = vec![
+        "__vehicle-agent".into(),
+        "--vehicle".into(),
+        vehicle.to_string(),
+        "--mode".into(),
+        pacing.name().into(),
+    ];
+    if floor {
+        a.push("--floor".into());
+    }
+    a
+}
+
 /// Runs `scenario` as 1 plant + n+1 agent processes.
 pub fn run_processes(
     scenario: &Scenario,
@@ -197,6 +214,7 @@ pub fn run_processes(
 ) -> Result<ProcessOutcome, RuntimeError> {
     let started = Instant::now();
     install_stop_handlers();
+    RunNamespace::sweep_stale_runs();
     let ns = RunNamespace::fresh(scenario.platoon.followers);
     let result = supervise(scenario, run, &ns, started);
     // Whatever happened, nothing of this run stays in /dev/shm or the iceoryx2 directories.
@@ -247,7 +265,7 @@ fn supervise(
         match spawn_child(
             "vehicle-agent",
             &format!("vehicle-agent {i}"),
-            &["__vehicle-agent".into(), "--vehicle".into(), i.to_string()],
+            &agent_args(i, run.pacing, run.floor),
             &scenario_toml,
             ns,
             &notes_tx,
@@ -339,23 +357,47 @@ fn supervise(
         }
         std::thread::sleep(Duration::from_millis(10));
     }
+    if stop_signal().is_some() {
+        // a signal wins over the children it also reached (Ctrl-C hits the whole group)
+        interrupted = true;
+        failure = None;
+    }
     if failure.is_some() || interrupted {
+        // stop the producers first, then the collector finishes with what it has
+        stop_children(&mut children, Duration::ZERO);
         abort.store(true, Ordering::SeqCst);
     }
     drop(notes_tx);
-    let collected = collector
-        .join()
-        .map_err(|_| RuntimeError::ChildFailed("the collector thread panicked".into()))?;
+    let collected = collector.join();
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    stop_children(&mut children);
+    // normal end: the children exit on the plant's STOP; give them a moment, then insist
+    stop_children(&mut children, Duration::from_secs(2));
+    if failure.is_none() && !interrupted {
+        if let Some(c) = children
+            .iter()
+            .find(|c| c.exited.is_some_and(|s| !s.success()))
+        {
+            failure = Some(format!(
+                "{} (pid {}) {}",
+                c.name,
+                c.child.id(),
+                describe(c.exited.expect("exited"))
+            ));
+        }
+    }
+    let collected =
+        collected.map_err(|_| RuntimeError::ChildFailed("the collector thread panicked".into()))?;
     let wall_s = started.elapsed().as_secs_f64();
     if let Some(f) = failure {
         // the recording (if any) was finished by the collector; report the failure
         if let Ok(c) = &collected {
             if let Some(r) = &c.recording {
-                tracing::warn!("the recording of the failed run is in {}", r.path.display());
+                eprintln!(
+                    "platoon: the recording of the failed run is in {}",
+                    r.path.display()
+                );
             }
         }
         return Err(RuntimeError::ChildFailed(f));
@@ -381,8 +423,21 @@ fn describe(status: std::process::ExitStatus) -> String {
     }
 }
 
-/// SIGTERM to every child still running, SIGKILL after a grace period, and reap them all.
-fn stop_children(children: &mut [ChildProc]) {
+/// Waits up to `patience` for the children to exit by themselves, then sends SIGTERM to every
+/// child still running, SIGKILL after a grace period, and reaps them all.
+fn stop_children(children: &mut [ChildProc], patience: Duration) {
+    let patient_until = Instant::now() + patience;
+    while Instant::now() < patient_until {
+        for c in children.iter_mut().filter(|c| c.exited.is_none()) {
+            if let Ok(Some(s)) = c.child.try_wait() {
+                c.exited = Some(s);
+            }
+        }
+        if children.iter().all(|c| c.exited.is_some()) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
     let grace = Instant::now() + Duration::from_secs(2);
     for c in children.iter_mut().filter(|c| c.exited.is_none()) {
         // SAFETY: sending a signal to our own child.
@@ -445,6 +500,7 @@ struct Collector<'a> {
     tick: &'a iceoryx2::port::listener::Listener<Ipc>,
     done: &'a iceoryx2::port::listener::Listener<Ipc>,
     abort: &'a AtomicBool,
+    max_yields: usize,
 }
 
 /// Why the collector stopped waiting.
@@ -470,7 +526,7 @@ impl Collector<'_> {
             if self.abort.load(Ordering::Relaxed) {
                 return Err(Stop::Aborted);
             }
-            if yields < 20 {
+            if yields < self.max_yields {
                 yields += 1;
                 std::thread::yield_now();
                 continue;
@@ -508,17 +564,17 @@ fn collect(
         for i in 0..n {
             sensors.push(subscriber(
                 &services.sensors[i],
-                COLLECTOR_BUFFER,
+                collector_buffer(n),
                 "collector sensor",
             )?);
             agents.push(subscriber(
                 &services.agents[i],
-                COLLECTOR_BUFFER,
+                collector_buffer(n),
                 "collector agent",
             )?);
         }
-        let truth = truth_subscriber(&services.truth)?;
-        let events = subscriber(&services.events, COLLECTOR_BUFFER, "collector events")?;
+        let truth = truth_subscriber(&services.truth, n)?;
+        let events = subscriber(&services.events, collector_buffer(n), "collector events")?;
         let tick = ipc("collector tick", services.tick.listener_builder().create())?;
         let done = ipc("collector done", services.done.listener_builder().create())?;
         let recorder = match &run.record {
@@ -556,6 +612,7 @@ fn collect(
         tick: &tick,
         done: &done,
         abort,
+        max_yields: platoon_model::services::yields_before_blocking(n),
     };
 
     let mut metrics = MetricsAccumulator::new(scenario);
@@ -593,6 +650,9 @@ fn collect(
             c.next(|| ipc("receive", sub.receive()).map(|o| o.map(|s| *s)))?;
         }
         for k in 0..steps {
+            if abort.load(Ordering::Relaxed) {
+                return Err(Stop::Aborted);
+            }
             let rows_ok = c.next(|| {
                 ipc("receive truth", truth_sub.receive()).map(|o| {
                     o.map(|s| {

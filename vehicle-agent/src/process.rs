@@ -7,7 +7,9 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use platoon_model::services::{
-    create_node, publisher, subscriber, Ipc, IpcError, RunNamespace, Services, PORT_BUFFER,
+    create_node, install_child_signal_handling, open_agent, open_done, open_sensor, open_tick,
+    publisher, subscriber, termination_requested, yields_before_blocking, Ipc, IpcError,
+    RunNamespace, PORT_BUFFER,
 };
 use platoon_model::{phase, AgentStep, Beacon, ObserverTelemetry, Scenario, SensorSample};
 use std::time::Duration;
@@ -23,8 +25,9 @@ pub enum AgentProcessError {
     Terminated,
 }
 
-const YIELDS_BEFORE_BLOCKING: usize = 20;
 const WAIT_SLICE: Duration = Duration::from_millis(200);
+/// How long a lockstep agent waits for a neighbour beacon that is on its way.
+const BEACON_PATIENCE: Duration = Duration::from_secs(2);
 
 fn ipc<T, E: std::fmt::Debug>(what: &str, r: Result<T, E>) -> Result<T, IpcError> {
     r.map_err(|e| IpcError {
@@ -51,7 +54,29 @@ impl NeighbourInbox {
     }
 
     /// The beacon that step `k` uses: the announcement for k = 0, else the beacon of k - 1.
-    fn beacon_for(&mut self, k: u64) -> Result<Option<Beacon>, IpcError> {
+    /// With `wait` (lockstep), a beacon not there yet is waited for: the plant has the
+    /// neighbour's control of k - 1, so the neighbour is alive and its beacon is being delivered
+    /// (a send reaches the subscribers one after another).
+    fn beacon_for(&mut self, k: u64, wait: bool) -> Result<Option<Beacon>, IpcError> {
+        let found = self.take(k)?;
+        if found.is_some() || !wait {
+            return Ok(found);
+        }
+        let give_up = std::time::Instant::now() + BEACON_PATIENCE;
+        while std::time::Instant::now() < give_up && !termination_requested() {
+            std::thread::yield_now();
+            if let Some(b) = self.take(k)? {
+                return Ok(Some(b));
+            }
+        }
+        tracing::warn!(
+            step = k,
+            "no beacon of the previous step from a neighbour: falling back"
+        );
+        Ok(None)
+    }
+
+    fn take(&mut self, k: u64) -> Result<Option<Beacon>, IpcError> {
         while let Some(s) = ipc("receive beacon", self.subscriber.receive())? {
             if self.len == self.pending.len() {
                 self.pending.rotate_left(1);
@@ -84,53 +109,69 @@ impl NeighbourInbox {
     }
 }
 
-/// Runs vehicle `vehicle` of `scenario` in namespace `ns` until the plant says stop.
+/// Runs vehicle `vehicle` of `scenario` in namespace `ns` until the plant says stop. In
+/// `lockstep` the agent waits for its neighbours' beacons of the previous step; otherwise it
+/// uses what has arrived. With `floor`, the agent answers every step at once with a zero
+/// control and no math (the benchmark floor of the messaging itself).
 pub fn run_agent_process(
     scenario: &Scenario,
     ns: &RunNamespace,
     vehicle: usize,
+    lockstep: bool,
+    floor: bool,
 ) -> Result<u64, AgentProcessError> {
     let followers = scenario.platoon.followers;
     if vehicle > followers {
         return Err(AgentProcessError::NoSuchVehicle { vehicle, followers });
     }
+    install_child_signal_handling();
+    let max_yields = yields_before_blocking(followers + 1);
     // SAFETY: getppid has no preconditions.
     let ppid = unsafe { libc::getppid() };
     let node = create_node(
         ns,
         &format!("vehicle-agent-{vehicle}"),
-        SignalHandlingMode::HandleTerminationRequests,
+        SignalHandlingMode::Disabled,
     )?;
-    let services = Services::open(&node, followers)?;
-    let sensor = subscriber(&services.sensors[vehicle], PORT_BUFFER, "own sensor")?;
-    let out = publisher(&services.agents[vehicle], "own agent step")?;
+    // only the services this vehicle uses: its own, its neighbours', and the two events
+    let sensor_service = open_sensor(&node, followers, vehicle)?;
+    let own_service = open_agent(&node, followers, vehicle)?;
+    let sensor = subscriber(&sensor_service, PORT_BUFFER, "own sensor")?;
+    let out = publisher(&own_service, "own agent step")?;
     let mut predecessor = match vehicle {
         0 => None,
         i => Some(NeighbourInbox::new(subscriber(
-            &services.agents[i - 1],
+            &open_agent(&node, followers, i - 1)?,
             PORT_BUFFER,
             "predecessor",
         )?)),
     };
     let mut rear = if vehicle < followers {
         Some(NeighbourInbox::new(subscriber(
-            &services.agents[vehicle + 1],
+            &open_agent(&node, followers, vehicle + 1)?,
             PORT_BUFFER,
             "rear vehicle",
         )?))
     } else {
         None
     };
-    let tick = ipc("listener tick", services.tick.listener_builder().create())?;
-    let done = ipc("notifier done", services.done.notifier_builder().create())?;
-    let waitset = ipc("waitset", WaitSetBuilder::new().create::<Ipc>())?;
+    let tick_service = open_tick(&node, followers)?;
+    let done_service = open_done(&node, followers)?;
+    let tick = ipc("listener tick", tick_service.listener_builder().create())?;
+    let done = ipc("notifier done", done_service.notifier_builder().create())?;
+    let waitset = ipc(
+        "waitset",
+        WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>(),
+    )?;
     let _guard = ipc("waitset attach", waitset.attach_notification(&tick))?;
     tracing::info!(vehicle, "vehicle-agent: connected");
 
     let mut agent = VehicleAgent::new(scenario, vehicle as u32);
     let mut steps = 0;
     loop {
-        let s = next_sensor_sample(&sensor, &tick, &waitset, ppid)?;
+        let s = next_sensor_sample(&sensor, &tick, &waitset, ppid, max_yields)?;
         let mut step = AgentStep {
             step: s.step,
             vehicle: vehicle as u32,
@@ -142,14 +183,25 @@ pub fn run_agent_process(
             phase::ANNOUNCE => {
                 step.beacon = agent.announce(&s);
             }
+            _ if floor => {
+                // the same messages as a real step: take the neighbours' beacons, skip the math
+                for inbox in [predecessor.as_mut(), rear.as_mut()].into_iter().flatten() {
+                    inbox.beacon_for(s.step, false)?;
+                }
+                step.control.step = s.step;
+                step.control.vehicle = vehicle as u32;
+                step.beacon.step = s.step;
+                step.beacon.vehicle = vehicle as u32;
+                steps += 1;
+            }
             _ => {
                 let k = s.step;
                 let pred = match predecessor.as_mut() {
-                    Some(inbox) => inbox.beacon_for(k)?,
+                    Some(inbox) => inbox.beacon_for(k, lockstep)?,
                     None => None,
                 };
                 let behind = match rear.as_mut() {
-                    Some(inbox) => inbox.beacon_for(k)?,
+                    Some(inbox) => inbox.beacon_for(k, lockstep)?,
                     None => None,
                 };
                 let o = agent.step(&s, pred.as_ref(), behind.as_ref());
@@ -177,13 +229,14 @@ fn next_sensor_sample(
     tick: &iceoryx2::port::listener::Listener<Ipc>,
     waitset: &WaitSet<Ipc>,
     ppid: libc::pid_t,
+    max_yields: usize,
 ) -> Result<SensorSample, AgentProcessError> {
     let mut yields = 0;
     loop {
         if let Some(s) = ipc("receive sensor", sensor.receive())? {
             return Ok(*s);
         }
-        if yields < YIELDS_BEFORE_BLOCKING {
+        if yields < max_yields {
             yields += 1;
             std::thread::yield_now();
             continue;
@@ -201,10 +254,8 @@ fn next_sensor_sample(
         // SAFETY: getppid has no preconditions.
         let orphaned = unsafe { libc::getppid() } != ppid;
         if orphaned
-            || matches!(
-                result,
-                WaitSetRunResult::TerminationRequest | WaitSetRunResult::Interrupt
-            )
+            || termination_requested()
+            || matches!(result, WaitSetRunResult::TerminationRequest)
         {
             return Err(AgentProcessError::Terminated);
         }
