@@ -452,7 +452,7 @@ fn run(args: RunArgs) -> Result<(), CliError> {
                 record: record.clone(),
                 scenario_text: text,
                 progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
-                echo_logs: !args.quiet,
+                echo_logs: false,
                 floor: false,
             };
             let out =

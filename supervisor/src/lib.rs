@@ -19,3 +19,9 @@ pub use metrics::{
 pub use recording::{RecordError, RecordSummary, Recorder};
 pub use roles::{plant_main, vehicle_agent_main};
 pub use runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun, RuntimeError};
+
+/// Quiets iceoryx2's own logger (it would print a warning about its missing config file);
+/// errors still show.
+pub fn quiet_iceoryx2() {
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+}

@@ -16,8 +16,16 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "{} | {} | {} | {} followers | {} steps of {} s | {:.3} s wall | {:.0} steps/s",
-        r.scenario, r.controller, r.mode, r.followers, r.steps, r.dt, r.wall_s, r.steps_per_s
+        "{} | {} | {} | {} followers | {} steps of {} s | {:.3} s wall | {:.0} steps/s | {} deadline misses",
+        r.scenario,
+        r.controller,
+        r.mode,
+        r.followers,
+        r.steps,
+        r.dt,
+        r.wall_s,
+        r.steps_per_s,
+        r.deadline_misses
     );
     let _ = writeln!(s, "eq. (41)          MAE        RMSE");
     let _ = writeln!(

@@ -725,6 +725,30 @@ fn collect(
                 last_flush = Instant::now();
             }
         }
+        // The plant's STOP comes after its last event: wait for it, then take the events.
+        for sub in &sensors {
+            let s = c.next(|| ipc("receive", sub.receive()).map(|o| o.map(|s| *s)))?;
+            debug_assert_eq!(s.phase, phase::STOP);
+        }
+        while let Some(e) = ipc("receive event", events_sub.receive())? {
+            if e.kind == plant_event::DEADLINE_MISS {
+                deadline_misses += 1;
+                if let Some(r) = recorder.as_mut() {
+                    r.event(
+                        e.t,
+                        "deadline_miss",
+                        Some(e.vehicle),
+                        "control late: last control held",
+                    )
+                    .map_err(|e| {
+                        Stop::Ipc(IpcError {
+                            what: "record".into(),
+                            cause: e.to_string(),
+                        })
+                    })?;
+                }
+            }
+        }
         Ok(steps)
     })();
     // Notes that arrived at the end (process exits, last logs).
