@@ -12,7 +12,7 @@ pub use messages::{
 };
 pub use scenario::{
     AccelSegment, Channel, ControllerKind, ControllerSpec, Discretisation, DisturbanceSpec,
-    InitialSpec, LeaderSpec, LookAheadGains, MetricsSpec, NoiseSpec, ObserverSpec, PlantSpec,
-    PlatoonSpec, Profile, ProposedGains, ReferenceResult, Scenario, ScenarioError, ScenarioSource,
-    SmcGains, TimeSpec, YawSegment, PAPER_SIM_TOML,
+    InitialSpec, LeaderSpec, LookAheadGains, MetricsSpec, NoiseSpec, ObserverSpec, Override,
+    PlantSpec, PlatoonSpec, Profile, ProposedGains, ReferenceResult, Scenario, ScenarioError,
+    ScenarioSource, SmcGains, TimeSpec, YawSegment, PAPER_SIM_TOML,
 };

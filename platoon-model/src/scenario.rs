@@ -348,6 +348,31 @@ pub struct ReferenceResult {
     pub e_theta_rmse_deg: f64,
 }
 
+/// One `key.path=value` override and where it came from, for error messages.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Override {
+    pub origin: String,
+    pub spec: String,
+}
+
+impl Override {
+    /// An override given as `--set SPEC`.
+    pub fn set(spec: &str) -> Override {
+        Override {
+            origin: format!("--set `{spec}`"),
+            spec: spec.to_string(),
+        }
+    }
+
+    /// An override that a named option (`--dt 0.002`) stands for.
+    pub fn option(option: &str, value: &str, spec: String) -> Override {
+        Override {
+            origin: format!("{option} {value}"),
+            spec,
+        }
+    }
+}
+
 /// Where the scenario text comes from.
 #[derive(Debug, Clone)]
 pub enum ScenarioSource {
@@ -384,8 +409,12 @@ pub enum ScenarioError {
         key: String,
         message: String,
     },
-    #[error("--set `{spec}`: {message}")]
-    Override { spec: String, message: String },
+    #[error("{origin}: {message}")]
+    Override {
+        /// `--set \`spec\``, or the named option it came from (e.g. `--dt 0`).
+        origin: String,
+        message: String,
+    },
 }
 
 impl Scenario {
@@ -400,6 +429,15 @@ impl Scenario {
         source: ScenarioSource,
         overrides: &[String],
     ) -> Result<Scenario, ScenarioError> {
+        let labeled: Vec<Override> = overrides.iter().map(|s| Override::set(s)).collect();
+        Scenario::resolve_with(source, &labeled)
+    }
+
+    /// [`Scenario::resolve`] with overrides that name where they came from.
+    pub fn resolve_with(
+        source: ScenarioSource,
+        overrides: &[Override],
+    ) -> Result<Scenario, ScenarioError> {
         let mut doc = parse_table("<built-in paper-sim>", PAPER_SIM_TOML)?;
         let label = source.label();
         if let ScenarioSource::File(path) = &source {
@@ -408,16 +446,16 @@ impl Scenario {
             merge_tables(&mut doc, user);
         }
         let mut override_keys = Vec::new();
-        for spec in overrides {
-            let key = apply_override(&mut doc, spec)?;
-            override_keys.push((bracket_path(&key), spec.clone()));
+        for o in overrides {
+            let key = apply_override(&mut doc, &o.spec, &o.origin)?;
+            override_keys.push((bracket_path(&key), o.origin.clone()));
         }
         let origin_of = |key: &str| -> String {
             override_keys
                 .iter()
                 .rev()
                 .find(|(k, _)| key == k || key.starts_with(&format!("{k}.")))
-                .map(|(_, spec)| format!("--set `{spec}`"))
+                .map(|(_, origin)| origin.clone())
                 .unwrap_or_else(|| label.clone())
         };
         let value = toml::Value::Table(doc);
@@ -780,9 +818,13 @@ fn merge_tables(base: &mut toml::Table, top: toml::Table) {
 }
 
 /// Applies one `key.path=value` override; returns the key path.
-fn apply_override(doc: &mut toml::Table, spec: &str) -> Result<String, ScenarioError> {
+fn apply_override(
+    doc: &mut toml::Table,
+    spec: &str,
+    origin: &str,
+) -> Result<String, ScenarioError> {
     let bad = |message: String| ScenarioError::Override {
-        spec: spec.to_string(),
+        origin: origin.to_string(),
         message,
     };
     let (key, raw) = spec

@@ -6,7 +6,7 @@ use crate::recording::Recorder;
 use crate::report;
 use crate::runtime::{run_processes, Pacing, ProcessRun};
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use platoon_model::{ControllerKind, Scenario, ScenarioError, ScenarioSource};
+use platoon_model::{ControllerKind, Override, Scenario, ScenarioError, ScenarioSource};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -200,23 +200,34 @@ impl ScenarioArgs {
             Some(p) => ScenarioSource::File(p.clone()),
             None => ScenarioSource::BuiltIn,
         };
-        let mut overrides = self.set.clone();
+        let mut overrides: Vec<Override> = self.set.iter().map(|s| Override::set(s)).collect();
         if let Some(k) = self.controller {
-            overrides.push(format!("controller.kind=\"{}\"", k.name()));
+            let spec = format!("controller.kind=\"{}\"", k.name());
+            overrides.push(Override::option("--controller", k.name(), spec));
         }
         if let Some(n) = self.followers {
-            overrides.push(format!("platoon.followers={n}"));
+            let spec = format!("platoon.followers={n}");
+            overrides.push(Override::option("--followers", &n.to_string(), spec));
         }
         if let Some(s) = self.seed {
-            overrides.push(format!("seed={s}"));
+            overrides.push(Override::option(
+                "--seed",
+                &s.to_string(),
+                format!("seed={s}"),
+            ));
         }
         if let Some(d) = self.duration {
-            overrides.push(format!("time.duration={d:?}"));
+            let spec = format!("time.duration={d:?}");
+            overrides.push(Override::option("--duration", &d.to_string(), spec));
         }
         if let Some(d) = self.dt {
-            overrides.push(format!("time.dt={d:?}"));
+            overrides.push(Override::option(
+                "--dt",
+                &d.to_string(),
+                format!("time.dt={d:?}"),
+            ));
         }
-        Scenario::resolve(source, &overrides)
+        Scenario::resolve_with(source, &overrides)
     }
 }
 
