@@ -168,6 +168,9 @@ pub fn run_plant_process(
         };
         publish_truth(&ports, &truth)?;
         publish_sensors(&ports, &mut samples, phase::CONTROL)?;
+        // When the plant itself ran late, the agents still get half a period from the moment
+        // their samples went out, so a plant overrun is not blamed on them.
+        let deadline = deadline.map(|d| d.max(Instant::now() + dt / 2));
         let missed = wait_for_agents(
             &ports,
             &waitset,
