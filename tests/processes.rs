@@ -523,3 +523,72 @@ fn bad_input_starts_no_process_and_leaves_nothing_behind() {
     assert!(leftovers_of(pid).is_empty());
     assert!(!out.exists() && !dir.path("never.mcap.partial").exists());
 }
+
+#[test]
+fn the_default_run_is_the_paper_scenario_in_lockstep_and_equals_fused_exactly() {
+    let dir = TempDir::new("default");
+    let lockstep = dir.path("lockstep.json");
+    let fused = dir.path("fused.json");
+    let o = run(&[
+        "run",
+        "--no-record",
+        "--quiet",
+        "--metrics-json",
+        lockstep.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let o = run(&[
+        "run",
+        "--mode",
+        "fused",
+        "--no-record",
+        "--quiet",
+        "--metrics-json",
+        fused.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (l, f) = (metrics(&lockstep), metrics(&fused));
+    assert_eq!(l["mode"], "lockstep");
+    assert_eq!(l["scenario"], "paper-sim");
+    assert_eq!(l["followers"], 6);
+    assert_eq!(l["steps"], 20_000);
+    for key in [
+        "e_xy_mae_cm",
+        "e_theta_mae_deg",
+        "e_xy_rmse_cm",
+        "e_theta_rmse_deg",
+        "details",
+    ] {
+        assert_eq!(l[key], f[key], "{key}");
+    }
+}
+
+#[test]
+fn a_diverging_platoon_stops_at_the_same_step_as_fused_and_exits_1() {
+    // paper-experiment with the paper's gains diverges (README, "Reproducing Table 4")
+    let dir = TempDir::new("diverged");
+    let scenario = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenarios/paper-experiment.toml"
+    );
+    let mut reports = Vec::new();
+    for mode in ["lockstep", "fused"] {
+        let json = dir.path(&format!("{mode}.json"));
+        let o = run(&[
+            "run",
+            scenario,
+            "--mode",
+            mode,
+            "--no-record",
+            "--quiet",
+            "--metrics-json",
+            json.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "{mode}: {}", stderr(&o));
+        assert!(stderr(&o).contains("diverged at step"), "{}", stderr(&o));
+        reports.push(metrics(&json));
+    }
+    assert_eq!(reports[0]["events"], reports[1]["events"]);
+    assert_eq!(reports[0]["steps"], reports[1]["steps"]);
+    assert_eq!(reports[0]["details"], reports[1]["details"]);
+}

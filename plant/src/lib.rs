@@ -32,6 +32,23 @@ use platoon_model::geometry::{
 };
 use platoon_model::{Control, ErrorTruth, Scenario, SensorSample, TruthSample, VehicleTruth};
 
+/// Largest |error| [m] before a run is declared diverged.
+pub const DIVERGENCE_LIMIT_M: f64 = 1.0e3;
+
+/// True when the ground truth holds a non-finite state, or an error beyond
+/// [`DIVERGENCE_LIMIT_M`]: the run has diverged (every mode stops there).
+pub fn truth_diverged(truth: &TruthSample) -> bool {
+    truth
+        .vehicles
+        .iter()
+        .any(|v| !(v.x.is_finite() && v.y.is_finite() && v.theta.is_finite() && v.v.is_finite()))
+        || truth.errors.iter().any(|e| {
+            !(e.e_x.abs() <= DIVERGENCE_LIMIT_M
+                && e.e_y.abs() <= DIVERGENCE_LIMIT_M
+                && e.e_theta.is_finite())
+        })
+}
+
 /// State of one vehicle in (1): position, heading and speed.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct VehicleState {

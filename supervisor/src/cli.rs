@@ -520,7 +520,7 @@ fn process_report(
         wall_s: out.wall_s,
         steps_per_s: d.steps as f64 / out.wall_s.max(1e-9),
         deadline_misses: out.deadline_misses,
-        diverged: !d.finite,
+        diverged: out.diverged || !d.finite,
         events: out.events,
         details: d,
     }

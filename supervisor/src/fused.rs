@@ -6,8 +6,7 @@ use plant::Plant;
 use platoon_model::{Beacon, Control, Scenario, SensorSample, TruthSample};
 use vehicle_agent::{AgentOutput, VehicleAgent};
 
-/// Largest |error| [m] before a run is declared diverged.
-pub const DIVERGENCE_LIMIT_M: f64 = 1.0e3;
+pub use plant::{truth_diverged as diverged, DIVERGENCE_LIMIT_M};
 
 /// How a fused run ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -67,17 +66,4 @@ pub fn run_fused(
         plant.apply(&controls);
     }
     FusedEnd::Completed { steps }
-}
-
-/// True when the ground truth holds a non-finite value or an error beyond the limit.
-pub fn diverged(truth: &TruthSample) -> bool {
-    truth
-        .vehicles
-        .iter()
-        .any(|v| !(v.x.is_finite() && v.y.is_finite() && v.theta.is_finite() && v.v.is_finite()))
-        || truth.errors.iter().any(|e| {
-            !(e.e_x.abs() <= DIVERGENCE_LIMIT_M
-                && e.e_y.abs() <= DIVERGENCE_LIMIT_M
-                && e.e_theta.is_finite())
-        })
 }

@@ -58,6 +58,8 @@ pub struct ProcessRun {
 /// What a process run produced.
 #[derive(Debug)]
 pub struct ProcessOutcome {
+    /// The run stopped at a diverged step (as `--mode fused` does).
+    pub diverged: bool,
     pub metrics: crate::metrics::RunMetrics,
     pub steps: u64,
     pub deadline_misses: u64,
@@ -373,8 +375,15 @@ fn supervise(
         b.finish_and_clear();
     }
     // normal end: the children exit on the plant's STOP; give them a moment, then insist
-    stop_children(&mut children, Duration::from_secs(2));
-    if failure.is_none() && !interrupted {
+    // (a diverged run ends before the plant's last step: no patience)
+    let run_diverged = matches!(&collected, Ok(Ok(c)) if c.diverged);
+    let patience = if run_diverged {
+        Duration::ZERO
+    } else {
+        Duration::from_secs(2)
+    };
+    stop_children(&mut children, patience);
+    if failure.is_none() && !interrupted && !run_diverged {
         if let Some(c) = children
             .iter()
             .find(|c| c.exited.is_some_and(|s| !s.success()))
@@ -404,6 +413,7 @@ fn supervise(
     }
     let c = collected?;
     Ok(ProcessOutcome {
+        diverged: c.diverged,
         metrics: c.metrics,
         steps: c.steps,
         deadline_misses: c.deadline_misses,
@@ -470,6 +480,7 @@ fn stop_children(children: &mut [ChildProc], patience: Duration) {
 }
 
 struct Collected {
+    diverged: bool,
     metrics: crate::metrics::RunMetrics,
     steps: u64,
     deadline_misses: u64,
@@ -624,6 +635,7 @@ fn collect(
     let mut events: Vec<String> = Vec::new();
     let mut last_flush = Instant::now();
     let mut t_now = 0.0;
+    let mut diverged: Option<(u64, f64)> = None;
     let rec_err = |e: crate::recording::RecordError| RuntimeError::Record(e.to_string());
 
     let outcome: Result<u64, Stop> = (|| {
@@ -662,6 +674,11 @@ fn collect(
             });
             rows_ok?;
             t_now = truth.t;
+            if plant::truth_diverged(&truth) {
+                // as in fused mode: the run ends at the first diverged step, not counted
+                diverged = Some((k, truth.t));
+                return Ok(k);
+            }
             metrics.push_truth(&truth);
             let record =
                 |r: &mut Option<Recorder>,
@@ -766,6 +783,18 @@ fn collect(
             return Err(e.into());
         }
     };
+    if let Some((step, t)) = diverged {
+        events.push(format!("diverged at step {step} (t = {t:.3} s)"));
+        if let Some(r) = recorder.as_mut() {
+            r.event(
+                t,
+                "diverged",
+                None,
+                "a state became non-finite or an error exceeded 1 km",
+            )
+            .map_err(rec_err)?;
+        }
+    }
     if abort.load(Ordering::Relaxed) {
         events.push(format!("stopped early after {done_steps} steps"));
         if let Some(r) = recorder.as_mut() {
@@ -778,6 +807,7 @@ fn collect(
         None => None,
     };
     Ok(Collected {
+        diverged: diverged.is_some(),
         metrics: metrics.finish(),
         steps: done_steps,
         deadline_misses,
