@@ -8,7 +8,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use platoon_model::services::{
-    create_node, install_child_signal_handling, publisher, subscriber, termination_requested,
+    create_node, install_child_signal_handling, ipc, publisher, subscriber, termination_requested,
     truth_publisher, yields_before_blocking, Ipc, IpcError, RunNamespace, Services, PORT_BUFFER,
 };
 use platoon_model::{
@@ -53,13 +53,6 @@ struct Ports {
     events: Publisher<Ipc, PlantEvent, ()>,
     tick: iceoryx2::port::notifier::Notifier<Ipc>,
     done: iceoryx2::port::listener::Listener<Ipc>,
-}
-
-fn ipc<T, E: std::fmt::Debug>(what: &str, r: Result<T, E>) -> Result<T, IpcError> {
-    r.map_err(|e| IpcError {
-        what: what.to_string(),
-        cause: format!("{e:?}"),
-    })
 }
 
 /// Runs the plant of `scenario` in namespace `ns` until the last step (or a stop).

@@ -48,6 +48,14 @@ impl fmt::Display for IpcError {
 
 impl std::error::Error for IpcError {}
 
+/// Attaches what was attempted to an iceoryx2 error.
+pub fn ipc<T, E: fmt::Debug>(what: &str, r: Result<T, E>) -> Result<T, IpcError> {
+    r.map_err(|e| IpcError {
+        what: what.to_string(),
+        cause: format!("{e:?}"),
+    })
+}
+
 fn ipc_err(what: impl Into<String>) -> impl FnOnce(&dyn fmt::Debug) -> IpcError {
     let what = what.into();
     move |cause| IpcError {

@@ -8,7 +8,7 @@ use crate::recording::{RecordSummary, Recorder};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use platoon_model::services::{
-    collector_buffer, create_node, subscriber, truth_subscriber, Ipc, IpcError, RunNamespace,
+    collector_buffer, create_node, ipc, subscriber, truth_subscriber, Ipc, IpcError, RunNamespace,
     Services,
 };
 use platoon_model::{phase, plant_event, AgentStep, Scenario, SensorSample, TruthSample};
@@ -486,13 +486,6 @@ struct Collected {
     deadline_misses: u64,
     events: Vec<String>,
     recording: Option<RecordSummary>,
-}
-
-fn ipc<T, E: std::fmt::Debug>(what: &str, r: Result<T, E>) -> Result<T, IpcError> {
-    r.map_err(|e| IpcError {
-        what: what.to_string(),
-        cause: format!("{e:?}"),
-    })
 }
 
 /// Parses a `tracing` line (`LEVEL target: message`) into a Foxglove log level.

@@ -7,7 +7,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use platoon_model::services::{
-    create_node, install_child_signal_handling, open_agent, open_done, open_sensor, open_tick,
+    create_node, install_child_signal_handling, ipc, open_agent, open_done, open_sensor, open_tick,
     publisher, subscriber, termination_requested, yields_before_blocking, Ipc, IpcError,
     RunNamespace, PORT_BUFFER,
 };
@@ -28,13 +28,6 @@ pub enum AgentProcessError {
 const WAIT_SLICE: Duration = Duration::from_millis(200);
 /// How long a lockstep agent waits for a neighbour beacon that is on its way.
 const BEACON_PATIENCE: Duration = Duration::from_secs(2);
-
-fn ipc<T, E: std::fmt::Debug>(what: &str, r: Result<T, E>) -> Result<T, IpcError> {
-    r.map_err(|e| IpcError {
-        what: what.to_string(),
-        cause: format!("{e:?}"),
-    })
-}
 
 /// A neighbour's beacons as they arrive over V2V, kept until the step that needs them.
 struct NeighbourInbox {
