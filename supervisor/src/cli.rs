@@ -2,7 +2,7 @@
 
 use crate::fused::{run_fused, FusedEnd};
 use crate::metrics::{MetricsAccumulator, RunMetrics};
-use crate::recording::Recorder;
+use crate::recording::{RecordSummary, Recorder};
 use crate::report;
 use crate::runtime::{run_processes, Pacing, ProcessRun};
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -251,6 +251,8 @@ pub struct MetricsReport {
     pub deadline_misses: u64,
     pub events: Vec<String>,
     pub diverged: bool,
+    /// The finished recording, if the run recorded.
+    pub recording: Option<RecordSummary>,
     pub details: RunMetrics,
 }
 
@@ -298,8 +300,8 @@ pub fn run_fused_recorded(
             true
         }
     };
-    let _ = recording;
     Ok(MetricsReport {
+        recording,
         scenario: scenario.name.clone(),
         controller: scenario.controller.kind,
         mode: Mode::Fused.name(),
@@ -522,6 +524,7 @@ fn process_report(
         deadline_misses: out.deadline_misses,
         diverged: out.diverged || !d.finite,
         events: out.events,
+        recording: out.recording,
         details: d,
     }
 }

@@ -165,7 +165,7 @@ impl Layout {
 }
 
 /// What a finished recording holds.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
 pub struct RecordSummary {
     pub path: PathBuf,
     pub messages: u64,

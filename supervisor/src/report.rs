@@ -92,6 +92,15 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
     for e in &r.events {
         let _ = writeln!(s, "event: {e}");
     }
+    if let Some(rec) = &r.recording {
+        let _ = writeln!(
+            s,
+            "recorded {} messages ({:.1} MB) to {}",
+            rec.messages,
+            rec.bytes as f64 / 1e6,
+            rec.path.display()
+        );
+    }
     s
 }
 
