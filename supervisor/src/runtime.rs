@@ -4,14 +4,16 @@
 //! on success, on failure and on SIGINT/SIGTERM.
 
 use crate::metrics::MetricsAccumulator;
-use crate::recording::{RecordSummary, Recorder};
+use crate::recording::{RecordError, RecordSummary, Recorder};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use platoon_model::services::{
     collector_buffer, create_node, ipc, subscriber, truth_subscriber, Ipc, IpcError, RunNamespace,
     Services,
 };
-use platoon_model::{phase, plant_event, AgentStep, Scenario, SensorSample, TruthSample};
+use platoon_model::{
+    phase, plant_event, AgentStep, PlantEvent, Scenario, SensorSample, TruthSample,
+};
 use std::io::{BufRead, BufReader};
 use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
@@ -507,16 +509,56 @@ struct Collector<'a> {
     max_yields: usize,
 }
 
-/// Why the collector stopped waiting.
+/// Why the collector stopped early.
 enum Stop {
     Aborted,
     Ipc(IpcError),
+    Record(RecordError),
 }
 
 impl From<IpcError> for Stop {
     fn from(e: IpcError) -> Self {
         Stop::Ipc(e)
     }
+}
+
+impl From<RecordError> for Stop {
+    fn from(e: RecordError) -> Self {
+        Stop::Record(e)
+    }
+}
+
+/// Applies `write` to the recorder, if the run records.
+fn record(
+    recorder: &mut Option<Recorder>,
+    write: impl FnOnce(&mut Recorder) -> Result<(), RecordError>,
+) -> Result<(), RecordError> {
+    match recorder.as_mut() {
+        Some(r) => write(r),
+        None => Ok(()),
+    }
+}
+
+/// Takes the plant's events that have arrived: counts and records deadline misses.
+fn drain_plant_events(
+    events: &Subscriber<Ipc, PlantEvent, ()>,
+    recorder: &mut Option<Recorder>,
+    deadline_misses: &mut u64,
+) -> Result<(), Stop> {
+    while let Some(e) = ipc("receive event", events.receive())? {
+        if e.kind == plant_event::DEADLINE_MISS {
+            *deadline_misses += 1;
+            record(recorder, |r| {
+                r.event(
+                    e.t,
+                    "deadline_miss",
+                    Some(e.vehicle),
+                    "control late: last control held",
+                )
+            })?;
+        }
+    }
+    Ok(())
 }
 
 impl Collector<'_> {
@@ -629,26 +671,20 @@ fn collect(
     let mut last_flush = Instant::now();
     let mut t_now = 0.0;
     let mut diverged: Option<(u64, f64)> = None;
-    let rec_err = |e: crate::recording::RecordError| RuntimeError::Record(e.to_string());
+    let rec_err = |e: RecordError| RuntimeError::Record(e.to_string());
 
     let outcome: Result<u64, Stop> = (|| {
         // The announcement round: recorded as events (it is not a step).
         for (i, sub) in agents.iter().enumerate() {
             let s = c.next(|| ipc("receive", sub.receive()).map(|o| o.map(|s| *s)))?;
-            if let Some(r) = recorder.as_mut() {
-                let b = s.beacon;
-                let detail = format!(
-                    "{{\"v\":{},\"omega\":{},\"e_x\":{},\"e_y\":{},\"e_theta\":{}}}",
-                    b.v, b.omega, b.e_x, b.e_y, b.e_theta
-                );
+            let b = s.beacon;
+            let detail = format!(
+                "{{\"v\":{},\"omega\":{},\"e_x\":{},\"e_y\":{},\"e_theta\":{}}}",
+                b.v, b.omega, b.e_x, b.e_y, b.e_theta
+            );
+            record(&mut recorder, |r| {
                 r.event(0.0, "announce", Some(i as u32), &detail)
-                    .map_err(|e| {
-                        Stop::Ipc(IpcError {
-                            what: "record".into(),
-                            cause: e.to_string(),
-                        })
-                    })?;
-            }
+            })?;
         }
         for sub in &sensors {
             // the announcement's sensor sample (the same values as step 0's)
@@ -673,65 +709,32 @@ fn collect(
                 return Ok(k);
             }
             metrics.push_truth(&truth);
-            let record =
-                |r: &mut Option<Recorder>,
-                 f: &mut dyn FnMut(&mut Recorder) -> Result<(), crate::recording::RecordError>|
-                 -> Result<(), Stop> {
-                    if let Some(r) = r.as_mut() {
-                        f(r).map_err(|e| {
-                            Stop::Ipc(IpcError {
-                                what: "record".into(),
-                                cause: e.to_string(),
-                            })
-                        })?;
-                    }
-                    Ok(())
-                };
-            record(&mut recorder, &mut |r| r.truth(&truth))?;
+            record(&mut recorder, |r| r.truth(&truth))?;
             if k.is_multiple_of(scene_every) {
-                record(&mut recorder, &mut |r| r.scene(&truth))?;
+                record(&mut recorder, |r| r.scene(&truth))?;
             }
             let t = k as f64 * dt;
             for sub in &sensors {
                 let s = c.next(|| ipc("receive", sub.receive()).map(|o| o.map(|s| *s)))?;
                 debug_assert_eq!(s.phase, phase::CONTROL);
-                record(&mut recorder, &mut |r| r.sensor(t, &s))?;
+                record(&mut recorder, |r| r.sensor(t, &s))?;
             }
             for sub in &agents {
                 let s = c.next(|| ipc("receive", sub.receive()).map(|o| o.map(|s| *s)))?;
-                record(&mut recorder, &mut |r| r.control(t, &s.control))?;
-                record(&mut recorder, &mut |r| r.beacon(t, &s.beacon))?;
+                record(&mut recorder, |r| r.control(t, &s.control))?;
+                record(&mut recorder, |r| r.beacon(t, &s.beacon))?;
                 if s.has_telemetry != 0 {
                     metrics.push_observer(&s.telemetry);
-                    record(&mut recorder, &mut |r| r.observer(t, &s.telemetry))?;
+                    record(&mut recorder, |r| r.observer(t, &s.telemetry))?;
                 }
             }
-            while let Some(e) = ipc("receive event", events_sub.receive())? {
-                if e.kind == plant_event::DEADLINE_MISS {
-                    deadline_misses += 1;
-                    record(&mut recorder, &mut |r| {
-                        r.event(
-                            e.t,
-                            "deadline_miss",
-                            Some(e.vehicle),
-                            "control late: last control held",
-                        )
-                    })?;
-                }
-            }
+            drain_plant_events(&events_sub, &mut recorder, &mut deadline_misses)?;
             while let Ok(note) = notes.try_recv() {
-                handle_note(recorder.as_mut(), t, &note, &mut events, run.echo_logs).map_err(
-                    |e| {
-                        Stop::Ipc(IpcError {
-                            what: "record".into(),
-                            cause: e.to_string(),
-                        })
-                    },
-                )?;
+                handle_note(recorder.as_mut(), t, &note, &mut events, run.echo_logs)?;
             }
             progress.store(k + 1, Ordering::Relaxed);
             if k.is_multiple_of(256) && last_flush.elapsed() > Duration::from_millis(500) {
-                record(&mut recorder, &mut |r| r.flush())?;
+                record(&mut recorder, |r| r.flush())?;
                 last_flush = Instant::now();
             }
         }
@@ -740,25 +743,7 @@ fn collect(
             let s = c.next(|| ipc("receive", sub.receive()).map(|o| o.map(|s| *s)))?;
             debug_assert_eq!(s.phase, phase::STOP);
         }
-        while let Some(e) = ipc("receive event", events_sub.receive())? {
-            if e.kind == plant_event::DEADLINE_MISS {
-                deadline_misses += 1;
-                if let Some(r) = recorder.as_mut() {
-                    r.event(
-                        e.t,
-                        "deadline_miss",
-                        Some(e.vehicle),
-                        "control late: last control held",
-                    )
-                    .map_err(|e| {
-                        Stop::Ipc(IpcError {
-                            what: "record".into(),
-                            cause: e.to_string(),
-                        })
-                    })?;
-                }
-            }
-        }
+        drain_plant_events(&events_sub, &mut recorder, &mut deadline_misses)?;
         Ok(steps)
     })();
     // Notes that arrived at the end (process exits, last logs).
@@ -774,6 +759,12 @@ fn collect(
                 let _ = r.finish();
             }
             return Err(e.into());
+        }
+        Err(Stop::Record(e)) => {
+            if let Some(r) = recorder {
+                let _ = r.finish();
+            }
+            return Err(rec_err(e));
         }
     };
     if let Some((step, t)) = diverged {
@@ -817,7 +808,7 @@ fn handle_note(
     note: &Note,
     events: &mut Vec<String>,
     echo: bool,
-) -> Result<(), crate::recording::RecordError> {
+) -> Result<(), RecordError> {
     match note {
         Note::Log { process, line } => {
             let level = log_level(line);
