@@ -13,6 +13,18 @@
 //!
 //! Every publish-subscribe service is lossless: safe overflow off and publishers retry until
 //! delivered, so a slow reader slows the writer instead of losing samples.
+//!
+//! ```
+//! use platoon_model::services::{collector_buffer, RunNamespace};
+//! // 64 followers: 65 agents and the collector listen on `platoon/tick`
+//! let ns = RunNamespace::fresh(64);
+//! assert!(ns.prefix.starts_with(&format!("plt{}x", std::process::id())));
+//! let config = ns.config().unwrap();
+//! assert!(config.defaults.event.max_listeners >= 65 + 1);
+//! // the collector's buffer shrinks with the platoon, within [512, 4096]
+//! assert_eq!(collector_buffer(7), 4096);
+//! assert_eq!(collector_buffer(65), 1008);
+//! ```
 
 use crate::messages::{AgentStep, PlantEvent, SensorSample, TruthRow};
 use iceoryx2::port::publisher::Publisher;
