@@ -85,12 +85,7 @@ pub fn run_plant_process(
         tick: ipc("notifier tick", services.tick.notifier_builder().create())?,
         done: ipc("listener done", services.done.listener_builder().create())?,
     };
-    let waitset = ipc(
-        "waitset",
-        WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Ipc>(),
-    )?;
+    let waitset = platoon_model::services::waitset()?;
     let _guard = ipc("waitset attach", waitset.attach_notification(&ports.done))?;
 
     // Every agent and the collector must be connected before the first sample: samples sent

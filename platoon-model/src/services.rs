@@ -339,6 +339,16 @@ fn open_event(
         .map_err(|e| ipc_err(name)(&e))
 }
 
+/// A WaitSet that leaves signals to the process (see [`install_child_signal_handling`]).
+pub fn waitset() -> Result<WaitSet<Ipc>, IpcError> {
+    ipc(
+        "waitset",
+        WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>(),
+    )
+}
+
 /// A lossless publisher (retries until every subscriber has room).
 pub fn publisher<T: std::fmt::Debug + ZeroCopySend + 'static>(
     f: &PubSubFactory<Ipc, T, ()>,

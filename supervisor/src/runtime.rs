@@ -262,62 +262,41 @@ fn supervise(
         }
     }
 
-    let mode_arg = run.pacing.name().to_string();
     let mut children: Vec<ChildProc> = Vec::with_capacity(n + 1);
-    let mut failure: Option<String> = None;
-    for i in 0..n {
-        match spawn_child(
-            "vehicle-agent",
-            &format!("vehicle-agent {i}"),
-            &agent_args(i, run.pacing, run.floor),
-            &scenario_toml,
-            ns,
-            &notes_tx,
-        ) {
-            Ok(child) => {
-                let _ = notes_tx.send(Note::Event {
-                    kind: "process_start".into(),
-                    vehicle: Some(i as u32),
-                    detail: format!("vehicle-agent {i} started"),
-                });
-                children.push(ChildProc {
-                    name: format!("vehicle-agent {i}"),
-                    vehicle: Some(i as u32),
-                    child,
-                    exited: None,
-                });
-            }
-            Err(e) => {
-                failure = Some(e.to_string());
-                break;
-            }
-        }
-    }
-    if failure.is_none() {
-        match spawn_child(
-            "plant",
-            "plant",
-            &["__plant".into(), "--mode".into(), mode_arg],
-            &scenario_toml,
-            ns,
-            &notes_tx,
-        ) {
-            Ok(child) => {
-                let _ = notes_tx.send(Note::Event {
-                    kind: "process_start".into(),
-                    vehicle: None,
-                    detail: "plant started".into(),
-                });
-                children.push(ChildProc {
-                    name: "plant".into(),
-                    vehicle: None,
-                    child,
-                    exited: None,
-                });
-            }
-            Err(e) => failure = Some(e.to_string()),
-        }
-    }
+    let mut start = |display: String, vehicle: Option<u32>, args: Vec<String>| {
+        let name = if vehicle.is_some() {
+            "vehicle-agent"
+        } else {
+            "plant"
+        };
+        let child = spawn_child(name, &display, &args, &scenario_toml, ns, &notes_tx)?;
+        let _ = notes_tx.send(Note::Event {
+            kind: "process_start".into(),
+            vehicle,
+            detail: format!("{display} started"),
+        });
+        children.push(ChildProc {
+            name: display,
+            vehicle,
+            child,
+            exited: None,
+        });
+        Ok::<(), RuntimeError>(())
+    };
+    // the agents first, then the plant (which waits until every agent is connected)
+    let started_all = (0..n)
+        .try_for_each(|i| {
+            start(
+                format!("vehicle-agent {i}"),
+                Some(i as u32),
+                agent_args(i, run.pacing, run.floor),
+            )
+        })
+        .and_then(|()| {
+            let args = vec!["__plant".into(), "--mode".into(), run.pacing.name().into()];
+            start("plant".into(), None, args)
+        });
+    let mut failure: Option<String> = started_all.err().map(|e| e.to_string());
 
     let bar = run.progress.then(|| {
         let b = indicatif::ProgressBar::new(scenario.time.steps());
@@ -645,12 +624,7 @@ fn collect(
                 return Err(e);
             }
         };
-    let waitset = ipc(
-        "collector waitset",
-        WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Ipc>(),
-    )?;
+    let waitset = platoon_model::services::waitset()?;
     let _g1 = ipc("attach tick", waitset.attach_notification(&tick))?;
     let _g2 = ipc("attach done", waitset.attach_notification(&done))?;
     let c = Collector {

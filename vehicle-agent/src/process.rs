@@ -152,12 +152,7 @@ pub fn run_agent_process(
     let done_service = open_done(&node, followers)?;
     let tick = ipc("listener tick", tick_service.listener_builder().create())?;
     let done = ipc("notifier done", done_service.notifier_builder().create())?;
-    let waitset = ipc(
-        "waitset",
-        WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Ipc>(),
-    )?;
+    let waitset = platoon_model::services::waitset()?;
     let _guard = ipc("waitset attach", waitset.attach_notification(&tick))?;
     tracing::info!(vehicle, "vehicle-agent: connected");
 
