@@ -1,6 +1,7 @@
 //! The disturbances of eq. (1): delta_v, delta_omega, delta_a and f_i, as pure functions of
 //! time (and speed, for drag), so that every RK4 stage and every mode sees the same values.
 
+use platoon_model::mix64 as splitmix64;
 use platoon_model::{Channel, Profile, Scenario};
 
 /// The disturbances acting on one vehicle, summed per channel.
@@ -112,15 +113,8 @@ pub fn evaluate(profile: &Profile, t: f64, v: f64, i: usize, seed: u64, stream: 
     }
 }
 
-fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 /// A standard normal value that depends only on its key (Box-Muller on two hashed uniforms).
-fn knot_normal(seed: u64, vehicle: u64, stream: u64, knot: i64) -> f64 {
+pub(crate) fn knot_normal(seed: u64, vehicle: u64, stream: u64, knot: i64) -> f64 {
     let h = splitmix64(seed ^ splitmix64(vehicle ^ splitmix64(stream ^ splitmix64(knot as u64))));
     let u1 = ((h >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
     let u2 = ((splitmix64(h) >> 11) as f64) / (1u64 << 53) as f64;

@@ -11,26 +11,32 @@
 //! let scenario = Scenario::paper_sim();
 //! let mut plant = Plant::new(&scenario);
 //! let mut sensors = vec![SensorSample::default(); plant.vehicles()];
-//! plant.sense(&mut sensors);
+//! plant.sense(&mut sensors, &scenario.fault_schedule());
 //! assert_eq!(sensors[1].has_predecessor, 1);
 //! let controls = vec![Control::default(); plant.vehicles()];
 //! plant.apply(&controls);
 //! assert_eq!(plant.step(), 1);
 //! ```
 
+mod actuation;
 mod disturbance;
 mod noise;
 mod process;
+mod schedule;
 
+pub use actuation::{Actuator, Silence};
 pub use disturbance::{evaluate as evaluate_profile, DisturbanceValues, VehicleDisturbances};
-pub use noise::SensorNoise;
+pub use noise::{apply_burst, burst_normal, SensorNoise};
 pub use process::{run_plant_process, Pacing, PlantProcessError};
+pub use schedule::{ActuationModel, StepEnd, StepSchedule, StepStart};
 
 use platoon_model::geometry::{
     arc_angle, path_curvature, relative_errors, relative_pose, target_posture, CurvatureFilter,
     Posture,
 };
-use platoon_model::{Control, ErrorTruth, Scenario, SensorSample, TruthSample, VehicleTruth};
+use platoon_model::{
+    Control, ErrorTruth, FaultSchedule, Scenario, SensorSample, TruthSample, VehicleTruth,
+};
 
 /// Largest |error| [m] before a run is declared diverged.
 pub const DIVERGENCE_LIMIT_M: f64 = 1.0e3;
@@ -127,6 +133,9 @@ pub struct Plant {
     noise: SensorNoise,
     /// Low-pass on each vehicle's true curvature, for the ground-truth alpha of its follower.
     truth_curvature: Vec<CurvatureFilter>,
+    /// Vehicles at a standstill held by their brakes: (1) is not integrated for them.
+    parked: Vec<bool>,
+    seed: u64,
 }
 
 impl Plant {
@@ -170,7 +179,27 @@ impl Plant {
             truth_curvature: (0..n)
                 .map(|_| CurvatureFilter::new(scenario.plant.truth_curvature_tau, scenario.time.dt))
                 .collect(),
+            parked: vec![false; n],
+            seed: scenario.seed,
         }
+    }
+
+    /// Holds vehicle `i` at a standstill (its brakes hold it: speed 0, no motion, disturbances
+    /// included) or releases it.
+    pub fn set_parked(&mut self, i: usize, parked: bool) {
+        self.parked[i] = parked;
+        if parked {
+            self.states[i].v = 0.0;
+            self.held[i] = Control {
+                step: self.held[i].step,
+                vehicle: i as u32,
+                ..Control::default()
+            };
+        }
+    }
+
+    pub fn is_parked(&self, i: usize) -> bool {
+        self.parked[i]
     }
 
     /// Number of vehicles, leader included (n + 1).
@@ -194,6 +223,9 @@ impl Plant {
     /// True yaw rate theta-dot of vehicle `i` at t_k, from the control of the last interval
     /// (its value at the interval's end) and the disturbance at t_k.
     pub fn yaw_rate(&self, i: usize) -> f64 {
+        if self.parked[i] {
+            return 0.0;
+        }
         let c = &self.held[i];
         let held_end = if self.step == 0 {
             c.omega
@@ -206,8 +238,10 @@ impl Plant {
                 .delta_omega
     }
 
-    /// Fills `out[i]` with what vehicle i's sensors measure at t_k (draws this step's noise).
-    pub fn sense(&mut self, out: &mut [SensorSample]) {
+    /// Fills `out[i]` with what vehicle i's sensors measure at t_k (draws this step's noise),
+    /// with the sensor faults of `faults` (a dropout loses the predecessor; a noise burst adds
+    /// to the measurement).
+    pub fn sense(&mut self, out: &mut [SensorSample], faults: &FaultSchedule) {
         for (i, sample) in out.iter_mut().enumerate().take(self.states.len()) {
             let c = &self.held[i];
             let omega_input = if self.step == 0 {
@@ -228,6 +262,14 @@ impl Plant {
                 let rel = relative_pose(&me.posture(), &self.states[i - 1].posture());
                 sample.has_predecessor = 1;
                 sample.predecessor = self.noise.relative_pose(rel);
+            }
+            let fault = faults.sensor(i, self.step);
+            if !fault.is_none() {
+                noise::apply_burst(sample, &fault, self.seed, i, self.step);
+                if fault.dropout {
+                    sample.has_predecessor = 0;
+                    sample.predecessor = Default::default();
+                }
             }
         }
     }
@@ -276,6 +318,10 @@ impl Plant {
         for (i, state) in self.states.iter_mut().enumerate() {
             let c = &controls[i];
             let d = &self.disturbances[i];
+            if self.parked[i] {
+                self.held[i].step = c.step;
+                continue;
+            }
             let mut s = *state;
             for j in 0..self.substeps {
                 s = rk4_step(&s, t0 + j as f64 * h, h, t0, c, d);
@@ -430,7 +476,7 @@ mod tests {
         let mut out = vec![SensorSample::default(); plant.vehicles()];
         let mut max_ratio: f64 = 0.0;
         for _ in 0..500 {
-            plant.sense(&mut out);
+            plant.sense(&mut out, &s.fault_schedule());
             for o in &out {
                 max_ratio = max_ratio.max((o.v / 3.0 - 1.0).abs());
             }
@@ -453,7 +499,7 @@ mod tests {
             s.seed = seed;
             let mut p = Plant::new(&s);
             let mut out = vec![SensorSample::default(); p.vehicles()];
-            p.sense(&mut out);
+            p.sense(&mut out, &s.fault_schedule());
             out
         };
         assert_eq!(sample(1), sample(1));

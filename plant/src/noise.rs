@@ -15,6 +15,9 @@ use rand_core::{RngCore, SeedableRng};
 
 /// Stream id of the sensor noise (other random streams of a run use other ids).
 const SENSOR_STREAM: u64 = 1;
+/// Stream ids of the noise bursts of sensor faults: keyed by (seed, vehicle, step, channel),
+/// so a burst does not shift the run's main noise stream.
+const BURST_STREAM: u64 = 0xB0_0057;
 
 #[derive(Debug, Clone)]
 pub struct SensorNoise {
@@ -76,6 +79,35 @@ impl SensorNoise {
     }
 }
 
+/// One clipped standard normal number of a sensor-fault noise burst (channel 0, 1: relative
+/// position x, y; 2: relative heading; 3, 4: odometry v, omega), within +-3.
+pub fn burst_normal(seed: u64, vehicle: usize, step: u64, channel: u64) -> f64 {
+    crate::disturbance::knot_normal(seed, vehicle as u64, BURST_STREAM + channel, step as i64)
+        .clamp(-3.0, 3.0)
+}
+
+/// Applies the noise burst of `fault` to a sensor sample of `vehicle` at `step`.
+pub fn apply_burst(
+    sample: &mut platoon_model::SensorSample,
+    fault: &platoon_model::SensorFault,
+    seed: u64,
+    vehicle: usize,
+    step: u64,
+) {
+    let n = |c| burst_normal(seed, vehicle, step, c);
+    if fault.position_sigma > 0.0 && sample.has_predecessor != 0 {
+        sample.predecessor.x += fault.position_sigma * n(0);
+        sample.predecessor.y += fault.position_sigma * n(1);
+    }
+    if fault.heading_sigma > 0.0 && sample.has_predecessor != 0 {
+        sample.predecessor.theta = wrap_angle(sample.predecessor.theta + fault.heading_sigma * n(2));
+    }
+    if fault.velocity_ratio > 0.0 {
+        sample.v *= 1.0 + fault.velocity_ratio / 3.0 * n(3);
+        sample.omega *= 1.0 + fault.velocity_ratio / 3.0 * n(4);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -114,6 +146,39 @@ mod tests {
         let sd = (sum2 / k as f64).sqrt();
         // clipping at 3 sigma removes 0.27% of the mass: sd just below 0.02/3
         assert!((sd - 0.02 / 3.0).abs() < 0.0002, "sd {sd}");
+    }
+
+    #[test]
+    fn a_noise_burst_has_its_sigma_is_keyed_and_bounded() {
+        let fault = platoon_model::SensorFault {
+            position_sigma: 0.05,
+            velocity_ratio: 0.09,
+            ..Default::default()
+        };
+        let mut sum2 = 0.0;
+        let mut worst: f64 = 0.0;
+        let k = 20_000;
+        for step in 0..k {
+            let mut s = platoon_model::SensorSample {
+                has_predecessor: 1,
+                v: 2.0,
+                ..Default::default()
+            };
+            apply_burst(&mut s, &fault, 7, 3, step);
+            sum2 += s.predecessor.x * s.predecessor.x;
+            worst = worst.max((s.v / 2.0 - 1.0).abs());
+            // keyed: the same key gives the same noise
+            let mut again = platoon_model::SensorSample {
+                has_predecessor: 1,
+                v: 2.0,
+                ..Default::default()
+            };
+            apply_burst(&mut again, &fault, 7, 3, step);
+            assert_eq!(s, again);
+        }
+        let sd = (sum2 / k as f64).sqrt();
+        assert!((sd - 0.05).abs() < 0.002, "sd {sd}");
+        assert!(worst <= 0.09 + 1e-12 && worst > 0.06, "{worst}");
     }
 
     #[test]

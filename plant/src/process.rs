@@ -1,26 +1,37 @@
 //! The plant as an OS process: the clock of a lockstep run (or the wall-clock pacer of a
-//! real-time run). Per step k it publishes the ground truth and every vehicle's sensor sample,
-//! wakes the agents, waits for every control of step k, and integrates to k+1.
+//! real-time run). It drives the [`StepSchedule`] the fused runner drives too; per step it
+//! asks the supervisor for the process actions due (kill, stop, continue, restart), sends the
+//! sensor samples to the agents that run, waits for their controls (lockstep: every agent
+//! asked, for at most `degraded.step_timeout`; real time: until the deadline), and sends the
+//! step's events and rows to the recorder.
+//!
+//! Nothing here waits on an agent forever: an agent the supervisor reports ended or stopped,
+//! or one that does not answer in time, is declared silent (a `fault_detected` event) and the
+//! platoon goes on in its degraded modes.
 
-use crate::Plant;
+use crate::schedule::{ActuationModel, StepSchedule};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use platoon_model::services::{
-    create_node, install_child_signal_handling, ipc, publisher, subscriber, termination_requested,
-    truth_publisher, yields_before_blocking, Ipc, IpcError, RunNamespace, Services, PORT_BUFFER,
+    create_node, install_child_signal_handling, ipc, open_slice_stream, open_stream, open_wake,
+    publisher, slice_publisher, subscriber, termination_requested, yields_before_blocking, Ipc,
+    IpcError, RunNamespace,
 };
+use platoon_model::topics::{self, wake};
 use platoon_model::{
-    phase, plant_event, AgentStep, Control, PlantEvent, Scenario, SensorSample, TruthRow,
-    TruthSample,
+    Control, ControlMsg, Detection, EndReason, EventDetail, EventWire, ExitCause, NoticeKind,
+    Phase, PlantRow, ProcessAction, ProcessRequest, Scenario, SensorSample, SupervisorNotice,
 };
 use std::time::{Duration, Instant};
 
 /// How the plant paces the steps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Pacing {
-    /// The plant is the clock: it waits for every live agent's control (deterministic).
+    /// The plant is the clock: it waits for every agent the schedule lets run (deterministic).
     Lockstep,
     /// Steps on the wall clock at dt; a late control is replaced by the last one.
     Realtime,
@@ -48,11 +59,171 @@ fn supervisor_alive(ppid: libc::pid_t) -> bool {
 
 struct Ports {
     sensors: Vec<Publisher<Ipc, SensorSample, ()>>,
-    agents: Vec<Subscriber<Ipc, AgentStep, ()>>,
-    truth: Publisher<Ipc, [TruthRow], ()>,
-    events: Publisher<Ipc, PlantEvent, ()>,
-    tick: iceoryx2::port::notifier::Notifier<Ipc>,
-    done: iceoryx2::port::listener::Listener<Ipc>,
+    controls: Vec<Subscriber<Ipc, ControlMsg, ()>>,
+    rows: Publisher<Ipc, [PlantRow], ()>,
+    events: Publisher<Ipc, EventWire, ()>,
+    requests: Publisher<Ipc, ProcessRequest, ()>,
+    notices: Subscriber<Ipc, SupervisorNotice, ()>,
+    tick: Notifier<Ipc>,
+    done: Listener<Ipc>,
+    supervise: Notifier<Ipc>,
+}
+
+impl Ports {
+    fn open(node: &Node<Ipc>, ns: &RunNamespace, n: usize) -> Result<Ports, IpcError> {
+        let mut sensors = Vec::with_capacity(n);
+        let mut controls = Vec::with_capacity(n);
+        for i in 0..n {
+            let f = open_stream::<SensorSample>(node, ns, &topics::SENSOR, i)?;
+            sensors.push(publisher(&f, &format!("sensor {i}"))?);
+            let f = open_stream::<ControlMsg>(node, ns, &topics::CONTROL, i)?;
+            controls.push(subscriber(&f, ns, &topics::CONTROL, &format!("control {i}"))?);
+        }
+        let rows = open_slice_stream::<PlantRow>(node, ns, &topics::PLANT)?;
+        let events = open_stream::<EventWire>(node, ns, &topics::EVENTS, 0)?;
+        let requests = open_stream::<ProcessRequest>(node, ns, &topics::REQUESTS, 0)?;
+        let notices = open_stream::<SupervisorNotice>(node, ns, &topics::NOTICES, 0)?;
+        let tick = open_wake(node, ns, wake::TICK)?;
+        let done = open_wake(node, ns, wake::DONE)?;
+        let supervise = open_wake(node, ns, wake::SUPERVISE)?;
+        Ok(Ports {
+            sensors,
+            controls,
+            rows: slice_publisher(&rows, n, "plant rows")?,
+            events: publisher(&events, "events")?,
+            requests: publisher(&requests, "requests")?,
+            notices: subscriber(&notices, ns, &topics::NOTICES, "notices")?,
+            tick: ipc("notifier tick", tick.notifier_builder().create())?,
+            done: ipc("listener done", done.listener_builder().create())?,
+            supervise: ipc("notifier supervise", supervise.notifier_builder().create())?,
+        })
+    }
+
+    fn send_sensor(&self, v: usize, s: &SensorSample) -> Result<(), IpcError> {
+        let sample = ipc("loan sensor", self.sensors[v].loan_uninit())?;
+        ipc("send sensor", sample.write_payload(*s).send())?;
+        Ok(())
+    }
+
+    fn send_rows(&self, rows: &[PlantRow]) -> Result<(), IpcError> {
+        let sample = ipc("loan rows", self.rows.loan_slice_uninit(rows.len()))?;
+        let sample = sample.write_from_fn(|i| rows[i]);
+        ipc("send rows", sample.send())?;
+        ipc("notify tick", self.tick.notify())?;
+        Ok(())
+    }
+
+    fn request(&self, step: u64, vehicle: usize, action: ProcessAction) -> Result<(), IpcError> {
+        let r = ProcessRequest {
+            step,
+            vehicle: vehicle as u32,
+            action: action.code(),
+            _reserved: [0; 3],
+        };
+        let sample = ipc("loan request", self.requests.loan_uninit())?;
+        ipc("send request", sample.write_payload(r).send())?;
+        ipc("notify supervise", self.supervise.notify())?;
+        Ok(())
+    }
+}
+
+/// The plant process's state between steps.
+struct PlantLoop<'a> {
+    ports: &'a Ports,
+    waitset: &'a WaitSet<Ipc>,
+    ppid: libc::pid_t,
+    max_yields: usize,
+    /// Controls of the current step (`None`: not (yet) arrived).
+    received: Vec<Option<Control>>,
+    /// The supervisor asked the run to end after the current step.
+    end_requested: bool,
+}
+
+impl PlantLoop<'_> {
+    /// One wait for a wake-up (a control, a notice): yields first, then blocks up to
+    /// `until` (at most a slice). Errors when the run is over for the plant.
+    fn wait(&self, yields: &mut usize, until: Instant) -> Result<(), PlantProcessError> {
+        if *yields < self.max_yields {
+            *yields += 1;
+            std::thread::yield_now();
+            return Ok(());
+        }
+        let slice = until
+            .saturating_duration_since(Instant::now())
+            .min(WAIT_SLICE);
+        let result = ipc(
+            "wait",
+            self.waitset.wait_and_process_once_with_timeout(
+                |_| {
+                    self.ports.done.try_wait(|_| {}).ok();
+                    CallbackProgression::Continue
+                },
+                slice,
+            ),
+        )?;
+        if termination_requested()
+            || !supervisor_alive(self.ppid)
+            || matches!(result, WaitSetRunResult::TerminationRequest)
+        {
+            return Err(PlantProcessError::Terminated);
+        }
+        Ok(())
+    }
+
+    /// Takes the supervisor's notices: unscheduled exits and stops become detections.
+    fn take_notices(&mut self, sched: &mut StepSchedule) -> Result<(), IpcError> {
+        while let Some(n) = ipc("receive notice", self.ports.notices.receive())? {
+            let v = n.vehicle as usize;
+            match NoticeKind::from_code(n.kind) {
+                Some(NoticeKind::EndRun) => self.end_requested = true,
+                Some(NoticeKind::Exited) if v < sched.vehicles() => {
+                    let code = (n.status >= 0).then_some(n.status);
+                    let signal = (n.signal > 0).then_some(n.signal);
+                    let cause = ExitCause::from_status(code, signal);
+                    sched.detected(v, Detection::Exited { cause });
+                }
+                Some(NoticeKind::Stopped) if v < sched.vehicles() => {
+                    sched.detected(v, Detection::Stopped { signal: n.signal });
+                }
+                // a continued agent is recovered when it answers again
+                _ => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// Takes the controls that arrived for `step` (phase `Control`), and the joins and
+    /// announcements. Controls of agents found silent before mean they are back.
+    fn take_controls(
+        &mut self,
+        sched: &mut StepSchedule,
+        step: u64,
+        joined: &mut [bool],
+        phase: Phase,
+        late: bool,
+    ) -> Result<(), IpcError> {
+        for v in 0..self.received.len() {
+            while let Some(m) = ipc("receive control", self.ports.controls[v].receive())? {
+                match Phase::from_code(m.phase) {
+                    Some(Phase::Join) => joined[v] = true,
+                    Some(p) if p == phase && m.control.step == step => {
+                        if phase == Phase::Control && sched.is_detected(v) == Some(false) {
+                            sched.recovered(v);
+                        }
+                        self.received[v] = Some(m.control);
+                    }
+                    // real time: a control that missed its deadline takes effect now
+                    Some(Phase::Control) if late && m.control.step < step => {
+                        if self.received[v].is_none_or(|c| c.step < m.control.step) {
+                            self.received[v] = Some(m.control);
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Runs the plant of `scenario` in namespace `ns` until the last step (or a stop).
@@ -66,213 +237,220 @@ pub fn run_plant_process(
     let ppid = unsafe { libc::getppid() };
     let n = scenario.platoon.followers + 1;
     let node = create_node(ns, "plant", SignalHandlingMode::Disabled)?;
-    let services = Services::open(&node, scenario.platoon.followers)?;
-    let mut sensors = Vec::with_capacity(n);
-    let mut agents = Vec::with_capacity(n);
-    for i in 0..n {
-        sensors.push(publisher(&services.sensors[i], &format!("sensor {i}"))?);
-        agents.push(subscriber(
-            &services.agents[i],
-            PORT_BUFFER,
-            &format!("agent {i}"),
-        )?);
-    }
-    let ports = Ports {
-        sensors,
-        agents,
-        truth: truth_publisher(&services.truth, n)?,
-        events: publisher(&services.events, "events")?,
-        tick: ipc("notifier tick", services.tick.notifier_builder().create())?,
-        done: ipc("listener done", services.done.listener_builder().create())?,
-    };
+    let ports = Ports::open(&node, ns, n)?;
     let waitset = platoon_model::services::waitset()?;
     let _guard = ipc("waitset attach", waitset.attach_notification(&ports.done))?;
+    let model = match pacing {
+        Pacing::Lockstep => ActuationModel::Plant,
+        Pacing::Realtime => ActuationModel::Agent,
+    };
+    let mut sched = StepSchedule::new(scenario, model);
+    let mut plant = PlantLoop {
+        ports: &ports,
+        waitset: &waitset,
+        ppid,
+        max_yields: yields_before_blocking(),
+        received: vec![None; n],
+        end_requested: false,
+    };
+    let mut joined = vec![false; n];
 
-    // Every agent and the collector must be connected before the first sample: samples sent
-    // earlier would not reach them (no history).
-    let started = Instant::now();
-    loop {
-        let sensors_ready = services
-            .sensors
-            .iter()
-            .all(|s| s.dynamic_config().number_of_subscribers() >= 2);
-        let agents_ready = services
-            .agents
-            .iter()
-            .all(|s| s.dynamic_config().number_of_publishers() >= 1);
-        let tick_ready = services.tick.dynamic_config().number_of_listeners() > n;
-        if sensors_ready && agents_ready && tick_ready {
-            break;
-        }
-        if started.elapsed() > STARTUP_TIMEOUT {
+    // Every agent says it is connected (its ports exist) before the first sample: samples sent
+    // earlier would not reach it (no history).
+    let give_up = Instant::now() + STARTUP_TIMEOUT;
+    let mut yields = 0;
+    while !joined.iter().all(|j| *j) {
+        plant.take_controls(&mut sched, 0, &mut joined, Phase::Join, false)?;
+        if Instant::now() > give_up {
             return Err(PlantProcessError::StartupTimeout(STARTUP_TIMEOUT));
         }
-        if termination_requested() || !supervisor_alive(ppid) {
-            return Err(PlantProcessError::Terminated);
-        }
-        std::thread::sleep(Duration::from_millis(1));
+        plant.wait(&mut yields, give_up)?;
     }
     tracing::info!(vehicles = n, ?pacing, "plant: all agents connected");
 
-    let mut plant = Plant::new(scenario);
-    let mut samples = vec![SensorSample::default(); n];
-    let mut truth = TruthSample::default();
-    let mut controls = vec![Control::default(); n];
-    let mut received = vec![false; n];
-    let steps = scenario.time.steps();
-    let dt = Duration::from_secs_f64(scenario.time.dt);
-
     // The announcement round: the sensor samples of step 0, answered by beacons only.
-    plant.truth(&mut truth);
-    plant.sense(&mut samples);
-    publish_sensors(&ports, &mut samples, phase::ANNOUNCE)?;
-    wait_for_agents(
-        &ports,
-        &waitset,
-        ppid,
-        0,
-        phase::ANNOUNCE,
-        &mut controls,
-        &mut received,
-        None,
-    )?;
-
-    let t0 = Instant::now();
-    for k in 0..steps {
-        if k > 0 {
-            plant.truth(&mut truth);
-            plant.sense(&mut samples);
-        }
-        let deadline = match pacing {
-            Pacing::Lockstep => None,
-            Pacing::Realtime => {
-                let start = t0 + Duration::from_secs_f64(k as f64 * scenario.time.dt);
-                let now = Instant::now();
-                if start > now {
-                    std::thread::sleep(start - now);
-                }
-                Some(start + dt)
-            }
-        };
-        publish_truth(&ports, &truth)?;
-        publish_sensors(&ports, &mut samples, phase::CONTROL)?;
-        // When the plant itself ran late, the agents still get half a period from the moment
-        // their samples went out, so a plant overrun is not blamed on them.
-        let deadline = deadline.map(|d| d.max(Instant::now() + dt / 2));
-        let missed = wait_for_agents(
-            &ports,
-            &waitset,
-            ppid,
-            k,
-            phase::CONTROL,
-            &mut controls,
-            &mut received,
-            deadline,
-        )?;
-        if missed > 0 {
-            for (i, got) in received.iter().enumerate() {
-                if !got {
-                    // zero-order hold: the last control of vehicle i stays in `controls`
-                    let e = PlantEvent {
-                        step: k,
-                        t: truth.t,
-                        kind: plant_event::DEADLINE_MISS,
-                        vehicle: i as u32,
-                    };
-                    let s = ipc("loan event", ports.events.loan_uninit())?;
-                    ipc("send event", s.write_payload(e).send())?;
-                }
-            }
-        }
-        plant.apply(&controls);
-    }
-    for s in samples.iter_mut() {
-        s.step = steps;
-    }
-    publish_sensors(&ports, &mut samples, phase::STOP)?;
-    tracing::info!(steps, "plant: done");
-    Ok(steps)
-}
-
-fn publish_truth(ports: &Ports, truth: &TruthSample) -> Result<(), IpcError> {
-    let rows = truth.vehicles.len();
-    let sample = ipc("loan truth", ports.truth.loan_slice_uninit(rows))?;
-    let sample = sample.write_from_fn(|i| truth.row(i));
-    ipc("send truth", sample.send())?;
-    Ok(())
-}
-
-fn publish_sensors(ports: &Ports, samples: &mut [SensorSample], phase: u8) -> Result<(), IpcError> {
-    for (p, s) in ports.sensors.iter().zip(samples.iter_mut()) {
-        s.phase = phase;
-        let sample = ipc("loan sensor", p.loan_uninit())?;
-        ipc("send sensor", sample.write_payload(*s).send())?;
+    let samples = sched.announce().to_vec();
+    for (v, s) in samples.iter().enumerate() {
+        ports.send_sensor(v, s)?;
     }
     ipc("notify tick", ports.tick.notify())?;
-    Ok(())
-}
+    let everyone = vec![true; n];
+    collect(
+        &mut plant,
+        &mut sched,
+        0,
+        Phase::Announce,
+        &everyone,
+        None,
+        false,
+        &mut joined,
+    )?;
+    plant.received.iter_mut().for_each(|r| *r = None);
 
-/// Collects every agent's answer for (`step`, `phase`) into `controls`; returns how many are
-/// missing when `deadline` passes (always 0 without a deadline).
-#[allow(clippy::too_many_arguments)]
-fn wait_for_agents(
-    ports: &Ports,
-    waitset: &WaitSet<Ipc>,
-    ppid: libc::pid_t,
-    step: u64,
-    phase: u8,
-    controls: &mut [Control],
-    received: &mut [bool],
-    deadline: Option<Instant>,
-) -> Result<usize, PlantProcessError> {
-    let max_yields = yields_before_blocking(received.len());
-    received.iter_mut().for_each(|r| *r = false);
-    let mut missing = received.len();
-    let mut yields = 0;
-    loop {
-        for (i, sub) in ports.agents.iter().enumerate() {
-            if received[i] {
-                continue;
+    let steps = sched.steps();
+    let step_timeout = Duration::from_secs_f64(scenario.degraded.step_timeout);
+    let restart_timeout = Duration::from_secs_f64(scenario.degraded.restart_timeout);
+    let dt = Duration::from_secs_f64(scenario.time.dt);
+    let t0 = Instant::now();
+    let mut end = EndReason::Completed;
+    let mut wire = Vec::with_capacity(16);
+    let mut events_sent = 0u64;
+    for k in 0..steps {
+        plant.take_notices(&mut sched)?;
+        if plant.end_requested {
+            end = EndReason::Stopped;
+            break;
+        }
+        if pacing == Pacing::Realtime {
+            let start = t0 + Duration::from_secs_f64(k as f64 * scenario.time.dt);
+            let now = Instant::now();
+            if start > now {
+                std::thread::sleep(start - now);
             }
-            while let Some(s) = ipc("receive agent step", sub.receive())? {
-                if s.step == step && s.phase == phase {
-                    controls[i] = s.control;
-                    received[i] = true;
-                    missing -= 1;
-                    break;
+        }
+        let start = sched.begin();
+        if start.diverged {
+            end = EndReason::Diverged;
+            break;
+        }
+        let actions = start.actions.to_vec();
+        for a in &actions {
+            ports.request(k, a.vehicle, a.action)?;
+            if a.action == ProcessAction::Restart {
+                joined[a.vehicle] = false;
+            }
+        }
+        // Lockstep: a restarted agent joins before its first sample, so the run does not
+        // depend on how long its start took.
+        if pacing == Pacing::Lockstep {
+            for a in actions.iter().filter(|a| a.action == ProcessAction::Restart) {
+                let give_up = Instant::now() + restart_timeout;
+                let mut yields = 0;
+                while !joined[a.vehicle] && Instant::now() < give_up {
+                    plant.take_controls(&mut sched, k, &mut joined, Phase::Join, false)?;
+                    if !joined[a.vehicle] {
+                        plant.wait(&mut yields, give_up)?;
+                    }
+                }
+                if !joined[a.vehicle] {
+                    let waited = restart_timeout.as_millis().min(u32::MAX as u128) as u32;
+                    tracing::error!(vehicle = a.vehicle, "plant: the restarted agent did not join");
+                    sched.restart_failed(a.vehicle, waited);
                 }
             }
         }
-        if missing == 0 {
-            return Ok(0);
-        }
-        let now = Instant::now();
-        if let Some(d) = deadline {
-            if now >= d {
-                return Ok(missing);
+        let start = sched.current();
+        for v in 0..n {
+            if start.deliver[v] && joined[v] {
+                ports.send_sensor(v, &start.sensors[v])?;
             }
         }
-        if yields < max_yields {
-            yields += 1;
-            std::thread::yield_now();
-            continue;
-        }
-        let slice = deadline.map_or(WAIT_SLICE, |d| (d - now).min(WAIT_SLICE));
-        let result = ipc(
-            "wait",
-            waitset.wait_and_process_once_with_timeout(
-                |_| {
-                    ports.done.try_wait(|_| {}).ok();
-                    CallbackProgression::Continue
-                },
-                slice,
-            ),
+        ipc("notify tick", ports.tick.notify())?;
+        let ask = start.ask.to_vec();
+        let waited_since = Instant::now();
+        let deadline = match pacing {
+            // the agents get at least half a period from the moment their samples went out,
+            // so a plant overrun is not blamed on them
+            Pacing::Realtime => (t0 + Duration::from_secs_f64((k + 1) as f64 * scenario.time.dt))
+                .max(waited_since + dt / 2),
+            Pacing::Lockstep => waited_since + step_timeout,
+        };
+        collect(
+            &mut plant,
+            &mut sched,
+            k,
+            Phase::Control,
+            &ask,
+            Some(deadline),
+            pacing == Pacing::Realtime,
+            &mut joined,
         )?;
-        if termination_requested()
-            || !supervisor_alive(ppid)
-            || matches!(result, WaitSetRunResult::TerminationRequest)
-        {
-            return Err(PlantProcessError::Terminated);
+        for v in 0..n {
+            let on_time = plant.received[v].is_some_and(|c| c.step == k);
+            if !ask[v] || on_time || sched.is_detected(v).is_some() {
+                continue;
+            }
+            match pacing {
+                Pacing::Realtime => {
+                    sched.push_event(EventDetail::DeadlineMiss {}, Some(v as u32));
+                }
+                Pacing::Lockstep => {
+                    let waited_ms = waited_since.elapsed().as_millis().min(u32::MAX as u128);
+                    tracing::warn!(vehicle = v, waited_ms, "plant: agent timed out");
+                    sched.detected(
+                        v,
+                        Detection::Timeout {
+                            waited_ms: waited_ms as u32,
+                        },
+                    );
+                }
+            }
         }
+        let end_of_step = sched.end(&plant.received);
+        wire.clear();
+        wire.extend(end_of_step.events.iter().filter_map(|e| e.to_wire()));
+        for w in wire.iter_mut() {
+            events_sent += 1;
+            w.seq = events_sent;
+            let s = ipc("loan event", ports.events.loan_uninit())?;
+            ipc("send event", s.write_payload(*w).send())?;
+        }
+        ports.send_rows(end_of_step.rows)?;
+        for r in plant.received.iter_mut() {
+            // real time keeps a late control until a newer one arrives
+            if pacing == Pacing::Lockstep {
+                *r = None;
+            } else if let Some(c) = r {
+                if c.step < k {
+                    *r = None;
+                }
+            }
+        }
+    }
+    ports.send_rows(&[sched.end_marker(end)])?;
+    let stop = SensorSample {
+        step: sched.step(),
+        phase: Phase::Stop.code(),
+        ..SensorSample::default()
+    };
+    for v in 0..n {
+        ports.send_sensor(v, &SensorSample { vehicle: v as u32, ..stop })?;
+    }
+    ipc("notify tick", ports.tick.notify())?;
+    tracing::info!(steps = sched.step(), ?end, "plant: done");
+    Ok(sched.step())
+}
+
+/// Collects the answers (`phase`) of every agent in `ask` for `step` into `plant.received`,
+/// until all arrived or `deadline` passes; notices that silence an agent end the wait for it.
+/// With `late` (real time), a control of an earlier step that arrives is kept too.
+#[allow(clippy::too_many_arguments)]
+fn collect(
+    plant: &mut PlantLoop<'_>,
+    sched: &mut StepSchedule,
+    step: u64,
+    phase: Phase,
+    ask: &[bool],
+    deadline: Option<Instant>,
+    late: bool,
+    joined: &mut [bool],
+) -> Result<(), PlantProcessError> {
+    let mut yields = 0;
+    loop {
+        plant.take_controls(sched, step, joined, phase, late)?;
+        plant.take_notices(sched)?;
+        let missing = (0..ask.len()).any(|v| {
+            ask[v]
+                && sched.is_detected(v).is_none()
+                && plant.received[v].is_none_or(|c| c.step != step)
+        });
+        if !missing {
+            return Ok(());
+        }
+        let until = deadline.unwrap_or_else(|| Instant::now() + WAIT_SLICE);
+        if Instant::now() >= until {
+            return Ok(());
+        }
+        plant.wait(&mut yields, until)?;
     }
 }

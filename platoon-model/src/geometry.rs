@@ -133,6 +133,13 @@ pub fn relative_errors_from_sensed(pred: &RelativePose, l: f64, alpha: f64) -> R
     relative_errors(&Posture::default(), &target)
 }
 
+/// Bumper-to-bumper gap between a vehicle and its predecessor [m]: the distance of their
+/// centres minus the vehicle length (vehicles of equal length, centres on the platoon's path);
+/// below zero they collide.
+pub fn bumper_gap(vehicle: &Posture, predecessor: &Posture, length: f64) -> f64 {
+    (predecessor.position() - vehicle.position()).norm() - length
+}
+
 /// Curvature `omega / v` of a path driven at speed `v` and yaw rate `omega`; 0 when the
 /// vehicle (almost) stands still, where the path has no defined curvature.
 pub fn path_curvature(v: f64, omega: f64) -> f64 {
@@ -320,6 +327,15 @@ mod tests {
         assert!((out.0 - (1.0 - (-1.0f64).exp())).abs() < 1e-12);
         // the rate is (input - output) / tau
         assert!((out.1 - (-1.0f64).exp() / tau).abs() < 1e-9);
+    }
+
+    #[test]
+    fn bumper_gap_is_centre_distance_minus_length_and_symmetric() {
+        let a = Posture::new(1.0, 2.0, 0.3);
+        let b = Posture::new(1.3, 2.4, -2.0);
+        assert!((bumper_gap(&a, &b, 0.3) - 0.2).abs() < 1e-12);
+        assert_eq!(bumper_gap(&a, &b, 0.3), bumper_gap(&b, &a, 0.3));
+        assert!(bumper_gap(&a, &b, 0.6) < 0.0);
     }
 
     #[test]

@@ -1,18 +1,29 @@
-//! Shared by every platoon process: the scenario schema, the messages, and the relative
-//! posture geometry of the paper's Section III.
+//! Shared by every platoon process: the scenario schema, the fault schedule, the messages and
+//! events, the stream registry, and the relative posture geometry of the paper's Section III.
 
+mod events;
+mod faults;
 pub mod geometry;
 mod messages;
 mod scenario;
 pub mod services;
+pub mod topics;
 
+pub use events::{
+    signal_name, Detection, Event, EventDetail, EventWire, ExitCause, Mode, ModeSet,
+};
+pub use faults::{
+    mix64, to_step, validate_faults, DurationRule, FaultKind, FaultParseError, FaultSchedule,
+    FaultSpec, FaultTransition, LinkFault, Presence, ProcessAction, ScheduledAction, SensorFault,
+    MAX_DELAY_STEPS,
+};
 pub use messages::{
-    phase, plant_event, AgentStep, Beacon, Control, ErrorTruth, ObserverTelemetry, PlantEvent,
-    SensorSample, TruthRow, TruthSample, VehicleTruth,
+    AgentRecord, Beacon, Control, ControlMsg, EndReason, ErrorTruth, NoticeKind, ObserverTelemetry, Phase,
+    PlantRow, ProcessRequest, SensorSample, SupervisorNotice, TruthSample, VehicleTruth,
 };
 pub use scenario::{
-    AccelSegment, Channel, ControllerKind, ControllerSpec, Discretisation, DisturbanceSpec,
-    InitialSpec, LeaderSpec, LookAheadGains, MetricsSpec, NoiseSpec, ObserverSpec, Override,
-    PlantSpec, PlatoonSpec, Profile, ProposedGains, ReferenceResult, Scenario, ScenarioError,
-    ScenarioSource, SmcGains, TimeSpec, YawSegment, PAPER_SIM_TOML,
+    AccelSegment, Channel, ControllerKind, ControllerSpec, DegradedSpec, Discretisation,
+    DisturbanceSpec, InitialSpec, LeaderSpec, LookAheadGains, MetricsSpec, NoiseSpec,
+    ObserverSpec, Override, PlantSpec, PlatoonSpec, Profile, ProposedGains, ReferenceResult,
+    Scenario, ScenarioError, ScenarioSource, SmcGains, TimeSpec, YawSegment, PAPER_SIM_TOML,
 };

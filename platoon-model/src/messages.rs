@@ -1,18 +1,45 @@
-//! Messages that cross a process boundary, one per vehicle per step, each tagged with its
-//! step. Plain `#[repr(C)]` data so they can be sent by loan over shared memory.
+//! Messages that cross a process boundary, each tagged with its step. Plain `#[repr(C)]` data
+//! so they can be sent by loan over shared memory; `crate::topics` says which stream carries
+//! which.
 
+use crate::events::ModeSet;
 use crate::geometry::RelativePose;
 use iceoryx2::prelude::ZeroCopySend;
-use serde::Serialize;
+use serde::{Serialize, Serializer};
 
-/// What a sensor sample asks of an agent.
-pub mod phase {
-    /// Compute this step's control and beacon.
-    pub const CONTROL: u8 = 0;
-    /// Before step 0: announce yourself (beacon only), so that step 0 has neighbour data.
-    pub const ANNOUNCE: u8 = 1;
-    /// The run is over: exit.
-    pub const STOP: u8 = 2;
+/// Where a message stands in the run's protocol (the `phase` byte of the messages).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum Phase {
+    /// A control step.
+    Control = 0,
+    /// Before step 0: every agent announces itself (beacon only), so that step 0 has neighbour
+    /// data.
+    Announce = 1,
+    /// The run is over: the agent exits.
+    Stop = 2,
+    /// An agent's ports exist (at start and after a restart): the plant may send to it.
+    Join = 3,
+    /// The plant's last record: no step follows.
+    End = 4,
+}
+
+impl Phase {
+    pub fn code(self) -> u8 {
+        self as u8
+    }
+
+    pub fn from_code(c: u8) -> Option<Phase> {
+        [
+            Phase::Control,
+            Phase::Announce,
+            Phase::Stop,
+            Phase::Join,
+            Phase::End,
+        ]
+        .into_iter()
+        .find(|p| p.code() == c)
+    }
 }
 
 /// What vehicle `vehicle`'s onboard sensors measure at step `step`: the predecessor's pose in
@@ -24,15 +51,21 @@ pub struct SensorSample {
     pub vehicle: u32,
     /// 1 when `predecessor` holds a measurement (every follower), 0 for the leader or a dropout.
     pub has_predecessor: u8,
-    /// One of [`phase`].
+    /// [`Phase`] code.
     pub phase: u8,
     #[serde(skip)]
     pub _reserved: [u8; 2],
     pub predecessor: RelativePose,
     /// Odometry speed [m/s].
     pub v: f64,
-    /// Odometry angular velocity [rad/s] (the applied angular-velocity input).
+    /// Odometry angular velocity [rad/s] (the applied angular-velocity input, with noise).
     pub omega: f64,
+}
+
+impl SensorSample {
+    pub fn phase(&self) -> Option<Phase> {
+        Phase::from_code(self.phase)
+    }
 }
 
 /// What a vehicle broadcasts to its neighbours over V2V after computing step `step`.
@@ -41,16 +74,30 @@ pub struct SensorSample {
 pub struct Beacon {
     pub step: u64,
     pub vehicle: u32,
+    /// 1 for the announcement sent before step 0 (it stands for step -1).
     #[serde(skip)]
-    pub _reserved: u32,
+    pub announce: u8,
+    #[serde(skip)]
+    pub _reserved: [u8; 3],
     /// Own odometry speed [m/s].
     pub v: f64,
-    /// Own commanded angular velocity [rad/s].
+    /// Own angular velocity [rad/s]: the commanded one, with the odometry's noise.
     pub omega: f64,
     /// Own relative posture errors (3), for the predecessor's coupling (8).
     pub e_x: f64,
     pub e_y: f64,
     pub e_theta: f64,
+}
+
+impl Beacon {
+    /// The step after which it was sent: -1 for the announcement.
+    pub fn sent_after(&self) -> i64 {
+        if self.announce != 0 {
+            -1
+        } else {
+            self.step as i64
+        }
+    }
 }
 
 /// A vehicle's control for the interval `[t_step, t_step+1)`.
@@ -70,7 +117,22 @@ pub struct Control {
     pub omega_dot: f64,
 }
 
-/// Observer and controller internals of a follower at one step (x, y, theta channels).
+/// What an agent sends the plant: its control for a step, or (by `phase`) that it joined or
+/// announced itself.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+pub struct ControlMsg {
+    /// [`Phase`] code: `Control`, `Announce` or `Join`.
+    pub phase: u8,
+    pub _reserved: [u8; 7],
+    pub control: Control,
+}
+
+fn serialize_modes<S: Serializer>(bits: &u32, s: S) -> Result<S::Ok, S::Error> {
+    ModeSet::from_bits(*bits).serialize(s)
+}
+
+/// Observer, controller and link internals of a follower at one step (x, y, theta channels).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, ZeroCopySend)]
 pub struct ObserverTelemetry {
@@ -97,6 +159,19 @@ pub struct ObserverTelemetry {
     pub kappa: f64,
     pub alpha: f64,
     pub alpha_dot: f64,
+    /// The q of (8) in effect (0 when decoupled, ramping while re-coupling).
+    pub q_coupling: f64,
+    /// Age [control periods] of the predecessor's beacon in use (1 = the previous step's, the
+    /// nominal V2V latency); -1 when none has arrived within the link window.
+    pub pred_beacon_age: i32,
+    /// The same for the rear neighbour's beacon.
+    pub rear_beacon_age: i32,
+    /// The agent's degraded modes ([`ModeSet`] bits), recorded as a list of names.
+    #[serde(serialize_with = "serialize_modes")]
+    pub modes: u32,
+    /// Steps the agent skipped before this one (it was stopped or starved) and re-initialised
+    /// after; 0 normally.
+    pub skipped_steps: u32,
 }
 
 /// True state of one vehicle at a step (`/plant/truth`).
@@ -122,7 +197,7 @@ pub struct ErrorTruth {
     pub e_theta: f64,
 }
 
-/// Ground truth at one step: the `/plant/truth` contract of DESIGN.md.
+/// Ground truth at one step: the `/plant/truth` contract.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct TruthSample {
     pub step: u64,
@@ -131,14 +206,16 @@ pub struct TruthSample {
     pub errors: Vec<ErrorTruth>,
 }
 
-/// Everything a vehicle agent publishes at one step, in one zero-copy sample: its control (for
-/// the plant), its beacon (for its neighbours) and its internals (for the recording).
+/// Everything a vehicle agent publishes for the recording at one step: its control (as sent
+/// to the plant), its beacon (as sent over V2V) and its internals.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-pub struct AgentStep {
+pub struct AgentRecord {
+    /// Counts this process's records from 1 (a restarted agent starts again at 1).
+    pub seq: u64,
     pub step: u64,
     pub vehicle: u32,
-    /// One of [`phase`]: `ANNOUNCE` carries only the beacon.
+    /// [`Phase`] code: `Announce` carries only the beacon.
     pub phase: u8,
     /// 1 when `telemetry` is filled (followers).
     pub has_telemetry: u8,
@@ -148,20 +225,35 @@ pub struct AgentStep {
     pub telemetry: ObserverTelemetry,
 }
 
-/// One row of `/plant/truth` as sent over shared memory (a slice of n + 1 rows per step; row 0
-/// is the leader and carries zero errors).
+/// What the plant did for one vehicle at one step: the truth, the sensor sample it measured,
+/// whether it reached the agent, the control it applied and the plant-side modes. One slice of
+/// n + 1 rows per step goes to the recorder (`platoon/plant`); row 0 is the leader and carries
+/// zero errors.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-pub struct TruthRow {
+pub struct PlantRow {
     pub step: u64,
     pub t: f64,
+    /// [`Phase`] code: `Control` for a step, `End` for the record after the last step.
+    pub phase: u8,
+    /// 1 when `sensor` was sent to the vehicle's agent.
+    pub delivered: u8,
+    /// 1 when the agent's control for this step arrived in time.
+    pub received: u8,
+    /// [`EndReason`] code of the `End` record (0 in step records).
+    pub end_reason: u8,
+    /// Plant-side [`ModeSet`] bits of the vehicle.
+    pub modes: u32,
     pub vehicle: VehicleTruth,
     pub error: ErrorTruth,
+    pub sensor: SensorSample,
+    /// The control applied over `[t_step, t_step+1)`.
+    pub applied: Control,
 }
 
 impl TruthSample {
     /// Fills `self` from the rows of one step.
-    pub fn from_rows(&mut self, rows: &[TruthRow]) {
+    pub fn from_rows(&mut self, rows: &[PlantRow]) {
         self.vehicles.clear();
         self.errors.clear();
         if let Some(r) = rows.first() {
@@ -176,34 +268,84 @@ impl TruthSample {
         }
     }
 
-    /// The row of vehicle index `i` (the leader's errors are zero).
-    pub fn row(&self, i: usize) -> TruthRow {
-        TruthRow {
-            step: self.step,
-            t: self.t,
-            vehicle: self.vehicles[i],
-            error: if i == 0 {
-                ErrorTruth::default()
-            } else {
-                self.errors[i - 1]
-            },
-        }
+    /// The truth part of the row of vehicle index `i` (the leader's errors are zero).
+    pub fn row(&self, i: usize) -> (VehicleTruth, ErrorTruth) {
+        let error = if i == 0 {
+            ErrorTruth::default()
+        } else {
+            self.errors[i - 1]
+        };
+        (self.vehicles[i], error)
     }
 }
 
-/// Something the plant reports besides data (`/platoon/events`).
-#[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
-pub struct PlantEvent {
-    pub step: u64,
-    pub t: f64,
-    /// One of [`plant_event`].
-    pub kind: u32,
-    pub vehicle: u32,
+/// Why the plant's records end (the `End` record's `end_reason`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum EndReason {
+    /// Every step ran.
+    Completed = 0,
+    /// The truth of the `End` record's step diverged; that step is not part of the run.
+    Diverged = 1,
+    /// The supervisor asked the run to end (a signal).
+    Stopped = 2,
 }
 
-/// Kinds of [`PlantEvent`].
-pub mod plant_event {
-    /// A vehicle's control did not arrive by its deadline; its last control is held.
-    pub const DEADLINE_MISS: u32 = 1;
+impl EndReason {
+    pub fn from_code(c: u8) -> Option<EndReason> {
+        [EndReason::Completed, EndReason::Diverged, EndReason::Stopped]
+            .into_iter()
+            .find(|r| *r as u8 == c)
+    }
+}
+
+/// The plant asks the supervisor to act on an agent process (`platoon/requests`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+pub struct ProcessRequest {
+    pub step: u64,
+    pub vehicle: u32,
+    /// [`crate::ProcessAction`] code.
+    pub action: u8,
+    pub _reserved: [u8; 3],
+}
+
+/// What the supervisor tells the plant about the agent processes (`platoon/notices`).
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+pub struct SupervisorNotice {
+    pub vehicle: u32,
+    /// [`NoticeKind`] code.
+    pub kind: u8,
+    pub _reserved: [u8; 3],
+    /// Exit status (`Exited`, -1 for a signal) or the signal number.
+    pub status: i32,
+    pub signal: i32,
+}
+
+/// What a [`SupervisorNotice`] says.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum NoticeKind {
+    /// An agent process ended and no fault of the schedule ended it.
+    Exited = 1,
+    /// An agent process was stopped by a signal nobody scheduled.
+    Stopped = 2,
+    /// A stopped agent process continues.
+    Continued = 3,
+    /// The run is to end after the current step (a signal reached the supervisor).
+    EndRun = 4,
+}
+
+impl NoticeKind {
+    pub fn from_code(c: u8) -> Option<NoticeKind> {
+        [
+            NoticeKind::Exited,
+            NoticeKind::Stopped,
+            NoticeKind::Continued,
+            NoticeKind::EndRun,
+        ]
+        .into_iter()
+        .find(|k| *k as u8 == c)
+    }
 }

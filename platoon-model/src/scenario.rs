@@ -13,6 +13,7 @@
 //! assert_eq!(s.initial_postures().len(), 4);
 //! ```
 
+use crate::faults::{validate_faults, FaultSchedule, FaultSpec};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -41,6 +42,11 @@ pub struct Scenario {
     pub noise: NoiseSpec,
     pub controller: ControllerSpec,
     pub metrics: MetricsSpec,
+    /// What the platoon does when a vehicle, a link or a sensor fails.
+    pub degraded: DegradedSpec,
+    /// Faults scheduled in simulation time (`--fault SPEC` adds to them).
+    #[serde(default)]
+    pub faults: Vec<FaultSpec>,
     /// Published results to print next to ours (e.g. the paper's Table 2).
     #[serde(default)]
     pub reference_results: Vec<ReferenceResult>,
@@ -53,6 +59,9 @@ pub struct PlatoonSpec {
     pub followers: usize,
     /// Look-ahead distance l of (2) [m].
     pub look_ahead: f64,
+    /// Bumper-to-bumper length of a vehicle [m]: the gap between consecutive vehicles is their
+    /// centre distance minus this (a collision below zero).
+    pub vehicle_length: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -337,6 +346,36 @@ pub struct MetricsSpec {
     pub observer_steady: [f64; 2],
 }
 
+/// The degraded modes of the platoon (README, "Studying faults").
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct DegradedSpec {
+    /// A vehicle whose control does not arrive keeps its last control this long [s] ...
+    pub hold: f64,
+    /// ... then the plant brakes it to a stop at this deceleration [m/s^2].
+    pub brake_deceleration: f64,
+    /// A neighbour's beacon older than this [s] is not used: the vehicle decouples from a
+    /// stale rear neighbour (q = 0) and takes a stale predecessor's speed and yaw rate from its
+    /// own sensor (the coupled loop's delay margin is about 5-10 ms).
+    pub stale_after: f64,
+    /// A rear neighbour that is back is coupled again once its |e_x| and |e_y| are below this
+    /// [m] ...
+    pub recouple_band: f64,
+    /// ... with q ramping from 0 to its value over this time [s].
+    pub recouple_ramp: f64,
+    /// Time constant of the low-pass on the sensor-based estimate of the predecessor's speed
+    /// and yaw rate [s].
+    pub estimate_tau: f64,
+    /// An agent whose sensor steps jump by more than this [s] (it was stopped or starved)
+    /// re-initialises its observer and filters from its sensor.
+    pub reinit_after: f64,
+    /// Lockstep: an agent that has not answered within this wall-clock time [s] is declared
+    /// silent (a detection event; the platoon goes on without it).
+    pub step_timeout: f64,
+    /// Lockstep: how long the plant waits for a restarted agent to join [s, wall clock].
+    pub restart_timeout: f64,
+}
+
 /// A published result to compare with.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -542,8 +581,83 @@ impl Scenario {
         self.reference_results.iter().find(|r| r.controller == kind)
     }
 
+    /// The fault schedule of the run, compiled to steps.
+    pub fn fault_schedule(&self) -> FaultSchedule {
+        FaultSchedule::new(
+            &self.faults,
+            self.platoon.followers + 1,
+            self.time.dt,
+            self.time.steps(),
+            self.seed,
+        )
+    }
+
+    /// `degraded.stale_after` in control periods (at least 1: the nominal beacon age).
+    pub fn stale_after_steps(&self) -> u32 {
+        ((self.degraded.stale_after / self.time.dt).round() as u32).max(1)
+    }
+
+    /// How old a neighbour's beacon may be and still be looked at (used, or reported as the
+    /// measured age) [control periods]: beyond the staleness limit and the largest V2V delay.
+    pub fn link_window_steps(&self) -> u32 {
+        self.stale_after_steps()
+            .max(self.fault_schedule().max_link_delay_steps() + 1)
+            + 1
+    }
+
     /// Checks the values that types alone cannot: `Err((key, what was expected))`.
     pub fn validate(&self) -> Result<(), (String, String)> {
+        self.validate_model()?;
+        self.validate_degraded()?;
+        validate_faults(
+            &self.faults,
+            self.platoon.followers,
+            self.time.dt,
+            self.time.duration,
+        )
+    }
+
+    fn validate_degraded(&self) -> Result<(), (String, String)> {
+        let d = &self.degraded;
+        for (key, v, min) in [
+            ("degraded.hold", d.hold, 0.0),
+            ("degraded.brake_deceleration", d.brake_deceleration, f64::MIN_POSITIVE),
+            ("degraded.stale_after", d.stale_after, 0.0),
+            ("degraded.recouple_band", d.recouple_band, 0.0),
+            ("degraded.recouple_ramp", d.recouple_ramp, 0.0),
+            ("degraded.estimate_tau", d.estimate_tau, f64::MIN_POSITIVE),
+            ("degraded.reinit_after", d.reinit_after, 0.0),
+            ("degraded.step_timeout", d.step_timeout, f64::MIN_POSITIVE),
+            ("degraded.restart_timeout", d.restart_timeout, f64::MIN_POSITIVE),
+        ] {
+            if !(v.is_finite() && v >= min) {
+                let what = if min > 0.0 { "> 0" } else { ">= 0" };
+                return Err((key.into(), format!("expected a number {what}, got {v}")));
+            }
+        }
+        if self.degraded.stale_after / self.time.dt > f64::from(crate::faults::MAX_DELAY_STEPS) {
+            return Err((
+                "degraded.stale_after".into(),
+                format!(
+                    "expected at most {} control periods, got {} s",
+                    crate::faults::MAX_DELAY_STEPS,
+                    d.stale_after
+                ),
+            ));
+        }
+        let l = self.platoon.vehicle_length;
+        if !(l.is_finite() && l >= 0.0) {
+            return Err((
+                "platoon.vehicle_length".into(),
+                format!("expected a length >= 0 m, got {l}"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The model's values: platoon, time, plant, leader, initial state, disturbances, noise,
+    /// controller and metrics.
+    fn validate_model(&self) -> Result<(), (String, String)> {
         fn positive(key: &str, v: f64) -> Result<(), (String, String)> {
             if v.is_finite() && v > 0.0 {
                 Ok(())

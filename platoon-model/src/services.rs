@@ -1,32 +1,29 @@
 //! The iceoryx2 set-up every process of a run shares: one configuration (a run-unique prefix,
-//! capacities from the platoon size) and the services with their quality of service. The
-//! supervisor creates every service before it starts the plant and the agents, so its settings
-//! are the ones in force; the others open them.
+//! capacities from the platoon size and its fault schedule) and the services of
+//! [`crate::topics`] with their delivery. The supervisor creates every service before it starts
+//! the plant and the agents, so its settings are the ones in force; the others open them.
 //!
-//! Services of a run with n followers (vehicles 0..=n):
-//! - `platoon/sensor/<i>` ([`SensorSample`]): plant -> agent i, collector
-//! - `platoon/agent/<i>` ([`AgentStep`]): agent i -> plant, agents i-1 and i+1, collector
-//! - `platoon/truth` (slice of [`TruthRow`]): plant -> collector
-//! - `platoon/events` ([`PlantEvent`]): plant -> collector
-//! - event `platoon/tick`: the plant published sensor samples (agents, collector wake)
-//! - event `platoon/done`: an agent published its step (plant, collector wake)
-//!
-//! Every publish-subscribe service is lossless: safe overflow off and publishers retry until
-//! delivered, so a slow reader slows the writer instead of losing samples.
+//! Streams read by agents ([`Delivery::Latest`]) are rings of the newest samples: a stopped or
+//! dead agent never makes a publisher wait. Streams read by the plant and the recorder are
+//! lossless: safe overflow off and publishers retry until delivered, so a slow recorder slows
+//! the platoon instead of losing samples.
 //!
 //! ```
-//! use platoon_model::services::{collector_buffer, RunNamespace};
-//! // 64 followers: 65 agents and the collector listen on `platoon/tick`
-//! let ns = RunNamespace::fresh(64);
+//! use platoon_model::services::{collector_buffer, Capacities, RunNamespace};
+//! use platoon_model::Scenario;
+//! // 64 followers: 65 agents and the recorder listen on `platoon/tick`
+//! let mut s = Scenario::paper_sim();
+//! s.platoon.followers = 64;
+//! let ns = RunNamespace::fresh(&s);
 //! assert!(ns.prefix.starts_with(&format!("plt{}x", std::process::id())));
-//! let config = ns.config().unwrap();
-//! assert!(config.defaults.event.max_listeners >= 65 + 1);
-//! // the collector's buffer shrinks with the platoon, within [512, 4096]
+//! assert!(ns.capacities.tick_listeners() >= 65 + 1);
+//! // the recorder's buffer shrinks with the platoon, within [512, 4096]
 //! assert_eq!(collector_buffer(7), 4096);
 //! assert_eq!(collector_buffer(65), 1008);
 //! ```
 
-use crate::messages::{AgentStep, PlantEvent, SensorSample, TruthRow};
+use crate::topics::{self, Delivery, Stream};
+use crate::Scenario;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -36,13 +33,73 @@ use std::fmt;
 
 pub type Ipc = ipc::Service;
 
-/// Samples a process-facing subscriber (plant, agent) buffers: it consumes one per step.
-pub const PORT_BUFFER: usize = 8;
-/// Samples the collector buffers per publisher before a lagging recorder slows the platoon:
+/// Samples an agent's sensor ring holds (it takes the newest).
+pub const SENSOR_RING: usize = 4;
+/// Samples the plant buffers per agent on its control stream: it consumes one per step.
+pub const CONTROL_BUFFER: usize = 8;
+/// Samples of the supervisor's request and notice streams.
+const SUPERVISION_BUFFER: usize = 64;
+/// Samples the recorder buffers per publisher before a lagging recorder slows the platoon:
 /// 4096 for small platoons, less for large ones (every publisher's shared-memory segment is
 /// sized for it), at least 512.
 pub fn collector_buffer(vehicles: usize) -> usize {
     (65_536 / vehicles.max(1)).clamp(512, 4096)
+}
+
+/// How many ports and nodes the services of a run must hold. A restarted agent is a new
+/// process with new ports, and a killed agent's ports stay registered until the run ends, so
+/// every restart adds to the counts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Capacities {
+    /// Vehicles, leader included (n + 1).
+    pub vehicles: usize,
+    /// Agent processes started after the first ones (scheduled restarts).
+    pub restarts: usize,
+    /// Beacons an agent's V2V ring holds per neighbour.
+    pub v2v_ring: usize,
+}
+
+impl Capacities {
+    pub fn for_scenario(s: &Scenario) -> Capacities {
+        Capacities {
+            vehicles: s.platoon.followers + 1,
+            restarts: s.fault_schedule().total_restarts() as usize,
+            v2v_ring: s.link_window_steps() as usize + 2,
+        }
+    }
+
+    /// Processes that can be alive or registered at once: supervisor, plant, agents.
+    fn nodes(&self) -> usize {
+        self.vehicles + self.restarts + 8
+    }
+
+    /// Incarnations of one agent's ports.
+    fn incarnations(&self) -> usize {
+        1 + self.restarts
+    }
+
+    pub fn tick_listeners(&self) -> usize {
+        self.vehicles + self.restarts + 4
+    }
+
+    fn done_notifiers(&self) -> usize {
+        self.vehicles + self.restarts + 4
+    }
+
+    /// (publishers, subscribers, subscriber buffer, delivery) of `stream`.
+    fn ports(&self, stream: &Stream) -> (usize, usize, usize) {
+        let record = collector_buffer(self.vehicles);
+        match stream.pattern {
+            p if p == topics::SENSOR.pattern => (1, self.incarnations() + 1, SENSOR_RING),
+            p if p == topics::V2V.pattern => {
+                (self.incarnations(), 2 * self.incarnations() + 1, self.v2v_ring)
+            }
+            p if p == topics::CONTROL.pattern => (self.incarnations(), 2, CONTROL_BUFFER),
+            p if p == topics::RECORD.pattern => (self.incarnations(), 2, record),
+            p if p == topics::PLANT.pattern || p == topics::EVENTS.pattern => (1, 2, record),
+            _ => (1, 2, SUPERVISION_BUFFER),
+        }
+    }
 }
 
 /// Why the iceoryx2 set-up failed, with the service or port it concerns.
@@ -80,12 +137,12 @@ fn ipc_err(what: impl Into<String>) -> impl FnOnce(&dyn fmt::Debug) -> IpcError 
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct RunNamespace {
     pub prefix: String,
-    pub followers: usize,
+    pub capacities: Capacities,
 }
 
 impl RunNamespace {
-    /// A fresh namespace for a run started by process `pid`.
-    pub fn fresh(followers: usize) -> Self {
+    /// A fresh namespace for a run of `scenario` started by this process.
+    pub fn fresh(scenario: &Scenario) -> Self {
         use std::time::{SystemTime, UNIX_EPOCH};
         let nanos = SystemTime::now()
             .duration_since(UNIX_EPOCH)
@@ -93,7 +150,15 @@ impl RunNamespace {
             .unwrap_or(0);
         RunNamespace {
             prefix: format!("plt{}x{:08x}_", std::process::id(), nanos),
-            followers,
+            capacities: Capacities::for_scenario(scenario),
+        }
+    }
+
+    /// The namespace `prefix` of a run of `scenario` (in a child process).
+    pub fn existing(prefix: String, scenario: &Scenario) -> Self {
+        RunNamespace {
+            prefix,
+            capacities: Capacities::for_scenario(scenario),
         }
     }
 
@@ -102,13 +167,11 @@ impl RunNamespace {
         let mut c = Config::default();
         c.global.prefix = FileName::new(self.prefix.as_bytes())
             .map_err(|e| ipc_err(format!("prefix `{}`", self.prefix))(&e))?;
-        let n = self.followers + 1;
-        c.defaults.publish_subscribe.max_nodes = n + 8;
-        c.defaults.publish_subscribe.max_publishers = 2;
-        c.defaults.publish_subscribe.max_subscribers = 6;
-        c.defaults.event.max_nodes = n + 8;
-        c.defaults.event.max_listeners = n + 4;
-        c.defaults.event.max_notifiers = n + 4;
+        let cap = &self.capacities;
+        c.defaults.publish_subscribe.max_nodes = cap.nodes();
+        c.defaults.event.max_nodes = cap.nodes();
+        c.defaults.event.max_listeners = cap.tick_listeners();
+        c.defaults.event.max_notifiers = cap.done_notifiers();
         Ok(c)
     }
 
@@ -203,18 +266,6 @@ fn remove_prefixed_in(dir: &std::path::Path, prefix: &str, depth: usize) -> usiz
     removed
 }
 
-/// Names of a run's services.
-pub fn sensor_service(i: usize) -> String {
-    format!("platoon/sensor/{i}")
-}
-pub fn agent_service(i: usize) -> String {
-    format!("platoon/agent/{i}")
-}
-pub const TRUTH_SERVICE: &str = "platoon/truth";
-pub const EVENTS_SERVICE: &str = "platoon/events";
-pub const TICK_EVENT: &str = "platoon/tick";
-pub const DONE_EVENT: &str = "platoon/done";
-
 fn service_name(name: &str) -> Result<ServiceName, IpcError> {
     ServiceName::new(name).map_err(|e| ipc_err(format!("service name `{name}`"))(&e))
 }
@@ -235,108 +286,69 @@ pub fn create_node(
         .map_err(|e| ipc_err(format!("node `{name}`"))(&e))
 }
 
-/// The services of one run, opened (or, by the supervisor, created) with one set of settings.
-pub struct Services {
-    pub sensors: Vec<PubSubFactory<Ipc, SensorSample, ()>>,
-    pub agents: Vec<PubSubFactory<Ipc, AgentStep, ()>>,
-    pub truth: PubSubFactory<Ipc, [TruthRow], ()>,
-    pub events: PubSubFactory<Ipc, PlantEvent, ()>,
-    pub tick: EventFactory<Ipc>,
-    pub done: EventFactory<Ipc>,
-}
-
-impl Services {
-    /// Opens (or creates) every service of the run (the supervisor and the plant).
-    pub fn open(node: &Node<Ipc>, followers: usize) -> Result<Services, IpcError> {
-        let n = followers + 1;
-        let mut sensors = Vec::with_capacity(n);
-        let mut agents = Vec::with_capacity(n);
-        for i in 0..n {
-            sensors.push(open_sensor(node, followers, i)?);
-            agents.push(open_agent(node, followers, i)?);
-        }
-        let truth = node
-            .service_builder(&service_name(TRUTH_SERVICE)?)
-            .publish_subscribe::<[TruthRow]>()
-            .max_publishers(1)
-            .max_subscribers(2)
-            .max_nodes(n + 8)
-            .history_size(0)
-            .subscriber_max_buffer_size(collector_buffer(n))
-            .enable_safe_overflow(false)
-            .open_or_create()
-            .map_err(|e| ipc_err(TRUTH_SERVICE)(&e))?;
-        let events = open_pubsub::<PlantEvent>(node, EVENTS_SERVICE, 1, 2, n)?;
-        Ok(Services {
-            sensors,
-            agents,
-            truth,
-            events,
-            tick: open_tick(node, followers)?,
-            done: open_done(node, followers)?,
-        })
-    }
-}
-
-/// `platoon/sensor/<i>`: plant -> agent i, collector.
-pub fn open_sensor(
+/// The builder of `stream`'s service for vehicle `i`, with the run's capacities and the
+/// stream's delivery.
+fn stream_builder<T: fmt::Debug + IceoryxSend + ?Sized>(
     node: &Node<Ipc>,
-    followers: usize,
-    i: usize,
-) -> Result<PubSubFactory<Ipc, SensorSample, ()>, IpcError> {
-    open_pubsub::<SensorSample>(node, &sensor_service(i), 1, 3, followers + 1)
-}
-
-/// `platoon/agent/<i>`: agent i -> plant, agents i-1 and i+1, collector.
-pub fn open_agent(
-    node: &Node<Ipc>,
-    followers: usize,
-    i: usize,
-) -> Result<PubSubFactory<Ipc, AgentStep, ()>, IpcError> {
-    open_pubsub::<AgentStep>(node, &agent_service(i), 1, 5, followers + 1)
-}
-
-/// Event `platoon/tick`.
-pub fn open_tick(node: &Node<Ipc>, followers: usize) -> Result<EventFactory<Ipc>, IpcError> {
-    open_event(node, TICK_EVENT, followers + 1)
-}
-
-/// Event `platoon/done`.
-pub fn open_done(node: &Node<Ipc>, followers: usize) -> Result<EventFactory<Ipc>, IpcError> {
-    open_event(node, DONE_EVENT, followers + 1)
-}
-
-fn open_pubsub<T: std::fmt::Debug + ZeroCopySend + 'static>(
-    node: &Node<Ipc>,
-    name: &str,
-    publishers: usize,
-    subscribers: usize,
-    vehicles: usize,
-) -> Result<PubSubFactory<Ipc, T, ()>, IpcError> {
-    node.service_builder(&service_name(name)?)
+    ns: &RunNamespace,
+    stream: &Stream,
+    name: &ServiceName,
+) -> iceoryx2::service::builder::publish_subscribe::Builder<T, (), Ipc> {
+    let (publishers, subscribers, buffer) = ns.capacities.ports(stream);
+    node.service_builder(name)
         .publish_subscribe::<T>()
         .max_publishers(publishers)
         .max_subscribers(subscribers)
-        .max_nodes(vehicles + 8)
+        .max_nodes(ns.capacities.nodes())
         .history_size(0)
-        .subscriber_max_buffer_size(collector_buffer(vehicles))
-        .enable_safe_overflow(false)
+        .subscriber_max_buffer_size(buffer)
+        .enable_safe_overflow(stream.delivery == Delivery::Latest)
+}
+
+/// Opens (or creates) the service of `stream` for vehicle `i` (ignored for platoon-wide
+/// streams).
+pub fn open_stream<T: fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<Ipc>,
+    ns: &RunNamespace,
+    stream: &Stream,
+    i: usize,
+) -> Result<PubSubFactory<Ipc, T, ()>, IpcError> {
+    let name = stream.service(i);
+    stream_builder::<T>(node, ns, stream, &service_name(&name)?)
         .open_or_create()
         .map_err(|e| ipc_err(name)(&e))
 }
 
-fn open_event(
+/// Opens (or creates) the service of a stream whose samples are slices (`platoon/plant`).
+pub fn open_slice_stream<T: fmt::Debug + ZeroCopySend + 'static>(
     node: &Node<Ipc>,
+    ns: &RunNamespace,
+    stream: &Stream,
+) -> Result<PubSubFactory<Ipc, [T], ()>, IpcError> {
+    let name = stream.service(0);
+    stream_builder::<[T]>(node, ns, stream, &service_name(&name)?)
+        .open_or_create()
+        .map_err(|e| ipc_err(name)(&e))
+}
+
+/// Opens (or creates) the wake-up event `name` of [`topics::wake`].
+pub fn open_wake(
+    node: &Node<Ipc>,
+    ns: &RunNamespace,
     name: &str,
-    vehicles: usize,
 ) -> Result<EventFactory<Ipc>, IpcError> {
     node.service_builder(&service_name(name)?)
         .event()
-        .max_listeners(vehicles + 4)
-        .max_notifiers(vehicles + 4)
-        .max_nodes(vehicles + 8)
+        .max_listeners(ns.capacities.tick_listeners())
+        .max_notifiers(ns.capacities.done_notifiers())
+        .max_nodes(ns.capacities.nodes())
         .open_or_create()
         .map_err(|e| ipc_err(name)(&e))
+}
+
+/// The buffer a subscriber of `stream` asks for.
+pub fn stream_buffer(ns: &RunNamespace, stream: &Stream) -> usize {
+    ns.capacities.ports(stream).2
 }
 
 /// A WaitSet that leaves signals to the process (see [`install_child_signal_handling`]).
@@ -349,8 +361,9 @@ pub fn waitset() -> Result<WaitSet<Ipc>, IpcError> {
     )
 }
 
-/// A lossless publisher (retries until every subscriber has room).
-pub fn publisher<T: std::fmt::Debug + ZeroCopySend + 'static>(
+/// A publisher for `stream`: on lossless streams it retries until every subscriber has
+/// room; on [`Delivery::Latest`] streams the ring never makes it wait.
+pub fn publisher<T: fmt::Debug + ZeroCopySend + 'static>(
     f: &PubSubFactory<Ipc, T, ()>,
     what: &str,
 ) -> Result<Publisher<Ipc, T, ()>, IpcError> {
@@ -360,39 +373,43 @@ pub fn publisher<T: std::fmt::Debug + ZeroCopySend + 'static>(
         .map_err(|e| ipc_err(format!("publisher {what}"))(&e))
 }
 
-/// A subscriber with `buffer` samples of room.
-pub fn subscriber<T: std::fmt::Debug + ZeroCopySend + 'static>(
+/// A subscriber of `stream` with the buffer the stream is sized for.
+pub fn subscriber<T: fmt::Debug + ZeroCopySend + 'static>(
     f: &PubSubFactory<Ipc, T, ()>,
-    buffer: usize,
+    ns: &RunNamespace,
+    stream: &Stream,
     what: &str,
 ) -> Result<Subscriber<Ipc, T, ()>, IpcError> {
     f.subscriber_builder()
-        .buffer_size(buffer)
+        .buffer_size(stream_buffer(ns, stream))
         .create()
         .map_err(|e| ipc_err(format!("subscriber {what}"))(&e))
 }
 
-/// The lossless truth publisher for `rows` rows per step.
-pub fn truth_publisher(
-    f: &PubSubFactory<Ipc, [TruthRow], ()>,
+/// The recorder's subscriber of a slice stream.
+pub fn slice_subscriber<T: fmt::Debug + ZeroCopySend + 'static>(
+    f: &PubSubFactory<Ipc, [T], ()>,
+    ns: &RunNamespace,
+    stream: &Stream,
+    what: &str,
+) -> Result<Subscriber<Ipc, [T], ()>, IpcError> {
+    f.subscriber_builder()
+        .buffer_size(stream_buffer(ns, stream))
+        .create()
+        .map_err(|e| ipc_err(format!("subscriber {what}"))(&e))
+}
+
+/// The lossless publisher of the plant's per-step rows (`rows` per step).
+pub fn slice_publisher<T: fmt::Debug + ZeroCopySend + Default + Copy + 'static>(
+    f: &PubSubFactory<Ipc, [T], ()>,
     rows: usize,
-) -> Result<Publisher<Ipc, [TruthRow], ()>, IpcError> {
+    what: &str,
+) -> Result<Publisher<Ipc, [T], ()>, IpcError> {
     f.publisher_builder()
         .initial_max_slice_len(rows)
         .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
         .create()
-        .map_err(|e| ipc_err("publisher truth")(&e))
-}
-
-/// The collector's truth subscriber.
-pub fn truth_subscriber(
-    f: &PubSubFactory<Ipc, [TruthRow], ()>,
-    vehicles: usize,
-) -> Result<Subscriber<Ipc, [TruthRow], ()>, IpcError> {
-    f.subscriber_builder()
-        .buffer_size(collector_buffer(vehicles))
-        .create()
-        .map_err(|e| ipc_err("subscriber truth")(&e))
+        .map_err(|e| ipc_err(format!("publisher {what}"))(&e))
 }
 
 static TERMINATE: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
@@ -425,7 +442,7 @@ pub fn termination_requested() -> bool {
 /// answer that is microseconds away: about 2x faster end to end at 6 followers, and at 64
 /// followers 1357 against 696 steps/s (recorded: 668 against 20, where blocked publishers
 /// starved the recorder). `PLATOON_YIELDS` overrides.
-pub fn yields_before_blocking(_vehicles: usize) -> usize {
+pub fn yields_before_blocking() -> usize {
     std::env::var("PLATOON_YIELDS")
         .ok()
         .and_then(|v| v.parse().ok())

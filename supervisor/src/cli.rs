@@ -1,12 +1,16 @@
 //! The `platoon` command line (the contract of DESIGN.md) and what each subcommand does.
 
-use crate::fused::{run_fused, FusedEnd};
+use crate::fused::{diverged_event, run_fused, FusedEnd};
 use crate::metrics::{MetricsAccumulator, RunMetrics};
 use crate::recording::{RecordSummary, Recorder};
 use crate::report;
-use crate::runtime::{run_processes, Pacing, ProcessRun};
+use crate::runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun, StreamCount, Unscheduled};
+use crate::sink::{Fanout, NotableEvents, StepSink};
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use platoon_model::{ControllerKind, Override, Scenario, ScenarioError, ScenarioSource};
+use platoon_model::{
+    to_step, validate_faults, ControllerKind, EndReason, Event, EventDetail, FaultSpec, Override,
+    Scenario, ScenarioError, ScenarioSource,
+};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -119,6 +123,12 @@ pub struct ScenarioArgs {
     /// `disturbances.0.profile.amplitude=0.2`). Applied before the named options above.
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
+    /// Schedule a fault: `KIND:VEHICLE@START[+DURATION][,key=value...]` (repeatable), e.g.
+    /// `kill:3@8`, `restart:3@10`, `stall:2@9+0.5`, `delay:4@5+2,ms=20`,
+    /// `v2v:3@5+2,loss=0.3,delay_steps=20`, `sensor:4@5+1,dropout=true`. Added to the
+    /// scenario's `[[faults]]`.
+    #[arg(long = "fault", value_name = "SPEC")]
+    pub fault: Vec<String>,
 }
 
 #[derive(Debug, Args)]
@@ -140,6 +150,10 @@ pub struct RunArgs {
     /// Print nothing but errors.
     #[arg(long)]
     pub quiet: bool,
+    /// Fail the run (exit 1) when a fault nobody scheduled happens (an agent killed, stopped
+    /// or crashed from outside the schedule, or timed out), instead of going on degraded.
+    #[arg(long)]
+    pub strict: bool,
 }
 
 #[derive(Debug, Args)]
@@ -227,8 +241,75 @@ impl ScenarioArgs {
                 format!("time.dt={d:?}"),
             ));
         }
-        Scenario::resolve_with(source, &overrides)
+        let mut scenario = Scenario::resolve_with(source, &overrides)?;
+        self.add_faults(&mut scenario)?;
+        Ok(scenario)
     }
+
+    /// Adds the `--fault` specs to the scenario's faults and validates them there.
+    fn add_faults(&self, scenario: &mut Scenario) -> Result<(), ScenarioError> {
+        let first = scenario.faults.len();
+        for spec in &self.fault {
+            let f = FaultSpec::parse(spec).map_err(|e| ScenarioError::Override {
+                origin: format!("--fault `{spec}`"),
+                message: e.message,
+            })?;
+            scenario.faults.push(f);
+        }
+        let t = &scenario.time;
+        validate_faults(&scenario.faults, scenario.platoon.followers, t.dt, t.duration).map_err(
+            |(key, message)| {
+                // `faults[i].field`: a `--fault` when i is past the scenario's own faults
+                let index = key
+                    .strip_prefix("faults[")
+                    .and_then(|r| r.split(']').next())
+                    .and_then(|i| i.parse::<usize>().ok());
+                match index.filter(|i| *i >= first) {
+                    Some(i) => ScenarioError::Override {
+                        origin: format!("--fault `{}`", self.fault[i - first]),
+                        message: format!(
+                            "{}: {message}",
+                            key.split_once('.').map_or(key.as_str(), |(_, f)| f)
+                        ),
+                    },
+                    None => ScenarioError::Invalid {
+                        origin: "scenario".into(),
+                        key,
+                        message,
+                    },
+                }
+            },
+        )
+    }
+}
+
+/// A scheduled fault as the metrics JSON reports it.
+#[derive(Debug, Clone, Serialize)]
+pub struct FaultReport {
+    #[serde(flatten)]
+    pub spec: FaultSpec,
+    /// The step at which it acts.
+    pub step: u64,
+    /// A line for people.
+    pub description: String,
+    /// Its `fault_applied` event was seen (false when the run ended before).
+    pub applied: bool,
+}
+
+fn fault_reports(scenario: &Scenario, events: &[Event]) -> Vec<FaultReport> {
+    scenario
+        .faults
+        .iter()
+        .enumerate()
+        .map(|(i, f)| FaultReport {
+            spec: f.clone(),
+            step: to_step(f.start(), scenario.time.dt),
+            description: f.describe(),
+            applied: events.iter().any(
+                |e| matches!(e.detail, EventDetail::FaultApplied { index, .. } if index == i),
+            ),
+        })
+        .collect()
 }
 
 /// The metrics JSON of DESIGN.md (plus the details of [`RunMetrics`]).
@@ -249,103 +330,126 @@ pub struct MetricsReport {
     pub wall_s: f64,
     pub steps_per_s: f64,
     pub deadline_misses: u64,
+    /// One line per notable event (faults, detections, mode changes, collisions, the end).
     pub events: Vec<String>,
     pub diverged: bool,
+    /// How the steps ended: `completed`, `diverged` or `stopped`.
+    pub end: &'static str,
+    /// The scheduled faults, what they are and when they acted.
+    pub faults: Vec<FaultReport>,
+    /// Smallest bumper-to-bumper gap between consecutive vehicles [m].
+    pub min_gap_m: Option<f64>,
+    pub collisions: u64,
+    /// Faults nobody scheduled (process runs), with their cause.
+    pub unscheduled: Vec<Unscheduled>,
+    /// The notable events as recorded (structured).
+    pub fault_events: Vec<Event>,
+    /// Published and recorded samples per stream (process runs).
+    pub streams: Vec<StreamCount>,
     /// The finished recording, if the run recorded.
     pub recording: Option<RecordSummary>,
     pub details: RunMetrics,
 }
 
-/// Runs `scenario` fused and gathers its metrics.
-pub fn run_and_measure(scenario: &Scenario) -> MetricsReport {
-    run_fused_recorded(scenario, None).expect("no recorder, no recording error")
+impl MetricsReport {
+    /// The report of a run of `scenario` in `mode`.
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        scenario: &Scenario,
+        mode: Mode,
+        details: RunMetrics,
+        end: EndReason,
+        wall_s: f64,
+        notable: Vec<Event>,
+        recording: Option<RecordSummary>,
+        unscheduled: Vec<Unscheduled>,
+        streams: Vec<StreamCount>,
+    ) -> MetricsReport {
+        let events = notable.iter().map(report::event_line).collect();
+        MetricsReport {
+            scenario: scenario.name.clone(),
+            controller: scenario.controller.kind,
+            mode: mode.name(),
+            followers: scenario.platoon.followers,
+            seed: scenario.seed,
+            steps: details.steps,
+            dt: scenario.time.dt,
+            look_ahead: scenario.platoon.look_ahead,
+            e_xy_mae_cm: details.e_xy_mae_cm,
+            e_theta_mae_deg: details.e_theta_mae_deg,
+            e_xy_rmse_cm: details.e_xy_rmse_cm,
+            e_theta_rmse_deg: details.e_theta_rmse_deg,
+            wall_s,
+            steps_per_s: details.steps as f64 / wall_s.max(1e-9),
+            deadline_misses: details.deadline_misses,
+            events,
+            diverged: end == EndReason::Diverged || !details.finite,
+            end: match end {
+                EndReason::Completed => "completed",
+                EndReason::Diverged => "diverged",
+                EndReason::Stopped => "stopped",
+            },
+            faults: fault_reports(scenario, &notable),
+            min_gap_m: details.min_gap_m,
+            collisions: details.collisions,
+            unscheduled,
+            fault_events: notable,
+            streams,
+            recording,
+            details,
+        }
+    }
 }
 
-/// Runs `scenario` fused, recording to `recorder` if given, and gathers its metrics.
+/// Runs `scenario` fused and gathers its metrics.
+pub fn run_and_measure(scenario: &Scenario) -> MetricsReport {
+    run_fused_recorded(scenario, None, || false).expect("no recorder, no recording error")
+}
+
+/// Runs `scenario` fused, recording to `recorder` if given, and gathers its metrics; `stop`
+/// is asked between steps whether to end early.
 pub fn run_fused_recorded(
     scenario: &Scenario,
     mut recorder: Option<Recorder>,
+    stop: impl FnMut() -> bool,
 ) -> Result<MetricsReport, CliError> {
     let started = Instant::now();
     let mut metrics = MetricsAccumulator::new(scenario);
-    let mut record_error = None;
-    let scene_every = ((0.05 / scenario.time.dt).round() as u64).max(1);
-    let end = run_fused(scenario, |truth, sensors, outputs| {
-        metrics.push_truth(truth);
-        for o in outputs {
-            if let Some(t) = &o.telemetry {
-                metrics.push_observer(t);
-            }
+    let mut notable = NotableEvents::default();
+    let end = {
+        let mut sinks: Vec<&mut dyn StepSink> = vec![&mut metrics, &mut notable];
+        if let Some(r) = recorder.as_mut() {
+            sinks.push(r);
         }
-        if let (Some(r), None) = (recorder.as_mut(), &record_error) {
-            if let Err(e) = record_fused_step(r, truth, sensors, outputs, scene_every) {
-                record_error = Some(e);
-            }
+        let mut fanout = Fanout::new(scenario, sinks);
+        let recording = |e| CliError::RunFailed(format!("recording: {e}"));
+        let end = run_fused(scenario, &mut fanout, stop).map_err(recording)?;
+        if let FusedEnd::Diverged { step, t } = end {
+            fanout.event(&diverged_event(step, t)).map_err(recording)?;
         }
-    });
+        end
+    };
     let recording = match recorder {
         Some(r) => Some(r.finish().map_err(|e| CliError::RunFailed(e.to_string()))?),
         None => None,
     };
-    if let Some(e) = record_error {
-        return Err(CliError::RunFailed(format!("recording: {e}")));
-    }
     let wall_s = started.elapsed().as_secs_f64();
-    let details = metrics.finish();
-    let mut events = Vec::new();
-    let diverged = match end {
-        FusedEnd::Completed { .. } => false,
-        FusedEnd::Diverged { step, t } => {
-            events.push(format!("diverged at step {step} (t = {t:.3} s)"));
-            true
-        }
+    let end = match end {
+        FusedEnd::Completed { .. } => EndReason::Completed,
+        FusedEnd::Diverged { .. } => EndReason::Diverged,
+        FusedEnd::Stopped { .. } => EndReason::Stopped,
     };
-    Ok(MetricsReport {
-        recording,
-        scenario: scenario.name.clone(),
-        controller: scenario.controller.kind,
-        mode: Mode::Fused.name(),
-        followers: scenario.platoon.followers,
-        seed: scenario.seed,
-        steps: details.steps,
-        dt: scenario.time.dt,
-        look_ahead: scenario.platoon.look_ahead,
-        e_xy_mae_cm: details.e_xy_mae_cm,
-        e_theta_mae_deg: details.e_theta_mae_deg,
-        e_xy_rmse_cm: details.e_xy_rmse_cm,
-        e_theta_rmse_deg: details.e_theta_rmse_deg,
+    Ok(MetricsReport::new(
+        scenario,
+        Mode::Fused,
+        metrics.finish(),
+        end,
         wall_s,
-        steps_per_s: details.steps as f64 / wall_s.max(1e-9),
-        deadline_misses: 0,
-        events,
-        diverged,
-        details,
-    })
-}
-
-fn record_fused_step(
-    r: &mut Recorder,
-    truth: &platoon_model::TruthSample,
-    sensors: &[platoon_model::SensorSample],
-    outputs: &[vehicle_agent::AgentOutput],
-    scene_every: u64,
-) -> Result<(), crate::recording::RecordError> {
-    let t = truth.t;
-    r.truth(truth)?;
-    if truth.step.is_multiple_of(scene_every) {
-        r.scene(truth)?;
-    }
-    for s in sensors {
-        r.sensor(t, s)?;
-    }
-    for o in outputs {
-        r.control(t, &o.control)?;
-        r.beacon(t, &o.beacon)?;
-        if let Some(tm) = &o.telemetry {
-            r.observer(t, tm)?;
-        }
-    }
-    Ok(())
+        notable.0,
+        recording,
+        Vec::new(),
+        Vec::new(),
+    ))
 }
 
 /// Writes `text` to `path` through a temporary file in the same directory, so that a reader
@@ -443,7 +547,7 @@ fn run(args: RunArgs) -> Result<(), CliError> {
         );
     }
     let text = scenario_text(&args.scenario, &scenario);
-    let report = match args.mode {
+    let (report, interrupted) = match args.mode {
         Mode::Fused => {
             let recorder = match &record {
                 Some(p) => Some(
@@ -452,7 +556,11 @@ fn run(args: RunArgs) -> Result<(), CliError> {
                 ),
                 None => None,
             };
-            run_fused_recorded(&scenario, recorder)?
+            crate::signals::install();
+            let report = run_fused_recorded(&scenario, recorder, || {
+                crate::signals::stop_signal().is_some()
+            })?;
+            (report, crate::signals::stop_signal())
         }
         Mode::Lockstep | Mode::Realtime => {
             let pacing = if args.mode == Mode::Lockstep {
@@ -470,18 +578,8 @@ fn run(args: RunArgs) -> Result<(), CliError> {
             };
             let out =
                 run_processes(&scenario, &run).map_err(|e| CliError::RunFailed(e.to_string()))?;
-            if out.interrupted {
-                if let Some(r) = &out.recording {
-                    eprintln!(
-                        "platoon: interrupted; recording finished in {}",
-                        r.path.display()
-                    );
-                }
-                return Err(CliError::Interrupted(
-                    crate::runtime::stop_signal().unwrap_or(2),
-                ));
-            }
-            process_report(&scenario, args.mode, out)
+            let interrupted = out.interrupted;
+            (process_report(&scenario, args.mode, out), interrupted)
         }
     };
     if let Some(p) = &args.metrics_json {
@@ -491,42 +589,55 @@ fn run(args: RunArgs) -> Result<(), CliError> {
     if !args.quiet {
         print!("{}", report::run_table(&scenario, &report));
     }
+    if let Some(sig) = interrupted {
+        if let Some(r) = &report.recording {
+            eprintln!(
+                "platoon: interrupted; recording finished in {}",
+                r.path.display()
+            );
+        }
+        return Err(CliError::Interrupted(sig));
+    }
     if report.diverged {
         return Err(CliError::RunFailed(format!(
             "the platoon diverged: {}",
             report.events.join("; ")
         )));
     }
+    if args.strict {
+        let unscheduled: Vec<String> = report
+            .fault_events
+            .iter()
+            .filter(|e| matches!(e.detail, EventDetail::FaultDetected { .. }))
+            .map(report::event_line)
+            .collect();
+        if !unscheduled.is_empty() {
+            return Err(CliError::RunFailed(format!(
+                "--strict: faults nobody scheduled: {}",
+                unscheduled.join("; ")
+            )));
+        }
+    }
     Ok(())
 }
 
-fn process_report(
-    scenario: &Scenario,
-    mode: Mode,
-    out: crate::runtime::ProcessOutcome,
-) -> MetricsReport {
-    let d = out.metrics;
-    MetricsReport {
-        scenario: scenario.name.clone(),
-        controller: scenario.controller.kind,
-        mode: mode.name(),
-        followers: scenario.platoon.followers,
-        seed: scenario.seed,
-        steps: d.steps,
-        dt: scenario.time.dt,
-        look_ahead: scenario.platoon.look_ahead,
-        e_xy_mae_cm: d.e_xy_mae_cm,
-        e_theta_mae_deg: d.e_theta_mae_deg,
-        e_xy_rmse_cm: d.e_xy_rmse_cm,
-        e_theta_rmse_deg: d.e_theta_rmse_deg,
-        wall_s: out.wall_s,
-        steps_per_s: d.steps as f64 / out.wall_s.max(1e-9),
-        deadline_misses: out.deadline_misses,
-        diverged: out.diverged || !d.finite,
-        events: out.events,
-        recording: out.recording,
-        details: d,
-    }
+fn process_report(scenario: &Scenario, mode: Mode, out: ProcessOutcome) -> MetricsReport {
+    let end = match (out.end, out.interrupted) {
+        (Some(e), _) => e,
+        (None, Some(_)) => EndReason::Stopped,
+        (None, None) => EndReason::Completed,
+    };
+    MetricsReport::new(
+        scenario,
+        mode,
+        out.metrics,
+        end,
+        out.wall_s,
+        out.notable,
+        out.recording,
+        out.unscheduled,
+        out.streams,
+    )
 }
 
 fn compare(args: CompareArgs) -> Result<(), CliError> {
@@ -622,7 +733,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
             let file = tmp.join(format!("bench-{n}.mcap"));
             let recorded = process(Some(file.clone()), false)?;
             let _ = std::fs::remove_file(&file);
-            let rate = |o: &crate::runtime::ProcessOutcome| o.steps as f64 / o.wall_s;
+            let rate = |o: &ProcessOutcome| o.metrics.steps as f64 / o.wall_s;
             let row = BenchRow {
                 followers: n,
                 steps: fused.steps,

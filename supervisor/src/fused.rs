@@ -1,10 +1,15 @@
-//! The in-process runner (`--mode fused`): the plant and every agent in one process, stepped
-//! in the same order and with the same one-sample neighbour latency as the multi-process
-//! lockstep runtime. It is the reference that process runs must equal bit for bit.
+//! The in-process runner (`--mode fused`): the plant and every agent in one process, driven
+//! through the same [`StepSchedule`] as the plant process, with the same V2V delivery (a beacon
+//! reaches the neighbours' links after its step, and a link holds what a V2V ring would). It
+//! is the reference that lockstep runs must equal bit for bit, faults included: a killed agent
+//! is dropped, a stalled one is not stepped, a restarted one is a fresh agent with empty links.
 
-use plant::Plant;
-use platoon_model::{Beacon, Control, Scenario, SensorSample, TruthSample};
-use vehicle_agent::{AgentOutput, VehicleAgent};
+use crate::sink::{Fanout, SinkError, StepView};
+use plant::{ActuationModel, StepSchedule};
+use platoon_model::{
+    AgentRecord, Control, Event, EventDetail, Phase, ProcessAction, Scenario, TruthSample,
+};
+use vehicle_agent::{AgentOutput, Side, VehicleAgent};
 
 pub use plant::{truth_diverged as diverged, DIVERGENCE_LIMIT_M};
 
@@ -15,55 +20,146 @@ pub enum FusedEnd {
     Completed { steps: u64 },
     /// A state or error became non-finite or exceeded [`DIVERGENCE_LIMIT_M`] at `step`.
     Diverged { step: u64, t: f64 },
+    /// `stop` asked for the end after `steps` steps.
+    Stopped { steps: u64 },
 }
 
-/// Runs `scenario` in one process. `observe` sees, at every step k, the ground truth at t_k, the
-/// sensor samples of step k and every agent's output for step k (index = vehicle id).
+/// The records of one agent, numbered like the agent process numbers them.
+fn record_of(out: &AgentOutput, phase: Phase, seq: &mut u64) -> AgentRecord {
+    *seq += 1;
+    AgentRecord {
+        seq: *seq,
+        step: out.control.step,
+        vehicle: out.control.vehicle,
+        phase: phase.code(),
+        has_telemetry: u8::from(out.telemetry.is_some()),
+        _reserved: [0; 2],
+        control: out.control,
+        beacon: out.beacon,
+        telemetry: out.telemetry.unwrap_or_default(),
+    }
+}
+
+/// Runs `scenario` in one process, every step and event to `sinks`; `stop` is asked between
+/// steps whether to end early (a signal).
 pub fn run_fused(
     scenario: &Scenario,
-    mut observe: impl FnMut(&TruthSample, &[SensorSample], &[AgentOutput]),
-) -> FusedEnd {
-    let mut plant = Plant::new(scenario);
-    let n = plant.vehicles();
-    let mut agents: Vec<VehicleAgent> = (0..n)
-        .map(|i| VehicleAgent::new(scenario, i as u32))
+    sinks: &mut Fanout<'_>,
+    mut stop: impl FnMut() -> bool,
+) -> Result<FusedEnd, SinkError> {
+    let mut sched = StepSchedule::new(scenario, ActuationModel::Plant);
+    let n = sched.vehicles();
+    let mut agents: Vec<Option<VehicleAgent>> = (0..n)
+        .map(|i| Some(VehicleAgent::new(scenario, i as u32)))
         .collect();
-    let mut sensors = vec![SensorSample::default(); n];
-    let mut truth = TruthSample::default();
-    let mut outputs = vec![AgentOutput::default(); n];
-    let mut controls = vec![Control::default(); n];
-    let steps = scenario.time.steps();
+    let mut seq = vec![0u64; n];
+    let mut records: Vec<Option<AgentRecord>> = vec![None; n];
+    let mut received: Vec<Option<Control>> = vec![None; n];
+    let mut ask = vec![false; n];
 
-    // Step 0 sees the neighbours' announcements in place of beacons of step -1.
-    plant.truth(&mut truth);
-    plant.sense(&mut sensors);
-    let mut beacons: Vec<Beacon> = agents
-        .iter_mut()
-        .zip(&sensors)
-        .map(|(a, s)| a.announce(s))
-        .collect();
-    for k in 0..steps {
-        if k > 0 {
-            plant.truth(&mut truth);
-            plant.sense(&mut sensors);
-        }
-        if diverged(&truth) {
-            return FusedEnd::Diverged {
-                step: k,
-                t: truth.t,
-            };
-        }
-        for i in 0..n {
-            let pred = if i > 0 { Some(&beacons[i - 1]) } else { None };
-            let rear = beacons.get(i + 1);
-            outputs[i] = agents[i].step(&sensors[i], pred, rear);
-        }
-        observe(&truth, &sensors, &outputs);
-        for i in 0..n {
-            beacons[i] = outputs[i].beacon;
-            controls[i] = outputs[i].control;
-        }
-        plant.apply(&controls);
+    // The announcement round: every agent's beacon reaches its neighbours before step 0.
+    let sensors = sched.announce().to_vec();
+    let mut beacons = Vec::with_capacity(n);
+    for (i, agent) in agents.iter_mut().enumerate() {
+        let agent = agent.as_mut().expect("every agent exists before step 0");
+        let b = agent.announce(&sensors[i]);
+        let out = AgentOutput {
+            control: Control {
+                vehicle: i as u32,
+                ..Control::default()
+            },
+            beacon: b,
+            telemetry: None,
+        };
+        sinks.extra_record(&record_of(&out, Phase::Announce, &mut seq[i]))?;
+        beacons.push(b);
     }
-    FusedEnd::Completed { steps }
+    deliver(&mut agents, &beacons, &vec![true; n]);
+
+    let steps = sched.steps();
+    let mut truth = TruthSample::default();
+    for k in 0..steps {
+        if stop() {
+            return Ok(FusedEnd::Stopped { steps: k });
+        }
+        let start = sched.begin();
+        if start.diverged {
+            return Ok(FusedEnd::Diverged {
+                step: k,
+                t: start.t,
+            });
+        }
+        for a in start.actions {
+            match a.action {
+                ProcessAction::Kill => agents[a.vehicle] = None,
+                ProcessAction::Restart => {
+                    agents[a.vehicle] = Some(VehicleAgent::new(scenario, a.vehicle as u32));
+                    seq[a.vehicle] = 0;
+                }
+                // a stalled agent exists but is not asked (`ask`)
+                ProcessAction::Stop | ProcessAction::Continue => {}
+            }
+        }
+        ask.copy_from_slice(start.ask);
+        let sensors = start.sensors.to_vec();
+        for v in 0..n {
+            records[v] = None;
+            received[v] = None;
+            if !ask[v] {
+                continue;
+            }
+            let Some(agent) = agents[v].as_mut() else {
+                continue;
+            };
+            let out = agent.step(&sensors[v]);
+            records[v] = Some(record_of(&out, Phase::Control, &mut seq[v]));
+            received[v] = Some(out.control);
+        }
+        let sent: Vec<bool> = records.iter().map(Option::is_some).collect();
+        let beacons: Vec<_> = records
+            .iter()
+            .map(|r| r.map(|r| r.beacon).unwrap_or_default())
+            .collect();
+        deliver(&mut agents, &beacons, &sent);
+        let end = sched.end(&received);
+        for e in end.events {
+            sinks.event(e)?;
+        }
+        truth.clone_from(end.truth);
+        let view = StepView {
+            step: k,
+            t: truth.t,
+            truth: &truth,
+            rows: end.rows,
+            agents: &records,
+        };
+        sinks.step(&view)?;
+    }
+    Ok(FusedEnd::Completed { steps })
+}
+
+/// Every beacon that was `sent` reaches the agents of the neighbours (a dead agent receives
+/// nothing; a stalled one holds them, like its V2V ring).
+fn deliver(agents: &mut [Option<VehicleAgent>], beacons: &[platoon_model::Beacon], sent: &[bool]) {
+    let n = agents.len();
+    for v in 0..n {
+        if !sent[v] {
+            continue;
+        }
+        if v > 0 {
+            if let Some(a) = agents[v - 1].as_mut() {
+                a.receive(Side::Rear, &beacons[v]);
+            }
+        }
+        if v + 1 < n {
+            if let Some(a) = agents[v + 1].as_mut() {
+                a.receive(Side::Predecessor, &beacons[v]);
+            }
+        }
+    }
+}
+
+/// The event that ends a diverged run.
+pub fn diverged_event(step: u64, t: f64) -> Event {
+    Event::new(step, t, None, EventDetail::Diverged {})
 }

@@ -1,5 +1,6 @@
-//! The supervisor of the platoon simulator: the `platoon` command, the in-process (`fused`)
-//! runner, the metrics of the paper (eqs. (41), (42), mesh ratio, path departure) and reports.
+//! The supervisor of the platoon simulator: the `platoon` command, the process runtime and its
+//! collector, the in-process (`fused`) runner, the sinks a run's steps go to (recording,
+//! metrics), the metrics of the paper (eqs. (41), (42), mesh ratio, path departure) and reports.
 
 mod cli;
 mod fused;
@@ -8,17 +9,24 @@ mod recording;
 mod report;
 mod roles;
 mod runtime;
+mod signals;
+mod sink;
 
 pub use cli::{
-    execute, run_and_measure, run_fused_recorded, Cli, CliError, Command, MetricsReport, Mode,
+    execute, run_and_measure, run_fused_recorded, Cli, CliError, Command, FaultReport,
+    MetricsReport, Mode,
 };
 pub use fused::{diverged, run_fused, FusedEnd, DIVERGENCE_LIMIT_M};
 pub use metrics::{
-    ChannelEstimation, MetricsAccumulator, ObserverMetrics, RunMetrics, VehicleMetrics,
+    ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
+    VehicleMetrics, VehicleModes,
 };
 pub use recording::{RecordError, RecordSummary, Recorder};
 pub use roles::{plant_main, vehicle_agent_main};
-pub use runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun, RuntimeError};
+pub use runtime::{
+    run_processes, Pacing, ProcessOutcome, ProcessRun, RuntimeError, StreamCount, Unscheduled,
+};
+pub use sink::{notable, EventDeriver, Fanout, LogLine, NotableEvents, SinkError, StepSink, StepView};
 
 /// Quiets iceoryx2's own logger (it would print a warning about its missing config file);
 /// errors still show.

@@ -10,8 +10,10 @@
 //! Nothing per step is stored but the leader's positions (for the path departure) and the
 //! vehicle-averaged estimation errors (3 values per step, for the settling time).
 
-use platoon_model::{ObserverTelemetry, Scenario, TruthSample};
+use crate::sink::{gap_of, EventDeriver, SinkError, StepSink, StepView};
+use platoon_model::{Detection, Event, EventDetail, Mode, ObserverTelemetry, Scenario, TruthSample};
 use serde::Serialize;
+use std::collections::BTreeMap;
 
 /// Metres to centimetres.
 const CM_PER_M: f64 = 100.0;
@@ -41,6 +43,33 @@ pub struct RunMetrics {
     /// Estimation errors of the disturbance observer, eq. (42); None when no telemetry was
     /// pushed.
     pub observer: Option<ObserverMetrics>,
+    /// Smallest bumper-to-bumper gap between consecutive vehicles over the run [m].
+    pub min_gap_m: Option<f64>,
+    /// Collisions (gap below zero) that began.
+    pub collisions: u64,
+    /// Real-time controls that missed their deadline.
+    pub deadline_misses: u64,
+    /// Faults nobody scheduled, as detected.
+    pub detections: Vec<DetectionRecord>,
+    /// Per vehicle 0..=n: time in each degraded mode.
+    pub modes: Vec<VehicleModes>,
+}
+
+/// A fault nobody scheduled.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct DetectionRecord {
+    pub vehicle: u32,
+    pub step: u64,
+    pub t: f64,
+    pub detection: Detection,
+}
+
+/// Time a vehicle spent in each degraded mode (modes it never entered are left out).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct VehicleModes {
+    pub id: u32,
+    /// Seconds per mode.
+    pub time_s: BTreeMap<Mode, f64>,
 }
 
 /// The metrics of one follower.
@@ -70,6 +99,8 @@ pub struct VehicleMetrics {
     pub final_gamma_hat: Option<[f64; 3]>,
     /// Largest adaptive gains gamma-hat of (17) from telemetry, per channel.
     pub max_gamma_hat: Option<[f64; 3]>,
+    /// Smallest bumper-to-bumper gap to the predecessor [m].
+    pub min_gap_m: Option<f64>,
 }
 
 /// Estimation errors of the disturbance observer per channel, eq. (42) and Table 3.
@@ -102,12 +133,18 @@ pub struct ChannelEstimation {
 /// Accumulates ground truth (and optionally observer telemetry) of one run, step by step.
 pub struct MetricsAccumulator {
     dt: f64,
+    vehicle_length: f64,
     windows: Windows,
     steps: u64,
     finite: bool,
     followers: Vec<FollowerAccumulator>,
     leader_path: LeaderPath,
     estimation: EstimationAccumulator,
+    /// Per vehicle 0..=n, per mode: steps spent in it.
+    mode_steps: Vec<[u64; Mode::ALL.len()]>,
+    collisions: u64,
+    deadline_misses: u64,
+    detections: Vec<DetectionRecord>,
 }
 
 impl MetricsAccumulator {
@@ -121,6 +158,11 @@ impl MetricsAccumulator {
             .min(MAX_RESERVE);
         Self {
             dt: scenario.time.dt,
+            vehicle_length: scenario.platoon.vehicle_length,
+            mode_steps: vec![[0; Mode::ALL.len()]; n + 1],
+            collisions: 0,
+            deadline_misses: 0,
+            detections: Vec::new(),
             windows: Windows {
                 tolerance: TIME_TOLERANCE * scenario.time.dt.abs(),
                 disturbance: m.disturbance_window,
@@ -141,6 +183,11 @@ impl MetricsAccumulator {
                 series: Vec::with_capacity(reserve),
             },
         }
+    }
+
+    /// Truth samples pushed so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
     }
 
     /// Adds the ground truth of the next step (k = 0, 1, 2, ... in order).
@@ -166,6 +213,15 @@ impl MetricsAccumulator {
                 .all(|value| value.is_finite());
             if v.id == 0 {
                 self.leader_path.push(v.x, v.y, v.theta);
+            }
+        }
+
+        for (i, follower) in self.followers.iter_mut().enumerate() {
+            if i + 1 < truth.vehicles.len() {
+                let gap = gap_of(truth, i + 1, self.vehicle_length);
+                if gap.is_finite() {
+                    follower.min_gap = follower.min_gap.min(gap);
+                }
             }
         }
 
@@ -276,6 +332,7 @@ impl MetricsAccumulator {
                     path_departure_all_cm: f.path_departure_all * CM_PER_M,
                     final_gamma_hat: f.last_telemetry.map(|t| t.gamma_hat),
                     max_gamma_hat: f.max_gamma_hat,
+                    min_gap_m: f.min_gap.is_finite().then_some(f.min_gap),
                 }
             })
             .collect();
@@ -290,7 +347,31 @@ impl MetricsAccumulator {
             }
         });
 
+        let min_gap_m = self
+            .followers
+            .iter()
+            .map(|f| f.min_gap)
+            .filter(|g| g.is_finite())
+            .reduce(f64::min);
+        let modes = self
+            .mode_steps
+            .iter()
+            .enumerate()
+            .map(|(id, counts)| VehicleModes {
+                id: id as u32,
+                time_s: Mode::ALL
+                    .into_iter()
+                    .filter(|m| counts[*m as usize] > 0)
+                    .map(|m| (m, counts[m as usize] as f64 * self.dt))
+                    .collect(),
+            })
+            .collect();
         RunMetrics {
+            min_gap_m,
+            collisions: self.collisions,
+            deadline_misses: self.deadline_misses,
+            detections: self.detections,
+            modes,
             steps: self.steps,
             e_xy_mae_cm: e_xy_mae * CM_PER_M,
             e_theta_mae_deg: e_theta_mae.to_degrees(),
@@ -300,6 +381,39 @@ impl MetricsAccumulator {
             vehicles,
             observer,
         }
+    }
+}
+
+impl StepSink for MetricsAccumulator {
+    fn step(&mut self, view: &StepView<'_>) -> Result<(), SinkError> {
+        self.push_truth(view.truth);
+        for (v, row) in view.rows.iter().enumerate() {
+            let record = view.agents.get(v).and_then(Option::as_ref);
+            if let Some(counts) = self.mode_steps.get_mut(v) {
+                for m in EventDeriver::modes_of(row, record).iter() {
+                    counts[m as usize] += 1;
+                }
+            }
+            if let Some(r) = record.filter(|r| r.has_telemetry != 0) {
+                self.push_observer(&r.telemetry);
+            }
+        }
+        Ok(())
+    }
+
+    fn event(&mut self, e: &Event) -> Result<(), SinkError> {
+        match e.detail {
+            EventDetail::DeadlineMiss {} => self.deadline_misses += 1,
+            EventDetail::Collision { .. } => self.collisions += 1,
+            EventDetail::FaultDetected { detection } => self.detections.push(DetectionRecord {
+                vehicle: e.vehicle.unwrap_or(u32::MAX),
+                step: e.step,
+                t: e.t,
+                detection,
+            }),
+            _ => {}
+        }
+        Ok(())
     }
 }
 
@@ -359,6 +473,8 @@ struct FollowerAccumulator {
     /// The telemetry of the latest step, for the one-sample residual of (14).
     last_telemetry: Option<ObserverTelemetry>,
     max_gamma_hat: Option<[f64; 3]>,
+    /// [m]
+    min_gap: f64,
 }
 
 impl FollowerAccumulator {
@@ -375,6 +491,7 @@ impl FollowerAccumulator {
             path_departure_all: 0.0,
             last_telemetry: None,
             max_gamma_hat: None,
+            min_gap: f64::INFINITY,
         }
     }
 

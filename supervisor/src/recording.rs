@@ -7,9 +7,10 @@
 //! |-------------------------|---------------------------------|----------------------------|
 //! | `/plant/truth`          | `platoon.TruthSample`           | step (the DESIGN contract) |
 //! | `/vehicle/<i>/sensor`   | `platoon.SensorSample`          | step, vehicles 0..=n       |
-//! | `/vehicle/<i>/control`  | `platoon.Control`               | step, vehicles 0..=n       |
-//! | `/vehicle/<i>/v2v`      | `platoon.Beacon`                | step, vehicles 0..=n       |
-//! | `/vehicle/<i>/observer` | `platoon.ObserverTelemetry`     | step, followers 1..=n      |
+//! | `/vehicle/<i>/actuation`| `platoon.Actuation`             | step, vehicles 0..=n       |
+//! | `/vehicle/<i>/control`  | `platoon.Control`               | step the agent computed    |
+//! | `/vehicle/<i>/v2v`      | `platoon.Beacon`                | step the agent computed    |
+//! | `/vehicle/<i>/observer` | `platoon.ObserverTelemetry`     | step the follower computed |
 //! | `/platoon/events`       | `platoon.Event`                 | event                      |
 //! | `/log`                  | `foxglove.Log`                  | log line                   |
 //! | `/scene`                | `foxglove.SceneUpdate`          | `scene()` call             |
@@ -37,9 +38,14 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
+use crate::sink::{LogLine, SinkError, StepSink, StepView};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
-use platoon_model::{Beacon, Control, ObserverTelemetry, Scenario, SensorSample, TruthSample};
+use platoon_model::topics::mcap as topic;
+use platoon_model::{
+    AgentRecord, Beacon, Control, Event, Mode, ModeSet, ObserverTelemetry, PlantRow, Scenario,
+    SensorSample, TruthSample,
+};
 use serde::ser::{SerializeSeq, Serializer};
 use serde::Serialize;
 use serde_json::{json, Value};
@@ -61,6 +67,8 @@ pub struct Recorder {
     /// The final path (the file is written at `sink.path` until `finish()`).
     path: PathBuf,
     chans: Vec<Chan>,
+    /// The topic of each channel.
+    topic_names: Vec<String>,
     truth_ch: usize,
     events_ch: usize,
     log_ch: usize,
@@ -74,6 +82,9 @@ pub struct Recorder {
     labels: Vec<String>,
     /// Decimated leader path (x, y) for `/scene`.
     leader_path: Vec<[f64; 2]>,
+    /// `/scene` and `/tf` every this many steps (about 50 ms).
+    scene_every: u64,
+    dt: f64,
 }
 
 /// The MCAP writer and what every message write shares.
@@ -93,6 +104,7 @@ struct Chan {
 
 struct VehicleChans {
     sensor: usize,
+    actuation: usize,
     control: usize,
     v2v: usize,
     observer: Option<usize>,
@@ -101,6 +113,7 @@ struct VehicleChans {
 /// Every schema and channel of a recording, registered up front (indices into `chans`).
 struct Layout {
     chans: Vec<Chan>,
+    names: Vec<String>,
     truth_ch: usize,
     events_ch: usize,
     log_ch: usize,
@@ -116,6 +129,7 @@ impl Layout {
         let own = |v: Value| serde_json::to_vec(&v).expect("a JSON value serializes");
         let truth_s = schema("platoon.TruthSample", &own(truth_schema()))?;
         let sensor_s = schema("platoon.SensorSample", &own(sensor_schema()))?;
+        let actuation_s = schema("platoon.Actuation", &own(actuation_schema()))?;
         let control_s = schema("platoon.Control", &own(control_schema()))?;
         let beacon_s = schema("platoon.Beacon", &own(beacon_schema()))?;
         let observer_s = schema("platoon.ObserverTelemetry", &own(observer_schema()))?;
@@ -125,35 +139,40 @@ impl Layout {
         let tf_s = schema("foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA.as_bytes())?;
 
         let mut chans = Vec::new();
+        let mut names = Vec::new();
         let no_metadata = BTreeMap::new();
         let mut channel = |schema_id: u16, topic: &str| -> Result<usize, McapError> {
             let id = w.add_channel(schema_id, topic, "json", &no_metadata)?;
             chans.push(Chan { id, sequence: 0 });
+            names.push(topic.to_string());
             Ok(chans.len() - 1)
         };
-        let truth_ch = channel(truth_s, "/plant/truth")?;
+        let truth_ch = channel(truth_s, topic::TRUTH)?;
         let mut vehicles = Vec::with_capacity(n + 1);
         for i in 0..=n {
-            let sensor = channel(sensor_s, &format!("/vehicle/{i}/sensor"))?;
-            let control = channel(control_s, &format!("/vehicle/{i}/control"))?;
-            let v2v = channel(beacon_s, &format!("/vehicle/{i}/v2v"))?;
+            let sensor = channel(sensor_s, &topic::sensor(i))?;
+            let actuation = channel(actuation_s, &topic::actuation(i))?;
+            let control = channel(control_s, &topic::control(i))?;
+            let v2v = channel(beacon_s, &topic::v2v(i))?;
             let observer = match i {
                 0 => None,
-                _ => Some(channel(observer_s, &format!("/vehicle/{i}/observer"))?),
+                _ => Some(channel(observer_s, &topic::observer(i))?),
             };
             vehicles.push(VehicleChans {
                 sensor,
+                actuation,
                 control,
                 v2v,
                 observer,
             });
         }
-        let events_ch = channel(event_s, "/platoon/events")?;
-        let log_ch = channel(log_s, "/log")?;
-        let scene_ch = channel(scene_s, "/scene")?;
-        let tf_ch = channel(tf_s, "/tf")?;
+        let events_ch = channel(event_s, topic::EVENTS)?;
+        let log_ch = channel(log_s, topic::LOG)?;
+        let scene_ch = channel(scene_s, topic::SCENE)?;
+        let tf_ch = channel(tf_s, topic::TF)?;
         Ok(Layout {
             chans,
+            names,
             truth_ch,
             events_ch,
             log_ch,
@@ -170,6 +189,8 @@ pub struct RecordSummary {
     pub path: PathBuf,
     pub messages: u64,
     pub bytes: u64,
+    /// Messages per topic.
+    pub topics: BTreeMap<String, u64>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -339,6 +360,7 @@ impl Recorder {
 
         let Layout {
             chans,
+            names,
             truth_ch,
             events_ch,
             log_ch,
@@ -350,6 +372,7 @@ impl Recorder {
             sink,
             path: path.to_path_buf(),
             chans,
+            topic_names: names,
             truth_ch,
             events_ch,
             log_ch,
@@ -359,6 +382,8 @@ impl Recorder {
             frames: (0..=n).map(|i| format!("vehicle_{i}")).collect(),
             labels: (0..=n).map(|i| i.to_string()).collect(),
             leader_path: Vec::new(),
+            scene_every: ((0.05 / scenario.time.dt).round() as u64).max(1),
+            dt: scenario.time.dt,
         })
     }
 
@@ -382,10 +407,31 @@ impl Recorder {
         self.sink.write(chan, time_ns(truth.t), "truth", truth)
     }
 
-    /// `/vehicle/<s.vehicle>/sensor`.
-    pub fn sensor(&mut self, t: f64, s: &SensorSample) -> Result<(), RecordError> {
+    /// `/vehicle/<s.vehicle>/sensor`; `delivered` when the sample reached the agent.
+    pub fn sensor(&mut self, t: f64, s: &SensorSample, delivered: bool) -> Result<(), RecordError> {
         let i = self.vehicle("sensor", s.vehicle)?.sensor;
-        self.sink.write(&mut self.chans[i], time_ns(t), "sensor", s)
+        let msg = SensorMsg {
+            sample: s,
+            delivered,
+        };
+        self.sink.write(&mut self.chans[i], time_ns(t), "sensor", &msg)
+    }
+
+    /// `/vehicle/<i>/actuation`: what the plant applied to vehicle i and why.
+    pub fn actuation(&mut self, row: &PlantRow) -> Result<(), RecordError> {
+        let i = self.vehicle("actuation", row.vehicle.id)?.actuation;
+        let a = &row.applied;
+        let msg = ActuationMsg {
+            step: row.step,
+            vehicle: row.vehicle.id,
+            u: a.u,
+            omega: a.omega,
+            omega_dot: a.omega_dot,
+            received: row.received != 0,
+            modes: ModeSet::from_bits(row.modes),
+        };
+        self.sink
+            .write(&mut self.chans[i], time_ns(row.t), "actuation", &msg)
     }
 
     /// `/vehicle/<c.vehicle>/control`.
@@ -411,39 +457,37 @@ impl Recorder {
             .write(&mut self.chans[i], time_ns(t), "observer", o)
     }
 
-    /// `/platoon/events`: `{"t", "kind", "vehicle", "detail"}`, `vehicle` -1 when the event
-    /// concerns no single vehicle.
-    pub fn event(
-        &mut self,
-        t: f64,
-        kind: &str,
-        vehicle: Option<u32>,
-        detail: &str,
-    ) -> Result<(), RecordError> {
-        let msg = EventMsg {
-            t,
-            kind,
-            vehicle: vehicle.map_or(-1, i64::from),
-            detail,
-        };
+    /// `/platoon/events`: `{"step", "t", "vehicle", "kind", "detail"}`, `vehicle` -1 when the
+    /// event concerns no single vehicle.
+    pub fn event(&mut self, e: &Event) -> Result<(), RecordError> {
         let chan = &mut self.chans[self.events_ch];
-        self.sink.write(chan, time_ns(t), "event", &msg)
+        self.sink.write(chan, time_ns(e.t), "event", e)
     }
 
     /// `/log` as `foxglove.Log`; `level` 1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL (0 UNKNOWN;
     /// above 5 is written as 5).
-    pub fn log(&mut self, t: f64, level: u8, name: &str, message: &str) -> Result<(), RecordError> {
+    pub fn log(&mut self, t: f64, line: &LogLine<'_>) -> Result<(), RecordError> {
         let ns = time_ns(t);
         let msg = LogMsg {
             timestamp: Time::from_ns(ns),
-            level: level.min(5),
-            message,
-            name,
-            file: "",
-            line: 0,
+            level: line.level.min(5),
+            message: line.message,
+            name: line.name,
+            file: line.file,
+            line: line.line,
         };
         let chan = &mut self.chans[self.log_ch];
         self.sink.write(chan, ns, "log", &msg)
+    }
+
+    /// An agent's record: `/vehicle/<i>/control`, `/v2v` and (followers) `/observer`.
+    pub fn agent_record(&mut self, t: f64, r: &AgentRecord) -> Result<(), RecordError> {
+        self.control(t, &r.control)?;
+        self.beacon(t, &r.beacon)?;
+        if r.has_telemetry != 0 {
+            self.observer(t, &r.telemetry)?;
+        }
+        Ok(())
     }
 
     /// `/scene` (`foxglove.SceneUpdate`: a box per vehicle, the leader's in another colour, and
@@ -500,6 +544,7 @@ impl Recorder {
 
     /// Writes the summary and index, syncs the file and renames `FILE.partial` to `FILE`.
     pub fn finish(self) -> Result<RecordSummary, RecordError> {
+        let topics = self.topic_counts();
         let Recorder { mut sink, path, .. } = self;
         let partial = sink.path.clone();
         sink.writer.finish().map_err(|e| sink.mcap_err(e))?;
@@ -524,7 +569,17 @@ impl Recorder {
             path,
             messages: sink.messages,
             bytes,
+            topics,
         })
+    }
+
+    /// Messages per topic so far (the channels' sequence counters).
+    fn topic_counts(&self) -> BTreeMap<String, u64> {
+        self.topic_names
+            .iter()
+            .zip(&self.chans)
+            .map(|(name, c)| (name.clone(), u64::from(c.sequence)))
+            .collect()
     }
 
     /// Messages written so far, on every topic.
@@ -533,17 +588,64 @@ impl Recorder {
     }
 }
 
+impl StepSink for Recorder {
+    fn step(&mut self, view: &StepView<'_>) -> Result<(), SinkError> {
+        let t = view.t;
+        self.truth(view.truth)?;
+        if view.step.is_multiple_of(self.scene_every) {
+            self.scene(view.truth)?;
+        }
+        for row in view.rows {
+            self.sensor(t, &row.sensor, row.delivered != 0)?;
+            self.actuation(row)?;
+        }
+        for r in view.agents.iter().flatten() {
+            self.agent_record(t, r)?;
+        }
+        Ok(())
+    }
+
+    fn event(&mut self, e: &Event) -> Result<(), SinkError> {
+        Ok(Recorder::event(self, e)?)
+    }
+
+    fn extra_record(&mut self, r: &AgentRecord) -> Result<(), SinkError> {
+        let t = r.step as f64 * self.dt;
+        Ok(self.agent_record(t, r)?)
+    }
+
+    fn log(&mut self, t: f64, line: &LogLine<'_>) -> Result<(), SinkError> {
+        Ok(Recorder::log(self, t, line)?)
+    }
+
+    fn flush(&mut self) -> Result<(), SinkError> {
+        Ok(Recorder::flush(self)?)
+    }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Message bodies of our own topics besides the platoon-model structs.
 
-/// `/platoon/events`.
+/// `/vehicle/<i>/sensor`: the sample and whether it reached the agent.
 #[derive(Serialize)]
-struct EventMsg<'a> {
-    t: f64,
-    kind: &'a str,
-    /// The vehicle concerned, -1 for none.
-    vehicle: i64,
-    detail: &'a str,
+struct SensorMsg<'a> {
+    #[serde(flatten)]
+    sample: &'a SensorSample,
+    delivered: bool,
+}
+
+/// `/vehicle/<i>/actuation`.
+#[derive(Serialize)]
+struct ActuationMsg {
+    step: u64,
+    vehicle: u32,
+    u: f64,
+    omega: f64,
+    omega_dot: f64,
+    /// The agent's control of this step arrived in time.
+    received: bool,
+    /// Plant-side degraded modes (hold, brake, standstill, delayed).
+    modes: ModeSet,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -866,6 +968,10 @@ fn string() -> Value {
     json!({ "type": "string" })
 }
 
+fn boolean() -> Value {
+    json!({ "type": "boolean" })
+}
+
 fn vec3() -> Value {
     json!({ "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3 })
 }
@@ -955,6 +1061,27 @@ fn sensor_schema() -> Value {
             ),
             ("v", num()),
             ("omega", num()),
+            ("delivered", boolean()),
+        ],
+    )
+}
+
+fn modes() -> Value {
+    json!({ "type": "array", "items": { "type": "string", "enum": Mode::ALL.map(Mode::name) } })
+}
+
+fn actuation_schema() -> Value {
+    object(
+        "platoon.Actuation",
+        "What the plant applied to one vehicle over [t_step, t_step+1): its agent's control (late under a delay fault), or a hold, braking or standstill when no control arrived",
+        vec![
+            ("step", uint()),
+            ("vehicle", uint()),
+            ("u", num()),
+            ("omega", num()),
+            ("omega_dot", num()),
+            ("received", boolean()),
+            ("modes", modes()),
         ],
     )
 }
@@ -1008,6 +1135,11 @@ fn observer_schema() -> Value {
             ("kappa", num()),
             ("alpha", num()),
             ("alpha_dot", num()),
+            ("q_coupling", num()),
+            ("pred_beacon_age", json!({ "type": "integer", "minimum": -1 })),
+            ("rear_beacon_age", json!({ "type": "integer", "minimum": -1 })),
+            ("modes", modes()),
+            ("skipped_steps", uint()),
         ],
     )
 }
@@ -1015,12 +1147,13 @@ fn observer_schema() -> Value {
 fn event_schema() -> Value {
     object(
         "platoon.Event",
-        "Something that happened in the run; vehicle is -1 when no single vehicle is concerned",
+        "Something that happened in the run: a fault, a detection, a mode change, a collision, a process start or exit; vehicle is -1 when no single vehicle is concerned; detail holds the kind's fields",
         vec![
+            ("step", uint()),
             ("t", num()),
-            ("kind", string()),
             ("vehicle", json!({ "type": "integer", "minimum": -1 })),
-            ("detail", string()),
+            ("kind", string()),
+            ("detail", json!({ "type": "object" })),
         ],
     )
 }

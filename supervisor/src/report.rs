@@ -1,8 +1,54 @@
 //! Readable tables of a run and of a comparison, next to the paper's numbers.
 
 use crate::cli::MetricsReport;
-use platoon_model::{ControllerKind, Scenario};
+use platoon_model::{ControllerKind, Event, EventDetail, Scenario};
 use std::fmt::Write;
+
+/// One line for an event: `t = 8.000 s (step 8000), vehicle 3: fault applied: kill`.
+pub fn event_line(e: &Event) -> String {
+    let who = match e.vehicle {
+        Some(v) => format!(", vehicle {v}"),
+        None => String::new(),
+    };
+    let what = match &e.detail {
+        EventDetail::FaultApplied { fault, action, .. } => match action {
+            Some(a) => format!("fault {fault} applied ({})", a.name()),
+            None => format!("fault {fault} applied"),
+        },
+        EventDetail::FaultEnded { fault, action, .. } => match action {
+            Some(a) => format!("fault {fault} ended ({})", a.name()),
+            None => format!("fault {fault} ended"),
+        },
+        EventDetail::FaultDetected { detection } => {
+            format!("fault nobody scheduled, detected: {detection}")
+        }
+        EventDetail::Recovered { silent_steps } => {
+            format!("answers again after {silent_steps} silent steps")
+        }
+        EventDetail::RestartFailed { waited_ms } => {
+            format!("restart failed: no join within {waited_ms} ms")
+        }
+        EventDetail::Reinitialised { skipped_steps } => {
+            format!("re-initialised after skipping {skipped_steps} steps")
+        }
+        EventDetail::ModeEntered { mode } => format!("entered mode {mode}"),
+        EventDetail::ModeLeft { mode, duration_s } => {
+            format!("left mode {mode} after {duration_s:.3} s")
+        }
+        EventDetail::Collision { gap_m } => format!("collision (gap {gap_m:.3} m)"),
+        EventDetail::CollisionEnded {
+            min_gap_m,
+            duration_s,
+        } => format!("collision over after {duration_s:.3} s (smallest gap {min_gap_m:.3} m)"),
+        EventDetail::ProcessExit { process, cause, .. } => format!("{process} {cause}"),
+        EventDetail::ProcessStart { process, pid } => format!("{process} started (pid {pid})"),
+        EventDetail::Announce { .. } => "announced".to_string(),
+        EventDetail::DeadlineMiss {} => "deadline missed".to_string(),
+        EventDetail::Diverged {} => "diverged".to_string(),
+        EventDetail::Stopped { signal } => format!("stopped by signal {signal}"),
+    };
+    format!("t = {:.3} s (step {}){who}: {what}", e.t, e.step)
+}
 
 fn opt(v: Option<f64>, digits: usize) -> String {
     match v {
@@ -89,6 +135,7 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
             );
         }
     }
+    faults_summary(&mut s, r);
     for e in &r.events {
         let _ = writeln!(s, "event: {e}");
     }
@@ -102,6 +149,51 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
         );
     }
     s
+}
+
+/// Faults, unscheduled faults, time in degraded modes, gaps and stream counts.
+fn faults_summary(s: &mut String, r: &MetricsReport) {
+    for f in &r.faults {
+        let applied = if f.applied { "" } else { " (not reached)" };
+        let _ = writeln!(s, "fault: {} (step {}){applied}", f.description, f.step);
+    }
+    for u in &r.unscheduled {
+        let _ = writeln!(s, "unscheduled: {} {}", u.process, u.what);
+    }
+    for v in &r.details.modes {
+        if v.time_s.is_empty() {
+            continue;
+        }
+        let modes: Vec<String> = v
+            .time_s
+            .iter()
+            .map(|(m, t)| format!("{m} {t:.3} s"))
+            .collect();
+        let _ = writeln!(s, "vehicle {} degraded: {}", v.id, modes.join(", "));
+    }
+    if let Some(g) = r.min_gap_m {
+        let _ = writeln!(
+            s,
+            "smallest bumper-to-bumper gap {:.3} m, {} collisions",
+            g, r.collisions
+        );
+    }
+    if r.streams.iter().any(|c| c.published != c.recorded) {
+        for c in r.streams.iter().filter(|c| c.published != c.recorded) {
+            let _ = writeln!(
+                s,
+                "stream {}: {} published, {} recorded",
+                c.stream, c.published, c.recorded
+            );
+        }
+    } else if !r.streams.is_empty() {
+        let total: u64 = r.streams.iter().map(|c| c.recorded).sum();
+        let _ = writeln!(
+            s,
+            "every published sample recorded ({total} on {} streams)",
+            r.streams.len()
+        );
+    }
 }
 
 /// A Markdown Table-2-style comparison, ours next to the paper's, plus Table-3-style

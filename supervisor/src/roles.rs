@@ -7,13 +7,15 @@ use crate::runtime::ENV_SCENARIO;
 use platoon_model::services::RunNamespace;
 use platoon_model::{Scenario, ScenarioError};
 
-/// Logs of a child process: plain `LEVEL target: message` lines on stderr, which the
-/// supervisor reads, echoes and records as `foxglove.Log`.
+/// Logs of a child process: plain `LEVEL target: file:line: message` lines on stderr, which
+/// the supervisor reads, echoes and records as `foxglove.Log`.
 fn init_child_logging() {
     let _ = tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
         .with_ansi(false)
         .without_time()
+        .with_file(true)
+        .with_line_number(true)
         .with_max_level(tracing::Level::INFO)
         .try_init();
 }
@@ -30,8 +32,8 @@ fn from_environment() -> Result<(Scenario, RunNamespace), CliError> {
     let prefix =
         std::env::var(RunNamespace::ENV_PREFIX).map_err(|_| missing(RunNamespace::ENV_PREFIX))?;
     let scenario = Scenario::resolve_text(&format!("${ENV_SCENARIO}"), &text)?;
-    let followers = scenario.platoon.followers;
-    Ok((scenario, RunNamespace { prefix, followers }))
+    let ns = RunNamespace::existing(prefix, &scenario);
+    Ok((scenario, ns))
 }
 
 pub fn plant_role(args: &PlantRoleArgs) -> Result<(), CliError> {
@@ -56,7 +58,7 @@ pub fn agent_role(args: &AgentRoleArgs) -> Result<(), CliError> {
         &scenario,
         &ns,
         args.vehicle,
-        args.mode == Mode::Lockstep,
+        args.mode == Mode::Realtime,
         args.floor,
     )
     .map(|_| ())

@@ -1,9 +1,37 @@
 //! Vehicle agents: the virtual leader driving the reference profile (40)/(44), and the
 //! followers running one of the paper's platoon control methods.
 //!
-//! An agent sees only its own sensor sample and its neighbours' beacons of the previous step
-//! (one-sample V2V latency in every mode); never the ground truth. The same code runs in the
-//! in-process (`fused`) runner and in a vehicle-agent process.
+//! An agent sees only its own sensor sample and the beacons its neighbours sent over V2V (the
+//! previous step's, nominally); never the ground truth. The same code runs in the in-process
+//! (`fused`) runner and in a vehicle-agent process.
+//!
+//! # Where each equation is
+//! | paper | function |
+//! |---|---|
+//! | (2) target posture, alpha | [`platoon_model::geometry::target_posture`], [`platoon_model::geometry::arc_angle`] |
+//! | (3) relative posture errors | [`platoon_model::geometry::relative_errors_from_sensed`] |
+//! | (7) Phi | [`phi`] |
+//! | (8), (37) coupled errors, Q | [`coupled_error`], [`coupling_matrix`] |
+//! | (9) e-bar-theta | in [`ProposedLaw`] and [`SmcLaw`] (`e_theta - theta_pse`) |
+//! | (13)-(14) Gamma | in [`ProposedLaw`] |
+//! | (15)-(20) AISMDOB | [`Aismdob::estimate`], [`Aismdob::advance`] |
+//! | (22) X, Y | [`ProposedLaw`], with [`robust_term`] |
+//! | (24) v_pse, theta_pse | [`pseudo_variables`] |
+//! | (28) omega, u | [`ProposedLaw`], [`velocity_input`] |
+//! | (39) C2 | [`SmcLaw`] |
+//! | (40), (44) leader | [`LeaderReference`] |
+//! | ref. [24] C3 | [`LookAheadLaw`] |
+//!
+//! # Degraded modes (ours)
+//! A follower keeps working when its neighbours or its sensor fail (the `[degraded]` keys):
+//! - the predecessor's beacon is missing or older than `stale_after`: its speed and yaw rate
+//!   come from the follower's own sensor ([`PredecessorEstimator`]), mode
+//!   `predecessor_from_sensor`;
+//! - the rear neighbour's beacon is missing or stale: q = 0 of (8), mode `decoupled`; once it is
+//!   fresh and inside `recouple_band`, q ramps back over `recouple_ramp` ([`Coupling`]);
+//! - the sensor lost the predecessor: its relative pose is dead-reckoned ([`dead_reckon`]);
+//! - the sensor steps jump by more than `reinit_after` (the agent was stopped, or is a restart):
+//!   the observer and filters start again from the sensor.
 //!
 //! ```
 //! use platoon_model::{Scenario, SensorSample};
@@ -11,11 +39,12 @@
 //! let scenario = Scenario::paper_sim();
 //! let mut leader = VehicleAgent::new(&scenario, 0);
 //! let sensor = SensorSample { v: 3.0, ..SensorSample::default() };
-//! let out = leader.step(&sensor, None, None);
+//! let out = leader.step(&sensor);
 //! assert_eq!(out.control.omega, 0.0); // omega_0(0) = 0 in eq. (40)
 //! ```
 
 mod laws;
+mod neighbours;
 mod observer;
 mod process;
 
@@ -23,14 +52,27 @@ pub use laws::{
     coupled_error, coupling_matrix, phi, pseudo_variables, robust_term, velocity_input, Command,
     FollowerStep, LookAheadLaw, Phi, PlatoonController, ProposedLaw, SmcLaw,
 };
+pub use neighbours::{dead_reckon, BeaconLink, Coupling, CouplingNow, PredecessorEstimator};
 pub use observer::{Aismdob, ObserverState};
 pub use process::{run_agent_process, AgentProcessError};
 
 use platoon_model::geometry::{
     arc_angle, arc_angle_rate, path_curvature, relative_errors_from_sensed, CurvatureFilter,
-    RelativeErrors,
+    RelativeErrors, RelativePose,
 };
-use platoon_model::{Beacon, Control, ControllerKind, ObserverTelemetry, Scenario, SensorSample};
+use platoon_model::{
+    Beacon, Control, ControllerKind, FaultSchedule, Mode, ModeSet, ObserverTelemetry, Scenario,
+    SensorSample,
+};
+
+/// Which neighbour a beacon comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// Vehicle i - 1, ahead.
+    Predecessor,
+    /// Vehicle i + 1, behind.
+    Rear,
+}
 
 /// The virtual leader's reference: speed and yaw rate integrated from piecewise-constant
 /// accelerations, eq. (40) / (44), evaluated in closed form.
@@ -105,20 +147,54 @@ pub struct AgentOutput {
     pub telemetry: Option<ObserverTelemetry>,
 }
 
-/// A follower: the common pipeline of Algorithm 1 (curvature, alpha, (3), (8), (7)) and a law.
+/// The degraded-mode settings a follower uses, in control periods.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Limits {
+    /// Beacons older than this are not used.
+    stale_steps: u32,
+    /// Beacons older than this are not looked at.
+    window: u32,
+    /// A jump of the sensor steps beyond this re-initialises the agent.
+    reinit_steps: u64,
+}
+
+impl Limits {
+    fn new(s: &Scenario) -> Self {
+        Limits {
+            stale_steps: s.stale_after_steps(),
+            window: s.link_window_steps(),
+            reinit_steps: (s.degraded.reinit_after / s.time.dt).round() as u64,
+        }
+    }
+}
+
+/// A follower: the common pipeline of Algorithm 1 (curvature, alpha, (3), (8), (7)), a law,
+/// and the degraded modes of the module docs.
 #[derive(Debug, Clone)]
 pub struct FollowerAgent {
     id: u32,
     h: f64,
     look_ahead: f64,
     lambda: f64,
-    q: f64,
     is_tail: bool,
     /// alpha = 0 in (2) for the previous-vehicle following method.
     use_arc: bool,
+    curvature_tau: f64,
     curvature: CurvatureFilter,
     law: Law,
-    /// Last predecessor information received (fallback when a beacon is missing).
+    /// The law as constructed, for a re-initialisation.
+    fresh_law: Law,
+    faults: FaultSchedule,
+    limits: Limits,
+    pred: BeaconLink,
+    rear: BeaconLink,
+    estimator: PredecessorEstimator,
+    coupling: Coupling,
+    /// The last step computed.
+    last_step: Option<u64>,
+    /// The last relative pose of the predecessor (sensed or dead-reckoned) and the
+    /// predecessor motion used with it.
+    last_pose: Option<RelativePose>,
     last_pred: Option<(f64, f64)>,
     last_errors: RelativeErrors,
 }
@@ -157,18 +233,42 @@ impl FollowerAgent {
             ControllerKind::C3 => Law::LookAhead(LookAheadLaw::new(c)),
         };
         let uncoupled = matches!(c.kind, ControllerKind::C3 | ControllerKind::Follow);
+        let limits = Limits::new(scenario);
+        let d = &scenario.degraded;
+        let i = id as usize;
         FollowerAgent {
             id,
             h,
             look_ahead: scenario.platoon.look_ahead,
             lambda: if uncoupled { 1.0 } else { c.lambda },
-            q: if uncoupled { 0.0 } else { c.q },
-            is_tail: id as usize == scenario.platoon.followers,
+            is_tail: i == scenario.platoon.followers,
             use_arc: c.kind != ControllerKind::Follow,
+            curvature_tau: c.curvature_tau,
             curvature: CurvatureFilter::new(c.curvature_tau, h),
+            fresh_law: law.clone(),
             law,
+            faults: scenario.fault_schedule(),
+            limits,
+            pred: BeaconLink::new(i - 1, i, limits.window),
+            rear: BeaconLink::new(i + 1, i, limits.window),
+            estimator: PredecessorEstimator::new(d.estimate_tau, h),
+            coupling: Coupling::new(
+                if uncoupled { 0.0 } else { c.q },
+                d.recouple_band,
+                (d.recouple_ramp / h).round() as u64,
+            ),
+            last_step: None,
+            last_pose: None,
             last_pred: None,
             last_errors: RelativeErrors::default(),
+        }
+    }
+
+    /// A beacon of a neighbour arrived (the receiver keeps it until a step can use it).
+    pub fn receive(&mut self, side: Side, b: &Beacon) {
+        match side {
+            Side::Predecessor => self.pred.receive(b),
+            Side::Rear => self.rear.receive(b),
         }
     }
 
@@ -179,7 +279,8 @@ impl FollowerAgent {
         Beacon {
             step: 0,
             vehicle: self.id,
-            _reserved: 0,
+            announce: 1,
+            _reserved: [0; 3],
             v: sensor.v,
             omega: sensor.omega,
             e_x: e.e_x,
@@ -188,18 +289,58 @@ impl FollowerAgent {
         }
     }
 
-    /// One step of Algorithm 1 with the neighbours' beacons of the previous step.
-    pub fn step(
-        &mut self,
-        sensor: &SensorSample,
-        pred: Option<&Beacon>,
-        rear: Option<&Beacon>,
-    ) -> AgentOutput {
-        let t = sensor.step as f64 * self.h;
-        // Predecessor's v, omega: its beacon, else the last one, else our own odometry.
-        let (v_pred, omega_pred) = match pred {
-            Some(b) => (b.v, b.omega),
-            None => self.last_pred.unwrap_or((sensor.v, 0.0)),
+    /// Starts again from the sensor: observer, filters and the predecessor estimate.
+    fn reinitialise(&mut self) {
+        self.law = self.fresh_law.clone();
+        self.curvature = CurvatureFilter::new(self.curvature_tau, self.h);
+        self.estimator.reset();
+        self.last_pose = None;
+    }
+
+    /// One step of Algorithm 1 with the neighbours' beacons received so far.
+    pub fn step(&mut self, sensor: &SensorSample) -> AgentOutput {
+        let k = sensor.step;
+        let t = k as f64 * self.h;
+        let skipped = match self.last_step {
+            Some(last) if k > last + 1 => k - last - 1,
+            _ => 0,
+        };
+        if skipped > self.limits.reinit_steps {
+            self.reinitialise();
+        }
+        self.last_step = Some(k);
+        let mut modes = ModeSet::EMPTY;
+        let window = self.limits.window;
+        let stale = self.limits.stale_steps;
+        let pred = self.pred.visible(k, &self.faults, window);
+        let rear = self.rear.visible(k, &self.faults, window);
+        // The predecessor's relative pose: sensed, else dead-reckoned through a dropout.
+        let pose = if sensor.has_predecessor != 0 {
+            self.estimator
+                .update(k, &sensor.predecessor, sensor.v, sensor.omega);
+            Some(sensor.predecessor)
+        } else {
+            modes = modes.with(Mode::DeadReckoning, true);
+            self.estimator.reset();
+            match (self.last_pose, self.last_pred) {
+                (Some(p), Some((vp, wp))) => {
+                    Some(dead_reckon(&p, self.h, vp, wp, sensor.v, sensor.omega))
+                }
+                _ => None,
+            }
+        };
+        // The predecessor's v, omega: its fresh beacon, else the sensor's estimate, else the
+        // last values (or the own odometry before any).
+        let fresh_pred = pred.filter(|(_, age)| *age <= stale);
+        let (v_pred, omega_pred) = match fresh_pred {
+            Some((b, _)) => (b.v, b.omega),
+            None => {
+                modes = modes.with(Mode::PredecessorFromSensor, true);
+                self.estimator
+                    .value()
+                    .or(self.last_pred)
+                    .unwrap_or((sensor.v, 0.0))
+            }
         };
         self.last_pred = Some((v_pred, omega_pred));
         let (kappa, kappa_dot) = self.curvature.update(path_curvature(v_pred, omega_pred));
@@ -211,42 +352,59 @@ impl FollowerAgent {
         } else {
             (0.0, 0.0)
         };
-        // (3) from the sensed relative pose (held through a sensor dropout)
-        let e = if sensor.has_predecessor != 0 {
-            relative_errors_from_sensed(&sensor.predecessor, self.look_ahead, alpha)
-        } else {
-            self.last_errors
+        // (3) from the relative pose (the last errors if there has never been one)
+        let e = match pose {
+            Some(p) => relative_errors_from_sensed(&p, self.look_ahead, alpha),
+            None => self.last_errors,
         };
+        self.last_pose = pose;
         self.last_errors = e;
-        // (8): decoupled at the tail, or when the rear vehicle is silent
-        let (q, rear_e) = match rear {
-            Some(b) if !self.is_tail => (self.q, (b.e_x, b.e_y)),
-            _ => (0.0, (0.0, 0.0)),
+        // (8): q from the coupling state, 0 at the tail
+        let coupling = if self.is_tail {
+            CouplingNow {
+                q: 0.0,
+                rear_errors: (0.0, 0.0),
+                decoupled: false,
+                recoupling: false,
+            }
+        } else {
+            let fresh_rear = rear.filter(|(_, age)| *age <= stale).map(|(b, _)| b);
+            self.coupling.update(k, fresh_rear.as_ref())
         };
+        modes = modes
+            .with(Mode::Decoupled, coupling.decoupled)
+            .with(Mode::Recoupling, coupling.recoupling);
+        let q = coupling.q;
         let step = FollowerStep {
             t,
             v: sensor.v,
             e,
-            e_bar_x: coupled_error(self.lambda, q, e.e_x, rear_e.0),
-            e_bar_y: coupled_error(self.lambda, q, e.e_y, rear_e.1),
+            e_bar_x: coupled_error(self.lambda, q, e.e_x, coupling.rear_errors.0),
+            e_bar_y: coupled_error(self.lambda, q, e.e_y, coupling.rear_errors.1),
             phi: phi(v_pred, omega_pred, alpha, alpha_dot, self.look_ahead, &e),
             v_pred,
             omega_pred,
             alpha_dot,
         };
+        let age = |seen: Option<(Beacon, u32)>| seen.map_or(-1, |(_, a)| a as i32);
         let mut tm = ObserverTelemetry {
-            step: sensor.step,
+            step: k,
             vehicle: self.id,
             coupled: u32::from(q > 0.0),
             kappa,
             alpha,
             alpha_dot,
+            q_coupling: q,
+            pred_beacon_age: age(pred),
+            rear_beacon_age: if self.is_tail { -1 } else { age(rear) },
+            modes: modes.bits(),
+            skipped_steps: skipped.min(u64::from(u32::MAX)) as u32,
             ..ObserverTelemetry::default()
         };
         let cmd = self.law.control(&step, &mut tm);
         AgentOutput {
             control: Control {
-                step: sensor.step,
+                step: k,
                 vehicle: self.id,
                 _reserved: 0,
                 u: cmd.u,
@@ -254,9 +412,10 @@ impl FollowerAgent {
                 omega_dot: 0.0,
             },
             beacon: Beacon {
-                step: sensor.step,
+                step: k,
                 vehicle: self.id,
-                _reserved: 0,
+                announce: 0,
+                _reserved: [0; 3],
                 v: sensor.v,
                 omega: cmd.omega,
                 e_x: e.e_x,
@@ -268,21 +427,71 @@ impl FollowerAgent {
     }
 }
 
+/// The leader: the reference (40)/(44) in closed form. A leader that lost its speed (its agent
+/// was silent and the plant braked it, or it restarted) regains the reference speed at most at
+/// `degraded.brake_deceleration`.
+#[derive(Debug, Clone)]
+pub struct LeaderAgent {
+    reference: LeaderReference,
+    h: f64,
+    max_acceleration: f64,
+    recovering: bool,
+}
+
+/// A leader more than this below (or above) its reference speed regains it [m/s].
+const LEADER_SPEED_TOLERANCE: f64 = 0.1;
+/// Gain of the leader's speed recovery [1/s].
+const LEADER_RECOVERY_GAIN: f64 = 2.0;
+
+impl LeaderAgent {
+    pub fn new(scenario: &Scenario) -> Self {
+        LeaderAgent {
+            reference: LeaderReference::new(scenario),
+            h: scenario.time.dt,
+            max_acceleration: scenario.degraded.brake_deceleration,
+            recovering: false,
+        }
+    }
+
+    pub fn step(&mut self, sensor: &SensorSample) -> AgentOutput {
+        let mut control = leader_control(&self.reference, sensor.step, self.h);
+        let t = sensor.step as f64 * self.h;
+        let shortfall = self.reference.speed(t) - sensor.v;
+        if shortfall.abs() > LEADER_SPEED_TOLERANCE {
+            self.recovering = true;
+        } else if shortfall.abs() < 0.5 * LEADER_SPEED_TOLERANCE {
+            self.recovering = false;
+        }
+        if self.recovering {
+            control.u += (LEADER_RECOVERY_GAIN * shortfall)
+                .clamp(-self.max_acceleration, self.max_acceleration);
+        }
+        AgentOutput {
+            control,
+            beacon: Beacon {
+                step: sensor.step,
+                vehicle: 0,
+                v: sensor.v,
+                omega: control.omega,
+                ..Beacon::default()
+            },
+            telemetry: None,
+        }
+    }
+}
+
 /// The leader (vehicle 0) drives the reference; followers run the scenario's method.
 #[allow(clippy::large_enum_variant)] // one agent per process, held by value
 #[derive(Debug, Clone)]
 pub enum VehicleAgent {
-    Leader { reference: LeaderReference, h: f64 },
+    Leader(LeaderAgent),
     Follower(FollowerAgent),
 }
 
 impl VehicleAgent {
     pub fn new(scenario: &Scenario, id: u32) -> Self {
         if id == 0 {
-            VehicleAgent::Leader {
-                reference: LeaderReference::new(scenario),
-                h: scenario.time.dt,
-            }
+            VehicleAgent::Leader(LeaderAgent::new(scenario))
         } else {
             VehicleAgent::Follower(FollowerAgent::new(scenario, id))
         }
@@ -291,41 +500,30 @@ impl VehicleAgent {
     /// The beacon sent before step 0.
     pub fn announce(&mut self, sensor: &SensorSample) -> Beacon {
         match self {
-            VehicleAgent::Leader { reference, .. } => Beacon {
+            VehicleAgent::Leader(l) => Beacon {
                 step: 0,
                 vehicle: 0,
+                announce: 1,
                 v: sensor.v,
-                omega: reference.omega(0.0),
+                omega: l.reference.omega(0.0),
                 ..Beacon::default()
             },
             VehicleAgent::Follower(f) => f.announce(sensor),
         }
     }
 
-    /// One control step: `pred` and `rear` are the neighbours' beacons of the previous step
-    /// (or the announcements at step 0), `None` when missing.
-    pub fn step(
-        &mut self,
-        sensor: &SensorSample,
-        pred: Option<&Beacon>,
-        rear: Option<&Beacon>,
-    ) -> AgentOutput {
+    /// A neighbour's beacon arrived (the leader has no use for them).
+    pub fn receive(&mut self, side: Side, b: &Beacon) {
+        if let VehicleAgent::Follower(f) = self {
+            f.receive(side, b);
+        }
+    }
+
+    /// One control step with the beacons received so far.
+    pub fn step(&mut self, sensor: &SensorSample) -> AgentOutput {
         match self {
-            VehicleAgent::Leader { reference, h } => {
-                let control = leader_control(reference, sensor.step, *h);
-                AgentOutput {
-                    control,
-                    beacon: Beacon {
-                        step: sensor.step,
-                        vehicle: 0,
-                        v: sensor.v,
-                        omega: control.omega,
-                        ..Beacon::default()
-                    },
-                    telemetry: None,
-                }
-            }
-            VehicleAgent::Follower(f) => f.step(sensor, pred, rear),
+            VehicleAgent::Leader(l) => l.step(sensor),
+            VehicleAgent::Follower(f) => f.step(sensor),
         }
     }
 }
@@ -390,12 +588,15 @@ mod tests {
                 omega: 0.0,
                 ..SensorSample::default()
             };
-            let pred = Beacon {
-                v: 3.0,
-                ..Beacon::default()
-            };
-            for k in 0..50 {
-                let out = f.step(&SensorSample { step: k, ..sensor }, Some(&pred), None);
+            for k in 0..50u64 {
+                let pred = Beacon {
+                    step: k.saturating_sub(1),
+                    announce: u8::from(k == 0),
+                    v: 3.0,
+                    ..Beacon::default()
+                };
+                f.receive(Side::Predecessor, &pred);
+                let out = f.step(&SensorSample { step: k, ..sensor });
                 assert!(out.control.u.abs() < 1e-9, "{kind}: u {}", out.control.u);
                 assert!(
                     out.control.omega.abs() < 1e-9,

@@ -1,18 +1,31 @@
-//! A vehicle agent as an OS process: waits for its sensor sample, takes its neighbours'
-//! beacons of the previous step from V2V, runs its controller, and publishes one
-//! [`AgentStep`] (control for the plant, beacon for the neighbours, internals for the record).
+//! A vehicle agent as an OS process: waits for its newest sensor sample, takes the beacons its
+//! neighbours sent over V2V, runs its controller, and publishes, in this order, its beacon
+//! (V2V, to the neighbours), its record (control, beacon and internals, to the recorder) and
+//! its control (to the plant). The plant moves on once it has every control, so by then every
+//! beacon and record of the step is delivered: the next step sees the same neighbour data in
+//! every run, and the recorder misses nothing.
+//!
+//! The agent reads only streams that never make their publisher wait ([`Delivery::Latest`]
+//! rings), so a stopped or dead agent blocks nobody.
+//!
+//! [`Delivery::Latest`]: platoon_model::topics::Delivery::Latest
 
-use crate::VehicleAgent;
+use crate::{Side, VehicleAgent};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use platoon_model::services::{
-    create_node, install_child_signal_handling, ipc, open_agent, open_done, open_sensor, open_tick,
-    publisher, subscriber, termination_requested, yields_before_blocking, Ipc, IpcError,
-    RunNamespace, PORT_BUFFER,
+    create_node, install_child_signal_handling, ipc, open_stream, open_wake, publisher,
+    subscriber, termination_requested, yields_before_blocking, Ipc, IpcError, RunNamespace,
 };
-use platoon_model::{phase, AgentStep, Beacon, ObserverTelemetry, Scenario, SensorSample};
-use std::time::Duration;
+use platoon_model::topics::{self, wake};
+use platoon_model::{
+    AgentRecord, Beacon, Control, ControlMsg, ObserverTelemetry, Phase, Scenario, SensorSample,
+};
+use std::time::{Duration, Instant};
 
 /// Why an agent process stopped early.
 #[derive(Debug, thiserror::Error)]
@@ -21,96 +34,94 @@ pub enum AgentProcessError {
     Ipc(#[from] IpcError),
     #[error("vehicle {vehicle} does not exist in a platoon of {followers} followers")]
     NoSuchVehicle { vehicle: usize, followers: usize },
+    #[error("the plant did not connect within {0:?}")]
+    PlantTimeout(Duration),
     #[error("terminated by a signal or by the end of the supervisor")]
     Terminated,
 }
 
 const WAIT_SLICE: Duration = Duration::from_millis(200);
-/// How long a lockstep agent waits for a neighbour beacon that is on its way.
-const BEACON_PATIENCE: Duration = Duration::from_secs(2);
+const JOIN_TIMEOUT: Duration = Duration::from_secs(30);
 
-/// A neighbour's beacons as they arrive over V2V, kept until the step that needs them.
-struct NeighbourInbox {
-    subscriber: Subscriber<Ipc, AgentStep, ()>,
-    /// (phase, step, beacon) received but not yet used, oldest first.
-    pending: [(u8, u64, Beacon); 4],
-    len: usize,
+/// Test hook: `PLATOON_TEST_PANIC_AT=<vehicle>:<step>` makes that agent panic at that step, so
+/// the tests can check how a crash of an agent's own is detected and named.
+pub const ENV_TEST_PANIC_AT: &str = "PLATOON_TEST_PANIC_AT";
+
+struct Ports {
+    sensor: Subscriber<Ipc, SensorSample, ()>,
+    neighbours: Vec<(Side, Subscriber<Ipc, Beacon, ()>)>,
+    v2v: Publisher<Ipc, Beacon, ()>,
+    record: Publisher<Ipc, AgentRecord, ()>,
+    control: Publisher<Ipc, ControlMsg, ()>,
+    tick: Listener<Ipc>,
+    done: Notifier<Ipc>,
+    control_service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, ControlMsg, ()>,
 }
 
-impl NeighbourInbox {
-    fn new(subscriber: Subscriber<Ipc, AgentStep, ()>) -> Self {
-        NeighbourInbox {
-            subscriber,
-            pending: [(0, 0, Beacon::default()); 4],
-            len: 0,
+impl Ports {
+    fn open(
+        node: &Node<Ipc>,
+        ns: &RunNamespace,
+        vehicle: usize,
+        followers: usize,
+    ) -> Result<Ports, IpcError> {
+        let sensor = open_stream::<SensorSample>(node, ns, &topics::SENSOR, vehicle)?;
+        let v2v = open_stream::<Beacon>(node, ns, &topics::V2V, vehicle)?;
+        let record = open_stream::<AgentRecord>(node, ns, &topics::RECORD, vehicle)?;
+        let control = open_stream::<ControlMsg>(node, ns, &topics::CONTROL, vehicle)?;
+        let mut neighbours = Vec::new();
+        if vehicle > 0 {
+            let f = open_stream::<Beacon>(node, ns, &topics::V2V, vehicle - 1)?;
+            let s = subscriber(&f, ns, &topics::V2V, "predecessor beacons")?;
+            neighbours.push((Side::Predecessor, s));
         }
+        if vehicle < followers {
+            let f = open_stream::<Beacon>(node, ns, &topics::V2V, vehicle + 1)?;
+            let s = subscriber(&f, ns, &topics::V2V, "rear beacons")?;
+            neighbours.push((Side::Rear, s));
+        }
+        let tick = open_wake(node, ns, wake::TICK)?;
+        let done = open_wake(node, ns, wake::DONE)?;
+        Ok(Ports {
+            sensor: subscriber(&sensor, ns, &topics::SENSOR, "own sensor")?,
+            neighbours,
+            v2v: publisher(&v2v, "own beacons")?,
+            record: publisher(&record, "own record")?,
+            control: publisher(&control, "own control")?,
+            tick: ipc("listener tick", tick.listener_builder().create())?,
+            done: ipc("notifier done", done.notifier_builder().create())?,
+            control_service: control,
+        })
     }
 
-    /// The beacon that step `k` uses: the announcement for k = 0, else the beacon of k - 1.
-    /// With `wait` (lockstep), a beacon not there yet is waited for: the plant has the
-    /// neighbour's control of k - 1, so the neighbour is alive and its beacon is being delivered
-    /// (a send reaches the subscribers one after another).
-    fn beacon_for(&mut self, k: u64, wait: bool) -> Result<Option<Beacon>, IpcError> {
-        let found = self.take(k)?;
-        if found.is_some() || !wait {
-            return Ok(found);
+    fn publish(&self, step: &AgentRecord) -> Result<(), IpcError> {
+        if step.phase != Phase::Join.code() {
+            let b = ipc("loan beacon", self.v2v.loan_uninit())?;
+            ipc("send beacon", b.write_payload(step.beacon).send())?;
+            let r = ipc("loan record", self.record.loan_uninit())?;
+            ipc("send record", r.write_payload(*step).send())?;
         }
-        let give_up = std::time::Instant::now() + BEACON_PATIENCE;
-        while std::time::Instant::now() < give_up && !termination_requested() {
-            std::thread::yield_now();
-            if let Some(b) = self.take(k)? {
-                return Ok(Some(b));
-            }
-        }
-        tracing::warn!(
-            step = k,
-            "no beacon of the previous step from a neighbour: falling back"
-        );
-        Ok(None)
-    }
-
-    fn take(&mut self, k: u64) -> Result<Option<Beacon>, IpcError> {
-        while let Some(s) = ipc("receive beacon", self.subscriber.receive())? {
-            if self.len == self.pending.len() {
-                self.pending.rotate_left(1);
-                self.len -= 1;
-            }
-            self.pending[self.len] = (s.phase, s.step, s.beacon);
-            self.len += 1;
-        }
-        let wanted = |p: u8, s: u64| {
-            if k == 0 {
-                p == phase::ANNOUNCE
-            } else {
-                p == phase::CONTROL && s + 1 == k
-            }
+        let c = ipc("loan control", self.control.loan_uninit())?;
+        let msg = ControlMsg {
+            phase: step.phase,
+            _reserved: [0; 7],
+            control: step.control,
         };
-        let mut found = None;
-        let mut keep = 0;
-        for j in 0..self.len {
-            let (p, s, b) = self.pending[j];
-            if wanted(p, s) {
-                found = Some(b);
-            } else if p == phase::CONTROL && s + 1 > k {
-                // newer than needed (the neighbour ran ahead): keep for the next step
-                self.pending[keep] = self.pending[j];
-                keep += 1;
-            }
-        }
-        self.len = keep;
-        Ok(found)
+        ipc("send control", c.write_payload(msg).send())?;
+        ipc("notify done", self.done.notify())?;
+        Ok(())
     }
 }
 
 /// Runs vehicle `vehicle` of `scenario` in namespace `ns` until the plant says stop. In
-/// `lockstep` the agent waits for its neighbours' beacons of the previous step; otherwise it
-/// uses what has arrived. With `floor`, the agent answers every step at once with a zero
-/// control and no math (the benchmark floor of the messaging itself).
+/// `realtime`, a `delay` fault makes the agent really late (it sleeps before it publishes);
+/// in lockstep the plant applies the control late. With `floor`, the agent answers every step
+/// at once with a zero control and no math (the benchmark floor of the messaging itself).
 pub fn run_agent_process(
     scenario: &Scenario,
     ns: &RunNamespace,
     vehicle: usize,
-    lockstep: bool,
+    realtime: bool,
     floor: bool,
 ) -> Result<u64, AgentProcessError> {
     let followers = scenario.platoon.followers;
@@ -118,7 +129,7 @@ pub fn run_agent_process(
         return Err(AgentProcessError::NoSuchVehicle { vehicle, followers });
     }
     install_child_signal_handling();
-    let max_yields = yields_before_blocking(followers + 1);
+    let max_yields = yields_before_blocking();
     // SAFETY: getppid has no preconditions.
     let ppid = unsafe { libc::getppid() };
     let node = create_node(
@@ -126,103 +137,134 @@ pub fn run_agent_process(
         &format!("vehicle-agent-{vehicle}"),
         SignalHandlingMode::Disabled,
     )?;
-    // only the services this vehicle uses: its own, its neighbours', and the two events
-    let sensor_service = open_sensor(&node, followers, vehicle)?;
-    let own_service = open_agent(&node, followers, vehicle)?;
-    let sensor = subscriber(&sensor_service, PORT_BUFFER, "own sensor")?;
-    let out = publisher(&own_service, "own agent step")?;
-    let mut predecessor = match vehicle {
-        0 => None,
-        i => Some(NeighbourInbox::new(subscriber(
-            &open_agent(&node, followers, i - 1)?,
-            PORT_BUFFER,
-            "predecessor",
-        )?)),
-    };
-    let mut rear = if vehicle < followers {
-        Some(NeighbourInbox::new(subscriber(
-            &open_agent(&node, followers, vehicle + 1)?,
-            PORT_BUFFER,
-            "rear vehicle",
-        )?))
-    } else {
-        None
-    };
-    let tick_service = open_tick(&node, followers)?;
-    let done_service = open_done(&node, followers)?;
-    let tick = ipc("listener tick", tick_service.listener_builder().create())?;
-    let done = ipc("notifier done", done_service.notifier_builder().create())?;
+    let ports = Ports::open(&node, ns, vehicle, followers)?;
     let waitset = platoon_model::services::waitset()?;
-    let _guard = ipc("waitset attach", waitset.attach_notification(&tick))?;
-    tracing::info!(vehicle, "vehicle-agent: connected");
+    let _guard = ipc("waitset attach", waitset.attach_notification(&ports.tick))?;
+    let panic_at = test_panic_step(vehicle);
+    let faults = scenario.fault_schedule();
+
+    // Join once the plant listens: a message sent before its subscriber exists is lost.
+    let give_up = Instant::now() + JOIN_TIMEOUT;
+    while ports.control_service.dynamic_config().number_of_subscribers() == 0 {
+        if Instant::now() > give_up {
+            return Err(AgentProcessError::PlantTimeout(JOIN_TIMEOUT));
+        }
+        // SAFETY: getppid has no preconditions.
+        if termination_requested() || unsafe { libc::getppid() } != ppid {
+            return Err(AgentProcessError::Terminated);
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let mut seq = 0;
+    let mut record = |phase: Phase, step: u64| {
+        seq += 1;
+        AgentRecord {
+            seq,
+            step,
+            vehicle: vehicle as u32,
+            phase: phase.code(),
+            ..AgentRecord::default()
+        }
+    };
+    // the join is a control message only: it is not counted as a record
+    ports.publish(&AgentRecord {
+        vehicle: vehicle as u32,
+        phase: Phase::Join.code(),
+        ..AgentRecord::default()
+    })?;
+    tracing::info!(vehicle, "vehicle-agent: joined");
 
     let mut agent = VehicleAgent::new(scenario, vehicle as u32);
     let mut steps = 0;
+    let mut last: Option<u64> = None;
     loop {
-        let s = next_sensor_sample(&sensor, &tick, &waitset, ppid, max_yields)?;
-        let mut step = AgentStep {
-            step: s.step,
-            vehicle: vehicle as u32,
-            phase: s.phase,
-            ..AgentStep::default()
-        };
-        match s.phase {
-            phase::STOP => break,
-            phase::ANNOUNCE => {
-                step.beacon = agent.announce(&s);
-            }
-            _ if floor => {
-                // the same messages as a real step: take the neighbours' beacons, skip the math
-                for inbox in [predecessor.as_mut(), rear.as_mut()].into_iter().flatten() {
-                    inbox.beacon_for(s.step, false)?;
-                }
-                step.control.step = s.step;
-                step.control.vehicle = vehicle as u32;
-                step.beacon.step = s.step;
-                step.beacon.vehicle = vehicle as u32;
-                steps += 1;
-            }
-            _ => {
-                let k = s.step;
-                let pred = match predecessor.as_mut() {
-                    Some(inbox) => inbox.beacon_for(k, lockstep)?,
-                    None => None,
+        let s = newest_sensor_sample(&ports, &waitset, ppid, max_yields, last)?;
+        match s.phase() {
+            Some(Phase::Stop) => break,
+            Some(Phase::Announce) => {
+                let mut r = record(Phase::Announce, 0);
+                r.beacon = agent.announce(&s);
+                r.control = Control {
+                    vehicle: vehicle as u32,
+                    ..Control::default()
                 };
-                let behind = match rear.as_mut() {
-                    Some(inbox) => inbox.beacon_for(k, lockstep)?,
-                    None => None,
-                };
-                let o = agent.step(&s, pred.as_ref(), behind.as_ref());
-                step.control = o.control;
-                step.beacon = o.beacon;
-                if let Some(t) = o.telemetry {
-                    step.telemetry = t;
-                    step.has_telemetry = 1;
-                } else {
-                    step.telemetry = ObserverTelemetry::default();
-                }
-                steps += 1;
+                ports.publish(&r)?;
+                continue;
+            }
+            Some(Phase::Control) => {}
+            _ => continue,
+        }
+        let k = s.step;
+        last = Some(k);
+        for (side, sub) in &ports.neighbours {
+            while let Some(b) = ipc("receive beacon", sub.receive())? {
+                agent.receive(*side, &b);
             }
         }
-        let sample = ipc("loan agent step", out.loan_uninit())?;
-        ipc("send agent step", sample.write_payload(step).send())?;
-        ipc("notify done", done.notify())?;
+        if panic_at == Some(k) {
+            panic!("vehicle-agent {vehicle}: test hook {ENV_TEST_PANIC_AT} at step {k}");
+        }
+        let mut r = record(Phase::Control, k);
+        if floor {
+            // the same messages as a real step, without the math
+            r.control.step = k;
+            r.control.vehicle = vehicle as u32;
+            r.beacon.step = k;
+            r.beacon.vehicle = vehicle as u32;
+        } else {
+            let o = agent.step(&s);
+            r.control = o.control;
+            r.beacon = o.beacon;
+            if let Some(t) = o.telemetry {
+                r.telemetry = t;
+                r.has_telemetry = 1;
+            } else {
+                r.telemetry = ObserverTelemetry::default();
+            }
+        }
+        if realtime {
+            let delay = faults.actuation_delay_steps(vehicle, k);
+            if delay > 0 {
+                std::thread::sleep(Duration::from_secs_f64(
+                    f64::from(delay) * scenario.time.dt,
+                ));
+            }
+        }
+        ports.publish(&r)?;
+        steps += 1;
     }
-    tracing::info!(vehicle, steps, "vehicle-agent: done");
+    tracing::info!(vehicle, steps, published = seq, "vehicle-agent: done");
     Ok(steps)
 }
 
-fn next_sensor_sample(
-    sensor: &Subscriber<Ipc, SensorSample, ()>,
-    tick: &iceoryx2::port::listener::Listener<Ipc>,
+fn test_panic_step(vehicle: usize) -> Option<u64> {
+    let v = std::env::var(ENV_TEST_PANIC_AT).ok()?;
+    let (who, step) = v.split_once(':')?;
+    (who.parse::<usize>().ok()? == vehicle)
+        .then(|| step.parse().ok())
+        .flatten()
+}
+
+/// The newest sensor sample that is not older than the last step computed (`last`): a
+/// resumed agent skips what it missed.
+fn newest_sensor_sample(
+    ports: &Ports,
     waitset: &WaitSet<Ipc>,
     ppid: libc::pid_t,
     max_yields: usize,
+    last: Option<u64>,
 ) -> Result<SensorSample, AgentProcessError> {
     let mut yields = 0;
     loop {
-        if let Some(s) = ipc("receive sensor", sensor.receive())? {
-            return Ok(*s);
+        let mut newest = None;
+        while let Some(s) = ipc("receive sensor", ports.sensor.receive())? {
+            newest = Some(*s);
+        }
+        if let Some(s) = newest {
+            let stale = s.phase() == Some(Phase::Control) && last.is_some_and(|l| s.step <= l);
+            if !stale {
+                return Ok(s);
+            }
         }
         if yields < max_yields {
             yields += 1;
@@ -233,19 +275,22 @@ fn next_sensor_sample(
             "wait",
             waitset.wait_and_process_once_with_timeout(
                 |_| {
-                    tick.try_wait(|_| {}).ok();
+                    ports.tick.try_wait(|_| {}).ok();
                     CallbackProgression::Continue
                 },
                 WAIT_SLICE,
             ),
-        )?;
+        );
         // SAFETY: getppid has no preconditions.
         let orphaned = unsafe { libc::getppid() } != ppid;
-        if orphaned
-            || termination_requested()
-            || matches!(result, WaitSetRunResult::TerminationRequest)
-        {
+        if orphaned || termination_requested() {
             return Err(AgentProcessError::Terminated);
+        }
+        match result {
+            Ok(WaitSetRunResult::TerminationRequest) => return Err(AgentProcessError::Terminated),
+            Ok(_) => {}
+            // a wait interrupted by SIGSTOP/SIGCONT: wait again
+            Err(e) => tracing::debug!("vehicle-agent: wait interrupted: {e:?}"),
         }
     }
 }

@@ -1,0 +1,465 @@
+//! The collector: a thread of the supervisor that reads the plant's rows and events and every
+//! agent's records in step order, and hands each complete step to the sinks (recorder,
+//! metrics) through the same [`Fanout`] the fused runner uses.
+//!
+//! It waits only on the plant (the clock): the plant publishes a step's rows after every
+//! control it received, and an agent publishes its record before its control, so by the time
+//! the rows of step k are here, every record they say was received is here too. Records of
+//! agents the rows do not mention (late in real time) are recorded when they come, as extras.
+//! After the plant's `End` record the collector takes what is left, then the supervisor's
+//! notes (process exits, last log lines) until the supervisor closes them.
+
+use super::logs::parse_log_line;
+use super::{Collected, Note, ProcessRun, RuntimeError, StreamCount};
+use crate::metrics::MetricsAccumulator;
+use crate::recording::Recorder;
+use crate::sink::{Fanout, LogLine, NotableEvents, StepSink, StepView};
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use platoon_model::services::{
+    create_node, ipc, open_slice_stream, open_stream, slice_subscriber, subscriber,
+    yields_before_blocking, Ipc, IpcError, RunNamespace,
+};
+use platoon_model::topics::{self, wake};
+use platoon_model::{
+    AgentRecord, EndReason, Event, EventWire, Phase, PlantRow, Scenario, TruthSample,
+};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+/// Flush the recording (close its chunk) at least this often, so a killed supervisor leaves a
+/// readable prefix.
+const FLUSH_EVERY: Duration = Duration::from_millis(500);
+/// How long a record the rows say was received may take to show up (it was published before
+/// the control the plant received, so it is here at once unless something is broken).
+const RECORD_PATIENCE: Duration = Duration::from_secs(2);
+
+/// Why the collector stopped early.
+enum Stop {
+    Aborted,
+    Ipc(IpcError),
+    Sink(String),
+}
+
+impl From<IpcError> for Stop {
+    fn from(e: IpcError) -> Self {
+        Stop::Ipc(e)
+    }
+}
+
+struct Ports {
+    rows: Subscriber<Ipc, [PlantRow], ()>,
+    events: Subscriber<Ipc, EventWire, ()>,
+    records: Vec<Subscriber<Ipc, AgentRecord, ()>>,
+    tick: iceoryx2::port::listener::Listener<Ipc>,
+}
+
+/// One subscriber's next sample, held back until its step comes.
+struct Pending<T> {
+    next: Option<T>,
+}
+
+impl<T: Copy> Pending<T> {
+    fn new() -> Self {
+        Pending { next: None }
+    }
+
+    /// Takes the held or next sample if `ready` says it belongs to now.
+    fn take_if(
+        &mut self,
+        receive: impl FnOnce() -> Result<Option<T>, IpcError>,
+        ready: impl Fn(&T) -> bool,
+    ) -> Result<Option<T>, IpcError> {
+        if self.next.is_none() {
+            self.next = receive()?;
+        }
+        match self.next {
+            Some(v) if ready(&v) => {
+                self.next = None;
+                Ok(Some(v))
+            }
+            _ => Ok(None),
+        }
+    }
+}
+
+/// Counts of one publisher stream: records per incarnation's last sequence number.
+#[derive(Default)]
+struct Counted {
+    recorded: u64,
+    /// Sum of the last sequence numbers of finished incarnations, and the current one's.
+    published_before: u64,
+    last_seq: u64,
+}
+
+impl Counted {
+    fn saw(&mut self, seq: u64) {
+        if seq <= self.last_seq {
+            // a new incarnation (a restarted agent counts from 1 again)
+            self.published_before += self.last_seq;
+        }
+        self.last_seq = seq;
+        self.recorded += 1;
+    }
+
+    fn published(&self) -> u64 {
+        self.published_before + self.last_seq
+    }
+}
+
+/// Runs the collector of a process run (see the module docs).
+pub(crate) fn collect(
+    scenario: &Scenario,
+    ns: &RunNamespace,
+    run: &ProcessRun,
+    abort: &AtomicBool,
+    progress: &AtomicU64,
+    notes: mpsc::Receiver<Note>,
+    ready: mpsc::Sender<Result<(), RuntimeError>>,
+) -> Result<Collected, RuntimeError> {
+    let n = scenario.platoon.followers + 1;
+    let setup = || -> Result<_, RuntimeError> {
+        let node = create_node(ns, "recorder", SignalHandlingMode::Disabled)?;
+        let rows = open_slice_stream::<PlantRow>(&node, ns, &topics::PLANT)?;
+        let events = open_stream::<EventWire>(&node, ns, &topics::EVENTS, 0)?;
+        let mut records = Vec::with_capacity(n);
+        for i in 0..n {
+            let f = open_stream::<AgentRecord>(&node, ns, &topics::RECORD, i)?;
+            records.push(subscriber(&f, ns, &topics::RECORD, "recorder records")?);
+        }
+        let tick = platoon_model::services::open_wake(&node, ns, wake::TICK)?;
+        let ports = Ports {
+            rows: slice_subscriber(&rows, ns, &topics::PLANT, "recorder rows")?,
+            events: subscriber(&events, ns, &topics::EVENTS, "recorder events")?,
+            records,
+            tick: ipc("recorder tick", tick.listener_builder().create())?,
+        };
+        let recorder = match &run.record {
+            Some(path) => Some(
+                Recorder::create(path, scenario, &run.scenario_text, run.pacing.name())
+                    .map_err(|e| RuntimeError::Record(e.to_string()))?,
+            ),
+            None => None,
+        };
+        Ok((node, ports, recorder))
+    };
+    let (_node, ports, mut recorder) = match setup() {
+        Ok(v) => {
+            let _ = ready.send(Ok(()));
+            v
+        }
+        Err(e) => {
+            let _ = ready.send(Err(RuntimeError::ChildFailed(e.to_string())));
+            return Err(e);
+        }
+    };
+    let waitset = platoon_model::services::waitset()?;
+    let _guard = ipc("attach tick", waitset.attach_notification(&ports.tick))?;
+    let max_yields = yields_before_blocking();
+
+    let mut metrics = MetricsAccumulator::new(scenario);
+    let mut notable = NotableEvents::default();
+    let mut c = Collector {
+        echo: run.echo_logs,
+        ports: &ports,
+        waitset: &waitset,
+        abort,
+        max_yields,
+        rows: Vec::with_capacity(n),
+        truth: TruthSample::default(),
+        agents: vec![None; n],
+        pending_events: Pending::new(),
+        pending_records: (0..n).map(|_| Pending::new()).collect(),
+        events_counted: Counted::default(),
+        records_counted: (0..n).map(|_| Counted::default()).collect(),
+        t_now: 0.0,
+        log_buf: String::new(),
+    };
+    let outcome = {
+        let mut sinks: Vec<&mut dyn StepSink> = vec![&mut metrics, &mut notable];
+        if let Some(r) = recorder.as_mut() {
+            sinks.push(r);
+        }
+        let mut fanout = Fanout::new(scenario, sinks);
+        let result = c.steps(&mut fanout, &notes, progress);
+        // what is left: late records, and the notes until the supervisor closes them
+        let tail = c
+            .drain_rest(&mut fanout, &notes, result.is_ok())
+            .map_err(|e| RuntimeError::Record(e.to_string()));
+        (result, tail)
+    };
+    let (result, tail) = outcome;
+    let end = match result {
+        Ok(end) => Some(end),
+        Err(Stop::Aborted) => None,
+        Err(Stop::Ipc(e)) => {
+            if let Some(r) = recorder {
+                let _ = r.finish();
+            }
+            return Err(e.into());
+        }
+        Err(Stop::Sink(e)) => {
+            if let Some(r) = recorder {
+                let _ = r.finish();
+            }
+            return Err(RuntimeError::Record(e));
+        }
+    };
+    tail?;
+    let recording = match recorder {
+        Some(r) => Some(r.finish().map_err(|e| RuntimeError::Record(e.to_string()))?),
+        None => None,
+    };
+    let mut streams = vec![
+        StreamCount {
+            stream: topics::PLANT.service(0),
+            published: end.map_or(0, |(steps, _)| steps),
+            recorded: metrics.steps(),
+        },
+        StreamCount {
+            stream: topics::EVENTS.service(0),
+            published: c.events_counted.published(),
+            recorded: c.events_counted.recorded,
+        },
+    ];
+    for (i, r) in c.records_counted.iter().enumerate() {
+        streams.push(StreamCount {
+            stream: topics::RECORD.service(i),
+            published: r.published(),
+            recorded: r.recorded,
+        });
+    }
+    Ok(Collected {
+        end: end.map(|(_, reason)| reason),
+        metrics: metrics.finish(),
+        notable: notable.0,
+        recording,
+        streams,
+    })
+}
+
+struct Collector<'a> {
+    /// Print every child's log line on stderr (warnings and errors are always printed).
+    echo: bool,
+    ports: &'a Ports,
+    waitset: &'a WaitSet<Ipc>,
+    abort: &'a AtomicBool,
+    max_yields: usize,
+    rows: Vec<PlantRow>,
+    truth: TruthSample,
+    agents: Vec<Option<AgentRecord>>,
+    pending_events: Pending<EventWire>,
+    pending_records: Vec<Pending<AgentRecord>>,
+    events_counted: Counted,
+    records_counted: Vec<Counted>,
+    t_now: f64,
+    log_buf: String,
+}
+
+impl Collector<'_> {
+    /// Blocks (event driven) until the next rows of the plant are here; copies them.
+    fn next_rows(&mut self) -> Result<(), Stop> {
+        let mut yields = 0;
+        loop {
+            if let Some(s) = ipc("receive rows", self.ports.rows.receive())? {
+                self.rows.clear();
+                self.rows.extend_from_slice(s.payload());
+                return Ok(());
+            }
+            if self.abort.load(Ordering::Relaxed) {
+                return Err(Stop::Aborted);
+            }
+            if yields < self.max_yields {
+                yields += 1;
+                std::thread::yield_now();
+                continue;
+            }
+            ipc(
+                "recorder wait",
+                self.waitset.wait_and_process_once_with_timeout(
+                    |_| {
+                        self.ports.tick.try_wait(|_| {}).ok();
+                        CallbackProgression::Continue
+                    },
+                    Duration::from_millis(50),
+                ),
+            )?;
+        }
+    }
+
+    /// The steps until the plant's `End`: (steps, why it ended).
+    fn steps(
+        &mut self,
+        fanout: &mut Fanout<'_>,
+        notes: &mpsc::Receiver<Note>,
+        progress: &AtomicU64,
+    ) -> Result<(u64, EndReason), Stop> {
+        let sink = |e: crate::sink::SinkError| Stop::Sink(e.to_string());
+        let mut last_flush = Instant::now();
+        // every publisher exists (the plant waited for every agent): connect before the data
+        // flows, so no record can pass a subscriber that has not connected yet
+        for r in &self.ports.records {
+            ipc("connect records", r.update_connections())?;
+        }
+        loop {
+            self.next_rows()?;
+            let first = self.rows[0];
+            if first.phase == Phase::End.code() {
+                let reason = EndReason::from_code(first.end_reason).unwrap_or(EndReason::Completed);
+                self.take_events(fanout, u64::MAX)?;
+                if reason == EndReason::Diverged {
+                    let e = crate::fused::diverged_event(first.step, first.t);
+                    fanout.event(&e).map_err(sink)?;
+                }
+                return Ok((first.step, reason));
+            }
+            let k = first.step;
+            self.t_now = first.t;
+            self.take_events(fanout, k)?;
+            self.take_records(fanout, k)?;
+            self.truth.from_rows(&self.rows);
+            let view = StepView {
+                step: k,
+                t: self.t_now,
+                truth: &self.truth,
+                rows: &self.rows,
+                agents: &self.agents,
+            };
+            fanout.step(&view).map_err(sink)?;
+            self.take_notes(fanout, notes).map_err(sink)?;
+            progress.store(k + 1, Ordering::Relaxed);
+            if k.is_multiple_of(256) && last_flush.elapsed() > FLUSH_EVERY {
+                for s in fanout.sinks.iter_mut() {
+                    s.flush().map_err(sink)?;
+                }
+                last_flush = Instant::now();
+            }
+        }
+    }
+
+    /// The plant's events up to step `k`.
+    fn take_events(&mut self, fanout: &mut Fanout<'_>, k: u64) -> Result<(), Stop> {
+        loop {
+            let events = &self.ports.events;
+            let w = self.pending_events.take_if(
+                || ipc("receive event", events.receive()).map(|s| s.map(|s| *s)),
+                |w| w.step <= k,
+            )?;
+            let Some(w) = w else { return Ok(()) };
+            self.events_counted.saw(w.seq);
+            if let Some(e) = Event::from_wire(&w) {
+                fanout.event(&e).map_err(|e| Stop::Sink(e.to_string()))?;
+            }
+        }
+    }
+
+    /// Every agent's records up to step `k`: the one of step k into the step's view, earlier
+    /// ones (announcements, late ones) as extras.
+    fn take_records(&mut self, fanout: &mut Fanout<'_>, k: u64) -> Result<(), Stop> {
+        for v in 0..self.agents.len() {
+            self.agents[v] = None;
+            let expected = self.rows[v].received != 0;
+            let give_up = Instant::now() + RECORD_PATIENCE;
+            loop {
+                let sub = &self.ports.records[v];
+                let r = self.pending_records[v].take_if(
+                    || ipc("receive record", sub.receive()).map(|s| s.map(|s| *s)),
+                    |r| r.step <= k || r.phase != Phase::Control.code(),
+                )?;
+                match r {
+                    Some(r) => {
+                        self.records_counted[v].saw(r.seq);
+                        if r.phase == Phase::Control.code() && r.step == k {
+                            self.agents[v] = Some(r);
+                        } else {
+                            fanout
+                                .extra_record(&r)
+                                .map_err(|e| Stop::Sink(e.to_string()))?;
+                        }
+                    }
+                    None if expected && self.agents[v].is_none() => {
+                        if Instant::now() > give_up {
+                            return Err(Stop::Sink(format!(
+                                "the record of vehicle {v} for step {k} did not arrive although the plant received its control"
+                            )));
+                        }
+                        std::thread::yield_now();
+                    }
+                    None => break,
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn take_notes(
+        &mut self,
+        fanout: &mut Fanout<'_>,
+        notes: &mpsc::Receiver<Note>,
+    ) -> Result<(), crate::sink::SinkError> {
+        while let Ok(note) = notes.try_recv() {
+            self.note(fanout, note)?;
+        }
+        Ok(())
+    }
+
+    fn note(&mut self, fanout: &mut Fanout<'_>, note: Note) -> Result<(), crate::sink::SinkError> {
+        match note {
+            Note::Log { process, line } => {
+                let parsed: LogLine<'_> = parse_log_line(&process, &line, &mut self.log_buf);
+                if self.echo || parsed.level >= 3 {
+                    eprintln!("[{process}] {line}");
+                }
+                fanout.log(self.t_now, &parsed)
+            }
+            Note::Event(mut e) => {
+                e.t = self.t_now;
+                e.step = self.truth.step;
+                fanout.event(&e)
+            }
+        }
+    }
+
+    /// After the steps: the rest of the plant's events, every record still coming, then the
+    /// supervisor's notes until it closes them.
+    fn drain_rest(
+        &mut self,
+        fanout: &mut Fanout<'_>,
+        notes: &mpsc::Receiver<Note>,
+        complete: bool,
+    ) -> Result<(), crate::sink::SinkError> {
+        if complete {
+            self.take_events(fanout, u64::MAX).map_err(stop_to_sink)?;
+            for v in 0..self.agents.len() {
+                let sub = &self.ports.records[v];
+                while let Some(r) = self.pending_records[v]
+                    .take_if(
+                        || ipc("receive record", sub.receive()).map(|s| s.map(|s| *s)),
+                        |_| true,
+                    )
+                    .map_err(|e| Box::new(e) as crate::sink::SinkError)?
+                {
+                    self.records_counted[v].saw(r.seq);
+                    fanout.extra_record(&r)?;
+                }
+            }
+        }
+        loop {
+            match notes.recv_timeout(Duration::from_millis(100)) {
+                Ok(note) => self.note(fanout, note)?,
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => return Ok(()),
+            }
+        }
+    }
+}
+
+fn stop_to_sink(s: Stop) -> crate::sink::SinkError {
+    match s {
+        Stop::Aborted => "aborted".into(),
+        Stop::Ipc(e) => Box::new(e),
+        Stop::Sink(e) => e.into(),
+    }
+}

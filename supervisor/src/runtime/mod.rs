@@ -1,0 +1,129 @@
+//! The multi-process runtime: the supervisor creates the run's iceoryx2 services, starts the
+//! plant and one vehicle-agent process per vehicle, carries out the process actions of the
+//! fault schedule (kill, stop, continue, restart), watches the children for faults nobody
+//! scheduled, collects (and records) every message in step order on a thread of its own, and
+//! stops and cleans everything up on success, on failure and on a signal.
+//!
+//! - [`spawn`]: starting children in their roles;
+//! - [`supervise`]: the supervisor's loop (requests of the plant, children's exits and stops,
+//!   signals);
+//! - [`stop`]: ending the children;
+//! - [`collect`]: the collector thread.
+//!
+//! `docs/ARCHITECTURE.md` describes the processes, streams and the step schedule.
+
+mod collect;
+mod logs;
+mod spawn;
+mod stop;
+mod supervise;
+
+pub use supervise::run_processes;
+
+use crate::metrics::RunMetrics;
+use crate::recording::RecordSummary;
+use platoon_model::services::IpcError;
+use platoon_model::{EndReason, Event};
+use std::path::PathBuf;
+
+/// Environment variable that carries the resolved scenario (TOML) to the children.
+pub const ENV_SCENARIO: &str = "PLATOON_SCENARIO";
+
+/// How the plant paces a process run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pacing {
+    Lockstep,
+    Realtime,
+}
+
+impl Pacing {
+    pub fn name(self) -> &'static str {
+        match self {
+            Pacing::Lockstep => "lockstep",
+            Pacing::Realtime => "realtime",
+        }
+    }
+}
+
+/// What a process run is asked to do.
+#[derive(Debug, Clone)]
+pub struct ProcessRun {
+    pub pacing: Pacing,
+    /// Record to this MCAP file; `None` with `--no-record`.
+    pub record: Option<PathBuf>,
+    /// The scenario file's text (attached to the recording), or the resolved TOML.
+    pub scenario_text: String,
+    pub progress: bool,
+    /// Print the children's log lines on stderr (warnings and errors are always printed).
+    pub echo_logs: bool,
+    /// Agents answer at once with a zero control, without their controllers (bench floor).
+    pub floor: bool,
+}
+
+/// Published and recorded samples of one stream.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct StreamCount {
+    pub stream: String,
+    pub published: u64,
+    pub recorded: u64,
+}
+
+/// A fault nobody scheduled, as the supervisor saw it.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Unscheduled {
+    pub process: String,
+    pub vehicle: Option<usize>,
+    /// What happened, e.g. "was killed from outside by SIGKILL (9)".
+    pub what: String,
+}
+
+/// What a process run produced.
+#[derive(Debug)]
+pub struct ProcessOutcome {
+    /// Why the plant's steps ended (`None`: they did not end normally; the run failed or was
+    /// cut short).
+    pub end: Option<EndReason>,
+    pub metrics: RunMetrics,
+    /// Events worth a line in the summary (faults, detections, mode changes, collisions,
+    /// unexpected exits).
+    pub notable: Vec<Event>,
+    pub recording: Option<RecordSummary>,
+    pub wall_s: f64,
+    /// The signal that ended the run early.
+    pub interrupted: Option<i32>,
+    pub unscheduled: Vec<Unscheduled>,
+    pub streams: Vec<StreamCount>,
+}
+
+/// Why a process run failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    #[error("cannot start {what}: {source}")]
+    Spawn {
+        what: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("recording: {0}")]
+    Record(String),
+    #[error("{0}")]
+    ChildFailed(String),
+}
+
+/// Messages from the supervisor's main thread and the children's log readers to the
+/// collector, recorded at the run's current simulation time.
+pub(crate) enum Note {
+    Log { process: String, line: String },
+    Event(Event),
+}
+
+/// What the collector produced.
+pub(crate) struct Collected {
+    pub end: Option<EndReason>,
+    pub metrics: RunMetrics,
+    pub notable: Vec<Event>,
+    pub recording: Option<RecordSummary>,
+    pub streams: Vec<StreamCount>,
+}

@@ -1,0 +1,196 @@
+//! Starting the plant and agent processes: each is the `platoon` executable started again in
+//! its role (named `plant` / `vehicle-agent` in `ps`), with the resolved scenario and the run's
+//! namespace in its environment, dying with the supervisor (`PR_SET_PDEATHSIG`), its stderr
+//! read line by line into the recording's log.
+
+use super::{Note, RuntimeError, ENV_SCENARIO};
+use platoon_model::services::RunNamespace;
+use platoon_model::ExitCause;
+use std::io::{BufRead, BufReader};
+use std::os::unix::process::CommandExt;
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+
+/// What a child process is in the run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Role {
+    Plant,
+    Agent { vehicle: usize },
+}
+
+/// A child process and what the supervisor knows of it.
+pub(crate) struct ChildProc {
+    /// `plant`, `vehicle-agent 3`, `vehicle-agent 3 (restart 1)`.
+    pub name: String,
+    pub role: Role,
+    pub child: Child,
+    pub pid: libc::pid_t,
+    /// How it ended, once reaped.
+    pub exit: Option<ExitCause>,
+    /// The schedule killed it (its exit is not a fault to detect).
+    pub kill_scheduled: bool,
+    /// The schedule stopped it (SIGSTOP) and has not continued it yet.
+    pub stop_scheduled: bool,
+    /// Stopped by a signal, as last seen.
+    pub stopped: bool,
+    pub log_reader: Option<JoinHandle<()>>,
+}
+
+/// Starts `role` with `args`.
+pub(crate) fn spawn(
+    role: Role,
+    name: String,
+    args: &[String],
+    scenario_toml: &str,
+    ns: &RunNamespace,
+    notes: &mpsc::Sender<Note>,
+) -> Result<ChildProc, RuntimeError> {
+    let exe = std::env::current_exe().map_err(|source| RuntimeError::Spawn {
+        what: name.clone(),
+        source,
+    })?;
+    // SAFETY: getpid has no preconditions.
+    let supervisor = unsafe { libc::getpid() };
+    let argv0 = match role {
+        Role::Plant => "plant",
+        Role::Agent { .. } => "vehicle-agent",
+    };
+    let mut cmd = Command::new(exe);
+    cmd.arg0(argv0)
+        .args(args)
+        .env(ENV_SCENARIO, scenario_toml)
+        .env(RunNamespace::ENV_PREFIX, &ns.prefix)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    // SAFETY: prctl and getppid are async-signal-safe; nothing else runs between fork and exec.
+    unsafe {
+        cmd.pre_exec(move || {
+            // The child dies with the supervisor, even by SIGKILL.
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            if libc::getppid() != supervisor {
+                libc::_exit(1);
+            }
+            Ok(())
+        });
+    }
+    let mut child = cmd.spawn().map_err(|source| RuntimeError::Spawn {
+        what: name.clone(),
+        source,
+    })?;
+    let log_reader = child.stderr.take().map(|stderr| {
+        let tx = notes.clone();
+        let process = name.clone();
+        std::thread::spawn(move || {
+            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                let note = Note::Log {
+                    process: process.clone(),
+                    line,
+                };
+                if tx.send(note).is_err() {
+                    break;
+                }
+            }
+        })
+    });
+    let pid = child.id() as libc::pid_t;
+    Ok(ChildProc {
+        name,
+        role,
+        child,
+        pid,
+        exit: None,
+        kill_scheduled: false,
+        stop_scheduled: false,
+        stopped: false,
+        log_reader,
+    })
+}
+
+/// The arguments of an agent process.
+pub(crate) fn agent_args(vehicle: usize, realtime: bool, floor: bool) -> Vec<String> {
+    let mut a = vec![
+        "__vehicle-agent".into(),
+        "--vehicle".into(),
+        vehicle.to_string(),
+        "--mode".into(),
+        if realtime { "realtime" } else { "lockstep" }.into(),
+    ];
+    if floor {
+        a.push("--floor".into());
+    }
+    a
+}
+
+/// What changed about a child since the last look.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum ChildChange {
+    Exited(ExitCause),
+    Stopped { signal: i32 },
+    Continued,
+}
+
+impl ChildProc {
+    /// Looks at the child without waiting: its exit (through std, which reaps it), else a stop
+    /// or a continue (through `waitid` without `WEXITED`, which never reaps).
+    pub fn poll(&mut self) -> Option<ChildChange> {
+        if self.exit.is_some() {
+            return None;
+        }
+        if let Ok(Some(status)) = self.child.try_wait() {
+            use std::os::unix::process::ExitStatusExt;
+            let cause = ExitCause::from_status(status.code(), status.signal());
+            self.exit = Some(cause);
+            return Some(ChildChange::Exited(cause));
+        }
+        // SAFETY: a zeroed siginfo_t is a valid out-parameter for waitid.
+        let mut info: libc::siginfo_t = unsafe { std::mem::zeroed() };
+        // SAFETY: waitid on our own child; WNOHANG never blocks; no WEXITED, so it never reaps.
+        let r = unsafe {
+            libc::waitid(
+                libc::P_PID,
+                self.pid as libc::id_t,
+                &mut info,
+                libc::WSTOPPED | libc::WCONTINUED | libc::WNOHANG,
+            )
+        };
+        // SAFETY: si_pid/si_status read the fields waitid filled in.
+        if r != 0 || unsafe { info.si_pid() } == 0 {
+            return None;
+        }
+        match info.si_code {
+            libc::CLD_STOPPED => {
+                self.stopped = true;
+                // SAFETY: as above.
+                Some(ChildChange::Stopped {
+                    signal: unsafe { info.si_status() },
+                })
+            }
+            libc::CLD_CONTINUED => {
+                self.stopped = false;
+                Some(ChildChange::Continued)
+            }
+            _ => None,
+        }
+    }
+
+    /// Sends `signal` unless the child has been reaped (its pid may be reused then).
+    pub fn signal(&self, signal: i32) {
+        if self.exit.is_none() {
+            // SAFETY: signalling our own child, which has not been reaped.
+            unsafe {
+                libc::kill(self.pid, signal);
+            }
+        }
+    }
+
+    pub fn vehicle(&self) -> Option<usize> {
+        match self.role {
+            Role::Agent { vehicle } => Some(vehicle),
+            Role::Plant => None,
+        }
+    }
+}

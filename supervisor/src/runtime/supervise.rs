@@ -1,0 +1,438 @@
+//! The supervisor's loop: it starts the collector, the plant and the agents, carries out the
+//! plant's process requests (the fault schedule's kill, stop, continue and restart), watches
+//! every child (an exit, a stop or a continue nobody scheduled is told to the plant, which
+//! declares the agent silent), turns SIGINT, SIGTERM and SIGHUP into an in-band end of the run,
+//! and at the end stops and reaps every child before the collector finishes the recording.
+
+use super::collect::collect;
+use super::spawn::{agent_args, spawn, ChildChange, ChildProc, Role};
+use super::stop::stop_children;
+use super::{Collected, Note, ProcessOutcome, ProcessRun, RuntimeError, Unscheduled};
+use crate::signals;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use platoon_model::services::{
+    create_node, ipc, open_stream, open_wake, publisher, subscriber, Ipc, IpcError, RunNamespace,
+};
+use platoon_model::topics::{self, wake};
+use platoon_model::{
+    signal_name, Event, EventDetail, ExitCause, NoticeKind, ProcessAction, ProcessRequest,
+    Scenario, SupervisorNotice,
+};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{mpsc, Arc};
+use std::time::{Duration, Instant};
+
+/// How long the plant gets to end the run after a signal before everything is killed.
+const END_PATIENCE: Duration = Duration::from_secs(5);
+/// Longest wait of the supervisor's loop between looks at the children.
+const LOOP_WAIT: Duration = Duration::from_millis(5);
+
+/// Runs `scenario` as 1 plant + n+1 agent processes.
+pub fn run_processes(
+    scenario: &Scenario,
+    run: &ProcessRun,
+) -> Result<ProcessOutcome, RuntimeError> {
+    let started = Instant::now();
+    signals::install();
+    RunNamespace::sweep_stale_runs();
+    let ns = RunNamespace::fresh(scenario);
+    let result = supervise(scenario, run, &ns, started);
+    // Whatever happened, nothing of this run stays in /dev/shm or the iceoryx2 directories.
+    ns.remove_leftovers();
+    result
+}
+
+struct Ports {
+    requests: Subscriber<Ipc, ProcessRequest, ()>,
+    notices: Publisher<Ipc, SupervisorNotice, ()>,
+    supervise: Listener<Ipc>,
+    done: Notifier<Ipc>,
+}
+
+impl Ports {
+    fn open(node: &Node<Ipc>, ns: &RunNamespace) -> Result<Ports, IpcError> {
+        let requests = open_stream::<ProcessRequest>(node, ns, &topics::REQUESTS, 0)?;
+        let notices = open_stream::<SupervisorNotice>(node, ns, &topics::NOTICES, 0)?;
+        let supervise = open_wake(node, ns, wake::SUPERVISE)?;
+        let done = open_wake(node, ns, wake::DONE)?;
+        Ok(Ports {
+            requests: subscriber(&requests, ns, &topics::REQUESTS, "requests")?,
+            notices: publisher(&notices, "notices")?,
+            supervise: ipc("listener supervise", supervise.listener_builder().create())?,
+            done: ipc("notifier done", done.notifier_builder().create())?,
+        })
+    }
+
+    fn notice(&self, vehicle: usize, kind: NoticeKind, cause: Option<ExitCause>, signal: i32) -> Result<(), IpcError> {
+        let (status, signal) = match cause {
+            Some(ExitCause::Success) => (0, 0),
+            Some(ExitCause::Panicked) => (101, 0),
+            Some(ExitCause::Failed { status }) => (status, 0),
+            Some(ExitCause::KilledFromOutside { signal }) | Some(ExitCause::Crashed { signal }) => {
+                (-1, signal)
+            }
+            None => (-1, signal),
+        };
+        let n = SupervisorNotice {
+            vehicle: vehicle as u32,
+            kind: kind as u8,
+            _reserved: [0; 3],
+            status,
+            signal,
+        };
+        let s = ipc("loan notice", self.notices.loan_uninit())?;
+        ipc("send notice", s.write_payload(n).send())?;
+        ipc("notify done", self.done.notify())?;
+        Ok(())
+    }
+}
+
+/// The supervisor's view of the run.
+struct Supervisor<'a> {
+    scenario_toml: String,
+    ns: &'a RunNamespace,
+    run: &'a ProcessRun,
+    notes: mpsc::Sender<Note>,
+    children: Vec<ChildProc>,
+    restarts: Vec<u32>,
+    unscheduled: Vec<Unscheduled>,
+    /// The run is ending (a signal, or the plant is done): exits are no longer faults.
+    ending: bool,
+    plant_exit: Option<ExitCause>,
+    failure: Option<String>,
+    /// Notices for the plant, not sent yet.
+    notices: Vec<(usize, NoticeKind, Option<ExitCause>, i32)>,
+}
+
+impl Supervisor<'_> {
+    fn start(&mut self, role: Role, name: String, args: Vec<String>) -> Result<(), RuntimeError> {
+        let child = spawn(role, name, &args, &self.scenario_toml, self.ns, &self.notes)?;
+        let _ = self.notes.send(Note::Event(Event::new(
+            0,
+            0.0,
+            child.vehicle().map(|v| v as u32),
+            EventDetail::ProcessStart {
+                process: child.name.clone(),
+                pid: child.pid as u32,
+            },
+        )));
+        self.children.push(child);
+        Ok(())
+    }
+
+    fn start_agent(&mut self, vehicle: usize) -> Result<(), RuntimeError> {
+        let name = match self.restarts[vehicle] {
+            0 => format!("vehicle-agent {vehicle}"),
+            r => format!("vehicle-agent {vehicle} (restart {r})"),
+        };
+        let args = agent_args(vehicle, self.run.pacing == super::Pacing::Realtime, self.run.floor);
+        self.start(Role::Agent { vehicle }, name, args)
+    }
+
+    /// The running process of `vehicle`'s agent.
+    fn agent(&mut self, vehicle: usize) -> Option<&mut ChildProc> {
+        self.children
+            .iter_mut()
+            .rev()
+            .find(|c| c.role == Role::Agent { vehicle } && c.exit.is_none())
+    }
+
+    /// Carries out a process action the plant asked for.
+    fn execute(&mut self, r: &ProcessRequest) -> Result<(), RuntimeError> {
+        let v = r.vehicle as usize;
+        let Some(action) = ProcessAction::from_code(r.action) else {
+            return Ok(());
+        };
+        match action {
+            ProcessAction::Kill => {
+                if let Some(c) = self.agent(v) {
+                    c.kill_scheduled = true;
+                    c.signal(libc::SIGKILL);
+                }
+            }
+            ProcessAction::Stop => {
+                if let Some(c) = self.agent(v) {
+                    c.stop_scheduled = true;
+                    c.signal(libc::SIGSTOP);
+                }
+            }
+            ProcessAction::Continue => {
+                if let Some(c) = self.agent(v) {
+                    c.stop_scheduled = false;
+                    c.signal(libc::SIGCONT);
+                }
+            }
+            ProcessAction::Restart => {
+                // the old process is reaped first: its ports must be free for the new one
+                let give_up = Instant::now() + Duration::from_secs(2);
+                while self.agent(v).is_some() && Instant::now() < give_up {
+                    self.poll_children();
+                    std::thread::sleep(Duration::from_millis(1));
+                }
+                if let Some(old) = self.agent(v) {
+                    old.kill_scheduled = true;
+                    old.signal(libc::SIGKILL);
+                }
+                self.restarts[v] += 1;
+                self.start_agent(v)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Looks at every child; queues notices to the plant about faults nobody scheduled.
+    fn poll_children(&mut self) {
+        let notices = &mut self.notices;
+        let ending = self.ending;
+        for c in self.children.iter_mut() {
+            let Some(change) = c.poll() else { continue };
+            match (change, c.role) {
+                (ChildChange::Exited(cause), role) => {
+                    // an agent that ends normally was told to (the plant's STOP)
+                    let scheduled = c.kill_scheduled || cause.is_success();
+                    let _ = self.notes.send(Note::Event(Event::new(
+                        0,
+                        0.0,
+                        c.vehicle().map(|v| v as u32),
+                        EventDetail::ProcessExit {
+                            process: c.name.clone(),
+                            pid: c.pid as u32,
+                            cause,
+                            scheduled: c.kill_scheduled,
+                        },
+                    )));
+                    match role {
+                        Role::Plant => self.plant_exit = Some(cause),
+                        Role::Agent { vehicle } if !scheduled && !ending => {
+                            self.unscheduled.push(Unscheduled {
+                                process: c.name.clone(),
+                                vehicle: Some(vehicle),
+                                what: cause.to_string(),
+                            });
+                            notices.push((vehicle, NoticeKind::Exited, Some(cause), 0));
+                        }
+                        Role::Agent { .. } => {}
+                    }
+                }
+                (ChildChange::Stopped { signal }, Role::Agent { vehicle }) => {
+                    if !c.stop_scheduled && !ending {
+                        self.unscheduled.push(Unscheduled {
+                            process: c.name.clone(),
+                            vehicle: Some(vehicle),
+                            what: format!("was stopped by {}", signal_name(signal)),
+                        });
+                        notices.push((vehicle, NoticeKind::Stopped, None, signal));
+                    }
+                }
+                (ChildChange::Continued, Role::Agent { vehicle }) => {
+                    if !c.stop_scheduled && !ending {
+                        notices.push((vehicle, NoticeKind::Continued, None, 0));
+                    }
+                }
+                (ChildChange::Stopped { signal }, Role::Plant) => eprintln!(
+                    "platoon: the plant (pid {}) was stopped by {}: the run waits for it (SIGCONT to go on)",
+                    c.pid,
+                    signal_name(signal)
+                ),
+                (ChildChange::Continued, Role::Plant) => {
+                    eprintln!("platoon: the plant (pid {}) continues", c.pid)
+                }
+            }
+        }
+    }
+}
+
+fn supervise(
+    scenario: &Scenario,
+    run: &ProcessRun,
+    ns: &RunNamespace,
+    started: Instant,
+) -> Result<ProcessOutcome, RuntimeError> {
+    let n = scenario.platoon.followers + 1;
+    let (notes_tx, notes_rx) = mpsc::channel::<Note>();
+    let abort = Arc::new(AtomicBool::new(false));
+    let progress = Arc::new(AtomicU64::new(0));
+    let (ready_tx, ready_rx) = mpsc::channel::<Result<(), RuntimeError>>();
+
+    let collector = {
+        let scenario = scenario.clone();
+        let ns = ns.clone();
+        let abort = abort.clone();
+        let progress = progress.clone();
+        let run = run.clone();
+        std::thread::spawn(move || {
+            collect(&scenario, &ns, &run, &abort, &progress, notes_rx, ready_tx)
+        })
+    };
+    match ready_rx.recv() {
+        Ok(Ok(())) => {}
+        Ok(Err(e)) => {
+            let _ = collector.join();
+            return Err(e);
+        }
+        Err(_) => {
+            return Err(RuntimeError::ChildFailed(
+                "the collector thread ended before it was ready".into(),
+            ))
+        }
+    }
+    let node = create_node(ns, "supervisor", SignalHandlingMode::Disabled)?;
+    let ports = Ports::open(&node, ns)?;
+    let waitset = platoon_model::services::waitset()?;
+    let _guard = ipc("attach supervise", waitset.attach_notification(&ports.supervise))?;
+
+    let mut sup = Supervisor {
+        scenario_toml: scenario.to_toml(),
+        ns,
+        run,
+        notes: notes_tx,
+        children: Vec::with_capacity(n + 1),
+        restarts: vec![0; n],
+        unscheduled: Vec::new(),
+        ending: false,
+        plant_exit: None,
+        failure: None,
+        notices: Vec::new(),
+    };
+    // the plant first: the agents join it once it listens
+    let plant_args = vec!["__plant".into(), "--mode".into(), run.pacing.name().into()];
+    let started_all = sup
+        .start(Role::Plant, "plant".into(), plant_args)
+        .and_then(|()| (0..n).try_for_each(|v| sup.start_agent(v)));
+    if let Err(e) = started_all {
+        sup.failure = Some(e.to_string());
+    }
+
+    let bar = run.progress.then(|| {
+        let b = indicatif::ProgressBar::new(scenario.time.steps());
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} steps ({per_sec})",
+            )
+            .expect("valid template"),
+        );
+        b
+    });
+    let mut interrupted = None;
+    let mut end_asked: Option<Instant> = None;
+    let mut hard_stop = false;
+    while sup.failure.is_none() {
+        if let Some(sig) = signals::stop_signal() {
+            if end_asked.is_none() {
+                interrupted = Some(sig);
+                sup.ending = true;
+                end_asked = Some(Instant::now());
+                ports.notice(0, NoticeKind::EndRun, None, 0)?;
+            } else if end_asked.is_some_and(|t| t.elapsed() > END_PATIENCE) {
+                hard_stop = true;
+                break;
+            }
+        }
+        while let Some(r) = ipc("receive request", ports.requests.receive())? {
+            let r = *r;
+            sup.execute(&r)?;
+        }
+        sup.poll_children();
+        for (v, kind, cause, signal) in std::mem::take(&mut sup.notices) {
+            ports.notice(v, kind, cause, signal)?;
+        }
+        if let Some(cause) = sup.plant_exit {
+            sup.ending = true;
+            if !cause.is_success() && interrupted.is_none() {
+                sup.failure = Some(format!("the plant {cause}"));
+            }
+            break;
+        }
+        if collector.is_finished() {
+            break;
+        }
+        if let Some(b) = &bar {
+            b.set_position(progress.load(Ordering::Relaxed));
+        }
+        ipc(
+            "supervisor wait",
+            waitset.wait_and_process_once_with_timeout(
+                |_| {
+                    ports.supervise.try_wait(|_| {}).ok();
+                    CallbackProgression::Continue
+                },
+                LOOP_WAIT,
+            ),
+        )?;
+    }
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    sup.ending = true;
+    // The agents end on the plant's STOP; a failed or interrupted run does not wait for them.
+    let patience = if sup.failure.is_none() && !hard_stop {
+        Duration::from_secs(2)
+    } else {
+        Duration::ZERO
+    };
+    let notes = sup.notes.clone();
+    stop_children(&mut sup.children, patience, |c| {
+        let cause = c.exit.expect("reaped");
+        let _ = notes.send(Note::Event(Event::new(
+            0,
+            0.0,
+            c.vehicle().map(|v| v as u32),
+            EventDetail::ProcessExit {
+                process: c.name.clone(),
+                pid: c.pid as u32,
+                cause,
+                scheduled: c.kill_scheduled,
+            },
+        )));
+    });
+    drop(notes);
+    if sup.plant_exit.is_none_or(|c| !c.is_success()) || hard_stop {
+        // no End record will come: the collector keeps the complete steps it has
+        abort.store(true, Ordering::SeqCst);
+    }
+    for c in sup.children.iter_mut() {
+        if let Some(h) = c.log_reader.take() {
+            let _ = h.join();
+        }
+    }
+    let Supervisor {
+        notes: notes_tx,
+        children,
+        unscheduled,
+        failure,
+        ..
+    } = sup;
+    drop(notes_tx);
+    let collected = collector
+        .join()
+        .map_err(|_| RuntimeError::ChildFailed("the collector thread panicked".into()))?;
+    let wall_s = started.elapsed().as_secs_f64();
+    if let Some(f) = failure {
+        if let Ok(Collected {
+            recording: Some(r), ..
+        }) = &collected
+        {
+            eprintln!(
+                "platoon: the recording of the failed run is in {}",
+                r.path.display()
+            );
+        }
+        return Err(RuntimeError::ChildFailed(f));
+    }
+    let c = collected?;
+    drop(children);
+    Ok(ProcessOutcome {
+        end: c.end,
+        metrics: c.metrics,
+        notable: c.notable,
+        recording: c.recording,
+        wall_s,
+        interrupted,
+        unscheduled,
+        streams: c.streams,
+    })
+}
