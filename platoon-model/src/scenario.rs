@@ -296,6 +296,14 @@ pub struct ProposedGains {
     pub kbar_v: f64,
     /// varsigma (printed also as zeta) of (22), (28).
     pub varsigma: f64,
+    /// Floor on the time-varying term exp(-varsigma t) of the robust terms of (22) and (28)
+    /// [ours]: the x, y, theta and u lines use `max(exp(-varsigma t), decay_floor)`, so their
+    /// small-signal gains `k + kbar^2 / decay` stop growing at `k + kbar^2 / decay_floor`, from
+    /// `t = ln(1 / decay_floor) / varsigma` on. 0 = the paper's law, whose gains grow without
+    /// bound and which loses stability at varsigma t of about 4 (README, "Long runs"). With a
+    /// floor, the `4 exp(-varsigma t)` of (33)-(36) becomes `4 decay_floor`: ultimate
+    /// boundedness instead of asymptotic convergence. In [0, 1].
+    pub decay_floor: f64,
     pub u_discretisation: Discretisation,
 }
 
@@ -762,6 +770,16 @@ impl Scenario {
             non_negative(&format!("controller.proposed.{n}"), v)?;
         }
         non_negative("controller.proposed.varsigma", g.varsigma)?;
+        non_negative("controller.proposed.decay_floor", g.decay_floor)?;
+        if g.decay_floor > 1.0 {
+            return Err((
+                "controller.proposed.decay_floor".into(),
+                format!(
+                    "expected a floor on exp(-varsigma t) in [0, 1], got {}",
+                    g.decay_floor
+                ),
+            ));
+        }
         let s = &c.c2;
         positive("controller.c2.a", s.a)?;
         non_negative("controller.c2.a_bar", s.a_bar)?;
@@ -981,6 +999,9 @@ mod tests {
         assert_eq!(s.controller.lambda, 0.99);
         assert_eq!(s.controller.observer.mu, 8.0);
         assert_eq!(s.controller.proposed.kbar_v, 20.0);
+        assert_eq!(s.controller.proposed.varsigma, 0.1);
+        // [ours] reached at t = ln(10) / 0.1 = 23 s, after the paper's 20 s
+        assert_eq!(s.controller.proposed.decay_floor, 0.1);
         assert_eq!(s.initial_postures()[6], [2.6, 1.9, 0.0]);
         assert_eq!(s.time.steps(), 20_000);
     }
@@ -1060,6 +1081,14 @@ mod tests {
             ("[platoon]\nfollowers = 0\n", "platoon.followers"),
             ("[controller]\nkind = \"c9\"\n", "controller.kind"),
             ("[time]\ndt = \"fast\"\n", "time.dt"),
+            (
+                "[controller.proposed]\ndecay_floor = 1.5\n",
+                "controller.proposed.decay_floor",
+            ),
+            (
+                "[controller.proposed]\ndecay_floor = -0.1\n",
+                "controller.proposed.decay_floor",
+            ),
         ] {
             let e = resolve_text(text, &[]).unwrap_err();
             let msg = e.to_string();

@@ -55,8 +55,18 @@ pub fn coupling_matrix(n: usize, lambda: f64, q: f64) -> nalgebra::DMatrix<f64> 
     })
 }
 
+/// The time-varying term `exp(-varsigma t)` of the robust terms of (22) and (28), held at or
+/// above `floor` (`controller.proposed.decay_floor`; 0 = as printed). The small-signal gain of
+/// each robust term, `k + kbar^2 / decay` ([`robust_term`] at e -> 0), grows like
+/// `exp(varsigma t)` as printed; with a floor it stops at `k + kbar^2 / floor` from
+/// `t = ln(1 / floor) / varsigma` on. As printed, the coupled platoon of paper-sim loses
+/// stability once varsigma t reaches about 4 (README, "Long runs").
+pub fn robust_decay(varsigma: f64, t: f64, floor: f64) -> f64 {
+    (-varsigma * t).exp().max(floor)
+}
+
 /// The robust term `k e + kbar^2 e / (|e| kbar + exp(-varsigma t))` of (22) and (28) (with
-/// the sign left to the caller); `decay = exp(-varsigma t)`.
+/// the sign left to the caller); `decay` is exp(-varsigma t), floored by [`robust_decay`].
 pub fn robust_term(k: f64, kbar: f64, e: f64, decay: f64) -> f64 {
     k * e + kbar * kbar * e / (e.abs() * kbar + decay)
 }
@@ -71,8 +81,9 @@ pub fn pseudo_variables(x: f64, y: f64, e_theta: f64, lambda: f64) -> (f64, f64)
 /// error e-bar-v, either as printed or by backward Euler of e-bar-v' = u: the implicit form
 /// solves `e+ (1 + h k) + h kbar^2 e+ / (|e+| kbar + decay) = e` for e+ (a quadratic in |e+|,
 /// root with the sign of e) and returns `(e+ - e) / h`. Its small-signal gain
-/// k + kbar^2 / decay reaches ~2950 1/s at t = 20 s with Table 1's gains, where the explicit
-/// form alternates in sign every sample (period-2 chatter) once h exceeds 2 / gain.
+/// k + kbar^2 / decay reaches ~2950 1/s at t = 20 s with Table 1's gains (4050 1/s at the
+/// default floor of [`robust_decay`]), where the explicit form alternates in sign every sample
+/// (period-2 chatter) once h exceeds 2 / gain.
 pub fn velocity_input(k: f64, kbar: f64, e: f64, decay: f64, h: f64, d: Discretisation) -> f64 {
     match d {
         Discretisation::Explicit => -robust_term(k, kbar, e, decay),
@@ -153,7 +164,8 @@ impl PlatoonController for ProposedLaw {
     fn control(&mut self, k: &FollowerStep, tm: &mut ObserverTelemetry) -> Command {
         let g = &self.gains;
         let lambda = self.lambda;
-        let decay = (-g.varsigma * k.t).exp();
+        // exp(-varsigma t) of (22) and (28), floored (`decay_floor`)
+        let decay = robust_decay(g.varsigma, k.t, g.decay_floor);
         // Algorithm 1, steps 3-6, in causal order: x, y observers -> X, Y -> theta_pse ->
         // e-bar-theta -> theta observer -> omega.
         let dx = self.observers[0].estimate(k.e_bar_x, k.t);
@@ -430,6 +442,128 @@ mod tests {
         };
         assert!(run(Discretisation::Explicit) > 40);
         assert_eq!(run(Discretisation::Implicit), 0);
+    }
+
+    /// Small-signal gain of the robust term of (22)/(28) at the origin, from its values.
+    fn gain_at_origin(k: f64, kbar: f64, decay: f64) -> f64 {
+        let e = 1e-12;
+        (robust_term(k, kbar, e, decay) - robust_term(k, kbar, -e, decay)) / (2.0 * e)
+    }
+
+    #[test]
+    fn robust_decay_is_exp_minus_varsigma_t_down_to_the_floor_and_the_floor_after() {
+        let varsigma = 0.1;
+        // as printed (floor 0): exp(-varsigma t) at every t
+        for t in [0.0, 20.0, 50.0, 200.0, 600.0] {
+            assert_eq!(robust_decay(varsigma, t, 0.0), (-varsigma * t).exp());
+        }
+        // with a floor: the same up to t_f = ln(1 / floor) / varsigma, the floor after
+        let floor: f64 = 0.1;
+        let t_f = (1.0 / floor).ln() / varsigma; // 23.03 s
+        for t in [0.0, 10.0, 20.0, t_f - 0.01] {
+            assert_eq!(robust_decay(varsigma, t, floor), (-varsigma * t).exp());
+        }
+        for t in [t_f + 0.01, 50.0, 600.0, 1e6] {
+            assert_eq!(robust_decay(varsigma, t, floor), floor);
+        }
+        // the gain k + kbar^2 / decay grows until t_f, then stays at k + kbar^2 / floor
+        let (k, kbar) = (1.5, 0.5);
+        let mut last = 0.0;
+        for i in 0..=600 {
+            let t = i as f64;
+            let g = gain_at_origin(k, kbar, robust_decay(varsigma, t, floor));
+            let expected = k + kbar * kbar / (-varsigma * t).exp().max(floor);
+            assert!(
+                (g - expected).abs() <= 1e-9 * expected,
+                "t {t}: {g} vs {expected}"
+            );
+            assert!(g >= last && g <= k + kbar * kbar / floor * (1.0 + 1e-12));
+            last = g;
+        }
+        assert!((last - (k + kbar * kbar / floor)).abs() < 1e-9);
+        // as printed it does not stop: 0.25 e^5 + 1.5 = 38.6 1/s at t = 50 s
+        let literal = gain_at_origin(k, kbar, robust_decay(varsigma, 50.0, 0.0));
+        assert!((literal - (1.5 + 0.25 * 5f64.exp())).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_default_decay_floor_leaves_the_papers_20_s_untouched_and_bounds_every_gain() {
+        let s = platoon_model::Scenario::paper_sim();
+        let g = &s.controller.proposed;
+        // the floor binds only after the paper's 20 s: Table 2 is computed with exp(-varsigma t)
+        for i in 0..=20_000 {
+            let t = i as f64 * 1e-3;
+            assert_eq!(
+                robust_decay(g.varsigma, t, g.decay_floor),
+                (-g.varsigma * t).exp()
+            );
+        }
+        // and it holds kbar^2 / decay of the x, y, theta lines (22), (28) at 2.5 1/s, a factor
+        // 4 below where the literal law loses stability (kbar^2 e^(varsigma t) ~ 11-18 1/s,
+        // varsigma t ~ 3.8-4.3; README, "Long runs")
+        for kbar in [g.kbar_x, g.kbar_y, g.kbar_theta] {
+            assert!(kbar * kbar / g.decay_floor <= 0.25 * 3.8f64.exp() / 4.0);
+        }
+    }
+
+    /// A follower's first step at time `t` (the observers start with Delta-hat = 0, so the
+    /// command depends on t only through exp(-varsigma t)).
+    fn first_command(decay_floor: f64, t: f64) -> Command {
+        let mut spec = platoon_model::Scenario::paper_sim().controller;
+        spec.proposed.decay_floor = decay_floor;
+        let mut law = ProposedLaw::new(&spec, true, 0.001);
+        let e = RelativeErrors {
+            e_x: 0.004,
+            e_y: -0.003,
+            e_theta: 0.002,
+        };
+        let step = FollowerStep {
+            t,
+            v: 2.9,
+            e,
+            e_bar_x: 0.99 * e.e_x - 0.001,
+            e_bar_y: 0.99 * e.e_y + 0.002,
+            phi: phi(3.0, 0.1, 0.02, 0.0, 0.5, &e),
+            v_pred: 3.0,
+            omega_pred: 0.1,
+            alpha_dot: 0.0,
+        };
+        law.control(&step, &mut ObserverTelemetry::default())
+    }
+
+    #[test]
+    fn the_decay_floor_stops_the_x_y_theta_and_u_lines_of_eq_22_and_28_from_growing() {
+        // past t = 23 s every line uses the floor: the same command at 30, 100 and 300 s
+        let floored = first_command(0.1, 30.0);
+        for t in [100.0, 300.0] {
+            assert_eq!(first_command(0.1, t), floored, "t {t}");
+        }
+        // and it is (22), (24), (9), (28) with decay = 0.1, computed here by hand
+        let spec = platoon_model::Scenario::paper_sim().controller;
+        let g = &spec.proposed;
+        let e = RelativeErrors {
+            e_x: 0.004,
+            e_y: -0.003,
+            e_theta: 0.002,
+        };
+        let p = phi(3.0, 0.1, 0.02, 0.0, 0.5, &e);
+        let (ebx, eby) = (0.99 * e.e_x - 0.001, 0.99 * e.e_y + 0.002);
+        let x = -(g.k_x * ebx + g.kbar_x.powi(2) * ebx / (ebx.abs() * g.kbar_x + 0.1)) - 0.99 * p.x;
+        let y = -(g.k_y * eby + g.kbar_y.powi(2) * eby / (eby.abs() * g.kbar_y + 0.1)) - 0.99 * p.y;
+        let v_pse = (x * e.e_theta.cos() + y * e.e_theta.sin()) / 0.99;
+        let se = (e.e_theta - y.atan2(x)).sin();
+        let omega =
+            -g.k_theta * se - g.kbar_theta.powi(2) * se / (se.abs() * g.kbar_theta + 0.1) - p.theta;
+        let u = velocity_input(g.k_v, g.kbar_v, 2.9 - v_pse, 0.1, 0.001, g.u_discretisation);
+        assert!(
+            (floored.omega - omega).abs() < 1e-12,
+            "{} vs {omega}",
+            floored.omega
+        );
+        assert!((floored.u - u).abs() < 1e-9, "{} vs {u}", floored.u);
+        // as printed (floor 0) both u and omega keep changing with t
+        let (a, b) = (first_command(0.0, 30.0), first_command(0.0, 100.0));
+        assert!((a.u - b.u).abs() > 1e-3 && (a.omega - b.omega).abs() > 1e-3);
     }
 
     #[test]

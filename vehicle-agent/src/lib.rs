@@ -20,8 +20,9 @@ mod observer;
 mod process;
 
 pub use laws::{
-    coupled_error, coupling_matrix, phi, pseudo_variables, robust_term, velocity_input, Command,
-    FollowerStep, LookAheadLaw, Phi, PlatoonController, ProposedLaw, SmcLaw,
+    coupled_error, coupling_matrix, phi, pseudo_variables, robust_decay, robust_term,
+    velocity_input, Command, FollowerStep, LookAheadLaw, Phi, PlatoonController, ProposedLaw,
+    SmcLaw,
 };
 pub use observer::{Aismdob, ObserverState};
 pub use process::{run_agent_process, AgentProcessError};
