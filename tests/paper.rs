@@ -174,3 +174,89 @@ fn paper_experiment_runs_for_every_method_and_the_papers_gains_destabilise_the_c
         }
     }
 }
+
+/// The largest |(e_x, e_y)| of any follower from `from` s on, or where the run diverged.
+fn late_peak_error(s: &Scenario, from: f64) -> (FusedEnd, f64) {
+    let mut peak: f64 = 0.0;
+    let end = run_fused(s, |truth, _, _| {
+        if truth.t >= from {
+            for e in &truth.errors {
+                peak = peak.max(e.e_x.hypot(e.e_y));
+            }
+        }
+    });
+    (end, peak)
+}
+
+#[test]
+fn every_method_stays_bounded_and_converged_over_a_600_s_run() {
+    // Long runs (README, "Long runs"): with the default floor on exp(-varsigma t) the gains of
+    // (22) and (28) stop growing at t = 23 s and the platoon stays converged, noise on.
+    for kind in ControllerKind::ALL {
+        let mut s = paper_sim(kind);
+        s.time.duration = 600.0;
+        assert!(s.noise.velocity_ratio > 0.0);
+        let (end, peak) = late_peak_error(&s, 590.0);
+        assert!(
+            matches!(end, FusedEnd::Completed { steps: 600_000 }),
+            "{kind}: {end:?}"
+        );
+        assert!(
+            peak < 0.01,
+            "{kind}: largest |e| over the last 10 s: {peak} m"
+        );
+    }
+}
+
+#[test]
+fn the_decay_floor_leaves_the_papers_20_s_runs_unchanged_within_0_1_percent() {
+    for kind in [ControllerKind::Proposed, ControllerKind::C1] {
+        let floored = paper_sim(kind);
+        assert!(floored.controller.proposed.decay_floor > 0.0);
+        let mut literal = floored.clone();
+        literal.controller.proposed.decay_floor = 0.0;
+        let (a, b) = (run_and_measure(&floored), run_and_measure(&literal));
+        for (name, x, y) in [
+            ("e_xy MAE", a.e_xy_mae_cm, b.e_xy_mae_cm),
+            ("e_theta MAE", a.e_theta_mae_deg, b.e_theta_mae_deg),
+            ("e_xy RMSE", a.e_xy_rmse_cm, b.e_xy_rmse_cm),
+            ("e_theta RMSE", a.e_theta_rmse_deg, b.e_theta_rmse_deg),
+        ] {
+            assert!(
+                (x - y).abs() <= 1e-3 * y,
+                "{kind} {name}: {x} with the floor, {y} as printed"
+            );
+        }
+        // and Table 2's proposed e_xy MAE stays within 5% of the paper's 2.7423 cm
+        if kind == ControllerKind::Proposed {
+            assert!((a.e_xy_mae_cm - 2.7423).abs() <= 0.05 * 2.7423);
+        }
+    }
+}
+
+#[test]
+fn regression_as_printed_the_growing_gain_of_eq_22_and_28_destabilises_the_platoon() {
+    // decay_floor = 0: the paper's exp(-varsigma t). The coupled loop loses stability once
+    // kbar^2 exp(varsigma t) passes ~11-18 1/s (varsigma t ~ 4, t ~ 40 s); the proposed method
+    // diverges near t = 50 s at 1 ms and at 0.5 ms alike (a continuous-time effect).
+    let mut at = Vec::new();
+    for dt in [0.001, 0.0005] {
+        let mut s = paper_sim(ControllerKind::Proposed);
+        s.controller.proposed.decay_floor = 0.0;
+        s.time.dt = dt;
+        s.time.duration = 70.0;
+        let FusedEnd::Diverged { t, .. } = run_fused(&s, |_, _, _| {}) else {
+            panic!("dt {dt}: the literal law ran 70 s");
+        };
+        assert!((38.0..60.0).contains(&t), "dt {dt}: diverged at {t} s");
+        at.push(t);
+    }
+    assert!((at[0] - at[1]).abs() < 5.0, "diverged at {at:?} s");
+    // C1 (gamma-hat frozen) does not diverge, but it is left oscillating at the centimetre level
+    let mut s = paper_sim(ControllerKind::C1);
+    s.controller.proposed.decay_floor = 0.0;
+    s.time.duration = 100.0;
+    let (end, peak) = late_peak_error(&s, 90.0);
+    assert!(matches!(end, FusedEnd::Completed { .. }), "c1: {end:?}");
+    assert!(peak > 0.01, "c1: largest |e| over the last 10 s: {peak} m");
+}
