@@ -11,8 +11,9 @@ pub use messages::{
     SensorSample, TruthRow, TruthSample, VehicleTruth,
 };
 pub use scenario::{
-    AccelSegment, Channel, ControllerKind, ControllerSpec, Discretisation, DisturbanceSpec,
-    InitialSpec, LeaderSpec, LookAheadGains, MetricsSpec, NoiseSpec, ObserverSpec, Override,
-    PlantSpec, PlatoonSpec, Profile, ProposedGains, ReferenceResult, Scenario, ScenarioError,
-    ScenarioSource, SmcGains, TimeSpec, YawSegment, PAPER_SIM_TOML,
+    parse_seed, read_scenario_file, AccelSegment, Channel, ControllerKind, ControllerSpec,
+    Discretisation, DisturbanceSpec, InitialSpec, LeaderSpec, LookAheadGains, MetricsSpec,
+    NoiseSpec, ObserverSpec, Override, PlantSpec, PlatoonSpec, Profile, ProposedGains,
+    ReferenceResult, Scenario, ScenarioError, ScenarioSource, SmcGains, TimeSpec, YawSegment,
+    MAX_FOLLOWERS, MAX_SCENARIO_FILE_BYTES, MAX_STEPS, MAX_SUBSTEPS, PAPER_SIM_TOML,
 };

@@ -21,6 +21,19 @@ use std::path::{Path, PathBuf};
 /// The paper's simulation scenario (Section V-A, Table 1), the default of `platoon run`.
 pub const PAPER_SIM_TOML: &str = include_str!("../../scenarios/paper-sim.toml");
 
+/// The largest scenario file that is read [bytes] (the paper's scenarios are about 5 KB).
+pub const MAX_SCENARIO_FILE_BYTES: u64 = 1 << 20;
+/// The most followers a scenario may have.
+pub const MAX_FOLLOWERS: usize = 512;
+/// The most control steps (`time.duration / time.dt`) a run may have.
+pub const MAX_STEPS: u64 = 100_000_000;
+/// The most RK4 sub-steps per control period.
+pub const MAX_SUBSTEPS: u32 = 1000;
+/// The longest scenario `name` [bytes] (it names the default recording, `NAME.mcap`).
+pub const MAX_NAME_BYTES: usize = 200;
+
+const BUILT_IN_LABEL: &str = "<built-in paper-sim>";
+
 /// A fully resolved scenario.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
@@ -29,7 +42,11 @@ pub struct Scenario {
     pub name: String,
     /// One line saying what the scenario is.
     pub description: String,
-    /// Seed of every random stream of the run (noise, random disturbances, V2V loss).
+    /// Seed of every random stream of the run (noise, random disturbances, V2V loss): any u64.
+    /// TOML integers stop at 9223372036854775807, so a larger seed is written as a string,
+    /// decimal or hexadecimal after `0x` (`seed = "18446744073709551615"`).
+    #[serde(with = "seed_format")]
+    #[schemars(schema_with = "seed_format::schema")]
     pub seed: u64,
     pub platoon: PlatoonSpec,
     pub time: TimeSpec,
@@ -385,7 +402,7 @@ pub enum ScenarioSource {
 impl ScenarioSource {
     fn label(&self) -> String {
         match self {
-            ScenarioSource::BuiltIn => "<built-in paper-sim>".to_string(),
+            ScenarioSource::BuiltIn => BUILT_IN_LABEL.to_string(),
             ScenarioSource::File(p) => p.display().to_string(),
         }
     }
@@ -399,6 +416,16 @@ pub enum ScenarioError {
         path: String,
         #[source]
         source: std::io::Error,
+    },
+    #[error("{path}: cannot read the scenario file: it is {what}, not a regular file")]
+    NotAFile { path: String, what: &'static str },
+    #[error(
+        "{path}: cannot read the scenario file: it has {bytes} bytes, more than the limit of {limit}"
+    )]
+    TooLarge {
+        path: String,
+        bytes: u64,
+        limit: u64,
     },
     #[error("{path}: TOML syntax error: {message}")]
     Syntax { path: String, message: String },
@@ -434,61 +461,122 @@ impl Scenario {
     }
 
     /// [`Scenario::resolve`] with overrides that name where they came from.
+    ///
+    /// The layers are, from the bottom: the built-in scenario, the file, then `overrides` in
+    /// order. An error is blamed on the layer that set the offending key last (the file with its
+    /// line); a problem between two keys (`time.duration` against `time.dt`) on whichever of
+    /// them was set last. Type errors in the file are reported even when an override replaces
+    /// the value.
     pub fn resolve_with(
         source: ScenarioSource,
         overrides: &[Override],
     ) -> Result<Scenario, ScenarioError> {
-        let mut doc = parse_table("<built-in paper-sim>", PAPER_SIM_TOML)?;
+        let built_in = parse_table(BUILT_IN_LABEL, PAPER_SIM_TOML)?;
+        let mut doc = built_in.clone();
         let label = source.label();
+        let mut file: Option<(String, toml::Table)> = None;
         if let ScenarioSource::File(path) = &source {
-            let text = read_text(path)?;
+            let text = read_scenario_file(path)?;
             let user = parse_table(&label, &text)?;
-            merge_tables(&mut doc, user);
-        }
-        let mut override_keys = Vec::new();
-        for o in overrides {
-            let key = apply_override(&mut doc, &o.spec, &o.origin)?;
-            override_keys.push((bracket_path(&key), o.origin.clone()));
-        }
-        let origin_of = |key: &str| -> String {
-            override_keys
-                .iter()
-                .rev()
-                .find(|(k, _)| key == k || key.starts_with(&format!("{k}.")))
-                .map(|(_, origin)| origin.clone())
-                .unwrap_or_else(|| label.clone())
-        };
-        let value = toml::Value::Table(doc);
-        let scenario: Scenario = serde_path_to_error::deserialize(value).map_err(|e| {
-            let key = e.path().to_string();
-            let key = if key == "." { String::new() } else { key };
-            ScenarioError::Invalid {
-                origin: origin_of(&key),
-                message: e.into_inner().to_string(),
-                key,
+            merge_tables(&mut doc, user.clone());
+            // The file on its own must have the right types; only a missing key (of an array
+            // entry) may still come from an override.
+            if let Err((key, message)) = deserialize(doc.clone()) {
+                if !message.starts_with("missing field") {
+                    return Err(ScenarioError::Invalid {
+                        origin: file_origin(&label, &text, &key),
+                        key,
+                        message,
+                    });
+                }
             }
+            file = Some((text, user));
+        }
+        // (dotted key, origin) of every override applied so far
+        let mut layers: Vec<(String, String)> = Vec::new();
+        for o in overrides {
+            let key = apply_override(&mut doc, &built_in, &o.spec, &o.origin).map_err(|e| {
+                match e {
+                    ApplyError::Bad(e) => e,
+                    ApplyError::NotATable { at, found, key } => {
+                        // `at` is a table in the schema: blame whoever replaced it by a value
+                        let setter = layers
+                            .iter()
+                            .rev()
+                            .find(|(k, _)| path_covers(k, &at))
+                            .map(|(_, origin)| origin.clone());
+                        let origin = match (setter, &file) {
+                            (Some(origin), _) => origin,
+                            (None, Some((text, _))) => {
+                                file_origin(&label, text, &bracket_path(&at))
+                            }
+                            (None, None) => label.clone(),
+                        };
+                        ScenarioError::Invalid {
+                            origin,
+                            key: bracket_path(&at),
+                            message: format!(
+                                "expected a table, got {found} ({} sets `{key}` in it)",
+                                o.origin
+                            ),
+                        }
+                    }
+                }
+            })?;
+            layers.push((key, o.origin.clone()));
+        }
+        // Which layer set `key` last: (rank, origin); the built-in is 0, the file 1, then the
+        // overrides in order.
+        let origin_of = |key: &str| -> (usize, String) {
+            let bracketed = |k: &str| bracket_path(k);
+            if let Some((i, (_, origin))) = layers
+                .iter()
+                .enumerate()
+                .rev()
+                .find(|(_, (k, _))| path_covers(&bracketed(k), key))
+            {
+                return (2 + i, origin.clone());
+            }
+            match &file {
+                Some((text, user)) if table_has(user, key) => (1, file_origin(&label, text, key)),
+                Some(_) if key.is_empty() => (1, label.clone()),
+                _ => (0, BUILT_IN_LABEL.to_string()),
+            }
+        };
+        let scenario = deserialize(doc).map_err(|(key, message)| ScenarioError::Invalid {
+            origin: origin_of(&key).1,
+            key,
+            message,
         })?;
-        scenario
-            .validate()
-            .map_err(|(key, message)| ScenarioError::Invalid {
-                origin: origin_of(&key),
+        scenario.check().map_err(|Problem(alternatives)| {
+            // the key set last is the one to blame; on a tie, the first alternative
+            let mut best: Option<(usize, String, String, String)> = None;
+            for (key, message) in alternatives {
+                let (rank, origin) = origin_of(&key);
+                if best.as_ref().is_none_or(|b| rank > b.0) {
+                    best = Some((rank, origin, key, message));
+                }
+            }
+            let (_, origin, key, message) = best.expect("a problem names at least one key");
+            ScenarioError::Invalid {
+                origin,
                 key,
                 message,
-            })?;
+            }
+        })?;
         Ok(scenario)
     }
 
     /// Resolves a scenario given as TOML text (e.g. handed to a child process), named `label`
     /// in errors.
     pub fn resolve_text(label: &str, text: &str) -> Result<Scenario, ScenarioError> {
-        let mut doc = parse_table("<built-in paper-sim>", PAPER_SIM_TOML)?;
+        let mut doc = parse_table(BUILT_IN_LABEL, PAPER_SIM_TOML)?;
         merge_tables(&mut doc, parse_table(label, text)?);
-        let scenario: Scenario = serde_path_to_error::deserialize(toml::Value::Table(doc))
-            .map_err(|e| ScenarioError::Invalid {
-                origin: label.to_string(),
-                key: e.path().to_string(),
-                message: e.into_inner().to_string(),
-            })?;
+        let scenario = deserialize(doc).map_err(|(key, message)| ScenarioError::Invalid {
+            origin: label.to_string(),
+            key,
+            message,
+        })?;
         scenario
             .validate()
             .map_err(|(key, message)| ScenarioError::Invalid {
@@ -544,70 +632,128 @@ impl Scenario {
 
     /// Checks the values that types alone cannot: `Err((key, what was expected))`.
     pub fn validate(&self) -> Result<(), (String, String)> {
-        fn positive(key: &str, v: f64) -> Result<(), (String, String)> {
+        self.check()
+            .map_err(|Problem(mut alternatives)| alternatives.swap_remove(0))
+    }
+
+    /// [`Scenario::validate`], with every key a problem between keys could be blamed on.
+    fn check(&self) -> Result<(), Problem> {
+        fn not_finite(v: f64) -> &'static str {
+            if v.is_finite() {
+                ""
+            } else {
+                " (not a finite number)"
+            }
+        }
+        fn positive(key: &str, v: f64) -> Result<(), Problem> {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err((
-                    key.to_string(),
-                    format!("expected a positive number, got {v}"),
+                Err(Problem::at(
+                    key,
+                    format!("expected a positive number, got {v}{}", not_finite(v)),
                 ))
             }
         }
-        fn non_negative(key: &str, v: f64) -> Result<(), (String, String)> {
+        fn non_negative(key: &str, v: f64) -> Result<(), Problem> {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
             } else {
-                Err((key.to_string(), format!("expected a number >= 0, got {v}")))
-            }
-        }
-        fn finite(key: &str, v: f64) -> Result<(), (String, String)> {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err((
-                    key.to_string(),
-                    format!("expected a finite number, got {v}"),
+                Err(Problem::at(
+                    key,
+                    format!("expected a number >= 0, got {v}{}", not_finite(v)),
                 ))
             }
         }
+        fn finite(key: &str, v: f64) -> Result<(), Problem> {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(Problem::at(
+                    key,
+                    format!("expected a finite number, got {v} (not a finite number)"),
+                ))
+            }
+        }
+        check_name(&self.name)?;
         if self.platoon.followers == 0 {
-            return Err((
-                "platoon.followers".into(),
-                "expected at least 1 follower, got 0".into(),
+            return Err(Problem::at(
+                "platoon.followers",
+                "expected at least 1 follower, got 0",
             ));
         }
-        if self.platoon.followers > 512 {
-            return Err((
-                "platoon.followers".into(),
+        if self.platoon.followers > MAX_FOLLOWERS {
+            return Err(Problem::at(
+                "platoon.followers",
                 format!(
-                    "expected at most 512 followers, got {}",
+                    "expected at most {MAX_FOLLOWERS} followers, got {}",
                     self.platoon.followers
                 ),
             ));
         }
         positive("platoon.look_ahead", self.platoon.look_ahead)?;
-        positive("time.dt", self.time.dt)?;
-        positive("time.duration", self.time.duration)?;
-        if self.time.dt > self.time.duration {
-            return Err((
-                "time.dt".into(),
-                format!(
-                    "expected a control period no longer than time.duration ({} s), got {} s",
-                    self.time.duration, self.time.dt
+        let (dt, duration) = (self.time.dt, self.time.duration);
+        positive("time.dt", dt)?;
+        positive("time.duration", duration)?;
+        if dt > duration {
+            return Err(Problem(vec![
+                (
+                    "time.dt".into(),
+                    format!(
+                        "expected a control period no longer than time.duration ({duration} s), got {dt} s"
+                    ),
                 ),
-            ));
+                (
+                    "time.duration".into(),
+                    format!("expected at least one control period (time.dt = {dt} s), got {duration} s"),
+                ),
+            ]));
         }
-        if self.time.steps() > 100_000_000 {
-            return Err((
-                "time.duration".into(),
-                format!("expected at most 1e8 steps, got {}", self.time.steps()),
-            ));
+        let steps = duration / dt;
+        if steps.round() > MAX_STEPS as f64 {
+            return Err(Problem(vec![
+                (
+                    "time.duration".into(),
+                    format!(
+                        "expected at most {MAX_STEPS} steps of time.dt = {dt} s (at most {} s), got {duration} s ({:.0} steps)",
+                        MAX_STEPS as f64 * dt,
+                        steps
+                    ),
+                ),
+                (
+                    "time.dt".into(),
+                    format!(
+                        "expected at most {MAX_STEPS} steps in time.duration = {duration} s (dt at least {} s), got {dt} s ({:.0} steps)",
+                        duration / MAX_STEPS as f64,
+                        steps
+                    ),
+                ),
+            ]));
         }
-        if self.plant.substeps == 0 {
-            return Err((
-                "plant.substeps".into(),
-                "expected at least 1 sub-step, got 0".into(),
+        if (steps - steps.round()).abs() > 1e-6_f64.max(steps * 1e-12) {
+            let (below, above) = (steps.floor() * dt, steps.ceil() * dt);
+            return Err(Problem(vec![
+                (
+                    "time.duration".into(),
+                    format!(
+                        "expected a whole number of control periods of time.dt = {dt} s, got {duration} s ({steps:.4} steps; {below} s or {above} s would be whole)"
+                    ),
+                ),
+                (
+                    "time.dt".into(),
+                    format!(
+                        "expected a control period that divides time.duration = {duration} s into whole steps, got {dt} s ({steps:.4} steps)"
+                    ),
+                ),
+            ]));
+        }
+        if self.plant.substeps == 0 || self.plant.substeps > MAX_SUBSTEPS {
+            return Err(Problem::at(
+                "plant.substeps",
+                format!(
+                    "expected 1 to {MAX_SUBSTEPS} RK4 sub-steps per control period, got {}",
+                    self.plant.substeps
+                ),
             ));
         }
         positive("plant.truth_curvature_tau", self.plant.truth_curvature_tau)?;
@@ -616,7 +762,7 @@ impl Scenario {
             let k = format!("leader.yaw_acceleration[{i}]");
             finite(&format!("{k}.deg_per_s2"), s.deg_per_s2)?;
             if !(s.start.is_finite() && s.end.is_finite() && s.start < s.end) {
-                return Err((
+                return Err(Problem::at(
                     format!("{k}.end"),
                     format!("expected start < end, got [{}, {})", s.start, s.end),
                 ));
@@ -626,7 +772,7 @@ impl Scenario {
             let k = format!("leader.acceleration[{i}]");
             finite(&format!("{k}.m_per_s2"), s.m_per_s2)?;
             if !(s.start.is_finite() && s.end.is_finite() && s.start < s.end) {
-                return Err((
+                return Err(Problem::at(
                     format!("{k}.end"),
                     format!("expected start < end, got [{}, {})", s.start, s.end),
                 ));
@@ -644,13 +790,22 @@ impl Scenario {
             let k = format!("disturbances[{i}]");
             for &v in &d.vehicles {
                 if v > self.platoon.followers {
-                    return Err((
-                        format!("{k}.vehicles"),
-                        format!(
-                            "expected vehicle ids in 0..={}, got {v}",
-                            self.platoon.followers
+                    return Err(Problem(vec![
+                        (
+                            format!("{k}.vehicles"),
+                            format!(
+                                "expected vehicle ids in 0..={} (platoon.followers), got {v}",
+                                self.platoon.followers
+                            ),
                         ),
-                    ));
+                        (
+                            "platoon.followers".into(),
+                            format!(
+                                "expected at least {v} followers ({k}.vehicles names vehicle {v}), got {}",
+                                self.platoon.followers
+                            ),
+                        ),
+                    ]));
                 }
             }
             let p = format!("{k}.profile");
@@ -683,7 +838,7 @@ impl Scenario {
                     finite(&format!("{p}.slope"), *slope)?;
                     finite(&format!("{p}.start"), *start)?;
                     if !(end.is_finite() && *end > *start) {
-                        return Err((
+                        return Err(Problem::at(
                             format!("{p}.end"),
                             format!("expected end > start ({start}), got {end}"),
                         ));
@@ -709,10 +864,9 @@ impl Scenario {
                     non_negative(&format!("{p}.linear"), *linear)?;
                     non_negative(&format!("{p}.quadratic"), *quadratic)?;
                     if matches!(d.channel, Channel::DeltaV | Channel::DeltaOmega) {
-                        return Err((
+                        return Err(Problem::at(
                             format!("{k}.channel"),
-                            "expected `f` or `delta_a` for a drag profile (it is an acceleration)"
-                                .into(),
+                            "expected `f` or `delta_a` for a drag profile (it is an acceleration)",
                         ));
                     }
                 }
@@ -720,8 +874,8 @@ impl Scenario {
         }
         non_negative("noise.velocity_ratio", self.noise.velocity_ratio)?;
         if self.noise.velocity_ratio >= 1.0 {
-            return Err((
-                "noise.velocity_ratio".into(),
+            return Err(Problem::at(
+                "noise.velocity_ratio",
                 format!(
                     "expected a ratio below 1, got {}",
                     self.noise.velocity_ratio
@@ -779,22 +933,188 @@ impl Scenario {
             ("path_departure_window", m.path_departure_window),
         ] {
             if !(w[0].is_finite() && w[1].is_finite() && w[0] < w[1]) {
-                return Err((
+                return Err(Problem::at(
                     format!("metrics.{n}"),
                     format!("expected [start, end] with start < end, got {w:?}"),
                 ));
             }
         }
         non_negative("metrics.observer_from", m.observer_from)?;
+        for (i, r) in self.reference_results.iter().enumerate() {
+            for (n, v) in [
+                ("e_xy_mae_cm", r.e_xy_mae_cm),
+                ("e_theta_mae_deg", r.e_theta_mae_deg),
+                ("e_xy_rmse_cm", r.e_xy_rmse_cm),
+                ("e_theta_rmse_deg", r.e_theta_rmse_deg),
+            ] {
+                finite(&format!("reference_results[{i}].{n}"), v)?;
+            }
+        }
         Ok(())
     }
 }
 
-fn read_text(path: &Path) -> Result<String, ScenarioError> {
-    std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
-        path: path.display().to_string(),
+/// A problem found by [`Scenario::check`]: `(key, what was expected)`, one per key it could be
+/// blamed on (a problem between keys has several; the first is preferred).
+struct Problem(Vec<(String, String)>);
+
+impl Problem {
+    fn at(key: impl Into<String>, message: impl Into<String>) -> Problem {
+        Problem(vec![(key.into(), message.into())])
+    }
+}
+
+/// The scenario's `name` names the default recording, `NAME.mcap`, in the working directory: it
+/// must be a plain file name.
+fn check_name(name: &str) -> Result<(), Problem> {
+    let why = if name.is_empty() {
+        Some("it is empty")
+    } else if name.len() > MAX_NAME_BYTES {
+        Some("it is too long")
+    } else if name.contains('/') || name.contains('\\') {
+        Some("it has a path separator")
+    } else if name.starts_with('.') {
+        Some("it starts with `.`")
+    } else if name.chars().any(char::is_control) {
+        Some("it has a control character")
+    } else {
+        None
+    };
+    match why {
+        None => Ok(()),
+        Some(why) => Err(Problem::at(
+            "name",
+            format!(
+                "expected a plain file name of 1 to {MAX_NAME_BYTES} bytes, without `/` and not starting with `.` (the default recording is NAME.mcap in the working directory), got {name:?}: {why}"
+            ),
+        )),
+    }
+}
+
+/// Seeds are u64; TOML integers are i64, so a seed above `i64::MAX` is a string (decimal, or
+/// hexadecimal after `0x`).
+mod seed_format {
+    use serde::de::{Error, Visitor};
+    use serde::{Deserializer, Serializer};
+    use std::fmt;
+
+    pub fn serialize<S: Serializer>(seed: &u64, s: S) -> Result<S::Ok, S::Error> {
+        if i64::try_from(*seed).is_ok() {
+            s.serialize_u64(*seed)
+        } else {
+            s.serialize_str(&seed.to_string())
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<u64, D::Error> {
+        d.deserialize_any(SeedVisitor)
+    }
+
+    struct SeedVisitor;
+
+    impl Visitor<'_> for SeedVisitor {
+        type Value = u64;
+
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str(
+                "a seed in 0..=18446744073709551615: an integer, or a string (decimal, or hexadecimal after 0x) above 9223372036854775807",
+            )
+        }
+
+        fn visit_i64<E: Error>(self, v: i64) -> Result<u64, E> {
+            u64::try_from(v).map_err(|_| {
+                E::custom(format!(
+                    "expected a seed in 0..=18446744073709551615, got {v}"
+                ))
+            })
+        }
+
+        fn visit_u64<E: Error>(self, v: u64) -> Result<u64, E> {
+            Ok(v)
+        }
+
+        fn visit_str<E: Error>(self, v: &str) -> Result<u64, E> {
+            super::parse_seed(v).ok_or_else(|| {
+                E::custom(format!(
+                    "expected a seed in 0..=18446744073709551615 (decimal, or hexadecimal after 0x), got {v:?}"
+                ))
+            })
+        }
+    }
+
+    pub fn schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "anyOf": [
+                { "type": "integer", "minimum": 0, "maximum": i64::MAX },
+                { "type": "string", "pattern": "^([0-9]{1,20}|0[xX][0-9a-fA-F]{1,16})$" }
+            ]
+        })
+    }
+}
+
+/// A seed as `--seed` and the scenario's string form take it: decimal, or hexadecimal after
+/// `0x`, in 0..=`u64::MAX`.
+pub fn parse_seed(s: &str) -> Option<u64> {
+    let s = s.trim();
+    match s.strip_prefix("0x").or_else(|| s.strip_prefix("0X")) {
+        Some(hex) if !hex.is_empty() && !hex.starts_with('+') => u64::from_str_radix(hex, 16).ok(),
+        Some(_) => None,
+        None if !s.is_empty() && s.bytes().all(|b| b.is_ascii_digit()) => s.parse().ok(),
+        None => None,
+    }
+}
+
+/// Reads a scenario file: a regular file (symbolic links followed) of at most
+/// [`MAX_SCENARIO_FILE_BYTES`], in UTF-8. A FIFO or device is refused without reading from it.
+pub fn read_scenario_file(path: &Path) -> Result<String, ScenarioError> {
+    use std::io::Read;
+    use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};
+    let label = path.display().to_string();
+    let read_err = |source| ScenarioError::Read {
+        path: label.clone(),
         source,
-    })
+    };
+    // O_NONBLOCK: opening a FIFO must not wait for a writer
+    let file = std::fs::OpenOptions::new()
+        .read(true)
+        .custom_flags(libc::O_NONBLOCK)
+        .open(path)
+        .map_err(read_err)?;
+    let meta = file.metadata().map_err(read_err)?;
+    let ft = meta.file_type();
+    if !ft.is_file() {
+        let what = if ft.is_dir() {
+            "a directory"
+        } else if ft.is_char_device() {
+            "a character device"
+        } else if ft.is_block_device() {
+            "a block device"
+        } else if ft.is_fifo() {
+            "a FIFO"
+        } else if ft.is_socket() {
+            "a socket"
+        } else {
+            "not a file"
+        };
+        return Err(ScenarioError::NotAFile { path: label, what });
+    }
+    let too_large = |bytes| ScenarioError::TooLarge {
+        path: label.clone(),
+        bytes,
+        limit: MAX_SCENARIO_FILE_BYTES,
+    };
+    if meta.len() > MAX_SCENARIO_FILE_BYTES {
+        return Err(too_large(meta.len()));
+    }
+    let mut text = String::new();
+    // a file that grows while it is read stops at the limit too
+    file.take(MAX_SCENARIO_FILE_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(read_err)?;
+    if text.len() as u64 > MAX_SCENARIO_FILE_BYTES {
+        return Err(too_large(text.len() as u64));
+    }
+    Ok(text)
 }
 
 fn parse_table(label: &str, text: &str) -> Result<toml::Table, ScenarioError> {
@@ -817,15 +1137,31 @@ fn merge_tables(base: &mut toml::Table, top: toml::Table) {
     }
 }
 
-/// Applies one `key.path=value` override; returns the key path.
+/// Why an override could not be applied.
+enum ApplyError {
+    Bad(ScenarioError),
+    /// `at` (a dotted key) holds `found`, a value, where the schema has a table (with `key`
+    /// in it): an earlier layer replaced the table.
+    NotATable {
+        at: String,
+        found: String,
+        key: String,
+    },
+}
+
+/// Applies one `key.path=value` override; returns the key path. A key the document lacks but
+/// the built-in scenario has (an earlier `--set` replaced its table) is added.
 fn apply_override(
     doc: &mut toml::Table,
+    built_in: &toml::Table,
     spec: &str,
     origin: &str,
-) -> Result<String, ScenarioError> {
-    let bad = |message: String| ScenarioError::Override {
-        origin: origin.to_string(),
-        message,
+) -> Result<String, ApplyError> {
+    let bad = |message: String| {
+        ApplyError::Bad(ScenarioError::Override {
+            origin: origin.to_string(),
+            message,
+        })
     };
     let (key, raw) = spec
         .split_once('=')
@@ -837,9 +1173,15 @@ fn apply_override(
         )));
     }
     let parts: Vec<&str> = key.split('.').collect();
-    let unknown = |t: &toml::Table, here: &str| {
+    let known_in_schema = |upto: usize| schema_has(built_in, &parts[..upto]);
+    let unknown = |t: &toml::Table, depth: usize| {
         let mut known: Vec<&str> = t.keys().map(String::as_str).collect();
+        if let Some(toml::Value::Table(b)) = schema_value(built_in, &parts[..depth]) {
+            known.extend(b.keys().map(String::as_str));
+        }
         known.sort_unstable();
+        known.dedup();
+        let here = parts[..depth].join(".");
         let under = if here.is_empty() {
             "at the top level".to_string()
         } else {
@@ -850,41 +1192,192 @@ fn apply_override(
             known.join(", ")
         ))
     };
-    if !doc.contains_key(parts[0]) {
-        return Err(unknown(doc, ""));
-    }
-    let mut cursor: &mut toml::Value = doc.get_mut(parts[0]).expect("checked");
-    for (depth, part) in parts.iter().enumerate().skip(1) {
-        let here = parts[..depth].join(".");
-        cursor = match cursor {
-            toml::Value::Table(t) => {
-                if !t.contains_key(*part) {
-                    return Err(unknown(t, &here));
+    let mut root = toml::Value::Table(std::mem::take(doc));
+    let result = (|| {
+        let mut cursor: &mut toml::Value = &mut root;
+        for (depth, part) in parts.iter().enumerate() {
+            let here = parts[..depth].join(".");
+            cursor = match cursor {
+                toml::Value::Table(t) => {
+                    if !t.contains_key(*part) {
+                        if depth + 1 < parts.len() || !known_in_schema(depth + 1) {
+                            return Err(unknown(t, depth));
+                        }
+                        t.insert(part.to_string(), toml::Value::Boolean(false));
+                    }
+                    t.get_mut(*part).expect("checked or inserted")
                 }
-                t.get_mut(*part).expect("checked")
-            }
+                toml::Value::Array(a) => {
+                    let len = a.len();
+                    let idx: usize = part.parse().map_err(|_| {
+                        bad(format!(
+                            "`{here}` is an array: expected an index in 0..{len}, got `{part}`"
+                        ))
+                    })?;
+                    a.get_mut(idx).ok_or_else(|| {
+                        bad(format!(
+                            "`{here}` has {len} entries: expected an index in 0..{len}, got {idx}"
+                        ))
+                    })?
+                }
+                other => {
+                    if known_in_schema(parts.len()) {
+                        return Err(ApplyError::NotATable {
+                            at: here,
+                            found: other.to_string(),
+                            key: key.to_string(),
+                        });
+                    }
+                    return Err(bad(format!(
+                        "`{here}` is a value, not a table: it has no key `{part}`"
+                    )));
+                }
+            };
+        }
+        *cursor = parse_override_value(raw.trim());
+        Ok(key.to_string())
+    })();
+    match root {
+        toml::Value::Table(t) => *doc = t,
+        _ => unreachable!("the root stays a table"),
+    }
+    result
+}
+
+/// The value at `parts` (dotted key parts) of the built-in scenario; an index past an array's
+/// end stands for its last entry (array entries share one schema).
+fn schema_value<'a>(built_in: &'a toml::Table, parts: &[&str]) -> Option<&'a toml::Value> {
+    let (first, rest) = parts.split_first()?;
+    let mut v = built_in.get(*first)?;
+    for part in rest {
+        v = match v {
+            toml::Value::Table(t) => t.get(*part)?,
             toml::Value::Array(a) => {
-                let len = a.len();
-                let idx: usize = part.parse().map_err(|_| {
-                    bad(format!(
-                        "`{here}` is an array: expected an index in 0..{len}, got `{part}`"
-                    ))
-                })?;
-                a.get_mut(idx).ok_or_else(|| {
-                    bad(format!(
-                        "`{here}` has {len} entries: expected an index in 0..{len}, got {idx}"
-                    ))
-                })?
+                let idx: usize = part.parse().ok()?;
+                a.get(idx.min(a.len().checked_sub(1)?))?
             }
-            _ => {
-                return Err(bad(format!(
-                    "`{here}` is a value, not a table: it has no key `{part}`"
-                )))
-            }
+            _ => return None,
         };
     }
-    *cursor = parse_override_value(raw.trim());
-    Ok(key.to_string())
+    Some(v)
+}
+
+fn schema_has(built_in: &toml::Table, parts: &[&str]) -> bool {
+    schema_value(built_in, parts).is_some()
+}
+
+/// Whether the path `prefix` is `key` or one of its ancestors (both dotted, or both in the
+/// bracket form of [`bracket_path`]).
+fn path_covers(prefix: &str, key: &str) -> bool {
+    key == prefix
+        || key
+            .strip_prefix(prefix)
+            .is_some_and(|rest| rest.starts_with('.') || rest.starts_with('['))
+}
+
+/// One step of a bracket-form key path (`disturbances[0].profile`).
+enum Segment<'a> {
+    Key(&'a str),
+    Index(usize),
+}
+
+fn segments(key: &str) -> Vec<Segment<'_>> {
+    let mut out = Vec::new();
+    for piece in key.split('.').filter(|p| !p.is_empty()) {
+        let mut rest = piece;
+        if let Some(open) = rest.find('[') {
+            if open > 0 {
+                out.push(Segment::Key(&rest[..open]));
+            }
+            rest = &rest[open..];
+            while let Some(close) = rest.find(']') {
+                if let Ok(i) = rest[1..close].parse() {
+                    out.push(Segment::Index(i));
+                }
+                rest = &rest[close + 1..];
+            }
+        } else {
+            out.push(Segment::Key(rest));
+        }
+    }
+    out
+}
+
+/// Whether the file's own table sets `key` (bracket form): the key itself, or an array or value
+/// above it (arrays and values replace whole).
+fn table_has(user: &toml::Table, key: &str) -> bool {
+    let segs = segments(key);
+    let Some(Segment::Key(first)) = segs.first() else {
+        return false;
+    };
+    let Some(mut v) = user.get(*first) else {
+        return false;
+    };
+    for seg in &segs[1..] {
+        v = match (v, seg) {
+            (toml::Value::Table(t), Segment::Key(k)) => match t.get(*k) {
+                Some(v) => v,
+                None => return false,
+            },
+            _ => return true,
+        };
+    }
+    true
+}
+
+/// `FILE:LINE` of `key` (bracket form) in the scenario file `text`: the line of the deepest part
+/// of the key that the file spells out; `FILE` alone if it spells out none.
+fn file_origin(label: &str, text: &str, key: &str) -> String {
+    match line_of(text, key) {
+        Some(line) => format!("{label}:{line}"),
+        None => label.to_string(),
+    }
+}
+
+fn line_of(text: &str, key: &str) -> Option<usize> {
+    use toml::de::{DeTable, DeValue};
+    let root = DeTable::parse(text).ok()?;
+    let mut table: Option<&DeTable> = Some(root.get_ref());
+    let mut value: Option<&DeValue> = None;
+    let mut at: Option<usize> = None;
+    for seg in segments(key) {
+        let (span, next) = match (seg, table, value) {
+            (Segment::Key(k), Some(t), _) => {
+                let Some((name, v)) = t.iter().find(|(name, _)| name.get_ref() == k) else {
+                    break;
+                };
+                (name.span().start, v.get_ref())
+            }
+            (Segment::Index(i), _, Some(DeValue::Array(a))) => {
+                let Some(v) = a.get(i) else { break };
+                (v.span().start, v.get_ref())
+            }
+            _ => break,
+        };
+        at = Some(span);
+        table = match next {
+            DeValue::Table(t) => Some(t),
+            _ => None,
+        };
+        value = Some(next);
+    }
+    at.map(|offset| text[..offset.min(text.len())].matches('\n').count() + 1)
+}
+
+/// Deserializes a merged document: `Err((key, message))`, the key in bracket form (empty for
+/// the top level).
+fn deserialize(doc: toml::Table) -> Result<Scenario, (String, String)> {
+    serde_path_to_error::deserialize(toml::Value::Table(doc)).map_err(|e| {
+        let key = e.path().to_string();
+        let key = if key == "." { String::new() } else { key };
+        let message = e.into_inner().to_string();
+        // the key is named already: drop the deserializer's own "in `key`" line
+        let message = match message.find("\nin `") {
+            Some(i) => message[..i].to_string(),
+            None => message.trim_end().to_string(),
+        };
+        (key, message)
+    })
 }
 
 /// `disturbances.0.profile` -> `disturbances[0].profile`, the form error paths use.
@@ -905,7 +1398,16 @@ fn bracket_path(key: &str) -> String {
 
 /// Parses an override value as TOML (number, bool, string, array, inline table); anything
 /// that is not valid TOML is taken as a bare string, so `controller.kind=c2` works.
+/// `nan`, `inf`, `-Infinity` and so on, in any case, are floats (TOML spells only `nan` and
+/// `inf`), so that validation can say they are not finite.
 fn parse_override_value(raw: &str) -> toml::Value {
+    let unsigned = raw.trim_start_matches(['+', '-']).to_ascii_lowercase();
+    let sign = if raw.starts_with('-') { -1.0 } else { 1.0 };
+    match unsigned.as_str() {
+        "nan" => return toml::Value::Float(f64::NAN),
+        "inf" | "infinity" => return toml::Value::Float(sign * f64::INFINITY),
+        _ => {}
+    }
     match format!("v = {raw}").parse::<toml::Table>() {
         Ok(mut t) => t.remove("v").expect("parsed key"),
         Err(_) => toml::Value::String(raw.to_string()),
@@ -1092,5 +1594,173 @@ mod tests {
             Scenario::resolve(ScenarioSource::File("/nonexistent/x.toml".into()), &[]).unwrap_err();
         assert!(matches!(e, ScenarioError::Read { .. }));
         assert!(e.to_string().contains("/nonexistent/x.toml"));
+    }
+
+    fn option(name: &str, value: &str, spec: &str) -> Override {
+        Override::option(name, value, spec.to_string())
+    }
+
+    #[test]
+    fn regression_a_type_error_in_the_file_is_reported_even_when_an_option_replaces_the_key() {
+        let (_f, p) = file_with("[time]\nduration = \"one\"\n");
+        let e = Scenario::resolve_with(
+            ScenarioSource::File(p.clone()),
+            &[option("--duration", "1", "time.duration=1.0")],
+        )
+        .unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with(&format!("{}:2: key `time.duration`", p.display())),
+            "{msg}"
+        );
+        assert!(msg.contains("invalid type: string \"one\""), "{msg}");
+    }
+
+    #[test]
+    fn regression_seeds_take_the_full_u64_range() {
+        for (spec, seed) in [
+            ("seed=\"18446744073709551615\"", u64::MAX),
+            ("seed=\"0xffffffffffffffff\"", u64::MAX),
+            ("seed=9223372036854775807", i64::MAX as u64),
+            ("seed=9223372036854775808", 1 << 63),
+        ] {
+            let s = Scenario::resolve(ScenarioSource::BuiltIn, &[spec.into()]).unwrap();
+            assert_eq!(s.seed, seed, "{spec}");
+            // the resolved TOML reads back to the same seed
+            assert_eq!(resolve_text(&s.to_toml(), &[]).unwrap().seed, seed);
+        }
+        let e = Scenario::resolve(ScenarioSource::BuiltIn, &["seed=-1".into()]).unwrap_err();
+        assert!(e.to_string().contains("0..=18446744073709551615"), "{e}");
+        assert_eq!(parse_seed("0x10"), Some(16));
+        assert_eq!(parse_seed("18446744073709551616"), None);
+        assert_eq!(parse_seed("-1"), None);
+    }
+
+    #[test]
+    fn regression_non_finite_numbers_say_not_a_finite_number() {
+        for spec in [
+            "time.dt=NaN",
+            "time.dt=nan",
+            "time.duration=inf",
+            "leader.speed=-Infinity",
+        ] {
+            let e = Scenario::resolve(ScenarioSource::BuiltIn, &[spec.into()]).unwrap_err();
+            let msg = e.to_string();
+            assert!(msg.starts_with(&format!("--set `{spec}`")), "{msg}");
+            assert!(msg.contains("not a finite number"), "{spec}: {msg}");
+        }
+        let e = resolve_text("[controller]\nlambda = nan\n", &[]).unwrap_err();
+        assert!(e.to_string().contains("not a finite number"), "{e}");
+    }
+
+    #[test]
+    fn regression_a_problem_between_dt_and_duration_is_blamed_on_the_key_set_last() {
+        let run = |file: Option<&str>, opts: &[Override]| {
+            let file = file.map(file_with);
+            let source = match &file {
+                Some((_, p)) => ScenarioSource::File(p.clone()),
+                None => ScenarioSource::BuiltIn,
+            };
+            Scenario::resolve_with(source, opts)
+                .unwrap_err()
+                .to_string()
+        };
+        let msg = run(
+            None,
+            &[option("--duration", "0.0004", "time.duration=0.0004")],
+        );
+        assert!(
+            msg.starts_with("--duration 0.0004: key `time.duration`"),
+            "{msg}"
+        );
+        let msg = run(None, &[option("--dt", "1e-12", "time.dt=1e-12")]);
+        assert!(msg.starts_with("--dt 1e-12: key `time.dt`"), "{msg}");
+        assert!(msg.contains("at most 100000000 steps"), "{msg}");
+        let msg = run(Some("name = \"x\"\n\n[time]\nduration = 0.0004\n"), &[]);
+        assert!(msg.contains(":4: key `time.duration`"), "{msg}");
+        let msg = run(
+            None,
+            &[
+                option("--dt", "0.7", "time.dt=0.7"),
+                option("--duration", "1", "time.duration=1.0"),
+            ],
+        );
+        assert!(
+            msg.starts_with("--duration 1: key `time.duration`"),
+            "{msg}"
+        );
+        assert!(msg.contains("whole number of control periods"), "{msg}");
+    }
+
+    #[test]
+    fn regression_every_count_is_bounded_and_the_bound_is_in_the_message() {
+        for (spec, key, bound) in [
+            ("plant.substeps=4000000000", "plant.substeps", "1000"),
+            ("plant.substeps=0", "plant.substeps", "1000"),
+            ("platoon.followers=513", "platoon.followers", "512"),
+            ("time.duration=1e6", "time.duration", "100000000"),
+        ] {
+            let e = Scenario::resolve(ScenarioSource::BuiltIn, &[spec.into()]).unwrap_err();
+            let msg = e.to_string();
+            assert!(msg.contains(key) && msg.contains(bound), "{spec}: {msg}");
+        }
+    }
+
+    #[test]
+    fn regression_an_option_fills_a_key_that_an_earlier_set_left_out_of_its_table() {
+        let s = Scenario::resolve_with(
+            ScenarioSource::BuiltIn,
+            &[
+                Override::set("time={dt=0.001}"),
+                option("--duration", "0.2", "time.duration=0.2"),
+            ],
+        )
+        .unwrap();
+        assert_eq!((s.time.dt, s.time.duration), (0.001, 0.2));
+        // a table replaced by a value: the override that did it is blamed
+        let e = Scenario::resolve_with(
+            ScenarioSource::BuiltIn,
+            &[
+                Override::set("time=3"),
+                option("--duration", "1", "time.duration=1.0"),
+            ],
+        )
+        .unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with("--set `time=3`: key `time`: expected a table"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn regression_a_scenario_file_must_be_a_regular_file_under_the_size_limit() {
+        let e = Scenario::resolve(ScenarioSource::File("/dev/urandom".into()), &[]).unwrap_err();
+        assert!(matches!(e, ScenarioError::NotAFile { .. }), "{e}");
+        assert!(e.to_string().contains("a character device"), "{e}");
+        let e = Scenario::resolve(ScenarioSource::File(std::env::temp_dir()), &[]).unwrap_err();
+        assert!(e.to_string().contains("a directory"), "{e}");
+        let big = "# padding\n".repeat(MAX_SCENARIO_FILE_BYTES as usize / 10 + 1);
+        let e = resolve_text(&big, &[]).unwrap_err();
+        assert!(matches!(e, ScenarioError::TooLarge { .. }), "{e}");
+        assert!(
+            e.to_string().contains(&MAX_SCENARIO_FILE_BYTES.to_string()),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn regression_the_scenario_name_is_a_plain_file_name() {
+        for name in ["../../evil", "/etc/x", "", ".hidden", "a/b"] {
+            let spec = format!("name={name:?}");
+            let e = Scenario::resolve(ScenarioSource::BuiltIn, &[spec.clone()]).unwrap_err();
+            let msg = e.to_string();
+            assert!(
+                msg.starts_with(&format!("--set `{spec}`: key `name`")),
+                "{msg}"
+            );
+            assert!(msg.contains("plain file name"), "{msg}");
+        }
+        Scenario::resolve(ScenarioSource::BuiltIn, &["name=\"my run (v2)\"".into()]).unwrap();
     }
 }
