@@ -1,7 +1,9 @@
 //! The `platoon` command line (the contract of DESIGN.md) and what each subcommand does.
 
+use crate::console::note;
 use crate::fused::{run_fused, FusedEnd};
 use crate::metrics::{MetricsAccumulator, RunMetrics};
+use crate::outputs::{self, Kind, Output, OutputError};
 use crate::recording::{RecordSummary, Recorder};
 use crate::report;
 use crate::runtime::{run_processes, Pacing, ProcessRun};
@@ -52,6 +54,9 @@ pub struct BenchArgs {
     /// Write the bench JSON here.
     #[arg(long, value_name = "FILE")]
     pub json: Option<PathBuf>,
+    /// Replace an existing output file that platoon did not write (regular files only).
+    #[arg(long)]
+    pub force: bool,
 }
 
 /// Arguments of the plant process (the scenario and namespace come in the environment).
@@ -106,8 +111,8 @@ pub struct ScenarioArgs {
     /// Number of followers.
     #[arg(long)]
     pub followers: Option<usize>,
-    /// Seed of every random stream.
-    #[arg(long)]
+    /// Seed of every random stream (0 to 18446744073709551615; hexadecimal after 0x).
+    #[arg(long, value_parser = parse_seed)]
     pub seed: Option<u64>,
     /// Simulated time [s].
     #[arg(long)]
@@ -134,9 +139,12 @@ pub struct RunArgs {
     /// Do not record.
     #[arg(long, conflicts_with = "out")]
     pub no_record: bool,
-    /// Write the metrics JSON here.
+    /// Write the metrics JSON here (`-`: to stdout, instead of the table).
     #[arg(long, value_name = "FILE")]
     pub metrics_json: Option<PathBuf>,
+    /// Replace an existing output file that platoon did not write (regular files only).
+    #[arg(long)]
+    pub force: bool,
     /// Print nothing but errors.
     #[arg(long)]
     pub quiet: bool,
@@ -153,8 +161,17 @@ pub struct CompareArgs {
     /// Directory for compare.md and compare.json.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Replace an existing compare.md or compare.json that platoon did not write.
+    #[arg(long)]
+    pub force: bool,
     #[arg(long)]
     pub quiet: bool,
+}
+
+fn parse_seed(s: &str) -> Result<u64, String> {
+    platoon_model::parse_seed(s).ok_or_else(|| {
+        format!("expected a seed in 0..=18446744073709551615 (decimal, or hexadecimal after 0x), got `{s}`")
+    })
 }
 
 fn parse_controller(s: &str) -> Result<ControllerKind, String> {
@@ -166,17 +183,22 @@ fn parse_controller(s: &str) -> Result<ControllerKind, String> {
     })
 }
 
-/// How a command failed: bad input (exit 2) or a run that failed (exit 1).
+/// How a command failed: bad input (exit 2), a run or a write that failed (exit 1), or a stop
+/// signal (128 + the signal).
 #[derive(Debug, thiserror::Error)]
 pub enum CliError {
     #[error(transparent)]
     Scenario(#[from] ScenarioError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
     #[error("{path}: cannot write: {source}")]
     Write {
         path: String,
         #[source]
         source: std::io::Error,
     },
+    #[error("cannot write to standard output: {0}")]
+    Stdout(#[source] std::io::Error),
     #[error("{0}")]
     RunFailed(String),
     #[error("interrupted by signal {0}; the recording was finished")]
@@ -186,10 +208,48 @@ pub enum CliError {
 impl CliError {
     pub fn exit_code(&self) -> i32 {
         match self {
-            CliError::Scenario(_) | CliError::Write { .. } => 2,
-            CliError::RunFailed(_) => 1,
+            CliError::Scenario(_) | CliError::Output(_) => 2,
+            CliError::Write { .. } | CliError::Stdout(_) | CliError::RunFailed(_) => 1,
             CliError::Interrupted(sig) => 128 + sig,
         }
+    }
+}
+
+/// Writes `text` to stdout.
+fn print_out(text: &str) -> Result<(), CliError> {
+    crate::console::out(text).map_err(CliError::Stdout)
+}
+
+/// The whole `platoon` command: parses the arguments, runs the command, prints its error, and
+/// returns the exit status. Nothing it prints panics: a closed or full stdout is exit 1 with the
+/// cause on stderr, a closed or full stderr exit 1.
+pub fn command_line() -> i32 {
+    use clap::Parser;
+    let code = match Cli::try_parse() {
+        Ok(cli) => match execute(cli) {
+            Ok(()) => 0,
+            Err(e) => {
+                note!("error: {e}");
+                e.exit_code()
+            }
+        },
+        // --help and --version go to stdout
+        Err(e) if !e.use_stderr() => match print_out(&e.render().to_string()) {
+            Ok(()) => 0,
+            Err(e) => {
+                note!("error: {e}");
+                1
+            }
+        },
+        Err(e) => {
+            note!("{}", e.render().to_string().trim_end());
+            e.exit_code()
+        }
+    };
+    if code == 0 && crate::console::stderr_failed() {
+        1
+    } else {
+        code
     }
 }
 
@@ -210,22 +270,26 @@ impl ScenarioArgs {
             overrides.push(Override::option("--followers", &n.to_string(), spec));
         }
         if let Some(s) = self.seed {
-            overrides.push(Override::option(
-                "--seed",
-                &s.to_string(),
-                format!("seed={s}"),
-            ));
+            // TOML integers stop at i64::MAX; a larger seed goes in as a string
+            let spec = if i64::try_from(s).is_ok() {
+                format!("seed={s}")
+            } else {
+                format!("seed=\"{s}\"")
+            };
+            overrides.push(Override::option("--seed", &s.to_string(), spec));
         }
-        if let Some(d) = self.duration {
-            let spec = format!("time.duration={d:?}");
-            overrides.push(Override::option("--duration", &d.to_string(), spec));
-        }
+        // --dt before --duration: a duration that is no whole number of steps is blamed on
+        // --duration when both are given
         if let Some(d) = self.dt {
             overrides.push(Override::option(
                 "--dt",
                 &d.to_string(),
                 format!("time.dt={d:?}"),
             ));
+        }
+        if let Some(d) = self.duration {
+            let spec = format!("time.duration={d:?}");
+            overrides.push(Override::option("--duration", &d.to_string(), spec));
         }
         Scenario::resolve_with(source, &overrides)
     }
@@ -283,13 +347,15 @@ pub fn run_fused_recorded(
             }
         }
     });
+    if let Some(e) = record_error {
+        // the first error is the cause (finishing would only fail again)
+        drop(recorder);
+        return Err(CliError::RunFailed(format!("recording: {e}")));
+    }
     let recording = match recorder {
         Some(r) => Some(r.finish().map_err(|e| CliError::RunFailed(e.to_string()))?),
         None => None,
     };
-    if let Some(e) = record_error {
-        return Err(CliError::RunFailed(format!("recording: {e}")));
-    }
     let wall_s = started.elapsed().as_secs_f64();
     let details = metrics.finish();
     let mut events = Vec::new();
@@ -298,6 +364,15 @@ pub fn run_fused_recorded(
         FusedEnd::Diverged { step, t } => {
             events.push(format!("diverged at step {step} (t = {t:.3} s)"));
             true
+        }
+        FusedEnd::Stopped { signal, .. } => {
+            if let Some(r) = &recording {
+                note!(
+                    "platoon: interrupted; recording finished in {}",
+                    r.path.display()
+                );
+            }
+            return Err(CliError::Interrupted(signal));
         }
     };
     Ok(MetricsReport {
@@ -348,55 +423,33 @@ fn record_fused_step(
     Ok(())
 }
 
-/// Writes `text` to `path` through a temporary file in the same directory, so that a reader
-/// never sees half a file.
+/// Writes `text` to `path` through a temporary file of its own in the same directory, so that a
+/// reader never sees half a file (the output was checked and locked by [`outputs::claim`]).
 pub fn write_atomically(path: &Path, text: &str) -> Result<(), CliError> {
+    use std::io::Write;
     let err = |source| CliError::Write {
         path: path.display().to_string(),
         source,
     };
-    let file_name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{file_name}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, text).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(|e| {
+    let tmp = outputs::temp_path(path, "tmp");
+    let written = std::fs::File::options()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .and_then(|mut f| f.write_all(text.as_bytes()).and_then(|()| f.sync_all()))
+        .and_then(|()| std::fs::rename(&tmp, path));
+    written.map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
         err(e)
     })
-}
-
-fn check_writable_dir(path: &Path) -> Result<(), CliError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    if dir.is_dir() {
-        Ok(())
-    } else {
-        Err(CliError::Write {
-            path: path.display().to_string(),
-            source: std::io::Error::new(
-                std::io::ErrorKind::NotFound,
-                format!("directory {} does not exist", dir.display()),
-            ),
-        })
-    }
 }
 
 pub fn execute(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Run(args) => run(args),
         Command::Compare(args) => compare(args),
-        Command::Show(args) => {
-            print!("{}", args.resolve()?.to_toml());
-            Ok(())
-        }
-        Command::Schema => {
-            print!("{}", Scenario::json_schema());
-            Ok(())
-        }
+        Command::Show(args) => print_out(&args.resolve()?.to_toml()),
+        Command::Schema => print_out(&Scenario::json_schema()),
         Command::Bench(args) => bench(args),
         Command::Plant(args) => crate::roles::plant_role(&args),
         Command::VehicleAgent(args) => crate::roles::agent_role(&args),
@@ -406,29 +459,50 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
 fn scenario_text(args: &ScenarioArgs, resolved: &Scenario) -> String {
     args.scenario
         .as_ref()
-        .and_then(|p| std::fs::read_to_string(p).ok())
+        .and_then(|p| platoon_model::read_scenario_file(p).ok())
         .unwrap_or_else(|| resolved.to_toml())
+}
+
+impl ScenarioArgs {
+    /// The files the command reads.
+    fn inputs(&self) -> Vec<&Path> {
+        self.scenario.iter().map(PathBuf::as_path).collect()
+    }
+}
+
+/// `--metrics-json -`: the metrics go to stdout.
+fn is_stdout(p: &Path) -> bool {
+    p.as_os_str() == "-"
+}
+
+/// The outputs of `run`: the recording (`--out`, or `NAME.mcap`) and the metrics JSON.
+fn run_outputs(args: &RunArgs, scenario: &Scenario) -> Result<Vec<Output>, CliError> {
+    let mut outs = Vec::new();
+    match (&args.out, args.no_record) {
+        (_, true) => {}
+        (Some(p), false) => outs.push(Output::new("--out", p, Kind::Recording)),
+        (None, false) => {
+            let p = outputs::default_recording(&scenario.name)?;
+            outs.push(Output::new("the default --out", &p, Kind::Recording));
+        }
+    }
+    if let Some(p) = args.metrics_json.as_deref().filter(|p| !is_stdout(p)) {
+        outs.push(Output::new("--metrics-json", p, Kind::Metrics));
+    }
+    Ok(outs)
 }
 
 fn run(args: RunArgs) -> Result<(), CliError> {
     let scenario = args.scenario.resolve()?;
-    if let Some(p) = &args.metrics_json {
-        check_writable_dir(p)?;
-    }
-    let record = if args.no_record {
-        None
-    } else {
-        Some(
-            args.out
-                .clone()
-                .unwrap_or_else(|| PathBuf::from(format!("{}.mcap", scenario.name))),
-        )
-    };
-    if let Some(p) = &record {
-        check_writable_dir(p)?;
-    }
+    let outs = run_outputs(&args, &scenario)?;
+    let _claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
+    let record = outs
+        .iter()
+        .find(|o| o.kind == Kind::Recording)
+        .map(|o| o.path.clone());
+    crate::signals::install_stop_handlers();
     if !args.quiet {
-        eprintln!(
+        note!(
             "platoon: {} ({}), {} followers, {} steps of {} s, mode {}{}",
             scenario.name,
             scenario.controller.kind,
@@ -472,24 +546,26 @@ fn run(args: RunArgs) -> Result<(), CliError> {
                 run_processes(&scenario, &run).map_err(|e| CliError::RunFailed(e.to_string()))?;
             if out.interrupted {
                 if let Some(r) = &out.recording {
-                    eprintln!(
+                    note!(
                         "platoon: interrupted; recording finished in {}",
                         r.path.display()
                     );
                 }
                 return Err(CliError::Interrupted(
-                    crate::runtime::stop_signal().unwrap_or(2),
+                    crate::signals::stop_signal().unwrap_or(libc::SIGINT),
                 ));
             }
             process_report(&scenario, args.mode, out)
         }
     };
-    if let Some(p) = &args.metrics_json {
-        let json = serde_json::to_string_pretty(&report).expect("metrics serialize");
-        write_atomically(p, &(json + "\n"))?;
+    let json = || serde_json::to_string_pretty(&report).expect("metrics serialize") + "\n";
+    match &args.metrics_json {
+        Some(p) if is_stdout(p) => print_out(&json())?,
+        Some(p) => write_atomically(p, &json())?,
+        None => {}
     }
-    if !args.quiet {
-        print!("{}", report::run_table(&scenario, &report));
+    if !args.quiet && !args.metrics_json.as_deref().is_some_and(is_stdout) {
+        print_out(&report::run_table(&scenario, &report))?;
     }
     if report.diverged {
         return Err(CliError::RunFailed(format!(
@@ -531,18 +607,23 @@ fn process_report(
 
 fn compare(args: CompareArgs) -> Result<(), CliError> {
     let base = args.scenario.resolve()?;
-    if let Some(dir) = &args.out {
-        std::fs::create_dir_all(dir).map_err(|source| CliError::Write {
-            path: dir.display().to_string(),
-            source,
-        })?;
-    }
+    let files = [
+        ("compare.md", Kind::CompareMarkdown),
+        ("compare.json", Kind::CompareJson),
+    ];
+    let inputs = args.scenario.inputs();
+    let _claim = match &args.out {
+        Some(dir) => Some(outputs::claim_in_dir(
+            "--out", dir, &files, &inputs, args.force,
+        )?),
+        None => None,
+    };
     let mut rows = Vec::new();
     for kind in &args.controllers {
         let mut s = base.clone();
         s.controller.kind = *kind;
         if !args.quiet {
-            eprintln!("platoon compare: running {kind} on {}", s.name);
+            note!("platoon compare: running {kind} on {}", s.name);
         }
         rows.push(run_and_measure(&s));
     }
@@ -553,7 +634,7 @@ fn compare(args: CompareArgs) -> Result<(), CliError> {
         write_atomically(&dir.join("compare.json"), &(json + "\n"))?;
     }
     if !args.quiet {
-        print!("{md}");
+        print_out(&md)?;
     }
     Ok(())
 }
@@ -584,9 +665,25 @@ pub struct BenchReport {
 
 fn bench(args: BenchArgs) -> Result<(), CliError> {
     let base = args.scenario.resolve()?;
-    if let Some(p) = &args.json {
-        check_writable_dir(p)?;
-    }
+    let sized = |n: usize| {
+        let mut s = base.clone();
+        s.platoon.followers = n;
+        s.validate().map(|()| s).map_err(|(key, message)| {
+            CliError::Scenario(ScenarioError::Invalid {
+                origin: format!("--sizes {n}"),
+                key,
+                message,
+            })
+        })
+    };
+    // every size is checked before the first runs
+    args.sizes.iter().try_for_each(|&n| sized(n).map(drop))?;
+    let outs: Vec<Output> = args
+        .json
+        .iter()
+        .map(|p| Output::new("--json", p, Kind::BenchJson))
+        .collect();
+    let _claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
     let tmp = std::env::temp_dir().join(format!("platoon-bench-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).map_err(|source| CliError::Write {
         path: tmp.display().to_string(),
@@ -595,15 +692,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
     let mut rows = Vec::new();
     let result = (|| -> Result<(), CliError> {
         for &n in &args.sizes {
-            let mut s = base.clone();
-            s.platoon.followers = n;
-            s.validate().map_err(|(key, message)| {
-                CliError::Scenario(ScenarioError::Invalid {
-                    origin: "--sizes".into(),
-                    key,
-                    message,
-                })
-            })?;
+            let s = sized(n)?;
             let text = s.to_toml();
             let fused = run_and_measure(&s);
             let process = |record: Option<PathBuf>, floor: bool| {
@@ -615,7 +704,12 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                     echo_logs: false,
                     floor,
                 };
-                run_processes(&s, &run).map_err(|e| CliError::RunFailed(e.to_string()))
+                let out =
+                    run_processes(&s, &run).map_err(|e| CliError::RunFailed(e.to_string()))?;
+                match crate::signals::stop_signal() {
+                    Some(sig) if out.interrupted => Err(CliError::Interrupted(sig)),
+                    _ => Ok(out),
+                }
             };
             let floor = process(None, true)?;
             let lockstep = process(None, false)?;
@@ -634,7 +728,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                 lockstep_wall_s: lockstep.wall_s,
                 recording_bytes: recorded.recording.as_ref().map_or(0, |r| r.bytes),
             };
-            eprintln!(
+            note!(
                 "{n:>4} followers: fused {:>9.0}  floor {:>7.0}  lockstep {:>7.0}  recorded {:>7.0} steps/s ({:.2} s end to end)",
                 row.fused_steps_per_s,
                 row.floor_steps_per_s,
@@ -654,7 +748,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
         duration: base.time.duration,
         rows,
     };
-    print!("{}", report::bench_markdown(&report));
+    print_out(&report::bench_markdown(&report))?;
     if let Some(p) = &args.json {
         let json = serde_json::to_string_pretty(&report).expect("bench serializes");
         write_atomically(p, &(json + "\n"))?;

@@ -15,6 +15,8 @@ pub enum FusedEnd {
     Completed { steps: u64 },
     /// A state or error became non-finite or exceeded [`DIVERGENCE_LIMIT_M`] at `step`.
     Diverged { step: u64, t: f64 },
+    /// A stop signal ([`crate::signals`]) arrived; `steps` steps ran, the last one whole.
+    Stopped { steps: u64, signal: i32 },
 }
 
 /// Runs `scenario` in one process. `observe` sees, at every step k, the ground truth at t_k, the
@@ -43,6 +45,9 @@ pub fn run_fused(
         .map(|(a, s)| a.announce(s))
         .collect();
     for k in 0..steps {
+        if let Some(signal) = crate::signals::stop_signal() {
+            return FusedEnd::Stopped { steps: k, signal };
+        }
         if k > 0 {
             plant.truth(&mut truth);
             plant.sense(&mut sensors);

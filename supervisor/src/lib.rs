@@ -2,15 +2,19 @@
 //! runner, the metrics of the paper (eqs. (41), (42), mesh ratio, path departure) and reports.
 
 mod cli;
+mod console;
 mod fused;
 mod metrics;
+pub mod outputs;
 mod recording;
 mod report;
 mod roles;
 mod runtime;
+pub mod signals;
 
 pub use cli::{
-    execute, run_and_measure, run_fused_recorded, Cli, CliError, Command, MetricsReport, Mode,
+    command_line, execute, run_and_measure, run_fused_recorded, Cli, CliError, Command,
+    MetricsReport, Mode,
 };
 pub use fused::{diverged, run_fused, FusedEnd, DIVERGENCE_LIMIT_M};
 pub use metrics::{

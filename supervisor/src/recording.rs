@@ -21,15 +21,21 @@
 //! in sync with the structs. The Foxglove schemas are vendored from npm `@foxglove/schemas`
 //! (`../schemas/foxglove/`).
 //!
-//! The file is written as `FILE.partial` and renamed to `FILE` by [`Recorder::finish`]. Chunks
+//! The messages of a step (`/plant/truth` opens one; sensors, controls, beacons, observers, the
+//! scene) are held back until the step is whole, so a run stopped in the middle of a step does
+//! not record half of it: [`Recorder::finish`] drops a last step with fewer messages than the one
+//! before it. Events and logs are written at once.
+//!
+//! The file is written as `FILE.<pid>-<n>.partial` (a name of its own,
+//! [`crate::outputs::temp_path`]) and renamed to `FILE` by [`Recorder::finish`]. Chunks
 //! are assembled in memory and written whole (zstd, ~1 MiB uncompressed), so no placeholder
-//! chunk header sits in the file while a chunk is open: a killed writer leaves `FILE.partial`
+//! chunk header sits in the file while a chunk is open: a killed writer leaves its `.partial`
 //! with every chunk written out by [`Recorder::flush`] readable by a linear reader that ignores
 //! the missing end magic (Rust `MessageStream` with `Options::IgnoreEndMagic`, Python
 //! `NonSeekingReader`); of what followed the last flush, chunks closed by size may be there too,
 //! and readers stop at the first incomplete record.
 //! A `Recorder` dropped without `finish()` (an error path, a panic) still completes the MCAP
-//! summary (the crate's `Drop`), but leaves the file under the `.partial` name.
+//! summary (the crate's `Drop`), but leaves the file under its `.partial` name.
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;
@@ -74,6 +80,47 @@ pub struct Recorder {
     labels: Vec<String>,
     /// Decimated leader path (x, y) for `/scene`.
     leader_path: Vec<[f64; 2]>,
+    /// The step being recorded, held back until it is whole.
+    open: OpenStep,
+    /// Messages on the per-step topics of the last step written out.
+    step_messages: Option<u64>,
+}
+
+/// The messages of the step being recorded (module docs).
+#[derive(Default)]
+struct OpenStep {
+    /// Their JSON bodies, back to back.
+    data: Vec<u8>,
+    /// (channel index, time [ns], end of its body in `data`).
+    messages: Vec<(usize, u64, usize)>,
+    /// Messages on the per-step topics (truth, sensor, control, v2v, observer).
+    core: u64,
+}
+
+impl OpenStep {
+    /// Serializes `msg` for channel `chan` at `ns` into the step.
+    fn stage<T: Serialize + ?Sized>(
+        &mut self,
+        path: &Path,
+        chan: usize,
+        ns: u64,
+        what: &'static str,
+        msg: &T,
+        core: bool,
+    ) -> Result<(), RecordError> {
+        let start = self.data.len();
+        if let Err(source) = serde_json::to_writer(&mut self.data, msg) {
+            self.data.truncate(start);
+            return Err(RecordError::Json {
+                path: path.to_path_buf(),
+                what,
+                source,
+            });
+        }
+        self.messages.push((chan, ns, self.data.len()));
+        self.core += u64::from(core);
+        Ok(())
+    }
 }
 
 /// The MCAP writer and what every message write shares.
@@ -211,13 +258,6 @@ pub enum RecordError {
     },
 }
 
-/// `FILE` -> `FILE.partial`.
-fn partial_path(path: &Path) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
-    s.push(".partial");
-    PathBuf::from(s)
-}
-
 /// Simulation time [s] -> MCAP time [ns] (0 for negative or non-finite times).
 fn time_ns(t: f64) -> u64 {
     if t.is_finite() && t > 0.0 {
@@ -228,12 +268,23 @@ fn time_ns(t: f64) -> u64 {
     }
 }
 
+/// An MCAP error; an I/O error inside it (a full disk) is reported as itself.
+fn mcap_error(path: &Path, source: McapError) -> RecordError {
+    match source {
+        McapError::Io(source) => RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        source => RecordError::Mcap {
+            path: path.to_path_buf(),
+            source,
+        },
+    }
+}
+
 impl Sink {
     fn mcap_err(&self, source: McapError) -> RecordError {
-        RecordError::Mcap {
-            path: self.path.clone(),
-            source,
-        }
+        mcap_error(&self.path, source)
     }
 
     /// Serializes `msg` into the reused buffer and writes it on `chan` at `ns`.
@@ -268,7 +319,7 @@ impl Sink {
 }
 
 impl Recorder {
-    /// Creates the recording `path`: the file is written as `path.partial` (replacing a stale one)
+    /// Creates the recording `path`: the file is written as `path.<pid>-<n>.partial` (a new file)
     /// and renamed to `path` by [`Recorder::finish`]. Registers every schema and channel (per
     /// vehicle 0..=n, observer for followers 1..=n), writes the metadata record `scenario` (keys
     /// `name`, `seed`, `followers`, `look_ahead`, `mode`, `resolved_toml`) and the attachment
@@ -280,15 +331,16 @@ impl Recorder {
         scenario_text: &str,
         mode: &str,
     ) -> Result<Recorder, RecordError> {
-        let partial = partial_path(path);
-        let file = File::create(&partial).map_err(|source| RecordError::Create {
-            path: partial.clone(),
-            source,
-        })?;
-        let mk_err = |source| RecordError::Mcap {
-            path: partial.clone(),
-            source,
-        };
+        let partial = crate::outputs::temp_path(path, "partial");
+        let file = File::options()
+            .write(true)
+            .create_new(true)
+            .open(&partial)
+            .map_err(|source| RecordError::Create {
+                path: partial.clone(),
+                source,
+            })?;
+        let mk_err = |source| mcap_error(&partial, source);
         let writer = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .chunk_size(Some(CHUNK_SIZE))
@@ -359,7 +411,70 @@ impl Recorder {
             frames: (0..=n).map(|i| format!("vehicle_{i}")).collect(),
             labels: (0..=n).map(|i| i.to_string()).collect(),
             leader_path: Vec::new(),
+            open: OpenStep::default(),
+            step_messages: None,
         })
+    }
+
+    /// The file being written until [`Recorder::finish`] renames it.
+    pub fn partial_path(&self) -> &Path {
+        &self.sink.path
+    }
+
+    /// Holds `msg` back with the open step.
+    fn stage<T: Serialize + ?Sized>(
+        &mut self,
+        chan: usize,
+        ns: u64,
+        what: &'static str,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        let core = chan != self.scene_ch && chan != self.tf_ch;
+        self.open.stage(&self.sink.path, chan, ns, what, msg, core)
+    }
+
+    /// Whether the open step has every per-step message: as many as the step before it (the
+    /// first step: truth, sensor, control and v2v of every vehicle, observer of every follower).
+    fn open_step_is_whole(&self) -> bool {
+        let n = self.vehicles.len() as u64;
+        let expected = self
+            .step_messages
+            .unwrap_or(1 + 3 * n + n.saturating_sub(1));
+        self.open.core >= expected
+    }
+
+    /// Writes the open step out.
+    fn commit_step(&mut self) -> Result<(), RecordError> {
+        let open = std::mem::take(&mut self.open);
+        let mut start = 0;
+        for &(chan, ns, end) in &open.messages {
+            let c = &mut self.chans[chan];
+            let header = MessageHeader {
+                channel_id: c.id,
+                sequence: c.sequence.wrapping_add(1),
+                log_time: ns,
+                publish_time: ns,
+            };
+            self.sink
+                .writer
+                .write_to_known_channel(&header, &open.data[start..end])
+                .map_err(|e| mcap_error(&self.sink.path, e))?;
+            c.sequence = header.sequence;
+            self.sink.messages += 1;
+            start = end;
+        }
+        if !open.messages.is_empty() {
+            self.step_messages = Some(open.core);
+        }
+        // keep the buffers for the next step
+        self.open = OpenStep {
+            data: open.data,
+            messages: open.messages,
+            core: 0,
+        };
+        self.open.data.clear();
+        self.open.messages.clear();
+        Ok(())
     }
 
     fn vehicle(&self, topic: &'static str, vehicle: u32) -> Result<&VehicleChans, RecordError> {
@@ -378,27 +493,27 @@ impl Recorder {
 
     /// `/plant/truth`, at `truth.t`.
     pub fn truth(&mut self, truth: &TruthSample) -> Result<(), RecordError> {
-        let chan = &mut self.chans[self.truth_ch];
-        self.sink.write(chan, time_ns(truth.t), "truth", truth)
+        // a new step: the one before it is whole
+        self.commit_step()?;
+        self.stage(self.truth_ch, time_ns(truth.t), "truth", truth)
     }
 
     /// `/vehicle/<s.vehicle>/sensor`.
     pub fn sensor(&mut self, t: f64, s: &SensorSample) -> Result<(), RecordError> {
         let i = self.vehicle("sensor", s.vehicle)?.sensor;
-        self.sink.write(&mut self.chans[i], time_ns(t), "sensor", s)
+        self.stage(i, time_ns(t), "sensor", s)
     }
 
     /// `/vehicle/<c.vehicle>/control`.
     pub fn control(&mut self, t: f64, c: &Control) -> Result<(), RecordError> {
         let i = self.vehicle("control", c.vehicle)?.control;
-        self.sink
-            .write(&mut self.chans[i], time_ns(t), "control", c)
+        self.stage(i, time_ns(t), "control", c)
     }
 
     /// `/vehicle/<b.vehicle>/v2v`.
     pub fn beacon(&mut self, t: f64, b: &Beacon) -> Result<(), RecordError> {
         let i = self.vehicle("v2v", b.vehicle)?.v2v;
-        self.sink.write(&mut self.chans[i], time_ns(t), "v2v", b)
+        self.stage(i, time_ns(t), "v2v", b)
     }
 
     /// `/vehicle/<o.vehicle>/observer` (followers only).
@@ -407,8 +522,7 @@ impl Recorder {
             .vehicle("observer", o.vehicle)?
             .observer
             .expect("vehicle() checked the observer channel");
-        self.sink
-            .write(&mut self.chans[i], time_ns(t), "observer", o)
+        self.stage(i, time_ns(t), "observer", o)
     }
 
     /// `/platoon/events`: `{"t", "kind", "vehicle", "detail"}`, `vehicle` -1 when the event
@@ -471,8 +585,8 @@ impl Recorder {
                 leader_path: &self.leader_path,
             },
         };
-        let chan = &mut self.chans[self.scene_ch];
-        self.sink.write(chan, ns, "scene", &update)?;
+        let (path, open) = (&self.sink.path, &mut self.open);
+        open.stage(path, self.scene_ch, ns, "scene", &update, false)?;
         for v in &truth.vehicles {
             let child = name_of(&self.frames, v.id, "vehicle_");
             let tf = FrameTransform {
@@ -486,20 +600,27 @@ impl Recorder {
                 },
                 rotation: Quat::yaw(v.theta),
             };
-            let chan = &mut self.chans[self.tf_ch];
-            self.sink.write(chan, ns, "tf", &tf)?;
+            open.stage(path, self.tf_ch, ns, "tf", &tf, false)?;
         }
         Ok(())
     }
 
-    /// Closes the current chunk and flushes the file: everything written so far survives a kill.
+    /// Closes the current chunk and flushes the file: everything written so far (the open step
+    /// too, if it is whole) survives a kill.
     pub fn flush(&mut self) -> Result<(), RecordError> {
+        if self.open_step_is_whole() {
+            self.commit_step()?;
+        }
         let r = self.sink.writer.flush();
         r.map_err(|e| self.sink.mcap_err(e))
     }
 
-    /// Writes the summary and index, syncs the file and renames `FILE.partial` to `FILE`.
-    pub fn finish(self) -> Result<RecordSummary, RecordError> {
+    /// Writes the open step if it is whole (drops it if not: a run stopped within a step), the
+    /// summary and index, syncs the file and renames it to `FILE`.
+    pub fn finish(mut self) -> Result<RecordSummary, RecordError> {
+        if self.open_step_is_whole() {
+            self.commit_step()?;
+        }
         let Recorder { mut sink, path, .. } = self;
         let partial = sink.path.clone();
         sink.writer.finish().map_err(|e| sink.mcap_err(e))?;
@@ -527,9 +648,9 @@ impl Recorder {
         })
     }
 
-    /// Messages written so far, on every topic.
+    /// Messages written so far, on every topic (those of the open step included).
     pub fn messages_written(&self) -> u64 {
-        self.sink.messages
+        self.sink.messages + self.open.messages.len() as u64
     }
 }
 
@@ -1053,7 +1174,18 @@ mod tests {
     impl Drop for TempPath {
         fn drop(&mut self) {
             let _ = std::fs::remove_file(&self.0);
-            let _ = std::fs::remove_file(partial_path(&self.0));
+            // and its `.partial` files
+            let name = self.0.file_name().unwrap().to_string_lossy().into_owned();
+            for e in std::fs::read_dir(self.0.parent().unwrap())
+                .into_iter()
+                .flatten()
+            {
+                let Ok(e) = e else { continue };
+                let other = e.file_name().to_string_lossy().into_owned();
+                if other.starts_with(&format!("{name}.")) && other.ends_with(".partial") {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
         }
     }
 
@@ -1303,7 +1435,8 @@ mod tests {
         let sc = scenario(n);
         let text = "# my scenario\n[platoon]\nfollowers = 2\n";
         let mut rec = Recorder::create(&tmp.0, &sc, text, "fused").unwrap();
-        assert!(partial_path(&tmp.0).exists());
+        let partial = rec.partial_path().to_path_buf();
+        assert!(partial.exists());
         assert!(!tmp.0.exists());
         let steps = 5u64;
         let mut expected = 0;
@@ -1339,7 +1472,7 @@ mod tests {
         let summary = rec.finish().unwrap();
         assert_eq!(summary.path, tmp.0);
         assert_eq!(summary.messages, expected);
-        assert!(!partial_path(&tmp.0).exists());
+        assert!(!partial.exists());
         let buf = std::fs::read(&tmp.0).unwrap();
         assert_eq!(summary.bytes, buf.len() as u64);
 
@@ -1453,10 +1586,11 @@ mod tests {
             write_step(&mut rec, k, n);
         }
         // A kill: no finish(), no Drop (which would complete the file).
+        let partial = rec.partial_path().to_path_buf();
         std::mem::forget(rec);
 
         assert!(!tmp.0.exists(), "only finish() gives the final name");
-        let buf = std::fs::read(partial_path(&tmp.0)).unwrap();
+        let buf = std::fs::read(&partial).unwrap();
         assert!(
             !buf.ends_with(mcap::MAGIC),
             "the file must not look finished"
@@ -1481,5 +1615,93 @@ mod tests {
             }
         }
         assert_eq!(names, ["scenario", "scenario.toml"]);
+    }
+
+    #[test]
+    fn regression_a_step_cut_short_by_a_stop_is_not_recorded() {
+        let n = 2;
+        let tmp = TempPath::new("torn");
+        let mut rec = Recorder::create(&tmp.0, &scenario(n), "a = 1\n", "lockstep").unwrap();
+        let mut whole = 0;
+        for k in 0..3 {
+            whole += write_step(&mut rec, k, n);
+        }
+        // step 3 is cut short after its truth, its scene and one sensor (a stop signal)
+        let truth = truth_at(3, n);
+        rec.truth(&truth).unwrap();
+        rec.scene(&truth).unwrap();
+        let sensor = SensorSample {
+            step: 3,
+            vehicle: 0,
+            ..Default::default()
+        };
+        rec.sensor(truth.t, &sensor).unwrap();
+        rec.event(truth.t, "stopped", None, "run stopped before its last step")
+            .unwrap();
+        let summary = rec.finish().unwrap();
+        assert_eq!(summary.messages, whole + 1);
+        let buf = std::fs::read(&tmp.0).unwrap();
+        let mut counts: HashMap<String, u64> = HashMap::new();
+        for m in MessageStream::new(&buf).unwrap() {
+            *counts.entry(m.unwrap().channel.topic.clone()).or_insert(0) += 1;
+        }
+        assert_eq!(counts["/plant/truth"], 3);
+        for i in 0..=n {
+            for t in ["sensor", "control", "v2v"] {
+                assert_eq!(counts[&format!("/vehicle/{i}/{t}")], 3, "{i} {t}");
+            }
+        }
+        assert!(
+            !counts.contains_key("/scene"),
+            "the cut step's scene is dropped too"
+        );
+        assert_eq!(counts["/platoon/events"], 1);
+        let stats = mcap::Summary::read(&buf).unwrap().unwrap().stats.unwrap();
+        assert_eq!(stats.message_count, whole + 1);
+    }
+
+    #[test]
+    fn regression_a_full_disk_is_reported_as_no_space_left_on_device_with_the_path() {
+        use std::io::{Seek, SeekFrom, Write};
+        /// A device that is full after 4 KiB.
+        struct Full(u64);
+        impl Write for Full {
+            fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+                if self.0 + b.len() as u64 > 4096 {
+                    return Err(std::io::Error::from_raw_os_error(libc::ENOSPC));
+                }
+                self.0 += b.len() as u64;
+                Ok(b.len())
+            }
+            fn flush(&mut self) -> std::io::Result<()> {
+                Ok(())
+            }
+        }
+        impl Seek for Full {
+            fn seek(&mut self, _: SeekFrom) -> std::io::Result<u64> {
+                Ok(self.0)
+            }
+        }
+        let mut w = WriteOptions::new()
+            .compression(None)
+            .chunk_size(Some(512))
+            .disable_seeking(true)
+            .create(Full(0))
+            .unwrap();
+        let ch = w.add_channel(0, "/t", "json", &BTreeMap::new()).unwrap();
+        let header = |sequence| MessageHeader {
+            channel_id: ch,
+            sequence,
+            log_time: 0,
+            publish_time: 0,
+        };
+        let err = (0..10_000)
+            .find_map(|i| w.write_to_known_channel(&header(i), &[7; 100]).err())
+            .expect("the device fills up");
+        let path = Path::new("/data/run.mcap.1-0.partial");
+        let msg = mcap_error(path, err).to_string();
+        assert!(msg.contains("No space left on device"), "{msg}");
+        assert!(msg.contains("/data/run.mcap.1-0.partial"), "{msg}");
+        std::mem::forget(w); // its Drop would write again
     }
 }

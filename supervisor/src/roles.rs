@@ -90,7 +90,7 @@ fn exit_code(r: Result<(), CliError>) -> i32 {
     match r {
         Ok(()) => 0,
         Err(e) => {
-            eprintln!("error: {e}");
+            crate::console::note!("error: {e}");
             e.exit_code()
         }
     }
