@@ -256,3 +256,679 @@ fn compare_writes_markdown_and_json_for_the_chosen_methods() {
         serde_json::from_str(&std::fs::read_to_string(dir.path("compare.json")).unwrap()).unwrap();
     assert_eq!(json.as_array().unwrap().len(), 2);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Issue 9: nothing a user types destroys a file, hangs a run, or gets blamed on the wrong thing.
+
+use std::collections::BTreeMap;
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+/// Every entry under `dir`: its kind and content (for a regular file), to show that a command
+/// created, changed or removed nothing.
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, (String, Vec<u8>)> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap().flatten() {
+            let p = e.path();
+            let ft = e.file_type().unwrap();
+            let content = if ft.is_file() {
+                std::fs::read(&p).unwrap()
+            } else {
+                Vec::new()
+            };
+            if ft.is_dir() {
+                stack.push(p.clone());
+            }
+            out.insert(p, (format!("{ft:?}"), content));
+        }
+    }
+    out
+}
+
+/// Runs `platoon ARGS` in `cwd`; expects exit 2 within a few seconds (before any run), every
+/// needle in stderr, no panic, and `cwd` exactly as it was.
+fn refused_in(cwd: &Path, args: &[&str], needles: &[&str]) {
+    let before = snapshot(cwd);
+    let started = Instant::now();
+    let o = Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("run platoon");
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert!(
+        started.elapsed() < Duration::from_secs(5),
+        "{args:?} was refused only after {:?}",
+        started.elapsed()
+    );
+    for n in needles {
+        assert!(err.contains(n), "{args:?}: `{n}` not in: {err}");
+    }
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    assert_eq!(snapshot(cwd), before, "{args:?} changed {}", cwd.display());
+}
+
+#[test]
+fn regression_metrics_json_cannot_overwrite_the_recording() {
+    let dir = TempDir::new("same-output");
+    refused_in(
+        &dir.0,
+        &["run", "--out", "x.mcap", "--metrics-json", "x.mcap"],
+        &["--metrics-json x.mcap", "--out x.mcap", "a file of its own"],
+    );
+    // the same file under two names
+    std::fs::create_dir(dir.path("sub")).unwrap();
+    refused_in(
+        &dir.0,
+        &[
+            "run",
+            "--out",
+            "x.mcap",
+            "--metrics-json",
+            "./sub/../x.mcap",
+        ],
+        &["--metrics-json ./sub/../x.mcap", "--out x.mcap"],
+    );
+}
+
+#[test]
+fn regression_the_recording_cannot_overwrite_the_scenario_file() {
+    let dir = TempDir::new("input-output");
+    dir.file("s.toml", "[time]\nduration = 1.0\n");
+    std::fs::hard_link(dir.path("s.toml"), dir.path("link.mcap")).unwrap();
+    for args in [
+        vec!["run", "s.toml", "--out", "s.toml"],
+        vec!["run", "s.toml", "--metrics-json", "s.toml", "--no-record"],
+        vec!["run", "s.toml", "--out", "link.mcap"],
+        vec!["run", "s.toml", "--out", "s.toml", "--force"],
+    ] {
+        refused_in(&dir.0, &args, &["it is the scenario file s.toml"]);
+    }
+}
+
+#[test]
+fn regression_device_nodes_fifos_and_links_are_never_replaced() {
+    let dir = TempDir::new("devices");
+    let fifo = dir.path("fifo");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: mkfifo on a path this test owns.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+    dir.file("target.mcap", "");
+    std::os::unix::fs::symlink(dir.path("target.mcap"), dir.path("link.mcap")).unwrap();
+    for (args, what) in [
+        (vec!["run", "--out", "/dev/null"], "a character device"),
+        (
+            vec!["run", "--metrics-json", "/dev/null"],
+            "a character device",
+        ),
+        (
+            vec!["run", "--out", "/dev/null", "--force"],
+            "a character device",
+        ),
+        (vec!["run", "--out", "fifo"], "a FIFO"),
+        (vec!["run", "--out", "link.mcap"], "a symbolic link"),
+        (vec!["bench", "--json", "/dev/null"], "a character device"),
+    ] {
+        refused_in(&dir.0, &args, &[args[2], what, "only regular files"]);
+    }
+    use std::os::unix::fs::FileTypeExt;
+    assert!(std::fs::metadata("/dev/null")
+        .unwrap()
+        .file_type()
+        .is_char_device());
+}
+
+#[test]
+fn regression_a_directory_or_unwritable_place_is_refused_before_the_run() {
+    let dir = TempDir::new("places");
+    std::fs::create_dir(dir.path("d")).unwrap();
+    dir.file("plain", "x");
+    for (args, needles) in [
+        (vec!["run", "--out", "d"], vec!["--out d", "a directory"]),
+        (
+            vec!["run", "--metrics-json", "d", "--no-record"],
+            vec!["--metrics-json d", "a directory"],
+        ),
+        (
+            vec!["run", "--out", "d/"],
+            vec!["--out d/", "expected a file name"],
+        ),
+        (
+            vec!["run", "--metrics-json", "/proc/m.json", "--no-record"],
+            vec!["--metrics-json /proc/m.json", "cannot write there"],
+        ),
+        (
+            vec!["run", "--out", "no/such/x.mcap"],
+            vec!["--out no/such/x.mcap", "does not exist"],
+        ),
+        (
+            vec!["run", "--out", "plain/x.mcap"],
+            vec!["--out plain/x.mcap", "not a directory"],
+        ),
+        (
+            vec!["compare", "--out", "plain"],
+            vec!["--out plain", "not a directory"],
+        ),
+    ] {
+        refused_in(&dir.0, &args, &needles);
+    }
+}
+
+#[test]
+fn regression_only_files_platoon_wrote_are_replaced_unless_force() {
+    let dir = TempDir::new("foreign");
+    let notes = dir.file("notes.txt", "my notes\n");
+    refused_in(
+        &dir.0,
+        &["run", "--out", "notes.txt", "--duration", "0.1"],
+        &[
+            "--out notes.txt",
+            "not an MCAP recording written by platoon",
+            "--force",
+        ],
+    );
+    refused_in(
+        &dir.0,
+        &["run", "--metrics-json", "notes.txt", "--no-record"],
+        &["--metrics-json notes.txt", "not a metrics JSON"],
+    );
+    // what platoon wrote is replaced; a recording is not replaced by a metrics JSON
+    let run = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_platoon"))
+            .args(args)
+            .current_dir(&dir.0)
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
+    };
+    let short = ["--mode", "fused", "--duration", "0.1", "--quiet"];
+    run(&[
+        &["run", "--out", "r.mcap", "--metrics-json", "m.json"],
+        &short[..],
+    ]
+    .concat());
+    run(&[
+        &["run", "--out", "r.mcap", "--metrics-json", "m.json"],
+        &short[..],
+    ]
+    .concat());
+    refused_in(
+        &dir.0,
+        &["run", "--metrics-json", "r.mcap", "--no-record"],
+        &["not a metrics JSON"],
+    );
+    refused_in(
+        &dir.0,
+        &["run", "--out", "m.json"],
+        &["not an MCAP recording"],
+    );
+    // an empty file holds nothing to lose; --force replaces any regular file
+    dir.file("empty.json", "");
+    run(&[
+        &["run", "--metrics-json", "empty.json", "--no-record"],
+        &short[..],
+    ]
+    .concat());
+    run(&[&["run", "--out", "notes.txt", "--force"], &short[..]].concat());
+    assert!(std::fs::read(&notes).unwrap().starts_with(b"\x89MCAP0\r\n"));
+    // nothing else was left behind: no temporary or lock files
+    let mut names: Vec<String> = std::fs::read_dir(&dir.0)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["empty.json", "m.json", "notes.txt", "r.mcap"]);
+}
+
+#[test]
+fn regression_a_second_run_on_the_same_out_exits_2_and_the_first_recording_is_untouched() {
+    let dir = TempDir::new("concurrent");
+    let mut first = Command::new(env!("CARGO_BIN_EXE_platoon"))
+        .args([
+            "run",
+            "--mode",
+            "fused",
+            "--duration",
+            "3000",
+            "--out",
+            "x.mcap",
+        ])
+        .args(["--quiet"])
+        .current_dir(&dir.0)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !dir.path(".x.mcap.lock").exists() {
+        assert!(Instant::now() < deadline, "the first run took no lock");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let pid = first.id().to_string();
+    for args in [
+        vec!["run", "--out", "x.mcap", "--duration", "0.1"],
+        vec!["run", "--metrics-json", "x.mcap", "--no-record"],
+        vec!["run", "--out", "x.mcap", "--force", "--mode", "fused"],
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_platoon"))
+            .args(&args)
+            .current_dir(&dir.0)
+            .output()
+            .unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("x.mcap") && err.contains(&pid), "{err}");
+    }
+    // SAFETY: signalling the child this test started.
+    unsafe {
+        libc::kill(first.id() as libc::pid_t, libc::SIGINT);
+    }
+    let status = first.wait().unwrap();
+    assert_eq!(status.code(), Some(130));
+    let bytes = std::fs::read(dir.path("x.mcap")).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+    let md = mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).unwrap();
+    assert_eq!(md.metadata["mode"], "fused", "the first run's recording");
+    assert!(!dir.path(".x.mcap.lock").exists());
+}
+
+#[test]
+fn regression_the_default_output_name_stays_in_the_working_directory() {
+    let dir = TempDir::new("default-name");
+    let cwd = dir.path("a/b");
+    std::fs::create_dir_all(&cwd).unwrap();
+    let before = snapshot(&dir.0);
+    for name in ["../../evil", "/tmp/evil", "", ".hidden", "x/y"] {
+        let set = format!("name={name:?}");
+        refused_in(
+            &cwd,
+            &["run", "--set", &set, "--duration", "0.1"],
+            &[&format!("--set `{set}`: key `name`"), "plain file name"],
+        );
+    }
+    assert_eq!(snapshot(&dir.0), before);
+}
+
+#[test]
+fn metrics_json_dash_writes_the_metrics_to_stdout_instead_of_the_table() {
+    let o = platoon(&[
+        "run",
+        "--mode",
+        "fused",
+        "--duration",
+        "0.2",
+        "--no-record",
+        "--metrics-json",
+        "-",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let m: serde_json::Value = serde_json::from_slice(&o.stdout).expect("only JSON on stdout");
+    assert_eq!(m["steps"], 200);
+    assert_eq!(m["mode"], "fused");
+}
+
+#[test]
+fn regression_compare_and_bench_outputs_follow_the_same_rules() {
+    let dir = TempDir::new("compare-bench");
+    std::fs::create_dir(dir.path("out")).unwrap();
+    dir.file("out/compare.md", "# my own notes\n");
+    refused_in(
+        &dir.0,
+        &[
+            "compare",
+            "--controllers",
+            "c2",
+            "--duration",
+            "0.1",
+            "--out",
+            "out",
+        ],
+        &["--out out/compare.md", "not a compare table"],
+    );
+    // every bench size is checked before the first one runs
+    refused_in(
+        &dir.0,
+        &["bench", "--sizes", "2,1000", "--duration", "0.1"],
+        &["--sizes 1000", "platoon.followers", "at most 512"],
+    );
+}
+
+#[test]
+fn regression_counts_are_bounded_and_the_bound_is_in_the_message() {
+    let dir = TempDir::new("bounds");
+    for (args, needles) in [
+        (
+            vec!["run", "--set", "plant.substeps=4000000000"],
+            vec!["--set `plant.substeps=4000000000`", "1 to 1000"],
+        ),
+        (
+            vec!["run", "--followers", "513"],
+            vec!["--followers 513", "at most 512"],
+        ),
+        (
+            vec!["run", "--duration", "1000000"],
+            vec!["--duration 1000000", "at most 100000000 steps"],
+        ),
+    ] {
+        refused_in(&dir.0, &args, &needles);
+    }
+}
+
+#[test]
+fn regression_a_duration_that_is_not_a_whole_number_of_steps_is_refused() {
+    let dir = TempDir::new("whole-steps");
+    refused_in(
+        &dir.0,
+        &["run", "--dt", "0.7", "--duration", "1"],
+        &[
+            "--duration 1: key `time.duration`",
+            "whole number of control periods",
+            "0.7 s or 1.4 s",
+        ],
+    );
+    refused_in(
+        &dir.0,
+        &["run", "--duration", "0.0015"],
+        &["--duration 0.0015", "whole number"],
+    );
+}
+
+#[test]
+fn regression_a_type_error_in_the_file_is_reported_when_an_option_overrides_the_key() {
+    let dir = TempDir::new("file-type");
+    dir.file("s.toml", "name = \"mine\"\n[time]\nduration = \"one\"\n");
+    refused_in(
+        &dir.0,
+        &["run", "s.toml", "--duration", "1"],
+        &[
+            "s.toml:3: key `time.duration`",
+            "invalid type: string \"one\"",
+        ],
+    );
+}
+
+#[test]
+fn regression_non_finite_numbers_say_not_a_finite_number() {
+    let dir = TempDir::new("non-finite");
+    for (args, origin) in [
+        (vec!["run", "--dt", "nan"], "--dt NaN"),
+        (vec!["run", "--duration", "inf"], "--duration inf"),
+        (vec!["run", "--set", "time.dt=NaN"], "--set `time.dt=NaN`"),
+        (
+            vec!["run", "--set", "controller.lambda=-Infinity"],
+            "--set `controller.lambda=-Infinity`",
+        ),
+    ] {
+        refused_in(&dir.0, &args, &[origin, "not a finite number"]);
+    }
+}
+
+#[test]
+fn regression_seeds_take_the_full_u64_range() {
+    let o = platoon(&["show", "--seed", "18446744073709551615"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let text = String::from_utf8(o.stdout).unwrap();
+    assert!(text.contains("seed = \"18446744073709551615\""), "{text}");
+    let o = platoon(&[
+        "run",
+        "--seed",
+        "9223372036854775808",
+        "--mode",
+        "fused",
+        "--duration",
+        "0.1",
+        "--no-record",
+        "--metrics-json",
+        "-",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let m: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(m["seed"].as_u64(), Some(9_223_372_036_854_775_808));
+    let dir = TempDir::new("seed");
+    refused_in(
+        &dir.0,
+        &["run", "--seed", "18446744073709551616"],
+        &["--seed", "18446744073709551615"],
+    );
+}
+
+#[test]
+fn regression_errors_blame_the_option_that_was_wrong() {
+    let dir = TempDir::new("blame");
+    refused_in(
+        &dir.0,
+        &["run", "--duration", "0.0004"],
+        &["error: --duration 0.0004: key `time.duration`"],
+    );
+    refused_in(
+        &dir.0,
+        &["run", "--dt", "1e-12"],
+        &["error: --dt 1e-12: key `time.dt`"],
+    );
+    // a table an earlier --set replaced: the option fills in its key, and the run goes
+    let o = platoon(&[
+        "run",
+        "--set",
+        "time={dt=0.001}",
+        "--duration",
+        "0.2",
+        "--mode",
+        "fused",
+        "--no-record",
+        "--metrics-json",
+        "-",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let m: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(m["steps"], 200);
+    // a table replaced by a value: blamed on the --set that did it
+    refused_in(
+        &dir.0,
+        &["run", "--set", "time=3", "--duration", "1"],
+        &["error: --set `time=3`: key `time`: expected a table"],
+    );
+}
+
+#[test]
+fn regression_a_scenario_file_must_be_a_regular_file_under_a_size_limit() {
+    let dir = TempDir::new("scenario-file");
+    let fifo = dir.path("fifo.toml");
+    let c = std::ffi::CString::new(fifo.to_str().unwrap()).unwrap();
+    // SAFETY: mkfifo on a path this test owns.
+    assert_eq!(unsafe { libc::mkfifo(c.as_ptr(), 0o644) }, 0);
+    std::fs::create_dir(dir.path("d.toml")).unwrap();
+    dir.file("big.toml", &"# padding\n".repeat(200_000));
+    for (args, needles) in [
+        (
+            vec!["run", "/dev/urandom"],
+            vec!["/dev/urandom", "a character device, not a regular file"],
+        ),
+        (vec!["run", "fifo.toml"], vec!["fifo.toml", "a FIFO"]),
+        (vec!["run", "d.toml"], vec!["d.toml", "a directory"]),
+        (
+            vec!["run", "big.toml"],
+            vec!["big.toml", "2000000 bytes", "limit of 1048576"],
+        ),
+    ] {
+        refused_in(&dir.0, &args, &needles);
+    }
+}
+
+/// A pipe whose reading end is closed: writing to the other end fails with EPIPE.
+fn closed_pipe() -> std::os::fd::OwnedFd {
+    use std::os::fd::FromRawFd;
+    let mut fds = [0; 2];
+    // SAFETY: pipe fills two descriptors, which this function then owns.
+    assert_eq!(unsafe { libc::pipe(fds.as_mut_ptr()) }, 0);
+    // SAFETY: closing the reading end, owned here.
+    unsafe { libc::close(fds[0]) };
+    // SAFETY: the writing end is open and owned by nobody else.
+    unsafe { std::os::fd::OwnedFd::from_raw_fd(fds[1]) }
+}
+
+#[test]
+fn regression_a_full_or_closed_stdout_ends_with_exit_1_the_cause_and_no_panic() {
+    let full = || {
+        std::fs::File::options()
+            .write(true)
+            .open("/dev/full")
+            .unwrap()
+    };
+    for (stdout, args, cause) in [
+        (Stdio::from(full()), vec!["show"], "No space left on device"),
+        (
+            Stdio::from(full()),
+            vec!["schema"],
+            "No space left on device",
+        ),
+        (
+            Stdio::from(full()),
+            vec!["--help"],
+            "No space left on device",
+        ),
+        (
+            Stdio::from(full()),
+            vec!["run", "--mode", "fused", "--duration", "0.1", "--no-record"],
+            "No space left on device",
+        ),
+        (
+            Stdio::from(full()),
+            vec!["run", "--mode", "fused", "--duration", "0.1", "--no-record"]
+                .into_iter()
+                .chain(["--metrics-json", "-"])
+                .collect(),
+            "No space left on device",
+        ),
+        (Stdio::from(closed_pipe()), vec!["show"], "Broken pipe"),
+        (
+            Stdio::from(closed_pipe()),
+            vec!["run", "--mode", "fused", "--duration", "0.1", "--no-record"],
+            "Broken pipe",
+        ),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_platoon"))
+            .args(&args)
+            .stdout(stdout)
+            .stderr(Stdio::piped())
+            .output()
+            .unwrap();
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("standard output") && err.contains(cause),
+            "{args:?}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn regression_a_closed_stderr_ends_with_exit_1_and_no_panic() {
+    let dir = TempDir::new("stderr");
+    let out = dir.path("r.mcap");
+    for (args, code) in [
+        // a run that writes its banner on stderr: it still records, then exits 1
+        (
+            vec!["run", "--mode", "fused", "--duration", "0.1", "--out"],
+            1,
+        ),
+        // bad input keeps its status 2
+        (vec!["run", "--dt", "0", "--out"], 2),
+    ] {
+        let mut all = args.clone();
+        all.push(out.to_str().unwrap());
+        let o = Command::new(env!("CARGO_BIN_EXE_platoon"))
+            .args(&all)
+            .stdout(Stdio::null())
+            .stderr(Stdio::from(closed_pipe()))
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(code), "{all:?}");
+    }
+    assert!(std::fs::read(&out).unwrap().starts_with(b"\x89MCAP0\r\n"));
+}
+
+/// Runs `platoon ARGS` in a mount namespace of its own with a 256 KiB tmpfs at `mnt` (filled
+/// up first if `fill`), or returns `None` where this machine cannot mount (no privileges).
+fn on_a_small_disk(mnt: &Path, fill: bool, args: &[&str]) -> Option<Output> {
+    let script = format!(
+        "mount -t tmpfs -o size=256k platoon-test '{m}' || exit 97; {fill} exec \"$0\" \"$@\"",
+        m = mnt.display(),
+        fill = if fill {
+            format!(
+                "dd if=/dev/zero of='{}/fill' bs=4k 2>/dev/null;",
+                mnt.display()
+            )
+        } else {
+            String::new()
+        }
+    );
+    let o = Command::new("unshare")
+        .args([
+            "--mount",
+            "sh",
+            "-c",
+            &script,
+            env!("CARGO_BIN_EXE_platoon"),
+        ])
+        .args(args)
+        .output()
+        .ok()?;
+    if o.status.code() == Some(97)
+        || (o.status.code() == Some(1) && o.stdout.is_empty() && stderr(&o).contains("unshare"))
+    {
+        return None;
+    }
+    Some(o)
+}
+
+#[test]
+fn regression_a_full_disk_is_reported_as_no_space_left_on_device_with_the_path() {
+    // The recorder's side is also pinned without a mount by the unit test of the same name in
+    // supervisor/src/recording.rs.
+    let dir = TempDir::new("disk-full");
+    let mnt = dir.path("mnt");
+    std::fs::create_dir(&mnt).unwrap();
+    let m = mnt.to_str().unwrap();
+    let rec = format!("{m}/run.mcap");
+    let json = format!("{m}/m.json");
+    let cases: Vec<(bool, Vec<&str>, &str)> = vec![
+        (
+            false,
+            vec!["run", "--mode", "fused", "--duration", "2", "--out", &rec],
+            &rec,
+        ),
+        (
+            false,
+            vec!["run", "--duration", "2", "--followers", "2", "--out", &rec],
+            &rec,
+        ),
+        (
+            true,
+            vec![
+                "run",
+                "--mode",
+                "fused",
+                "--duration",
+                "0.1",
+                "--no-record",
+                "--metrics-json",
+                &json,
+            ],
+            &json,
+        ),
+    ];
+    for (fill, args, path) in cases {
+        let Some(o) = on_a_small_disk(&mnt, fill, &args) else {
+            eprintln!("skipped: this machine cannot mount a tmpfs in a mount namespace");
+            return;
+        };
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains("No space left on device"), "{args:?}: {err}");
+        assert!(err.contains(path), "{args:?}: the path is not named: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+}

@@ -5,6 +5,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
+use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 fn platoon() -> Command {
@@ -222,6 +223,102 @@ fn wait_with_timeout(child: &mut Child, timeout: Duration) -> std::process::Exit
     }
 }
 
+/// A Python that has the PyPI packages of `tests/validate_mcap.requirements.txt`: the system
+/// `python3` if it imports them, else a virtual environment under the target directory with
+/// exactly those versions, made once and reused (a `flock` keeps parallel test processes from
+/// making it twice; a stamp holding the requirements tells a finished one).
+fn python_with_reader() -> PathBuf {
+    static PYTHON: OnceLock<PathBuf> = OnceLock::new();
+    PYTHON
+        .get_or_init(|| {
+            let imports = |python: &Path| {
+                Command::new(python)
+                    .args(["-c", "import mcap, jsonschema"])
+                    .stderr(Stdio::null())
+                    .status()
+                    .is_ok_and(|s| s.success())
+            };
+            if imports(Path::new("python3")) {
+                return PathBuf::from("python3");
+            }
+            let requirements = concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../tests/validate_mcap.requirements.txt"
+            );
+            let pins = std::fs::read_to_string(requirements).unwrap();
+            let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+            std::fs::create_dir_all(tmp).unwrap();
+            let venv = tmp.join("validate-mcap-venv");
+            let python = venv.join("bin").join("python");
+            let stamp = venv.join("platoon-requirements.txt");
+            let lock = std::fs::File::create(tmp.join("validate-mcap-venv.lock")).unwrap();
+            use std::os::fd::AsRawFd;
+            // SAFETY: flock on a descriptor owned here; released when `lock` drops.
+            assert_eq!(unsafe { libc::flock(lock.as_raw_fd(), libc::LOCK_EX) }, 0);
+            let ready = std::fs::read_to_string(&stamp).is_ok_and(|s| s == pins);
+            if ready && imports(&python) {
+                return python;
+            }
+            let _ = std::fs::remove_dir_all(&venv);
+            let run = |cmd: &mut Command| {
+                let o = cmd
+                    .output()
+                    .unwrap_or_else(|e| panic!("{cmd:?}: {e} (python3 is needed)"));
+                assert!(
+                    o.status.success(),
+                    "{cmd:?} failed:\n{}{}",
+                    String::from_utf8_lossy(&o.stdout),
+                    String::from_utf8_lossy(&o.stderr)
+                );
+            };
+            run(Command::new("python3").args(["-m", "venv"]).arg(&venv));
+            run(Command::new(&python)
+                .args([
+                    "-m",
+                    "pip",
+                    "install",
+                    "--quiet",
+                    "--disable-pip-version-check",
+                ])
+                .args(["--no-input", "-r", requirements]));
+            std::fs::write(&stamp, &pins).unwrap();
+            assert!(
+                imports(&python),
+                "{} lacks mcap or jsonschema",
+                python.display()
+            );
+            python
+        })
+        .clone()
+}
+
+/// A finished recording holds whole steps only: every per-step topic has as many messages as
+/// `/plant/truth` (a run stopped within a step drops that step).
+fn assert_whole_steps(topics: &BTreeMap<String, Vec<Vec<u8>>>) {
+    let steps = topics["/plant/truth"].len();
+    assert!(steps > 0);
+    for (topic, messages) in topics {
+        let per_step = topic.starts_with("/vehicle/");
+        if per_step {
+            assert_eq!(messages.len(), steps, "{topic} against {steps} steps");
+        }
+    }
+}
+
+/// The `.partial` files a recording to `out` left.
+fn partials_of(out: &Path) -> Vec<PathBuf> {
+    let name = out.file_name().unwrap().to_string_lossy().into_owned();
+    std::fs::read_dir(out.parent().unwrap())
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            let n = p.file_name().unwrap().to_string_lossy();
+            n.starts_with(&format!("{name}.")) && n.ends_with(".partial")
+        })
+        .collect()
+}
+
 #[test]
 fn lockstep_is_deterministic_and_equals_fused_bit_for_bit() {
     let dir = TempDir::new("determinism");
@@ -321,7 +418,7 @@ fn an_independent_reader_validates_every_message_against_its_embedded_schema() {
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/validate_mcap.py");
-    let v = Command::new("python3")
+    let v = Command::new(python_with_reader())
         .args([
             script,
             mcap.to_str().unwrap(),
@@ -331,7 +428,7 @@ fn an_independent_reader_validates_every_message_against_its_embedded_schema() {
             "2",
         ])
         .output()
-        .expect("python3 (CI installs the PyPI packages mcap and jsonschema)");
+        .expect("the Python of python_with_reader()");
     assert!(
         v.status.success(),
         "validator failed:\n{}\n{}",
@@ -363,8 +460,80 @@ fn sigint_to_the_process_group_mid_run_finishes_a_readable_recording_and_leaves_
         .expect("a summary section");
     assert!(summary.stats.map(|s| s.message_count).unwrap_or(0) > 100);
     let topics = read_mcap(&out);
-    assert!(!topics["/plant/truth"].is_empty());
+    assert_whole_steps(&topics);
     assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
+}
+
+#[test]
+fn regression_sighup_of_a_lockstep_run_finishes_the_recording_and_leaves_nothing_behind() {
+    // closing the terminal: SIGHUP to the whole process group
+    let dir = TempDir::new("sighup");
+    let out = dir.path("run.mcap");
+    let (mut child, kids) = start_long_run(&out, 3);
+    let pid = child.pid();
+    // SAFETY: signalling the process group of this test's run.
+    unsafe {
+        libc::kill(-(pid as libc::pid_t), libc::SIGHUP);
+    }
+    let status = wait_with_timeout(&mut child.0, Duration::from_secs(15));
+    assert_eq!(
+        status.code(),
+        Some(128 + libc::SIGHUP),
+        "exit status {status:?}"
+    );
+    for k in &kids {
+        assert!(!alive(*k), "child {k} survived");
+    }
+    let bytes = std::fs::read(&out).expect("the recording exists under its final name");
+    mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a summary section");
+    assert_whole_steps(&read_mcap(&out));
+    assert!(partials_of(&out).is_empty() && !dir.path(".run.mcap.lock").exists());
+    assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
+}
+
+#[test]
+fn regression_fused_mode_finishes_its_recording_on_sigint_sigterm_and_sighup() {
+    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+        let dir = TempDir::new(&format!("fused-signal-{sig}"));
+        let out = dir.path("run.mcap");
+        let mut child = Group::spawn(
+            platoon()
+                .args(["run", "--mode", "fused", "--duration", "3000", "--quiet"])
+                .args(["--followers", "3", "--out", out.to_str().unwrap()])
+                .stdout(Stdio::null())
+                .stderr(Stdio::piped()),
+        );
+        // the run is under way once its partial recording grew past its first chunk
+        let deadline = Instant::now() + Duration::from_secs(20);
+        loop {
+            let size = partials_of(&out)
+                .first()
+                .and_then(|p| std::fs::metadata(p).ok())
+                .map_or(0, |m| m.len());
+            if size > 2 << 20 {
+                break;
+            }
+            assert!(Instant::now() < deadline, "the fused run did not start");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        // SAFETY: signalling the process this test started.
+        unsafe {
+            libc::kill(child.pid() as libc::pid_t, sig);
+        }
+        let status = wait_with_timeout(&mut child.0, Duration::from_secs(15));
+        assert_eq!(status.code(), Some(128 + sig), "signal {sig}: {status:?}");
+        let bytes = std::fs::read(&out).expect("the recording under its final name");
+        let summary = mcap::Summary::read(&bytes)
+            .unwrap()
+            .expect("a summary section");
+        let topics = read_mcap(&out);
+        assert_whole_steps(&topics);
+        let messages: usize = topics.values().map(Vec::len).sum();
+        assert_eq!(summary.stats.unwrap().message_count as usize, messages);
+        assert!(partials_of(&out).is_empty() && !dir.path(".run.mcap.lock").exists());
+    }
 }
 
 #[test]
@@ -384,8 +553,9 @@ fn sigkill_of_the_supervisor_leaves_no_orphans() {
         std::thread::sleep(Duration::from_millis(20));
     }
     // the recording keeps its closed chunks (readable up to the last flush)
-    let partial = dir.path("run.mcap.partial");
-    let bytes = std::fs::read(&partial).expect("the partial recording");
+    let partials = partials_of(&out);
+    assert_eq!(partials.len(), 1, "{partials:?}");
+    let bytes = std::fs::read(&partials[0]).expect("the partial recording");
     let mut n = 0;
     let stream =
         mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
@@ -521,7 +691,10 @@ fn bad_input_starts_no_process_and_leaves_nothing_behind() {
     assert_eq!(status.code(), Some(2));
     assert!(children_of(pid).is_empty());
     assert!(leftovers_of(pid).is_empty());
-    assert!(!out.exists() && !dir.path("never.mcap.partial").exists());
+    assert!(
+        std::fs::read_dir(&dir.0).unwrap().next().is_none(),
+        "a file was written"
+    );
 }
 
 #[test]

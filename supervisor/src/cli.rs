@@ -281,17 +281,24 @@ impl ScenarioArgs {
         // --dt before --duration: a duration that is no whole number of steps is blamed on
         // --duration when both are given
         if let Some(d) = self.dt {
-            overrides.push(Override::option(
-                "--dt",
-                &d.to_string(),
-                format!("time.dt={d:?}"),
-            ));
+            let spec = format!("time.dt={d:?}");
+            overrides.push(Override::option("--dt", &seconds(d), spec));
         }
         if let Some(d) = self.duration {
             let spec = format!("time.duration={d:?}");
-            overrides.push(Override::option("--duration", &d.to_string(), spec));
+            overrides.push(Override::option("--duration", &seconds(d), spec));
         }
         Scenario::resolve_with(source, &overrides)
+    }
+}
+
+/// A number of seconds as a user would write it: `0.002`, `20`, `1e-12`.
+fn seconds(d: f64) -> String {
+    let plain = d.to_string();
+    if plain.len() > 12 {
+        format!("{d:e}")
+    } else {
+        plain
     }
 }
 

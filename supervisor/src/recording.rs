@@ -228,7 +228,7 @@ pub enum RecordError {
     },
     #[error("recording {}: {source}", .path.display())]
     Mcap { path: PathBuf, source: McapError },
-    #[error("recording {}: {source}", .path.display())]
+    #[error("cannot write {}: {source}", .path.display())]
     Io {
         path: PathBuf,
         source: std::io::Error,
