@@ -201,7 +201,7 @@ pub enum CliError {
     Stdout(#[source] std::io::Error),
     #[error("{0}")]
     RunFailed(String),
-    #[error("interrupted by signal {0}; the recording was finished")]
+    #[error("interrupted by signal {0} ({name})", name = signal_name(*.0))]
     Interrupted(i32),
 }
 
@@ -212,6 +212,15 @@ impl CliError {
             CliError::Write { .. } | CliError::Stdout(_) | CliError::RunFailed(_) => 1,
             CliError::Interrupted(sig) => 128 + sig,
         }
+    }
+}
+
+fn signal_name(sig: i32) -> &'static str {
+    match sig {
+        libc::SIGHUP => "SIGHUP",
+        libc::SIGINT => "SIGINT",
+        libc::SIGTERM => "SIGTERM",
+        _ => "a signal",
     }
 }
 
