@@ -22,8 +22,9 @@ pub use messages::{
     PlantRow, ProcessRequest, SensorSample, SupervisorNotice, TruthSample, VehicleTruth,
 };
 pub use scenario::{
-    AccelSegment, Channel, ControllerKind, ControllerSpec, DegradedSpec, Discretisation,
-    DisturbanceSpec, InitialSpec, LeaderSpec, LookAheadGains, MetricsSpec, NoiseSpec,
-    ObserverSpec, Override, PlantSpec, PlatoonSpec, Profile, ProposedGains, ReferenceResult,
-    Scenario, ScenarioError, ScenarioSource, SmcGains, TimeSpec, YawSegment, PAPER_SIM_TOML,
+    parse_seed, read_scenario_file, AccelSegment, Channel, ControllerKind, ControllerSpec,
+    DegradedSpec, Discretisation, DisturbanceSpec, InitialSpec, LeaderSpec, LookAheadGains,
+    MetricsSpec, NoiseSpec, ObserverSpec, Override, PlantSpec, PlatoonSpec, Profile,
+    ProposedGains, ReferenceResult, Scenario, ScenarioError, ScenarioSource, SmcGains, TimeSpec,
+    YawSegment, MAX_FOLLOWERS, MAX_SCENARIO_FILE_BYTES, MAX_STEPS, MAX_SUBSTEPS, PAPER_SIM_TOML,
 };

@@ -3,17 +3,20 @@
 //! metrics), the metrics of the paper (eqs. (41), (42), mesh ratio, path departure) and reports.
 
 mod cli;
+mod console;
 mod fused;
 mod metrics;
+pub mod outputs;
 mod recording;
 mod report;
 mod roles;
 mod runtime;
-mod signals;
+pub mod signals;
 mod sink;
 
 pub use cli::{
-    execute, run_and_measure, run_fused_recorded, Cli, CliError, Command, FaultReport,
+    command_line, execute, run_and_measure, run_fused_recorded, Cli, CliError, Command,
+    FaultReport,
     MetricsReport, Mode,
 };
 pub use fused::{diverged, run_fused, FusedEnd, DIVERGENCE_LIMIT_M};

@@ -22,15 +22,19 @@
 //! in sync with the structs. The Foxglove schemas are vendored from npm `@foxglove/schemas`
 //! (`../schemas/foxglove/`).
 //!
-//! The file is written as `FILE.partial` and renamed to `FILE` by [`Recorder::finish`]. Chunks
+//! A step reaches the recorder whole ([`StepSink::step`]), so a run stopped in the middle of a
+//! step never records half of it.
+//!
+//! The file is written as `FILE.<pid>-<n>.partial` (a name of its own,
+//! [`crate::outputs::temp_path`]) and renamed to `FILE` by [`Recorder::finish`]. Chunks
 //! are assembled in memory and written whole (zstd, ~1 MiB uncompressed), so no placeholder
-//! chunk header sits in the file while a chunk is open: a killed writer leaves `FILE.partial`
+//! chunk header sits in the file while a chunk is open: a killed writer leaves its `.partial`
 //! with every chunk written out by [`Recorder::flush`] readable by a linear reader that ignores
 //! the missing end magic (Rust `MessageStream` with `Options::IgnoreEndMagic`, Python
 //! `NonSeekingReader`); of what followed the last flush, chunks closed by size may be there too,
 //! and readers stop at the first incomplete record.
 //! A `Recorder` dropped without `finish()` (an error path, a panic) still completes the MCAP
-//! summary (the crate's `Drop`), but leaves the file under the `.partial` name.
+//! summary (the crate's `Drop`), but leaves the file under its `.partial` name.
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;
@@ -202,7 +206,7 @@ pub enum RecordError {
     },
     #[error("recording {}: {source}", .path.display())]
     Mcap { path: PathBuf, source: McapError },
-    #[error("recording {}: {source}", .path.display())]
+    #[error("cannot write {}: {source}", .path.display())]
     Io {
         path: PathBuf,
         source: std::io::Error,
@@ -232,13 +236,6 @@ pub enum RecordError {
     },
 }
 
-/// `FILE` -> `FILE.partial`.
-fn partial_path(path: &Path) -> PathBuf {
-    let mut s = path.as_os_str().to_owned();
-    s.push(".partial");
-    PathBuf::from(s)
-}
-
 /// Simulation time [s] -> MCAP time [ns] (0 for negative or non-finite times).
 fn time_ns(t: f64) -> u64 {
     if t.is_finite() && t > 0.0 {
@@ -249,12 +246,23 @@ fn time_ns(t: f64) -> u64 {
     }
 }
 
+/// An MCAP error; an I/O error inside it (a full disk) is reported as itself.
+fn mcap_error(path: &Path, source: McapError) -> RecordError {
+    match source {
+        McapError::Io(source) => RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        source => RecordError::Mcap {
+            path: path.to_path_buf(),
+            source,
+        },
+    }
+}
+
 impl Sink {
     fn mcap_err(&self, source: McapError) -> RecordError {
-        RecordError::Mcap {
-            path: self.path.clone(),
-            source,
-        }
+        mcap_error(&self.path, source)
     }
 
     /// Serializes `msg` into the reused buffer and writes it on `chan` at `ns`.
@@ -289,7 +297,7 @@ impl Sink {
 }
 
 impl Recorder {
-    /// Creates the recording `path`: the file is written as `path.partial` (replacing a stale one)
+    /// Creates the recording `path`: the file is written as `path.<pid>-<n>.partial` (a new file)
     /// and renamed to `path` by [`Recorder::finish`]. Registers every schema and channel (per
     /// vehicle 0..=n, observer for followers 1..=n), writes the metadata record `scenario` (keys
     /// `name`, `seed`, `followers`, `look_ahead`, `mode`, `resolved_toml`) and the attachment
@@ -301,15 +309,16 @@ impl Recorder {
         scenario_text: &str,
         mode: &str,
     ) -> Result<Recorder, RecordError> {
-        let partial = partial_path(path);
-        let file = File::create(&partial).map_err(|source| RecordError::Create {
-            path: partial.clone(),
-            source,
-        })?;
-        let mk_err = |source| RecordError::Mcap {
-            path: partial.clone(),
-            source,
-        };
+        let partial = crate::outputs::temp_path(path, "partial");
+        let file = File::options()
+            .write(true)
+            .create_new(true)
+            .open(&partial)
+            .map_err(|source| RecordError::Create {
+                path: partial.clone(),
+                source,
+            })?;
+        let mk_err = |source| mcap_error(&partial, source);
         let writer = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .chunk_size(Some(CHUNK_SIZE))
@@ -385,6 +394,11 @@ impl Recorder {
             scene_every: ((0.05 / scenario.time.dt).round() as u64).max(1),
             dt: scenario.time.dt,
         })
+    }
+
+    /// The file being written until [`Recorder::finish`] renames it.
+    pub fn partial_path(&self) -> &Path {
+        &self.sink.path
     }
 
     fn vehicle(&self, topic: &'static str, vehicle: u32) -> Result<&VehicleChans, RecordError> {
@@ -1186,7 +1200,18 @@ mod tests {
     impl Drop for TempPath {
         fn drop(&mut self) {
             let _ = std::fs::remove_file(&self.0);
-            let _ = std::fs::remove_file(partial_path(&self.0));
+            // and its `.partial` files
+            let name = self.0.file_name().unwrap().to_string_lossy().into_owned();
+            for e in std::fs::read_dir(self.0.parent().unwrap())
+                .into_iter()
+                .flatten()
+            {
+                let Ok(e) = e else { continue };
+                let other = e.file_name().to_string_lossy().into_owned();
+                if other.starts_with(&format!("{name}.")) && other.ends_with(".partial") {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
         }
     }
 
@@ -1436,7 +1461,8 @@ mod tests {
         let sc = scenario(n);
         let text = "# my scenario\n[platoon]\nfollowers = 2\n";
         let mut rec = Recorder::create(&tmp.0, &sc, text, "fused").unwrap();
-        assert!(partial_path(&tmp.0).exists());
+        let partial = rec.partial_path().to_path_buf();
+        assert!(partial.exists());
         assert!(!tmp.0.exists());
         let steps = 5u64;
         let mut expected = 0;
@@ -1472,7 +1498,7 @@ mod tests {
         let summary = rec.finish().unwrap();
         assert_eq!(summary.path, tmp.0);
         assert_eq!(summary.messages, expected);
-        assert!(!partial_path(&tmp.0).exists());
+        assert!(!partial.exists());
         let buf = std::fs::read(&tmp.0).unwrap();
         assert_eq!(summary.bytes, buf.len() as u64);
 
@@ -1586,10 +1612,11 @@ mod tests {
             write_step(&mut rec, k, n);
         }
         // A kill: no finish(), no Drop (which would complete the file).
+        let partial = rec.partial_path().to_path_buf();
         std::mem::forget(rec);
 
         assert!(!tmp.0.exists(), "only finish() gives the final name");
-        let buf = std::fs::read(partial_path(&tmp.0)).unwrap();
+        let buf = std::fs::read(&partial).unwrap();
         assert!(
             !buf.ends_with(mcap::MAGIC),
             "the file must not look finished"
@@ -1614,5 +1641,50 @@ mod tests {
             }
         }
         assert_eq!(names, ["scenario", "scenario.toml"]);
+    }
+
+    #[test]
+    fn regression_a_full_disk_is_reported_as_no_space_left_on_device_with_the_path() {
+        use std::io::{Seek, SeekFrom, Write};
+        /// A device that is full after 4 KiB.
+        struct Full(u64);
+        impl Write for Full {
+            fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+                if self.0 + b.len() as u64 > 4096 {
+                    return Err(std::io::Error::from_raw_os_error(libc::ENOSPC));
+                }
+                self.0 += b.len() as u64;
+                Ok(b.len())
+            }
+            fn flush(&mut self) -> std::io::Result<()> {
+                Ok(())
+            }
+        }
+        impl Seek for Full {
+            fn seek(&mut self, _: SeekFrom) -> std::io::Result<u64> {
+                Ok(self.0)
+            }
+        }
+        let mut w = WriteOptions::new()
+            .compression(None)
+            .chunk_size(Some(512))
+            .disable_seeking(true)
+            .create(Full(0))
+            .unwrap();
+        let ch = w.add_channel(0, "/t", "json", &BTreeMap::new()).unwrap();
+        let header = |sequence| MessageHeader {
+            channel_id: ch,
+            sequence,
+            log_time: 0,
+            publish_time: 0,
+        };
+        let err = (0..10_000)
+            .find_map(|i| w.write_to_known_channel(&header(i), &[7; 100]).err())
+            .expect("the device fills up");
+        let path = Path::new("/data/run.mcap.1-0.partial");
+        let msg = mcap_error(path, err).to_string();
+        assert!(msg.contains("No space left on device"), "{msg}");
+        assert!(msg.contains("/data/run.mcap.1-0.partial"), "{msg}");
+        std::mem::forget(w); // its Drop would write again
     }
 }

@@ -1,7 +1,11 @@
-//! The supervisor's signals: SIGINT, SIGTERM and SIGHUP (a closed terminal) all ask the run to
-//! end after its current step, with a finished recording; the command then exits 128 + signal.
+//! The supervisor's stop signals: SIGINT (Ctrl-C), SIGTERM and SIGHUP (the terminal closed) all
+//! set one flag. Every mode polls it between steps, stops its children, finishes the recording
+//! and exits with 128 + the signal.
 
 use std::sync::atomic::{AtomicI32, Ordering};
+
+/// The signals that stop a run.
+pub const STOP_SIGNALS: [libc::c_int; 3] = [libc::SIGINT, libc::SIGTERM, libc::SIGHUP];
 
 static STOP_SIGNAL: AtomicI32 = AtomicI32::new(0);
 
@@ -10,9 +14,10 @@ extern "C" fn on_stop_signal(sig: libc::c_int) {
     let _ = STOP_SIGNAL.compare_exchange(0, sig, Ordering::SeqCst, Ordering::SeqCst);
 }
 
-/// Routes SIGINT, SIGTERM and SIGHUP to the flag [`stop_signal`] reads.
-pub fn install() {
-    for sig in [libc::SIGINT, libc::SIGTERM, libc::SIGHUP] {
+/// Routes SIGINT, SIGTERM and SIGHUP to the flag [`stop_signal`] reads. Calling it again is
+/// harmless.
+pub fn install_stop_handlers() {
+    for sig in STOP_SIGNALS {
         // SAFETY: a handler that only stores into an atomic is async-signal-safe.
         unsafe {
             let mut action: libc::sigaction = std::mem::zeroed();

@@ -37,7 +37,7 @@ pub fn run_processes(
     run: &ProcessRun,
 ) -> Result<ProcessOutcome, RuntimeError> {
     let started = Instant::now();
-    signals::install();
+    signals::install_stop_handlers();
     RunNamespace::sweep_stale_runs();
     let ns = RunNamespace::fresh(scenario);
     let result = supervise(scenario, run, &ns, started);
