@@ -1,6 +1,6 @@
 //! The paper's claims, checked on the built-in scenarios in fused mode (Section V, Table 2).
 
-use platoon::{run_and_measure, run_fused, FusedEnd, MetricsReport};
+use platoon::{run_and_measure, run_fused_with, FusedEnd, MetricsReport};
 use platoon_model::{ControllerKind, Scenario, ScenarioSource, TruthSample};
 
 fn paper_sim(kind: ControllerKind) -> Scenario {
@@ -39,7 +39,8 @@ fn proposed_errors_converge_after_the_disturbance() {
     let s = paper_sim(ControllerKind::Proposed);
     let mut last = TruthSample::default();
     let mut peak_late: f64 = 0.0;
-    let end = run_fused(&s, |truth, _, _| {
+    let end = run_fused_with(&s, |view| {
+        let truth = view.truth;
         if truth.t >= 18.0 {
             for e in &truth.errors {
                 peak_late = peak_late.max(e.e_x.hypot(e.e_y));
@@ -178,7 +179,8 @@ fn paper_experiment_runs_for_every_method_and_the_papers_gains_destabilise_the_c
 /// The largest |(e_x, e_y)| of any follower from `from` s on, or where the run diverged.
 fn late_peak_error(s: &Scenario, from: f64) -> (FusedEnd, f64) {
     let mut peak: f64 = 0.0;
-    let end = run_fused(s, |truth, _, _| {
+    let end = run_fused_with(s, |view| {
+        let truth = view.truth;
         if truth.t >= from {
             for e in &truth.errors {
                 peak = peak.max(e.e_x.hypot(e.e_y));
@@ -245,7 +247,7 @@ fn regression_as_printed_the_growing_gain_of_eq_22_and_28_destabilises_the_plato
         s.controller.proposed.decay_floor = 0.0;
         s.time.dt = dt;
         s.time.duration = 70.0;
-        let FusedEnd::Diverged { t, .. } = run_fused(&s, |_, _, _| {}) else {
+        let FusedEnd::Diverged { t, .. } = run_fused_with(&s, |_| {}) else {
             panic!("dt {dt}: the literal law ran 70 s");
         };
         assert!((38.0..60.0).contains(&t), "dt {dt}: diverged at {t} s");

@@ -14,8 +14,10 @@ record `scenario` and the attachment `scenario.toml` exist, and that the summary
 matches what was read.
 
 --expect-steps N: exactly N messages on /plant/truth, with steps 0..N-1 in order, and on every
-  /vehicle/<i>/sensor, /control, /v2v (i = 0..V-1) and /vehicle/<i>/observer (i = 1..V-1), each
-  step 0..N-1 exactly once; no /vehicle/<i>/... topic outside those.
+  /vehicle/<i>/sensor and /actuation (i = 0..V-1), each step 0..N-1 exactly once; the same on
+  /vehicle/<i>/control, /v2v and /vehicle/<i>/observer (i = 1..V-1) for a lockstep or fused run
+  without faults (metadata `resolved_toml`); with faults, or in real time, at most once per step
+  (what a faulted agent did not publish is missing); no /vehicle/<i>/... topic outside those.
 --expect-vehicles V: V vehicles in all, the leader included (ids 0..V-1, followers 1..V-1);
   --expect-followers n is the same as --expect-vehicles n+1. Without either, V is taken from the
   metadata key `followers` (+1). Given, it must agree with that key, and every /plant/truth
@@ -33,6 +35,7 @@ import argparse
 import json
 import re
 import sys
+import tomllib
 from collections import defaultdict
 
 try:
@@ -46,8 +49,9 @@ except ImportError as e:  # pragma: no cover
     print(f"validate_mcap: {e}; install with `pip install mcap jsonschema`", file=sys.stderr)
     sys.exit(2)
 
-VEHICLE_TOPIC = re.compile(r"^/vehicle/(\d+)/(sensor|control|v2v|observer)$")
-PER_STEP_STREAMS = ("sensor", "control", "v2v")
+VEHICLE_TOPIC = re.compile(r"^/vehicle/(\d+)/(sensor|actuation|control|v2v|observer)$")
+PLANT_STREAMS = ("sensor", "actuation")  # the plant's: one per step, always
+AGENT_STREAMS = ("control", "v2v")  # the agents': one per step the agent computed
 MAX_REPORTS = 20  # failures printed per kind
 
 
@@ -237,7 +241,7 @@ def read_partial(path, chk, expect_vehicles):
     return rd
 
 
-def check_expectations(rd, chk, steps, vehicles):
+def check_expectations(rd, chk, steps, vehicles, complete_agents):
     if vehicles is not None:
         for topic in sorted(rd.topics):
             m = VEHICLE_TOPIC.match(topic)
@@ -247,15 +251,17 @@ def check_expectations(rd, chk, steps, vehicles):
             chk.fail("topics", "/vehicle/0/observer: the leader has no observer")
     if steps is None:
         return
-    expected_topics = ["/plant/truth"]
+    plant_topics, agent_topics = [], []
     if vehicles is not None:
         for i in range(vehicles):
-            expected_topics += [f"/vehicle/{i}/{s}" for s in PER_STEP_STREAMS]
+            plant_topics += [f"/vehicle/{i}/{s}" for s in PLANT_STREAMS]
+            agent_topics += [f"/vehicle/{i}/{s}" for s in AGENT_STREAMS]
             if i > 0:
-                expected_topics.append(f"/vehicle/{i}/observer")
+                agent_topics.append(f"/vehicle/{i}/observer")
     else:
         chk.fail("args", "--expect-steps needs --expect-vehicles (or the metadata key `followers`)")
-    for topic in expected_topics:
+    exact = ["/plant/truth"] + plant_topics + (agent_topics if complete_agents else [])
+    for topic in exact:
         n = rd.per_topic.get(topic, 0)
         if n != steps:
             chk.fail("count", f"{topic}: {n} messages, expected {steps}")
@@ -264,12 +270,28 @@ def check_expectations(rd, chk, steps, vehicles):
         got = rd.truth_steps[bad] if bad < len(rd.truth_steps) else "end"
         chk.fail("steps", f"/plant/truth: steps are not 0..{steps - 1} in order "
                           f"(message {bad + 1} has step {got})")
-    for topic in expected_topics[1:]:
+    for topic in plant_topics + agent_topics:
         got = rd.vehicle_steps.get(topic, [])
-        if len(got) == steps and sorted(got) != list(range(steps)):
+        if topic in exact and len(got) == steps and sorted(got) != list(range(steps)):
             missing = sorted(set(range(steps)) - set(got))[:5]
             chk.fail("steps", f"{topic}: not one message per step 0..{steps - 1} "
                               f"(missing e.g. {missing})")
+        if topic not in exact:
+            if len(set(got)) != len(got) or any(not 0 <= s < steps for s in got):
+                chk.fail("steps", f"{topic}: a step twice or outside 0..{steps - 1}")
+
+
+def faulted_or_realtime(meta):
+    """True when an agent may have left steps out: the run has faults or ran in real time."""
+    if meta is None:
+        return True
+    if meta.get("mode") == "realtime":
+        return True
+    try:
+        resolved = tomllib.loads(meta.get("resolved_toml", ""))
+    except tomllib.TOMLDecodeError:
+        return True
+    return bool(resolved.get("faults"))
 
 
 def main(argv=None):
@@ -323,7 +345,7 @@ def main(argv=None):
         chk.fail("attachment", "no attachment named 'scenario.toml'")
     if rd.summary_count is not None and rd.summary_count != rd.messages:
         chk.fail("count", f"summary counts {rd.summary_count} messages, read {rd.messages}")
-    check_expectations(rd, chk, args.expect_steps, vehicles)
+    check_expectations(rd, chk, args.expect_steps, vehicles, not faulted_or_realtime(meta))
 
     if args.verbose:
         for topic in sorted(rd.topics):

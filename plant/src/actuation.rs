@@ -1,7 +1,11 @@
 //! What the plant applies to one vehicle at a step: the agent's control when it arrives (late
-//! by a `delay` fault), else the last control held for `degraded.hold`, then braking to a stop
-//! at `degraded.brake_deceleration` along the held curvature; a stopped vehicle is held by its
-//! brakes until its agent answers again.
+//! by a `delay` fault), else a hold of the last command for `degraded.hold`, then braking to a
+//! stop at `degraded.brake_deceleration` along the held curvature; a stopped vehicle is held by
+//! its brakes until its agent answers again.
+//!
+//! The hold keeps the last angular velocity and the speed (u = 0): the proposed method's u
+//! switches from sample to sample (tens of m/s^2 are common), and one sample of it held for
+//! 0.1 s would throw the vehicle into its predecessor.
 
 use platoon_model::{Control, Mode, ModeSet};
 use std::collections::VecDeque;
@@ -113,6 +117,7 @@ impl Actuator {
             Silence::Live => Silence::Hold {
                 since: step,
                 held: Control {
+                    u: 0.0,
                     omega: self.last.omega + self.last.omega_dot * self.dt,
                     omega_dot: 0.0,
                     ..self.last
@@ -216,18 +221,19 @@ mod tests {
             ..control(0, 0.2, 0.6)
         };
         a.actuate(0, Some(&last), 0, 3.0);
-        // 100 steps of hold: the last control at the end of its interval, omega frozen
-        let mut v: f64 = 3.0;
+        // 100 steps of hold: the speed and the angular velocity at the end of the last
+        // interval
+        let v: f64 = 3.0;
         let mut step = 1;
         while step <= 100 {
             let out = a.actuate(step, None, 0, v);
             assert!(out.modes.contains(Mode::Hold), "step {step}");
-            assert_eq!(out.control.u, 0.2);
+            assert_eq!(out.control.u, 0.0);
             assert!((out.control.omega - (0.6 + 0.5 * dt)).abs() < 1e-15);
             assert_eq!(out.control.omega_dot, 0.0);
-            v += 0.2 * dt;
             step += 1;
         }
+        let mut v = v;
         // then braking: u = -decel, omega / v constant (the held curvature)
         let v_brake = v;
         let kappa = (0.6 + 0.5 * dt) / v_brake;
@@ -248,7 +254,10 @@ mod tests {
             assert!(braked < 10_000, "never stopped");
         }
         // v_brake / decel = 1 s of braking
-        assert!((braked as f64 * dt - v_brake / decel).abs() < 2.0 * dt, "{braked}");
+        assert!(
+            (braked as f64 * dt - v_brake / decel).abs() < 2.0 * dt,
+            "{braked}"
+        );
         // held while silent; released by the next control
         assert!(a.actuate(step + 1, None, 0, 0.0).park);
         let out = a.actuate(step + 2, Some(&control(step + 2, 1.0, 0.0)), 0, 0.0);

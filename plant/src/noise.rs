@@ -100,7 +100,8 @@ pub fn apply_burst(
         sample.predecessor.y += fault.position_sigma * n(1);
     }
     if fault.heading_sigma > 0.0 && sample.has_predecessor != 0 {
-        sample.predecessor.theta = wrap_angle(sample.predecessor.theta + fault.heading_sigma * n(2));
+        sample.predecessor.theta =
+            wrap_angle(sample.predecessor.theta + fault.heading_sigma * n(2));
     }
     if fault.velocity_ratio > 0.0 {
         sample.v *= 1.0 + fault.velocity_ratio / 3.0 * n(3);

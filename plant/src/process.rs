@@ -77,7 +77,12 @@ impl Ports {
             let f = open_stream::<SensorSample>(node, ns, &topics::SENSOR, i)?;
             sensors.push(publisher(&f, &format!("sensor {i}"))?);
             let f = open_stream::<ControlMsg>(node, ns, &topics::CONTROL, i)?;
-            controls.push(subscriber(&f, ns, &topics::CONTROL, &format!("control {i}"))?);
+            controls.push(subscriber(
+                &f,
+                ns,
+                &topics::CONTROL,
+                &format!("control {i}"),
+            )?);
         }
         let rows = open_slice_stream::<PlantRow>(node, ns, &topics::PLANT)?;
         let events = open_stream::<EventWire>(node, ns, &topics::EVENTS, 0)?;
@@ -323,7 +328,10 @@ pub fn run_plant_process(
         // Lockstep: a restarted agent joins before its first sample, so the run does not
         // depend on how long its start took.
         if pacing == Pacing::Lockstep {
-            for a in actions.iter().filter(|a| a.action == ProcessAction::Restart) {
+            for a in actions
+                .iter()
+                .filter(|a| a.action == ProcessAction::Restart)
+            {
                 let give_up = Instant::now() + restart_timeout;
                 let mut yields = 0;
                 while !joined[a.vehicle] && Instant::now() < give_up {
@@ -334,7 +342,10 @@ pub fn run_plant_process(
                 }
                 if !joined[a.vehicle] {
                     let waited = restart_timeout.as_millis().min(u32::MAX as u128) as u32;
-                    tracing::error!(vehicle = a.vehicle, "plant: the restarted agent did not join");
+                    tracing::error!(
+                        vehicle = a.vehicle,
+                        "plant: the restarted agent did not join"
+                    );
                     sched.restart_failed(a.vehicle, waited);
                 }
             }
@@ -414,7 +425,13 @@ pub fn run_plant_process(
         ..SensorSample::default()
     };
     for v in 0..n {
-        ports.send_sensor(v, &SensorSample { vehicle: v as u32, ..stop })?;
+        ports.send_sensor(
+            v,
+            &SensorSample {
+                vehicle: v as u32,
+                ..stop
+            },
+        )?;
     }
     ipc("notify tick", ports.tick.notify())?;
     tracing::info!(steps = sched.step(), ?end, "plant: done");

@@ -340,7 +340,8 @@ impl StepSchedule {
                 t,
                 phase: Phase::Control.code(),
                 delivered: u8::from(self.deliver[v]),
-                received: u8::from(received[v].is_some()),
+                // a late control (real time) is applied but was not in time
+                received: u8::from(received[v].is_some_and(|c| c.step == k)),
                 end_reason: 0,
                 modes: a.modes.bits(),
                 vehicle,
@@ -383,7 +384,10 @@ mod tests {
     fn scenario(faults: &[&str]) -> Scenario {
         let mut s = Scenario::paper_sim();
         s.time.duration = 1.0;
-        s.faults = faults.iter().map(|f| FaultSpec::parse(f).unwrap()).collect();
+        s.faults = faults
+            .iter()
+            .map(|f| FaultSpec::parse(f).unwrap())
+            .collect();
         s
     }
 
@@ -432,7 +436,10 @@ mod tests {
         assert_eq!(rows[stopped][3].applied.u, 0.0);
         let parked = rows[stopped + 1][3].vehicle;
         assert_eq!(parked.v, 0.0);
-        assert_eq!((rows[1999][3].vehicle.x, rows[1999][3].vehicle.y), (parked.x, parked.y));
+        assert_eq!(
+            (rows[1999][3].vehicle.x, rows[1999][3].vehicle.y),
+            (parked.x, parked.y)
+        );
         assert_eq!(
             events[0].detail,
             EventDetail::FaultApplied {
@@ -496,7 +503,10 @@ mod tests {
         sched.recovered(5);
         let end = sched.end(&none);
         assert_eq!(end.events.len(), 1);
-        assert_eq!(end.events[0].detail, EventDetail::Recovered { silent_steps: 1 });
+        assert_eq!(
+            end.events[0].detail,
+            EventDetail::Recovered { silent_steps: 1 }
+        );
         assert!(sched.begin().ask[5]);
     }
 }

@@ -44,10 +44,13 @@ pub enum Mode {
     PredecessorFromSensor,
     /// The sensor lost the predecessor: its relative pose is dead-reckoned.
     DeadReckoning,
+    /// The predecessor is far below cruise speed (stopping): a stop-and-go law keeps the
+    /// distance instead of the platoon law.
+    LowSpeed,
 }
 
 impl Mode {
-    pub const ALL: [Mode; 8] = [
+    pub const ALL: [Mode; 9] = [
         Mode::Hold,
         Mode::Brake,
         Mode::Standstill,
@@ -56,6 +59,7 @@ impl Mode {
         Mode::Recoupling,
         Mode::PredecessorFromSensor,
         Mode::DeadReckoning,
+        Mode::LowSpeed,
     ];
 
     pub fn name(self) -> &'static str {
@@ -68,6 +72,7 @@ impl Mode {
             Mode::Recoupling => "recoupling",
             Mode::PredecessorFromSensor => "predecessor_from_sensor",
             Mode::DeadReckoning => "dead_reckoning",
+            Mode::LowSpeed => "low_speed",
         }
     }
 
@@ -439,17 +444,15 @@ impl Event {
                     1 => Detection::Stopped {
                         signal: w.index as i32,
                     },
-                    _ => Detection::Timeout {
-                        waited_ms: w.index,
-                    },
+                    _ => Detection::Timeout { waited_ms: w.index },
                 },
             },
             k if k == WireKind::Recovered as u16 => EventDetail::Recovered {
                 silent_steps: w.value as u64,
             },
-            k if k == WireKind::RestartFailed as u16 => EventDetail::RestartFailed {
-                waited_ms: w.index,
-            },
+            k if k == WireKind::RestartFailed as u16 => {
+                EventDetail::RestartFailed { waited_ms: w.index }
+            }
             k if k == WireKind::DeadlineMiss as u16 => EventDetail::DeadlineMiss {},
             _ => return None,
         };
@@ -558,8 +561,16 @@ mod tests {
             assert_eq!(Event::from_wire(&w), Some(e));
         }
         let e = Event::new(0, 0.0, None, EventDetail::DeadlineMiss {});
-        assert_eq!(Event::from_wire(&e.to_wire().unwrap()).unwrap().vehicle, None);
-        let derived = Event::new(1, 0.001, Some(1), EventDetail::ModeEntered { mode: Mode::Hold });
+        assert_eq!(
+            Event::from_wire(&e.to_wire().unwrap()).unwrap().vehicle,
+            None
+        );
+        let derived = Event::new(
+            1,
+            0.001,
+            Some(1),
+            EventDetail::ModeEntered { mode: Mode::Hold },
+        );
         assert!(derived.to_wire().is_none());
     }
 

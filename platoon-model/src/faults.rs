@@ -375,7 +375,10 @@ impl FaultSpec {
                         "noise burst (position {position_sigma} m, heading {heading_sigma} rad, odometry {velocity_ratio})"
                     )
                 };
-                format!("sensor {what} on vehicle {v} from {s} s{}", window(*duration))
+                format!(
+                    "sensor {what} on vehicle {v} from {s} s{}",
+                    window(*duration)
+                )
             }
         }
     }
@@ -409,7 +412,10 @@ pub fn validate_faults(
         }
         if let Some(d) = f.duration() {
             if !(d.is_finite() && d > 0.0) {
-                return Err((key("duration"), format!("expected a duration > 0 s, got {d}")));
+                return Err((
+                    key("duration"),
+                    format!("expected a duration > 0 s, got {d}"),
+                ));
             }
             if start + d > duration + 0.5 * dt {
                 return Err((
@@ -482,7 +488,10 @@ pub fn validate_faults(
                         format!("expected a ratio in [0, 1), got {velocity_ratio}"),
                     ));
                 }
-                if !dropout && *position_sigma == 0.0 && *heading_sigma == 0.0 && *velocity_ratio == 0.0
+                if !dropout
+                    && *position_sigma == 0.0
+                    && *heading_sigma == 0.0
+                    && *velocity_ratio == 0.0
                 {
                     return Err((
                         key("dropout"),
@@ -537,7 +546,10 @@ fn validate_lifecycles(
                 FaultSpec::Kill { .. } if dead => {
                     return Err((
                         key,
-                        format!("vehicle {v} is already dead at {} s (killed before)", f.start()),
+                        format!(
+                            "vehicle {v} is already dead at {} s (killed before)",
+                            f.start()
+                        ),
                     ))
                 }
                 FaultSpec::Kill { .. } => dead = true,
@@ -554,7 +566,10 @@ fn validate_lifecycles(
                 FaultSpec::Stall { .. } if dead => {
                     return Err((
                         key,
-                        format!("vehicle {v} is dead at {} s: it cannot be stalled", f.start()),
+                        format!(
+                            "vehicle {v} is dead at {} s: it cannot be stalled",
+                            f.start()
+                        ),
                     ));
                 }
                 FaultSpec::Stall { duration, .. } => {
@@ -816,7 +831,9 @@ impl FaultSchedule {
             return Presence::Dead;
         }
         let stalled = self.windows.iter().any(|w| {
-            w.vehicle == v && matches!(w.effect, WindowEffect::Stall) && (w.from..w.to).contains(&step)
+            w.vehicle == v
+                && matches!(w.effect, WindowEffect::Stall)
+                && (w.from..w.to).contains(&step)
         });
         if stalled {
             Presence::Stalled
@@ -894,7 +911,8 @@ impl FaultSchedule {
             return false;
         }
         let h = mix64(
-            self.seed ^ mix64(0x76_32_76 ^ ((sender as u64) << 40) ^ ((receiver as u64) << 20))
+            self.seed
+                ^ mix64(0x76_32_76 ^ ((sender as u64) << 40) ^ ((receiver as u64) << 20))
                 ^ (step as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
         );
         let u = (h >> 11) as f64 / (1u64 << 53) as f64;
@@ -1012,7 +1030,10 @@ mod tests {
             ("kill:3@nan", "not a finite number"),
             ("kill:3@8+1", "instant"),
             ("stall:2@9", "lasts"),
-            ("kill:3@8,ms=5", "unknown key `ms` for a kill fault: it takes no keys"),
+            (
+                "kill:3@8,ms=5",
+                "unknown key `ms` for a kill fault: it takes no keys",
+            ),
             ("v2v:3@5,speed=2", "expected one of loss, delay_steps"),
             ("v2v:3@5,delay_steps=2.5", "whole number"),
             ("sensor:3@5,dropout=maybe", "true or false"),
@@ -1032,20 +1053,42 @@ mod tests {
             let f: Vec<FaultSpec> = specs.iter().map(|s| parse(s)).collect();
             validate_faults(&f, 6, 0.001, 20.0)
         };
-        assert!(ok(&["kill:3@8", "restart:3@10", "stall:2@9+0.5", "v2v:2@5+5,delay_steps=20"]).is_ok());
+        assert!(ok(&[
+            "kill:3@8",
+            "restart:3@10",
+            "stall:2@9+0.5",
+            "v2v:2@5+5,delay_steps=20"
+        ])
+        .is_ok());
         for (specs, key, needle) in [
             (vec!["kill:7@8"], "faults[0].vehicle", "0..=6"),
             (vec!["kill:3@20"], "faults[0].start", "inside the run"),
             (vec!["kill:3@-1"], "faults[0].start", "inside the run"),
-            (vec!["stall:3@19+2"], "faults[0].duration", "end inside the run"),
+            (
+                vec!["stall:3@19+2"],
+                "faults[0].duration",
+                "end inside the run",
+            ),
             (vec!["stall:3@9+0"], "faults[0].duration", "> 0"),
-            (vec!["delay:3@9+1,ms=0.2"], "faults[0].ms", "at least one control period"),
+            (
+                vec!["delay:3@9+1,ms=0.2"],
+                "faults[0].ms",
+                "at least one control period",
+            ),
             (vec!["v2v:3@9+1,loss=1.5"], "faults[0].loss", "[0, 1]"),
             (vec!["sensor:3@9+1"], "faults[0].dropout", "do nothing"),
             (vec!["restart:3@10"], "faults[0].start", "needs a kill"),
-            (vec!["kill:3@8", "kill:3@9"], "faults[1].start", "already dead"),
+            (
+                vec!["kill:3@8", "kill:3@9"],
+                "faults[1].start",
+                "already dead",
+            ),
             (vec!["kill:3@8", "stall:3@9+1"], "faults[1].start", "dead"),
-            (vec!["stall:3@8+2", "kill:3@9"], "faults[1].start", "overlaps"),
+            (
+                vec!["stall:3@8+2", "kill:3@9"],
+                "faults[1].start",
+                "overlaps",
+            ),
         ] {
             let (k, m) = ok(&specs).unwrap_err();
             assert_eq!(k, key, "{specs:?}: {m}");
@@ -1075,7 +1118,12 @@ mod tests {
         assert_eq!(s.presence(2, 9_000), Presence::Stalled);
         assert_eq!(s.presence(2, 9_499), Presence::Stalled);
         assert_eq!(s.presence(2, 9_500), Presence::Running);
-        let at = |k| s.actions_at(k).iter().map(|a| (a.vehicle, a.action)).collect::<Vec<_>>();
+        let at = |k| {
+            s.actions_at(k)
+                .iter()
+                .map(|a| (a.vehicle, a.action))
+                .collect::<Vec<_>>()
+        };
         assert_eq!(at(8_000), [(4, ProcessAction::Kill)]);
         assert_eq!(at(9_000), [(2, ProcessAction::Stop)]);
         assert_eq!(at(9_500), [(2, ProcessAction::Continue)]);
@@ -1104,7 +1152,11 @@ mod tests {
     fn beacon_loss_is_seeded_independent_per_link_and_has_the_given_rate() {
         let f = vec![parse("v2v:3@0+10,loss=0.3")];
         let s = FaultSchedule::new(&f, 7, 0.001, 10_000, 42);
-        let lost = |receiver: usize| (0..10_000).filter(|&k| s.beacon_lost(3, receiver, k)).count();
+        let lost = |receiver: usize| {
+            (0..10_000)
+                .filter(|&k| s.beacon_lost(3, receiver, k))
+                .count()
+        };
         let (to_2, to_4) = (lost(2), lost(4));
         // binomial(10000, 0.3): sd 46
         assert!((to_2 as f64 - 3000.0).abs() < 200.0, "{to_2}");

@@ -9,22 +9,20 @@ mod scenario;
 pub mod services;
 pub mod topics;
 
-pub use events::{
-    signal_name, Detection, Event, EventDetail, EventWire, ExitCause, Mode, ModeSet,
-};
+pub use events::{signal_name, Detection, Event, EventDetail, EventWire, ExitCause, Mode, ModeSet};
 pub use faults::{
     mix64, to_step, validate_faults, DurationRule, FaultKind, FaultParseError, FaultSchedule,
     FaultSpec, FaultTransition, LinkFault, Presence, ProcessAction, ScheduledAction, SensorFault,
     MAX_DELAY_STEPS,
 };
 pub use messages::{
-    AgentRecord, Beacon, Control, ControlMsg, EndReason, ErrorTruth, NoticeKind, ObserverTelemetry, Phase,
-    PlantRow, ProcessRequest, SensorSample, SupervisorNotice, TruthSample, VehicleTruth,
+    AgentRecord, Beacon, Control, ControlMsg, EndReason, ErrorTruth, NoticeKind, ObserverTelemetry,
+    Phase, PlantRow, ProcessRequest, SensorSample, SupervisorNotice, TruthSample, VehicleTruth,
 };
 pub use scenario::{
     parse_seed, read_scenario_file, AccelSegment, Channel, ControllerKind, ControllerSpec,
     DegradedSpec, Discretisation, DisturbanceSpec, InitialSpec, LeaderSpec, LookAheadGains,
-    MetricsSpec, NoiseSpec, ObserverSpec, Override, PlantSpec, PlatoonSpec, Profile,
-    ProposedGains, ReferenceResult, Scenario, ScenarioError, ScenarioSource, SmcGains, TimeSpec,
-    YawSegment, MAX_FOLLOWERS, MAX_SCENARIO_FILE_BYTES, MAX_STEPS, MAX_SUBSTEPS, PAPER_SIM_TOML,
+    MetricsSpec, NoiseSpec, ObserverSpec, Override, PlantSpec, PlatoonSpec, Profile, ProposedGains,
+    ReferenceResult, Scenario, ScenarioError, ScenarioSource, SmcGains, TimeSpec, YawSegment,
+    MAX_FOLLOWERS, MAX_SCENARIO_FILE_BYTES, MAX_STEPS, MAX_SUBSTEPS, PAPER_SIM_TOML,
 };

@@ -293,9 +293,13 @@ pub enum EndReason {
 
 impl EndReason {
     pub fn from_code(c: u8) -> Option<EndReason> {
-        [EndReason::Completed, EndReason::Diverged, EndReason::Stopped]
-            .into_iter()
-            .find(|r| *r as u8 == c)
+        [
+            EndReason::Completed,
+            EndReason::Diverged,
+            EndReason::Stopped,
+        ]
+        .into_iter()
+        .find(|r| *r as u8 == c)
     }
 }
 

@@ -399,6 +399,10 @@ pub struct DegradedSpec {
     pub step_timeout: f64,
     /// Lockstep: how long the plant waits for a restarted agent to join [s, wall clock].
     pub restart_timeout: f64,
+    /// A follower whose predecessor is slower than this fraction of `leader.speed` (a
+    /// vehicle braking to a stop ahead) leaves the platoon law for a stop-and-go law that
+    /// keeps its distance and never turns on the spot; it returns above twice the fraction.
+    pub low_speed: f64,
 }
 
 /// A published result to compare with.
@@ -718,14 +722,23 @@ impl Scenario {
         let d = &self.degraded;
         for (key, v, min) in [
             ("degraded.hold", d.hold, 0.0),
-            ("degraded.brake_deceleration", d.brake_deceleration, f64::MIN_POSITIVE),
+            (
+                "degraded.brake_deceleration",
+                d.brake_deceleration,
+                f64::MIN_POSITIVE,
+            ),
             ("degraded.stale_after", d.stale_after, 0.0),
             ("degraded.recouple_band", d.recouple_band, 0.0),
             ("degraded.recouple_ramp", d.recouple_ramp, 0.0),
             ("degraded.estimate_tau", d.estimate_tau, f64::MIN_POSITIVE),
             ("degraded.reinit_after", d.reinit_after, 0.0),
             ("degraded.step_timeout", d.step_timeout, f64::MIN_POSITIVE),
-            ("degraded.restart_timeout", d.restart_timeout, f64::MIN_POSITIVE),
+            (
+                "degraded.restart_timeout",
+                d.restart_timeout,
+                f64::MIN_POSITIVE,
+            ),
+            ("degraded.low_speed", d.low_speed, 0.0),
         ] {
             if !(v.is_finite() && v >= min) {
                 let what = if min > 0.0 { "> 0" } else { ">= 0" };
@@ -739,6 +752,15 @@ impl Scenario {
                     "expected at most {} control periods, got {} s",
                     crate::faults::MAX_DELAY_STEPS,
                     d.stale_after
+                ),
+            ));
+        }
+        if d.low_speed >= 0.5 {
+            return Err((
+                "degraded.low_speed".into(),
+                format!(
+                    "expected a fraction of leader.speed below 0.5, got {}",
+                    d.low_speed
                 ),
             ));
         }

@@ -33,6 +33,11 @@ use std::fmt;
 
 pub type Ipc = ipc::Service;
 
+/// Where iceoryx2 keeps its node and service files: tmpfs, not the default `/tmp/iceoryx2`.
+/// iceoryx2 fsyncs every such file it writes (13 per process start); on tmpfs that is free, so
+/// a process (a restarted agent) starts in ~8 ms instead of 45-116 ms on a busy disk.
+pub const IOX_ROOT: &str = "/dev/shm/platoon-iceoryx2/";
+
 /// Samples an agent's sensor ring holds (it takes the newest).
 pub const SENSOR_RING: usize = 4;
 /// Samples the plant buffers per agent on its control stream: it consumes one per step.
@@ -91,9 +96,11 @@ impl Capacities {
         let record = collector_buffer(self.vehicles);
         match stream.pattern {
             p if p == topics::SENSOR.pattern => (1, self.incarnations() + 1, SENSOR_RING),
-            p if p == topics::V2V.pattern => {
-                (self.incarnations(), 2 * self.incarnations() + 1, self.v2v_ring)
-            }
+            p if p == topics::V2V.pattern => (
+                self.incarnations(),
+                2 * self.incarnations() + 1,
+                self.v2v_ring,
+            ),
             p if p == topics::CONTROL.pattern => (self.incarnations(), 2, CONTROL_BUFFER),
             p if p == topics::RECORD.pattern => (self.incarnations(), 2, record),
             p if p == topics::PLANT.pattern || p == topics::EVENTS.pattern => (1, 2, record),
@@ -167,6 +174,9 @@ impl RunNamespace {
         let mut c = Config::default();
         c.global.prefix = FileName::new(self.prefix.as_bytes())
             .map_err(|e| ipc_err(format!("prefix `{}`", self.prefix))(&e))?;
+        let root = Path::new(IOX_ROOT.as_bytes())
+            .map_err(|e| ipc_err(format!("root path `{IOX_ROOT}`"))(&e))?;
+        c.global.set_root_path(&root);
         let cap = &self.capacities;
         c.defaults.publish_subscribe.max_nodes = cap.nodes();
         c.defaults.event.max_nodes = cap.nodes();
@@ -189,10 +199,7 @@ impl RunNamespace {
     pub fn sweep_stale_runs() -> usize {
         let mut removed = 0;
         let mut prefixes = std::collections::BTreeSet::new();
-        for d in [
-            "/dev/shm".to_string(),
-            Config::default().global.root_path().to_string(),
-        ] {
+        for d in roots() {
             collect_run_prefixes(std::path::Path::new(&d), &mut prefixes);
         }
         for (pid, prefix) in prefixes {
@@ -230,13 +237,20 @@ fn collect_run_prefixes(
     }
 }
 
+/// The directories a run's files can be in: shared memory (which holds [`IOX_ROOT`]) and
+/// iceoryx2's default root (runs of earlier versions).
+fn roots() -> [String; 2] {
+    [
+        "/dev/shm".to_string(),
+        Config::default().global.root_path().to_string(),
+    ]
+}
+
 fn remove_prefixed(prefix: &str) -> usize {
-    let root = Config::default().global.root_path().to_string();
-    let mut removed = 0;
-    for d in ["/dev/shm".to_string(), root] {
-        removed += remove_prefixed_in(std::path::Path::new(&d), prefix, 0);
-    }
-    removed
+    roots()
+        .iter()
+        .map(|d| remove_prefixed_in(std::path::Path::new(d), prefix, 0))
+        .sum()
 }
 
 fn remove_prefixed_in(dir: &std::path::Path, prefix: &str, depth: usize) -> usize {

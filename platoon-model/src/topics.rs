@@ -137,7 +137,9 @@ pub const NOTICES: Stream = Stream {
 };
 
 /// Every publish-subscribe stream.
-pub const STREAMS: [Stream; 8] = [SENSOR, V2V, CONTROL, RECORD, PLANT, EVENTS, REQUESTS, NOTICES];
+pub const STREAMS: [Stream; 8] = [
+    SENSOR, V2V, CONTROL, RECORD, PLANT, EVENTS, REQUESTS, NOTICES,
+];
 
 /// Wake-up events (iceoryx2 event services).
 pub mod wake {
@@ -233,6 +235,10 @@ mod tests {
             }
         }
         let names: std::collections::BTreeSet<&str> = STREAMS.iter().map(|s| s.pattern).collect();
-        assert_eq!(names.len(), STREAMS.len(), "a service name is declared twice");
+        assert_eq!(
+            names.len(),
+            STREAMS.len(),
+            "a service name is declared twice"
+        );
     }
 }

@@ -327,29 +327,33 @@ impl ScenarioArgs {
             scenario.faults.push(f);
         }
         let t = &scenario.time;
-        validate_faults(&scenario.faults, scenario.platoon.followers, t.dt, t.duration).map_err(
-            |(key, message)| {
-                // `faults[i].field`: a `--fault` when i is past the scenario's own faults
-                let index = key
-                    .strip_prefix("faults[")
-                    .and_then(|r| r.split(']').next())
-                    .and_then(|i| i.parse::<usize>().ok());
-                match index.filter(|i| *i >= first) {
-                    Some(i) => ScenarioError::Override {
-                        origin: format!("--fault `{}`", self.fault[i - first]),
-                        message: format!(
-                            "{}: {message}",
-                            key.split_once('.').map_or(key.as_str(), |(_, f)| f)
-                        ),
-                    },
-                    None => ScenarioError::Invalid {
-                        origin: "scenario".into(),
-                        key,
-                        message,
-                    },
-                }
-            },
+        validate_faults(
+            &scenario.faults,
+            scenario.platoon.followers,
+            t.dt,
+            t.duration,
         )
+        .map_err(|(key, message)| {
+            // `faults[i].field`: a `--fault` when i is past the scenario's own faults
+            let index = key
+                .strip_prefix("faults[")
+                .and_then(|r| r.split(']').next())
+                .and_then(|i| i.parse::<usize>().ok());
+            match index.filter(|i| *i >= first) {
+                Some(i) => ScenarioError::Override {
+                    origin: format!("--fault `{}`", self.fault[i - first]),
+                    message: format!(
+                        "{}: {message}",
+                        key.split_once('.').map_or(key.as_str(), |(_, f)| f)
+                    ),
+                },
+                None => ScenarioError::Invalid {
+                    origin: "scenario".into(),
+                    key,
+                    message,
+                },
+            }
+        })
     }
 }
 
@@ -375,9 +379,9 @@ fn fault_reports(scenario: &Scenario, events: &[Event]) -> Vec<FaultReport> {
             spec: f.clone(),
             step: to_step(f.start(), scenario.time.dt),
             description: f.describe(),
-            applied: events.iter().any(
-                |e| matches!(e.detail, EventDetail::FaultApplied { index, .. } if index == i),
-            ),
+            applied: events
+                .iter()
+                .any(|e| matches!(e.detail, EventDetail::FaultApplied { index, .. } if index == i)),
         })
         .collect()
 }
@@ -680,9 +684,15 @@ fn run(args: RunArgs) -> Result<(), CliError> {
         return Err(CliError::Interrupted(sig));
     }
     if report.diverged {
+        let at = report
+            .fault_events
+            .iter()
+            .find(|e| matches!(e.detail, EventDetail::Diverged {}))
+            .map(|e| format!(" at step {} (t = {:.3} s)", e.step, e.t))
+            .unwrap_or_default();
         return Err(CliError::RunFailed(format!(
-            "the platoon diverged: {}",
-            report.events.join("; ")
+            "the platoon diverged{at}: a state became non-finite or an error exceeded {} m",
+            crate::fused::DIVERGENCE_LIMIT_M
         )));
     }
     if args.strict {

@@ -4,7 +4,7 @@
 //! is the reference that lockstep runs must equal bit for bit, faults included: a killed agent
 //! is dropped, a stalled one is not stepped, a restarted one is a fresh agent with empty links.
 
-use crate::sink::{Fanout, SinkError, StepView};
+use crate::sink::{Fanout, SinkError, StepSink, StepView};
 use plant::{ActuationModel, StepSchedule};
 use platoon_model::{
     AgentRecord, Control, Event, EventDetail, Phase, ProcessAction, Scenario, TruthSample,
@@ -71,7 +71,7 @@ pub fn run_fused(
             beacon: b,
             telemetry: None,
         };
-        sinks.extra_record(&record_of(&out, Phase::Announce, &mut seq[i]))?;
+        sinks.extra_record(0.0, &record_of(&out, Phase::Announce, &mut seq[i]))?;
         beacons.push(b);
     }
     deliver(&mut agents, &beacons, &vec![true; n]);
@@ -136,6 +136,40 @@ pub fn run_fused(
         sinks.step(&view)?;
     }
     Ok(FusedEnd::Completed { steps })
+}
+
+/// Runs `scenario` in one process and shows every step to `observe` (no recording, no
+/// metrics): the simplest way to look at a run from code.
+///
+/// ```
+/// use platoon::{run_fused_with, FusedEnd};
+/// let mut s = platoon_model::Scenario::paper_sim();
+/// s.time.duration = 0.01;
+/// let mut steps = 0;
+/// let end = run_fused_with(&s, |view| {
+///     assert_eq!(view.truth.errors.len(), 6);
+///     steps += 1;
+/// });
+/// assert_eq!((end, steps), (FusedEnd::Completed { steps: 10 }, 10));
+/// ```
+pub fn run_fused_with(scenario: &Scenario, observe: impl FnMut(&StepView<'_>)) -> FusedEnd {
+    let mut sink = Observe(observe);
+    let mut fanout = Fanout::new(scenario, vec![&mut sink]);
+    run_fused(scenario, &mut fanout, || false).expect("an observer does not fail")
+}
+
+/// A sink that shows each step to a closure.
+struct Observe<F>(F);
+
+impl<F: FnMut(&StepView<'_>)> StepSink for Observe<F> {
+    fn step(&mut self, view: &StepView<'_>) -> Result<(), SinkError> {
+        (self.0)(view);
+        Ok(())
+    }
+
+    fn event(&mut self, _event: &Event) -> Result<(), SinkError> {
+        Ok(())
+    }
 }
 
 /// Every beacon that was `sent` reaches the agents of the neighbours (a dead agent receives

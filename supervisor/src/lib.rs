@@ -16,10 +16,9 @@ mod sink;
 
 pub use cli::{
     command_line, execute, run_and_measure, run_fused_recorded, Cli, CliError, Command,
-    FaultReport,
-    MetricsReport, Mode,
+    FaultReport, MetricsReport, Mode,
 };
-pub use fused::{diverged, run_fused, FusedEnd, DIVERGENCE_LIMIT_M};
+pub use fused::{diverged, run_fused, run_fused_with, FusedEnd, DIVERGENCE_LIMIT_M};
 pub use metrics::{
     ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
     VehicleMetrics, VehicleModes,
@@ -29,7 +28,9 @@ pub use roles::{plant_main, vehicle_agent_main};
 pub use runtime::{
     run_processes, Pacing, ProcessOutcome, ProcessRun, RuntimeError, StreamCount, Unscheduled,
 };
-pub use sink::{notable, EventDeriver, Fanout, LogLine, NotableEvents, SinkError, StepSink, StepView};
+pub use sink::{
+    notable, EventDeriver, Fanout, LogLine, NotableEvents, SinkError, StepSink, StepView,
+};
 
 /// Quiets iceoryx2's own logger (it would print a warning about its missing config file);
 /// errors still show.

@@ -11,7 +11,9 @@
 //! vehicle-averaged estimation errors (3 values per step, for the settling time).
 
 use crate::sink::{gap_of, EventDeriver, SinkError, StepSink, StepView};
-use platoon_model::{Detection, Event, EventDetail, Mode, ObserverTelemetry, Scenario, TruthSample};
+use platoon_model::{
+    Detection, Event, EventDetail, Mode, ObserverTelemetry, Scenario, TruthSample,
+};
 use serde::Serialize;
 use std::collections::BTreeMap;
 

@@ -88,7 +88,6 @@ pub struct Recorder {
     leader_path: Vec<[f64; 2]>,
     /// `/scene` and `/tf` every this many steps (about 50 ms).
     scene_every: u64,
-    dt: f64,
 }
 
 /// The MCAP writer and what every message write shares.
@@ -392,7 +391,6 @@ impl Recorder {
             labels: (0..=n).map(|i| i.to_string()).collect(),
             leader_path: Vec::new(),
             scene_every: ((0.05 / scenario.time.dt).round() as u64).max(1),
-            dt: scenario.time.dt,
         })
     }
 
@@ -428,7 +426,8 @@ impl Recorder {
             sample: s,
             delivered,
         };
-        self.sink.write(&mut self.chans[i], time_ns(t), "sensor", &msg)
+        self.sink
+            .write(&mut self.chans[i], time_ns(t), "sensor", &msg)
     }
 
     /// `/vehicle/<i>/actuation`: what the plant applied to vehicle i and why.
@@ -623,8 +622,9 @@ impl StepSink for Recorder {
         Ok(Recorder::event(self, e)?)
     }
 
-    fn extra_record(&mut self, r: &AgentRecord) -> Result<(), SinkError> {
-        let t = r.step as f64 * self.dt;
+    /// A late record is written when it is taken (its `step` says which step it is of), so
+    /// every channel's times go forward.
+    fn extra_record(&mut self, t: f64, r: &AgentRecord) -> Result<(), SinkError> {
         Ok(self.agent_record(t, r)?)
     }
 
@@ -1150,8 +1150,14 @@ fn observer_schema() -> Value {
             ("alpha", num()),
             ("alpha_dot", num()),
             ("q_coupling", num()),
-            ("pred_beacon_age", json!({ "type": "integer", "minimum": -1 })),
-            ("rear_beacon_age", json!({ "type": "integer", "minimum": -1 })),
+            (
+                "pred_beacon_age",
+                json!({ "type": "integer", "minimum": -1 }),
+            ),
+            (
+                "rear_beacon_age",
+                json!({ "type": "integer", "minimum": -1 }),
+            ),
             ("modes", modes()),
             ("skipped_steps", uint()),
         ],
@@ -1178,7 +1184,7 @@ mod tests {
     use mcap::read::{LinearReader, Options};
     use mcap::records::Record;
     use mcap::MessageStream;
-    use platoon_model::{ErrorTruth, VehicleTruth};
+    use platoon_model::{ErrorTruth, EventDetail, VehicleTruth};
     use std::collections::HashMap;
 
     /// A unique path in the temp dir, removed (with its `.partial`) on drop.
@@ -1263,7 +1269,19 @@ mod tests {
                     v: 3.0,
                     ..Default::default()
                 },
+                true,
             )
+            .unwrap();
+            rec.actuation(&PlantRow {
+                step,
+                t,
+                vehicle: VehicleTruth {
+                    id: i,
+                    ..Default::default()
+                },
+                modes: ModeSet::EMPTY.with(Mode::Hold, i == 1).bits(),
+                ..Default::default()
+            })
             .unwrap();
             rec.control(
                 t,
@@ -1343,6 +1361,10 @@ mod tests {
     /// for f64, `integer` for the integer fields).
     fn check_exact(schema: &Value, value: &Value, at: &str) {
         match schema["type"].as_str() {
+            // an open object (an event's detail): any fields
+            Some("object") if schema.get("properties").is_none() => {
+                assert!(value.is_object(), "{at}: not an object")
+            }
             Some("object") => {
                 let props = schema["properties"].as_object().unwrap();
                 let obj = value
@@ -1387,6 +1409,7 @@ mod tests {
             Some("integer") => assert!(value.is_u64() || value.is_i64(), "{at}: {value}"),
             Some("number") => assert!(value.is_f64(), "{at}: {value} should be an f64 field"),
             Some("string") => assert!(value.is_string(), "{at}: {value}"),
+            Some("boolean") => assert!(value.is_boolean(), "{at}: {value}"),
             other => panic!("{at}: unexpected type {other:?}"),
         }
     }
@@ -1398,17 +1421,34 @@ mod tests {
             errors: vec![ErrorTruth::default()],
             ..Default::default()
         };
-        let event = EventMsg {
-            t: 0.0,
-            kind: "k",
-            vehicle: -1,
-            detail: "",
+        let event = Event::new(0, 0.0, None, EventDetail::Recovered { silent_steps: 3 });
+        let sample = SensorSample::default();
+        let observer = ObserverTelemetry {
+            modes: ModeSet::EMPTY.with(Mode::Decoupled, true).bits(),
+            ..Default::default()
+        };
+        let actuation = ActuationMsg {
+            step: 0,
+            vehicle: 0,
+            u: 0.0,
+            omega: 0.0,
+            omega_dot: 0.0,
+            received: false,
+            modes: ModeSet::EMPTY.with(Mode::Brake, true),
         };
         let cases = [
             (truth_schema(), serde_json::to_value(&truth).unwrap()),
             (
                 sensor_schema(),
-                serde_json::to_value(SensorSample::default()).unwrap(),
+                serde_json::to_value(SensorMsg {
+                    sample: &sample,
+                    delivered: true,
+                })
+                .unwrap(),
+            ),
+            (
+                actuation_schema(),
+                serde_json::to_value(&actuation).unwrap(),
             ),
             (
                 control_schema(),
@@ -1418,10 +1458,7 @@ mod tests {
                 beacon_schema(),
                 serde_json::to_value(Beacon::default()).unwrap(),
             ),
-            (
-                observer_schema(),
-                serde_json::to_value(ObserverTelemetry::default()).unwrap(),
-            ),
+            (observer_schema(), serde_json::to_value(observer).unwrap()),
             (event_schema(), serde_json::to_value(&event).unwrap()),
         ];
         for (schema, value) in &cases {
@@ -1476,10 +1513,26 @@ mod tests {
                 rec.flush().unwrap();
             }
         }
-        rec.event(0.002, "dropout", Some(1), "sensor lost").unwrap();
-        rec.event(0.003, "start", None, "").unwrap();
-        rec.log(0.004, 2, "supervisor", "hello").unwrap();
-        rec.log(0.004, 9, "supervisor", "clamped").unwrap();
+        rec.event(&Event::new(
+            2,
+            0.002,
+            Some(1),
+            EventDetail::ModeEntered {
+                mode: Mode::DeadReckoning,
+            },
+        ))
+        .unwrap();
+        rec.event(&Event::new(3, 0.003, None, EventDetail::Diverged {}))
+            .unwrap();
+        let line = |level, message| LogLine {
+            level,
+            name: "supervisor",
+            file: "supervisor/src/cli.rs",
+            line: 7,
+            message,
+        };
+        rec.log(0.004, &line(2, "hello")).unwrap();
+        rec.log(0.004, &line(9, "clamped")).unwrap();
         expected += 4;
         assert_eq!(rec.messages_written(), expected);
         // Unknown vehicles are errors, not silent drops.
@@ -1487,7 +1540,7 @@ mod tests {
             vehicle: 7,
             ..Default::default()
         };
-        let err = rec.sensor(0.0, &bad).unwrap_err().to_string();
+        let err = rec.sensor(0.0, &bad, true).unwrap_err().to_string();
         assert!(
             err.contains("vehicle 7") && err.contains(".partial"),
             "{err}"
@@ -1540,7 +1593,7 @@ mod tests {
         }
         assert_eq!(truth_steps, (0..steps).collect::<Vec<_>>());
         for i in 0..=n {
-            for s in ["sensor", "control", "v2v"] {
+            for s in ["sensor", "actuation", "control", "v2v"] {
                 assert_eq!(counts[&format!("/vehicle/{i}/{s}")], steps, "{i} {s}");
             }
             let observer = counts.get(&format!("/vehicle/{i}/observer")).copied();
@@ -1559,7 +1612,7 @@ mod tests {
         let sum = mcap::Summary::read(&buf).unwrap().expect("a summary");
         let stats = sum.stats.as_ref().unwrap();
         assert_eq!(stats.message_count, expected);
-        assert_eq!(stats.channel_count as usize, 1 + 3 * (n + 1) + n + 4);
+        assert_eq!(stats.channel_count as usize, 1 + 4 * (n + 1) + n + 4);
         assert_eq!(stats.attachment_count, 1);
         assert_eq!(stats.metadata_count, 1);
         let md = mcap::read::metadata(&buf, &sum.metadata_indexes[0]).unwrap();

@@ -33,8 +33,9 @@ pub trait StepSink {
     /// An event (of the plant, the supervisor, or derived from the data).
     fn event(&mut self, event: &Event) -> Result<(), SinkError>;
 
-    /// An agent's record that arrived after its step was closed (real time).
-    fn extra_record(&mut self, _record: &AgentRecord) -> Result<(), SinkError> {
+    /// An agent's record that arrived after its step was closed (real time), taken at
+    /// simulation time `t`.
+    fn extra_record(&mut self, _t: f64, _record: &AgentRecord) -> Result<(), SinkError> {
         Ok(())
     }
 
@@ -142,7 +143,10 @@ impl EventDeriver {
                         k,
                         t,
                         Some(v as u32),
-                        EventDetail::ModeLeft { mode: m, duration_s },
+                        EventDetail::ModeLeft {
+                            mode: m,
+                            duration_s,
+                        },
                     ));
                 }
             }
@@ -262,13 +266,14 @@ impl<'a> Fanout<'a> {
         Ok(())
     }
 
-    /// A record outside a step: an announcement (an event), or a late record.
-    pub fn extra_record(&mut self, r: &AgentRecord) -> Result<(), SinkError> {
+    /// A record outside a step, taken at time `t`: an announcement (an event), or a late
+    /// record.
+    pub fn extra_record(&mut self, t: f64, r: &AgentRecord) -> Result<(), SinkError> {
         if let Some(e) = announce_event(r) {
             return self.event(&e);
         }
         for s in self.sinks.iter_mut() {
-            s.extra_record(r)?;
+            s.extra_record(t, r)?;
         }
         Ok(())
     }
@@ -341,7 +346,9 @@ mod tests {
             kinds[0],
             (3, Some(2), EventDetail::ModeEntered { mode: Mode::Hold })
         );
-        assert!(matches!(kinds[1], (5, Some(2), EventDetail::Collision { gap_m }) if close(gap_m, -0.1)));
+        assert!(
+            matches!(kinds[1], (5, Some(2), EventDetail::Collision { gap_m }) if close(gap_m, -0.1))
+        );
         assert!(matches!(
             kinds[2],
             (6, Some(2), EventDetail::ModeLeft { mode: Mode::Hold, duration_s }) if close(duration_s, 0.003)

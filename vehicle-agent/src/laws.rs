@@ -297,6 +297,55 @@ impl PlatoonController for LookAheadLaw {
     }
 }
 
+/// Gain on the distance to the target point of the stop-and-go law [1/s^2].
+const STOP_AND_GO_GAP_GAIN: f64 = 25.0;
+/// Gain on the speed difference of the stop-and-go law [1/s]: with the gap gain, a critically
+/// damped spacing loop at 5 rad/s.
+const STOP_AND_GO_SPEED_GAIN: f64 = 10.0;
+/// Largest path curvature the stop-and-go law steers [1/m].
+const STOP_AND_GO_MAX_CURVATURE: f64 = 2.0;
+
+/// The stop-and-go law of the `low_speed` degraded mode (ours, not the paper's): behind a
+/// predecessor that is stopping, keep the target point l straight behind it and never turn on
+/// the spot. With the predecessor at `p` in the own body frame (heading `theta_r`), the target
+/// point is `t = p - l (cos theta_r, sin theta_r)`; then
+/// `u = k_gap t_x + k_speed (v_pred cos theta_r - v)`, bounded by `max_accel` and by not
+/// reversing within the sample `h`, and `omega = v kappa` with the pure-pursuit curvature
+/// `kappa = 2 t_y / |t|^2` toward the target while it is ahead (0 once passed), bounded.
+/// Without any measurement of the predecessor it brakes.
+pub fn stop_and_go(
+    predecessor: Option<&platoon_model::geometry::RelativePose>,
+    look_ahead: f64,
+    v: f64,
+    v_pred: f64,
+    h: f64,
+    max_accel: f64,
+) -> Command {
+    let no_reverse = -v.max(0.0) / h;
+    let Some(p) = predecessor else {
+        return Command {
+            u: (-max_accel).max(no_reverse),
+            omega: 0.0,
+        };
+    };
+    let (tx, ty) = (
+        p.x - look_ahead * p.theta.cos(),
+        p.y - look_ahead * p.theta.sin(),
+    );
+    let u = STOP_AND_GO_GAP_GAIN * tx + STOP_AND_GO_SPEED_GAIN * (v_pred * p.theta.cos() - v);
+    let u = u.clamp(-max_accel, max_accel).max(no_reverse);
+    let d2 = tx * tx + ty * ty;
+    let kappa = if tx > 0.0 && d2 > 0.0 {
+        (2.0 * ty / d2).clamp(-STOP_AND_GO_MAX_CURVATURE, STOP_AND_GO_MAX_CURVATURE)
+    } else {
+        0.0
+    };
+    Command {
+        u,
+        omega: v.max(0.0) * kappa,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -564,6 +613,53 @@ mod tests {
         // as printed (floor 0) both u and omega keep changing with t
         let (a, b) = (first_command(0.0, 30.0), first_command(0.0, 100.0));
         assert!((a.u - b.u).abs() > 1e-3 && (a.omega - b.omega).abs() > 1e-3);
+    }
+
+    #[test]
+    fn stop_and_go_stops_behind_a_stopping_predecessor_without_turning_or_reversing() {
+        use platoon_model::geometry::RelativePose;
+        // the predecessor brakes at 3 m/s^2 from 3 m/s on a straight line; the follower
+        // starts on its target, 0.5 m behind, at the same speed
+        let (h, l, decel) = (0.001, 0.5, 3.0);
+        let (mut xp, mut vp) = (0.5, 3.0);
+        let (mut x, mut v) = (0.0, 3.0);
+        let mut closest = f64::INFINITY;
+        for _ in 0..4000 {
+            let p = RelativePose {
+                x: xp - x,
+                y: 0.0,
+                theta: 0.0,
+            };
+            let c = stop_and_go(Some(&p), l, v, vp, h, 2.0 * decel);
+            assert_eq!(c.omega, 0.0);
+            v += c.u * h;
+            assert!(v >= -1e-12, "reversed: {v}");
+            x += v * h;
+            let a = if vp > 0.0 { -decel } else { 0.0 };
+            vp = (vp + a * h).max(0.0);
+            xp += vp * h;
+            closest = closest.min(xp - x);
+        }
+        assert!(v.abs() < 1e-6, "still moving at {v}");
+        assert!((xp - x - l).abs() < 0.01, "stopped {} m behind", xp - x);
+        // the spacing loop lags the braking by a few centimetres at most
+        assert!(closest > l - 0.15, "came within {closest} m");
+        // a target to the left, ahead: it steers left, proportionally to its speed
+        let p = RelativePose {
+            x: 1.5,
+            y: 0.2,
+            theta: 0.0,
+        };
+        let c = stop_and_go(Some(&p), l, 1.0, 1.0, h, 6.0);
+        assert!(c.omega > 0.0 && c.omega <= STOP_AND_GO_MAX_CURVATURE);
+        let at_rest = stop_and_go(Some(&p), l, 0.0, 0.0, h, 6.0);
+        assert_eq!(at_rest.omega, 0.0, "no turning on the spot");
+        // a target behind (too close): straight braking
+        let close = RelativePose { x: 0.3, ..p };
+        let c = stop_and_go(Some(&close), l, 1.0, 0.0, h, 6.0);
+        assert!(c.u < 0.0 && c.omega == 0.0);
+        // no measurement at all: brake
+        assert!(stop_and_go(None, l, 2.0, 2.0, h, 6.0).u < 0.0);
     }
 
     #[test]

@@ -30,6 +30,10 @@
 //! - the rear neighbour's beacon is missing or stale: q = 0 of (8), mode `decoupled`; once it is
 //!   fresh and inside `recouple_band`, q ramps back over `recouple_ramp` ([`Coupling`]);
 //! - the sensor lost the predecessor: its relative pose is dead-reckoned ([`dead_reckon`]);
+//! - the predecessor is far below cruise speed (it is stopping): a stop-and-go law keeps the
+//!   distance and never turns on the spot ([`stop_and_go`]), mode `low_speed`; the paper's laws
+//!   are tuned for cruise speed and lose stability near standstill (their pseudo heading (24)
+//!   swings round as the speed vanishes);
 //! - the sensor steps jump by more than `reinit_after` (the agent was stopped, or is a restart):
 //!   the observer and filters start again from the sensor.
 //!
@@ -55,7 +59,7 @@ pub use laws::{
 };
 pub use neighbours::{dead_reckon, BeaconLink, Coupling, CouplingNow, PredecessorEstimator};
 pub use observer::{Aismdob, ObserverState};
-pub use process::{run_agent_process, AgentProcessError};
+pub use process::{run_agent_process, AgentProcessError, ENV_TEST_HOOK};
 
 use platoon_model::geometry::{
     arc_angle, arc_angle_rate, path_curvature, relative_errors_from_sensed, CurvatureFilter,
@@ -157,6 +161,11 @@ struct Limits {
     window: u32,
     /// A jump of the sensor steps beyond this re-initialises the agent.
     reinit_steps: u64,
+    /// The stop-and-go law takes over below this predecessor speed, and hands back above twice
+    /// it [m/s].
+    low_speed: f64,
+    /// The stop-and-go law's largest acceleration and deceleration [m/s^2].
+    max_accel: f64,
 }
 
 impl Limits {
@@ -165,6 +174,8 @@ impl Limits {
             stale_steps: s.stale_after_steps(),
             window: s.link_window_steps(),
             reinit_steps: (s.degraded.reinit_after / s.time.dt).round() as u64,
+            low_speed: s.degraded.low_speed * s.leader.speed.max(0.0),
+            max_accel: 2.0 * s.degraded.brake_deceleration,
         }
     }
 }
@@ -198,6 +209,8 @@ pub struct FollowerAgent {
     last_pose: Option<RelativePose>,
     last_pred: Option<(f64, f64)>,
     last_errors: RelativeErrors,
+    /// The stop-and-go law is in charge (the platoon law starts afresh when it hands back).
+    low_speed: bool,
 }
 
 /// The method a follower runs; each variant implements [`PlatoonController`].
@@ -262,6 +275,7 @@ impl FollowerAgent {
             last_pose: None,
             last_pred: None,
             last_errors: RelativeErrors::default(),
+            low_speed: false,
         }
     }
 
@@ -402,7 +416,31 @@ impl FollowerAgent {
             skipped_steps: skipped.min(u64::from(u32::MAX)) as u32,
             ..ObserverTelemetry::default()
         };
-        let cmd = self.law.control(&step, &mut tm);
+        // below cruise speed ahead (a stopping predecessor): the stop-and-go law
+        let was_low = self.low_speed;
+        self.low_speed = if was_low {
+            v_pred < 2.0 * self.limits.low_speed
+        } else {
+            v_pred < self.limits.low_speed
+        };
+        let cmd = if self.low_speed {
+            tm.modes = ModeSet::from_bits(tm.modes)
+                .with(Mode::LowSpeed, true)
+                .bits();
+            laws::stop_and_go(
+                pose.as_ref(),
+                self.look_ahead,
+                sensor.v,
+                v_pred,
+                self.h,
+                self.limits.max_accel,
+            )
+        } else {
+            if was_low {
+                self.law = self.fresh_law.clone();
+            }
+            self.law.control(&step, &mut tm)
+        };
         AgentOutput {
             control: Control {
                 step: k,

@@ -124,10 +124,9 @@ impl PredecessorEstimator {
                 let w_raw = wm + wrap_angle(p.theta - p0.theta) / h;
                 self.value = Some(match self.value {
                     None => (v_raw, w_raw),
-                    Some((ve, we)) => (
-                        ve + self.gain * (v_raw - ve),
-                        we + self.gain * (w_raw - we),
-                    ),
+                    Some((ve, we)) => {
+                        (ve + self.gain * (v_raw - ve), we + self.gain * (w_raw - we))
+                    }
                 });
             } else {
                 self.value = None;
@@ -304,8 +303,12 @@ mod tests {
         let mut lost_3 = 0;
         let mut differ = 0;
         for k in 0..100u64 {
-            let seen_3 = to_3.visible(k, &faults, 30).map(|(b, a)| (b.sent_after(), a));
-            let seen_1 = to_1.visible(k, &faults, 30).map(|(b, a)| (b.sent_after(), a));
+            let seen_3 = to_3
+                .visible(k, &faults, 30)
+                .map(|(b, a)| (b.sent_after(), a));
+            let seen_1 = to_1
+                .visible(k, &faults, 30)
+                .map(|(b, a)| (b.sent_after(), a));
             ages.push(seen_3.map_or(0, |s| s.1));
             if (71..90).contains(&k) {
                 lost_3 += usize::from(seen_3.is_some_and(|s| s.1 > 1));
@@ -320,7 +323,11 @@ mod tests {
         assert_eq!(ages[10], 1);
         assert_eq!(ages[15], 6);
         assert_eq!(ages[30], 21);
-        assert!(ages[31..=60].iter().all(|a| *a == 21), "{:?}", &ages[31..=60]);
+        assert!(
+            ages[31..=60].iter().all(|a| *a == 21),
+            "{:?}",
+            &ages[31..=60]
+        );
         assert_eq!(ages[61], 1);
         // half the beacons are lost on each link, independently
         assert!(lost_3 > 3, "{lost_3}");

@@ -18,8 +18,8 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
 use platoon_model::services::{
-    create_node, install_child_signal_handling, ipc, open_stream, open_wake, publisher,
-    subscriber, termination_requested, yields_before_blocking, Ipc, IpcError, RunNamespace,
+    create_node, install_child_signal_handling, ipc, open_stream, open_wake, publisher, subscriber,
+    termination_requested, yields_before_blocking, Ipc, IpcError, RunNamespace,
 };
 use platoon_model::topics::{self, wake};
 use platoon_model::{
@@ -43,9 +43,17 @@ pub enum AgentProcessError {
 const WAIT_SLICE: Duration = Duration::from_millis(200);
 const JOIN_TIMEOUT: Duration = Duration::from_secs(30);
 
-/// Test hook: `PLATOON_TEST_PANIC_AT=<vehicle>:<step>` makes that agent panic at that step, so
-/// the tests can check how a crash of an agent's own is detected and named.
-pub const ENV_TEST_PANIC_AT: &str = "PLATOON_TEST_PANIC_AT";
+/// Test hook: `PLATOON_TEST_HOOK=<panic|hang>:<vehicle>:<step>` makes that agent panic, or
+/// stop answering while it stays alive, at that step, so the tests can check how a crash of an
+/// agent's own and a hung agent are detected and named.
+pub const ENV_TEST_HOOK: &str = "PLATOON_TEST_HOOK";
+
+/// What the test hook does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum TestHook {
+    Panic,
+    Hang,
+}
 
 struct Ports {
     sensor: Subscriber<Ipc, SensorSample, ()>,
@@ -55,7 +63,8 @@ struct Ports {
     control: Publisher<Ipc, ControlMsg, ()>,
     tick: Listener<Ipc>,
     done: Notifier<Ipc>,
-    control_service: iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, ControlMsg, ()>,
+    control_service:
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, ControlMsg, ()>,
 }
 
 impl Ports {
@@ -140,12 +149,17 @@ pub fn run_agent_process(
     let ports = Ports::open(&node, ns, vehicle, followers)?;
     let waitset = platoon_model::services::waitset()?;
     let _guard = ipc("waitset attach", waitset.attach_notification(&ports.tick))?;
-    let panic_at = test_panic_step(vehicle);
+    let hook = test_hook(vehicle);
     let faults = scenario.fault_schedule();
 
     // Join once the plant listens: a message sent before its subscriber exists is lost.
     let give_up = Instant::now() + JOIN_TIMEOUT;
-    while ports.control_service.dynamic_config().number_of_subscribers() == 0 {
+    while ports
+        .control_service
+        .dynamic_config()
+        .number_of_subscribers()
+        == 0
+    {
         if Instant::now() > give_up {
             return Err(AgentProcessError::PlantTimeout(JOIN_TIMEOUT));
         }
@@ -201,8 +215,18 @@ pub fn run_agent_process(
                 agent.receive(*side, &b);
             }
         }
-        if panic_at == Some(k) {
-            panic!("vehicle-agent {vehicle}: test hook {ENV_TEST_PANIC_AT} at step {k}");
+        match hook {
+            Some((TestHook::Panic, at)) if at == k => {
+                panic!("vehicle-agent {vehicle}: test hook {ENV_TEST_HOOK} at step {k}")
+            }
+            Some((TestHook::Hang, at)) if at == k => {
+                tracing::warn!(vehicle, step = k, "vehicle-agent: test hook: hanging");
+                while !termination_requested() {
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+                return Err(AgentProcessError::Terminated);
+            }
+            _ => {}
         }
         let mut r = record(Phase::Control, k);
         if floor {
@@ -225,9 +249,7 @@ pub fn run_agent_process(
         if realtime {
             let delay = faults.actuation_delay_steps(vehicle, k);
             if delay > 0 {
-                std::thread::sleep(Duration::from_secs_f64(
-                    f64::from(delay) * scenario.time.dt,
-                ));
+                std::thread::sleep(Duration::from_secs_f64(f64::from(delay) * scenario.time.dt));
             }
         }
         ports.publish(&r)?;
@@ -237,12 +259,17 @@ pub fn run_agent_process(
     Ok(steps)
 }
 
-fn test_panic_step(vehicle: usize) -> Option<u64> {
-    let v = std::env::var(ENV_TEST_PANIC_AT).ok()?;
-    let (who, step) = v.split_once(':')?;
-    (who.parse::<usize>().ok()? == vehicle)
-        .then(|| step.parse().ok())
-        .flatten()
+fn test_hook(vehicle: usize) -> Option<(TestHook, u64)> {
+    let v = std::env::var(ENV_TEST_HOOK).ok()?;
+    let mut parts = v.split(':');
+    let hook = match parts.next()? {
+        "panic" => TestHook::Panic,
+        "hang" => TestHook::Hang,
+        _ => return None,
+    };
+    let who: usize = parts.next()?.parse().ok()?;
+    let step: u64 = parts.next()?.parse().ok()?;
+    (who == vehicle).then_some((hook, step))
 }
 
 /// The newest sensor sample that is not older than the last step computed (`last`): a

@@ -209,7 +209,10 @@ pub(crate) fn collect(
     };
     tail?;
     let recording = match recorder {
-        Some(r) => Some(r.finish().map_err(|e| RuntimeError::Record(e.to_string()))?),
+        Some(r) => Some(
+            r.finish()
+                .map_err(|e| RuntimeError::Record(e.to_string()))?,
+        ),
         None => None,
     };
     let mut streams = vec![
@@ -375,7 +378,7 @@ impl Collector<'_> {
                             self.agents[v] = Some(r);
                         } else {
                             fanout
-                                .extra_record(&r)
+                                .extra_record(self.t_now, &r)
                                 .map_err(|e| Stop::Sink(e.to_string()))?;
                         }
                     }
@@ -442,7 +445,7 @@ impl Collector<'_> {
                     .map_err(|e| Box::new(e) as crate::sink::SinkError)?
                 {
                     self.records_counted[v].saw(r.seq);
-                    fanout.extra_record(&r)?;
+                    fanout.extra_record(self.t_now, &r)?;
                 }
             }
         }

@@ -11,7 +11,11 @@ const WARNING: u8 = 3;
 const ERROR: u8 = 4;
 
 /// Parses one stderr line of `process`; `name` is filled with `process/target`.
-pub(crate) fn parse_log_line<'a>(process: &'a str, line: &'a str, name: &'a mut String) -> LogLine<'a> {
+pub(crate) fn parse_log_line<'a>(
+    process: &'a str,
+    line: &'a str,
+    name: &'a mut String,
+) -> LogLine<'a> {
     name.clear();
     let stray = LogLine {
         level: ERROR,
@@ -90,7 +94,10 @@ mod tests {
         assert_eq!(l.message, "all agents connected vehicles=7");
         let mut name = String::new();
         let w = parse_log_line("vehicle-agent 3", " WARN vehicle_agent: late", &mut name);
-        assert_eq!((w.level, w.name, w.file, w.message), (WARNING, "vehicle-agent 3/vehicle_agent", "", "late"));
+        assert_eq!(
+            (w.level, w.name, w.file, w.message),
+            (WARNING, "vehicle-agent 3/vehicle_agent", "", "late")
+        );
     }
 
     #[test]

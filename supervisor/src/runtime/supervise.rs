@@ -67,7 +67,13 @@ impl Ports {
         })
     }
 
-    fn notice(&self, vehicle: usize, kind: NoticeKind, cause: Option<ExitCause>, signal: i32) -> Result<(), IpcError> {
+    fn notice(
+        &self,
+        vehicle: usize,
+        kind: NoticeKind,
+        cause: Option<ExitCause>,
+        signal: i32,
+    ) -> Result<(), IpcError> {
         let (status, signal) = match cause {
             Some(ExitCause::Success) => (0, 0),
             Some(ExitCause::Panicked) => (101, 0),
@@ -129,7 +135,11 @@ impl Supervisor<'_> {
             0 => format!("vehicle-agent {vehicle}"),
             r => format!("vehicle-agent {vehicle} (restart {r})"),
         };
-        let args = agent_args(vehicle, self.run.pacing == super::Pacing::Realtime, self.run.floor);
+        let args = agent_args(
+            vehicle,
+            self.run.pacing == super::Pacing::Realtime,
+            self.run.floor,
+        );
         self.start(Role::Agent { vehicle }, name, args)
     }
 
@@ -283,7 +293,10 @@ fn supervise(
     let node = create_node(ns, "supervisor", SignalHandlingMode::Disabled)?;
     let ports = Ports::open(&node, ns)?;
     let waitset = platoon_model::services::waitset()?;
-    let _guard = ipc("attach supervise", waitset.attach_notification(&ports.supervise))?;
+    let _guard = ipc(
+        "attach supervise",
+        waitset.attach_notification(&ports.supervise),
+    )?;
 
     let mut sup = Supervisor {
         scenario_toml: scenario.to_toml(),

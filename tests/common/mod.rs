@@ -1,0 +1,413 @@
+//! Helpers of the process-level tests: temporary directories, running the real binary in a
+//! process group of its own, reading recordings, and looking for processes and shared-memory
+//! files a run left behind.
+#![allow(dead_code)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+pub fn platoon() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_platoon"))
+}
+
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new(tag: &str) -> Self {
+        let p = std::env::temp_dir().join(format!("platoon-proc-{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        TempDir(p)
+    }
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.0.join(name)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// Runs `platoon ARGS` to completion, in a process group of its own that is killed if the run
+/// hangs past two minutes.
+pub fn run(args: &[&str]) -> Output {
+    let mut child = Group::spawn(
+        platoon()
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    );
+    let status = wait_with_timeout(&mut child.0, Duration::from_secs(120));
+    let mut out = Vec::new();
+    let mut err = Vec::new();
+    use std::io::Read;
+    child
+        .0
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_end(&mut out)
+        .unwrap();
+    child
+        .0
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_end(&mut err)
+        .unwrap();
+    Output {
+        status,
+        stdout: out,
+        stderr: err,
+    }
+}
+
+/// A `platoon` process in a new process group; the whole group is killed when this drops, so
+/// a failing test leaves no platoon behind.
+pub struct Group(pub Child);
+
+impl Group {
+    pub fn spawn(cmd: &mut Command) -> Group {
+        use std::os::unix::process::CommandExt;
+        Group(cmd.process_group(0).spawn().expect("spawn platoon"))
+    }
+    pub fn pid(&self) -> u32 {
+        self.0.id()
+    }
+}
+
+impl Drop for Group {
+    fn drop(&mut self) {
+        // SAFETY: signalling the process group this test created.
+        unsafe {
+            libc::kill(-(self.0.id() as libc::pid_t), libc::SIGKILL);
+        }
+        let _ = self.0.wait();
+    }
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Messages per topic, each a list of payloads in file order.
+pub fn read_mcap(path: &Path) -> BTreeMap<String, Vec<Vec<u8>>> {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut topics: BTreeMap<String, Vec<Vec<u8>>> = BTreeMap::new();
+    for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
+        let m = m.expect("a readable message");
+        topics
+            .entry(m.channel.topic.clone())
+            .or_default()
+            .push(m.data.into_owned());
+    }
+    topics
+}
+
+/// The data topics: everything but logs, events and the 3D scene (which carry process ids,
+/// wall-clock text or decimated drawing state).
+pub fn data_topics(t: &BTreeMap<String, Vec<Vec<u8>>>) -> BTreeMap<String, Vec<Vec<u8>>> {
+    t.iter()
+        .filter(|(k, _)| k.as_str() == "/plant/truth" || k.starts_with("/vehicle/"))
+        .map(|(k, v)| (k.clone(), v.clone()))
+        .collect()
+}
+
+pub fn metrics(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// Processes whose parent is `pid`.
+pub fn children_of(pid: u32) -> Vec<u32> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(p) = e.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        let Ok(stat) = std::fs::read_to_string(format!("/proc/{p}/stat")) else {
+            continue;
+        };
+        // pid (comm) state ppid ...
+        let Some(after) = stat.rfind(')') else {
+            continue;
+        };
+        let fields: Vec<&str> = stat[after + 1..].split_whitespace().collect();
+        if fields.get(1).and_then(|f| f.parse::<u32>().ok()) == Some(pid) {
+            out.push(p);
+        }
+    }
+    out
+}
+
+pub fn alive(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => {
+            let after = stat.rfind(')').unwrap_or(0);
+            // a zombie has exited; it only waits for its parent to reap it
+            !stat[after + 1..].trim_start().starts_with('Z')
+        }
+        Err(_) => false,
+    }
+}
+
+/// Files a run of supervisor `pid` left in shared memory or the iceoryx2 directories.
+pub fn leftovers_of(pid: u32) -> Vec<PathBuf> {
+    let prefix = format!("plt{pid}x");
+    let mut out = Vec::new();
+    let mut stack = vec![PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if e.file_name().to_string_lossy().starts_with(&prefix) {
+                out.push(p);
+            } else if p.is_dir() {
+                stack.push(p);
+            }
+        }
+    }
+    out
+}
+
+/// Starts a long lockstep run and waits until its 1 + n+1 children are up.
+pub fn start_long_run(out: &Path, followers: usize) -> (Group, Vec<u32>) {
+    let child = Group::spawn(
+        platoon()
+            .args([
+                "run",
+                "--duration",
+                "3000",
+                "--followers",
+                &followers.to_string(),
+                "--out",
+                out.to_str().unwrap(),
+                "--quiet",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped()),
+    );
+    let pid = child.pid();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        let kids = children_of(pid);
+        if kids.len() == followers + 2 {
+            // let it run a little: the recording has closed chunks
+            std::thread::sleep(Duration::from_millis(1500));
+            return (child, kids);
+        }
+        assert!(
+            Instant::now() < deadline,
+            "children did not start: {kids:?}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+pub fn wait_with_timeout(child: &mut Child, timeout: Duration) -> std::process::ExitStatus {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            return s;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("platoon did not exit within {timeout:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+/// A Python that has the PyPI packages of `tests/validate_mcap.requirements.txt`: the system
+/// `python3` if it imports them, else a virtual environment under the target directory with
+/// exactly those versions, made once and reused (a `flock` keeps parallel test processes from
+/// making it twice; a stamp holding the requirements tells a finished one).
+pub fn python_with_reader() -> PathBuf {
+    static PYTHON: OnceLock<PathBuf> = OnceLock::new();
+    PYTHON
+        .get_or_init(|| {
+            let imports = |python: &Path| {
+                Command::new(python)
+                    .args(["-c", "import mcap, jsonschema"])
+                    .stderr(Stdio::null())
+                    .status()
+                    .is_ok_and(|s| s.success())
+            };
+            if imports(Path::new("python3")) {
+                return PathBuf::from("python3");
+            }
+            let requirements = concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../tests/validate_mcap.requirements.txt"
+            );
+            let pins = std::fs::read_to_string(requirements).unwrap();
+            let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+            std::fs::create_dir_all(tmp).unwrap();
+            let venv = tmp.join("validate-mcap-venv");
+            let python = venv.join("bin").join("python");
+            let stamp = venv.join("platoon-requirements.txt");
+            let lock = std::fs::File::create(tmp.join("validate-mcap-venv.lock")).unwrap();
+            use std::os::fd::AsRawFd;
+            // SAFETY: flock on a descriptor owned here; released when `lock` drops.
+            assert_eq!(unsafe { libc::flock(lock.as_raw_fd(), libc::LOCK_EX) }, 0);
+            let ready = std::fs::read_to_string(&stamp).is_ok_and(|s| s == pins);
+            if ready && imports(&python) {
+                return python;
+            }
+            let _ = std::fs::remove_dir_all(&venv);
+            let run = |cmd: &mut Command| {
+                let o = cmd
+                    .output()
+                    .unwrap_or_else(|e| panic!("{cmd:?}: {e} (python3 is needed)"));
+                assert!(
+                    o.status.success(),
+                    "{cmd:?} failed:\n{}{}",
+                    String::from_utf8_lossy(&o.stdout),
+                    String::from_utf8_lossy(&o.stderr)
+                );
+            };
+            run(Command::new("python3").args(["-m", "venv"]).arg(&venv));
+            run(Command::new(&python)
+                .args([
+                    "-m",
+                    "pip",
+                    "install",
+                    "--quiet",
+                    "--disable-pip-version-check",
+                ])
+                .args(["--no-input", "-r", requirements]));
+            std::fs::write(&stamp, &pins).unwrap();
+            assert!(
+                imports(&python),
+                "{} lacks mcap or jsonschema",
+                python.display()
+            );
+            python
+        })
+        .clone()
+}
+
+/// A finished recording holds whole steps only: every per-step topic has as many messages as
+/// `/plant/truth` (a run stopped within a step drops that step).
+pub fn assert_whole_steps(topics: &BTreeMap<String, Vec<Vec<u8>>>) {
+    let steps = topics["/plant/truth"].len();
+    assert!(steps > 0);
+    for (topic, messages) in topics {
+        let per_step = topic.starts_with("/vehicle/");
+        if per_step {
+            assert_eq!(messages.len(), steps, "{topic} against {steps} steps");
+        }
+    }
+}
+
+/// The `.partial` files a recording to `out` left.
+pub fn partials_of(out: &Path) -> Vec<PathBuf> {
+    let name = out.file_name().unwrap().to_string_lossy().into_owned();
+    std::fs::read_dir(out.parent().unwrap())
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| {
+            let n = p.file_name().unwrap().to_string_lossy();
+            n.starts_with(&format!("{name}.")) && n.ends_with(".partial")
+        })
+        .collect()
+}
+
+/// Runs `platoon ARGS` to completion like [`run`], and also gives the supervisor's pid (to
+/// look for what it left behind).
+pub fn run_with_pid(args: &[&str]) -> (Output, u32) {
+    let mut child = Group::spawn(
+        platoon()
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    );
+    let pid = child.pid();
+    // drain the pipes while waiting, so a chatty run cannot block on them
+    use std::io::Read;
+    let mut out_pipe = child.0.stdout.take().unwrap();
+    let mut err_pipe = child.0.stderr.take().unwrap();
+    let out_reader = std::thread::spawn(move || {
+        let mut b = Vec::new();
+        let _ = out_pipe.read_to_end(&mut b);
+        b
+    });
+    let err_reader = std::thread::spawn(move || {
+        let mut b = Vec::new();
+        let _ = err_pipe.read_to_end(&mut b);
+        b
+    });
+    let status = wait_with_timeout(&mut child.0, Duration::from_secs(180));
+    let output = Output {
+        status,
+        stdout: out_reader.join().unwrap(),
+        stderr: err_reader.join().unwrap(),
+    };
+    (output, pid)
+}
+
+/// The messages of `topic` as JSON.
+pub fn json_of(topics: &BTreeMap<String, Vec<Vec<u8>>>, topic: &str) -> Vec<serde_json::Value> {
+    topics
+        .get(topic)
+        .map(|m| {
+            m.iter()
+                .map(|b| serde_json::from_slice(b).expect("JSON"))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// The largest |e_x| and |e_y| of follower `id` from `t` s on [m].
+pub fn worst_error_after(truth: &[serde_json::Value], id: u64, t: f64) -> f64 {
+    truth
+        .iter()
+        .filter(|m| m["t"].as_f64().unwrap() >= t - 1e-9)
+        .flat_map(|m| m["errors"].as_array().unwrap().iter())
+        .filter(|e| e["id"] == id)
+        .map(|e| {
+            e["e_x"]
+                .as_f64()
+                .unwrap()
+                .abs()
+                .max(e["e_y"].as_f64().unwrap().abs())
+        })
+        .fold(0.0, f64::max)
+}
+
+/// The smallest distance between the centres of vehicle `id` and its predecessor [m].
+pub fn closest_to_predecessor(truth: &[serde_json::Value], id: usize) -> f64 {
+    truth
+        .iter()
+        .map(|m| {
+            let v = m["vehicles"].as_array().unwrap();
+            let (a, b) = (&v[id], &v[id - 1]);
+            let d = |k: &str| a[k].as_f64().unwrap() - b[k].as_f64().unwrap();
+            d("x").hypot(d("y"))
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The events of kind `kind` (on vehicle `vehicle`, if given).
+pub fn events_of<'a>(
+    events: &'a [serde_json::Value],
+    kind: &str,
+    vehicle: Option<i64>,
+) -> Vec<&'a serde_json::Value> {
+    events
+        .iter()
+        .filter(|e| e["kind"] == kind && vehicle.is_none_or(|v| e["vehicle"] == v))
+        .collect()
+}
+
+/// The scenario file of `scenarios/`.
+pub fn scenario_file(name: &str) -> String {
+    format!("{}/../scenarios/{name}", env!("CARGO_MANIFEST_DIR"))
+}
