@@ -68,7 +68,7 @@ fn one_truth_per_step_and_one_message_per_vehicle_per_step_on_every_topic() {
     let steps = 500;
     assert_eq!(topics["/plant/truth"].len(), steps);
     for i in 0..=4 {
-        for t in ["sensor", "control", "v2v"] {
+        for t in ["sensor", "actuation", "control", "v2v"] {
             let topic = format!("/vehicle/{i}/{t}");
             assert_eq!(topics[&topic].len(), steps, "{topic}");
         }
@@ -260,45 +260,250 @@ fn sigkill_of_the_supervisor_leaves_no_orphans() {
     assert!(n > 100, "only {n} messages readable");
 }
 
-#[test]
-fn a_killed_agent_fails_the_run_with_status_1_naming_it_and_leaves_nothing_behind() {
-    let dir = TempDir::new("killed-agent");
-    let out = dir.path("run.mcap");
-    let (mut child, kids) = start_long_run(&out, 3);
-    let pid = child.pid();
-    // the first child started is vehicle-agent 0; kill the last agent started before the plant
-    let victim = kids
-        .iter()
+/// The pid of `vehicle-agent <v>` among `kids`.
+fn agent_pid(kids: &[u32], v: usize) -> u32 {
+    kids.iter()
         .copied()
         .find(|k| {
-            std::fs::read_to_string(format!("/proc/{k}/cmdline"))
-                .map(|c| c.contains("__vehicle-agent") && c.contains("\u{0}2"))
-                .unwrap_or(false)
+            std::fs::read_to_string(format!("/proc/{k}/cmdline")).is_ok_and(|c| {
+                c.contains("__vehicle-agent") && c.contains(&format!("--vehicle\u{0}{v}\u{0}"))
+            })
         })
-        .expect("vehicle-agent 2");
+        .unwrap_or_else(|| panic!("vehicle-agent {v} among {kids:?}"))
+}
+
+/// Starts `platoon ARGS` (with its stdout and stderr captured), waits until its 1 + n+1
+/// children are up, does `act` to them, and waits for the end.
+fn run_and_act(
+    args: &[&str],
+    followers: usize,
+    act: impl FnOnce(&[u32]),
+) -> (std::process::Output, u32, Vec<u32>) {
+    let mut child = Group::spawn(
+        platoon()
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    );
+    let pid = child.pid();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let kids = loop {
+        let kids = children_of(pid);
+        if kids.len() == followers + 2 {
+            break kids;
+        }
+        assert!(Instant::now() < deadline, "children did not start: {kids:?}");
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    act(&kids);
+    use std::io::Read;
+    let mut out = Vec::new();
+    let mut err = Vec::new();
+    let mut so = child.0.stdout.take().unwrap();
+    let mut se = child.0.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let _ = so.read_to_end(&mut out);
+        out
+    });
+    let _ = se.read_to_end(&mut err);
+    let status = wait_with_timeout(&mut child.0, Duration::from_secs(120));
+    let output = std::process::Output {
+        status,
+        stdout: reader.join().unwrap(),
+        stderr: err,
+    };
+    (output, pid, kids)
+}
+
+fn signal(pid: u32, sig: i32) {
     // SAFETY: signalling a process of this test.
     unsafe {
-        libc::kill(victim as libc::pid_t, libc::SIGKILL);
+        libc::kill(pid as libc::pid_t, sig);
     }
-    let status = wait_with_timeout(&mut child.0, Duration::from_secs(15));
-    let mut err = String::new();
-    use std::io::Read;
-    child
-        .0
-        .stderr
-        .take()
-        .unwrap()
-        .read_to_string(&mut err)
-        .unwrap();
-    assert_eq!(status.code(), Some(1), "{err}");
-    assert!(
-        err.contains("vehicle-agent 2") && err.contains("signal 9"),
-        "{err}"
-    );
+}
+
+/// Runs with an agent faulted by `act` and checks the common outcome: exit 0 (or the strict
+/// failure), no child survives, nothing left in shared memory; returns the recording's events
+/// and the metrics.
+fn unscheduled(
+    tag: &str,
+    extra: &[&str],
+    act: impl FnOnce(&[u32]),
+) -> (std::process::Output, Vec<serde_json::Value>, serde_json::Value) {
+    let dir = TempDir::new(tag);
+    let mcap = dir.path("run.mcap");
+    let json = dir.path("m.json");
+    let mut args = vec![
+        "run",
+        "--followers",
+        "3",
+        "--out",
+        mcap.to_str().unwrap(),
+        "--metrics-json",
+        json.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let (o, pid, kids) = run_and_act(&args, 3, act);
     for k in &kids {
         assert!(!alive(*k), "child {k} survived");
     }
     assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
+    let topics = read_mcap(&mcap);
+    (o, json_of(&topics, "/platoon/events"), metrics(&json))
+}
+
+#[test]
+fn an_unscheduled_sigkill_of_an_agent_is_detected_named_and_survived() {
+    let (o, events, m) = unscheduled("sigkill-agent", &["--duration", "60"], |kids| {
+        std::thread::sleep(Duration::from_millis(800));
+        signal(agent_pid(kids, 2), libc::SIGKILL);
+    });
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let detected = events_of(&events, "fault_detected", Some(2));
+    assert_eq!(detected.len(), 1, "{events:?}");
+    let d = &detected[0]["detail"]["detection"];
+    assert_eq!(d["by"], "exited");
+    assert_eq!(d["cause"]["how"], "killed_from_outside");
+    assert_eq!(d["cause"]["signal"], 9);
+    // the platoon went on: vehicle 2 held and braked, the others in their degraded modes
+    let step = detected[0]["step"].as_u64().unwrap();
+    assert!(step > 0 && step < 60_000);
+    assert_eq!(m["steps"], 60_000);
+    assert_eq!(m["unscheduled"][0]["process"], "vehicle-agent 2");
+    let summary = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        summary.contains("vehicle-agent 2 was killed from outside by SIGKILL (9)"),
+        "{summary}"
+    );
+    assert!(events_of(&events, "mode_entered", Some(2))
+        .iter()
+        .any(|e| e["detail"]["mode"] == "brake"));
+}
+
+#[test]
+fn with_strict_an_unscheduled_fault_fails_the_run_after_finishing_the_recording() {
+    let (o, events, _) = unscheduled(
+        "strict",
+        &["--duration", "60", "--strict", "--quiet"],
+        |kids| {
+            std::thread::sleep(Duration::from_millis(800));
+            signal(agent_pid(kids, 1), libc::SIGKILL);
+        },
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--strict"), "{}", stderr(&o));
+    assert_eq!(events_of(&events, "fault_detected", Some(1)).len(), 1);
+}
+
+#[test]
+fn an_unscheduled_sigstop_of_an_agent_in_lockstep_is_detected_and_the_run_finishes() {
+    let (o, events, m) = unscheduled("sigstop-agent", &["--duration", "40", "--quiet"], |kids| {
+        std::thread::sleep(Duration::from_millis(800));
+        signal(agent_pid(kids, 3), libc::SIGSTOP);
+    });
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let detected = events_of(&events, "fault_detected", Some(3));
+    assert_eq!(detected.len(), 1, "{events:?}");
+    assert_eq!(detected[0]["detail"]["detection"]["by"], "stopped");
+    assert_eq!(detected[0]["detail"]["detection"]["signal"], libc::SIGSTOP);
+    assert_eq!(m["steps"], 40_000);
+    assert!(m["unscheduled"][0]["what"]
+        .as_str()
+        .unwrap()
+        .contains("stopped by SIGSTOP"));
+}
+
+#[test]
+fn a_panic_of_an_agent_is_named_as_its_own_crash_and_its_message_is_an_error_log() {
+    let dir = TempDir::new("panic");
+    let mcap = dir.path("run.mcap");
+    let o = platoon()
+        .args(["run", "--followers", "3", "--duration", "5", "--quiet"])
+        .args(["--out", mcap.to_str().unwrap()])
+        .env("PLATOON_TEST_HOOK", "panic:2:3000")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let topics = read_mcap(&mcap);
+    let events = json_of(&topics, "/platoon/events");
+    let detected = events_of(&events, "fault_detected", Some(2));
+    assert_eq!(detected[0]["detail"]["detection"]["cause"]["how"], "panicked");
+    assert!(detected[0]["step"].as_u64().unwrap() >= 3000);
+    let logs = json_of(&topics, "/log");
+    let panic_line = logs
+        .iter()
+        .find(|l| l["message"].as_str().unwrap().contains("panicked at"))
+        .expect("the panic message is in /log");
+    assert_eq!(panic_line["level"], 4, "ERROR");
+    assert_eq!(panic_line["name"], "vehicle-agent 2");
+}
+
+#[test]
+fn an_agent_that_stops_answering_is_declared_silent_after_the_step_timeout() {
+    let dir = TempDir::new("hang");
+    let json = dir.path("m.json");
+    let o = platoon()
+        .args(["run", "--followers", "3", "--duration", "5", "--quiet", "--no-record"])
+        .args(["--set", "degraded.step_timeout=0.3"])
+        .args(["--metrics-json", json.to_str().unwrap()])
+        .env("PLATOON_TEST_HOOK", "hang:1:2000")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let m = metrics(&json);
+    let d = &m["details"]["detections"][0];
+    assert_eq!(d["vehicle"], 1);
+    assert_eq!(d["step"], 2000);
+    assert_eq!(d["detection"]["by"], "timeout");
+    assert!(d["detection"]["waited_ms"].as_u64().unwrap() >= 300);
+}
+
+#[test]
+fn in_real_time_a_stopped_agent_misses_alone_while_the_others_keep_their_pace() {
+    let (o, events, m) = unscheduled(
+        "realtime-stop",
+        &["--mode", "realtime", "--duration", "3", "--quiet"],
+        |kids| {
+            std::thread::sleep(Duration::from_millis(1000));
+            signal(agent_pid(kids, 2), libc::SIGSTOP);
+        },
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(m["steps"], 3000);
+    assert_eq!(events_of(&events, "fault_detected", Some(2)).len(), 1);
+    let misses = |v: i64| events_of(&events, "deadline_miss", Some(v)).len();
+    // the others keep their deadlines: a stopped agent blocks nobody (alone on this machine a
+    // handful of misses; the bound leaves room for the other tests running at the same time)
+    for v in [0, 1, 3] {
+        assert!(misses(v) < 600, "vehicle {v}: {} misses in 3000", misses(v));
+    }
+    // and the clock did not stop with it
+    let wall = m["wall_s"].as_f64().unwrap();
+    assert!((3.0..8.0).contains(&wall), "{wall} s");
+}
+
+#[test]
+fn a_recorded_paper_run_ends_with_every_process_exit_event_and_the_last_log_lines() {
+    let dir = TempDir::new("exits");
+    let mcap = dir.path("run.mcap");
+    let o = run(&["run", "--out", mcap.to_str().unwrap(), "--quiet", "--duration", "2"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let topics = read_mcap(&mcap);
+    let events = json_of(&topics, "/platoon/events");
+    let exits = events_of(&events, "process_exit", None);
+    assert_eq!(exits.len(), 8, "plant + 7 agents: {exits:?}");
+    for e in &exits {
+        assert_eq!(e["detail"]["cause"]["how"], "success", "{e}");
+    }
+    let logs = json_of(&topics, "/log");
+    for v in 0..=6 {
+        let name = format!("vehicle-agent {v}/vehicle_agent::process");
+        assert!(
+            logs.iter().any(|l| l["name"] == name.as_str()
+                && l["message"].as_str().unwrap().contains("done")),
+            "no last log line of vehicle-agent {v}"
+        );
+    }
 }
 
 #[test]

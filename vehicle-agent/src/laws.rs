@@ -641,8 +641,13 @@ mod tests {
             closest = closest.min(xp - x);
         }
         assert!(v.abs() < 1e-6, "still moving at {v}");
-        assert!((xp - x - l).abs() < 0.01, "stopped {} m behind", xp - x);
-        // the spacing loop lags the braking by a few centimetres at most
+        // the spacing loop (5 rad/s) lags a braking of a by about a / 25 s^-2 = 0.12 m; it
+        // ends there, since it never reverses
+        let stopped = xp - x;
+        assert!(
+            (l - 0.15..=l + 0.01).contains(&stopped),
+            "stopped {stopped} m behind"
+        );
         assert!(closest > l - 0.15, "came within {closest} m");
         // a target to the left, ahead: it steers left, proportionally to its speed
         let p = RelativePose {
