@@ -5,8 +5,6 @@
 mod common;
 
 use common::*;
-use std::collections::BTreeMap;
-use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -292,7 +290,10 @@ fn run_and_act(
         if kids.len() == followers + 2 {
             break kids;
         }
-        assert!(Instant::now() < deadline, "children did not start: {kids:?}");
+        assert!(
+            Instant::now() < deadline,
+            "children did not start: {kids:?}"
+        );
         std::thread::sleep(Duration::from_millis(10));
     };
     act(&kids);
@@ -329,7 +330,11 @@ fn unscheduled(
     tag: &str,
     extra: &[&str],
     act: impl FnOnce(&[u32]),
-) -> (std::process::Output, Vec<serde_json::Value>, serde_json::Value) {
+) -> (
+    std::process::Output,
+    Vec<serde_json::Value>,
+    serde_json::Value,
+) {
     let dir = TempDir::new(tag);
     let mcap = dir.path("run.mcap");
     let json = dir.path("m.json");
@@ -427,7 +432,10 @@ fn a_panic_of_an_agent_is_named_as_its_own_crash_and_its_message_is_an_error_log
     let topics = read_mcap(&mcap);
     let events = json_of(&topics, "/platoon/events");
     let detected = events_of(&events, "fault_detected", Some(2));
-    assert_eq!(detected[0]["detail"]["detection"]["cause"]["how"], "panicked");
+    assert_eq!(
+        detected[0]["detail"]["detection"]["cause"]["how"],
+        "panicked"
+    );
     assert!(detected[0]["step"].as_u64().unwrap() >= 3000);
     let logs = json_of(&topics, "/log");
     let panic_line = logs
@@ -443,7 +451,15 @@ fn an_agent_that_stops_answering_is_declared_silent_after_the_step_timeout() {
     let dir = TempDir::new("hang");
     let json = dir.path("m.json");
     let o = platoon()
-        .args(["run", "--followers", "3", "--duration", "5", "--quiet", "--no-record"])
+        .args([
+            "run",
+            "--followers",
+            "3",
+            "--duration",
+            "5",
+            "--quiet",
+            "--no-record",
+        ])
         .args(["--set", "degraded.step_timeout=0.3"])
         .args(["--metrics-json", json.to_str().unwrap()])
         .env("PLATOON_TEST_HOOK", "hang:1:2000")
@@ -486,7 +502,14 @@ fn in_real_time_a_stopped_agent_misses_alone_while_the_others_keep_their_pace() 
 fn a_recorded_paper_run_ends_with_every_process_exit_event_and_the_last_log_lines() {
     let dir = TempDir::new("exits");
     let mcap = dir.path("run.mcap");
-    let o = run(&["run", "--out", mcap.to_str().unwrap(), "--quiet", "--duration", "2"]);
+    let o = run(&[
+        "run",
+        "--out",
+        mcap.to_str().unwrap(),
+        "--quiet",
+        "--duration",
+        "2",
+    ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let topics = read_mcap(&mcap);
     let events = json_of(&topics, "/platoon/events");
@@ -499,8 +522,9 @@ fn a_recorded_paper_run_ends_with_every_process_exit_event_and_the_last_log_line
     for v in 0..=6 {
         let name = format!("vehicle-agent {v}/vehicle_agent::process");
         assert!(
-            logs.iter().any(|l| l["name"] == name.as_str()
-                && l["message"].as_str().unwrap().contains("done")),
+            logs.iter()
+                .any(|l| l["name"] == name.as_str()
+                    && l["message"].as_str().unwrap().contains("done")),
             "no last log line of vehicle-agent {v}"
         );
     }

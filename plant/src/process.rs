@@ -207,10 +207,16 @@ impl PlantLoop<'_> {
         phase: Phase,
         late: bool,
     ) -> Result<(), IpcError> {
-        for v in 0..self.received.len() {
-            while let Some(m) = ipc("receive control", self.ports.controls[v].receive())? {
+        for (v, (sub, joined)) in self
+            .ports
+            .controls
+            .iter()
+            .zip(joined.iter_mut())
+            .enumerate()
+        {
+            while let Some(m) = ipc("receive control", sub.receive())? {
                 match Phase::from_code(m.phase) {
-                    Some(Phase::Join) => joined[v] = true,
+                    Some(Phase::Join) => *joined = true,
                     Some(p) if p == phase && m.control.step == step => {
                         if phase == Phase::Control && sched.is_detected(v) == Some(false) {
                             sched.recovered(v);
@@ -218,10 +224,12 @@ impl PlantLoop<'_> {
                         self.received[v] = Some(m.control);
                     }
                     // real time: a control that missed its deadline takes effect now
-                    Some(Phase::Control) if late && m.control.step < step => {
-                        if self.received[v].is_none_or(|c| c.step < m.control.step) {
-                            self.received[v] = Some(m.control);
-                        }
+                    Some(Phase::Control)
+                        if late
+                            && m.control.step < step
+                            && self.received[v].is_none_or(|c| c.step < m.control.step) =>
+                    {
+                        self.received[v] = Some(m.control);
                     }
                     _ => {}
                 }
@@ -351,9 +359,9 @@ pub fn run_plant_process(
             }
         }
         let start = sched.current();
-        for v in 0..n {
+        for (v, sample) in start.sensors.iter().enumerate() {
             if start.deliver[v] && joined[v] {
-                ports.send_sensor(v, &start.sensors[v])?;
+                ports.send_sensor(v, sample)?;
             }
         }
         ipc("notify tick", ports.tick.notify())?;
@@ -376,9 +384,9 @@ pub fn run_plant_process(
             pacing == Pacing::Realtime,
             &mut joined,
         )?;
-        for v in 0..n {
+        for (v, asked) in ask.iter().enumerate() {
             let on_time = plant.received[v].is_some_and(|c| c.step == k);
-            if !ask[v] || on_time || sched.is_detected(v).is_some() {
+            if !asked || on_time || sched.is_detected(v).is_some() {
                 continue;
             }
             match pacing {

@@ -323,13 +323,13 @@ impl StepSchedule {
     pub fn end(&mut self, received: &[Option<Control>]) -> StepEnd<'_> {
         let k = self.plant.step();
         let t = self.plant.time();
-        for v in 0..self.vehicles() {
+        for (v, got) in received.iter().enumerate().take(self.vehicles()) {
             let delay = match self.model {
                 ActuationModel::Plant => self.faults.actuation_delay_steps(v, k),
                 ActuationModel::Agent => 0,
             };
             let speed = self.plant.states()[v].v;
-            let a = self.actuators[v].actuate(k, received[v].as_ref(), delay, speed);
+            let a = self.actuators[v].actuate(k, got.as_ref(), delay, speed);
             if a.park != self.plant.is_parked(v) {
                 self.plant.set_parked(v, a.park);
             }
@@ -341,7 +341,7 @@ impl StepSchedule {
                 phase: Phase::Control.code(),
                 delivered: u8::from(self.deliver[v]),
                 // a late control (real time) is applied but was not in time
-                received: u8::from(received[v].is_some_and(|c| c.step == k)),
+                received: u8::from(got.is_some_and(|c| c.step == k)),
                 end_reason: 0,
                 modes: a.modes.bits(),
                 vehicle,

@@ -7,6 +7,7 @@ pub mod geometry;
 mod messages;
 mod scenario;
 pub mod services;
+pub mod sink;
 pub mod topics;
 
 pub use events::{signal_name, Detection, Event, EventDetail, EventWire, ExitCause, Mode, ModeSet};

@@ -2,17 +2,17 @@
 
 use crate::console::note;
 use crate::fused::{diverged_event, run_fused, FusedEnd};
-use crate::metrics::{MetricsAccumulator, RunMetrics};
 use crate::outputs::{self, Kind, Output, OutputError};
-use crate::recording::{RecordSummary, Recorder};
 use crate::report;
 use crate::runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun, StreamCount, Unscheduled};
-use crate::sink::{Fanout, NotableEvents, StepSink};
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use platoon_analysis::{MetricsAccumulator, RunMetrics};
+use platoon_model::sink::{Fanout, NotableEvents, StepSink};
 use platoon_model::{
     to_step, validate_faults, ControllerKind, EndReason, Event, EventDetail, FaultSpec, Override,
     Scenario, ScenarioError, ScenarioSource,
 };
+use platoon_recording::{RecordSummary, Recorder};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;

@@ -4,8 +4,8 @@
 //! is the reference that lockstep runs must equal bit for bit, faults included: a killed agent
 //! is dropped, a stalled one is not stepped, a restarted one is a fresh agent with empty links.
 
-use crate::sink::{Fanout, SinkError, StepSink, StepView};
 use plant::{ActuationModel, StepSchedule};
+use platoon_model::sink::{Fanout, SinkError, StepSink, StepView};
 use platoon_model::{
     AgentRecord, Control, Event, EventDetail, Phase, ProcessAction, Scenario, TruthSample,
 };

@@ -5,31 +5,28 @@
 mod cli;
 mod console;
 mod fused;
-mod metrics;
 pub mod outputs;
-mod recording;
 mod report;
 mod roles;
 mod runtime;
 pub mod signals;
-mod sink;
 
 pub use cli::{
     command_line, execute, run_and_measure, run_fused_recorded, Cli, CliError, Command,
     FaultReport, MetricsReport, Mode,
 };
 pub use fused::{diverged, run_fused, run_fused_with, FusedEnd, DIVERGENCE_LIMIT_M};
-pub use metrics::{
+pub use platoon_analysis::{
     ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
     VehicleMetrics, VehicleModes,
 };
-pub use recording::{RecordError, RecordSummary, Recorder};
+pub use platoon_model::sink::{
+    notable, EventDeriver, Fanout, LogLine, NotableEvents, SinkError, StepSink, StepView,
+};
+pub use platoon_recording::{RecordError, RecordSummary, Recorder};
 pub use roles::{plant_main, vehicle_agent_main};
 pub use runtime::{
     run_processes, Pacing, ProcessOutcome, ProcessRun, RuntimeError, StreamCount, Unscheduled,
-};
-pub use sink::{
-    notable, EventDeriver, Fanout, LogLine, NotableEvents, SinkError, StepSink, StepView,
 };
 
 /// Quiets iceoryx2's own logger (it would print a warning about its missing config file);

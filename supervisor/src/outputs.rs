@@ -20,7 +20,6 @@ use std::io::{Read, Write};
 use std::os::fd::AsRawFd;
 use std::os::unix::fs::{FileTypeExt, MetadataExt, OpenOptionsExt};
 use std::path::{Component, Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Files larger than this are not read to tell whether platoon wrote them (its JSON and
 /// Markdown files are far smaller).
@@ -238,16 +237,7 @@ pub fn default_recording(name: &str) -> Result<PathBuf, OutputError> {
     }
 }
 
-/// A path beside `path` that no other writer uses: `NAME.<pid>-<n>.<suffix>`.
-pub fn temp_path(path: &Path, suffix: &str) -> PathBuf {
-    static NEXT: AtomicU64 = AtomicU64::new(0);
-    let n = NEXT.fetch_add(1, Ordering::Relaxed);
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    path.with_file_name(format!("{name}.{}-{n}.{suffix}", std::process::id()))
-}
+pub use platoon_recording::temp_path;
 
 /// Where an output is, to tell whether two names are the same file.
 #[derive(Debug)]

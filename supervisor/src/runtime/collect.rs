@@ -11,20 +11,20 @@
 
 use super::logs::parse_log_line;
 use super::{Collected, Note, ProcessRun, RuntimeError, StreamCount};
-use crate::metrics::MetricsAccumulator;
-use crate::recording::Recorder;
-use crate::sink::{Fanout, LogLine, NotableEvents, StepSink, StepView};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
+use platoon_analysis::MetricsAccumulator;
 use platoon_model::services::{
     create_node, ipc, open_slice_stream, open_stream, slice_subscriber, subscriber,
     yields_before_blocking, Ipc, IpcError, RunNamespace,
 };
+use platoon_model::sink::{Fanout, LogLine, NotableEvents, StepSink, StepView};
 use platoon_model::topics::{self, wake};
 use platoon_model::{
     AgentRecord, EndReason, Event, EventWire, Phase, PlantRow, Scenario, TruthSample,
 };
+use platoon_recording::Recorder;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -299,7 +299,7 @@ impl Collector<'_> {
         notes: &mpsc::Receiver<Note>,
         progress: &AtomicU64,
     ) -> Result<(u64, EndReason), Stop> {
-        let sink = |e: crate::sink::SinkError| Stop::Sink(e.to_string());
+        let sink = |e: platoon_model::sink::SinkError| Stop::Sink(e.to_string());
         let mut last_flush = Instant::now();
         // every publisher exists (the plant waited for every agent): connect before the data
         // flows, so no record can pass a subscriber that has not connected yet
@@ -401,14 +401,18 @@ impl Collector<'_> {
         &mut self,
         fanout: &mut Fanout<'_>,
         notes: &mpsc::Receiver<Note>,
-    ) -> Result<(), crate::sink::SinkError> {
+    ) -> Result<(), platoon_model::sink::SinkError> {
         while let Ok(note) = notes.try_recv() {
             self.note(fanout, note)?;
         }
         Ok(())
     }
 
-    fn note(&mut self, fanout: &mut Fanout<'_>, note: Note) -> Result<(), crate::sink::SinkError> {
+    fn note(
+        &mut self,
+        fanout: &mut Fanout<'_>,
+        note: Note,
+    ) -> Result<(), platoon_model::sink::SinkError> {
         match note {
             Note::Log { process, line } => {
                 let parsed: LogLine<'_> = parse_log_line(&process, &line, &mut self.log_buf);
@@ -432,7 +436,7 @@ impl Collector<'_> {
         fanout: &mut Fanout<'_>,
         notes: &mpsc::Receiver<Note>,
         complete: bool,
-    ) -> Result<(), crate::sink::SinkError> {
+    ) -> Result<(), platoon_model::sink::SinkError> {
         if complete {
             self.take_events(fanout, u64::MAX).map_err(stop_to_sink)?;
             for v in 0..self.agents.len() {
@@ -442,7 +446,7 @@ impl Collector<'_> {
                         || ipc("receive record", sub.receive()).map(|s| s.map(|s| *s)),
                         |_| true,
                     )
-                    .map_err(|e| Box::new(e) as crate::sink::SinkError)?
+                    .map_err(|e| Box::new(e) as platoon_model::sink::SinkError)?
                 {
                     self.records_counted[v].saw(r.seq);
                     fanout.extra_record(self.t_now, &r)?;
@@ -459,7 +463,7 @@ impl Collector<'_> {
     }
 }
 
-fn stop_to_sink(s: Stop) -> crate::sink::SinkError {
+fn stop_to_sink(s: Stop) -> platoon_model::sink::SinkError {
     match s {
         Stop::Aborted => "aborted".into(),
         Stop::Ipc(e) => Box::new(e),

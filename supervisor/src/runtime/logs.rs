@@ -2,7 +2,7 @@
 //! `LEVEL target: file:line: message`; anything else on its stderr (a panic message, a stray
 //! print) is an error of that process.
 
-use crate::sink::LogLine;
+use platoon_model::sink::LogLine;
 
 /// Foxglove log levels.
 const DEBUG: u8 = 1;

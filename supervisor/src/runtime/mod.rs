@@ -20,10 +20,10 @@ mod supervise;
 
 pub use supervise::run_processes;
 
-use crate::metrics::RunMetrics;
-use crate::recording::RecordSummary;
+use platoon_analysis::RunMetrics;
 use platoon_model::services::IpcError;
 use platoon_model::{EndReason, Event};
+use platoon_recording::RecordSummary;
 use std::path::PathBuf;
 
 /// Environment variable that carries the resolved scenario (TOML) to the children.

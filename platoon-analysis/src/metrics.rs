@@ -10,7 +10,7 @@
 //! Nothing per step is stored but the leader's positions (for the path departure) and the
 //! vehicle-averaged estimation errors (3 values per step, for the settling time).
 
-use crate::sink::{gap_of, EventDeriver, SinkError, StepSink, StepView};
+use platoon_model::sink::{gap_of, EventDeriver, SinkError, StepSink, StepView};
 use platoon_model::{
     Detection, Event, EventDetail, Mode, ObserverTelemetry, Scenario, TruthSample,
 };

@@ -26,7 +26,7 @@
 //! step never records half of it.
 //!
 //! The file is written as `FILE.<pid>-<n>.partial` (a name of its own,
-//! [`crate::outputs::temp_path`]) and renamed to `FILE` by [`Recorder::finish`]. Chunks
+//! [`temp_path`]) and renamed to `FILE` by [`Recorder::finish`]. Chunks
 //! are assembled in memory and written whole (zstd, ~1 MiB uncompressed), so no placeholder
 //! chunk header sits in the file while a chunk is open: a killed writer leaves its `.partial`
 //! with every chunk written out by [`Recorder::flush`] readable by a linear reader that ignores
@@ -42,9 +42,9 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
-use crate::sink::{LogLine, SinkError, StepSink, StepView};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
+use platoon_model::sink::{LogLine, SinkError, StepSink, StepView};
 use platoon_model::topics::mcap as topic;
 use platoon_model::{
     AgentRecord, Beacon, Control, Event, Mode, ModeSet, ObserverTelemetry, PlantRow, Scenario,
@@ -235,6 +235,18 @@ pub enum RecordError {
     },
 }
 
+/// A path beside `path` that no other writer uses: `NAME.<pid>-<n>.<suffix>`.
+pub fn temp_path(path: &Path, suffix: &str) -> PathBuf {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!("{name}.{}-{n}.{suffix}", std::process::id()))
+}
+
 /// Simulation time [s] -> MCAP time [ns] (0 for negative or non-finite times).
 fn time_ns(t: f64) -> u64 {
     if t.is_finite() && t > 0.0 {
@@ -308,7 +320,7 @@ impl Recorder {
         scenario_text: &str,
         mode: &str,
     ) -> Result<Recorder, RecordError> {
-        let partial = crate::outputs::temp_path(path, "partial");
+        let partial = temp_path(path, "partial");
         let file = File::options()
             .write(true)
             .create_new(true)

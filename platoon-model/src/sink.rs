@@ -5,8 +5,8 @@
 //! mode: mode changes (from the plant's and the agents' mode sets), collisions (from the
 //! bumper-to-bumper gaps of the truth), agent re-initialisations and announcements.
 
-use platoon_model::geometry::{bumper_gap, Posture};
-use platoon_model::{
+use crate::geometry::{bumper_gap, Posture};
+use crate::{
     AgentRecord, Event, EventDetail, Mode, ModeSet, Phase, PlantRow, Scenario, TruthSample,
 };
 
@@ -289,7 +289,7 @@ impl<'a> Fanout<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use platoon_model::{ErrorTruth, VehicleTruth};
+    use crate::{ErrorTruth, VehicleTruth};
 
     fn truth(step: u64, xs: &[f64]) -> TruthSample {
         TruthSample {

@@ -1,0 +1,12 @@
+//! What a platoon run measures, computed from its steps (live, as a [`StepSink`], or from a
+//! recording): the paper's averages (41) and estimation errors (42), the mesh ratio, the path
+//! departure, the bumper-to-bumper gaps and the time spent in each degraded mode.
+//!
+//! [`StepSink`]: platoon_model::sink::StepSink
+
+mod metrics;
+
+pub use metrics::{
+    ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
+    VehicleMetrics, VehicleModes,
+};
