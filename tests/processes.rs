@@ -547,6 +547,9 @@ fn sixty_four_followers_run_and_are_recorded_completely() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let topics = read_mcap(&mcap);
     assert_eq!(topics["/plant/truth"].len(), 2000);
+    // every process's exit reached the recording: the plant and 65 agents
+    let events = json_of(&topics, "/platoon/events");
+    assert_eq!(events_of(&events, "process_exit", None).len(), 66);
     for i in 0..=64 {
         assert_eq!(
             topics[&format!("/vehicle/{i}/control")].len(),

@@ -64,6 +64,8 @@ const CHUNK_SIZE: u64 = 1024 * 1024;
 const PATH_STEP: f64 = 0.05;
 /// Vehicle box of `/scene` (length, width, height) [m].
 const VEHICLE_SIZE: (f64, f64, f64) = (0.3, 0.2, 0.1);
+/// The vehicle entities of `/scene` are sent again this often [s].
+pub const SCENE_KEYFRAME: f64 = 1.0;
 
 /// Writes one run to an MCAP file.
 pub struct Recorder {
@@ -84,8 +86,12 @@ pub struct Recorder {
     frames: Vec<String>,
     /// `<i>`, the text label of each vehicle in `/scene`.
     labels: Vec<String>,
-    /// Decimated leader path (x, y) for `/scene`.
-    leader_path: Vec<[f64; 2]>,
+    /// The leader's path points (x, y) not sent yet, after the last one sent.
+    path_tail: Vec<[f64; 2]>,
+    /// Path segments sent so far (their entity ids count up).
+    path_segments: u64,
+    /// When the vehicle entities were last sent [s].
+    vehicles_sent: Option<f64>,
     /// `/scene` and `/tf` every this many steps (about 50 ms).
     scene_every: u64,
 }
@@ -334,6 +340,12 @@ impl Recorder {
             .compression(Some(Compression::Zstd))
             .chunk_size(Some(CHUNK_SIZE))
             // Compress on the writing thread: the machine has 2 cores and the simulation uses them.
+            .compression_level(
+                std::env::var("PLATOON_ZSTD_LEVEL")
+                    .ok()
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(0),
+            )
             .compression_threads(0)
             // Assemble each chunk in memory and write it whole, instead of streaming it behind a
             // placeholder header: an open chunk never sits half-written in the file (module docs).
@@ -401,7 +413,9 @@ impl Recorder {
             vehicles,
             frames: (0..=n).map(|i| format!("vehicle_{i}")).collect(),
             labels: (0..=n).map(|i| i.to_string()).collect(),
-            leader_path: Vec::new(),
+            path_tail: Vec::new(),
+            path_segments: 0,
+            vehicles_sent: None,
             scene_every: ((0.05 / scenario.time.dt).round() as u64).max(1),
         })
     }
@@ -515,33 +529,52 @@ impl Recorder {
         Ok(())
     }
 
-    /// `/scene` (`foxglove.SceneUpdate`: a box per vehicle, the leader's in another colour, and
-    /// the line strip `leader_path`) and `/tf` (`foxglove.FrameTransform` `world` ->
-    /// `vehicle_<i>` per vehicle), at `truth.t`. The caller decides how often (~every 50 ms).
+    /// `/scene` (`foxglove.SceneUpdate`) and `/tf` (`foxglove.FrameTransform` `world` ->
+    /// `vehicle_<i>` per vehicle), at `truth.t`; the caller decides how often (~every 50 ms).
+    ///
+    /// What does not change is not sent again, so the scene grows linearly with the run: the
+    /// vehicles are boxes frame-locked to their `vehicle_<i>` frames (only `/tf` moves them),
+    /// sent with the first update and again every [`SCENE_KEYFRAME`] seconds (for a viewer that
+    /// starts in the middle); the leader's path goes out as segments of the new points only,
+    /// each its own entity (`leader_path/<n>`, kept forever), so the whole path stays drawn.
     pub fn scene(&mut self, truth: &TruthSample) -> Result<(), RecordError> {
         if let Some(leader) = truth.vehicles.iter().find(|v| v.id == 0) {
-            let moved = self
-                .leader_path
-                .last()
-                .is_none_or(|p| (leader.x - p[0]).hypot(leader.y - p[1]) > PATH_STEP);
+            let last = self.path_tail.last();
+            let moved = last.is_none_or(|p| (leader.x - p[0]).hypot(leader.y - p[1]) > PATH_STEP);
             if moved && leader.x.is_finite() && leader.y.is_finite() {
-                self.leader_path.push([leader.x, leader.y]);
+                self.path_tail.push([leader.x, leader.y]);
             }
         }
         let ns = time_ns(truth.t);
         let timestamp = Time::from_ns(ns);
-        let update = SceneUpdate {
-            deletions: [],
-            entities: Entities {
-                timestamp,
-                truth,
-                frames: &self.frames,
-                labels: &self.labels,
-                leader_path: &self.leader_path,
-            },
-        };
-        let chan = &mut self.chans[self.scene_ch];
-        self.sink.write(chan, ns, "scene", &update)?;
+        let vehicles = self
+            .vehicles_sent
+            .is_none_or(|sent| truth.t - sent >= SCENE_KEYFRAME - 1e-9);
+        let segment = self.path_tail.len() >= 2;
+        if vehicles || segment {
+            let segment_id = format!("leader_path/{}", self.path_segments);
+            let update = SceneUpdate {
+                deletions: [],
+                entities: Entities {
+                    timestamp,
+                    vehicles: if vehicles { &truth.vehicles } else { &[] },
+                    frames: &self.frames,
+                    labels: &self.labels,
+                    segment: segment.then_some((segment_id.as_str(), self.path_tail.as_slice())),
+                },
+            };
+            let chan = &mut self.chans[self.scene_ch];
+            self.sink.write(chan, ns, "scene", &update)?;
+            if vehicles {
+                self.vehicles_sent = Some(truth.t);
+            }
+            if segment {
+                self.path_segments += 1;
+                let last = *self.path_tail.last().expect("two points");
+                self.path_tail.clear();
+                self.path_tail.push(last);
+            }
+        }
         for v in &truth.vehicles {
             let child = name_of(&self.frames, v.id, "vehicle_");
             let tf = FrameTransform {
@@ -792,13 +825,14 @@ struct SceneUpdate<'a> {
     entities: Entities<'a>,
 }
 
-/// The entities of one `/scene` message, serialized straight from the truth sample.
+/// The entities of one `/scene` message: the vehicles (if any) and a new path segment (if any).
 struct Entities<'a> {
     timestamp: Time,
-    truth: &'a TruthSample,
+    vehicles: &'a [platoon_model::VehicleTruth],
     frames: &'a [String],
     labels: &'a [String],
-    leader_path: &'a [[f64; 2]],
+    /// (entity id, points).
+    segment: Option<(&'a str, &'a [[f64; 2]])>,
 }
 
 /// A primitive array of a `SceneEntity` holding zero or one element.
@@ -888,33 +922,39 @@ fn name_of<'a>(names: &'a [String], id: u32, prefix: &str) -> Cow<'a, str> {
 
 impl Serialize for Entities<'_> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let mut seq = s.serialize_seq(Some(self.truth.vehicles.len() + 1))?;
-        for v in &self.truth.vehicles {
+        let count = self.vehicles.len() + usize::from(self.segment.is_some());
+        let mut seq = s.serialize_seq(Some(count))?;
+        let origin = Pose {
+            position: Vec3 {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
+            orientation: Quat::IDENTITY,
+        };
+        let lifted = |z: f64| Pose {
+            position: Vec3 { x: 0.0, y: 0.0, z },
+            orientation: Quat::IDENTITY,
+        };
+        for v in self.vehicles {
             let id = name_of(self.frames, v.id, "vehicle_");
             let label = name_of(self.labels, v.id, "");
             let leader = v.id == 0;
-            let orientation = Quat::yaw(v.theta);
             let (l, w, h) = VEHICLE_SIZE;
+            // in its own frame, which `/tf` moves: sent once, drawn forever
             seq.serialize_element(&Entity {
                 timestamp: self.timestamp,
-                frame_id: "world",
+                frame_id: &id,
                 id: &id,
                 lifetime: Time::default(),
-                frame_locked: false,
+                frame_locked: true,
                 metadata: [KeyValue {
                     key: "role",
                     value: if leader { "leader" } else { "follower" },
                 }],
                 arrows: [],
                 cubes: Prims(Some(Cube {
-                    pose: Pose {
-                        position: Vec3 {
-                            x: v.x,
-                            y: v.y,
-                            z: 0.5 * h,
-                        },
-                        orientation,
-                    },
+                    pose: lifted(0.5 * h),
                     size: Vec3 { x: l, y: w, z: h },
                     color: if leader { LEADER_COLOR } else { FOLLOWER_COLOR },
                 })),
@@ -923,14 +963,7 @@ impl Serialize for Entities<'_> {
                 lines: Prims(None),
                 triangles: [],
                 texts: Prims(Some(Text {
-                    pose: Pose {
-                        position: Vec3 {
-                            x: v.x,
-                            y: v.y,
-                            z: h + 0.1,
-                        },
-                        orientation: Quat::IDENTITY,
-                    },
+                    pose: lifted(h + 0.1),
                     billboard: true,
                     font_size: 14.0,
                     scale_invariant: true,
@@ -940,41 +973,36 @@ impl Serialize for Entities<'_> {
                 models: [],
             })?;
         }
-        seq.serialize_element(&Entity {
-            timestamp: self.timestamp,
-            frame_id: "world",
-            id: "leader_path",
-            lifetime: Time::default(),
-            frame_locked: false,
-            metadata: [KeyValue {
-                key: "role",
-                value: "path",
-            }],
-            arrows: [],
-            cubes: Prims(None),
-            spheres: [],
-            cylinders: [],
-            lines: Prims(Some(Line {
-                kind: 0,
-                pose: Pose {
-                    position: Vec3 {
-                        x: 0.0,
-                        y: 0.0,
-                        z: 0.0,
-                    },
-                    orientation: Quat::IDENTITY,
-                },
-                thickness: 0.02,
-                scale_invariant: false,
-                points: Points(self.leader_path),
-                color: PATH_COLOR,
-                colors: [],
-                indices: [],
-            })),
-            triangles: [],
-            texts: Prims(None),
-            models: [],
-        })?;
+        if let Some((id, points)) = self.segment {
+            seq.serialize_element(&Entity {
+                timestamp: self.timestamp,
+                frame_id: "world",
+                id,
+                lifetime: Time::default(),
+                frame_locked: false,
+                metadata: [KeyValue {
+                    key: "role",
+                    value: "path",
+                }],
+                arrows: [],
+                cubes: Prims(None),
+                spheres: [],
+                cylinders: [],
+                lines: Prims(Some(Line {
+                    kind: 0,
+                    pose: origin,
+                    thickness: 0.02,
+                    scale_invariant: false,
+                    points: Points(points),
+                    color: PATH_COLOR,
+                    colors: [],
+                    indices: [],
+                })),
+                triangles: [],
+                texts: Prims(None),
+                models: [],
+            })?;
+        }
         seq.end()
     }
 }
@@ -1518,8 +1546,10 @@ mod tests {
         for k in 0..steps {
             expected += write_step(&mut rec, k, n);
             if k % 2 == 0 {
+                // the first scene has the vehicles; the leader moves less than a path step
+                // in between, so later ones have no new path point and only /tf goes out
                 rec.scene(&truth_at(k, n)).unwrap();
-                expected += 1 + (n as u64 + 1);
+                expected += u64::from(k == 0) + (n as u64 + 1);
             }
             if k == 3 {
                 rec.flush().unwrap();
@@ -1592,8 +1622,9 @@ mod tests {
             }
             if ch.topic == "/scene" {
                 let entities = value["entities"].as_array().unwrap();
-                assert_eq!(entities.len(), n + 2);
-                assert_eq!(entities[n + 1]["id"], json!("leader_path"));
+                assert_eq!(entities.len(), n + 1);
+                assert_eq!(entities[1]["frame_id"], json!("vehicle_1"));
+                assert_eq!(entities[1]["frame_locked"], json!(true));
                 let ts = &entities[0]["timestamp"];
                 let ns = ts["sec"].as_u64().unwrap() * 1_000_000_000 + ts["nsec"].as_u64().unwrap();
                 assert_eq!(ns, m.log_time);
@@ -1611,7 +1642,7 @@ mod tests {
             let observer = counts.get(&format!("/vehicle/{i}/observer")).copied();
             assert_eq!(observer, if i == 0 { None } else { Some(steps) });
         }
-        assert_eq!(counts["/scene"], 3);
+        assert_eq!(counts["/scene"], 1);
         assert_eq!(counts["/tf"], 3 * (n as u64 + 1));
         assert_eq!(counts["/platoon/events"], 2);
         assert_eq!(counts["/log"], 2);
@@ -1638,6 +1669,89 @@ mod tests {
         assert_eq!(att.name, "scenario.toml");
         assert_eq!(att.media_type, "application/toml");
         assert_eq!(&att.data[..], text.as_bytes());
+    }
+
+    /// Bytes of `/scene` and `/tf` for a leader driving a circle for `seconds`, a scene every
+    /// 50 ms.
+    fn scene_bytes(seconds: f64) -> u64 {
+        let tmp = TempPath::new(&format!("scene{seconds}"));
+        let n = 3;
+        let mut rec = Recorder::create(&tmp.0, &scenario(n), "", "fused").unwrap();
+        let mut truth = truth_at(0, n);
+        for k in 0..(seconds * 20.0) as u64 {
+            let t = k as f64 * 0.05;
+            truth.t = t;
+            truth.step = k * 50;
+            for (i, v) in truth.vehicles.iter_mut().enumerate() {
+                let a = 0.5 * t - 0.1 * i as f64;
+                (v.x, v.y, v.theta) = (6.0 * a.sin(), 6.0 * (1.0 - a.cos()), a);
+            }
+            rec.scene(&truth).unwrap();
+        }
+        rec.finish().unwrap().bytes
+    }
+
+    #[test]
+    fn scene_and_tf_grow_linearly_with_the_run() {
+        // the whole file is mostly /scene and /tf here; the fixed part (schemas, metadata) is
+        // the same for both lengths
+        let base = scene_bytes(0.05);
+        let short = scene_bytes(20.0) - base;
+        let long = scene_bytes(200.0) - base;
+        let ratio = long as f64 / short as f64;
+        assert!((9.0..12.0).contains(&ratio), "200 s / 20 s = {ratio}");
+    }
+
+    #[test]
+    fn the_path_goes_out_as_segments_that_join_up_and_the_vehicles_as_frame_locked_boxes() {
+        let tmp = TempPath::new("segments");
+        let n = 1;
+        let mut rec = Recorder::create(&tmp.0, &scenario(n), "", "fused").unwrap();
+        let mut truth = truth_at(0, n);
+        for k in 0..60u64 {
+            truth.t = k as f64 * 0.05;
+            truth.step = k * 50;
+            truth.vehicles[0].x = 0.15 * k as f64; // 3 m/s: 3 path points per update
+            rec.scene(&truth).unwrap();
+        }
+        rec.finish().unwrap();
+        let buf = std::fs::read(&tmp.0).unwrap();
+        let mut path: Vec<[f64; 2]> = Vec::new();
+        let mut vehicle_updates = 0;
+        let mut ids = std::collections::BTreeSet::new();
+        for m in MessageStream::new(&buf).unwrap() {
+            let m = m.unwrap();
+            if m.channel.topic != "/scene" {
+                continue;
+            }
+            let v: Value = serde_json::from_slice(&m.data).unwrap();
+            for e in v["entities"].as_array().unwrap() {
+                if e["metadata"][0]["value"] == "path" {
+                    assert!(
+                        ids.insert(e["id"].as_str().unwrap().to_string()),
+                        "id reused"
+                    );
+                    let pts = e["lines"][0]["points"].as_array().unwrap();
+                    let first = [pts[0]["x"].as_f64().unwrap(), pts[0]["y"].as_f64().unwrap()];
+                    if let Some(last) = path.last() {
+                        assert_eq!(*last, first, "segments join up");
+                    }
+                    path.extend(
+                        pts.iter()
+                            .skip(usize::from(!path.is_empty()))
+                            .map(|p| [p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap()]),
+                    );
+                } else {
+                    assert_eq!(e["frame_locked"], json!(true));
+                    vehicle_updates += 1;
+                }
+            }
+        }
+        // every 5 cm of the leader's 8.85 m, each point once
+        assert_eq!(path.len(), 60);
+        assert!(path.windows(2).all(|w| w[1][0] > w[0][0]));
+        // the vehicles at the start and every second: t = 0, 1, 2
+        assert_eq!(vehicle_updates, 3 * (n + 1));
     }
 
     #[test]
