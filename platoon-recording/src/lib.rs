@@ -6,4 +6,4 @@
 
 mod writer;
 
-pub use writer::{temp_path, RecordError, RecordSummary, Recorder};
+pub use writer::{temp_path, ChannelSpec, RecordError, RecordSummary, Recorder, Tap, SCENE_KEYFRAME};

@@ -75,6 +75,7 @@ pub struct Recorder {
     chans: Vec<Chan>,
     /// The topic of each channel.
     topic_names: Vec<String>,
+    specs: Vec<ChannelSpec>,
     truth_ch: usize,
     events_ch: usize,
     log_ch: usize,
@@ -96,19 +97,47 @@ pub struct Recorder {
     scene_every: u64,
 }
 
-/// The MCAP writer and what every message write shares.
+/// The MCAP writer (if the run records to a file), the taps, and what every message write
+/// shares.
 struct Sink {
-    writer: Writer<BufWriter<File>>,
+    writer: Option<Writer<BufWriter<File>>>,
     /// The file being written (`FILE.partial`).
     path: PathBuf,
     /// Reused JSON buffer.
     buf: Vec<u8>,
     messages: u64,
+    taps: Vec<Box<dyn Tap>>,
 }
 
 struct Chan {
+    /// Its index in the recorder's channel list ([`Recorder::channels`]).
+    index: usize,
+    /// Its MCAP channel id.
     id: u16,
     sequence: u32,
+}
+
+/// One channel of a recording, as a live viewer advertises it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelSpec {
+    pub topic: String,
+    /// Message encoding (`json`).
+    pub encoding: &'static str,
+    pub schema_name: String,
+    /// Schema encoding (`jsonschema`).
+    pub schema_encoding: &'static str,
+    pub schema: String,
+}
+
+/// Somewhere else the messages of a recording go as they are made: the live view. A tap must
+/// never block the run (it queues or drops).
+pub trait Tap: Send {
+    /// The recording's channels, once, before any message.
+    fn attach(&mut self, channels: &[ChannelSpec]);
+    /// Whether anyone wants the messages of channel `chan` now (they are encoded only then).
+    fn wants(&self, chan: usize) -> bool;
+    /// A message of channel `chan` at `log_time_ns`, JSON.
+    fn message(&mut self, chan: usize, log_time_ns: u64, data: &[u8]);
 }
 
 struct VehicleChans {
@@ -123,6 +152,7 @@ struct VehicleChans {
 struct Layout {
     chans: Vec<Chan>,
     names: Vec<String>,
+    specs: Vec<ChannelSpec>,
     truth_ch: usize,
     events_ch: usize,
     log_ch: usize,
@@ -132,29 +162,59 @@ struct Layout {
 }
 
 impl Layout {
-    /// Registers the schemas and the channels of a platoon of `n` followers.
-    fn register(w: &mut Writer<BufWriter<File>>, n: usize) -> Result<Layout, McapError> {
-        let mut schema = |name: &str, data: &[u8]| w.add_schema(name, "jsonschema", data);
-        let own = |v: Value| serde_json::to_vec(&v).expect("a JSON value serializes");
-        let truth_s = schema("platoon.TruthSample", &own(truth_schema()))?;
-        let sensor_s = schema("platoon.SensorSample", &own(sensor_schema()))?;
-        let actuation_s = schema("platoon.Actuation", &own(actuation_schema()))?;
-        let control_s = schema("platoon.Control", &own(control_schema()))?;
-        let beacon_s = schema("platoon.Beacon", &own(beacon_schema()))?;
-        let observer_s = schema("platoon.ObserverTelemetry", &own(observer_schema()))?;
-        let event_s = schema("platoon.Event", &own(event_schema()))?;
-        let log_s = schema("foxglove.Log", LOG_SCHEMA.as_bytes())?;
-        let scene_s = schema("foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA.as_bytes())?;
-        let tf_s = schema("foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA.as_bytes())?;
+    /// Registers the schemas and the channels of a platoon of `n` followers (in the MCAP
+    /// file, if there is one).
+    fn register(
+        mut w: Option<&mut Writer<BufWriter<File>>>,
+        n: usize,
+    ) -> Result<Layout, McapError> {
+        let own = |v: Value| serde_json::to_string(&v).expect("a JSON value serializes");
+        let schemas: Vec<(&str, String)> = vec![
+            ("platoon.TruthSample", own(truth_schema())),
+            ("platoon.SensorSample", own(sensor_schema())),
+            ("platoon.Actuation", own(actuation_schema())),
+            ("platoon.Control", own(control_schema())),
+            ("platoon.Beacon", own(beacon_schema())),
+            ("platoon.ObserverTelemetry", own(observer_schema())),
+            ("platoon.Event", own(event_schema())),
+            ("foxglove.Log", LOG_SCHEMA.to_string()),
+            ("foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA.to_string()),
+            ("foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA.to_string()),
+        ];
+        let mut ids = Vec::with_capacity(schemas.len());
+        for (name, data) in &schemas {
+            ids.push(match w.as_deref_mut() {
+                Some(w) => w.add_schema(name, "jsonschema", data.as_bytes())?,
+                None => 0,
+            });
+        }
+        let [truth_s, sensor_s, actuation_s, control_s, beacon_s, observer_s, event_s, log_s, scene_s, tf_s] =
+            [0usize, 1, 2, 3, 4, 5, 6, 7, 8, 9];
 
         let mut chans = Vec::new();
         let mut names = Vec::new();
+        let mut specs = Vec::new();
         let no_metadata = BTreeMap::new();
-        let mut channel = |schema_id: u16, topic: &str| -> Result<usize, McapError> {
-            let id = w.add_channel(schema_id, topic, "json", &no_metadata)?;
-            chans.push(Chan { id, sequence: 0 });
+        let mut channel = |schema: usize, topic: &str| -> Result<usize, McapError> {
+            let id = match w.as_deref_mut() {
+                Some(w) => w.add_channel(ids[schema], topic, "json", &no_metadata)?,
+                None => 0,
+            };
+            let index = chans.len();
+            chans.push(Chan {
+                index,
+                id,
+                sequence: 0,
+            });
             names.push(topic.to_string());
-            Ok(chans.len() - 1)
+            specs.push(ChannelSpec {
+                topic: topic.to_string(),
+                encoding: "json",
+                schema_name: schemas[schema].0.to_string(),
+                schema_encoding: "jsonschema",
+                schema: schemas[schema].1.clone(),
+            });
+            Ok(index)
         };
         let truth_ch = channel(truth_s, topic::TRUTH)?;
         let mut vehicles = Vec::with_capacity(n + 1);
@@ -182,6 +242,7 @@ impl Layout {
         Ok(Layout {
             chans,
             names,
+            specs,
             truth_ch,
             events_ch,
             log_ch,
@@ -278,11 +339,9 @@ fn mcap_error(path: &Path, source: McapError) -> RecordError {
 }
 
 impl Sink {
-    fn mcap_err(&self, source: McapError) -> RecordError {
-        mcap_error(&self.path, source)
-    }
 
-    /// Serializes `msg` into the reused buffer and writes it on `chan` at `ns`.
+    /// Serializes `msg` into the reused buffer and writes it on `chan` at `ns`, to the file and
+    /// to every tap that wants it (not serialized at all when neither does).
     fn write<T: Serialize + ?Sized>(
         &mut self,
         chan: &mut Chan,
@@ -290,6 +349,13 @@ impl Sink {
         what: &'static str,
         msg: &T,
     ) -> Result<(), RecordError> {
+        let sequence = chan.sequence.wrapping_add(1);
+        chan.sequence = sequence;
+        self.messages += 1;
+        let tapped = self.taps.iter().any(|t| t.wants(chan.index));
+        if self.writer.is_none() && !tapped {
+            return Ok(());
+        }
         self.buf.clear();
         if let Err(source) = serde_json::to_writer(&mut self.buf, msg) {
             return Err(RecordError::Json {
@@ -298,17 +364,22 @@ impl Sink {
                 source,
             });
         }
-        let header = MessageHeader {
-            channel_id: chan.id,
-            sequence: chan.sequence.wrapping_add(1),
-            log_time: ns,
-            publish_time: ns,
-        };
-        self.writer
-            .write_to_known_channel(&header, &self.buf)
-            .map_err(|e| self.mcap_err(e))?;
-        chan.sequence = header.sequence;
-        self.messages += 1;
+        if let Some(w) = self.writer.as_mut() {
+            let header = MessageHeader {
+                channel_id: chan.id,
+                sequence,
+                log_time: ns,
+                publish_time: ns,
+            };
+            if let Err(e) = w.write_to_known_channel(&header, &self.buf) {
+                return Err(mcap_error(&self.path, e));
+            }
+        }
+        if tapped {
+            for t in self.taps.iter_mut().filter(|t| t.wants(chan.index)) {
+                t.message(chan.index, ns, &self.buf);
+            }
+        }
         Ok(())
     }
 }
@@ -326,6 +397,64 @@ impl Recorder {
         scenario_text: &str,
         mode: &str,
     ) -> Result<Recorder, RecordError> {
+        Recorder::open(Some(path), scenario, scenario_text, mode)
+    }
+
+    /// A recorder that writes no file, only to its taps (the live view of `--no-record`).
+    pub fn without_file(scenario: &Scenario, mode: &str) -> Recorder {
+        Recorder::open(None, scenario, "", mode).expect("no file, nothing to fail")
+    }
+
+    fn open(
+        path: Option<&Path>,
+        scenario: &Scenario,
+        scenario_text: &str,
+        mode: &str,
+    ) -> Result<Recorder, RecordError> {
+        let n = scenario.platoon.followers;
+        let recorder = |sink: Sink, layout: Layout| {
+            let Layout {
+                chans,
+                names,
+                specs,
+                truth_ch,
+                events_ch,
+                log_ch,
+                scene_ch,
+                tf_ch,
+                vehicles,
+            } = layout;
+            Recorder {
+                sink,
+                path: path.map(Path::to_path_buf).unwrap_or_default(),
+                chans,
+                topic_names: names,
+                specs,
+                truth_ch,
+                events_ch,
+                log_ch,
+                scene_ch,
+                tf_ch,
+                vehicles,
+                frames: (0..=n).map(|i| format!("vehicle_{i}")).collect(),
+                labels: (0..=n).map(|i| i.to_string()).collect(),
+                path_tail: Vec::new(),
+                path_segments: 0,
+                vehicles_sent: None,
+                scene_every: ((0.05 / scenario.time.dt).round() as u64).max(1),
+            }
+        };
+        let Some(path) = path else {
+            let sink = Sink {
+                writer: None,
+                path: PathBuf::new(),
+                buf: Vec::with_capacity(16 * 1024),
+                messages: 0,
+                taps: Vec::new(),
+            };
+            let layout = Layout::register(None, n).expect("no file, nothing to fail");
+            return Ok(recorder(sink, layout));
+        };
         let partial = temp_path(path, "partial");
         let file = File::options()
             .write(true)
@@ -352,15 +481,8 @@ impl Recorder {
             .disable_seeking(true)
             .create(BufWriter::with_capacity(256 * 1024, file))
             .map_err(mk_err)?;
-        let mut sink = Sink {
-            writer,
-            path: partial.clone(),
-            buf: Vec::with_capacity(16 * 1024),
-            messages: 0,
-        };
-
-        let n = scenario.platoon.followers;
-        let layout = Layout::register(&mut sink.writer, n).map_err(mk_err)?;
+        let mut writer = writer;
+        let layout = Layout::register(Some(&mut writer), n).map_err(mk_err)?;
 
         let metadata = Metadata {
             name: "scenario".into(),
@@ -377,8 +499,8 @@ impl Recorder {
             ]),
         };
         // Writing the metadata closes the chunk that holds the schemas and channels.
-        sink.writer.write_metadata(&metadata).map_err(mk_err)?;
-        sink.writer
+        writer.write_metadata(&metadata).map_err(mk_err)?;
+        writer
             .attach(&Attachment {
                 // Fixed times keep the file reproducible: same run, same bytes.
                 log_time: 0,
@@ -388,36 +510,26 @@ impl Recorder {
                 data: Cow::Borrowed(scenario_text.as_bytes()),
             })
             .map_err(mk_err)?;
-        sink.writer.flush().map_err(mk_err)?;
+        writer.flush().map_err(mk_err)?;
+        let sink = Sink {
+            writer: Some(writer),
+            path: partial.clone(),
+            buf: Vec::with_capacity(16 * 1024),
+            messages: 0,
+            taps: Vec::new(),
+        };
+        Ok(recorder(sink, layout))
+    }
 
-        let Layout {
-            chans,
-            names,
-            truth_ch,
-            events_ch,
-            log_ch,
-            scene_ch,
-            tf_ch,
-            vehicles,
-        } = layout;
-        Ok(Recorder {
-            sink,
-            path: path.to_path_buf(),
-            chans,
-            topic_names: names,
-            truth_ch,
-            events_ch,
-            log_ch,
-            scene_ch,
-            tf_ch,
-            vehicles,
-            frames: (0..=n).map(|i| format!("vehicle_{i}")).collect(),
-            labels: (0..=n).map(|i| i.to_string()).collect(),
-            path_tail: Vec::new(),
-            path_segments: 0,
-            vehicles_sent: None,
-            scene_every: ((0.05 / scenario.time.dt).round() as u64).max(1),
-        })
+    /// The channels of the recording, in the order taps see them.
+    pub fn channels(&self) -> &[ChannelSpec] {
+        &self.specs
+    }
+
+    /// Sends every message from now on to `tap` as well.
+    pub fn add_tap(&mut self, mut tap: Box<dyn Tap>) {
+        tap.attach(&self.specs);
+        self.sink.taps.push(tap);
     }
 
     /// The file being written until [`Recorder::finish`] renames it.
@@ -596,22 +708,32 @@ impl Recorder {
 
     /// Closes the current chunk and flushes the file: everything written so far survives a kill.
     pub fn flush(&mut self) -> Result<(), RecordError> {
-        let r = self.sink.writer.flush();
-        r.map_err(|e| self.sink.mcap_err(e))
+        match self.sink.writer.as_mut() {
+            Some(w) => w.flush().map_err(|e| mcap_error(&self.sink.path, e)),
+            None => Ok(()),
+        }
     }
 
     /// Writes the summary and index, syncs the file and renames `FILE.partial` to `FILE`.
-    pub fn finish(self) -> Result<RecordSummary, RecordError> {
+    /// (A recorder without a file has nothing to finish: `None`.)
+    pub fn finish(self) -> Result<Option<RecordSummary>, RecordError> {
         let topics = self.topic_counts();
-        let Recorder { mut sink, path, .. } = self;
-        let partial = sink.path.clone();
-        sink.writer.finish().map_err(|e| sink.mcap_err(e))?;
+        let Recorder { sink, path, .. } = self;
+        let Sink {
+            writer,
+            path: partial,
+            messages,
+            ..
+        } = sink;
+        let Some(mut writer) = writer else {
+            return Ok(None);
+        };
+        writer.finish().map_err(|e| mcap_error(&partial, e))?;
         let io_err = |source| RecordError::Io {
             path: partial.clone(),
             source,
         };
-        let file = sink
-            .writer
+        let file = writer
             .into_inner()
             .into_inner()
             .map_err(|e| io_err(e.into_error()))?;
@@ -623,12 +745,12 @@ impl Recorder {
             to: path.clone(),
             source,
         })?;
-        Ok(RecordSummary {
+        Ok(Some(RecordSummary {
             path,
-            messages: sink.messages,
+            messages,
             bytes,
             topics,
-        })
+        }))
     }
 
     /// Messages per topic so far (the channels' sequence counters).
@@ -1590,7 +1712,7 @@ mod tests {
         let bad = ObserverTelemetry::default(); // vehicle 0 has no observer
         assert!(rec.observer(0.0, &bad).is_err());
 
-        let summary = rec.finish().unwrap();
+        let summary = rec.finish().unwrap().expect("a file");
         assert_eq!(summary.path, tmp.0);
         assert_eq!(summary.messages, expected);
         assert!(!partial.exists());
@@ -1688,7 +1810,7 @@ mod tests {
             }
             rec.scene(&truth).unwrap();
         }
-        rec.finish().unwrap().bytes
+        rec.finish().unwrap().expect("a file").bytes
     }
 
     #[test]

@@ -162,6 +162,11 @@ pub struct RunArgs {
     /// or crashed from outside the schedule, or timed out), instead of going on degraded.
     #[arg(long)]
     pub strict: bool,
+    /// Serve the running platoon to Foxglove over its WebSocket protocol at ADDR (HOST:PORT;
+    /// port 0 picks a free one), on the same topics as the recording [default ADDR:
+    /// 127.0.0.1:8765]. Most useful with `--mode realtime`.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -217,12 +222,14 @@ pub enum CliError {
     RunFailed(String),
     #[error("interrupted by signal {0} ({name})", name = signal_name(*.0))]
     Interrupted(i32),
+    #[error(transparent)]
+    Live(#[from] crate::live::LiveError),
 }
 
 impl CliError {
     pub fn exit_code(&self) -> i32 {
         match self {
-            CliError::Scenario(_) | CliError::Output(_) => 2,
+            CliError::Scenario(_) | CliError::Output(_) | CliError::Live(_) => 2,
             CliError::Write { .. } | CliError::Stdout(_) | CliError::RunFailed(_) => 1,
             CliError::Interrupted(sig) => 128 + sig,
         }
@@ -514,7 +521,7 @@ pub fn run_fused_recorded(
         end
     };
     let recording = match recorder {
-        Some(r) => Some(r.finish().map_err(|e| CliError::RunFailed(e.to_string()))?),
+        Some(r) => r.finish().map_err(|e| CliError::RunFailed(e.to_string()))?,
         None => None,
     };
     let wall_s = started.elapsed().as_secs_f64();
@@ -614,6 +621,14 @@ fn run(args: RunArgs) -> Result<(), CliError> {
         .find(|o| o.kind == Kind::Recording)
         .map(|o| o.path.clone());
     crate::signals::install_stop_handlers();
+    let live = match &args.live {
+        Some(addr) => {
+            let server = crate::live::LiveServer::bind(addr)?;
+            note!("platoon: live view on ws://{}", server.addr());
+            Some(std::sync::Arc::new(server))
+        }
+        None => None,
+    };
     if !args.quiet {
         note!(
             "platoon: {} ({}), {} followers, {} steps of {} s, mode {}{}",
@@ -632,13 +647,18 @@ fn run(args: RunArgs) -> Result<(), CliError> {
     let text = scenario_text(&args.scenario, &scenario);
     let (report, interrupted) = match args.mode {
         Mode::Fused => {
-            let recorder = match &record {
+            let mut recorder = match &record {
                 Some(p) => Some(
                     Recorder::create(p, &scenario, &text, Mode::Fused.name())
                         .map_err(|e| CliError::RunFailed(e.to_string()))?,
                 ),
-                None => None,
+                None => live
+                    .as_ref()
+                    .map(|_| Recorder::without_file(&scenario, Mode::Fused.name())),
             };
+            if let (Some(r), Some(l)) = (recorder.as_mut(), &live) {
+                r.add_tap(l.tap());
+            }
             crate::signals::install_stop_handlers();
             let report = run_fused_recorded(&scenario, recorder, || {
                 crate::signals::stop_signal().is_some()
@@ -658,6 +678,7 @@ fn run(args: RunArgs) -> Result<(), CliError> {
                 progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
                 echo_logs: false,
                 floor: false,
+                live: live.clone(),
             };
             let out =
                 run_processes(&scenario, &run).map_err(|e| CliError::RunFailed(e.to_string()))?;
@@ -829,6 +850,7 @@ fn bench(args: BenchArgs) -> Result<(), CliError> {
                     progress: false,
                     echo_logs: false,
                     floor,
+                    live: None,
                 };
                 let out =
                     run_processes(&s, &run).map_err(|e| CliError::RunFailed(e.to_string()))?;

@@ -5,6 +5,7 @@
 mod cli;
 mod console;
 mod fused;
+mod live;
 pub mod outputs;
 mod report;
 mod roles;
@@ -15,6 +16,7 @@ pub use cli::{
     command_line, execute, run_and_measure, run_fused_recorded, Cli, CliError, Command,
     FaultReport, MetricsReport, Mode,
 };
+pub use live::{LiveError, LiveServer};
 pub use fused::{diverged, run_fused, run_fused_with, FusedEnd, DIVERGENCE_LIMIT_M};
 pub use platoon_analysis::{
     ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,

@@ -136,13 +136,19 @@ pub(crate) fn collect(
             records,
             tick: ipc("recorder tick", tick.listener_builder().create())?,
         };
-        let recorder = match &run.record {
+        let mut recorder = match &run.record {
             Some(path) => Some(
                 Recorder::create(path, scenario, &run.scenario_text, run.pacing.name())
                     .map_err(|e| RuntimeError::Record(e.to_string()))?,
             ),
-            None => None,
+            None => run
+                .live
+                .as_ref()
+                .map(|_| Recorder::without_file(scenario, run.pacing.name())),
         };
+        if let (Some(r), Some(live)) = (recorder.as_mut(), &run.live) {
+            r.add_tap(live.tap());
+        }
         Ok((node, ports, recorder))
     };
     let (_node, ports, mut recorder) = match setup() {
@@ -209,10 +215,9 @@ pub(crate) fn collect(
     };
     tail?;
     let recording = match recorder {
-        Some(r) => Some(
-            r.finish()
-                .map_err(|e| RuntimeError::Record(e.to_string()))?,
-        ),
+        Some(r) => r
+            .finish()
+            .map_err(|e| RuntimeError::Record(e.to_string()))?,
         None => None,
     };
     let mut streams = vec![

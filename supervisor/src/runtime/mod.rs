@@ -46,7 +46,7 @@ impl Pacing {
 }
 
 /// What a process run is asked to do.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct ProcessRun {
     pub pacing: Pacing,
     /// Record to this MCAP file; `None` with `--no-record`.
@@ -58,6 +58,8 @@ pub struct ProcessRun {
     pub echo_logs: bool,
     /// Agents answer at once with a zero control, without their controllers (bench floor).
     pub floor: bool,
+    /// Serve the run live (the recorder's steps go to it too).
+    pub live: Option<std::sync::Arc<crate::live::LiveServer>>,
 }
 
 /// Published and recorded samples of one stream.

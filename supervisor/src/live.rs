@@ -1,0 +1,370 @@
+//! The live view (`platoon run --live [ADDR]`): the running platoon served to Foxglove over its
+//! WebSocket protocol, on the same topics and with the same schemas as the recording.
+//!
+//! The server speaks the JSON-and-binary framing of Foxglove's WebSocket protocol under either
+//! subprotocol name a client offers (`foxglove.sdk.v1`, or the older `foxglove.websocket.v1`):
+//! on connecting, a client gets `serverInfo` and `advertise` (every channel, with its JSON
+//! Schema); it sends `subscribe` / `unsubscribe`; each message of a subscribed channel comes as a
+//! binary frame: opcode 1, the subscription id (u32, little endian), the log time in ns (u64),
+//! then the JSON payload.
+//!
+//! A [`LiveServer`] is bound before the run starts (a bad address or a port in use is bad input)
+//! and handed to the recorder as a [`Tap`]. Nothing about it can slow the run much or change the
+//! recording: a message is encoded only when a client subscribed to its channel, and each client
+//! has a bounded queue that drops messages when the client falls behind (the count of dropped
+//! messages goes to the log when the client leaves).
+
+use platoon_recording::{ChannelSpec, Tap};
+use std::collections::HashMap;
+use std::io::ErrorKind;
+use std::net::{SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
+use std::sync::{Arc, Mutex, RwLock};
+use std::time::Duration;
+use tungstenite::handshake::server::{ErrorResponse, Request, Response};
+use tungstenite::http::HeaderValue;
+use tungstenite::Message;
+
+/// The address `--live` serves on without one.
+pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
+/// The subprotocols the server accepts, in order of preference.
+const SUBPROTOCOLS: [&str; 2] = ["foxglove.sdk.v1", "foxglove.websocket.v1"];
+/// Messages queued per client before it drops the newest.
+const CLIENT_QUEUE: usize = 8192;
+/// How often a client's thread looks at its socket for messages from the client.
+const POLL: Duration = Duration::from_millis(5);
+
+/// Why the live view could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveError {
+    #[error("--live `{addr}`: expected HOST:PORT, e.g. 127.0.0.1:8765 ({reason})")]
+    Address { addr: String, reason: String },
+    #[error("--live `{addr}`: cannot listen there: {source}")]
+    Bind {
+        addr: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// What the server and its client threads share.
+struct Shared {
+    channels: RwLock<Vec<ChannelSpec>>,
+    /// Subscriptions per channel, over every client.
+    subscribed: RwLock<Vec<AtomicU32>>,
+    clients: Mutex<Vec<Client>>,
+    next_client: AtomicU64,
+    closing: AtomicBool,
+}
+
+/// One connected client, as the tap sees it.
+struct Client {
+    id: u64,
+    /// channel -> subscription id
+    subscriptions: Arc<Mutex<HashMap<usize, u32>>>,
+    queue: SyncSender<Vec<u8>>,
+    dropped: Arc<AtomicU64>,
+}
+
+/// A bound live-view server (see the module docs).
+pub struct LiveServer {
+    shared: Arc<Shared>,
+    addr: SocketAddr,
+}
+
+impl LiveServer {
+    /// Listens on `addr` (HOST:PORT; port 0 picks a free one) and accepts clients from now on.
+    pub fn bind(addr: &str) -> Result<LiveServer, LiveError> {
+        let bad = |reason: String| LiveError::Address {
+            addr: addr.to_string(),
+            reason,
+        };
+        let resolved = addr
+            .to_socket_addrs()
+            .map_err(|e| bad(e.to_string()))?
+            .next()
+            .ok_or_else(|| bad("it names no address".into()))?;
+        let listener = TcpListener::bind(resolved).map_err(|source| LiveError::Bind {
+            addr: addr.to_string(),
+            source,
+        })?;
+        let local = listener.local_addr().map_err(|source| LiveError::Bind {
+            addr: addr.to_string(),
+            source,
+        })?;
+        let shared = Arc::new(Shared {
+            channels: RwLock::new(Vec::new()),
+            subscribed: RwLock::new(Vec::new()),
+            clients: Mutex::new(Vec::new()),
+            next_client: AtomicU64::new(1),
+            closing: AtomicBool::new(false),
+        });
+        let accepting = shared.clone();
+        std::thread::Builder::new()
+            .name("live-accept".into())
+            .spawn(move || accept_loop(listener, accepting))
+            .map_err(|source| LiveError::Bind {
+                addr: addr.to_string(),
+                source,
+            })?;
+        Ok(LiveServer {
+            shared,
+            addr: local,
+        })
+    }
+
+    /// The address it listens on.
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// The tap to give the recorder.
+    pub fn tap(&self) -> Box<dyn Tap> {
+        Box::new(LiveTap {
+            shared: self.shared.clone(),
+        })
+    }
+}
+
+impl Drop for LiveServer {
+    fn drop(&mut self) {
+        self.shared.closing.store(true, Ordering::SeqCst);
+        // wake the accept loop
+        let _ = TcpStream::connect_timeout(&self.addr, Duration::from_millis(100));
+    }
+}
+
+/// The server as the recorder's tap.
+struct LiveTap {
+    shared: Arc<Shared>,
+}
+
+impl Tap for LiveTap {
+    fn attach(&mut self, channels: &[ChannelSpec]) {
+        *self.shared.subscribed.write().expect("not poisoned") =
+            channels.iter().map(|_| AtomicU32::new(0)).collect();
+        *self.shared.channels.write().expect("not poisoned") = channels.to_vec();
+    }
+
+    fn wants(&self, chan: usize) -> bool {
+        self.shared
+            .subscribed
+            .read()
+            .expect("not poisoned")
+            .get(chan)
+            .is_some_and(|n| n.load(Ordering::Relaxed) > 0)
+    }
+
+    fn message(&mut self, chan: usize, log_time_ns: u64, data: &[u8]) {
+        let clients = self.shared.clients.lock().expect("not poisoned");
+        for c in clients.iter() {
+            let Some(&sub) = c.subscriptions.lock().expect("not poisoned").get(&chan) else {
+                continue;
+            };
+            let mut frame = Vec::with_capacity(13 + data.len());
+            frame.push(1u8);
+            frame.extend_from_slice(&sub.to_le_bytes());
+            frame.extend_from_slice(&log_time_ns.to_le_bytes());
+            frame.extend_from_slice(data);
+            match c.queue.try_send(frame) {
+                Ok(()) => {}
+                Err(TrySendError::Full(_)) => {
+                    c.dropped.fetch_add(1, Ordering::Relaxed);
+                }
+                Err(TrySendError::Disconnected(_)) => {}
+            }
+        }
+    }
+}
+
+fn accept_loop(listener: TcpListener, shared: Arc<Shared>) {
+    for stream in listener.incoming() {
+        if shared.closing.load(Ordering::SeqCst) {
+            return;
+        }
+        let Ok(stream) = stream else { continue };
+        let shared = shared.clone();
+        let _ = std::thread::Builder::new()
+            .name("live-client".into())
+            .spawn(move || {
+                if let Err(e) = serve(stream, &shared) {
+                    tracing::debug!("live view: a client ended: {e}");
+                }
+            });
+    }
+}
+
+/// Picks the subprotocol among those the client offers.
+fn negotiate(request: &Request, mut response: Response) -> Result<Response, ErrorResponse> {
+    let offered: Vec<String> = request
+        .headers()
+        .get_all("Sec-WebSocket-Protocol")
+        .iter()
+        .filter_map(|v| v.to_str().ok())
+        .flat_map(|v| v.split(',').map(|p| p.trim().to_string()))
+        .collect();
+    if let Some(p) = SUBPROTOCOLS.iter().find(|p| offered.iter().any(|o| o == *p)) {
+        response.headers_mut().insert(
+            "Sec-WebSocket-Protocol",
+            HeaderValue::from_static(p),
+        );
+    }
+    Ok(response)
+}
+
+/// One client's session: handshake, serverInfo, advertise, then its subscriptions and its
+/// queue of messages until it leaves or the run ends.
+fn serve(stream: TcpStream, shared: &Shared) -> Result<(), Box<dyn std::error::Error>> {
+    stream.set_nodelay(true)?;
+    let mut ws = tungstenite::accept_hdr(stream, negotiate)?;
+    let id = shared.next_client.fetch_add(1, Ordering::Relaxed);
+    let info = serde_json::json!({
+        "op": "serverInfo",
+        "name": "platoon",
+        "capabilities": [],
+        "supportedEncodings": ["json"],
+        "metadata": {},
+        "sessionId": format!("{}-{id}", std::process::id()),
+    });
+    ws.send(Message::text(info.to_string()))?;
+    // the channels are there once the recorder attached the tap
+    while shared.channels.read().expect("not poisoned").is_empty() {
+        if shared.closing.load(Ordering::SeqCst) {
+            return Ok(());
+        }
+        std::thread::sleep(POLL);
+    }
+    let advertise = {
+        let channels = shared.channels.read().expect("not poisoned");
+        let list: Vec<serde_json::Value> = channels
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                serde_json::json!({
+                    "id": i + 1,
+                    "topic": c.topic,
+                    "encoding": c.encoding,
+                    "schemaName": c.schema_name,
+                    "schema": c.schema,
+                    "schemaEncoding": c.schema_encoding,
+                })
+            })
+            .collect();
+        serde_json::json!({ "op": "advertise", "channels": list })
+    };
+    ws.send(Message::text(advertise.to_string()))?;
+
+    let (queue, outgoing): (SyncSender<Vec<u8>>, Receiver<Vec<u8>>) = sync_channel(CLIENT_QUEUE);
+    let subscriptions = Arc::new(Mutex::new(HashMap::new()));
+    let dropped = Arc::new(AtomicU64::new(0));
+    shared.clients.lock().expect("not poisoned").push(Client {
+        id,
+        subscriptions: subscriptions.clone(),
+        queue,
+        dropped: dropped.clone(),
+    });
+    ws.get_ref().set_read_timeout(Some(POLL))?;
+    let result = session(&mut ws, shared, &subscriptions, &outgoing);
+    // leave: the tap stops sending to this client, and its subscriptions no longer count
+    shared
+        .clients
+        .lock()
+        .expect("not poisoned")
+        .retain(|c| c.id != id);
+    let counters = shared.subscribed.read().expect("not poisoned");
+    for chan in subscriptions.lock().expect("not poisoned").keys() {
+        if let Some(n) = counters.get(*chan) {
+            n.fetch_sub(1, Ordering::Relaxed);
+        }
+    }
+    let lost = dropped.load(Ordering::Relaxed);
+    if lost > 0 {
+        tracing::warn!("live view: a slow client missed {lost} messages");
+    }
+    result
+}
+
+fn session(
+    ws: &mut tungstenite::WebSocket<TcpStream>,
+    shared: &Shared,
+    subscriptions: &Mutex<HashMap<usize, u32>>,
+    outgoing: &Receiver<Vec<u8>>,
+) -> Result<(), Box<dyn std::error::Error>> {
+    loop {
+        if shared.closing.load(Ordering::SeqCst) {
+            let _ = ws.close(None);
+            return Ok(());
+        }
+        match ws.read() {
+            Ok(Message::Text(text)) => handle_op(&text, shared, subscriptions),
+            Ok(Message::Close(_)) => return Ok(()),
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
+            Err(e) => return Err(e.into()),
+        }
+        let mut sent = false;
+        while let Ok(frame) = outgoing.try_recv() {
+            ws.write(Message::binary(frame))?;
+            sent = true;
+        }
+        if sent {
+            ws.flush()?;
+        }
+    }
+}
+
+/// `subscribe` and `unsubscribe` of a client.
+fn handle_op(text: &str, shared: &Shared, subscriptions: &Mutex<HashMap<usize, u32>>) {
+    let Ok(op) = serde_json::from_str::<serde_json::Value>(text) else {
+        return;
+    };
+    let counters = shared.subscribed.read().expect("not poisoned");
+    let mut subs = subscriptions.lock().expect("not poisoned");
+    match op["op"].as_str() {
+        Some("subscribe") => {
+            for s in op["subscriptions"].as_array().into_iter().flatten() {
+                let (Some(sub), Some(channel)) = (s["id"].as_u64(), s["channelId"].as_u64())
+                else {
+                    continue;
+                };
+                let chan = (channel as usize).wrapping_sub(1);
+                if chan < counters.len() && subs.insert(chan, sub as u32).is_none() {
+                    counters[chan].fetch_add(1, Ordering::Relaxed);
+                }
+            }
+        }
+        Some("unsubscribe") => {
+            for sub in op["subscriptionIds"].as_array().into_iter().flatten() {
+                let Some(sub) = sub.as_u64() else { continue };
+                let chans: Vec<usize> = subs
+                    .iter()
+                    .filter(|(_, s)| u64::from(**s) == sub)
+                    .map(|(c, _)| *c)
+                    .collect();
+                for chan in chans {
+                    subs.remove(&chan);
+                    counters[chan].fetch_sub(1, Ordering::Relaxed);
+                }
+            }
+        }
+        _ => {}
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_bad_address_and_a_port_in_use_are_named() {
+        let e = LiveServer::bind("nowhere").err().expect("not an address");
+        assert!(e.to_string().contains("--live `nowhere`"), "{e}");
+        let first = LiveServer::bind("127.0.0.1:0").unwrap();
+        let taken = first.addr().to_string();
+        let e = LiveServer::bind(&taken).err().expect("in use");
+        assert!(e.to_string().contains(&taken), "{e}");
+        assert!(e.to_string().contains("cannot listen"), "{e}");
+    }
+}
