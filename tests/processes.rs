@@ -132,7 +132,15 @@ fn the_live_view_serves_the_running_platoon_to_a_foxglove_websocket_client() {
     let python = python_with_reader();
     let mut child = Group::spawn(
         platoon()
-            .args(["run", "--mode", "realtime", "--duration", "6", "--followers", "2"])
+            .args([
+                "run",
+                "--mode",
+                "realtime",
+                "--duration",
+                "6",
+                "--followers",
+                "2",
+            ])
             .args(["--no-record", "--live", "127.0.0.1:0"])
             .stdout(Stdio::null())
             .stderr(Stdio::piped()),
@@ -148,12 +156,26 @@ fn the_live_view_serves_the_running_platoon_to_a_foxglove_websocket_client() {
     std::thread::spawn(move || lines.for_each(drop));
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/live_client.py");
     let client = Command::new(&python)
-        .args([script, &addr, "--topic", "/plant/truth", "--messages", "200"])
+        .args([
+            script,
+            &addr,
+            "--topic",
+            "/plant/truth",
+            "--messages",
+            "200",
+        ])
         .output()
         .unwrap();
     let said = String::from_utf8_lossy(&client.stdout);
-    assert!(client.status.success(), "{said}{}", String::from_utf8_lossy(&client.stderr));
-    assert!(said.contains("200 messages on /plant/truth, all valid"), "{said}");
+    assert!(
+        client.status.success(),
+        "{said}{}",
+        String::from_utf8_lossy(&client.stderr)
+    );
+    assert!(
+        said.contains("200 messages on /plant/truth, all valid"),
+        "{said}"
+    );
     let status = wait_with_timeout(&mut child.0, Duration::from_secs(60));
     assert_eq!(status.code(), Some(0));
 }
@@ -165,7 +187,11 @@ fn a_live_address_in_use_or_malformed_is_bad_input_before_the_run() {
     for (bad, needle) in [(addr.as_str(), "cannot listen"), ("localhost", "HOST:PORT")] {
         let o = run(&["run", "--no-record", "--quiet", "--live", bad]);
         assert_eq!(o.status.code(), Some(2), "{bad}: {}", stderr(&o));
-        assert!(stderr(&o).contains(&format!("--live `{bad}`")), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!("--live `{bad}`")),
+            "{}",
+            stderr(&o)
+        );
         assert!(stderr(&o).contains(needle), "{}", stderr(&o));
     }
 }

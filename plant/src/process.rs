@@ -23,8 +23,9 @@ use platoon_model::services::{
 };
 use platoon_model::topics::{self, wake};
 use platoon_model::{
-    Control, ControlMsg, Detection, EndReason, EventDetail, EventWire, ExitCause, NoticeKind,
-    Phase, PlantRow, ProcessAction, ProcessRequest, Scenario, SensorSample, SupervisorNotice,
+    Control, ControlMsg, Detection, EndReason, Event, EventDetail, EventWire, ExitCause,
+    NoticeKind, Phase, PlantRow, ProcessAction, ProcessRequest, Scenario, SensorSample,
+    SupervisorNotice,
 };
 use std::time::{Duration, Instant};
 
@@ -308,6 +309,7 @@ pub fn run_plant_process(
     let mut end = EndReason::Completed;
     let mut wire = Vec::with_capacity(16);
     let mut events_sent = 0u64;
+    let mut latency = StepLatency::with_capacity(steps as usize);
     for k in 0..steps {
         plant.take_notices(&mut sched)?;
         if plant.end_requested {
@@ -384,6 +386,7 @@ pub fn run_plant_process(
             pacing == Pacing::Realtime,
             &mut joined,
         )?;
+        latency.push(waited_since.elapsed());
         for (v, asked) in ask.iter().enumerate() {
             let on_time = plant.received[v].is_some_and(|c| c.step == k);
             if !asked || on_time || sched.is_detected(v).is_some() {
@@ -426,6 +429,17 @@ pub fn run_plant_process(
             }
         }
     }
+    if let Some(detail) = latency.summary() {
+        let e = Event::new(sched.step(), sched.plant().time(), None, detail);
+        if let Some(w) = e.to_wire() {
+            let s = ipc("loan event", ports.events.loan_uninit())?;
+            let w = EventWire {
+                seq: events_sent + 1,
+                ..w
+            };
+            ipc("send event", s.write_payload(w).send())?;
+        }
+    }
     ports.send_rows(&[sched.end_marker(end)])?;
     let stop = SensorSample {
         step: sched.step(),
@@ -444,6 +458,36 @@ pub fn run_plant_process(
     ipc("notify tick", ports.tick.notify())?;
     tracing::info!(steps = sched.step(), ?end, "plant: done");
     Ok(sched.step())
+}
+
+/// The plant's step latencies (sending the samples to having the controls) [us].
+struct StepLatency(Vec<u32>);
+
+impl StepLatency {
+    fn with_capacity(steps: usize) -> Self {
+        StepLatency(Vec::with_capacity(steps.min(1 << 24)))
+    }
+
+    fn push(&mut self, d: Duration) {
+        if self.0.len() < self.0.capacity() {
+            self.0.push(d.as_micros().min(u32::MAX as u128) as u32);
+        }
+    }
+
+    /// p50, p99 and max, as an event.
+    fn summary(&mut self) -> Option<EventDetail> {
+        if self.0.is_empty() {
+            return None;
+        }
+        self.0.sort_unstable();
+        let at = |q: f64| f64::from(self.0[((self.0.len() - 1) as f64 * q).round() as usize]);
+        Some(EventDetail::StepLatency {
+            steps: self.0.len() as u64,
+            p50_us: at(0.5),
+            p99_us: at(0.99),
+            max_us: at(1.0),
+        })
+    }
 }
 
 /// Collects the answers (`phase`) of every agent in `ask` for `step` into `plant.received`,

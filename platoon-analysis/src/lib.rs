@@ -8,5 +8,5 @@ mod metrics;
 
 pub use metrics::{
     ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
-    VehicleMetrics, VehicleModes,
+    StepLatencyMetrics, VehicleMetrics, VehicleModes,
 };

@@ -55,6 +55,20 @@ pub struct RunMetrics {
     pub detections: Vec<DetectionRecord>,
     /// Per vehicle 0..=n: time in each degraded mode.
     pub modes: Vec<VehicleModes>,
+    /// The plant's step latency (process runs): from sending a step's samples to having its
+    /// controls [us]. A wall-clock figure, not part of the run's result (not serialized with
+    /// it: the metrics JSON has it as `step_latency`).
+    #[serde(skip)]
+    pub step_latency: Option<StepLatencyMetrics>,
+}
+
+/// The plant's step latency over a run [us].
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct StepLatencyMetrics {
+    pub steps: u64,
+    pub p50_us: f64,
+    pub p99_us: f64,
+    pub max_us: f64,
 }
 
 /// A fault nobody scheduled.
@@ -147,6 +161,7 @@ pub struct MetricsAccumulator {
     collisions: u64,
     deadline_misses: u64,
     detections: Vec<DetectionRecord>,
+    step_latency: Option<StepLatencyMetrics>,
 }
 
 impl MetricsAccumulator {
@@ -165,6 +180,7 @@ impl MetricsAccumulator {
             collisions: 0,
             deadline_misses: 0,
             detections: Vec::new(),
+            step_latency: None,
             windows: Windows {
                 tolerance: TIME_TOLERANCE * scenario.time.dt.abs(),
                 disturbance: m.disturbance_window,
@@ -374,6 +390,7 @@ impl MetricsAccumulator {
             deadline_misses: self.deadline_misses,
             detections: self.detections,
             modes,
+            step_latency: self.step_latency,
             steps: self.steps,
             e_xy_mae_cm: e_xy_mae * CM_PER_M,
             e_theta_mae_deg: e_theta_mae.to_degrees(),
@@ -413,6 +430,19 @@ impl StepSink for MetricsAccumulator {
                 t: e.t,
                 detection,
             }),
+            EventDetail::StepLatency {
+                steps,
+                p50_us,
+                p99_us,
+                max_us,
+            } => {
+                self.step_latency = Some(StepLatencyMetrics {
+                    steps,
+                    p50_us,
+                    p99_us,
+                    max_us,
+                })
+            }
             _ => {}
         }
         Ok(())

@@ -302,6 +302,14 @@ pub enum EventDetail {
     CollisionEnded { min_gap_m: f64, duration_s: f64 },
     /// Real time: the vehicle's control missed its deadline; the last one is held.
     DeadlineMiss {},
+    /// The plant's wall-clock time from sending a step's sensor samples to having every
+    /// control it waited for (or its deadline), over the run [us].
+    StepLatency {
+        steps: u64,
+        p50_us: f64,
+        p99_us: f64,
+        max_us: f64,
+    },
     /// A state became non-finite or an error exceeded the divergence limit: the run stops.
     Diverged {},
     /// The run stopped before its last step (a signal).
@@ -326,6 +334,7 @@ impl EventDetail {
             EventDetail::Collision { .. } => "collision",
             EventDetail::CollisionEnded { .. } => "collision_ended",
             EventDetail::DeadlineMiss {} => "deadline_miss",
+            EventDetail::StepLatency { .. } => "step_latency",
             EventDetail::Diverged {} => "diverged",
             EventDetail::Stopped { .. } => "stopped",
         }
@@ -416,6 +425,16 @@ impl Event {
                 w.index = waited_ms;
             }
             EventDetail::DeadlineMiss {} => w.kind = WireKind::DeadlineMiss as u16,
+            EventDetail::StepLatency {
+                steps,
+                p50_us,
+                p99_us,
+                max_us,
+            } => {
+                w.kind = WireKind::StepLatency as u16;
+                w.value = steps as f64;
+                w.extra = [p50_us, p99_us, max_us];
+            }
             _ => return None,
         }
         Some(w)
@@ -454,6 +473,12 @@ impl Event {
                 EventDetail::RestartFailed { waited_ms: w.index }
             }
             k if k == WireKind::DeadlineMiss as u16 => EventDetail::DeadlineMiss {},
+            k if k == WireKind::StepLatency as u16 => EventDetail::StepLatency {
+                steps: w.value as u64,
+                p50_us: w.extra[0],
+                p99_us: w.extra[1],
+                max_us: w.extra[2],
+            },
             _ => return None,
         };
         Some(Event::new(w.step, w.t, vehicle, detail))
@@ -471,6 +496,7 @@ enum WireKind {
     Recovered = 4,
     RestartFailed = 5,
     DeadlineMiss = 6,
+    StepLatency = 7,
 }
 
 fn fault_code(k: FaultKind) -> u16 {
@@ -516,6 +542,7 @@ pub struct EventWire {
     pub _reserved: [u8; 3],
     pub index: u32,
     pub value: f64,
+    pub extra: [f64; 3],
 }
 
 #[cfg(test)]
@@ -554,6 +581,12 @@ mod tests {
             EventDetail::Recovered { silent_steps: 1234 },
             EventDetail::RestartFailed { waited_ms: 10_000 },
             EventDetail::DeadlineMiss {},
+            EventDetail::StepLatency {
+                steps: 20_000,
+                p50_us: 41.5,
+                p99_us: 210.0,
+                max_us: 1900.0,
+            },
         ];
         for (i, d) in events.into_iter().enumerate() {
             let e = Event::new(i as u64 * 7, i as f64 * 0.007, Some(i as u32), d);

@@ -55,6 +55,7 @@ pub trait StepSink {
 pub fn notable(e: &Event) -> bool {
     match &e.detail {
         EventDetail::DeadlineMiss {}
+        | EventDetail::StepLatency { .. }
         | EventDetail::ProcessStart { .. }
         | EventDetail::Announce { .. } => false,
         EventDetail::ProcessExit {

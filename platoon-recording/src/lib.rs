@@ -6,4 +6,6 @@
 
 mod writer;
 
-pub use writer::{temp_path, ChannelSpec, RecordError, RecordSummary, Recorder, Tap, SCENE_KEYFRAME};
+pub use writer::{
+    temp_path, ChannelSpec, RecordError, RecordSummary, Recorder, Tap, SCENE_KEYFRAME,
+};

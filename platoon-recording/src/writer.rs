@@ -179,7 +179,10 @@ impl Layout {
             ("platoon.Event", own(event_schema())),
             ("foxglove.Log", LOG_SCHEMA.to_string()),
             ("foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA.to_string()),
-            ("foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA.to_string()),
+            (
+                "foxglove.FrameTransform",
+                FRAME_TRANSFORM_SCHEMA.to_string(),
+            ),
         ];
         let mut ids = Vec::with_capacity(schemas.len());
         for (name, data) in &schemas {
@@ -339,7 +342,6 @@ fn mcap_error(path: &Path, source: McapError) -> RecordError {
 }
 
 impl Sink {
-
     /// Serializes `msg` into the reused buffer and writes it on `chan` at `ns`, to the file and
     /// to every tap that wants it (not serialized at all when neither does).
     fn write<T: Serialize + ?Sized>(

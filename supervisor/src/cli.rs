@@ -61,6 +61,12 @@ pub struct BenchArgs {
     /// Replace an existing output file that platoon did not write (regular files only).
     #[arg(long)]
     pub force: bool,
+    /// Repetitions of every measurement (medians are reported, with the spread).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// Seconds of each real-time run at the scenario's period and size (0: none).
+    #[arg(long, value_name = "SECONDS", default_value_t = 10.0)]
+    pub realtime: f64,
 }
 
 /// Arguments of the plant process (the scenario and namespace come in the environment).
@@ -246,7 +252,7 @@ fn signal_name(sig: i32) -> &'static str {
 }
 
 /// Writes `text` to stdout.
-fn print_out(text: &str) -> Result<(), CliError> {
+pub(crate) fn print_out(text: &str) -> Result<(), CliError> {
     crate::console::out(text).map_err(CliError::Stdout)
 }
 
@@ -421,6 +427,8 @@ pub struct MetricsReport {
     pub wall_s: f64,
     pub steps_per_s: f64,
     pub deadline_misses: u64,
+    /// The plant's step latency (process runs), wall clock [us].
+    pub step_latency: Option<platoon_analysis::StepLatencyMetrics>,
     /// One line per notable event (faults, detections, mode changes, collisions, the end).
     pub events: Vec<String>,
     pub diverged: bool,
@@ -473,6 +481,7 @@ impl MetricsReport {
             wall_s,
             steps_per_s: details.steps as f64 / wall_s.max(1e-9),
             deadline_misses: details.deadline_misses,
+            step_latency: details.step_latency,
             events,
             diverged: end == EndReason::Diverged || !details.finite,
             end: match end {
@@ -570,7 +579,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Compare(args) => compare(args),
         Command::Show(args) => print_out(&args.resolve()?.to_toml()),
         Command::Schema => print_out(&Scenario::json_schema()),
-        Command::Bench(args) => bench(args),
+        Command::Bench(args) => crate::bench::bench(args),
         Command::Plant(args) => crate::roles::plant_role(&args),
         Command::VehicleAgent(args) => crate::roles::agent_role(&args),
     }
@@ -585,7 +594,7 @@ fn scenario_text(args: &ScenarioArgs, resolved: &Scenario) -> String {
 
 impl ScenarioArgs {
     /// The files the command reads.
-    fn inputs(&self) -> Vec<&Path> {
+    pub(crate) fn inputs(&self) -> Vec<&Path> {
         self.scenario.iter().map(PathBuf::as_path).collect()
     }
 }
@@ -782,124 +791,6 @@ fn compare(args: CompareArgs) -> Result<(), CliError> {
     }
     if !args.quiet {
         print_out(&md)?;
-    }
-    Ok(())
-}
-
-/// One row of `platoon bench` (the bench JSON contract of DESIGN.md, plus wall times).
-#[derive(Debug, Clone, Serialize)]
-pub struct BenchRow {
-    pub followers: usize,
-    pub steps: u64,
-    pub fused_steps_per_s: f64,
-    /// Same processes and messages, agents answer at once, no math, no recording.
-    pub floor_steps_per_s: f64,
-    pub lockstep_steps_per_s: f64,
-    pub lockstep_recorded_steps_per_s: f64,
-    /// Launch to finished recording, lockstep recorded [s].
-    pub lockstep_recorded_wall_s: f64,
-    pub lockstep_wall_s: f64,
-    pub recording_bytes: u64,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct BenchReport {
-    pub scenario: String,
-    pub dt: f64,
-    pub duration: f64,
-    pub rows: Vec<BenchRow>,
-}
-
-fn bench(args: BenchArgs) -> Result<(), CliError> {
-    let base = args.scenario.resolve()?;
-    let sized = |n: usize| {
-        let mut s = base.clone();
-        s.platoon.followers = n;
-        s.validate().map(|()| s).map_err(|(key, message)| {
-            CliError::Scenario(ScenarioError::Invalid {
-                origin: format!("--sizes {n}"),
-                key,
-                message,
-            })
-        })
-    };
-    // every size is checked before the first runs
-    args.sizes.iter().try_for_each(|&n| sized(n).map(drop))?;
-    let outs: Vec<Output> = args
-        .json
-        .iter()
-        .map(|p| Output::new("--json", p, Kind::BenchJson))
-        .collect();
-    let _claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
-    let tmp = std::env::temp_dir().join(format!("platoon-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&tmp).map_err(|source| CliError::Write {
-        path: tmp.display().to_string(),
-        source,
-    })?;
-    let mut rows = Vec::new();
-    let result = (|| -> Result<(), CliError> {
-        for &n in &args.sizes {
-            let s = sized(n)?;
-            let text = s.to_toml();
-            let fused = run_and_measure(&s);
-            let process = |record: Option<PathBuf>, floor: bool| {
-                let run = ProcessRun {
-                    pacing: Pacing::Lockstep,
-                    record,
-                    scenario_text: text.clone(),
-                    progress: false,
-                    echo_logs: false,
-                    floor,
-                    live: None,
-                };
-                let out =
-                    run_processes(&s, &run).map_err(|e| CliError::RunFailed(e.to_string()))?;
-                match out.interrupted {
-                    Some(sig) => Err(CliError::Interrupted(sig)),
-                    None => Ok(out),
-                }
-            };
-            let floor = process(None, true)?;
-            let lockstep = process(None, false)?;
-            let file = tmp.join(format!("bench-{n}.mcap"));
-            let recorded = process(Some(file.clone()), false)?;
-            let _ = std::fs::remove_file(&file);
-            let rate = |o: &ProcessOutcome| o.metrics.steps as f64 / o.wall_s;
-            let row = BenchRow {
-                followers: n,
-                steps: fused.steps,
-                fused_steps_per_s: fused.steps_per_s,
-                floor_steps_per_s: rate(&floor),
-                lockstep_steps_per_s: rate(&lockstep),
-                lockstep_recorded_steps_per_s: rate(&recorded),
-                lockstep_recorded_wall_s: recorded.wall_s,
-                lockstep_wall_s: lockstep.wall_s,
-                recording_bytes: recorded.recording.as_ref().map_or(0, |r| r.bytes),
-            };
-            note!(
-                "{n:>4} followers: fused {:>9.0}  floor {:>7.0}  lockstep {:>7.0}  recorded {:>7.0} steps/s ({:.2} s end to end)",
-                row.fused_steps_per_s,
-                row.floor_steps_per_s,
-                row.lockstep_steps_per_s,
-                row.lockstep_recorded_steps_per_s,
-                row.lockstep_recorded_wall_s
-            );
-            rows.push(row);
-        }
-        Ok(())
-    })();
-    let _ = std::fs::remove_dir_all(&tmp);
-    result?;
-    let report = BenchReport {
-        scenario: base.name.clone(),
-        dt: base.time.dt,
-        duration: base.time.duration,
-        rows,
-    };
-    print_out(&report::bench_markdown(&report))?;
-    if let Some(p) = &args.json {
-        let json = serde_json::to_string_pretty(&report).expect("bench serializes");
-        write_atomically(p, &(json + "\n"))?;
     }
     Ok(())
 }

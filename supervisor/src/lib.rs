@@ -2,6 +2,7 @@
 //! collector, the in-process (`fused`) runner, the sinks a run's steps go to (recording,
 //! metrics), the metrics of the paper (eqs. (41), (42), mesh ratio, path departure) and reports.
 
+mod bench;
 mod cli;
 mod console;
 mod fused;
@@ -16,8 +17,8 @@ pub use cli::{
     command_line, execute, run_and_measure, run_fused_recorded, Cli, CliError, Command,
     FaultReport, MetricsReport, Mode,
 };
-pub use live::{LiveError, LiveServer};
 pub use fused::{diverged, run_fused, run_fused_with, FusedEnd, DIVERGENCE_LIMIT_M};
+pub use live::{LiveError, LiveServer};
 pub use platoon_analysis::{
     ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
     VehicleMetrics, VehicleModes,

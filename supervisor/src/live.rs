@@ -204,11 +204,13 @@ fn negotiate(request: &Request, mut response: Response) -> Result<Response, Erro
         .filter_map(|v| v.to_str().ok())
         .flat_map(|v| v.split(',').map(|p| p.trim().to_string()))
         .collect();
-    if let Some(p) = SUBPROTOCOLS.iter().find(|p| offered.iter().any(|o| o == *p)) {
-        response.headers_mut().insert(
-            "Sec-WebSocket-Protocol",
-            HeaderValue::from_static(p),
-        );
+    if let Some(p) = SUBPROTOCOLS
+        .iter()
+        .find(|p| offered.iter().any(|o| o == *p))
+    {
+        response
+            .headers_mut()
+            .insert("Sec-WebSocket-Protocol", HeaderValue::from_static(p));
     }
     Ok(response)
 }
@@ -325,8 +327,7 @@ fn handle_op(text: &str, shared: &Shared, subscriptions: &Mutex<HashMap<usize, u
     match op["op"].as_str() {
         Some("subscribe") => {
             for s in op["subscriptions"].as_array().into_iter().flatten() {
-                let (Some(sub), Some(channel)) = (s["id"].as_u64(), s["channelId"].as_u64())
-                else {
+                let (Some(sub), Some(channel)) = (s["id"].as_u64(), s["channelId"].as_u64()) else {
                     continue;
                 };
                 let chan = (channel as usize).wrapping_sub(1);

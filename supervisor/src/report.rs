@@ -44,6 +44,12 @@ pub fn event_line(e: &Event) -> String {
         EventDetail::ProcessStart { process, pid } => format!("{process} started (pid {pid})"),
         EventDetail::Announce { .. } => "announced".to_string(),
         EventDetail::DeadlineMiss {} => "deadline missed".to_string(),
+        EventDetail::StepLatency {
+            p50_us,
+            p99_us,
+            max_us,
+            ..
+        } => format!("step latency p50 {p50_us} us, p99 {p99_us} us, max {max_us} us"),
         EventDetail::Diverged {} => "diverged".to_string(),
         EventDetail::Stopped { signal } => format!("stopped by signal {signal}"),
     };
@@ -311,30 +317,63 @@ pub fn compare_markdown(scenario: &Scenario, rows: &[MetricsReport]) -> String {
     s
 }
 
-/// The bench table (steps/s per platoon size).
-pub fn bench_markdown(b: &crate::cli::BenchReport) -> String {
+/// The bench table (steps/s per platoon size, medians) and the real-time figures.
+pub fn bench_markdown(b: &crate::bench::BenchReport) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "Scenario `{}`, {} s at dt = {} s per run.\n",
-        b.scenario, b.duration, b.dt
+        "Scenario `{}`, {} s at dt = {} s per run; medians of {} repetitions (range in brackets).\n",
+        b.scenario,
+        b.duration,
+        b.dt,
+        b.rows.first().map_or(0, |r| r.repeats)
     );
     let _ = writeln!(
         s,
-        "| followers | fused [steps/s] | floor [steps/s] | lockstep [steps/s] | lockstep recorded [steps/s] | recorded, launch to finished MCAP [s] | MCAP [MB] |"
+        "| followers | fused [steps/s] | floor [steps/s] | lockstep [steps/s] | lockstep recorded [steps/s] | recorded / lockstep | recorded, launch to finished MCAP [s] | MCAP [MB] | /scene + /tf [MB] |"
     );
-    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in &b.rows {
+        let range =
+            |st: &crate::bench::Stat| format!("{:.0} [{:.0}-{:.0}]", st.median, st.min, st.max);
         let _ = writeln!(
             s,
-            "| {} | {:.0} | {:.0} | {:.0} | {:.0} | {:.2} | {:.1} |",
+            "| {} | {} | {} | {} | {} | {:.0}% [{:.0}-{:.0}] | {:.2} [{:.2}-{:.2}] | {:.1} | {:.2} |",
             r.followers,
-            r.fused_steps_per_s,
-            r.floor_steps_per_s,
-            r.lockstep_steps_per_s,
-            r.lockstep_recorded_steps_per_s,
-            r.lockstep_recorded_wall_s,
-            r.recording_bytes as f64 / 1e6
+            range(&r.spread.fused_steps_per_s),
+            range(&r.spread.floor_steps_per_s),
+            range(&r.spread.lockstep_steps_per_s),
+            range(&r.spread.lockstep_recorded_steps_per_s),
+            100.0 * r.recorded_over_lockstep.median,
+            100.0 * r.recorded_over_lockstep.min,
+            100.0 * r.recorded_over_lockstep.max,
+            r.spread.lockstep_recorded_wall_s.median,
+            r.spread.lockstep_recorded_wall_s.min,
+            r.spread.lockstep_recorded_wall_s.max,
+            r.recording_bytes as f64 / 1e6,
+            r.scene_bytes as f64 / 1e6
+        );
+    }
+    if let Some(rt) = &b.realtime {
+        let _ = writeln!(
+            s,
+            "\nReal time, {} followers at dt = {} s for {} s, {} repetitions: deadlines missed {:.3}% [{:.3}-{:.3}]; step latency p50 {:.0} us [{:.0}-{:.0}], p99 {:.0} us [{:.0}-{:.0}], max {:.0} us [{:.0}-{:.0}].",
+            rt.followers,
+            rt.dt,
+            rt.duration_s,
+            rt.repeats,
+            100.0 * rt.miss_rate.median,
+            100.0 * rt.miss_rate.min,
+            100.0 * rt.miss_rate.max,
+            rt.step_latency_p50_us.median,
+            rt.step_latency_p50_us.min,
+            rt.step_latency_p50_us.max,
+            rt.step_latency_p99_us.median,
+            rt.step_latency_p99_us.min,
+            rt.step_latency_p99_us.max,
+            rt.step_latency_max_us.median,
+            rt.step_latency_max_us.min,
+            rt.step_latency_max_us.max
         );
     }
     s

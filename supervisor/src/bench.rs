@@ -1,0 +1,301 @@
+//! `platoon bench`: steps per second per platoon size, four ways side by side (fused; the
+//! messaging floor, agents answering at once without math or recording; lockstep; lockstep
+//! recorded), repeated and reported as medians with the spread, and the real-time behaviour at
+//! the scenario's period (deadline misses, the plant's step latency).
+
+use crate::cli::{print_out, run_and_measure, write_atomically, BenchArgs, CliError};
+use crate::console::note;
+use crate::outputs::{self, Kind, Output};
+use crate::report;
+use crate::runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun};
+use platoon_model::{Scenario, ScenarioError};
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// The median and the spread of a measurement over the repetitions.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Stat {
+    pub median: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Stat {
+    /// Of `values` (not empty).
+    pub fn of(values: &[f64]) -> Stat {
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        let median = if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        };
+        Stat {
+            median,
+            min: v[0],
+            max: v[n - 1],
+        }
+    }
+}
+
+/// One row of `platoon bench` (the bench JSON contract: `followers`, `fused_steps_per_s`,
+/// `floor_steps_per_s`, `lockstep_steps_per_s`, `lockstep_recorded_steps_per_s`, as medians),
+/// with the spread of every figure and the wall times.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchRow {
+    pub followers: usize,
+    pub steps: u64,
+    pub repeats: usize,
+    pub fused_steps_per_s: f64,
+    /// Same processes and messages, agents answer at once, no math, no recording.
+    pub floor_steps_per_s: f64,
+    pub lockstep_steps_per_s: f64,
+    pub lockstep_recorded_steps_per_s: f64,
+    /// Recorded over unrecorded lockstep speed, per repetition (the two run side by side).
+    pub recorded_over_lockstep: Stat,
+    /// Launch to finished recording, lockstep recorded [s].
+    pub lockstep_recorded_wall_s: f64,
+    pub lockstep_wall_s: f64,
+    pub recording_bytes: u64,
+    /// Bytes of `/scene` and `/tf` in the recording.
+    pub scene_bytes: u64,
+    pub spread: RowSpread,
+}
+
+/// The spread of the row's figures over the repetitions.
+#[derive(Debug, Clone, Serialize)]
+pub struct RowSpread {
+    pub fused_steps_per_s: Stat,
+    pub floor_steps_per_s: Stat,
+    pub lockstep_steps_per_s: Stat,
+    pub lockstep_recorded_steps_per_s: Stat,
+    pub lockstep_recorded_wall_s: Stat,
+}
+
+/// The real-time runs: deadline misses and the plant's step latency.
+#[derive(Debug, Clone, Serialize)]
+pub struct RealtimeBench {
+    pub followers: usize,
+    pub dt: f64,
+    pub duration_s: f64,
+    pub repeats: usize,
+    /// Missed deadlines over control slots (steps x vehicles).
+    pub miss_rate: Stat,
+    pub step_latency_p50_us: Stat,
+    pub step_latency_p99_us: Stat,
+    pub step_latency_max_us: Stat,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    pub scenario: String,
+    pub dt: f64,
+    pub duration: f64,
+    pub rows: Vec<BenchRow>,
+    pub realtime: Option<RealtimeBench>,
+}
+
+fn process_run(
+    s: &Scenario,
+    pacing: Pacing,
+    record: Option<PathBuf>,
+    floor: bool,
+) -> Result<ProcessOutcome, CliError> {
+    let run = ProcessRun {
+        pacing,
+        record,
+        scenario_text: s.to_toml(),
+        progress: false,
+        echo_logs: false,
+        floor,
+        live: None,
+    };
+    let out = run_processes(s, &run).map_err(|e| CliError::RunFailed(e.to_string()))?;
+    match out.interrupted {
+        Some(sig) => Err(CliError::Interrupted(sig)),
+        None => Ok(out),
+    }
+}
+
+fn rate(o: &ProcessOutcome) -> f64 {
+    o.metrics.steps as f64 / o.wall_s
+}
+
+/// Runs the bench (see the module docs).
+pub fn bench(args: BenchArgs) -> Result<(), CliError> {
+    let base = args.scenario.resolve()?;
+    let sized = |n: usize| {
+        let mut s = base.clone();
+        s.platoon.followers = n;
+        s.validate().map(|()| s).map_err(|(key, message)| {
+            CliError::Scenario(ScenarioError::Invalid {
+                origin: format!("--sizes {n}"),
+                key,
+                message,
+            })
+        })
+    };
+    // every size is checked before the first runs
+    args.sizes.iter().try_for_each(|&n| sized(n).map(drop))?;
+    let repeats = args.repeat.max(1);
+    let outs: Vec<Output> = args
+        .json
+        .iter()
+        .map(|p| Output::new("--json", p, Kind::BenchJson))
+        .collect();
+    let _claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
+    let tmp = std::env::temp_dir().join(format!("platoon-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).map_err(|source| CliError::Write {
+        path: tmp.display().to_string(),
+        source,
+    })?;
+    let result = (|| -> Result<(Vec<BenchRow>, Option<RealtimeBench>), CliError> {
+        let mut rows = Vec::new();
+        for &n in &args.sizes {
+            let s = sized(n)?;
+            let (mut fused, mut floor, mut lockstep, mut recorded, mut recorded_wall) =
+                (vec![], vec![], vec![], vec![], vec![]);
+            let (mut ratio, mut lockstep_wall) = (vec![], vec![]);
+            let (mut bytes, mut scene_bytes) = (0, 0);
+            for _ in 0..repeats {
+                fused.push(run_and_measure(&s).steps_per_s);
+                floor.push(rate(&process_run(&s, Pacing::Lockstep, None, true)?));
+                let plain = process_run(&s, Pacing::Lockstep, None, false)?;
+                let file = tmp.join(format!("bench-{n}.mcap"));
+                let rec = process_run(&s, Pacing::Lockstep, Some(file.clone()), false)?;
+                let _ = std::fs::remove_file(&file);
+                lockstep.push(rate(&plain));
+                lockstep_wall.push(plain.wall_s);
+                recorded.push(rate(&rec));
+                recorded_wall.push(rec.wall_s);
+                ratio.push(rate(&rec) / rate(&plain));
+                if let Some(r) = &rec.recording {
+                    bytes = r.bytes;
+                    scene_bytes = r
+                        .topics
+                        .iter()
+                        .filter(|(t, _)| *t == "/scene" || *t == "/tf")
+                        .map(|(_, n)| *n)
+                        .sum();
+                }
+            }
+            let spread = RowSpread {
+                fused_steps_per_s: Stat::of(&fused),
+                floor_steps_per_s: Stat::of(&floor),
+                lockstep_steps_per_s: Stat::of(&lockstep),
+                lockstep_recorded_steps_per_s: Stat::of(&recorded),
+                lockstep_recorded_wall_s: Stat::of(&recorded_wall),
+            };
+            let row = BenchRow {
+                followers: n,
+                steps: s.time.steps(),
+                repeats,
+                fused_steps_per_s: spread.fused_steps_per_s.median,
+                floor_steps_per_s: spread.floor_steps_per_s.median,
+                lockstep_steps_per_s: spread.lockstep_steps_per_s.median,
+                lockstep_recorded_steps_per_s: spread.lockstep_recorded_steps_per_s.median,
+                recorded_over_lockstep: Stat::of(&ratio),
+                lockstep_recorded_wall_s: spread.lockstep_recorded_wall_s.median,
+                lockstep_wall_s: Stat::of(&lockstep_wall).median,
+                recording_bytes: bytes,
+                scene_bytes,
+                spread,
+            };
+            note!(
+                "{n:>4} followers: fused {:>9.0}  floor {:>7.0}  lockstep {:>7.0}  recorded {:>7.0} steps/s ({:.0}% of lockstep, {:.2} s end to end), medians of {repeats}",
+                row.fused_steps_per_s,
+                row.floor_steps_per_s,
+                row.lockstep_steps_per_s,
+                row.lockstep_recorded_steps_per_s,
+                100.0 * row.recorded_over_lockstep.median,
+                row.lockstep_recorded_wall_s
+            );
+            rows.push(row);
+        }
+        let realtime = if args.realtime > 0.0 {
+            Some(realtime_bench(&base, args.realtime, repeats)?)
+        } else {
+            None
+        };
+        Ok((rows, realtime))
+    })();
+    let _ = std::fs::remove_dir_all(&tmp);
+    let (rows, realtime) = result?;
+    let report = BenchReport {
+        scenario: base.name.clone(),
+        dt: base.time.dt,
+        duration: base.time.duration,
+        rows,
+        realtime,
+    };
+    print_out(&report::bench_markdown(&report))?;
+    if let Some(p) = &args.json {
+        let json = serde_json::to_string_pretty(&report).expect("bench serializes");
+        write_atomically(p, &(json + "\n"))?;
+    }
+    Ok(())
+}
+
+/// Real-time runs of `base` for `seconds`, unrecorded.
+fn realtime_bench(
+    base: &Scenario,
+    seconds: f64,
+    repeats: usize,
+) -> Result<RealtimeBench, CliError> {
+    let mut s = base.clone();
+    s.time.duration = (seconds / s.time.dt).round() * s.time.dt;
+    let vehicles = (s.platoon.followers + 1) as f64;
+    let (mut misses, mut p50, mut p99, mut max) = (vec![], vec![], vec![], vec![]);
+    for _ in 0..repeats {
+        let o = process_run(&s, Pacing::Realtime, None, false)?;
+        let slots = o.metrics.steps as f64 * vehicles;
+        misses.push(o.metrics.deadline_misses as f64 / slots.max(1.0));
+        let l = o.metrics.step_latency.ok_or_else(|| {
+            CliError::RunFailed("the real-time run reported no step latency".into())
+        })?;
+        p50.push(l.p50_us);
+        p99.push(l.p99_us);
+        max.push(l.max_us);
+    }
+    let r = RealtimeBench {
+        followers: s.platoon.followers,
+        dt: s.time.dt,
+        duration_s: s.time.duration,
+        repeats,
+        miss_rate: Stat::of(&misses),
+        step_latency_p50_us: Stat::of(&p50),
+        step_latency_p99_us: Stat::of(&p99),
+        step_latency_max_us: Stat::of(&max),
+    };
+    note!(
+        "real time, {} followers at {} s for {} s: {:.3}% deadlines missed, step latency p50 {:.0} us, p99 {:.0} us, max {:.0} us (medians of {repeats})",
+        r.followers,
+        r.dt,
+        r.duration_s,
+        100.0 * r.miss_rate.median,
+        r.step_latency_p50_us.median,
+        r.step_latency_p99_us.median,
+        r.step_latency_max_us.median
+    );
+    Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stat_is_the_median_and_the_range() {
+        assert_eq!(
+            Stat::of(&[3.0, 1.0, 2.0]),
+            Stat {
+                median: 2.0,
+                min: 1.0,
+                max: 3.0
+            }
+        );
+        assert_eq!(Stat::of(&[4.0, 1.0]).median, 2.5);
+        assert_eq!(Stat::of(&[7.0]).min, 7.0);
+    }
+}
