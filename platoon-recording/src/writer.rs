@@ -60,6 +60,10 @@ const LOG_SCHEMA: &str = include_str!("../schemas/foxglove/Log.json");
 
 /// Target uncompressed chunk size.
 const CHUNK_SIZE: u64 = 1024 * 1024;
+/// zstd level of the chunks: level 1 took 20% less CPU over a whole recorded paper run than the
+/// crate's default (3) and gave a 9% smaller file (64 against 70 MB): on this JSON its faster
+/// strategy finds as many repeats (README, "Performance").
+const ZSTD_LEVEL: u32 = 1;
 /// The leader path of `/scene` gets a new point once the leader is this far from the last one [m].
 const PATH_STEP: f64 = 0.05;
 /// Vehicle box of `/scene` (length, width, height) [m].
@@ -470,13 +474,8 @@ impl Recorder {
         let writer = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .chunk_size(Some(CHUNK_SIZE))
+            .compression_level(ZSTD_LEVEL)
             // Compress on the writing thread: the machine has 2 cores and the simulation uses them.
-            .compression_level(
-                std::env::var("PLATOON_ZSTD_LEVEL")
-                    .ok()
-                    .and_then(|v| v.parse().ok())
-                    .unwrap_or(0),
-            )
             .compression_threads(0)
             // Assemble each chunk in memory and write it whole, instead of streaming it behind a
             // placeholder header: an open chunk never sits half-written in the file (module docs).

@@ -429,6 +429,8 @@ pub struct MetricsReport {
     pub deadline_misses: u64,
     /// The plant's step latency (process runs), wall clock [us].
     pub step_latency: Option<platoon_analysis::StepLatencyMetrics>,
+    /// CPU time of the recorder: the collector thread of a process run [s].
+    pub recorder_cpu_s: Option<f64>,
     /// One line per notable event (faults, detections, mode changes, collisions, the end).
     pub events: Vec<String>,
     pub diverged: bool,
@@ -482,6 +484,7 @@ impl MetricsReport {
             steps_per_s: details.steps as f64 / wall_s.max(1e-9),
             deadline_misses: details.deadline_misses,
             step_latency: details.step_latency,
+            recorder_cpu_s: None,
             events,
             diverged: end == EndReason::Diverged || !details.finite,
             end: match end {
@@ -748,7 +751,8 @@ fn process_report(scenario: &Scenario, mode: Mode, out: ProcessOutcome) -> Metri
         (None, Some(_)) => EndReason::Stopped,
         (None, None) => EndReason::Completed,
     };
-    MetricsReport::new(
+    let recorder_cpu_s = out.recorder_cpu_s;
+    let mut report = MetricsReport::new(
         scenario,
         mode,
         out.metrics,
@@ -758,7 +762,9 @@ fn process_report(scenario: &Scenario, mode: Mode, out: ProcessOutcome) -> Metri
         out.recording,
         out.unscheduled,
         out.streams,
-    )
+    );
+    report.recorder_cpu_s = Some(recorder_cpu_s);
+    report
 }
 
 fn compare(args: CompareArgs) -> Result<(), CliError> {

@@ -240,6 +240,7 @@ pub(crate) fn collect(
         });
     }
     Ok(Collected {
+        cpu_s: thread_cpu_s(),
         end: end.map(|(_, reason)| reason),
         metrics: metrics.finish(),
         notable: notable.0,
@@ -474,4 +475,16 @@ fn stop_to_sink(s: Stop) -> platoon_model::sink::SinkError {
         Stop::Ipc(e) => Box::new(e),
         Stop::Sink(e) => e.into(),
     }
+}
+
+/// CPU seconds (user + system) the calling thread has used so far, so the
+/// recorder's cost can be reported apart from the processes it records.
+fn thread_cpu_s() -> f64 {
+    // SAFETY: `getrusage` only writes into the zeroed struct we own.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_THREAD, &mut usage) } != 0 {
+        return f64::NAN;
+    }
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    secs(usage.ru_utime) + secs(usage.ru_stime)
 }

@@ -447,5 +447,6 @@ fn supervise(
         interrupted,
         unscheduled,
         streams: c.streams,
+        recorder_cpu_s: c.cpu_s,
     })
 }
