@@ -5,13 +5,17 @@
                                              [--expect-followers n] [--partial]
                                              [--validate-every K] [-v]
 
-Reads FILE with the PyPI `mcap` package (not the Rust crate that wrote it), decodes every
-message as JSON and validates it with `jsonschema` against the schema embedded in the file
-(the schema's own `$schema` draft, 2020-12 when it names none). Also checks that every channel
-uses message encoding `json` and schema encoding `jsonschema`, that sequences count 1, 2, ... per
-channel, that log_time == publish_time and never decreases on a channel, that the metadata
-record `scenario` and the attachment `scenario.toml` exist, and that the summary's message count
-matches what was read.
+Reads FILE with the PyPI `mcap` package (not the Rust crate that wrote it) and decodes every
+message from the schema embedded in the file alone:
+- message encoding `json`, schema encoding `jsonschema`: parsed as JSON and validated with
+  `jsonschema` (the schema's own `$schema` draft, 2020-12 when it names none);
+- message encoding `cdr`, schema encoding `ros2msg` (the per-vehicle streams): decoded with
+  `mcap-ros2-support` from the schema text, then encoded again from the decoded fields with the
+  same package; the bytes must come out the same (no field missing, extra or misplaced).
+Any other pair is a failure. Also checks that sequences count 1, 2, ... per channel, that
+log_time == publish_time and never decreases on a channel, that the metadata record `scenario`
+and the attachment `scenario.toml` exist, and that the summary's message count matches what was
+read.
 
 --expect-steps N: exactly N messages on /plant/truth, with steps 0..N-1 in order, and on every
   /vehicle/<i>/sensor and /actuation (i = 0..V-1), each step 0..N-1 exactly once; the same on
@@ -22,13 +26,14 @@ matches what was read.
   --expect-followers n is the same as --expect-vehicles n+1. Without either, V is taken from the
   metadata key `followers` (+1). Given, it must agree with that key, and every /plant/truth
   message must list vehicles 0..V-1 and errors 1..V-1.
---validate-every K: validate only every K-th message per topic against its schema (a long run
-  has ~10^6 messages and jsonschema checks ~10^4 per second); the other checks see every message.
+--validate-every K: validate (JSON) or re-encode (CDR) only every K-th message per topic (a long
+  run has ~10^6 messages and jsonschema checks ~10^4 per second); every message is still decoded
+  and the other checks see every message.
 --partial: FILE was not finished (a killed writer): read linearly up to the first incomplete
   record instead of through the summary; the summary checks are skipped.
 
 Prints "N messages, M topics, all valid" and exits 0, or prints what failed and exits 1.
-Requires: pip install mcap jsonschema (zstd support comes with `mcap`).
+Requires: pip install mcap mcap-ros2-support jsonschema (zstd support comes with `mcap`).
 """
 
 import argparse
@@ -45,8 +50,10 @@ try:
     from mcap.reader import make_reader
     from mcap.records import Attachment, Channel, Message, Metadata, Schema
     from mcap.stream_reader import StreamReader
+    from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
 except ImportError as e:  # pragma: no cover
-    print(f"validate_mcap: {e}; install with `pip install mcap jsonschema`", file=sys.stderr)
+    print(f"validate_mcap: {e}; install with `pip install mcap mcap-ros2-support jsonschema`",
+          file=sys.stderr)
     sys.exit(2)
 
 VEHICLE_TOPIC = re.compile(r"^/vehicle/(\d+)/(sensor|actuation|control|v2v|observer)$")
@@ -77,11 +84,30 @@ class Checker:
         return first + [m for k, m in self.failures if k not in self.FIRST]
 
 
+ENCODINGS = {"jsonschema": "json", "ros2msg": "cdr"}  # schema encoding -> message encoding
+
+
+class Ros2Codec:
+    """Decoder and encoder of one `ros2msg` schema, both built from the schema text alone."""
+
+    def __init__(self, name, text):
+        self.decode = generate_dynamic(name, text)[name]
+        self.encode = serialize_dynamic(name, text)[name]
+
+
 def compile_schema(schema, chk):
-    """A validator for the schema record `schema`, or None (after reporting) if unusable."""
+    """A validator (JSON Schema) or codec (ros2msg) for the schema record `schema`, or None
+    (after reporting) if unusable."""
     where = f"schema {schema.id} '{schema.name}'"
+    if schema.encoding == "ros2msg":
+        try:
+            return Ros2Codec(schema.name, bytes(schema.data).decode())
+        except Exception as e:
+            chk.fail("schema", f"{where}: not a usable ros2msg schema: {e!r}")
+            return None
     if schema.encoding != "jsonschema":
-        chk.fail("schema", f"{where}: encoding '{schema.encoding}', expected 'jsonschema'")
+        chk.fail("schema", f"{where}: encoding '{schema.encoding}', expected 'jsonschema' "
+                           f"or 'ros2msg'")
         return None
     try:
         doc = json.loads(bytes(schema.data))
@@ -95,6 +121,21 @@ def compile_schema(schema, chk):
         chk.fail("schema", f"{where}: not a valid {cls.__name__} schema: {e.message}")
         return None
     return cls(doc)
+
+
+def decode_cdr(codec, data, where, chk, check_bytes):
+    """The decoded message as a dict of its top-level fields, or None after reporting."""
+    try:
+        msg = codec.decode(data)
+    except Exception as e:
+        chk.fail("cdr", f"{where}: cannot decode: {e!r}")
+        return None
+    if check_bytes:
+        again = codec.encode(msg)
+        if bytes(again) != bytes(data):
+            chk.fail("cdr", f"{where}: {len(data)} bytes decode to fields that encode to "
+                            f"{len(again)} different bytes")
+    return {slot: getattr(msg, slot) for slot in msg.__slots__}
 
 
 class Reading:
@@ -126,17 +167,27 @@ def check_message(schema, channel, message, validators, state, rd, chk, expect_v
         chk.fail("time", f"{where}: log_time {message.log_time} goes back from {last_time}")
     state[channel.id] = (message.sequence, message.log_time)
 
-    try:
-        value = json.loads(bytes(message.data))
-    except ValueError as e:
-        chk.fail("json", f"{where}: not JSON: {e}")
-        return
     if schema is None:
         chk.fail("schema", f"{where}: channel {channel.id} has no schema")
         return
     validator = validators.get(schema.id)  # None: an unusable schema, reported already
     n = rd.per_topic[topic]
-    if validator is not None and (n - 1) % chk.validate_every == 0 and not validator.is_valid(value):
+    sampled = (n - 1) % chk.validate_every == 0
+    if channel.message_encoding == "cdr":
+        if validator is None:
+            return
+        value = decode_cdr(validator, message.data, where, chk, sampled)
+        if value is None:
+            return
+    else:
+        try:
+            value = json.loads(bytes(message.data))
+        except ValueError as e:
+            chk.fail("json", f"{where}: not JSON: {e}")
+            return
+    if channel.message_encoding == "cdr":
+        pass
+    elif validator is not None and sampled and not validator.is_valid(value):
         err = jsonschema.exceptions.best_match(validator.iter_errors(value))
         path = "/".join(str(p) for p in err.absolute_path) or "(root)"
         chk.fail("invalid", f"{where}: against '{schema.name}' at {path}: {err.message}")
@@ -200,10 +251,15 @@ def read_finished(path, chk, expect_vehicles):
 
 
 def check_channel(ch, schemas, chk):
-    if ch.message_encoding != "json":
-        chk.fail("channel", f"{ch.topic}: message encoding '{ch.message_encoding}', expected 'json'")
     if ch.schema_id == 0 or ch.schema_id not in schemas:
         chk.fail("channel", f"{ch.topic}: no schema (id {ch.schema_id})")
+        return
+    schema_encoding = schemas[ch.schema_id].encoding
+    expected = ENCODINGS.get(schema_encoding)
+    if ch.message_encoding != expected:
+        chk.fail("channel", f"{ch.topic}: message encoding '{ch.message_encoding}' with schema "
+                            f"encoding '{schema_encoding}', expected 'json' with 'jsonschema' "
+                            f"or 'cdr' with 'ros2msg'")
 
 
 def read_partial(path, chk, expect_vehicles):

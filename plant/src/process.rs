@@ -430,7 +430,9 @@ pub fn run_plant_process(
         }
     }
     if let Some(detail) = latency.summary() {
-        let e = Event::new(sched.step(), sched.plant().time(), None, detail);
+        // Stamped at the last step that ran, so that no event of the run lies after it.
+        let last = sched.step().saturating_sub(1);
+        let e = Event::new(last, last as f64 * sched.dt(), None, detail);
         if let Some(w) = e.to_wire() {
             let s = ipc("loan event", ports.events.loan_uninit())?;
             let w = EventWire {

@@ -4,7 +4,14 @@
 //!
 //! [`StepSink`]: platoon_model::sink::StepSink
 
+mod cdr;
 mod writer;
+
+pub use cdr::{
+    decode_to_json as decode_cdr_to_json, ActuationRecord, CdrDecodeError, CdrMessage, CdrReader,
+    CdrWriter, SensorRecord, MESSAGE_ENCODING as CDR_MESSAGE_ENCODING,
+    SCHEMA_ENCODING as CDR_SCHEMA_ENCODING,
+};
 
 pub use writer::{
     temp_path, ChannelSpec, RecordError, RecordSummary, Recorder, Tap, SCENE_KEYFRAME,

@@ -1,25 +1,27 @@
-//! The MCAP recording of a run (DESIGN.md, "Recording (MCAP)").
+//! The MCAP recording of a run (docs/ARCHITECTURE.md, "Recording").
 //!
-//! Every channel uses message encoding `json` and schema encoding `jsonschema`, so any MCAP reader
-//! and Foxglove can open a run:
+//! Every message is decodable from the schema in the file alone. The per-vehicle streams, nine
+//! tenths of the data, are CDR with `ros2msg` schemas ([`crate::cdr`]); the truth contract, the
+//! events and Foxglove's well-known topics are JSON with JSON Schemas:
 //!
-//! | topic                   | schema                          | one message per            |
-//! |-------------------------|---------------------------------|----------------------------|
-//! | `/plant/truth`          | `platoon.TruthSample`           | step (the DESIGN contract) |
-//! | `/vehicle/<i>/sensor`   | `platoon.SensorSample`          | step, vehicles 0..=n       |
-//! | `/vehicle/<i>/actuation`| `platoon.Actuation`             | step, vehicles 0..=n       |
-//! | `/vehicle/<i>/control`  | `platoon.Control`               | step the agent computed    |
-//! | `/vehicle/<i>/v2v`      | `platoon.Beacon`                | step the agent computed    |
-//! | `/vehicle/<i>/observer` | `platoon.ObserverTelemetry`     | step the follower computed |
-//! | `/platoon/events`       | `platoon.Event`                 | event                      |
-//! | `/log`                  | `foxglove.Log`                  | log line                   |
-//! | `/scene`                | `foxglove.SceneUpdate`          | `scene()` call             |
-//! | `/tf`                   | `foxglove.FrameTransform`       | vehicle per `scene()` call |
+//! | topic                   | schema                                  | encoding | one message per            |
+//! |-------------------------|-----------------------------------------|----------|----------------------------|
+//! | `/plant/truth`          | `platoon.TruthSample`                   | json     | step (the truth contract)  |
+//! | `/vehicle/<i>/sensor`   | `platoon_msgs/msg/SensorSample`         | cdr      | step, vehicles 0..=n       |
+//! | `/vehicle/<i>/actuation`| `platoon_msgs/msg/Actuation`            | cdr      | step, vehicles 0..=n       |
+//! | `/vehicle/<i>/control`  | `platoon_msgs/msg/Control`              | cdr      | step the agent computed    |
+//! | `/vehicle/<i>/v2v`      | `platoon_msgs/msg/Beacon`               | cdr      | step the agent computed    |
+//! | `/vehicle/<i>/observer` | `platoon_msgs/msg/ObserverTelemetry`    | cdr      | step the follower computed |
+//! | `/platoon/events`       | `platoon.Event`                         | json     | event                      |
+//! | `/log`                  | `foxglove.Log`                          | json     | log line                   |
+//! | `/scene`                | `foxglove.SceneUpdate`                  | json     | `scene()` call             |
+//! | `/tf`                   | `foxglove.FrameTransform`               | json     | vehicle per `scene()` call |
 //!
 //! `log_time` = `publish_time` = simulation time in ns, `sequence` counts per channel from 1.
-//! The message body is `serde_json` of the whole struct, so the same message always gives the
-//! same bytes; the schemas of our own topics are written by hand below and a unit test keeps them
-//! in sync with the structs. The Foxglove schemas are vendored from npm `@foxglove/schemas`
+//! A JSON body is `serde_json` of the whole struct and a CDR body is written field by field, so
+//! the same message always gives the same bytes; the JSON Schemas of our own topics are written
+//! by hand below and a unit test keeps them in sync with the structs (the CDR schemas: the same in
+//! [`crate::cdr`]). The Foxglove schemas are vendored from npm `@foxglove/schemas`
 //! (`../schemas/foxglove/`).
 //!
 //! A step reaches the recorder whole ([`StepSink::step`]), so a run stopped in the middle of a
@@ -47,12 +49,20 @@ use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
 use platoon_model::sink::{LogLine, SinkError, StepSink, StepView};
 use platoon_model::topics::mcap as topic;
 use platoon_model::{
-    AgentRecord, Beacon, Control, Event, Mode, ModeSet, ObserverTelemetry, PlantRow, Scenario,
+    AgentRecord, Beacon, Control, Event, ModeSet, ObserverTelemetry, PlantRow, Scenario,
     SensorSample, TruthSample,
 };
 use serde::ser::{SerializeSeq, Serializer};
 use serde::Serialize;
 use serde_json::{json, Value};
+
+use crate::cdr::{
+    ActuationRecord, CdrMessage, CdrWriter, SensorRecord, MESSAGE_ENCODING as CDR_MESSAGE_ENCODING,
+    SCHEMA_ENCODING as CDR_SCHEMA_ENCODING,
+};
+
+const JSON: &str = "json";
+const JSONSCHEMA: &str = "jsonschema";
 
 const SCENE_UPDATE_SCHEMA: &str = include_str!("../schemas/foxglove/SceneUpdate.json");
 const FRAME_TRANSFORM_SCHEMA: &str = include_str!("../schemas/foxglove/FrameTransform.json");
@@ -125,10 +135,10 @@ struct Chan {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ChannelSpec {
     pub topic: String,
-    /// Message encoding (`json`).
+    /// Message encoding (`json` or `cdr`).
     pub encoding: &'static str,
     pub schema_name: String,
-    /// Schema encoding (`jsonschema`).
+    /// Schema encoding (`jsonschema` or `ros2msg`).
     pub schema_encoding: &'static str,
     pub schema: String,
 }
@@ -140,7 +150,7 @@ pub trait Tap: Send {
     fn attach(&mut self, channels: &[ChannelSpec]);
     /// Whether anyone wants the messages of channel `chan` now (they are encoded only then).
     fn wants(&self, chan: usize) -> bool;
-    /// A message of channel `chan` at `log_time_ns`, JSON.
+    /// A message of channel `chan` at `log_time_ns`, in the channel's encoding.
     fn message(&mut self, chan: usize, log_time_ns: u64, data: &[u8]);
 }
 
@@ -173,25 +183,35 @@ impl Layout {
         n: usize,
     ) -> Result<Layout, McapError> {
         let own = |v: Value| serde_json::to_string(&v).expect("a JSON value serializes");
-        let schemas: Vec<(&str, String)> = vec![
-            ("platoon.TruthSample", own(truth_schema())),
-            ("platoon.SensorSample", own(sensor_schema())),
-            ("platoon.Actuation", own(actuation_schema())),
-            ("platoon.Control", own(control_schema())),
-            ("platoon.Beacon", own(beacon_schema())),
-            ("platoon.ObserverTelemetry", own(observer_schema())),
-            ("platoon.Event", own(event_schema())),
-            ("foxglove.Log", LOG_SCHEMA.to_string()),
-            ("foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA.to_string()),
+        let json = |name: &'static str, text: String| (name, JSON, JSONSCHEMA, text);
+        let cdr = |name: &'static str, text: &str| {
             (
+                name,
+                CDR_MESSAGE_ENCODING,
+                CDR_SCHEMA_ENCODING,
+                text.to_string(),
+            )
+        };
+        // (schema name, message encoding, schema encoding, schema)
+        let schemas: Vec<(&str, &'static str, &'static str, String)> = vec![
+            json("platoon.TruthSample", own(truth_schema())),
+            cdr(SensorRecord::SCHEMA_NAME, SensorRecord::SCHEMA),
+            cdr(ActuationRecord::SCHEMA_NAME, ActuationRecord::SCHEMA),
+            cdr(Control::SCHEMA_NAME, Control::SCHEMA),
+            cdr(Beacon::SCHEMA_NAME, Beacon::SCHEMA),
+            cdr(ObserverTelemetry::SCHEMA_NAME, ObserverTelemetry::SCHEMA),
+            json("platoon.Event", own(event_schema())),
+            json("foxglove.Log", LOG_SCHEMA.to_string()),
+            json("foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA.to_string()),
+            json(
                 "foxglove.FrameTransform",
                 FRAME_TRANSFORM_SCHEMA.to_string(),
             ),
         ];
         let mut ids = Vec::with_capacity(schemas.len());
-        for (name, data) in &schemas {
+        for (name, _, schema_encoding, data) in &schemas {
             ids.push(match w.as_deref_mut() {
-                Some(w) => w.add_schema(name, "jsonschema", data.as_bytes())?,
+                Some(w) => w.add_schema(name, schema_encoding, data.as_bytes())?,
                 None => 0,
             });
         }
@@ -203,8 +223,9 @@ impl Layout {
         let mut specs = Vec::new();
         let no_metadata = BTreeMap::new();
         let mut channel = |schema: usize, topic: &str| -> Result<usize, McapError> {
+            let (schema_name, encoding, schema_encoding, text) = &schemas[schema];
             let id = match w.as_deref_mut() {
-                Some(w) => w.add_channel(ids[schema], topic, "json", &no_metadata)?,
+                Some(w) => w.add_channel(ids[schema], topic, encoding, &no_metadata)?,
                 None => 0,
             };
             let index = chans.len();
@@ -216,10 +237,10 @@ impl Layout {
             names.push(topic.to_string());
             specs.push(ChannelSpec {
                 topic: topic.to_string(),
-                encoding: "json",
-                schema_name: schemas[schema].0.to_string(),
-                schema_encoding: "jsonschema",
-                schema: schemas[schema].1.clone(),
+                encoding,
+                schema_name: schema_name.to_string(),
+                schema_encoding,
+                schema: text.clone(),
             });
             Ok(index)
         };
@@ -370,6 +391,36 @@ impl Sink {
                 source,
             });
         }
+        self.emit(chan, sequence, ns, tapped)
+    }
+
+    /// Encodes `msg` as CDR into the reused buffer and writes it like [`Sink::write`].
+    fn write_cdr<T: CdrMessage>(
+        &mut self,
+        chan: &mut Chan,
+        ns: u64,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        let sequence = chan.sequence.wrapping_add(1);
+        chan.sequence = sequence;
+        self.messages += 1;
+        let tapped = self.taps.iter().any(|t| t.wants(chan.index));
+        if self.writer.is_none() && !tapped {
+            return Ok(());
+        }
+        self.buf.clear();
+        msg.encode(&mut CdrWriter::new(&mut self.buf));
+        self.emit(chan, sequence, ns, tapped)
+    }
+
+    /// Writes the message in the buffer to the file and to the taps that want it.
+    fn emit(
+        &mut self,
+        chan: &Chan,
+        sequence: u32,
+        ns: u64,
+        tapped: bool,
+    ) -> Result<(), RecordError> {
         if let Some(w) = self.writer.as_mut() {
             let header = MessageHeader {
                 channel_id: chan.id,
@@ -561,19 +612,18 @@ impl Recorder {
     /// `/vehicle/<s.vehicle>/sensor`; `delivered` when the sample reached the agent.
     pub fn sensor(&mut self, t: f64, s: &SensorSample, delivered: bool) -> Result<(), RecordError> {
         let i = self.vehicle("sensor", s.vehicle)?.sensor;
-        let msg = SensorMsg {
-            sample: s,
+        let msg = SensorRecord {
+            sample: *s,
             delivered,
         };
-        self.sink
-            .write(&mut self.chans[i], time_ns(t), "sensor", &msg)
+        self.sink.write_cdr(&mut self.chans[i], time_ns(t), &msg)
     }
 
     /// `/vehicle/<i>/actuation`: what the plant applied to vehicle i and why.
     pub fn actuation(&mut self, row: &PlantRow) -> Result<(), RecordError> {
         let i = self.vehicle("actuation", row.vehicle.id)?.actuation;
         let a = &row.applied;
-        let msg = ActuationMsg {
+        let msg = ActuationRecord {
             step: row.step,
             vehicle: row.vehicle.id,
             u: a.u,
@@ -583,20 +633,19 @@ impl Recorder {
             modes: ModeSet::from_bits(row.modes),
         };
         self.sink
-            .write(&mut self.chans[i], time_ns(row.t), "actuation", &msg)
+            .write_cdr(&mut self.chans[i], time_ns(row.t), &msg)
     }
 
     /// `/vehicle/<c.vehicle>/control`.
     pub fn control(&mut self, t: f64, c: &Control) -> Result<(), RecordError> {
         let i = self.vehicle("control", c.vehicle)?.control;
-        self.sink
-            .write(&mut self.chans[i], time_ns(t), "control", c)
+        self.sink.write_cdr(&mut self.chans[i], time_ns(t), c)
     }
 
     /// `/vehicle/<b.vehicle>/v2v`.
     pub fn beacon(&mut self, t: f64, b: &Beacon) -> Result<(), RecordError> {
         let i = self.vehicle("v2v", b.vehicle)?.v2v;
-        self.sink.write(&mut self.chans[i], time_ns(t), "v2v", b)
+        self.sink.write_cdr(&mut self.chans[i], time_ns(t), b)
     }
 
     /// `/vehicle/<o.vehicle>/observer` (followers only).
@@ -605,8 +654,7 @@ impl Recorder {
             .vehicle("observer", o.vehicle)?
             .observer
             .expect("vehicle() checked the observer channel");
-        self.sink
-            .write(&mut self.chans[i], time_ns(t), "observer", o)
+        self.sink.write_cdr(&mut self.chans[i], time_ns(t), o)
     }
 
     /// `/platoon/events`: `{"step", "t", "vehicle", "kind", "detail"}`, `vehicle` -1 when the
@@ -803,31 +851,6 @@ impl StepSink for Recorder {
     fn flush(&mut self) -> Result<(), SinkError> {
         Ok(Recorder::flush(self)?)
     }
-}
-
-// ---------------------------------------------------------------------------------------------
-// Message bodies of our own topics besides the platoon-model structs.
-
-/// `/vehicle/<i>/sensor`: the sample and whether it reached the agent.
-#[derive(Serialize)]
-struct SensorMsg<'a> {
-    #[serde(flatten)]
-    sample: &'a SensorSample,
-    delivered: bool,
-}
-
-/// `/vehicle/<i>/actuation`.
-#[derive(Serialize)]
-struct ActuationMsg {
-    step: u64,
-    vehicle: u32,
-    u: f64,
-    omega: f64,
-    omega_dot: f64,
-    /// The agent's control of this step arrived in time.
-    received: bool,
-    /// Plant-side degraded modes (hold, brake, standstill, delayed).
-    modes: ModeSet,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1145,14 +1168,6 @@ fn string() -> Value {
     json!({ "type": "string" })
 }
 
-fn boolean() -> Value {
-    json!({ "type": "boolean" })
-}
-
-fn vec3() -> Value {
-    json!({ "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3 })
-}
-
 fn array(items: Value) -> Value {
     json!({ "type": "array", "items": items })
 }
@@ -1219,114 +1234,6 @@ fn truth_schema() -> Value {
     )
 }
 
-fn sensor_schema() -> Value {
-    object(
-        "platoon.SensorSample",
-        "Onboard measurements of one vehicle at one step: predecessor pose in the own body frame, odometry",
-        vec![
-            ("step", uint()),
-            ("vehicle", uint()),
-            ("has_predecessor", uint()),
-            ("phase", uint()),
-            (
-                "predecessor",
-                sub_object(
-                    "platoon.RelativePose",
-                    "Pose of the predecessor in the vehicle's body frame [m, m, rad]",
-                    vec![("x", num()), ("y", num()), ("theta", num())],
-                ),
-            ),
-            ("v", num()),
-            ("omega", num()),
-            ("delivered", boolean()),
-        ],
-    )
-}
-
-fn modes() -> Value {
-    json!({ "type": "array", "items": { "type": "string", "enum": Mode::ALL.map(Mode::name) } })
-}
-
-fn actuation_schema() -> Value {
-    object(
-        "platoon.Actuation",
-        "What the plant applied to one vehicle over [t_step, t_step+1): its agent's control (late under a delay fault), or a hold, braking or standstill when no control arrived",
-        vec![
-            ("step", uint()),
-            ("vehicle", uint()),
-            ("u", num()),
-            ("omega", num()),
-            ("omega_dot", num()),
-            ("received", boolean()),
-            ("modes", modes()),
-        ],
-    )
-}
-
-fn control_schema() -> Value {
-    object(
-        "platoon.Control",
-        "Control of one vehicle for the interval [t_step, t_step+1)",
-        vec![
-            ("step", uint()),
-            ("vehicle", uint()),
-            ("u", num()),
-            ("omega", num()),
-            ("omega_dot", num()),
-        ],
-    )
-}
-
-fn beacon_schema() -> Value {
-    object(
-        "platoon.Beacon",
-        "V2V broadcast of one vehicle after computing a step",
-        vec![
-            ("step", uint()),
-            ("vehicle", uint()),
-            ("v", num()),
-            ("omega", num()),
-            ("e_x", num()),
-            ("e_y", num()),
-            ("e_theta", num()),
-        ],
-    )
-}
-
-fn observer_schema() -> Value {
-    object(
-        "platoon.ObserverTelemetry",
-        "Observer and controller internals of a follower at one step ([x, y, theta] channels)",
-        vec![
-            ("step", uint()),
-            ("vehicle", uint()),
-            ("coupled", uint()),
-            ("e_bar", vec3()),
-            ("gamma", vec3()),
-            ("delta_hat", vec3()),
-            ("gamma_hat", vec3()),
-            ("s", vec3()),
-            ("s_bar", vec3()),
-            ("v_pse", num()),
-            ("theta_pse", num()),
-            ("kappa", num()),
-            ("alpha", num()),
-            ("alpha_dot", num()),
-            ("q_coupling", num()),
-            (
-                "pred_beacon_age",
-                json!({ "type": "integer", "minimum": -1 }),
-            ),
-            (
-                "rear_beacon_age",
-                json!({ "type": "integer", "minimum": -1 }),
-            ),
-            ("modes", modes()),
-            ("skipped_steps", uint()),
-        ],
-    )
-}
-
 fn event_schema() -> Value {
     object(
         "platoon.Event",
@@ -1347,7 +1254,7 @@ mod tests {
     use mcap::read::{LinearReader, Options};
     use mcap::records::Record;
     use mcap::MessageStream;
-    use platoon_model::{ErrorTruth, EventDetail, VehicleTruth};
+    use platoon_model::{ErrorTruth, EventDetail, Mode, VehicleTruth};
     use std::collections::HashMap;
 
     /// A unique path in the temp dir, removed (with its `.partial`) on drop.
@@ -1585,43 +1492,8 @@ mod tests {
             ..Default::default()
         };
         let event = Event::new(0, 0.0, None, EventDetail::Recovered { silent_steps: 3 });
-        let sample = SensorSample::default();
-        let observer = ObserverTelemetry {
-            modes: ModeSet::EMPTY.with(Mode::Decoupled, true).bits(),
-            ..Default::default()
-        };
-        let actuation = ActuationMsg {
-            step: 0,
-            vehicle: 0,
-            u: 0.0,
-            omega: 0.0,
-            omega_dot: 0.0,
-            received: false,
-            modes: ModeSet::EMPTY.with(Mode::Brake, true),
-        };
         let cases = [
             (truth_schema(), serde_json::to_value(&truth).unwrap()),
-            (
-                sensor_schema(),
-                serde_json::to_value(SensorMsg {
-                    sample: &sample,
-                    delivered: true,
-                })
-                .unwrap(),
-            ),
-            (
-                actuation_schema(),
-                serde_json::to_value(&actuation).unwrap(),
-            ),
-            (
-                control_schema(),
-                serde_json::to_value(Control::default()).unwrap(),
-            ),
-            (
-                beacon_schema(),
-                serde_json::to_value(Beacon::default()).unwrap(),
-            ),
-            (observer_schema(), serde_json::to_value(observer).unwrap()),
             (event_schema(), serde_json::to_value(&event).unwrap()),
         ];
         for (schema, value) in &cases {
@@ -1728,14 +1600,32 @@ mod tests {
         for m in MessageStream::new(&buf).unwrap() {
             let m = m.unwrap();
             let ch = &m.channel;
-            assert_eq!(ch.message_encoding, "json");
             let schema = ch.schema.as_ref().expect("every channel has a schema");
-            assert_eq!(schema.encoding, "jsonschema");
             schemas.insert(ch.topic.clone(), schema.name.clone());
             let seq = last_seq.entry(ch.id).or_insert(0);
             assert_eq!(m.sequence, *seq + 1, "{}", ch.topic);
             *seq = m.sequence;
             assert_eq!(m.log_time, m.publish_time);
+            *counts.entry(ch.topic.clone()).or_insert(0) += 1;
+            if ch.topic.starts_with("/vehicle/") {
+                // The per-vehicle streams are CDR: each decodes whole with its schema's type.
+                assert_eq!(ch.message_encoding, "cdr", "{}", ch.topic);
+                assert_eq!(schema.encoding, "ros2msg", "{}", ch.topic);
+                let stream = ch.topic.rsplit('/').next().unwrap();
+                let decoded = match stream {
+                    "sensor" => SensorRecord::decode(&m.data).map(|r| r.sample.vehicle),
+                    "actuation" => ActuationRecord::decode(&m.data).map(|r| r.vehicle),
+                    "control" => Control::decode(&m.data).map(|r| r.vehicle),
+                    "v2v" => Beacon::decode(&m.data).map(|r| r.vehicle),
+                    "observer" => ObserverTelemetry::decode(&m.data).map(|r| r.vehicle),
+                    other => panic!("unexpected stream {other}"),
+                };
+                let vehicle = decoded.unwrap_or_else(|e| panic!("{}: {e}", ch.topic));
+                assert_eq!(ch.topic, format!("/vehicle/{vehicle}/{stream}"));
+                continue;
+            }
+            assert_eq!(ch.message_encoding, "json");
+            assert_eq!(schema.encoding, "jsonschema");
             let value: Value = serde_json::from_slice(&m.data).unwrap();
             let schema_json: Value = serde_json::from_slice(&schema.data).unwrap();
             check(&schema_json, &value, &ch.topic);
@@ -1755,7 +1645,6 @@ mod tests {
             if ch.topic == "/log" {
                 assert!(value["level"].as_u64().unwrap() <= 5);
             }
-            *counts.entry(ch.topic.clone()).or_insert(0) += 1;
         }
         assert_eq!(truth_steps, (0..steps).collect::<Vec<_>>());
         for i in 0..=n {
@@ -1772,7 +1661,10 @@ mod tests {
         assert_eq!(schemas["/scene"], "foxglove.SceneUpdate");
         assert_eq!(schemas["/tf"], "foxglove.FrameTransform");
         assert_eq!(schemas["/log"], "foxglove.Log");
-        assert_eq!(schemas["/vehicle/1/observer"], "platoon.ObserverTelemetry");
+        assert_eq!(
+            schemas["/vehicle/1/observer"],
+            "platoon_msgs/msg/ObserverTelemetry"
+        );
 
         // The summary: every channel up front (also the ones without messages), stats.
         let sum = mcap::Summary::read(&buf).unwrap().expect("a summary");

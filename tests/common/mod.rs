@@ -234,7 +234,7 @@ pub fn python_with_reader() -> PathBuf {
         .get_or_init(|| {
             let imports = |python: &Path| {
                 Command::new(python)
-                    .args(["-c", "import mcap, jsonschema"])
+                    .args(["-c", "import mcap, mcap_ros2, jsonschema, websockets"])
                     .stderr(Stdio::null())
                     .status()
                     .is_ok_and(|s| s.success())
@@ -285,7 +285,7 @@ pub fn python_with_reader() -> PathBuf {
             std::fs::write(&stamp, &pins).unwrap();
             assert!(
                 imports(&python),
-                "{} lacks mcap or jsonschema",
+                "{} lacks the packages of {requirements}",
                 python.display()
             );
             python
@@ -359,7 +359,16 @@ pub fn json_of(topics: &BTreeMap<String, Vec<Vec<u8>>>, topic: &str) -> Vec<serd
         .get(topic)
         .map(|m| {
             m.iter()
-                .map(|b| serde_json::from_slice(b).expect("JSON"))
+                .map(|b| {
+                    // The per-vehicle streams are CDR; the others JSON.
+                    let stream = topic.rsplit('/').next().unwrap_or_default();
+                    match topic.starts_with("/vehicle/") {
+                        true => platoon_recording::decode_cdr_to_json(stream, b)
+                            .expect("a per-vehicle stream")
+                            .unwrap_or_else(|e| panic!("{topic}: {e}")),
+                        false => serde_json::from_slice(b).expect("JSON"),
+                    }
+                })
                 .collect()
         })
         .unwrap_or_default()
