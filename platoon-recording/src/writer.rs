@@ -70,9 +70,10 @@ const LOG_SCHEMA: &str = include_str!("../schemas/foxglove/Log.json");
 
 /// Target uncompressed chunk size.
 const CHUNK_SIZE: u64 = 1024 * 1024;
-/// zstd level of the chunks: level 1 took 20% less CPU over a whole recorded paper run than the
-/// crate's default (3) and gave a 9% smaller file (64 against 70 MB): on this JSON its faster
-/// strategy finds as many repeats (README, "Performance").
+/// zstd level of the chunks. Measured on the recorded paper run (README, "Performance"): level
+/// 1 took 20% less recorder CPU than the crate's default (3) for a file 0.6% larger (57.7 against
+/// 58.0 MB; with JSON everywhere level 1 was even 9% smaller); lz4 took about 10% less CPU again
+/// but wrote 71.7 MB.
 const ZSTD_LEVEL: u32 = 1;
 /// The leader path of `/scene` gets a new point once the leader is this far from the last one [m].
 const PATH_STEP: f64 = 0.05;
@@ -129,6 +130,8 @@ struct Chan {
     /// Its MCAP channel id.
     id: u16,
     sequence: u32,
+    /// Message bytes written to the file, before compression.
+    bytes: u64,
 }
 
 /// One channel of a recording, as a live viewer advertises it.
@@ -233,6 +236,7 @@ impl Layout {
                 index,
                 id,
                 sequence: 0,
+                bytes: 0,
             });
             names.push(topic.to_string());
             specs.push(ChannelSpec {
@@ -289,6 +293,8 @@ pub struct RecordSummary {
     pub bytes: u64,
     /// Messages per topic.
     pub topics: BTreeMap<String, u64>,
+    /// Message bytes per topic, before compression.
+    pub topic_bytes: BTreeMap<String, u64>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -416,12 +422,13 @@ impl Sink {
     /// Writes the message in the buffer to the file and to the taps that want it.
     fn emit(
         &mut self,
-        chan: &Chan,
+        chan: &mut Chan,
         sequence: u32,
         ns: u64,
         tapped: bool,
     ) -> Result<(), RecordError> {
         if let Some(w) = self.writer.as_mut() {
+            chan.bytes += self.buf.len() as u64;
             let header = MessageHeader {
                 channel_id: chan.id,
                 sequence,
@@ -767,6 +774,12 @@ impl Recorder {
     /// (A recorder without a file has nothing to finish: `None`.)
     pub fn finish(self) -> Result<Option<RecordSummary>, RecordError> {
         let topics = self.topic_counts();
+        let topic_bytes = self
+            .topic_names
+            .iter()
+            .zip(&self.chans)
+            .map(|(name, c)| (name.clone(), c.bytes))
+            .collect();
         let Recorder { sink, path, .. } = self;
         let Sink {
             writer,
@@ -799,6 +812,7 @@ impl Recorder {
             messages,
             bytes,
             topics,
+            topic_bytes,
         }))
     }
 

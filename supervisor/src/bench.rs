@@ -3,12 +3,17 @@
 //! recorded), repeated and reported as medians with the spread, and the real-time behaviour at
 //! the scenario's period (deadline misses, the plant's step latency).
 
+use crate::cli::Mode;
 use crate::cli::{print_out, run_and_measure, write_atomically, BenchArgs, CliError};
 use crate::console::note;
+use crate::fused::run_fused;
 use crate::outputs::{self, Kind, Output};
 use crate::report;
 use crate::runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun};
+use platoon_model::sink::Fanout;
+use platoon_model::topics::mcap as topic;
 use platoon_model::{Scenario, ScenarioError};
+use platoon_recording::Recorder;
 use serde::Serialize;
 use std::path::PathBuf;
 
@@ -94,6 +99,20 @@ pub struct BenchReport {
     pub duration: f64,
     pub rows: Vec<BenchRow>,
     pub realtime: Option<RealtimeBench>,
+    pub scene_growth: Option<SceneGrowth>,
+}
+
+/// How `/scene` and `/tf` grow with the length of a run: two recorded runs of the scenario that
+/// differ only in length (message bytes before compression).
+#[derive(Debug, Clone, Serialize)]
+pub struct SceneGrowth {
+    pub followers: usize,
+    pub short_s: f64,
+    pub long_s: f64,
+    pub short_bytes: u64,
+    pub long_bytes: u64,
+    /// `long_bytes / short_bytes`; linear growth gives `long_s / short_s`.
+    pub ratio: f64,
 }
 
 fn process_run(
@@ -150,7 +169,8 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
         path: tmp.display().to_string(),
         source,
     })?;
-    let result = (|| -> Result<(Vec<BenchRow>, Option<RealtimeBench>), CliError> {
+    type Measured = (Vec<BenchRow>, Option<RealtimeBench>, Option<SceneGrowth>);
+    let result = (|| -> Result<Measured, CliError> {
         let mut rows = Vec::new();
         for &n in &args.sizes {
             let s = sized(n)?;
@@ -173,7 +193,7 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
                 if let Some(r) = &rec.recording {
                     bytes = r.bytes;
                     scene_bytes = r
-                        .topics
+                        .topic_bytes
                         .iter()
                         .filter(|(t, _)| *t == "/scene" || *t == "/tf")
                         .map(|(_, n)| *n)
@@ -218,16 +238,22 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
         } else {
             None
         };
-        Ok((rows, realtime))
+        let scene_growth = if args.scene_growth > 0.0 {
+            Some(scene_growth(&base, args.scene_growth, &tmp)?)
+        } else {
+            None
+        };
+        Ok((rows, realtime, scene_growth))
     })();
     let _ = std::fs::remove_dir_all(&tmp);
-    let (rows, realtime) = result?;
+    let (rows, realtime, scene_growth) = result?;
     let report = BenchReport {
         scenario: base.name.clone(),
         dt: base.time.dt,
         duration: base.time.duration,
         rows,
         realtime,
+        scene_growth,
     };
     print_out(&report::bench_markdown(&report))?;
     if let Some(p) = &args.json {
@@ -279,6 +305,51 @@ fn realtime_bench(
         r.step_latency_max_us.median
     );
     Ok(r)
+}
+
+/// `/scene` + `/tf` bytes of fused recorded runs of `base` and of `base` lasting `long_s`.
+fn scene_growth(
+    base: &Scenario,
+    long_s: f64,
+    tmp: &std::path::Path,
+) -> Result<SceneGrowth, CliError> {
+    let bytes = |seconds: f64| -> Result<u64, CliError> {
+        let mut s = base.clone();
+        s.time.duration = (seconds / s.time.dt).round() * s.time.dt;
+        let file = tmp.join(format!("scene-{seconds}.mcap"));
+        let failed = |e: String| CliError::RunFailed(format!("scene growth, {seconds} s: {e}"));
+        let mut recorder = Recorder::create(&file, &s, "", Mode::Fused.name())
+            .map_err(|e| failed(e.to_string()))?;
+        {
+            let mut fanout = Fanout::new(&s, vec![&mut recorder]);
+            run_fused(&s, &mut fanout, || false).map_err(|e| failed(e.to_string()))?;
+        }
+        let summary = recorder.finish().map_err(|e| failed(e.to_string()))?;
+        let _ = std::fs::remove_file(&file);
+        let summary = summary.ok_or_else(|| failed("no file".into()))?;
+        Ok([topic::SCENE, topic::TF]
+            .iter()
+            .filter_map(|t| summary.topic_bytes.get(*t))
+            .sum())
+    };
+    let short_s = base.time.duration;
+    let (short_bytes, long_bytes) = (bytes(short_s)?, bytes(long_s)?);
+    let g = SceneGrowth {
+        followers: base.platoon.followers,
+        short_s,
+        long_s,
+        short_bytes,
+        long_bytes,
+        ratio: long_bytes as f64 / short_bytes.max(1) as f64,
+    };
+    note!(
+        "/scene + /tf: {:.2} MB in {short_s} s, {:.2} MB in {long_s} s: {:.1} times for {:.0} times the length",
+        short_bytes as f64 / 1e6,
+        long_bytes as f64 / 1e6,
+        g.ratio,
+        long_s / short_s
+    );
+    Ok(g)
 }
 
 #[cfg(test)]

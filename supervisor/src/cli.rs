@@ -67,6 +67,10 @@ pub struct BenchArgs {
     /// Seconds of each real-time run at the scenario's period and size (0: none).
     #[arg(long, value_name = "SECONDS", default_value_t = 10.0)]
     pub realtime: f64,
+    /// Length of the long recorded run whose `/scene` + `/tf` bytes are compared with a run
+    /// of the scenario's length (fused, the scenario's size; 0: none).
+    #[arg(long, value_name = "SECONDS", default_value_t = 200.0)]
+    pub scene_growth: f64,
 }
 
 /// Arguments of the plant process (the scenario and namespace come in the environment).

@@ -376,5 +376,18 @@ pub fn bench_markdown(b: &crate::bench::BenchReport) -> String {
             rt.step_latency_max_us.max
         );
     }
+    if let Some(g) = &b.scene_growth {
+        let _ = writeln!(
+            s,
+            "\n/scene + /tf, {} followers (fused, recorded, bytes before compression): {:.2} MB in {} s, {:.2} MB in {} s: {:.1} times the bytes for {:.0} times the length.",
+            g.followers,
+            g.short_bytes as f64 / 1e6,
+            g.short_s,
+            g.long_bytes as f64 / 1e6,
+            g.long_s,
+            g.ratio,
+            g.long_s / g.short_s
+        );
+    }
     s
 }
