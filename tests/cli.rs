@@ -4,6 +4,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+mod common;
+
 fn platoon(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_platoon"))
         .args(args)
@@ -443,6 +445,9 @@ fn regression_only_files_platoon_wrote_are_replaced_unless_force() {
             .output()
             .unwrap();
         assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
+        if let Some(w) = args.windows(2).find(|w| w[0] == "--out") {
+            common::assert_valid_recording(&dir.0.join(w[1]));
+        }
     };
     let short = ["--mode", "fused", "--duration", "0.1", "--quiet"];
     run(&[

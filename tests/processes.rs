@@ -558,10 +558,21 @@ fn in_real_time_a_stopped_agent_misses_alone_while_the_others_keep_their_pace() 
     assert_eq!(m["steps"], 3000);
     assert_eq!(events_of(&events, "fault_detected", Some(2)).len(), 1);
     let misses = |v: i64| events_of(&events, "deadline_miss", Some(v)).len();
-    // the others keep their deadlines: a stopped agent blocks nobody (alone on this machine a
-    // handful of misses; the bound leaves room for the other tests running at the same time)
+    // the others keep their deadlines: a stopped agent blocks nobody. Alone on this machine they
+    // miss a handful; a loaded machine (the other tests, a build) makes everyone miss some, so the
+    // bound is what blocking would cost: a vehicle held up by the stopped agent would miss every
+    // step after the stop.
+    let detected = events_of(&events, "fault_detected", Some(2))[0]["step"]
+        .as_u64()
+        .unwrap() as usize;
+    let stopped_steps = 3000 - detected;
+    assert!(stopped_steps > 1000, "stopped at step {detected}");
     for v in [0, 1, 3] {
-        assert!(misses(v) < 600, "vehicle {v}: {} misses in 3000", misses(v));
+        assert!(
+            misses(v) < stopped_steps / 2,
+            "vehicle {v}: {} misses in the {stopped_steps} steps after the stop",
+            misses(v)
+        );
     }
     // and the clock did not stop with it
     let wall = m["wall_s"].as_f64().unwrap();

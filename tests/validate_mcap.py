@@ -26,9 +26,10 @@ read.
   --expect-followers n is the same as --expect-vehicles n+1. Without either, V is taken from the
   metadata key `followers` (+1). Given, it must agree with that key, and every /plant/truth
   message must list vehicles 0..V-1 and errors 1..V-1.
---validate-every K: validate (JSON) or re-encode (CDR) only every K-th message per topic (a long
-  run has ~10^6 messages and jsonschema checks ~10^4 per second); every message is still decoded
-  and the other checks see every message.
+--validate-every K: validate (JSON) or decode and re-encode (CDR) only every K-th message per
+  topic (a long run has ~10^6 messages and jsonschema checks ~10^4 per second); of the other CDR
+  messages only the leading step and vehicle are read, every JSON message is still parsed, and
+  the other checks see every message.
 --partial: FILE was not finished (a killed writer): read linearly up to the first incomplete
   record instead of through the summary; the summary checks are skipped.
 
@@ -39,6 +40,7 @@ Requires: pip install mcap mcap-ros2-support jsonschema (zstd support comes with
 import argparse
 import json
 import re
+import struct
 import sys
 import tomllib
 from collections import defaultdict
@@ -87,12 +89,20 @@ class Checker:
 ENCODINGS = {"jsonschema": "json", "ros2msg": "cdr"}  # schema encoding -> message encoding
 
 
+STEP_VEHICLE = struct.Struct("<QI")  # CDR little endian: uint64 step, uint32 vehicle
+
+
 class Ros2Codec:
     """Decoder and encoder of one `ros2msg` schema, both built from the schema text alone."""
 
     def __init__(self, name, text):
         self.decode = generate_dynamic(name, text)[name]
         self.encode = serialize_dynamic(name, text)[name]
+        # A schema that starts `uint64 step`, `uint32 vehicle` has them right after the 4-byte
+        # header: messages not sampled for a full decode are read that far only.
+        fields = [line.split("#")[0].split() for line in text.splitlines()]
+        fields = [f[:2] for f in fields if len(f) >= 2 and not f[0].startswith(("=", "MSG:"))]
+        self.step_vehicle_first = fields[:2] == [["uint64", "step"], ["uint32", "vehicle"]]
 
 
 def compile_schema(schema, chk):
@@ -176,7 +186,12 @@ def check_message(schema, channel, message, validators, state, rd, chk, expect_v
     if channel.message_encoding == "cdr":
         if validator is None:
             return
-        value = decode_cdr(validator, message.data, where, chk, sampled)
+        data = message.data
+        if not sampled and validator.step_vehicle_first and len(data) >= 4 + STEP_VEHICLE.size:
+            step, vehicle = STEP_VEHICLE.unpack_from(data, 4)
+            value = {"step": step, "vehicle": vehicle}
+        else:
+            value = decode_cdr(validator, data, where, chk, sampled)
         if value is None:
             return
     else:

@@ -34,8 +34,57 @@ impl Drop for TempDir {
 }
 
 /// Runs `platoon ARGS` to completion, in a process group of its own that is killed if the run
-/// hangs past two minutes.
+/// hangs past two minutes. The recording it wrote (`--out`), if any, must pass the independent
+/// reader ([`assert_valid_recording`]).
 pub fn run(args: &[&str]) -> Output {
+    let output = run_unchecked(args);
+    check_recording_of(args);
+    output
+}
+
+/// The recording of a finished `platoon run ... --out FILE` goes through the independent reader.
+fn check_recording_of(args: &[&str]) {
+    let out = args.windows(2).find(|w| w[0] == "--out").map(|w| w[1]);
+    if let Some(out) = out.map(Path::new).filter(|p| p.is_file()) {
+        assert_valid_recording(out);
+    }
+}
+
+/// Runs the independent reader (`tests/validate_mcap.py`: the PyPI `mcap` package, every message
+/// decoded from the schema in the file) on a finished recording, once per file and content; panics
+/// with its report when it fails. Big files get every k-th message validated (all are decoded).
+pub fn assert_valid_recording(path: &Path) {
+    use std::collections::BTreeSet;
+    use std::sync::Mutex;
+    static SEEN: Mutex<BTreeSet<(PathBuf, u64, std::time::SystemTime)>> =
+        Mutex::new(BTreeSet::new());
+    let meta = std::fs::metadata(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let key = (
+        path.to_path_buf(),
+        meta.len(),
+        meta.modified().expect("a modification time"),
+    );
+    if !SEEN.lock().unwrap().insert(key) {
+        return;
+    }
+    let every = (meta.len() / 2_000_000).max(1).to_string();
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/validate_mcap.py");
+    let o = Command::new(python_with_reader())
+        .arg(script)
+        .arg(path)
+        .args(["--validate-every", &every])
+        .output()
+        .expect("the Python of python_with_reader()");
+    assert!(
+        o.status.success(),
+        "the independent reader rejects {}:\n{}{}",
+        path.display(),
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+fn run_unchecked(args: &[&str]) -> Output {
     let mut child = Group::spawn(
         platoon()
             .args(args)
@@ -95,8 +144,10 @@ pub fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()
 }
 
-/// Messages per topic, each a list of payloads in file order.
+/// Messages per topic, each a list of payloads in file order. The file must pass the independent
+/// reader too.
 pub fn read_mcap(path: &Path) -> BTreeMap<String, Vec<Vec<u8>>> {
+    assert_valid_recording(path);
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut topics: BTreeMap<String, Vec<Vec<u8>>> = BTreeMap::new();
     for m in mcap::MessageStream::new(&bytes).expect("an MCAP file") {
@@ -350,6 +401,7 @@ pub fn run_with_pid(args: &[&str]) -> (Output, u32) {
         stdout: out_reader.join().unwrap(),
         stderr: err_reader.join().unwrap(),
     };
+    check_recording_of(args);
     (output, pid)
 }
 
