@@ -35,7 +35,8 @@ use platoon_model::geometry::{
     Posture,
 };
 use platoon_model::{
-    Control, ErrorTruth, FaultSchedule, Scenario, SensorSample, TruthSample, VehicleTruth,
+    Control, ErrorTruth, FaultSchedule, Scenario, SensorSample, TruthAlpha, TruthSample,
+    VehicleTruth,
 };
 
 /// Largest |error| [m] before a run is declared diverged.
@@ -131,8 +132,10 @@ pub struct Plant {
     held: Vec<Control>,
     disturbances: Vec<VehicleDisturbances>,
     noise: SensorNoise,
-    /// Low-pass on each vehicle's true curvature, for the ground-truth alpha of its follower.
+    /// Low-pass on each vehicle's curvature, for the ground-truth alpha of its follower.
     truth_curvature: Vec<CurvatureFilter>,
+    /// Which rate that curvature is taken from.
+    truth_alpha: TruthAlpha,
     /// Vehicles at a standstill held by their brakes: (1) is not integrated for them.
     parked: Vec<bool>,
     seed: u64,
@@ -179,6 +182,7 @@ impl Plant {
             truth_curvature: (0..n)
                 .map(|_| CurvatureFilter::new(scenario.plant.truth_curvature_tau, scenario.time.dt))
                 .collect(),
+            truth_alpha: scenario.plant.truth_alpha,
             parked: vec![false; n],
             seed: scenario.seed,
         }
@@ -220,19 +224,27 @@ impl Plant {
         &self.states
     }
 
-    /// True yaw rate theta-dot of vehicle `i` at t_k, from the control of the last interval
-    /// (its value at the interval's end) and the disturbance at t_k.
-    pub fn yaw_rate(&self, i: usize) -> f64 {
+    /// The angular velocity omega_i of (1) of vehicle `i` at t_k: the input of the last
+    /// interval at the interval's end (omega(0) before the first), without the disturbance
+    /// delta_omega; 0 for a vehicle held at a standstill.
+    pub fn angular_velocity(&self, i: usize) -> f64 {
         if self.parked[i] {
             return 0.0;
         }
         let c = &self.held[i];
-        let held_end = if self.step == 0 {
+        if self.step == 0 {
             c.omega
         } else {
             c.omega + c.omega_dot * self.dt
-        };
-        held_end
+        }
+    }
+
+    /// True yaw rate theta-dot = omega + delta_omega of (1) of vehicle `i` at t_k.
+    pub fn yaw_rate(&self, i: usize) -> f64 {
+        if self.parked[i] {
+            return 0.0;
+        }
+        self.angular_velocity(i)
             + self.disturbances[i]
                 .at(self.time(), self.states[i].v)
                 .delta_omega
@@ -243,12 +255,7 @@ impl Plant {
     /// to the measurement).
     pub fn sense(&mut self, out: &mut [SensorSample], faults: &FaultSchedule) {
         for (i, sample) in out.iter_mut().enumerate().take(self.states.len()) {
-            let c = &self.held[i];
-            let omega_input = if self.step == 0 {
-                c.omega
-            } else {
-                c.omega + c.omega_dot * self.dt
-            };
+            let omega_input = self.angular_velocity(i);
             let me = self.states[i];
             let (v, omega) = self.noise.odometry(me.v, omega_input);
             sample.step = self.step;
@@ -275,7 +282,9 @@ impl Plant {
     }
 
     /// Ground truth at t_k: states, true yaw rates, and the true errors (2)-(3) of every
-    /// follower, with alpha from the low-passed true curvature of its predecessor.
+    /// follower. alpha of (2) comes from the predecessor's curvature kappa = omega / v (true
+    /// speed; `plant.truth_alpha`: the angular velocity omega of (1), as (2) defines it, or the
+    /// true yaw rate theta-dot), low-passed like the controllers low-pass theirs.
     pub fn truth(&mut self, out: &mut TruthSample) {
         let n = self.states.len();
         out.step = self.step;
@@ -293,7 +302,11 @@ impl Plant {
                 v: s.v,
                 omega,
             });
-            self.truth_curvature[i].update(path_curvature(s.v, omega));
+            let rate = match self.truth_alpha {
+                TruthAlpha::AngularVelocity => self.angular_velocity(i),
+                TruthAlpha::YawRate => omega,
+            };
+            self.truth_curvature[i].update(path_curvature(s.v, rate));
         }
         for i in 1..n {
             let pred = self.states[i - 1].posture();
@@ -440,6 +453,7 @@ mod tests {
     fn truth_errors_are_zero_for_a_platoon_placed_on_its_targets() {
         let mut s = Scenario::paper_sim();
         s.noise.velocity_ratio = 0.0;
+        s.noise.omega_ratio = 0.0;
         s.disturbances.clear();
         s.platoon.followers = 3;
         // straight line along x at spacing l: every follower sits on its target
@@ -467,6 +481,72 @@ mod tests {
             assert!(e.e_x.abs() < 1e-12 && e.e_y.abs() < 1e-12);
         }
         assert!((truth.vehicles[0].x - (10.0 + 3.0 * 0.1)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn truth_alpha_of_eq_2_comes_from_the_angular_velocity_or_from_the_yaw_rate() {
+        // The leader turns with omega = 0.3 rad/s and a yaw disturbance delta_omega = 0.2 rad/s
+        // at 3 m/s. (2) defines kappa = omega / v: 0.1 1/m; the yaw rate gives 0.5 / 3.
+        let run = |choice: TruthAlpha| {
+            let mut s = Scenario::paper_sim();
+            s.platoon.followers = 1;
+            s.noise.velocity_ratio = 0.0;
+            s.noise.omega_ratio = 0.0;
+            s.plant.truth_alpha = choice;
+            s.disturbances = toml::from_str::<DistList>(
+                r#"d = [{ channel = "delta_omega", vehicles = [0], profile = { kind = "constant", value = 0.2 } }]"#,
+            )
+            .unwrap()
+            .d;
+            let mut plant = Plant::new(&s);
+            let controls = [
+                Control {
+                    omega: 0.3,
+                    ..Control::default()
+                },
+                Control {
+                    vehicle: 1,
+                    omega: 0.5,
+                    ..Control::default()
+                },
+            ];
+            let mut truth = TruthSample::default();
+            // 3 s = 30 filter time constants: the low-passed kappa has converged
+            for _ in 0..3000 {
+                plant.truth(&mut truth);
+                plant.apply(&controls);
+            }
+            plant.truth(&mut truth);
+            let st = plant.states();
+            (
+                truth.errors[0],
+                st[0].posture(),
+                st[1].posture(),
+                truth.vehicles[0].omega,
+            )
+        };
+        for (choice, kappa) in [
+            (TruthAlpha::AngularVelocity, 0.3 / 3.0),
+            (TruthAlpha::YawRate, 0.5 / 3.0),
+        ] {
+            let (e, pred, me, yaw) = run(choice);
+            // the recorded omega of the truth is the yaw rate either way
+            assert!((yaw - 0.5).abs() < 1e-12, "{yaw}");
+            let alpha = arc_angle(0.5, kappa);
+            let want = relative_errors(&me, &target_posture(&pred, 0.5, alpha));
+            for (a, b) in [
+                (e.e_x, want.e_x),
+                (e.e_y, want.e_y),
+                (e.e_theta, want.e_theta),
+            ] {
+                assert!((a - b).abs() < 1e-9, "{choice:?}: {a} vs {b}");
+            }
+        }
+        // and the two definitions differ by the disturbance's share of alpha
+        let (a, _, _, _) = run(TruthAlpha::AngularVelocity);
+        let (b, _, _, _) = run(TruthAlpha::YawRate);
+        let d_alpha = arc_angle(0.5, 0.5 / 3.0) - arc_angle(0.5, 0.1);
+        assert!(((b.e_theta - a.e_theta) - d_alpha).abs() < 1e-9);
     }
 
     #[test]

@@ -1,8 +1,10 @@
 //! Measurement noise of the onboard sensors, from one seeded stream per run.
 //!
 //! The paper's "zero-mean Gaussian noise with a maximum of 2% of the corresponding values" on
-//! the velocity information is read as multiplicative noise on every odometry speed and
-//! angular velocity: `x (1 + n)`, `n ~ N(0, (ratio/3)^2)` clipped to `[-ratio, ratio]`.
+//! the velocity information is read as multiplicative noise on every measured speed
+//! (`noise.velocity_ratio`) and angular velocity (`noise.omega_ratio`): `x (1 + n)`,
+//! `n ~ N(0, (ratio/3)^2)` clipped to `[-ratio, ratio]`. Each vehicle uses its own measurement
+//! and sends it in its beacon, so the neighbours' values are noisy as received.
 //! The sensed relative pose gets additive Gaussian noise (none in the paper).
 //!
 //! Every step draws the same count of numbers per vehicle, whatever the noise levels, so the
@@ -50,15 +52,15 @@ impl SensorNoise {
         r * c
     }
 
-    fn factor(&mut self) -> f64 {
-        let r = self.spec.velocity_ratio;
+    /// `1 + n`, `n ~ N(0, (r/3)^2)` clipped to `[-r, r]`; one number drawn whatever `r`.
+    fn factor(&mut self, r: f64) -> f64 {
         1.0 + (self.standard_normal() * r / 3.0).clamp(-r, r)
     }
 
-    /// Measured (speed, angular velocity).
+    /// Measured (speed, angular velocity): `velocity_ratio` on v, `omega_ratio` on omega.
     pub fn odometry(&mut self, v: f64, omega: f64) -> (f64, f64) {
-        let fv = self.factor();
-        let fw = self.factor();
+        let fv = self.factor(self.spec.velocity_ratio);
+        let fw = self.factor(self.spec.omega_ratio);
         (v * fv, omega * fw)
     }
 
@@ -117,6 +119,7 @@ mod tests {
     fn standard_normal_has_unit_variance_and_zero_mean() {
         let spec = NoiseSpec {
             velocity_ratio: 0.02,
+            omega_ratio: 0.02,
             relative_position_sigma: 0.0,
             relative_heading_sigma: 0.0,
         };
@@ -133,6 +136,7 @@ mod tests {
     fn velocity_noise_is_clipped_at_the_ratio_and_has_sigma_ratio_over_three() {
         let spec = NoiseSpec {
             velocity_ratio: 0.02,
+            omega_ratio: 0.02,
             relative_position_sigma: 0.0,
             relative_heading_sigma: 0.0,
         };
@@ -147,6 +151,39 @@ mod tests {
         let sd = (sum2 / k as f64).sqrt();
         // clipping at 3 sigma removes 0.27% of the mass: sd just below 0.02/3
         assert!((sd - 0.02 / 3.0).abs() < 0.0002, "sd {sd}");
+    }
+
+    #[test]
+    fn speed_and_angular_velocity_noise_are_separate_channels_of_one_aligned_stream() {
+        let spec = |v: f64, w: f64| NoiseSpec {
+            velocity_ratio: v,
+            omega_ratio: w,
+            relative_position_sigma: 0.0,
+            relative_heading_sigma: 0.0,
+        };
+        let (mut both, mut speed_only, mut omega_only) = (
+            SensorNoise::new(&spec(0.02, 0.02), 9),
+            SensorNoise::new(&spec(0.02, 0.0), 9),
+            SensorNoise::new(&spec(0.0, 0.05), 9),
+        );
+        let mut worst_w: f64 = 0.0;
+        for _ in 0..20_000 {
+            let (v, w) = both.odometry(3.0, 0.5);
+            let (v1, w1) = speed_only.odometry(3.0, 0.5);
+            let (v2, w2) = omega_only.odometry(3.0, 0.5);
+            // the speed is the same number whatever the angular level, and vice versa
+            assert_eq!(v, v1);
+            assert_eq!(w1, 0.5);
+            assert_eq!(v2, 3.0);
+            assert!((w / 0.5 - 1.0).abs() <= 0.02 + 1e-15);
+            // omega_ratio = 0.05 scales the same draw as 0.02 by 2.5 (when neither clips)
+            let (n, n2) = (w / 0.5 - 1.0, w2 / 0.5 - 1.0);
+            if n.abs() < 0.019 {
+                assert!((n2 - 2.5 * n).abs() < 1e-12, "{n} {n2}");
+            }
+            worst_w = worst_w.max(n2.abs());
+        }
+        assert!(worst_w <= 0.05 + 1e-15 && worst_w > 0.04, "{worst_w}");
     }
 
     #[test]
@@ -186,6 +223,7 @@ mod tests {
     fn zero_levels_give_exact_measurements() {
         let spec = NoiseSpec {
             velocity_ratio: 0.0,
+            omega_ratio: 0.0,
             relative_position_sigma: 0.0,
             relative_heading_sigma: 0.0,
         };

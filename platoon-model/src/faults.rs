@@ -717,6 +717,8 @@ pub struct FaultSchedule {
     max_link_delay: u32,
     max_actuation_delay: u32,
     restarts: Vec<u32>,
+    /// Delay and loss of every link at every step (`[v2v]` of the scenario).
+    base_link: LinkFault,
 }
 
 impl FaultSchedule {
@@ -813,6 +815,14 @@ impl FaultSchedule {
         s
     }
 
+    /// Adds a delay and loss that every link has at every step (the scenario's `[v2v]`); a
+    /// `v2v` fault acts on top of it (the larger delay and loss apply).
+    pub fn with_base_link(mut self, base: LinkFault) -> Self {
+        self.max_link_delay = self.max_link_delay.max(base.delay_steps);
+        self.base_link = base;
+        self
+    }
+
     /// No faults at all.
     pub fn is_empty(&self) -> bool {
         self.transitions.is_empty()
@@ -886,7 +896,7 @@ impl FaultSchedule {
             return LinkFault::default();
         }
         let step = step as u64;
-        let mut out = LinkFault::default();
+        let mut out = self.base_link;
         for w in &self.windows {
             if let WindowEffect::Link(l) = w.effect {
                 if w.vehicle == sender && (w.from..w.to).contains(&step) {
@@ -1146,6 +1156,29 @@ mod tests {
             .map(|t| (t.vehicle, t.kind, t.starts))
             .collect();
         assert_eq!(t, [(2, FaultKind::Stall, false)]);
+        // a platoon-wide latency and loss ([v2v]) on every link; a fault acts on top of it
+        let b = s.clone().with_base_link(LinkFault {
+            delay_steps: 3,
+            loss: 0.1,
+        });
+        assert_eq!(
+            b.link(1, 0),
+            LinkFault {
+                delay_steps: 3,
+                loss: 0.1
+            }
+        );
+        assert_eq!(b.link(3, 5_000).delay_steps, 7);
+        assert_eq!(b.link(3, 6_000).delay_steps, 3);
+        assert_eq!(b.link(3, -1), LinkFault::default());
+        assert_eq!(b.max_link_delay_steps(), 7);
+        let far = s.with_base_link(LinkFault {
+            delay_steps: 40,
+            loss: 0.0,
+        });
+        assert_eq!(far.max_link_delay_steps(), 40);
+        let lost = (0..10_000).filter(|&k| b.beacon_lost(1, 2, k)).count();
+        assert!((800..1200).contains(&lost), "{lost} of 10000 lost at 10%");
     }
 
     #[test]

@@ -57,6 +57,8 @@ pub struct Scenario {
     /// Disturbances of eq. (1), each on one channel for a set of vehicles; they add up.
     pub disturbances: Vec<DisturbanceSpec>,
     pub noise: NoiseSpec,
+    /// Latency and loss of every V2V link for the whole run (faults add to them).
+    pub v2v: V2vSpec,
     pub controller: ControllerSpec,
     pub metrics: MetricsSpec,
     /// What the platoon does when a vehicle, a link or a sensor fails.
@@ -102,9 +104,23 @@ impl TimeSpec {
 pub struct PlantSpec {
     /// RK4 sub-steps per control period.
     pub substeps: u32,
-    /// Time constant of the low-pass on each vehicle's true curvature theta-dot / v, from
-    /// which the ground-truth alpha of `/plant/truth` is taken [s].
+    /// Time constant of the low-pass on each vehicle's curvature, from which the ground-truth
+    /// alpha of `/plant/truth` is taken [s]; the controllers filter with
+    /// `controller.curvature_tau` (both 0.1 s in the paper's scenarios).
     pub truth_curvature_tau: f64,
+    /// Which angular rate the ground-truth curvature kappa = rate / v of (2) is taken from.
+    pub truth_alpha: TruthAlpha,
+}
+
+/// The angular rate of the predecessor from which the ground truth takes kappa of (2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum TruthAlpha {
+    /// omega_i-1, the angular velocity (input) of (1), as (2) defines kappa and as the
+    /// controllers use it: the truth errors are the paper's e of (3).
+    AngularVelocity,
+    /// theta-dot_i-1 = omega_i-1 + delta_omega_i-1, the true yaw rate (disturbance included).
+    YawRate,
 }
 
 /// A piecewise-constant segment `value` on `[start, end)`.
@@ -213,12 +229,29 @@ pub enum Profile {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct NoiseSpec {
-    /// Multiplicative noise on odometry v and omega: sigma = ratio/3, clipped at ratio.
+    /// Multiplicative noise on every measured longitudinal speed v (own odometry; what the
+    /// beacons carry): sigma = ratio/3, clipped at ratio.
     pub velocity_ratio: f64,
+    /// Multiplicative noise on every measured angular velocity omega (own odometry; what the
+    /// beacons carry): sigma = ratio/3, clipped at ratio.
+    pub omega_ratio: f64,
     /// Gaussian noise on the sensed relative position of the predecessor [m].
     pub relative_position_sigma: f64,
     /// Gaussian noise on the sensed relative heading of the predecessor [rad].
     pub relative_heading_sigma: f64,
+}
+
+/// The V2V links of the whole platoon, for the whole run [ours]. A beacon sent after step k
+/// is nominally used at step k + 1 (one control period of latency); `delay` adds to that.
+/// A `v2v` fault on a vehicle acts on top (the larger delay and loss apply).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct V2vSpec {
+    /// Extra latency of every beacon [s], rounded to whole control periods.
+    pub delay: f64,
+    /// Probability that a beacon is lost on its way to each receiver (a pure function of
+    /// seed, sender, receiver and step).
+    pub loss: f64,
 }
 
 /// The platoon control method.
@@ -681,7 +714,8 @@ impl Scenario {
         self.reference_results.iter().find(|r| r.controller == kind)
     }
 
-    /// The fault schedule of the run, compiled to steps.
+    /// The fault schedule of the run, compiled to steps, with the platoon-wide V2V latency
+    /// and loss of `[v2v]` on every link.
     pub fn fault_schedule(&self) -> FaultSchedule {
         FaultSchedule::new(
             &self.faults,
@@ -690,6 +724,15 @@ impl Scenario {
             self.time.steps(),
             self.seed,
         )
+        .with_base_link(crate::faults::LinkFault {
+            delay_steps: self.v2v_delay_steps(),
+            loss: self.v2v.loss,
+        })
+    }
+
+    /// `v2v.delay` in control periods.
+    pub fn v2v_delay_steps(&self) -> u32 {
+        (self.v2v.delay / self.time.dt).round() as u32
     }
 
     /// `degraded.stale_after` in control periods (at least 1: the nominal beacon age).
@@ -1010,15 +1053,17 @@ impl Scenario {
                 }
             }
         }
-        non_negative("noise.velocity_ratio", self.noise.velocity_ratio)?;
-        if self.noise.velocity_ratio >= 1.0 {
-            return Err(Problem::at(
-                "noise.velocity_ratio",
-                format!(
-                    "expected a ratio below 1, got {}",
-                    self.noise.velocity_ratio
-                ),
-            ));
+        for (key, ratio) in [
+            ("noise.velocity_ratio", self.noise.velocity_ratio),
+            ("noise.omega_ratio", self.noise.omega_ratio),
+        ] {
+            non_negative(key, ratio)?;
+            if ratio >= 1.0 {
+                return Err(Problem::at(
+                    key,
+                    format!("expected a ratio below 1, got {ratio}"),
+                ));
+            }
         }
         non_negative(
             "noise.relative_position_sigma",
@@ -1028,6 +1073,37 @@ impl Scenario {
             "noise.relative_heading_sigma",
             self.noise.relative_heading_sigma,
         )?;
+        non_negative("v2v.delay", self.v2v.delay)?;
+        if self.v2v.delay / dt > f64::from(crate::faults::MAX_DELAY_STEPS) {
+            return Err(Problem(vec![
+                (
+                    "v2v.delay".into(),
+                    format!(
+                        "expected at most {} control periods of time.dt = {dt} s, got {} s",
+                        crate::faults::MAX_DELAY_STEPS,
+                        self.v2v.delay
+                    ),
+                ),
+                (
+                    "time.dt".into(),
+                    format!(
+                        "expected a control period with v2v.delay = {} s at most {} periods, got {dt} s",
+                        self.v2v.delay,
+                        crate::faults::MAX_DELAY_STEPS
+                    ),
+                ),
+            ]));
+        }
+        if !(self.v2v.loss.is_finite() && (0.0..=1.0).contains(&self.v2v.loss)) {
+            return Err(Problem::at(
+                "v2v.loss",
+                format!(
+                    "expected a probability in [0, 1], got {}{}",
+                    self.v2v.loss,
+                    not_finite(self.v2v.loss)
+                ),
+            ));
+        }
         let c = &self.controller;
         positive("controller.lambda", c.lambda)?;
         non_negative("controller.q", c.q)?;
@@ -1680,6 +1756,26 @@ mod tests {
     }
 
     #[test]
+    fn the_platoon_wide_v2v_latency_is_on_every_link_in_whole_control_periods() {
+        let s = Scenario::resolve(
+            ScenarioSource::BuiltIn,
+            &["v2v.delay=0.0204".into(), "v2v.loss=0.25".into()],
+        )
+        .unwrap();
+        let f = s.fault_schedule();
+        for sender in 0..=6 {
+            assert_eq!(f.link(sender, 0).delay_steps, 20);
+            assert_eq!(f.link(sender, 19_999).loss, 0.25);
+        }
+        // beacons are looked at far enough back to see the delayed ones
+        assert!(s.link_window_steps() > 21);
+        assert_eq!(
+            Scenario::paper_sim().fault_schedule().link(3, 10),
+            Default::default()
+        );
+    }
+
+    #[test]
     fn more_followers_than_listed_are_placed_by_the_spacing_rule() {
         let s =
             Scenario::resolve(ScenarioSource::BuiltIn, &["platoon.followers=64".into()]).unwrap();
@@ -1721,6 +1817,11 @@ mod tests {
                 "[controller.proposed]\ndecay_floor = -0.1\n",
                 "controller.proposed.decay_floor",
             ),
+            ("[v2v]\ndelay = -0.001\n", "v2v.delay"),
+            ("[v2v]\ndelay = 100.0\n", "v2v.delay"),
+            ("[v2v]\nloss = 1.5\n", "v2v.loss"),
+            ("[noise]\nomega_ratio = 1.0\n", "noise.omega_ratio"),
+            ("[plant]\ntruth_alpha = \"heading\"\n", "plant.truth_alpha"),
         ] {
             let e = resolve_text(text, &[]).unwrap_err();
             let msg = e.to_string();

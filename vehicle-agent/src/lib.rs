@@ -455,8 +455,10 @@ impl FollowerAgent {
                 vehicle: self.id,
                 announce: 0,
                 _reserved: [0; 3],
+                // the own odometry (noisy, `noise.*_ratio`): the velocity information that
+                // the neighbours use as received
                 v: sensor.v,
-                omega: cmd.omega,
+                omega: sensor.omega,
                 e_x: e.e_x,
                 e_y: e.e_y,
                 e_theta: e.e_theta,
@@ -511,7 +513,7 @@ impl LeaderAgent {
                 step: sensor.step,
                 vehicle: 0,
                 v: sensor.v,
-                omega: control.omega,
+                omega: sensor.omega,
                 ..Beacon::default()
             },
             telemetry: None,
@@ -539,12 +541,12 @@ impl VehicleAgent {
     /// The beacon sent before step 0.
     pub fn announce(&mut self, sensor: &SensorSample) -> Beacon {
         match self {
-            VehicleAgent::Leader(l) => Beacon {
+            VehicleAgent::Leader(_) => Beacon {
                 step: 0,
                 vehicle: 0,
                 announce: 1,
                 v: sensor.v,
-                omega: l.reference.omega(0.0),
+                omega: sensor.omega,
                 ..Beacon::default()
             },
             VehicleAgent::Follower(f) => f.announce(sensor),
