@@ -35,6 +35,60 @@ fn proposed_reproduces_table_2_within_15_percent_and_beats_c2_and_c3() {
 }
 
 #[test]
+fn table_2_measured_the_papers_way_is_within_5_percent_of_the_paper_for_the_proposed_method() {
+    // alpha of the truth errors from the predecessor's angular velocity (2), noise on every
+    // measured v and omega: e_xy MAE 2.7423 cm and e_theta MAE 0.4849 deg in the paper
+    let s = paper_sim(ControllerKind::Proposed);
+    assert_eq!(
+        s.plant.truth_alpha,
+        platoon_model::TruthAlpha::AngularVelocity
+    );
+    let r = run_and_measure(&s);
+    for (name, ours, paper) in [
+        ("e_xy MAE", r.e_xy_mae_cm, 2.7423),
+        ("e_theta MAE", r.e_theta_mae_deg, 0.4849),
+    ] {
+        assert!(
+            (ours - paper).abs() <= 0.05 * paper,
+            "{name}: {ours} vs the paper's {paper}"
+        );
+    }
+    // the yaw-rate definition (the disturbance delta_omega in alpha) measures a smaller e_theta
+    let mut yaw = s.clone();
+    yaw.plant.truth_alpha = platoon_model::TruthAlpha::YawRate;
+    let y = run_and_measure(&yaw);
+    assert!(y.e_theta_mae_deg < 0.8 * r.e_theta_mae_deg);
+    assert!((y.e_xy_mae_cm - r.e_xy_mae_cm).abs() < 0.01 * r.e_xy_mae_cm);
+    // most of (41) is the start-up transient: from 5 s on the error is a fraction of it
+    assert!(r.e_xy_mae_cm_from_5s < 0.25 * r.e_xy_mae_cm);
+}
+
+#[test]
+fn every_noise_channel_changes_the_result() {
+    let mut base = paper_sim(ControllerKind::Proposed);
+    base.time.duration = 12.0;
+    let reference = run_and_measure(&base).details;
+    type Change = fn(&mut Scenario);
+    let channels: [(&str, Change); 4] = [
+        ("noise.velocity_ratio = 0", |s| s.noise.velocity_ratio = 0.0),
+        ("noise.omega_ratio = 0", |s| s.noise.omega_ratio = 0.0),
+        ("noise.relative_position_sigma = 1 mm", |s| {
+            s.noise.relative_position_sigma = 0.001
+        }),
+        ("noise.relative_heading_sigma = 1 mrad", |s| {
+            s.noise.relative_heading_sigma = 0.001
+        }),
+    ];
+    for (name, change) in channels {
+        let mut s = base.clone();
+        change(&mut s);
+        let m = run_and_measure(&s).details;
+        assert_ne!(m.e_xy_mae_cm, reference.e_xy_mae_cm, "{name}");
+        assert_ne!(m.e_theta_mae_deg, reference.e_theta_mae_deg, "{name}");
+    }
+}
+
+#[test]
 fn proposed_errors_converge_after_the_disturbance() {
     let s = paper_sim(ControllerKind::Proposed);
     let mut last = TruthSample::default();

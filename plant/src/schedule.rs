@@ -402,8 +402,8 @@ mod tests {
         let mut received = vec![None; n];
         for _ in 0..s.time.steps() {
             let start = sched.begin();
-            for v in 0..n {
-                received[v] = start.ask[v].then(|| Control {
+            for (v, slot) in received.iter_mut().enumerate() {
+                *slot = start.ask[v].then(|| Control {
                     step: start.step,
                     vehicle: v as u32,
                     u: 0.1,

@@ -22,6 +22,10 @@ const CM_PER_M: f64 = 100.0;
 /// Time comparisons against the metric windows allow this fraction of a control period, so a
 /// sample time `k dt` computed in floating point lands on the intended side of a boundary.
 const TIME_TOLERANCE: f64 = 1e-6;
+/// The `*_from_5s` averages take the samples from this time on [s]: the errors of (41) once
+/// the start-up transient from the initial postures of Table 1 is over (disturbance
+/// rejection), as (42) takes k_0 at 5 s for Table 3.
+pub const SETTLED_FROM_S: f64 = 5.0;
 /// At most this many per-step entries are reserved up front (amortized pushes beyond).
 const MAX_RESERVE: usize = 1 << 20;
 
@@ -38,6 +42,16 @@ pub struct RunMetrics {
     pub e_xy_rmse_cm: f64,
     /// e_theta^RMSE of eq. (41) [deg].
     pub e_theta_rmse_deg: f64,
+    /// e_xy^MAE of eq. (41) over the samples from t = [`SETTLED_FROM_S`] on [cm].
+    pub e_xy_mae_cm_from_5s: f64,
+    /// e_theta^MAE of eq. (41) from t = 5 s on [deg].
+    pub e_theta_mae_deg_from_5s: f64,
+    /// e_xy^RMSE of eq. (41) from t = 5 s on [cm].
+    pub e_xy_rmse_cm_from_5s: f64,
+    /// e_theta^RMSE of eq. (41) from t = 5 s on [deg].
+    pub e_theta_rmse_deg_from_5s: f64,
+    /// Truth samples from t = 5 s on (N of the `*_from_5s` averages).
+    pub settled_steps: u64,
     /// False if any truth error or state (or any telemetry value) was NaN or infinite.
     pub finite: bool,
     /// One per follower 1..=n.
@@ -138,6 +152,8 @@ pub struct MetricsAccumulator {
     vehicle_length: f64,
     windows: Windows,
     steps: u64,
+    /// Truth samples from t = [`SETTLED_FROM_S`] on.
+    settled_steps: u64,
     finite: bool,
     followers: Vec<FollowerAccumulator>,
     leader_path: LeaderPath,
@@ -173,6 +189,7 @@ impl MetricsAccumulator {
                 observer_steady: m.observer_steady,
             },
             steps: 0,
+            settled_steps: 0,
             finite: true,
             followers: (1..=n).map(FollowerAccumulator::new).collect(),
             leader_path: LeaderPath {
@@ -200,10 +217,16 @@ impl MetricsAccumulator {
         let n = self.followers.len();
 
         let in_disturbance_window = self.windows.in_disturbance_window(t);
+        let settled = self.windows.at_or_after(t, SETTLED_FROM_S);
+        self.settled_steps += u64::from(settled);
         for e in &truth.errors {
             self.finite &= e.e_x.is_finite() && e.e_y.is_finite() && e.e_theta.is_finite();
             if let Some(i) = follower_index(e.id, n) {
-                self.followers[i].push_error(e.e_x, e.e_y, e.e_theta, in_disturbance_window);
+                let f = &mut self.followers[i];
+                f.push_error(e.e_x, e.e_y, e.e_theta, in_disturbance_window);
+                if settled {
+                    f.settled.add(e.e_x, e.e_y, e.e_theta);
+                }
             }
         }
 
@@ -311,6 +334,10 @@ impl MetricsAccumulator {
             .iter()
             .map(|f| average(f.sum_sq_e_theta, n * n * samples).sqrt())
             .sum::<f64>();
+        let settled = Sums::average41(
+            self.followers.iter().map(|f| &f.settled),
+            self.settled_steps,
+        );
 
         let vehicles = self
             .followers
@@ -379,6 +406,11 @@ impl MetricsAccumulator {
             e_theta_mae_deg: e_theta_mae.to_degrees(),
             e_xy_rmse_cm: e_xy_rmse * CM_PER_M,
             e_theta_rmse_deg: e_theta_rmse.to_degrees(),
+            e_xy_mae_cm_from_5s: settled[0] * CM_PER_M,
+            e_theta_mae_deg_from_5s: settled[1].to_degrees(),
+            e_xy_rmse_cm_from_5s: settled[2] * CM_PER_M,
+            e_theta_rmse_deg_from_5s: settled[3].to_degrees(),
+            settled_steps: self.settled_steps,
             finite: self.finite,
             vehicles,
             observer,
@@ -453,6 +485,49 @@ fn follower_index(id: u32, n: usize) -> Option<usize> {
     usize::try_from(id).ok()?.checked_sub(1).filter(|&i| i < n)
 }
 
+/// The sums of (41) of one follower over a set of samples.
+#[derive(Debug, Clone, Copy, Default)]
+struct Sums {
+    /// sum_k |e_x(k)| + |e_y(k)| [m].
+    abs_xy: f64,
+    /// sum_k |e_theta(k)| [rad].
+    abs_theta: f64,
+    /// sum_k e_x(k)^2 + e_y(k)^2 [m^2].
+    sq_xy: f64,
+    /// sum_k e_theta(k)^2 [rad^2].
+    sq_theta: f64,
+}
+
+impl Sums {
+    fn add(&mut self, e_x: f64, e_y: f64, e_theta: f64) {
+        self.abs_xy += e_x.abs() + e_y.abs();
+        self.abs_theta += e_theta.abs();
+        self.sq_xy += e_x * e_x + e_y * e_y;
+        self.sq_theta += e_theta * e_theta;
+    }
+
+    /// Eq. (41) over n followers and N samples each: `[e_xy^MAE, e_theta^MAE, e_xy^RMSE,
+    /// e_theta^RMSE]` in m and rad, the RMSE as printed, `sum_i sqrt(sum_k e^2 / (n^2 N))`;
+    /// zeros without samples.
+    fn average41<'a>(followers: impl Iterator<Item = &'a Sums> + Clone, samples: u64) -> [f64; 4] {
+        let n = followers.clone().count() as f64;
+        let big_n = samples as f64;
+        if n == 0.0 || big_n == 0.0 {
+            return [0.0; 4];
+        }
+        let f = followers.clone();
+        [
+            f.clone().map(|s| s.abs_xy).sum::<f64>() / (n * big_n),
+            f.clone().map(|s| s.abs_theta).sum::<f64>() / (n * big_n),
+            f.clone()
+                .map(|s| (s.sq_xy / (n * n * big_n)).sqrt())
+                .sum::<f64>(),
+            f.map(|s| (s.sq_theta / (n * n * big_n)).sqrt())
+                .sum::<f64>(),
+        ]
+    }
+}
+
 /// The running sums of one follower.
 struct FollowerAccumulator {
     id: u32,
@@ -464,6 +539,8 @@ struct FollowerAccumulator {
     sum_sq_e_xy: f64,
     /// sum_k e_theta(k)^2 [rad^2].
     sum_sq_e_theta: f64,
+    /// The sums of (41) from t = [`SETTLED_FROM_S`] on.
+    settled: Sums,
     /// max |e_x|, |e_y|, |e_theta| over the disturbance window [m, m, rad].
     peak: [f64; 3],
     /// Index of the leader-path segment nearest to this follower; only moves forward.
@@ -487,6 +564,7 @@ impl FollowerAccumulator {
             sum_abs_e_theta: 0.0,
             sum_sq_e_xy: 0.0,
             sum_sq_e_theta: 0.0,
+            settled: Sums::default(),
             peak: [0.0; 3],
             path_segment: 0,
             path_departure: 0.0,
@@ -808,6 +886,50 @@ mod tests {
         assert_eq!(m.vehicles[0].final_gamma_hat, None);
         assert_eq!(m.vehicles[0].max_gamma_hat, None);
         assert!(serde_json::to_string(&m).is_ok());
+    }
+
+    #[test]
+    fn the_from_5s_averages_of_41_take_the_samples_from_t_5_s_on_only() {
+        // dt = 1 s: samples at t = 0..=9; large errors before 5 s, small from 5 s on
+        let dt = 1.0;
+        let mut s = scenario(2, dt);
+        s.time.duration = 10.0;
+        let mut acc = MetricsAccumulator::new(&s);
+        for k in 0..10 {
+            let errors = if k < 5 {
+                [(1.0, 1.0, 1.0), (2.0, -2.0, 0.5)]
+            } else if k % 2 == 0 {
+                [(0.01, 0.0, 0.02), (0.0, 0.03, -0.04)]
+            } else {
+                [(0.03, 0.0, 0.0), (0.0, -0.01, 0.0)]
+            };
+            acc.push_truth(&truth(k, dt, &[], &errors));
+        }
+        let m = acc.finish();
+        // 5 samples from t = 5 s (k = 5..=9: three odd, two even)
+        // MAE: vehicle 1 (3 * 0.03 + 2 * 0.01) / 5, vehicle 2 (3 * 0.01 + 2 * 0.03) / 5
+        assert_close(m.e_xy_mae_cm_from_5s, (0.11 + 0.09) / 10.0 * 100.0, 1e-9);
+        assert_close(
+            m.e_theta_mae_deg_from_5s,
+            (2.0 * 0.02 + 2.0 * 0.04) / 10.0 * 180.0 / std::f64::consts::PI,
+            1e-9,
+        );
+        // RMSE as printed: sum over vehicles of sqrt(sum_k e^2 / (n^2 N))
+        let r1 = ((3.0 * 0.0009 + 2.0 * 0.0001) / 20.0_f64).sqrt();
+        let r2 = ((3.0 * 0.0001 + 2.0 * 0.0009) / 20.0_f64).sqrt();
+        assert_close(m.e_xy_rmse_cm_from_5s, (r1 + r2) * 100.0, 1e-9);
+        let t1 = (2.0 * 0.0004 / 20.0_f64).sqrt();
+        let t2 = (2.0 * 0.0016 / 20.0_f64).sqrt();
+        assert_close(m.e_theta_rmse_deg_from_5s, (t1 + t2).to_degrees(), 1e-9);
+        // the whole-run numbers include the start: (5 (2 + 4) + 0.2) / (2 10) m
+        assert_close(m.e_xy_mae_cm, 30.2 / 20.0 * 100.0, 1e-9);
+        assert_eq!(m.settled_steps, 5);
+        // a run shorter than 5 s has no such samples: zeros
+        let mut short = MetricsAccumulator::new(&s);
+        short.push_truth(&truth(0, dt, &[], &[(1.0, 1.0, 1.0), (1.0, 1.0, 1.0)]));
+        let m = short.finish();
+        assert_eq!(m.e_xy_mae_cm_from_5s, 0.0);
+        assert_eq!(m.e_theta_rmse_deg_from_5s, 0.0);
     }
 
     #[test]

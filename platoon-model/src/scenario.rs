@@ -2013,7 +2013,8 @@ mod tests {
     fn regression_the_scenario_name_is_a_plain_file_name() {
         for name in ["../../evil", "/etc/x", "", ".hidden", "a/b"] {
             let spec = format!("name={name:?}");
-            let e = Scenario::resolve(ScenarioSource::BuiltIn, &[spec.clone()]).unwrap_err();
+            let e = Scenario::resolve(ScenarioSource::BuiltIn, std::slice::from_ref(&spec))
+                .unwrap_err();
             let msg = e.to_string();
             assert!(
                 msg.starts_with(&format!("--set `{spec}`: key `name`")),

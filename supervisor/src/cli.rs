@@ -40,6 +40,9 @@ pub enum Command {
     Schema,
     /// Measure steps/s per platoon size: fused, the process floor, lockstep, lockstep recorded.
     Bench(BenchArgs),
+    /// Run a grid of fused runs over scenario keys, controllers, seeds and faults in parallel;
+    /// write one row per run (CSV, JSON), a summary over the seeds and a plot per metric.
+    Sweep(crate::sweep::SweepArgs),
     /// (internal) Run the plant of a supervised run.
     #[command(name = "__plant", hide = true)]
     Plant(PlantRoleArgs),
@@ -188,7 +191,7 @@ fn parse_seed(s: &str) -> Result<u64, String> {
     })
 }
 
-fn parse_controller(s: &str) -> Result<ControllerKind, String> {
+pub(crate) fn parse_controller(s: &str) -> Result<ControllerKind, String> {
     ControllerKind::parse(s).ok_or_else(|| {
         format!(
             "unknown controller `{s}`: expected one of {}",
@@ -239,7 +242,7 @@ fn signal_name(sig: i32) -> &'static str {
 }
 
 /// Writes `text` to stdout.
-fn print_out(text: &str) -> Result<(), CliError> {
+pub(crate) fn print_out(text: &str) -> Result<(), CliError> {
     crate::console::out(text).map_err(CliError::Stdout)
 }
 
@@ -279,6 +282,11 @@ pub fn command_line() -> i32 {
 impl ScenarioArgs {
     /// The scenario after the file, the `--set` overrides and the named options.
     pub fn resolve(&self) -> Result<Scenario, ScenarioError> {
+        self.resolve_with(&[])
+    }
+
+    /// [`ScenarioArgs::resolve`] with `extra` overrides applied last (a sweep's varied keys).
+    pub fn resolve_with(&self, extra: &[Override]) -> Result<Scenario, ScenarioError> {
         let source = match &self.scenario {
             Some(p) => ScenarioSource::File(p.clone()),
             None => ScenarioSource::BuiltIn,
@@ -311,6 +319,7 @@ impl ScenarioArgs {
             let spec = format!("time.duration={d:?}");
             overrides.push(Override::option("--duration", &seconds(d), spec));
         }
+        overrides.extend(extra.iter().cloned());
         let mut scenario = Scenario::resolve_with(source, &overrides)?;
         self.add_faults(&mut scenario)?;
         Ok(scenario)
@@ -411,6 +420,12 @@ pub struct MetricsReport {
     pub e_theta_mae_deg: f64,
     pub e_xy_rmse_cm: f64,
     pub e_theta_rmse_deg: f64,
+    /// The four numbers of (41) over the samples from t = 5 s on (after the start-up
+    /// transient).
+    pub e_xy_mae_cm_from_5s: f64,
+    pub e_theta_mae_deg_from_5s: f64,
+    pub e_xy_rmse_cm_from_5s: f64,
+    pub e_theta_rmse_deg_from_5s: f64,
     pub wall_s: f64,
     pub steps_per_s: f64,
     pub deadline_misses: u64,
@@ -463,6 +478,10 @@ impl MetricsReport {
             e_theta_mae_deg: details.e_theta_mae_deg,
             e_xy_rmse_cm: details.e_xy_rmse_cm,
             e_theta_rmse_deg: details.e_theta_rmse_deg,
+            e_xy_mae_cm_from_5s: details.e_xy_mae_cm_from_5s,
+            e_theta_mae_deg_from_5s: details.e_theta_mae_deg_from_5s,
+            e_xy_rmse_cm_from_5s: details.e_xy_rmse_cm_from_5s,
+            e_theta_rmse_deg_from_5s: details.e_theta_rmse_deg_from_5s,
             wall_s,
             steps_per_s: details.steps as f64 / wall_s.max(1e-9),
             deadline_misses: details.deadline_misses,
@@ -564,6 +583,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Show(args) => print_out(&args.resolve()?.to_toml()),
         Command::Schema => print_out(&Scenario::json_schema()),
         Command::Bench(args) => bench(args),
+        Command::Sweep(args) => crate::sweep::sweep(args),
         Command::Plant(args) => crate::roles::plant_role(&args),
         Command::VehicleAgent(args) => crate::roles::agent_role(&args),
     }
@@ -578,7 +598,7 @@ fn scenario_text(args: &ScenarioArgs, resolved: &Scenario) -> String {
 
 impl ScenarioArgs {
     /// The files the command reads.
-    fn inputs(&self) -> Vec<&Path> {
+    pub(crate) fn inputs(&self) -> Vec<&Path> {
         self.scenario.iter().map(PathBuf::as_path).collect()
     }
 }

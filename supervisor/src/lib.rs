@@ -10,6 +10,7 @@ mod report;
 mod roles;
 mod runtime;
 pub mod signals;
+pub mod sweep;
 
 pub use cli::{
     command_line, execute, run_and_measure, run_fused_recorded, Cli, CliError, Command,

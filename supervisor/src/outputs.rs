@@ -38,6 +38,14 @@ pub enum Kind {
     CompareMarkdown,
     /// The JSON of `bench --json`.
     BenchJson,
+    /// `sweep.csv`: one line per run of `platoon sweep`.
+    SweepCsv,
+    /// `sweep.json`: the runs of `platoon sweep`.
+    SweepJson,
+    /// `summary.md` of `platoon sweep`.
+    SweepMarkdown,
+    /// A plot of `platoon sweep` (any PNG image is taken for one).
+    Png,
 }
 
 impl Kind {
@@ -48,6 +56,10 @@ impl Kind {
             Kind::CompareJson => "a compare JSON",
             Kind::CompareMarkdown => "a compare table",
             Kind::BenchJson => "a bench JSON",
+            Kind::SweepCsv => "a sweep CSV",
+            Kind::SweepJson => "a sweep JSON",
+            Kind::SweepMarkdown => "a sweep summary",
+            Kind::Png => "a PNG image",
         }
     }
 
@@ -73,6 +85,13 @@ impl Kind {
                     .all(|k| v.get(k).is_some())
                     && v.get("rows").is_some_and(serde_json::Value::is_array)
             }),
+            Kind::SweepCsv => bytes.starts_with(b"run,controller,seed,"),
+            Kind::SweepJson => json().is_some_and(|v| {
+                v.get("sweep").is_some_and(serde_json::Value::is_object)
+                    && v.get("rows").is_some_and(serde_json::Value::is_array)
+            }),
+            Kind::SweepMarkdown => bytes.starts_with(b"Sweep of `"),
+            Kind::Png => bytes.starts_with(b"\x89PNG\r\n\x1a\n"),
             Kind::CompareMarkdown => std::str::from_utf8(bytes).is_ok_and(|t| {
                 t.starts_with("Scenario `") && t.contains("\n| Method | e_xy MAE [cm] |")
             }),

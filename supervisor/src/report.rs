@@ -84,6 +84,15 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
         "  e_th [deg]  {:>9.4}   {:>9.4}",
         r.e_theta_mae_deg, r.e_theta_rmse_deg
     );
+    let _ = writeln!(
+        s,
+        "  from {} s:   e_xy {:.4} / {:.4} cm, e_th {:.4} / {:.4} deg",
+        platoon_analysis::SETTLED_FROM_S,
+        r.e_xy_mae_cm_from_5s,
+        r.e_xy_rmse_cm_from_5s,
+        r.e_theta_mae_deg_from_5s,
+        r.e_theta_rmse_deg_from_5s
+    );
     if let Some(p) = scenario.reference(r.controller) {
         let _ = writeln!(
             s,
@@ -253,6 +262,33 @@ pub fn compare_markdown(scenario: &Scenario, rows: &[MetricsReport]) -> String {
             } else {
                 format!("{mesh:.3}")
             }
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nFrom t = {} s on (disturbance rejection, after the start-up transient from the initial postures), eq. (41) over those samples:\n",
+        platoon_analysis::SETTLED_FROM_S
+    );
+    let _ = writeln!(
+        s,
+        "| Method | e_xy MAE [cm] | e_th MAE [deg] | e_xy RMSE [cm] | e_th RMSE [deg] | share of the whole-run e_xy MAE before {} s |",
+        platoon_analysis::SETTLED_FROM_S
+    );
+    let _ = writeln!(s, "|---|---:|---:|---:|---:|---:|");
+    for r in rows {
+        let late_share = r.e_xy_mae_cm_from_5s * r.details.settled_steps as f64
+            / (r.e_xy_mae_cm * r.steps as f64).max(f64::MIN_POSITIVE);
+        let flag = if r.diverged { " (diverged)" } else { "" };
+        let _ = writeln!(
+            s,
+            "| {}{} | {:.4} | {:.4} | {:.4} | {:.4} | {:.0}% |",
+            r.controller,
+            flag,
+            r.e_xy_mae_cm_from_5s,
+            r.e_theta_mae_deg_from_5s,
+            r.e_xy_rmse_cm_from_5s,
+            r.e_theta_rmse_deg_from_5s,
+            100.0 * (1.0 - late_share)
         );
     }
     let with_observer: Vec<&MetricsReport> = rows

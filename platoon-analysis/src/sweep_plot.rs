@@ -1,0 +1,411 @@
+//! The plots of a parameter sweep: each metric against the first varied key, one curve per
+//! controller (and per value of the other varied keys), the mean over the seeds with a bar of
+//! +- one standard deviation; diverged runs are left out of the means and get a plot of
+//! their own (the fraction of the seeds that diverged). Without a varied key the x axis is
+//! the seed. PNG, drawn with plotters and the bundled DejaVu Sans font.
+
+use crate::sweep_table::{Group, Sweep, PLOTTED_METRICS, SWEEP_METRICS};
+use plotters::prelude::*;
+use std::sync::Once;
+
+/// Size of every plot [px].
+const WIDTH: u32 = 960;
+const HEIGHT: u32 = 600;
+/// A metric spanning more than this ratio (all values > 0) gets a logarithmic axis.
+const LOG_AXIS_RATIO: f64 = 30.0;
+
+/// One curve: (x, mean, standard deviation) per point, in x order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Curve {
+    pub label: String,
+    pub points: Vec<(f64, f64, f64)>,
+}
+
+/// The x axis of a sweep's plots: its name, and the labels of a key whose values are not all
+/// numbers (plotted at 0, 1, 2, ...).
+#[derive(Debug, Clone, PartialEq)]
+pub struct XAxis {
+    pub label: String,
+    pub categories: Option<Vec<String>>,
+}
+
+fn x_axis(sweep: &Sweep) -> XAxis {
+    let Some(key) = sweep.keys.first() else {
+        return XAxis {
+            label: "seed".into(),
+            categories: None,
+        };
+    };
+    let mut values: Vec<String> = Vec::new();
+    for r in &sweep.rows {
+        if !values.contains(&r.params[0]) {
+            values.push(r.params[0].clone());
+        }
+    }
+    let numeric = values.iter().all(|v| v.trim().parse::<f64>().is_ok());
+    XAxis {
+        label: key.clone(),
+        categories: (!numeric).then_some(values),
+    }
+}
+
+fn x_of(axis: &XAxis, value: &str) -> f64 {
+    match &axis.categories {
+        Some(c) => c.iter().position(|v| v == value).unwrap_or(0) as f64,
+        None => value.trim().parse().unwrap_or(f64::NAN),
+    }
+}
+
+/// The label of a group's curve: the controller and the other varied keys' values.
+fn curve_label(sweep: &Sweep, g: &Group) -> String {
+    let mut s = g.controller.clone();
+    for (k, v) in sweep.keys.iter().zip(&g.params).skip(1) {
+        s.push_str(&format!(", {k}={v}"));
+    }
+    s
+}
+
+/// The curves of metric `m` (an index into [`SWEEP_METRICS`]), or of the fraction of diverged
+/// runs with `m = None`.
+pub fn curves(sweep: &Sweep, m: Option<usize>) -> (XAxis, Vec<Curve>) {
+    let axis = x_axis(sweep);
+    let mut out: Vec<Curve> = Vec::new();
+    let mut push =
+        |label: String, point: (f64, f64, f64)| match out.iter_mut().find(|c| c.label == label) {
+            Some(c) => c.points.push(point),
+            None => out.push(Curve {
+                label,
+                points: vec![point],
+            }),
+        };
+    if sweep.keys.is_empty() {
+        for r in &sweep.rows {
+            let y = match m {
+                Some(m) if !r.diverged => r.metrics[m],
+                Some(_) => f64::NAN,
+                None => f64::from(u8::from(r.diverged)),
+            };
+            push(r.controller.clone(), (r.seed as f64, y, 0.0));
+        }
+    } else {
+        for g in sweep.groups() {
+            let x = x_of(&axis, &g.params[0]);
+            let (y, sd) = match m {
+                Some(m) => (g.stats[m].mean, g.stats[m].std),
+                None => (g.diverged as f64 / g.runs.max(1) as f64, 0.0),
+            };
+            push(curve_label(sweep, &g), (x, y, sd));
+        }
+    }
+    for c in &mut out {
+        c.points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    }
+    (axis, out)
+}
+
+/// Registers the bundled font once (plotters' `ab_glyph` text needs a registered font).
+fn register_font() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+    });
+}
+
+/// A line plot of `curves` as PNG bytes. NaN points are left out (a gap in the line).
+pub fn line_plot_png(
+    title: &str,
+    axis: &XAxis,
+    y_label: &str,
+    curves: &[Curve],
+) -> Result<Vec<u8>, String> {
+    register_font();
+    let finite = |p: &&(f64, f64, f64)| p.0.is_finite() && p.1.is_finite();
+    let all: Vec<(f64, f64, f64)> = curves
+        .iter()
+        .flat_map(|c| c.points.iter().filter(finite).copied())
+        .collect();
+    let (mut x0, mut x1) = all
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.0), b.max(p.0))
+        });
+    let (ymin, ymax) = all
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.1 - p.2.max(0.0)), b.max(p.1 + p.2.max(0.0)))
+        });
+    let low = all.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+    let log = low > 0.0 && ymax / low > LOG_AXIS_RATIO;
+    let tr = |y: f64| if log { y.max(low * 0.5).log10() } else { y };
+    let (mut y0, mut y1) = if all.is_empty() {
+        (0.0, 1.0)
+    } else {
+        (tr(ymin.max(if log { low * 0.5 } else { ymin })), tr(ymax))
+    };
+    if !(x0.is_finite() && x1.is_finite()) {
+        (x0, x1) = (0.0, 1.0);
+    }
+    if x1 - x0 <= 0.0 {
+        (x0, x1) = (x0 - 0.5, x1 + 0.5);
+    } else {
+        let pad = 0.03 * (x1 - x0);
+        (x0, x1) = (x0 - pad, x1 + pad);
+    }
+    if y1 - y0 <= 0.0 {
+        (y0, y1) = (y0 - 0.5, y1 + 0.5);
+    } else {
+        let pad = 0.06 * (y1 - y0);
+        (y0, y1) = (
+            if log || y0 < 0.0 {
+                y0 - pad
+            } else {
+                (y0 - pad).max(0.0)
+            },
+            y1 + pad,
+        );
+    }
+    fn e<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> String {
+        e.to_string()
+    }
+    let mut buf = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (WIDTH, HEIGHT)).into_drawing_area();
+        root.fill(&WHITE).map_err(e)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 22))
+            .margin(14)
+            .x_label_area_size(48)
+            .y_label_area_size(72)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(e)?;
+        let categories = axis.categories.clone();
+        let x_format = move |x: &f64| match &categories {
+            Some(c) => {
+                let i = x.round();
+                if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < c.len() {
+                    c[i as usize].clone()
+                } else {
+                    String::new()
+                }
+            }
+            None => format!("{}", (x * 1e9).round() / 1e9),
+        };
+        let y_format = move |y: &f64| {
+            let v = if log { 10f64.powf(*y) } else { *y };
+            let a = v.abs();
+            if a != 0.0 && !(1e-3..1e5).contains(&a) {
+                format!("{v:.1e}")
+            } else {
+                format!("{}", (v * 1e4).round() / 1e4)
+            }
+        };
+        chart
+            .configure_mesh()
+            .x_desc(axis.label.as_str())
+            .y_desc(if log {
+                format!("{y_label} (log scale)")
+            } else {
+                y_label.to_string()
+            })
+            .x_labels(match &axis.categories {
+                Some(c) => c.len().max(2),
+                None => 10,
+            })
+            .x_label_formatter(&x_format)
+            .y_label_formatter(&y_format)
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(e)?;
+        for (i, c) in curves.iter().enumerate() {
+            let color = Palette99::pick(i).to_rgba();
+            // segments between consecutive finite points only: a NaN breaks the line
+            let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+            for p in &c.points {
+                if p.0.is_finite() && p.1.is_finite() {
+                    runs.last_mut().expect("non-empty").push((p.0, tr(p.1)));
+                } else if !runs.last().expect("non-empty").is_empty() {
+                    runs.push(Vec::new());
+                }
+            }
+            let mut first = true;
+            for run in runs.into_iter().filter(|r| !r.is_empty()) {
+                let series = chart
+                    .draw_series(LineSeries::new(run.clone(), color.stroke_width(2)))
+                    .map_err(e)?;
+                if first {
+                    series.label(c.label.as_str()).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
+                    });
+                    first = false;
+                }
+                chart
+                    .draw_series(run.iter().map(|&p| Circle::new(p, 3, color.filled())))
+                    .map_err(e)?;
+            }
+            chart
+                .draw_series(
+                    c.points
+                        .iter()
+                        .filter(finite)
+                        .filter(|p| p.2 > 0.0)
+                        .map(|p| {
+                            PathElement::new(
+                                vec![(p.0, tr(p.1 - p.2)), (p.0, tr(p.1 + p.2))],
+                                color,
+                            )
+                        }),
+                )
+                .map_err(e)?;
+        }
+        if !curves.is_empty() {
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperLeft)
+                .label_font(("sans-serif", 15))
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(e)?;
+        }
+        root.present().map_err(e)?;
+    }
+    let mut png = Vec::new();
+    image::ImageEncoder::write_image(
+        image::codecs::png::PngEncoder::new(&mut png),
+        &buf,
+        WIDTH,
+        HEIGHT,
+        image::ColorType::Rgb8,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(png)
+}
+
+/// The file names of a sweep's plots, in the order [`sweep_plots`] makes them.
+pub fn plot_files() -> Vec<String> {
+    SWEEP_METRICS[..PLOTTED_METRICS]
+        .iter()
+        .map(|m| format!("{}.png", m.key))
+        .chain(std::iter::once("diverged.png".to_string()))
+        .collect()
+}
+
+/// Every plot of a sweep: `(file name, PNG bytes)`, one per plotted metric and one of the
+/// fraction of diverged runs.
+pub fn sweep_plots(sweep: &Sweep) -> Result<Vec<(String, Vec<u8>)>, String> {
+    let mut out = Vec::new();
+    for (m, metric) in SWEEP_METRICS[..PLOTTED_METRICS].iter().enumerate() {
+        let (axis, c) = curves(sweep, Some(m));
+        let title = format!("{}: {}", sweep.scenario, metric.label);
+        out.push((
+            format!("{}.png", metric.key),
+            line_plot_png(&title, &axis, metric.label, &c)?,
+        ));
+    }
+    let (axis, c) = curves(sweep, None);
+    let title = format!("{}: runs that diverged", sweep.scenario);
+    out.push((
+        "diverged.png".into(),
+        line_plot_png(&title, &axis, "fraction of the seeds diverged", &c)?,
+    ));
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep_table::SweepRow;
+
+    fn sweep(keys: &[&str], values: &[&str]) -> Sweep {
+        let mut rows = Vec::new();
+        for (i, v) in values.iter().enumerate() {
+            for (j, c) in ["proposed", "c2"].iter().enumerate() {
+                for seed in 1..=2u64 {
+                    let e = (i + 1) as f64 * (j + 1) as f64 + seed as f64 * 0.1;
+                    rows.push(SweepRow {
+                        run: rows.len(),
+                        controller: c.to_string(),
+                        seed,
+                        params: keys.iter().map(|_| v.to_string()).collect(),
+                        diverged: i == 2 && j == 1,
+                        diverged_at_s: None,
+                        metrics: vec![e; SWEEP_METRICS.len()],
+                        wall_s: 0.0,
+                    });
+                }
+            }
+        }
+        Sweep {
+            scenario: "test".into(),
+            keys: keys.iter().map(|k| k.to_string()).collect(),
+            controllers: vec!["proposed".into(), "c2".into()],
+            seeds: vec![1, 2],
+            faults: vec![],
+            rows,
+        }
+    }
+
+    #[test]
+    fn one_curve_per_controller_of_the_seed_means_against_the_varied_key() {
+        let s = sweep(&["time.dt"], &["0.001", "0.002", "0.005"]);
+        let (axis, c) = curves(&s, Some(0));
+        assert_eq!(axis.label, "time.dt");
+        assert_eq!(axis.categories, None);
+        assert_eq!(c.len(), 2);
+        assert_eq!(c[0].label, "proposed");
+        assert_eq!(c[0].points.len(), 3);
+        // mean of 1.1 and 1.2; sample std of the two
+        let (x, y, sd) = c[0].points[0];
+        assert_eq!(x, 0.001);
+        assert!((y - 1.15).abs() < 1e-12 && (sd - 0.05f64.hypot(0.05)).abs() < 1e-12);
+        // c2 diverged on both seeds at the last point: no mean there
+        assert!(c[1].points[2].1.is_nan());
+        let (_, d) = curves(&s, None);
+        assert_eq!(d[1].points[2].1, 1.0);
+        assert_eq!(d[0].points[2].1, 0.0);
+    }
+
+    #[test]
+    fn values_that_are_not_numbers_are_categories_and_no_key_means_the_seed_axis() {
+        let s = sweep(
+            &["controller.observer.discretisation"],
+            &["implicit", "explicit"],
+        );
+        let (axis, c) = curves(&s, Some(1));
+        assert_eq!(
+            axis.categories,
+            Some(vec!["implicit".to_string(), "explicit".to_string()])
+        );
+        assert_eq!(c[0].points[1].0, 1.0);
+        let s = sweep(&[], &["x"]);
+        let (axis, c) = curves(&s, Some(0));
+        assert_eq!(axis.label, "seed");
+        assert_eq!(
+            c[0].points.iter().map(|p| p.0).collect::<Vec<_>>(),
+            [1.0, 2.0]
+        );
+    }
+
+    #[test]
+    fn every_plot_is_a_png_of_the_set_size() {
+        let s = sweep(&["v2v.delay"], &["0", "0.01", "0.02"]);
+        let plots = sweep_plots(&s).unwrap();
+        assert_eq!(
+            plots.iter().map(|p| p.0.clone()).collect::<Vec<_>>(),
+            plot_files()
+        );
+        for (name, png) in &plots {
+            assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"), "{name}");
+            // IHDR: width and height, big endian, at bytes 16..24
+            assert_eq!(&png[16..20], &WIDTH.to_be_bytes(), "{name}");
+            assert_eq!(&png[20..24], &HEIGHT.to_be_bytes(), "{name}");
+        }
+        // an empty sweep still draws (empty axes)
+        let empty = Sweep { rows: vec![], ..s };
+        assert!(sweep_plots(&empty).is_ok());
+    }
+}
