@@ -3,8 +3,10 @@
 //! The paper's "zero-mean Gaussian noise with a maximum of 2% of the corresponding values" on
 //! the velocity information is read as multiplicative noise on every measured speed
 //! (`noise.velocity_ratio`) and angular velocity (`noise.omega_ratio`): `x (1 + n)`,
-//! `n ~ N(0, (ratio/3)^2)` clipped to `[-ratio, ratio]`. Each vehicle uses its own measurement
-//! and sends it in its beacon, so the neighbours' values are noisy as received.
+//! `n ~ N(0, (ratio/3)^2)` clipped to `[-ratio, ratio]`. Each vehicle uses its own measured
+//! speed and sends it in its beacon, with the angular velocity it drives at as measured (the
+//! agent adds that noise, `vehicle_agent::ReportedOmega`), so the neighbours' values are
+//! noisy as received.
 //! The sensed relative pose gets additive Gaussian noise (none in the paper).
 //!
 //! Every step draws the same count of numbers per vehicle, whatever the noise levels, so the

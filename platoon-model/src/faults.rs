@@ -956,6 +956,15 @@ impl FaultSchedule {
     }
 }
 
+/// A standard normal number that depends only on its key (Box-Muller on two hashed
+/// uniforms): noise that every process of a run draws alike without sharing a stream.
+pub fn keyed_normal(seed: u64, stream: u64, vehicle: u64, index: u64) -> f64 {
+    let h = mix64(seed ^ mix64(stream ^ mix64(vehicle ^ mix64(index))));
+    let u1 = ((h >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
+    let u2 = ((mix64(h) >> 11) as f64) / (1u64 << 53) as f64;
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
 /// SplitMix64's finaliser: a well-mixed 64-bit hash.
 pub fn mix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -970,6 +979,22 @@ mod tests {
 
     fn parse(s: &str) -> FaultSpec {
         FaultSpec::parse(s).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn keyed_normal_numbers_are_standard_normal_and_a_function_of_their_key() {
+        let k = 100_000u64;
+        let xs: Vec<f64> = (0..k).map(|i| keyed_normal(7, 3, 2, i)).collect();
+        let mean = xs.iter().sum::<f64>() / k as f64;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / k as f64;
+        assert!(
+            mean.abs() < 0.01 && (var - 1.0).abs() < 0.02,
+            "{mean} {var}"
+        );
+        assert_eq!(keyed_normal(7, 3, 2, 5), xs[5]);
+        assert_ne!(keyed_normal(8, 3, 2, 5), xs[5]);
+        assert_ne!(keyed_normal(7, 4, 2, 5), xs[5]);
+        assert_ne!(keyed_normal(7, 3, 1, 5), xs[5]);
     }
 
     #[test]

@@ -12,9 +12,9 @@ pub mod topics;
 
 pub use events::{signal_name, Detection, Event, EventDetail, EventWire, ExitCause, Mode, ModeSet};
 pub use faults::{
-    mix64, to_step, validate_faults, DurationRule, FaultKind, FaultParseError, FaultSchedule,
-    FaultSpec, FaultTransition, LinkFault, Presence, ProcessAction, ScheduledAction, SensorFault,
-    MAX_DELAY_STEPS,
+    keyed_normal, mix64, to_step, validate_faults, DurationRule, FaultKind, FaultParseError,
+    FaultSchedule, FaultSpec, FaultTransition, LinkFault, Presence, ProcessAction, ScheduledAction,
+    SensorFault, MAX_DELAY_STEPS,
 };
 pub use messages::{
     AgentRecord, Beacon, Control, ControlMsg, EndReason, ErrorTruth, NoticeKind, ObserverTelemetry,

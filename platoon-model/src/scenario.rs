@@ -232,8 +232,8 @@ pub struct NoiseSpec {
     /// Multiplicative noise on every measured longitudinal speed v (own odometry; what the
     /// beacons carry): sigma = ratio/3, clipped at ratio.
     pub velocity_ratio: f64,
-    /// Multiplicative noise on every measured angular velocity omega (own odometry; what the
-    /// beacons carry): sigma = ratio/3, clipped at ratio.
+    /// Multiplicative noise on every measured angular velocity omega (own odometry; the
+    /// angular velocity a vehicle reports in its beacon): sigma = ratio/3, clipped at ratio.
     pub omega_ratio: f64,
     /// Gaussian noise on the sensed relative position of the predecessor [m].
     pub relative_position_sigma: f64,

@@ -279,6 +279,10 @@ pub fn compare_markdown(scenario: &Scenario, rows: &[MetricsReport]) -> String {
         let late_share = r.e_xy_mae_cm_from_5s * r.details.settled_steps as f64
             / (r.e_xy_mae_cm * r.steps as f64).max(f64::MIN_POSITIVE);
         let flag = if r.diverged { " (diverged)" } else { "" };
+        if r.details.settled_steps == 0 {
+            let _ = writeln!(s, "| {}{} | - | - | - | - | - |", r.controller, flag);
+            continue;
+        }
         let _ = writeln!(
             s,
             "| {}{} | {:.4} | {:.4} | {:.4} | {:.4} | {:.0}% |",

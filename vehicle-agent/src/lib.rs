@@ -70,6 +70,40 @@ use platoon_model::{
     SensorSample,
 };
 
+/// Stream id of the noise on the angular velocity a vehicle reports in its beacon.
+const REPORTED_OMEGA_STREAM: u64 = 0x0BE4_C0A7;
+
+/// The angular velocity a vehicle reports in its beacon: the angular velocity it drives at over
+/// the coming period (its command) as its odometry measures it, `omega (1 + n)`,
+/// `n ~ N(0, (ratio/3)^2)` clipped to `[-ratio, ratio]` (`noise.omega_ratio`), with `n` a pure
+/// function of (seed, vehicle, step), so every mode sends the same beacons.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReportedOmega {
+    ratio: f64,
+    seed: u64,
+    vehicle: u64,
+}
+
+impl ReportedOmega {
+    pub fn new(scenario: &Scenario, vehicle: u32) -> Self {
+        ReportedOmega {
+            ratio: scenario.noise.omega_ratio,
+            seed: scenario.seed,
+            vehicle: u64::from(vehicle),
+        }
+    }
+
+    /// `omega` as measured at `step`.
+    pub fn measure(&self, omega: f64, step: u64) -> f64 {
+        let r = self.ratio;
+        if r == 0.0 {
+            return omega;
+        }
+        let n = platoon_model::keyed_normal(self.seed, REPORTED_OMEGA_STREAM, self.vehicle, step);
+        omega * (1.0 + (n * r / 3.0).clamp(-r, r))
+    }
+}
+
 /// Which neighbour a beacon comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Side {
@@ -211,6 +245,8 @@ pub struct FollowerAgent {
     last_errors: RelativeErrors,
     /// The stop-and-go law is in charge (the platoon law starts afresh when it hands back).
     low_speed: bool,
+    /// The noise on the angular velocity of the beacons.
+    reported_omega: ReportedOmega,
 }
 
 /// The method a follower runs; each variant implements [`PlatoonController`].
@@ -276,6 +312,7 @@ impl FollowerAgent {
             last_pred: None,
             last_errors: RelativeErrors::default(),
             low_speed: false,
+            reported_omega: ReportedOmega::new(scenario, id),
         }
     }
 
@@ -455,10 +492,11 @@ impl FollowerAgent {
                 vehicle: self.id,
                 announce: 0,
                 _reserved: [0; 3],
-                // the own odometry (noisy, `noise.*_ratio`): the velocity information that
-                // the neighbours use as received
+                // the velocity information the neighbours use, as measured (noisy,
+                // `noise.velocity_ratio`, `noise.omega_ratio`): the own speed, and the angular
+                // velocity driven over the coming period
                 v: sensor.v,
-                omega: sensor.omega,
+                omega: self.reported_omega.measure(cmd.omega, k),
                 e_x: e.e_x,
                 e_y: e.e_y,
                 e_theta: e.e_theta,
@@ -474,6 +512,7 @@ impl FollowerAgent {
 #[derive(Debug, Clone)]
 pub struct LeaderAgent {
     reference: LeaderReference,
+    reported_omega: ReportedOmega,
     h: f64,
     max_acceleration: f64,
     recovering: bool,
@@ -488,6 +527,7 @@ impl LeaderAgent {
     pub fn new(scenario: &Scenario) -> Self {
         LeaderAgent {
             reference: LeaderReference::new(scenario),
+            reported_omega: ReportedOmega::new(scenario, 0),
             h: scenario.time.dt,
             max_acceleration: scenario.degraded.brake_deceleration,
             recovering: false,
@@ -513,7 +553,7 @@ impl LeaderAgent {
                 step: sensor.step,
                 vehicle: 0,
                 v: sensor.v,
-                omega: sensor.omega,
+                omega: self.reported_omega.measure(control.omega, sensor.step),
                 ..Beacon::default()
             },
             telemetry: None,
@@ -572,6 +612,45 @@ impl VehicleAgent {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_reported_angular_velocity_is_the_command_with_bounded_keyed_noise() {
+        let mut s = Scenario::paper_sim();
+        s.noise.omega_ratio = 0.02;
+        let r = ReportedOmega::new(&s, 3);
+        let mut sum2 = 0.0;
+        let k = 50_000u64;
+        for step in 0..k {
+            let w = r.measure(0.5, step);
+            assert!((w / 0.5 - 1.0).abs() <= 0.02 + 1e-15);
+            assert_eq!(w, r.measure(0.5, step));
+            sum2 += (w / 0.5 - 1.0).powi(2);
+        }
+        let sd = (sum2 / k as f64).sqrt();
+        assert!((sd - 0.02 / 3.0).abs() < 0.0003, "sd {sd}");
+        // another vehicle draws other numbers; no noise without the ratio
+        assert_ne!(ReportedOmega::new(&s, 4).measure(0.5, 7), r.measure(0.5, 7));
+        s.noise.omega_ratio = 0.0;
+        assert_eq!(ReportedOmega::new(&s, 3).measure(0.5, 7), 0.5);
+        // a follower's beacon carries it
+        let mut f = FollowerAgent::new(&Scenario::paper_sim(), 3);
+        let sensor = SensorSample {
+            step: 0,
+            vehicle: 3,
+            has_predecessor: 1,
+            predecessor: platoon_model::geometry::RelativePose {
+                x: 0.6,
+                y: 0.1,
+                theta: 0.0,
+            },
+            v: 3.0,
+            ..SensorSample::default()
+        };
+        let out = f.step(&sensor);
+        let want = ReportedOmega::new(&Scenario::paper_sim(), 3).measure(out.control.omega, 0);
+        assert_eq!(out.beacon.omega, want);
+        assert_ne!(out.beacon.omega, out.control.omega);
+    }
 
     #[test]
     fn leader_reference_integrates_eq_40() {
