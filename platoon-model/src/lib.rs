@@ -23,8 +23,8 @@ pub use messages::{
 pub use scenario::{
     parse_seed, read_scenario_file, AccelSegment, Channel, ControllerKind, ControllerSpec,
     DegradedSpec, Discretisation, DisturbanceSpec, InitialSpec, LeaderSpec, LookAheadGains,
-    MetricsSpec, NoiseSpec, ObserverSpec, Override, PlantSpec, PlatoonSpec, Profile, ProposedGains,
-    ReferenceResult, Scenario, ScenarioError, ScenarioSource, SmcGains, TimeSpec, TruthAlpha,
-    V2vSpec, YawSegment, MAX_FOLLOWERS, MAX_SCENARIO_FILE_BYTES, MAX_STEPS, MAX_SUBSTEPS,
-    PAPER_SIM_TOML,
+    MetricsSpec, NeighbourInfo, NoiseSpec, ObserverSpec, Override, PlantSpec, PlatoonSpec, Profile,
+    ProposedGains, ReferenceResult, Scenario, ScenarioError, ScenarioSource, SmcGains, TimeSpec,
+    TruthAlpha, V2vSpec, YawSegment, MAX_FOLLOWERS, MAX_SCENARIO_FILE_BYTES, MAX_STEPS,
+    MAX_SUBSTEPS, PAPER_SIM_TOML,
 };

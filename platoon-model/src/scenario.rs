@@ -322,10 +322,27 @@ pub struct ControllerSpec {
     pub curvature_tau: f64,
     /// Speed-loop gain of the velocity-command methods (C2, C3, follow) [1/s].
     pub velocity_servo_gain: f64,
+    /// Where a follower takes its neighbours' information from [ours]: `beacons` (the paper's
+    /// method over V2V) or `predicted` (latency-compensated; README, "Beyond the paper").
+    pub neighbours: NeighbourInfo,
     pub observer: ObserverSpec,
     pub proposed: ProposedGains,
     pub c2: SmcGains,
     pub c3: LookAheadGains,
+}
+
+/// Where a follower takes its neighbours' information from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum NeighbourInfo {
+    /// The newest beacons as sent: the predecessor's v and omega of (2), (7), and the rear
+    /// neighbour's e_x, e_y of (8), one control period old or more.
+    Beacons,
+    /// Latency-compensated: the predecessor's v and omega from the own sensor (the change of
+    /// its relative pose and the own odometry: no V2V latency; the beacon's until the estimate
+    /// has two samples), and the rear neighbour's e_x, e_y extrapolated over the beacon's age
+    /// from its two newest beacons.
+    Predicted,
 }
 
 /// Gains of the AISMDOB (15)-(20), the same for the x, y and theta channels.

@@ -66,8 +66,8 @@ use platoon_model::geometry::{
     RelativeErrors, RelativePose,
 };
 use platoon_model::{
-    Beacon, Control, ControllerKind, FaultSchedule, Mode, ModeSet, ObserverTelemetry, Scenario,
-    SensorSample,
+    Beacon, Control, ControllerKind, FaultSchedule, Mode, ModeSet, NeighbourInfo,
+    ObserverTelemetry, Scenario, SensorSample,
 };
 
 /// Stream id of the noise on the angular velocity a vehicle reports in its beacon.
@@ -247,6 +247,86 @@ pub struct FollowerAgent {
     low_speed: bool,
     /// The noise on the angular velocity of the beacons.
     reported_omega: ReportedOmega,
+    /// Where the neighbours' information comes from (`controller.neighbours`).
+    neighbours: NeighbourInfo,
+    /// The rear neighbour's errors extrapolated over their age (`predicted`).
+    rear_predictor: RearPredictor,
+}
+
+/// The rear neighbour's errors (3) carried from its newest beacon to the current step with the
+/// kinematics (4)-(6) (no disturbance), integrated over the beacon's age: a vehicle knows its
+/// own motion since then (its speed, its commands, and the alpha of (2) its rear neighbour
+/// takes from them), and the rear neighbour's speed and angular velocity from the beacon.
+/// With i the own vehicle and r = i + 1:
+/// `e_x' = v_r cos e_theta + (omega_i - alpha') e_y - v_i cos alpha - l (omega_i - alpha'/2) sin(alpha/2)`,
+/// `e_y' = v_r sin e_theta + (alpha' - omega_i) e_x - v_i sin alpha + l (omega_i - alpha'/2) cos(alpha/2)`,
+/// `e_theta' = omega_r - omega_i + alpha'` (forward Euler over each control period).
+#[derive(Debug, Clone)]
+pub struct RearPredictor {
+    h: f64,
+    look_ahead: f64,
+    /// The own motion per step: (step, v, omega, alpha, alpha-dot), oldest first.
+    history: std::collections::VecDeque<(u64, f64, f64, f64, f64)>,
+    capacity: usize,
+    /// The curvature filter the rear neighbour runs on this vehicle's (v, omega).
+    curvature: CurvatureFilter,
+    curvature_tau: f64,
+}
+
+impl RearPredictor {
+    pub fn new(h: f64, look_ahead: f64, curvature_tau: f64, window: u32) -> Self {
+        let capacity = window as usize + 2;
+        RearPredictor {
+            h,
+            look_ahead,
+            history: std::collections::VecDeque::with_capacity(capacity),
+            capacity,
+            curvature: CurvatureFilter::new(curvature_tau, h),
+            curvature_tau,
+        }
+    }
+
+    /// Records the own motion over the period that starts at `step`.
+    pub fn record(&mut self, step: u64, v: f64, omega: f64) {
+        let (kappa, kappa_dot) = self.curvature.update(path_curvature(v, omega));
+        let l = self.look_ahead;
+        let entry = (
+            step,
+            v,
+            omega,
+            arc_angle(l, kappa),
+            arc_angle_rate(l, kappa, kappa_dot),
+        );
+        if self.history.len() == self.capacity {
+            self.history.pop_front();
+        }
+        self.history.push_back(entry);
+    }
+
+    /// The errors of the rear neighbour's beacon `b` carried to step `k`.
+    pub fn predict(&self, b: &Beacon, k: u64) -> (f64, f64) {
+        let from = b.sent_after().max(0) as u64;
+        let (mut ex, mut ey, mut et) = (b.e_x, b.e_y, b.e_theta);
+        let l = self.look_ahead;
+        for &(step, v, w, a, ad) in &self.history {
+            if step < from || step >= k {
+                continue;
+            }
+            let m = w - 0.5 * ad;
+            let dx = b.v * et.cos() + (w - ad) * ey - v * a.cos() - l * m * (0.5 * a).sin();
+            let dy = b.v * et.sin() + (ad - w) * ex - v * a.sin() + l * m * (0.5 * a).cos();
+            let dt = b.omega - w + ad;
+            ex += self.h * dx;
+            ey += self.h * dy;
+            et += self.h * dt;
+        }
+        (ex, ey)
+    }
+
+    pub fn reset(&mut self) {
+        self.history.clear();
+        self.curvature = CurvatureFilter::new(self.curvature_tau, self.h);
+    }
 }
 
 /// The method a follower runs; each variant implements [`PlatoonController`].
@@ -313,6 +393,13 @@ impl FollowerAgent {
             last_errors: RelativeErrors::default(),
             low_speed: false,
             reported_omega: ReportedOmega::new(scenario, id),
+            neighbours: c.neighbours,
+            rear_predictor: RearPredictor::new(
+                h,
+                scenario.platoon.look_ahead,
+                c.curvature_tau,
+                limits.window,
+            ),
         }
     }
 
@@ -346,6 +433,7 @@ impl FollowerAgent {
         self.law = self.fresh_law.clone();
         self.curvature = CurvatureFilter::new(self.curvature_tau, self.h);
         self.estimator.reset();
+        self.rear_predictor.reset();
         self.last_pose = None;
     }
 
@@ -384,7 +472,9 @@ impl FollowerAgent {
         // The predecessor's v, omega: its fresh beacon, else the sensor's estimate, else the
         // last values (or the own odometry before any).
         let fresh_pred = pred.filter(|(_, age)| *age <= stale);
+        let predicted = self.neighbours == NeighbourInfo::Predicted;
         let (v_pred, omega_pred) = match fresh_pred {
+            // latency-compensated: the own sensor's estimate where there is one
             Some((b, _)) => (b.v, b.omega),
             None => {
                 modes = modes.with(Mode::PredecessorFromSensor, true);
@@ -420,7 +510,14 @@ impl FollowerAgent {
                 recoupling: false,
             }
         } else {
-            let fresh_rear = rear.filter(|(_, age)| *age <= stale).map(|(b, _)| b);
+            let fresh_rear = rear.filter(|(_, age)| *age <= stale);
+            let fresh_rear = match fresh_rear {
+                Some((b, _)) if predicted => {
+                    let (e_x, e_y) = self.rear_predictor.predict(&b, k);
+                    Some(Beacon { e_x, e_y, ..b })
+                }
+                other => other.map(|(b, _)| b),
+            };
             self.coupling.update(k, fresh_rear.as_ref())
         };
         modes = modes
@@ -478,6 +575,9 @@ impl FollowerAgent {
             }
             self.law.control(&step, &mut tm)
         };
+        if predicted {
+            self.rear_predictor.record(k, sensor.v, cmd.omega);
+        }
         AgentOutput {
             control: Control {
                 step: k,
@@ -650,6 +750,55 @@ mod tests {
         let want = ReportedOmega::new(&Scenario::paper_sim(), 3).measure(out.control.omega, 0);
         assert_eq!(out.beacon.omega, want);
         assert_ne!(out.beacon.omega, out.control.omega);
+    }
+
+    #[test]
+    fn the_rear_predictor_carries_the_errors_of_eq_3_with_the_kinematics_of_eq_4_to_6() {
+        use platoon_model::geometry::{relative_errors, target_posture, Posture};
+        // vehicle i drives a circle (v = 3, omega = 0.4), its rear neighbour r another one
+        // (v = 2.8, omega = 0.3); alpha of (2) from i's steady curvature, as r's filter has it
+        let (h, l) = (0.001, 0.5);
+        let (vi, wi, vr, wr) = (3.0, 0.4, 2.8, 0.3);
+        let pose = |v: f64, w: f64, x0: f64, y0: f64, th0: f64, t: f64| {
+            let th = th0 + w * t;
+            Posture::new(
+                x0 + v / w * (th.sin() - th0.sin()),
+                y0 - v / w * (th.cos() - th0.cos()),
+                th,
+            )
+        };
+        let alpha = arc_angle(l, wi / vi);
+        let errors = |t: f64| {
+            let me = pose(vi, wi, 1.0, 2.0, 0.2, t);
+            let rear = pose(vr, wr, 0.45, 1.85, 0.15, t);
+            relative_errors(&rear, &target_posture(&me, l, alpha))
+        };
+        let mut p = RearPredictor::new(h, l, 0.1, 100);
+        // 3 s of history: the curvature filter has converged (30 time constants)
+        for step in 0..3000u64 {
+            p.record(step, vi, wi);
+        }
+        let sent = 2980u64;
+        let e0 = errors(sent as f64 * h);
+        let b = Beacon {
+            step: sent,
+            v: vr,
+            omega: wr,
+            e_x: e0.e_x,
+            e_y: e0.e_y,
+            e_theta: e0.e_theta,
+            ..Beacon::default()
+        };
+        // 20 periods later the prediction is the true error to within Euler's O(h) error
+        let now = sent + 20;
+        let (px, py) = p.predict(&b, now);
+        let truth = errors(now as f64 * h);
+        assert!((px - truth.e_x).abs() < 2e-5, "{px} vs {}", truth.e_x);
+        assert!((py - truth.e_y).abs() < 2e-5, "{py} vs {}", truth.e_y);
+        // and it moved: holding the beacon would be off by the 20 ms of motion
+        assert!((e0.e_x - truth.e_x).abs() + (e0.e_y - truth.e_y).abs() > 1e-3);
+        // a beacon of the current period is not carried
+        assert_eq!(p.predict(&Beacon { step: now, ..b }, now), (b.e_x, b.e_y));
     }
 
     #[test]
