@@ -308,10 +308,17 @@ fn regression_as_printed_the_growing_gain_of_eq_22_and_28_destabilises_the_plato
         at.push(t);
     }
     assert!((at[0] - at[1]).abs() < 5.0, "diverged at {at:?} s");
-    // C1 (gamma-hat frozen) does not diverge, but it is left oscillating at the centimetre level
+    // C1 (gamma-hat frozen) is destabilised too, later: with the noise on the beacons' angular
+    // velocity it diverges after 60 s; without it, it is left oscillating at the centimetre level
     let mut s = paper_sim(ControllerKind::C1);
     s.controller.proposed.decay_floor = 0.0;
     s.time.duration = 100.0;
+    let (end, _) = late_peak_error(&s, 90.0);
+    assert!(
+        matches!(end, FusedEnd::Diverged { t, .. } if t > 60.0),
+        "c1: {end:?}"
+    );
+    s.noise.omega_ratio = 0.0;
     let (end, peak) = late_peak_error(&s, 90.0);
     assert!(matches!(end, FusedEnd::Completed { .. }), "c1: {end:?}");
     assert!(peak > 0.01, "c1: largest |e| over the last 10 s: {peak} m");
