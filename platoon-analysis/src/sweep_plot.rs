@@ -199,6 +199,10 @@ pub fn line_plot_png(
             let a = v.abs();
             if a != 0.0 && !(1e-3..1e5).contains(&a) {
                 format!("{v:.1e}")
+            } else if log {
+                // three significant digits: 31.6, 3.16, 0.316
+                let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
+                format!("{v:.decimals$}")
             } else {
                 format!("{}", (v * 1e4).round() / 1e4)
             }
