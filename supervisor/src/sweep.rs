@@ -414,7 +414,7 @@ pub fn run_grid(jobs: &[Job], threads: usize, progress: bool) -> Result<Vec<Swee
 }
 
 /// The files a sweep writes into `--out DIR`.
-fn outputs() -> Vec<(String, Kind)> {
+fn sweep_files() -> Vec<(String, Kind)> {
     let mut files = vec![
         ("sweep.csv".to_string(), Kind::SweepCsv),
         ("sweep.json".to_string(), Kind::SweepJson),
@@ -465,7 +465,7 @@ pub fn sweep(args: SweepArgs) -> Result<(), CliError> {
     }
     let base = args.scenario.resolve()?;
     let jobs = build_grid(&args.scenario, &varies, &args.controllers, seeds.as_deref())?;
-    let files = outputs();
+    let files = sweep_files();
     let named: Vec<(&str, Kind)> = files.iter().map(|(f, k)| (f.as_str(), *k)).collect();
     let _claim = outputs::claim_in_dir(
         "--out",
