@@ -89,6 +89,37 @@ fn every_noise_channel_changes_the_result() {
 }
 
 #[test]
+fn the_latency_compensated_variant_holds_20_ms_of_v2v_delay_where_the_papers_method_diverges() {
+    // every beacon 20 ms late, the latency-safe mode off (stale_after above the delay)
+    let mut s = paper_sim(ControllerKind::Proposed);
+    s.v2v.delay = 0.02;
+    s.degraded.stale_after = 1.0;
+    assert!(
+        run_and_measure(&s).diverged,
+        "the paper's method held 20 ms"
+    );
+    s.controller.neighbours = platoon_model::NeighbourInfo::Predicted;
+    let r = run_and_measure(&s);
+    assert!(!r.diverged);
+    assert!(r.e_xy_mae_cm < 3.0, "{} cm", r.e_xy_mae_cm);
+    // it stays coupled: no follower decoupled from its rear neighbour
+    assert!(r
+        .details
+        .modes
+        .iter()
+        .all(|m| !m.time_s.contains_key(&platoon_model::Mode::Decoupled)));
+    // and without delay it is the paper's method to within 1%
+    let mut nominal = paper_sim(ControllerKind::Proposed);
+    let base = run_and_measure(&nominal).e_xy_mae_cm;
+    nominal.controller.neighbours = platoon_model::NeighbourInfo::Predicted;
+    let predicted = run_and_measure(&nominal).e_xy_mae_cm;
+    assert!(
+        (predicted - base).abs() < 0.01 * base,
+        "{predicted} vs {base}"
+    );
+}
+
+#[test]
 fn proposed_errors_converge_after_the_disturbance() {
     let s = paper_sim(ControllerKind::Proposed);
     let mut last = TruthSample::default();

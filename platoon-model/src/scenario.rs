@@ -338,10 +338,11 @@ pub enum NeighbourInfo {
     /// The newest beacons as sent: the predecessor's v and omega of (2), (7), and the rear
     /// neighbour's e_x, e_y of (8), one control period old or more.
     Beacons,
-    /// Latency-compensated: the predecessor's v and omega from the own sensor (the change of
-    /// its relative pose and the own odometry: no V2V latency; the beacon's until the estimate
-    /// has two samples), and the rear neighbour's e_x, e_y extrapolated over the beacon's age
-    /// from its two newest beacons.
+    /// Latency-compensated: the rear neighbour's e_x, e_y carried from its newest beacon to
+    /// the current step with the kinematics (4)-(6) and the own motion since then; and, when
+    /// the predecessor's beacon is late (older than the nominal control period), its v and
+    /// omega from the own sensor (the change of its relative pose and the own odometry: no V2V
+    /// latency).
     Predicted,
 }
 

@@ -475,6 +475,10 @@ impl FollowerAgent {
         let predicted = self.neighbours == NeighbourInfo::Predicted;
         let (v_pred, omega_pred) = match fresh_pred {
             // latency-compensated: the own sensor's estimate where there is one
+            // latency-compensated: a late beacon's motion is replaced by the own sensor's
+            Some((b, age)) if predicted && age > 1 => {
+                self.estimator.value().unwrap_or((b.v, b.omega))
+            }
             Some((b, _)) => (b.v, b.omega),
             None => {
                 modes = modes.with(Mode::PredecessorFromSensor, true);
