@@ -35,6 +35,91 @@ fn proposed_reproduces_table_2_within_15_percent_and_beats_c2_and_c3() {
 }
 
 #[test]
+fn table_2_measured_the_papers_way_is_within_5_percent_of_the_paper_for_the_proposed_method() {
+    // alpha of the truth errors from the predecessor's angular velocity (2), noise on every
+    // measured v and omega: e_xy MAE 2.7423 cm and e_theta MAE 0.4849 deg in the paper
+    let s = paper_sim(ControllerKind::Proposed);
+    assert_eq!(
+        s.plant.truth_alpha,
+        platoon_model::TruthAlpha::AngularVelocity
+    );
+    let r = run_and_measure(&s);
+    for (name, ours, paper) in [
+        ("e_xy MAE", r.e_xy_mae_cm, 2.7423),
+        ("e_theta MAE", r.e_theta_mae_deg, 0.4849),
+    ] {
+        assert!(
+            (ours - paper).abs() <= 0.05 * paper,
+            "{name}: {ours} vs the paper's {paper}"
+        );
+    }
+    // the yaw-rate definition (the disturbance delta_omega in alpha) measures a smaller e_theta
+    let mut yaw = s.clone();
+    yaw.plant.truth_alpha = platoon_model::TruthAlpha::YawRate;
+    let y = run_and_measure(&yaw);
+    assert!(y.e_theta_mae_deg < 0.8 * r.e_theta_mae_deg);
+    assert!((y.e_xy_mae_cm - r.e_xy_mae_cm).abs() < 0.01 * r.e_xy_mae_cm);
+    // most of (41) is the start-up transient: from 5 s on the error is a fraction of it
+    assert!(r.e_xy_mae_cm_from_5s < 0.25 * r.e_xy_mae_cm);
+}
+
+#[test]
+fn every_noise_channel_changes_the_result() {
+    let mut base = paper_sim(ControllerKind::Proposed);
+    base.time.duration = 12.0;
+    let reference = run_and_measure(&base).details;
+    type Change = fn(&mut Scenario);
+    let channels: [(&str, Change); 4] = [
+        ("noise.velocity_ratio = 0", |s| s.noise.velocity_ratio = 0.0),
+        ("noise.omega_ratio = 0", |s| s.noise.omega_ratio = 0.0),
+        ("noise.relative_position_sigma = 1 mm", |s| {
+            s.noise.relative_position_sigma = 0.001
+        }),
+        ("noise.relative_heading_sigma = 1 mrad", |s| {
+            s.noise.relative_heading_sigma = 0.001
+        }),
+    ];
+    for (name, change) in channels {
+        let mut s = base.clone();
+        change(&mut s);
+        let m = run_and_measure(&s).details;
+        assert_ne!(m.e_xy_mae_cm, reference.e_xy_mae_cm, "{name}");
+        assert_ne!(m.e_theta_mae_deg, reference.e_theta_mae_deg, "{name}");
+    }
+}
+
+#[test]
+fn the_latency_compensated_variant_holds_20_ms_of_v2v_delay_where_the_papers_method_diverges() {
+    // every beacon 20 ms late, the latency-safe mode off (stale_after above the delay)
+    let mut s = paper_sim(ControllerKind::Proposed);
+    s.v2v.delay = 0.02;
+    s.degraded.stale_after = 1.0;
+    assert!(
+        run_and_measure(&s).diverged,
+        "the paper's method held 20 ms"
+    );
+    s.controller.neighbours = platoon_model::NeighbourInfo::Predicted;
+    let r = run_and_measure(&s);
+    assert!(!r.diverged);
+    assert!(r.e_xy_mae_cm < 3.0, "{} cm", r.e_xy_mae_cm);
+    // it stays coupled: no follower decoupled from its rear neighbour
+    assert!(r
+        .details
+        .modes
+        .iter()
+        .all(|m| !m.time_s.contains_key(&platoon_model::Mode::Decoupled)));
+    // and without delay it is the paper's method to within 1%
+    let mut nominal = paper_sim(ControllerKind::Proposed);
+    let base = run_and_measure(&nominal).e_xy_mae_cm;
+    nominal.controller.neighbours = platoon_model::NeighbourInfo::Predicted;
+    let predicted = run_and_measure(&nominal).e_xy_mae_cm;
+    assert!(
+        (predicted - base).abs() < 0.01 * base,
+        "{predicted} vs {base}"
+    );
+}
+
+#[test]
 fn proposed_errors_converge_after_the_disturbance() {
     let s = paper_sim(ControllerKind::Proposed);
     let mut last = TruthSample::default();
@@ -254,10 +339,17 @@ fn regression_as_printed_the_growing_gain_of_eq_22_and_28_destabilises_the_plato
         at.push(t);
     }
     assert!((at[0] - at[1]).abs() < 5.0, "diverged at {at:?} s");
-    // C1 (gamma-hat frozen) does not diverge, but it is left oscillating at the centimetre level
+    // C1 (gamma-hat frozen) is destabilised too, later: with the noise on the beacons' angular
+    // velocity it diverges after 60 s; without it, it is left oscillating at the centimetre level
     let mut s = paper_sim(ControllerKind::C1);
     s.controller.proposed.decay_floor = 0.0;
     s.time.duration = 100.0;
+    let (end, _) = late_peak_error(&s, 90.0);
+    assert!(
+        matches!(end, FusedEnd::Diverged { t, .. } if t > 60.0),
+        "c1: {end:?}"
+    );
+    s.noise.omega_ratio = 0.0;
     let (end, peak) = late_peak_error(&s, 90.0);
     assert!(matches!(end, FusedEnd::Completed { .. }), "c1: {end:?}");
     assert!(peak > 0.01, "c1: largest |e| over the last 10 s: {peak} m");

@@ -717,6 +717,8 @@ pub struct FaultSchedule {
     max_link_delay: u32,
     max_actuation_delay: u32,
     restarts: Vec<u32>,
+    /// Delay and loss of every link at every step (`[v2v]` of the scenario).
+    base_link: LinkFault,
 }
 
 impl FaultSchedule {
@@ -813,6 +815,14 @@ impl FaultSchedule {
         s
     }
 
+    /// Adds a delay and loss that every link has at every step (the scenario's `[v2v]`); a
+    /// `v2v` fault acts on top of it (the larger delay and loss apply).
+    pub fn with_base_link(mut self, base: LinkFault) -> Self {
+        self.max_link_delay = self.max_link_delay.max(base.delay_steps);
+        self.base_link = base;
+        self
+    }
+
     /// No faults at all.
     pub fn is_empty(&self) -> bool {
         self.transitions.is_empty()
@@ -886,7 +896,7 @@ impl FaultSchedule {
             return LinkFault::default();
         }
         let step = step as u64;
-        let mut out = LinkFault::default();
+        let mut out = self.base_link;
         for w in &self.windows {
             if let WindowEffect::Link(l) = w.effect {
                 if w.vehicle == sender && (w.from..w.to).contains(&step) {
@@ -946,6 +956,15 @@ impl FaultSchedule {
     }
 }
 
+/// A standard normal number that depends only on its key (Box-Muller on two hashed
+/// uniforms): noise that every process of a run draws alike without sharing a stream.
+pub fn keyed_normal(seed: u64, stream: u64, vehicle: u64, index: u64) -> f64 {
+    let h = mix64(seed ^ mix64(stream ^ mix64(vehicle ^ mix64(index))));
+    let u1 = ((h >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
+    let u2 = ((mix64(h) >> 11) as f64) / (1u64 << 53) as f64;
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
 /// SplitMix64's finaliser: a well-mixed 64-bit hash.
 pub fn mix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
@@ -960,6 +979,22 @@ mod tests {
 
     fn parse(s: &str) -> FaultSpec {
         FaultSpec::parse(s).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    #[test]
+    fn keyed_normal_numbers_are_standard_normal_and_a_function_of_their_key() {
+        let k = 100_000u64;
+        let xs: Vec<f64> = (0..k).map(|i| keyed_normal(7, 3, 2, i)).collect();
+        let mean = xs.iter().sum::<f64>() / k as f64;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / k as f64;
+        assert!(
+            mean.abs() < 0.01 && (var - 1.0).abs() < 0.02,
+            "{mean} {var}"
+        );
+        assert_eq!(keyed_normal(7, 3, 2, 5), xs[5]);
+        assert_ne!(keyed_normal(8, 3, 2, 5), xs[5]);
+        assert_ne!(keyed_normal(7, 4, 2, 5), xs[5]);
+        assert_ne!(keyed_normal(7, 3, 1, 5), xs[5]);
     }
 
     #[test]
@@ -1146,6 +1181,29 @@ mod tests {
             .map(|t| (t.vehicle, t.kind, t.starts))
             .collect();
         assert_eq!(t, [(2, FaultKind::Stall, false)]);
+        // a platoon-wide latency and loss ([v2v]) on every link; a fault acts on top of it
+        let b = s.clone().with_base_link(LinkFault {
+            delay_steps: 3,
+            loss: 0.1,
+        });
+        assert_eq!(
+            b.link(1, 0),
+            LinkFault {
+                delay_steps: 3,
+                loss: 0.1
+            }
+        );
+        assert_eq!(b.link(3, 5_000).delay_steps, 7);
+        assert_eq!(b.link(3, 6_000).delay_steps, 3);
+        assert_eq!(b.link(3, -1), LinkFault::default());
+        assert_eq!(b.max_link_delay_steps(), 7);
+        let far = s.with_base_link(LinkFault {
+            delay_steps: 40,
+            loss: 0.0,
+        });
+        assert_eq!(far.max_link_delay_steps(), 40);
+        let lost = (0..10_000).filter(|&k| b.beacon_lost(1, 2, k)).count();
+        assert!((800..1200).contains(&lost), "{lost} of 10000 lost at 10%");
     }
 
     #[test]
