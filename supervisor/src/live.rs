@@ -3,10 +3,11 @@
 //!
 //! The server speaks the JSON-and-binary framing of Foxglove's WebSocket protocol under either
 //! subprotocol name a client offers (`foxglove.sdk.v1`, or the older `foxglove.websocket.v1`):
-//! on connecting, a client gets `serverInfo` and `advertise` (every channel, with its JSON
-//! Schema); it sends `subscribe` / `unsubscribe`; each message of a subscribed channel comes as a
-//! binary frame: opcode 1, the subscription id (u32, little endian), the log time in ns (u64),
-//! then the JSON payload.
+//! on connecting, a client gets `serverInfo` and `advertise` (every channel with its encoding and
+//! schema, as in the recording: JSON with JSON Schemas, or CDR with `ros2msg` schema text); it
+//! sends `subscribe` / `unsubscribe`; each message of a subscribed channel comes as a binary
+//! frame: opcode 1, the subscription id (u32, little endian), the log time in ns (u64), then the
+//! payload, the same bytes the recording holds.
 //!
 //! A [`LiveServer`] is bound before the run starts (a bad address or a port in use is bad input)
 //! and handed to the recorder as a [`Tap`]. Nothing about it can slow the run much or change the
