@@ -1,12 +1,19 @@
 //! What a platoon run measures, computed from its steps (live, as a [`StepSink`], or from a
 //! recording): the paper's averages (41) and estimation errors (42), the mesh ratio, the path
-//! departure, the bumper-to-bumper gaps and the time spent in each degraded mode.
+//! departure, the bumper-to-bumper gaps and the time spent in each degraded mode; and the
+//! paper's figures of a run, and overlays of several, as PNG files ([`plot_run`],
+//! [`plot_overlays`]).
 //!
 //! [`StepSink`]: platoon_model::sink::StepSink
 
 mod metrics;
+mod plots;
 
 pub use metrics::{
     ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
     VehicleMetrics, VehicleModes,
+};
+pub use plots::{
+    plot_overlays, plot_run, write_png, Marker, MarkerKind, PlotError, RunSeries, FIGURE_SIZE,
+    OVERLAY_FIGURES, PNG_SOFTWARE, RUN_FIGURES,
 };

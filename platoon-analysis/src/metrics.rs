@@ -18,7 +18,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 
 /// Metres to centimetres.
-const CM_PER_M: f64 = 100.0;
+pub(crate) const CM_PER_M: f64 = 100.0;
 /// Time comparisons against the metric windows allow this fraction of a control period, so a
 /// sample time `k dt` computed in floating point lands on the intended side of a boundary.
 const TIME_TOLERANCE: f64 = 1e-6;
@@ -597,7 +597,11 @@ fn ray_distance(q: [f64; 2], origin: [f64; 2], direction: [f64; 2]) -> f64 {
 /// k+1: the true lumped disturbance over the sample is the residual of eq. (14),
 /// Delta_p(k) = (e-bar_p(k+1) - e-bar_p(k)) / dt - Gamma_p(k), and
 /// Delta-tilde_pi(k) = Delta_p(k) - Delta-hat_p(k).
-fn estimation_error(now: &ObserverTelemetry, next: &ObserverTelemetry, dt: f64) -> [f64; 3] {
+pub(crate) fn estimation_error(
+    now: &ObserverTelemetry,
+    next: &ObserverTelemetry,
+    dt: f64,
+) -> [f64; 3] {
     std::array::from_fn(|p| {
         let disturbance = (next.e_bar[p] - now.e_bar[p]) / dt - now.gamma[p];
         (disturbance - now.delta_hat[p]).abs()

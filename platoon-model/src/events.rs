@@ -18,12 +18,12 @@
 
 use crate::faults::{FaultKind, ProcessAction};
 use iceoryx2::prelude::ZeroCopySend;
-use serde::{Serialize, Serializer};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::fmt;
 
 /// A degraded mode of one vehicle. The first four belong to the plant (what it applies to a
 /// vehicle), the others to the vehicle's agent (what information its controller uses).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Mode {
     /// The plant holds the vehicle's last control: no control arrived for this step.
@@ -140,8 +140,18 @@ impl Serialize for ModeSet {
     }
 }
 
+impl<'de> Deserialize<'de> for ModeSet {
+    /// From the list of mode names.
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<ModeSet, D::Error> {
+        let modes = Vec::<Mode>::deserialize(d)?;
+        Ok(modes
+            .into_iter()
+            .fold(ModeSet::EMPTY, |set, m| set.with(m, true)))
+    }
+}
+
 /// How a process ended, as its parent saw it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(tag = "how", rename_all = "snake_case")]
 pub enum ExitCause {
     /// Exit status 0.
@@ -224,7 +234,7 @@ pub fn signal_name(signal: i32) -> String {
 }
 
 /// How a fault nobody scheduled was noticed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(tag = "by", rename_all = "snake_case")]
 pub enum Detection {
     /// The supervisor saw the agent process end.
@@ -250,7 +260,7 @@ impl fmt::Display for Detection {
 }
 
 /// What an event says; recorded as `"kind"` and `"detail"`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", content = "detail", rename_all = "snake_case")]
 pub enum EventDetail {
     /// A process of the run started.
@@ -333,13 +343,16 @@ impl EventDetail {
 }
 
 /// Something that happened at a step, to a vehicle or to the run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Event {
     pub step: u64,
     /// Simulation time [s].
     pub t: f64,
     /// The vehicle concerned (recorded as -1 for none).
-    #[serde(serialize_with = "vehicle_or_minus_one")]
+    #[serde(
+        serialize_with = "vehicle_or_minus_one",
+        deserialize_with = "vehicle_from_minus_one"
+    )]
     pub vehicle: Option<u32>,
     #[serde(flatten)]
     pub detail: EventDetail,
@@ -347,6 +360,16 @@ pub struct Event {
 
 fn vehicle_or_minus_one<S: Serializer>(v: &Option<u32>, s: S) -> Result<S::Ok, S::Error> {
     s.serialize_i64(v.map_or(-1, i64::from))
+}
+
+fn vehicle_from_minus_one<'de, D: Deserializer<'de>>(d: D) -> Result<Option<u32>, D::Error> {
+    let v = i64::deserialize(d)?;
+    if v == -1 {
+        return Ok(None);
+    }
+    u32::try_from(v)
+        .map(Some)
+        .map_err(|_| serde::de::Error::custom(format!("expected a vehicle id or -1, got {v}")))
 }
 
 impl Event {

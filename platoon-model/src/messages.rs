@@ -5,7 +5,7 @@
 use crate::events::ModeSet;
 use crate::geometry::RelativePose;
 use iceoryx2::prelude::ZeroCopySend;
-use serde::{Serialize, Serializer};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 /// Where a message stands in the run's protocol (the `phase` byte of the messages).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -45,7 +45,7 @@ impl Phase {
 /// What vehicle `vehicle`'s onboard sensors measure at step `step`: the predecessor's pose in
 /// its own body frame, and its own odometry (speed and angular velocity, with noise).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
 pub struct SensorSample {
     pub step: u64,
     pub vehicle: u32,
@@ -70,7 +70,7 @@ impl SensorSample {
 
 /// What a vehicle broadcasts to its neighbours over V2V after computing step `step`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
 pub struct Beacon {
     pub step: u64,
     pub vehicle: u32,
@@ -102,7 +102,7 @@ impl Beacon {
 
 /// A vehicle's control for the interval `[t_step, t_step+1)`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
 pub struct Control {
     pub step: u64,
     pub vehicle: u32,
@@ -132,9 +132,13 @@ fn serialize_modes<S: Serializer>(bits: &u32, s: S) -> Result<S::Ok, S::Error> {
     ModeSet::from_bits(*bits).serialize(s)
 }
 
+fn deserialize_modes<'de, D: Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
+    ModeSet::deserialize(d).map(ModeSet::bits)
+}
+
 /// Observer, controller and link internals of a follower at one step (x, y, theta channels).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
 pub struct ObserverTelemetry {
     pub step: u64,
     pub vehicle: u32,
@@ -167,7 +171,10 @@ pub struct ObserverTelemetry {
     /// The same for the rear neighbour's beacon.
     pub rear_beacon_age: i32,
     /// The agent's degraded modes ([`ModeSet`] bits), recorded as a list of names.
-    #[serde(serialize_with = "serialize_modes")]
+    #[serde(
+        serialize_with = "serialize_modes",
+        deserialize_with = "deserialize_modes"
+    )]
     pub modes: u32,
     /// Steps the agent skipped before this one (it was stopped or starved) and re-initialised
     /// after; 0 normally.
@@ -176,7 +183,7 @@ pub struct ObserverTelemetry {
 
 /// True state of one vehicle at a step (`/plant/truth`).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
 pub struct VehicleTruth {
     pub id: u32,
     pub x: f64,
@@ -189,7 +196,7 @@ pub struct VehicleTruth {
 
 /// True relative posture errors (2)-(3) of follower `id` (`/plant/truth`).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
 pub struct ErrorTruth {
     pub id: u32,
     pub e_x: f64,
@@ -198,7 +205,7 @@ pub struct ErrorTruth {
 }
 
 /// Ground truth at one step: the `/plant/truth` contract.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct TruthSample {
     pub step: u64,
     pub t: f64,

@@ -2,8 +2,22 @@
 //! step into messages on the topics of `platoon_model::topics`, every one with its JSON Schema
 //! in the file, and Foxglove's well-known schemas for the 3D scene, the transforms and the log.
 //!
+//! Reading needs no process runtime: [`scan`] reads a file as far as it is intact (a
+//! `.partial` or a truncated copy included) and says where it breaks, [`FileInfo`] sums it up,
+//! [`replay`] plays its steps back to the same sinks a run feeds, and [`recover`] writes what
+//! is intact as a finished, indexed file.
+//!
 //! [`StepSink`]: platoon_model::sink::StepSink
 
+mod reader;
+mod recover;
+mod replay;
 mod writer;
 
+pub use reader::{
+    check_magic, read_file, scan, AttachmentInfo, Break, ChannelInfo, FileInfo, Flow, Item,
+    ReadError, Scan,
+};
+pub use recover::{default_output, recover, RecoverError, Recovery};
+pub use replay::{identity, replay, DroppedStep, Identity, ReplayError, Replayed};
 pub use writer::{temp_path, RecordError, RecordSummary, Recorder};

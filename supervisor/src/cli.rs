@@ -40,6 +40,14 @@ pub enum Command {
     Schema,
     /// Measure steps/s per platoon size: fused, the process floor, lockstep, lockstep recorded.
     Bench(BenchArgs),
+    /// Sum up a recording: duration, steps, channels, compression, metadata, the run's identity.
+    Info(crate::inspect::InfoArgs),
+    /// Tell a recorded run's story: identity, events in step order, metrics recomputed.
+    Inspect(crate::inspect::InspectArgs),
+    /// Write what is intact of a truncated recording as a finished, indexed copy.
+    Recover(crate::inspect::RecoverArgs),
+    /// Draw the paper's figures of a recorded run as PNG files.
+    Plot(crate::plot::PlotArgs),
     /// (internal) Run the plant of a supervised run.
     #[command(name = "__plant", hide = true)]
     Plant(PlantRoleArgs),
@@ -172,7 +180,7 @@ pub struct CompareArgs {
     #[arg(long, value_delimiter = ',', value_parser = parse_controller,
           default_value = "proposed,c1,c2,c3")]
     pub controllers: Vec<ControllerKind>,
-    /// Directory for compare.md and compare.json.
+    /// Directory for compare.md, compare.json and the overlay figures (one curve per method).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Replace an existing compare.md or compare.json that platoon did not write.
@@ -217,6 +225,8 @@ pub enum CliError {
     RunFailed(String),
     #[error("interrupted by signal {0} ({name})", name = signal_name(*.0))]
     Interrupted(i32),
+    #[error(transparent)]
+    Look(#[from] crate::inspect::LookError),
 }
 
 impl CliError {
@@ -225,6 +235,7 @@ impl CliError {
             CliError::Scenario(_) | CliError::Output(_) => 2,
             CliError::Write { .. } | CliError::Stdout(_) | CliError::RunFailed(_) => 1,
             CliError::Interrupted(sig) => 128 + sig,
+            CliError::Look(e) => e.exit_code(),
         }
     }
 }
@@ -494,7 +505,17 @@ pub fn run_and_measure(scenario: &Scenario) -> MetricsReport {
 /// is asked between steps whether to end early.
 pub fn run_fused_recorded(
     scenario: &Scenario,
+    recorder: Option<Recorder>,
+    stop: impl FnMut() -> bool,
+) -> Result<MetricsReport, CliError> {
+    run_fused_with(scenario, recorder, None, stop)
+}
+
+/// [`run_fused_recorded`], the steps and events also to `extra` (the curves of `compare`).
+fn run_fused_with(
+    scenario: &Scenario,
     mut recorder: Option<Recorder>,
+    extra: Option<&mut dyn StepSink>,
     stop: impl FnMut() -> bool,
 ) -> Result<MetricsReport, CliError> {
     let started = Instant::now();
@@ -504,6 +525,9 @@ pub fn run_fused_recorded(
         let mut sinks: Vec<&mut dyn StepSink> = vec![&mut metrics, &mut notable];
         if let Some(r) = recorder.as_mut() {
             sinks.push(r);
+        }
+        if let Some(e) = extra {
+            sinks.push(e);
         }
         let mut fanout = Fanout::new(scenario, sinks);
         let recording = |e| CliError::RunFailed(format!("recording: {e}"));
@@ -564,6 +588,10 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Show(args) => print_out(&args.resolve()?.to_toml()),
         Command::Schema => print_out(&Scenario::json_schema()),
         Command::Bench(args) => bench(args),
+        Command::Info(args) => Ok(crate::inspect::info(&args)?),
+        Command::Inspect(args) => Ok(crate::inspect::inspect(&args)?),
+        Command::Recover(args) => Ok(crate::inspect::recover_command(&args)?),
+        Command::Plot(args) => Ok(crate::plot::plot(&args)?),
         Command::Plant(args) => crate::roles::plant_role(&args),
         Command::VehicleAgent(args) => crate::roles::agent_role(&args),
     }
@@ -733,10 +761,11 @@ fn process_report(scenario: &Scenario, mode: Mode, out: ProcessOutcome) -> Metri
 
 fn compare(args: CompareArgs) -> Result<(), CliError> {
     let base = args.scenario.resolve()?;
-    let files = [
+    let mut files = vec![
         ("compare.md", Kind::CompareMarkdown),
         ("compare.json", Kind::CompareJson),
     ];
+    files.extend(crate::plot::overlay_files());
     let inputs = args.scenario.inputs();
     let _claim = match &args.out {
         Some(dir) => Some(outputs::claim_in_dir(
@@ -745,19 +774,27 @@ fn compare(args: CompareArgs) -> Result<(), CliError> {
         None => None,
     };
     let mut rows = Vec::new();
+    let mut series = Vec::new();
     for kind in &args.controllers {
         let mut s = base.clone();
         s.controller.kind = *kind;
         if !args.quiet {
             note!("platoon compare: running {kind} on {}", s.name);
         }
-        rows.push(run_and_measure(&s));
+        let mut curves = platoon_analysis::RunSeries::new(&s, kind.name());
+        rows.push(
+            run_fused_with(&s, None, Some(&mut curves), || false)
+                .expect("no recorder, no recording error"),
+        );
+        series.push(curves);
     }
     let md = report::compare_markdown(&base, &rows);
     if let Some(dir) = &args.out {
         write_atomically(&dir.join("compare.md"), &md)?;
         let json = serde_json::to_string_pretty(&rows).expect("metrics serialize");
         write_atomically(&dir.join("compare.json"), &(json + "\n"))?;
+        crate::plot::write_overlays(&series, dir)
+            .map_err(|e| CliError::RunFailed(e.to_string()))?;
     }
     if !args.quiet {
         print_out(&md)?;

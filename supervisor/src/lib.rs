@@ -5,7 +5,9 @@
 mod cli;
 mod console;
 mod fused;
+mod inspect;
 pub mod outputs;
+mod plot;
 mod report;
 mod roles;
 mod runtime;

@@ -24,6 +24,8 @@ use std::path::{Component, Path, PathBuf};
 /// Files larger than this are not read to tell whether platoon wrote them (its JSON and
 /// Markdown files are far smaller).
 const MAX_SNIFF_BYTES: u64 = 64 << 20;
+/// A figure's text chunk is within its first bytes.
+const FIGURE_SNIFF_BYTES: u64 = 4096;
 
 /// What an output holds, to tell whether an existing file is one platoon wrote.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -38,6 +40,8 @@ pub enum Kind {
     CompareMarkdown,
     /// The JSON of `bench --json`.
     BenchJson,
+    /// A PNG figure of `plot` or `compare` (it carries the text chunk `Software: platoon`).
+    Figure,
 }
 
 impl Kind {
@@ -48,6 +52,7 @@ impl Kind {
             Kind::CompareJson => "a compare JSON",
             Kind::CompareMarkdown => "a compare table",
             Kind::BenchJson => "a bench JSON",
+            Kind::Figure => "a PNG figure",
         }
     }
 
@@ -73,6 +78,11 @@ impl Kind {
                     .all(|k| v.get(k).is_some())
                     && v.get("rows").is_some_and(serde_json::Value::is_array)
             }),
+            Kind::Figure => {
+                let text = format!("Software\0{}", platoon_analysis::PNG_SOFTWARE);
+                bytes.starts_with(b"\x89PNG\r\n\x1a\n")
+                    && bytes.windows(text.len()).any(|w| w == text.as_bytes())
+            }
             Kind::CompareMarkdown => std::str::from_utf8(bytes).is_ok_and(|t| {
                 t.starts_with("Scenario `") && t.contains("\n| Method | e_xy MAE [cm] |")
             }),
@@ -367,6 +377,8 @@ fn sniff(path: &Path, kind: Kind) -> bool {
     };
     let limit = match kind {
         Kind::Recording => mcap::MAGIC.len() as u64,
+        // the text chunk comes before the image data
+        Kind::Figure => FIGURE_SNIFF_BYTES,
         _ => MAX_SNIFF_BYTES,
     };
     let mut bytes = Vec::new();

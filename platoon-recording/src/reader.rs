@@ -1,0 +1,533 @@
+//! Reading a recording from start to end, as far as it is intact.
+//!
+//! [`scan`] walks the records of an MCAP file in the order they were written and hands every
+//! schema, channel, message, metadata record and attachment to a callback. It does not need the
+//! summary section or the end magic: a `.partial` left by a killed writer, or a file cut short
+//! by a full disk or a copy, is read up to its last complete record, and the [`Scan`] says
+//! where and why the file breaks ([`Break`]). A chunk that is cut short is lost whole (the
+//! writer writes each chunk in one piece), so everything before it is kept.
+
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use mcap::read::ChunkReader;
+use mcap::records::{op, Record};
+
+/// Opcode, then the record length (u64, little-endian).
+const RECORD_HEADER: usize = 9;
+
+/// Why a file cannot be read at all.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    #[error("{}: no such file; expected an MCAP recording", .0.display())]
+    Missing(PathBuf),
+    #[error("{}: is a directory; expected an MCAP recording", .0.display())]
+    Directory(PathBuf),
+    #[error("{}: is {what}; expected an MCAP recording (a regular file)", .path.display())]
+    NotRegular { path: PathBuf, what: &'static str },
+    #[error("{}: cannot read: {source}", .path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{}: not an MCAP file ({why}); expected an MCAP recording", .path.display())]
+    NotMcap { path: PathBuf, why: String },
+}
+
+/// Reads the file `path` whole, after checking that it is a regular file that starts with the
+/// MCAP magic.
+pub fn read_file(path: &Path) -> Result<Vec<u8>, ReadError> {
+    use std::os::unix::fs::FileTypeExt;
+    let meta = match std::fs::metadata(path) {
+        Ok(m) => m,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(ReadError::Missing(path.to_path_buf()))
+        }
+        Err(source) => {
+            return Err(ReadError::Io {
+                path: path.to_path_buf(),
+                source,
+            })
+        }
+    };
+    let ft = meta.file_type();
+    if ft.is_dir() {
+        return Err(ReadError::Directory(path.to_path_buf()));
+    }
+    if !ft.is_file() {
+        let what = if ft.is_fifo() {
+            "a FIFO"
+        } else if ft.is_socket() {
+            "a socket"
+        } else if ft.is_char_device() {
+            "a character device"
+        } else if ft.is_block_device() {
+            "a block device"
+        } else {
+            "not a regular file"
+        };
+        return Err(ReadError::NotRegular {
+            path: path.to_path_buf(),
+            what,
+        });
+    }
+    let bytes = std::fs::read(path).map_err(|source| ReadError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    check_magic(&bytes).map_err(|why| ReadError::NotMcap {
+        path: path.to_path_buf(),
+        why,
+    })?;
+    Ok(bytes)
+}
+
+/// Whether `bytes` start like an MCAP file; the reason if not.
+pub fn check_magic(bytes: &[u8]) -> Result<(), String> {
+    if bytes.is_empty() {
+        Err("the file is empty".into())
+    } else if bytes.len() < mcap::MAGIC.len() {
+        Err(format!("the file has only {} bytes", bytes.len()))
+    } else if !bytes.starts_with(mcap::MAGIC) {
+        Err("it does not start with the MCAP magic bytes".into())
+    } else {
+        Ok(())
+    }
+}
+
+/// One thing of a recording, in file order.
+#[derive(Debug)]
+pub enum Item<'a> {
+    Schema {
+        id: u16,
+        name: &'a str,
+        encoding: &'a str,
+        data: &'a [u8],
+    },
+    Channel {
+        id: u16,
+        schema_id: u16,
+        topic: &'a str,
+        message_encoding: &'a str,
+        metadata: &'a BTreeMap<String, String>,
+    },
+    Message {
+        channel: u16,
+        sequence: u32,
+        log_time: u64,
+        publish_time: u64,
+        data: &'a [u8],
+    },
+    Metadata {
+        name: &'a str,
+        metadata: &'a BTreeMap<String, String>,
+    },
+    Attachment {
+        name: &'a str,
+        media_type: &'a str,
+        log_time: u64,
+        create_time: u64,
+        data: &'a [u8],
+    },
+}
+
+/// Where a file breaks and why.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct Break {
+    /// Byte offset of the record that could not be read (or of the end of the file).
+    pub offset: u64,
+    /// What was found there, for people.
+    pub reason: String,
+    /// The data section is whole (its `DataEnd` record was read): only the summary is damaged,
+    /// no message is lost.
+    pub data_complete: bool,
+}
+
+impl fmt::Display for Break {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "at byte {}: {}", self.offset, self.reason)
+    }
+}
+
+/// What a linear read of a file found.
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Scan {
+    pub file_bytes: u64,
+    /// Bytes from the start up to the end of the last record that was read whole.
+    pub intact_bytes: u64,
+    pub chunks: u64,
+    /// Chunks per compression (`zstd`, `lz4`, `""` for none).
+    pub compression: BTreeMap<String, u64>,
+    /// Compressed and uncompressed bytes of the chunks read.
+    pub chunk_bytes: u64,
+    pub chunk_uncompressed_bytes: u64,
+    /// The summary section and the end magic were read: the file is finished and indexed.
+    pub finished: bool,
+    /// Chunk indexes in the summary (0 for a file without summary).
+    pub chunk_indexes: u64,
+    /// `None` for a finished file.
+    pub broke: Option<Break>,
+    /// The callback asked to stop early.
+    pub stopped: bool,
+}
+
+impl Scan {
+    pub fn truncated(&self) -> bool {
+        self.broke.is_some()
+    }
+}
+
+/// Whether [`scan`] goes on after an item.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    Continue,
+    Stop,
+}
+
+fn opcode_name(op: u8) -> String {
+    let name = match op {
+        op::HEADER => "header",
+        op::FOOTER => "footer",
+        op::SCHEMA => "schema",
+        op::CHANNEL => "channel",
+        op::MESSAGE => "message",
+        op::CHUNK => "chunk",
+        op::MESSAGE_INDEX => "message index",
+        op::CHUNK_INDEX => "chunk index",
+        op::ATTACHMENT => "attachment",
+        op::ATTACHMENT_INDEX => "attachment index",
+        op::STATISTICS => "statistics",
+        op::METADATA => "metadata",
+        op::METADATA_INDEX => "metadata index",
+        op::SUMMARY_OFFSET => "summary offset",
+        op::DATA_END => "data end",
+        other => return format!("unknown record (opcode 0x{other:02x})"),
+    };
+    name.to_string()
+}
+
+/// Hands one record's content to `on`; `Flow::Stop` when `on` says so.
+fn visit<'a>(record: &'a Record<'a>, on: &mut impl FnMut(Item<'_>) -> Flow) -> Flow {
+    let item = match record {
+        Record::Schema { header, data } => Item::Schema {
+            id: header.id,
+            name: &header.name,
+            encoding: &header.encoding,
+            data,
+        },
+        Record::Channel(c) => Item::Channel {
+            id: c.id,
+            schema_id: c.schema_id,
+            topic: &c.topic,
+            message_encoding: &c.message_encoding,
+            metadata: &c.metadata,
+        },
+        Record::Message { header, data } => Item::Message {
+            channel: header.channel_id,
+            sequence: header.sequence,
+            log_time: header.log_time,
+            publish_time: header.publish_time,
+            data,
+        },
+        Record::Metadata(m) => Item::Metadata {
+            name: &m.name,
+            metadata: &m.metadata,
+        },
+        Record::Attachment { header, data, .. } => Item::Attachment {
+            name: &header.name,
+            media_type: &header.media_type,
+            log_time: header.log_time,
+            create_time: header.create_time,
+            data,
+        },
+        _ => return Flow::Continue,
+    };
+    on(item)
+}
+
+/// Reads `bytes` (a whole MCAP file, or its first part) record by record and hands every
+/// schema, channel, message, metadata and attachment to `on`, in file order, chunks unpacked.
+/// Stops at the first record that is incomplete or cannot be read, and says where in
+/// [`Scan::broke`]. `bytes` must start with the magic ([`check_magic`]).
+pub fn scan(bytes: &[u8], mut on: impl FnMut(Item<'_>) -> Flow) -> Scan {
+    let magic = mcap::MAGIC.len();
+    let mut s = Scan {
+        file_bytes: bytes.len() as u64,
+        intact_bytes: magic.min(bytes.len()) as u64,
+        ..Scan::default()
+    };
+    let mut data_end = false;
+    let mut pos = magic;
+    let broke = |offset: usize, reason: String, data_end: bool| {
+        Some(Break {
+            offset: offset as u64,
+            reason,
+            data_complete: data_end,
+        })
+    };
+    loop {
+        let left = bytes.len().saturating_sub(pos);
+        if left == 0 {
+            let reason = if data_end {
+                "the file ends inside the summary section, before its footer (every message is there)"
+                    .to_string()
+            } else {
+                "the file ends here, between two records: it has no data end record, summary or end magic (the writer did not finish it)"
+                    .to_string()
+            };
+            s.broke = broke(pos, reason, data_end);
+            return s;
+        }
+        if left < RECORD_HEADER {
+            s.broke = broke(
+                pos,
+                format!(
+                    "the file ends inside a record header ({left} of {RECORD_HEADER} bytes){}",
+                    if data_end {
+                        " in the summary section"
+                    } else {
+                        ""
+                    }
+                ),
+                data_end,
+            );
+            return s;
+        }
+        let opcode = bytes[pos];
+        let mut len = [0u8; 8];
+        len.copy_from_slice(&bytes[pos + 1..pos + RECORD_HEADER]);
+        let len = u64::from_le_bytes(len);
+        let available = (left - RECORD_HEADER) as u64;
+        if len > available {
+            s.broke = broke(
+                pos,
+                format!(
+                    "the file ends inside a {} record: it is {len} bytes long, {available} are there",
+                    opcode_name(opcode)
+                ),
+                data_end,
+            );
+            return s;
+        }
+        let body_start = pos + RECORD_HEADER;
+        let end = body_start + len as usize;
+        let body = &bytes[body_start..end];
+        let record = match mcap::parse_record(opcode, body) {
+            Ok(r) => r,
+            Err(e) => {
+                s.broke = broke(
+                    pos,
+                    format!("a {} record cannot be read: {e}", opcode_name(opcode)),
+                    data_end,
+                );
+                return s;
+            }
+        };
+        match &record {
+            Record::Chunk { header, data } => {
+                let reader = match ChunkReader::new(header.clone(), data) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        s.broke = broke(pos, format!("a chunk cannot be read: {e}"), data_end);
+                        return s;
+                    }
+                };
+                // A chunk is read whole before its records are handed on, so a damaged chunk
+                // gives nothing rather than half a chunk.
+                let mut inner = Vec::new();
+                for r in reader {
+                    match r {
+                        Ok(r) => inner.push(r),
+                        Err(e) => {
+                            s.broke =
+                                broke(pos, format!("a chunk cannot be unpacked: {e}"), data_end);
+                            return s;
+                        }
+                    }
+                }
+                s.chunks += 1;
+                *s.compression.entry(header.compression.clone()).or_default() += 1;
+                s.chunk_bytes += header.compressed_size;
+                s.chunk_uncompressed_bytes += header.uncompressed_size;
+                for r in &inner {
+                    if visit(r, &mut on) == Flow::Stop {
+                        s.intact_bytes = end as u64;
+                        s.stopped = true;
+                        return s;
+                    }
+                }
+            }
+            Record::DataEnd(_) => data_end = true,
+            Record::ChunkIndex(_) => s.chunk_indexes += 1,
+            Record::Footer(_) => {
+                s.intact_bytes = end as u64;
+                let tail = &bytes[end..];
+                if tail.len() < magic || &tail[..magic] != mcap::MAGIC {
+                    s.broke = broke(
+                        end,
+                        "the file ends after the footer without the end magic".into(),
+                        data_end,
+                    );
+                } else if tail.len() > magic {
+                    s.broke = broke(
+                        end + magic,
+                        format!("{} bytes follow the end magic", tail.len() - magic),
+                        data_end,
+                    );
+                } else {
+                    s.intact_bytes = bytes.len() as u64;
+                    s.finished = true;
+                }
+                return s;
+            }
+            // In the summary, schemas and channels repeat those of the data section.
+            _ if data_end => {}
+            r => {
+                if visit(r, &mut on) == Flow::Stop {
+                    s.intact_bytes = end as u64;
+                    s.stopped = true;
+                    return s;
+                }
+            }
+        }
+        s.intact_bytes = end as u64;
+        pos = end;
+    }
+}
+
+/// One channel of a recording and its messages.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct ChannelInfo {
+    pub id: u16,
+    pub topic: String,
+    pub schema: String,
+    pub message_encoding: String,
+    pub messages: u64,
+    /// log_time of the first and last message [ns].
+    pub first_ns: Option<u64>,
+    pub last_ns: Option<u64>,
+}
+
+impl ChannelInfo {
+    /// Messages per second of log time (None for fewer than two messages or no time span).
+    pub fn rate_hz(&self) -> Option<f64> {
+        match (self.first_ns, self.last_ns) {
+            (Some(a), Some(b)) if b > a && self.messages > 1 => {
+                Some((self.messages - 1) as f64 / ((b - a) as f64 * 1e-9))
+            }
+            _ => None,
+        }
+    }
+}
+
+/// An attachment, without its data.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct AttachmentInfo {
+    pub name: String,
+    pub media_type: String,
+    pub bytes: u64,
+}
+
+/// What `platoon info` shows: the file's records summed up.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+pub struct FileInfo {
+    pub scan: Scan,
+    pub messages: u64,
+    /// log_time of the first and last message [ns].
+    pub first_ns: Option<u64>,
+    pub last_ns: Option<u64>,
+    pub channels: Vec<ChannelInfo>,
+    /// Metadata records by name.
+    pub metadata: BTreeMap<String, BTreeMap<String, String>>,
+    pub attachments: Vec<AttachmentInfo>,
+    /// The text of the attachment `scenario.toml`, if any.
+    #[serde(skip)]
+    pub scenario_text: Option<String>,
+}
+
+impl FileInfo {
+    /// Reads `bytes` ([`scan`]) and sums up what it holds.
+    pub fn of(bytes: &[u8]) -> FileInfo {
+        let mut info = FileInfo::default();
+        let mut schemas: BTreeMap<u16, String> = BTreeMap::new();
+        let mut index: BTreeMap<u16, usize> = BTreeMap::new();
+        let scan = scan(bytes, |item| {
+            match item {
+                Item::Schema { id, name, .. } => {
+                    schemas.insert(id, name.to_string());
+                }
+                Item::Channel {
+                    id,
+                    schema_id,
+                    topic,
+                    message_encoding,
+                    ..
+                } => {
+                    if !index.contains_key(&id) {
+                        index.insert(id, info.channels.len());
+                        info.channels.push(ChannelInfo {
+                            id,
+                            topic: topic.to_string(),
+                            schema: schemas.get(&schema_id).cloned().unwrap_or_default(),
+                            message_encoding: message_encoding.to_string(),
+                            messages: 0,
+                            first_ns: None,
+                            last_ns: None,
+                        });
+                    }
+                }
+                Item::Message {
+                    channel, log_time, ..
+                } => {
+                    info.messages += 1;
+                    info.first_ns = Some(info.first_ns.map_or(log_time, |t| t.min(log_time)));
+                    info.last_ns = Some(info.last_ns.map_or(log_time, |t| t.max(log_time)));
+                    if let Some(c) = index.get(&channel).map(|&i| &mut info.channels[i]) {
+                        c.messages += 1;
+                        c.first_ns = Some(c.first_ns.map_or(log_time, |t| t.min(log_time)));
+                        c.last_ns = Some(c.last_ns.map_or(log_time, |t| t.max(log_time)));
+                    }
+                }
+                Item::Metadata { name, metadata } => {
+                    info.metadata.insert(name.to_string(), metadata.clone());
+                }
+                Item::Attachment {
+                    name,
+                    media_type,
+                    data,
+                    ..
+                } => {
+                    if name == "scenario.toml" {
+                        info.scenario_text = Some(String::from_utf8_lossy(data).into_owned());
+                    }
+                    info.attachments.push(AttachmentInfo {
+                        name: name.to_string(),
+                        media_type: media_type.to_string(),
+                        bytes: data.len() as u64,
+                    });
+                }
+            }
+            Flow::Continue
+        });
+        info.scan = scan;
+        info
+    }
+
+    /// The messages of `topic`.
+    pub fn count(&self, topic: &str) -> u64 {
+        self.channels
+            .iter()
+            .filter(|c| c.topic == topic)
+            .map(|c| c.messages)
+            .sum()
+    }
+
+    /// Time from the first to the last message [s].
+    pub fn duration_s(&self) -> f64 {
+        match (self.first_ns, self.last_ns) {
+            (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
+            _ => 0.0,
+        }
+    }
+}
