@@ -793,7 +793,7 @@ fn compare(args: CompareArgs) -> Result<(), CliError> {
         write_atomically(&dir.join("compare.md"), &md)?;
         let json = serde_json::to_string_pretty(&rows).expect("metrics serialize");
         write_atomically(&dir.join("compare.json"), &(json + "\n"))?;
-        crate::plot::write_overlays(&series, dir)
+        crate::plot::write_overlays(&series, dir, args.quiet)
             .map_err(|e| CliError::RunFailed(e.to_string()))?;
     }
     if !args.quiet {

@@ -89,6 +89,8 @@ pub enum RecoverCommandError {
     Output(#[from] OutputError),
     #[error("--out {}: the file exists; pass --force to replace it", .0.display())]
     Exists(PathBuf),
+    #[error("--out {}: it is the input {}; recover never writes over its input", .output.display(), .input.display())]
+    IsInput { output: PathBuf, input: PathBuf },
     #[error(transparent)]
     Recover(#[from] RecoverError),
     #[error("cannot write to standard output: {0}")]
@@ -117,7 +119,8 @@ impl LookError {
             | LookError::Recover(
                 RecoverCommandError::Read(_)
                 | RecoverCommandError::Output(_)
-                | RecoverCommandError::Exists(_),
+                | RecoverCommandError::Exists(_)
+                | RecoverCommandError::IsInput { .. },
             ) => 2,
             LookError::Plot(e) => e.exit_code(),
             _ => 1,
@@ -682,6 +685,13 @@ pub fn recover_command(args: &RecoverArgs) -> Result<(), LookError> {
     } else {
         "the default --out"
     };
+    if same_file(&args.file, &output) {
+        return Err(RecoverCommandError::IsInput {
+            output,
+            input: args.file.clone(),
+        }
+        .into());
+    }
     let outs = [Output::new(option, &output, Kind::Recording)];
     // the input is never an output, with or without --force
     let _claim =
@@ -692,6 +702,15 @@ pub fn recover_command(args: &RecoverArgs) -> Result<(), LookError> {
     let r = recover(&data, &args.file, &output).map_err(RecoverCommandError::from)?;
     out(&recovery_text(&args.file, &r)).map_err(RecoverCommandError::Stdout)?;
     Ok(())
+}
+
+/// Whether `a` and `b` name the same existing file (also through a link or another spelling).
+fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
 }
 
 fn recovery_text(input: &Path, r: &Recovery) -> String {

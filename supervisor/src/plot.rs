@@ -111,10 +111,16 @@ fn label_of(file: &Path) -> String {
 }
 
 /// Writes the overlays of `runs` into `dir` (the caller claimed the files).
-pub fn write_overlays(runs: &[RunSeries], dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+pub fn write_overlays(
+    runs: &[RunSeries],
+    dir: &Path,
+    quiet: bool,
+) -> Result<Vec<PathBuf>, PlotError> {
     let paths = plot_overlays(runs, dir)?;
-    for p in &paths {
-        note!("platoon compare: wrote {}", p.display());
+    if !quiet {
+        for p in &paths {
+            note!("platoon compare: wrote {}", p.display());
+        }
     }
     Ok(paths)
 }
