@@ -450,8 +450,10 @@ fn time_panel(
                     )
                     .map_err(|e| err(e.to_string()))?;
             }
-            for k in 0..c.width.max(1) {
-                let dy = f64::from(k) * pixel_y;
+            // centred, so that a wider curve drawn first shows on both sides of a narrower one
+            let width = c.width.max(1);
+            for k in 0..width {
+                let dy = (f64::from(k) - f64::from(width - 1) / 2.0).round() * pixel_y;
                 let shifted: Vec<(f64, f64)> = line.iter().map(|&(t, y)| (t, y + dy)).collect();
                 let s = chart
                     .draw_series(LineSeries::new(shifted, c.color.stroke_width(1)))
@@ -838,6 +840,12 @@ pub fn plot_run(series: &RunSeries, dir: &Path) -> Result<Vec<PathBuf>, PlotErro
     Ok(paths)
 }
 
+/// The width of curve `i` of `n` in an overlay: the first widest, so that a curve that lies
+/// on an earlier one (C1 on the proposed method) leaves it visible at its edges.
+fn overlay_width(i: usize, n: usize) -> u32 {
+    (2 + n.saturating_sub(i + 1)).min(6) as u32
+}
+
 /// Platoon mean of |values| per sample over the followers.
 fn mean_abs(data: &[Vec<f64>]) -> Vec<f64> {
     let len = data.first().map_or(0, Vec::len);
@@ -888,7 +896,7 @@ pub fn plot_overlays(runs: &[RunSeries], dir: &Path) -> Result<Vec<PathBuf>, Plo
                         color: color(i),
                         t: &r.t,
                         y: &m[p],
-                        width: 2,
+                        width: overlay_width(i, runs.len()),
                     })
                     .collect();
                 let title = if zoomed {
@@ -952,7 +960,7 @@ pub fn plot_overlays(runs: &[RunSeries], dir: &Path) -> Result<Vec<PathBuf>, Plo
                     color: color(i),
                     t: &r.t,
                     y: &pick(r)[v - 1],
-                    width: 2,
+                    width: overlay_width(i, runs.len()),
                 })
                 .collect();
             time_panel(
