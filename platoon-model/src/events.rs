@@ -633,6 +633,66 @@ mod tests {
     }
 
     #[test]
+    fn events_and_mode_sets_read_back_as_they_were_written() {
+        let events = [
+            Event::new(0, 0.0, None, EventDetail::Stopped { signal: 2 }),
+            Event::new(
+                8000,
+                8.000000000000002,
+                Some(3),
+                EventDetail::ModeLeft {
+                    mode: Mode::PredecessorFromSensor,
+                    duration_s: 0.1 + 0.2,
+                },
+            ),
+            Event::new(
+                12,
+                0.012,
+                Some(1),
+                EventDetail::FaultDetected {
+                    detection: Detection::Exited {
+                        cause: ExitCause::KilledFromOutside { signal: 9 },
+                    },
+                },
+            ),
+            Event::new(
+                5,
+                0.005,
+                Some(2),
+                EventDetail::FaultApplied {
+                    fault: FaultKind::Stall,
+                    index: 1,
+                    action: Some(ProcessAction::Stop),
+                },
+            ),
+            Event::new(
+                20000,
+                20.0,
+                None,
+                EventDetail::ProcessExit {
+                    process: "plant".into(),
+                    pid: 42,
+                    cause: ExitCause::Success,
+                    scheduled: false,
+                },
+            ),
+            Event::new(7, 0.007, Some(4), EventDetail::DeadlineMiss {}),
+        ];
+        for e in events {
+            let text = serde_json::to_string(&e).unwrap();
+            let back: Event = serde_json::from_str(&text).unwrap();
+            assert_eq!(back, e, "{text}");
+        }
+        let bad = r#"{"step":1,"t":0.0,"vehicle":-2,"kind":"deadline_miss","detail":{}}"#;
+        assert!(serde_json::from_str::<Event>(bad).is_err());
+        let s = ModeSet::EMPTY
+            .with(Mode::Brake, true)
+            .with(Mode::LowSpeed, true);
+        let back: ModeSet = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+        assert_eq!(back, s);
+    }
+
+    #[test]
     fn events_serialize_with_a_structured_detail_object() {
         let e = Event::new(
             9000,

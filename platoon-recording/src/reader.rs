@@ -531,3 +531,82 @@ impl FileInfo {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scan_all(bytes: &[u8]) -> (Scan, usize) {
+        let mut items = 0;
+        let s = scan(bytes, |_| {
+            items += 1;
+            Flow::Continue
+        });
+        (s, items)
+    }
+
+    #[test]
+    fn only_files_that_start_with_the_magic_are_mcap() {
+        assert!(check_magic(b"").unwrap_err().contains("empty"));
+        assert!(check_magic(&mcap::MAGIC[..4])
+            .unwrap_err()
+            .contains("only 4 bytes"));
+        assert!(check_magic(b"name = \"paper-sim\"\n").is_err());
+        assert!(check_magic(mcap::MAGIC).is_ok());
+    }
+
+    #[test]
+    fn a_file_cut_between_or_inside_records_says_where_it_breaks() {
+        let mut bytes = mcap::MAGIC.to_vec();
+        let (s, items) = scan_all(&bytes);
+        assert_eq!(items, 0);
+        let b = s.broke.expect("no data end, no summary");
+        assert_eq!((b.offset, b.data_complete), (8, false));
+        assert!(b.reason.contains("did not finish"), "{}", b.reason);
+
+        // a chunk record that claims more bytes than there are
+        bytes.push(op::CHUNK);
+        bytes.extend(1000u64.to_le_bytes());
+        bytes.extend([0u8; 100]);
+        let (s, _) = scan_all(&bytes);
+        let b = s.broke.unwrap();
+        assert_eq!(b.offset, 8);
+        assert!(
+            b.reason.contains("inside a chunk record") && b.reason.contains("1000 bytes long, 100"),
+            "{}",
+            b.reason
+        );
+        assert_eq!(s.intact_bytes, 8);
+
+        // half a record header
+        let mut half = mcap::MAGIC.to_vec();
+        half.extend([op::MESSAGE, 1, 0]);
+        let b = scan_all(&half).0.broke.unwrap();
+        assert!(
+            b.reason.contains("inside a record header (3 of 9 bytes)"),
+            "{}",
+            b.reason
+        );
+    }
+
+    #[test]
+    fn regression_serde_json_reads_back_every_f64_bit_for_bit() {
+        // The metrics recomputed from a recording equal the run's only if every number parses
+        // back to the bits it was written from (serde_json's `float_roundtrip`).
+        let mut x = 0x9e37_79b9_7f4a_7c15_u64;
+        for _ in 0..200_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let v = f64::from_bits(x);
+            if !v.is_finite() {
+                continue;
+            }
+            for v in [v, v * 1e-300, (x % 1_000_000) as f64 * 1e-7] {
+                let text = serde_json::to_string(&v).unwrap();
+                let back: f64 = serde_json::from_str(&text).unwrap();
+                assert_eq!(back.to_bits(), v.to_bits(), "{text}");
+            }
+        }
+    }
+}
