@@ -840,6 +840,9 @@ pub fn plot_run(series: &RunSeries, dir: &Path) -> Result<Vec<PathBuf>, PlotErro
     Ok(paths)
 }
 
+/// Picks one per-follower series of a run.
+type Pick = fn(&RunSeries) -> &Vec<Vec<f64>>;
+
 /// The width of curve `i` of `n` in an overlay: the first widest, so that a curve that lies
 /// on an earlier one (C1 on the proposed method) leaves it visible at its edges.
 fn overlay_width(i: usize, n: usize) -> u32 {
@@ -942,7 +945,7 @@ pub fn plot_overlays(runs: &[RunSeries], dir: &Path) -> Result<Vec<PathBuf>, Plo
         let err = draw_err(&name);
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
         let panels = root.split_evenly((3, 1));
-        let rows: [(&str, &str, fn(&RunSeries) -> &Vec<Vec<f64>>); 3] = [
+        let rows: [(&str, &str, Pick); 3] = [
             ("e_y", "e_y [cm]", |r| &r.e_y),
             ("pseudo velocity v_pse (Fig. 9a)", "v_pse [m/s]", |r| {
                 &r.v_pse

@@ -464,8 +464,8 @@ impl FileInfo {
                     message_encoding,
                     ..
                 } => {
-                    if !index.contains_key(&id) {
-                        index.insert(id, info.channels.len());
+                    if let std::collections::btree_map::Entry::Vacant(e) = index.entry(id) {
+                        e.insert(info.channels.len());
                         info.channels.push(ChannelInfo {
                             id,
                             topic: topic.to_string(),
