@@ -98,6 +98,22 @@ fn cut(src: &Path, dst: &Path, len: usize) {
     std::fs::write(dst, &bytes[..len]).unwrap();
 }
 
+/// The middle of the first chunk record that ends after byte `pos` (walking the records from
+/// the start: opcode, then a u64 length).
+fn inside_a_chunk_after(bytes: &[u8], pos: usize) -> usize {
+    let mut at = 8;
+    while at + 9 <= bytes.len() {
+        let mut len = [0u8; 8];
+        len.copy_from_slice(&bytes[at + 1..at + 9]);
+        let end = at + 9 + u64::from_le_bytes(len) as usize;
+        if bytes[at] == 0x06 && end > pos {
+            return at + (end - at) / 2;
+        }
+        at = end;
+    }
+    panic!("no chunk after byte {pos}");
+}
+
 /// Where the summary section of a finished MCAP starts (from its footer).
 fn summary_start(bytes: &[u8]) -> usize {
     // footer: opcode, length (u64), summary_start (u64), summary_offset_start (u64), crc (u32);
@@ -302,12 +318,14 @@ fn truncated_at_several_points_info_inspect_and_recover_never_panic_and_keep_who
     let full_info = json(&run(&["info", "--json", path(&r.mcap)]));
     let all_messages = full_info["messages"].as_u64().unwrap();
     let all_steps = full_info["steps"].as_u64().unwrap();
+    let chunk_a = inside_a_chunk_after(&full, full.len() / 3);
+    let chunk_b = inside_a_chunk_after(&full, 2 * full.len() / 3);
     let cuts = [
         ("magic only", 8),
         ("inside the header record", 12),
         ("inside the first chunk", 200),
-        ("inside a chunk, a third in", full.len() / 3),
-        ("inside a chunk, two thirds in", 2 * full.len() / 3),
+        ("inside a chunk, a third in", chunk_a),
+        ("inside a chunk, two thirds in", chunk_b),
         ("at the start of the summary", summary),
         ("inside the summary", summary + (full.len() - summary) / 2),
         ("before the end magic", full.len() - 4),
@@ -347,7 +365,7 @@ fn truncated_at_several_points_info_inspect_and_recover_never_panic_and_keep_who
         } else {
             assert!(steps < all_steps, "{what}");
         }
-        if len == full.len() / 3 || len == 2 * full.len() / 3 {
+        if len == chunk_a || len == chunk_b {
             let reason = inspected["break"]["reason"].as_str().unwrap();
             assert!(reason.contains("inside a chunk record"), "{what}: {reason}");
         }
