@@ -410,6 +410,13 @@ fn time_panel(
     let px = f64::from(area.dim_in_pixel().0.max(1));
     let mut drawn: Vec<(MarkerKind, i64)> = Vec::new();
     let mut labelled: Vec<MarkerKind> = Vec::new();
+    // faults last, on top of the mode changes they cause
+    let mut markers: Vec<&Marker> = markers.iter().collect();
+    markers.sort_by_key(|m| match m.kind {
+        MarkerKind::ModeChange => 0,
+        MarkerKind::Collision => 1,
+        MarkerKind::Fault => 2,
+    });
     for m in markers {
         if m.t < window[0] || m.t > window[1] {
             continue;
@@ -566,15 +573,22 @@ fn vehicle_curves<'a>(series: &'a RunSeries, data: &'a [Vec<f64>]) -> Vec<Curve<
         .collect()
 }
 
-/// The zoom window of Figs. 5-7: the disturbance window, clipped to the run.
-fn zoom(series: &RunSeries) -> [f64; 2] {
+/// The zoom window of Figs. 5-7: the disturbance window, clipped to the run, and its title;
+/// the whole run when the window lies outside it.
+fn zoom(series: &RunSeries) -> ([f64; 2], String) {
     let [a, b] = whole(series);
     let [z0, z1] = series.disturbance_window;
     let (lo, hi) = (z0.max(a), z1.min(b));
     if hi > lo {
-        [lo, hi]
+        (
+            [lo, hi],
+            format!("zoom on the disturbance window {lo:.1}-{hi:.1} s"),
+        )
     } else {
-        [a, b]
+        (
+            [a, b],
+            format!("the whole run (the disturbance window {z0:.1}-{z1:.1} s lies outside it)"),
+        )
     }
 }
 
@@ -712,13 +726,13 @@ fn error_figure(
             &curves,
             &series.markers,
         )?;
-        let [a, b] = zoom(series);
+        let (window, title) = zoom(series);
         time_panel(
             &panels[1],
             &name,
-            &format!("zoom on the disturbance window {a:.1}-{b:.1} s"),
+            &title,
             &desc,
-            [a, b],
+            window,
             &curves,
             &series.markers,
         )
@@ -925,7 +939,7 @@ pub fn plot_overlays(runs: &[RunSeries], dir: &Path) -> Result<Vec<PathBuf>, Plo
         })
     };
     panels_of(&paths[0], whole(first), false)?;
-    panels_of(&paths[1], zoom(first), true)?;
+    panels_of(&paths[1], zoom(first).0, true)?;
 
     let tail = first.followers;
     let tails: Vec<(&RunSeries, &[usize])> = runs
