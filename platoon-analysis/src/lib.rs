@@ -11,7 +11,7 @@ mod plots;
 
 pub use metrics::{
     ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
-    VehicleMetrics, VehicleModes,
+    StepLatencyMetrics, VehicleMetrics, VehicleModes,
 };
 pub use plots::{
     plot_overlays, plot_run, write_png, Marker, MarkerKind, PlotError, RunSeries, FIGURE_SIZE,

@@ -9,15 +9,23 @@
 //!
 //! [`StepSink`]: platoon_model::sink::StepSink
 
+mod cdr;
 mod reader;
 mod recover;
 mod replay;
 mod writer;
 
+pub use cdr::{
+    decode_to_json as decode_cdr_to_json, ActuationRecord, CdrDecodeError, CdrMessage, CdrReader,
+    CdrWriter, SensorRecord, MESSAGE_ENCODING as CDR_MESSAGE_ENCODING,
+    SCHEMA_ENCODING as CDR_SCHEMA_ENCODING,
+};
 pub use reader::{
     check_magic, read_file, scan, AttachmentInfo, Break, ChannelInfo, FileInfo, Flow, Item,
     ReadError, Scan,
 };
 pub use recover::{default_output, recover, RecoverError, Recovery};
 pub use replay::{identity, replay, DroppedStep, Identity, ReplayError, Replayed};
-pub use writer::{temp_path, RecordError, RecordSummary, Recorder};
+pub use writer::{
+    temp_path, ChannelSpec, RecordError, RecordSummary, Recorder, Tap, SCENE_KEYFRAME,
+};

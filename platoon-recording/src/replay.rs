@@ -5,10 +5,12 @@
 //! row from `/vehicle/<i>/sensor` (with `delivered`) and `/vehicle/<i>/actuation` (the applied
 //! control, `received`, the plant-side modes), and each agent's record from
 //! `/vehicle/<i>/control`, `/vehicle/<i>/v2v` and `/vehicle/<i>/observer` (the agent-side
-//! modes). The events of `/platoon/events` go to the sinks as recorded, derived ones
+//! modes), each in the encoding its channel names: CDR (the per-vehicle streams of current
+//! recordings) or JSON (`/plant/truth`, `/platoon/events`, and every topic of older
+//! recordings). The events of `/platoon/events` go to the sinks as recorded, derived ones
 //! included, so nothing is derived twice. A metrics sink fed this way computes what the run
-//! computed, bit for bit: every number is written in its shortest round-trip form and parsed
-//! back to the same `f64`.
+//! computed, bit for bit: CDR carries the f64 bits, and JSON the shortest round-trip form of
+//! every number, parsed back to the same `f64`.
 //!
 //! The recorder writes a step's messages together, all at the step's time: truth, scene,
 //! then per vehicle its sensor and actuation, then the agents' records. Anything else (an
@@ -26,6 +28,9 @@ use platoon_model::{
 };
 use serde::Deserialize;
 
+use crate::cdr::{
+    ActuationRecord, CdrDecodeError, CdrMessage, SensorRecord, MESSAGE_ENCODING as CDR,
+};
 use crate::reader::{scan, FileInfo, Flow, Item};
 
 /// Why a recording cannot be played back.
@@ -135,7 +140,7 @@ fn route(t: &str, vehicles: usize) -> Route {
     }
 }
 
-/// `/vehicle/<i>/sensor` as recorded.
+/// `/vehicle/<i>/sensor` as recorded in JSON.
 #[derive(Deserialize)]
 struct SensorIn {
     step: u64,
@@ -148,7 +153,40 @@ struct SensorIn {
     delivered: bool,
 }
 
-/// `/vehicle/<i>/actuation` as recorded.
+impl SensorIn {
+    fn record(self) -> SensorRecord {
+        SensorRecord {
+            sample: SensorSample {
+                step: self.step,
+                vehicle: self.vehicle,
+                has_predecessor: self.has_predecessor,
+                phase: self.phase,
+                _reserved: [0; 2],
+                predecessor: self.predecessor,
+                v: self.v,
+                omega: self.omega,
+            },
+            delivered: self.delivered,
+        }
+    }
+}
+
+/// A per-vehicle message in its channel's encoding: CDR, or JSON read as `J` and converted.
+fn per_vehicle<T: CdrMessage, J: serde::de::DeserializeOwned>(
+    cdr: bool,
+    data: &[u8],
+    from_json: impl FnOnce(J) -> T,
+) -> Result<T, String> {
+    if cdr {
+        T::decode(data).map_err(|e: CdrDecodeError| e.to_string())
+    } else {
+        serde_json::from_slice(data)
+            .map(from_json)
+            .map_err(|e| e.to_string())
+    }
+}
+
+/// `/vehicle/<i>/actuation` as recorded in JSON.
 #[derive(Deserialize)]
 struct ActuationIn {
     step: u64,
@@ -160,10 +198,24 @@ struct ActuationIn {
     modes: ModeSet,
 }
 
+impl ActuationIn {
+    fn record(self) -> ActuationRecord {
+        ActuationRecord {
+            step: self.step,
+            vehicle: self.vehicle,
+            u: self.u,
+            omega: self.omega,
+            omega_dot: self.omega_dot,
+            received: self.received,
+            modes: self.modes,
+        }
+    }
+}
+
 /// A message, decoded by its route.
 enum Decoded {
-    Sensor(usize, SensorIn),
-    Actuation(usize, ActuationIn),
+    Sensor(usize, SensorRecord),
+    Actuation(usize, ActuationRecord),
     Control(usize, Control),
     Beacon(usize, Beacon),
     Telemetry(usize, ObserverTelemetry),
@@ -286,19 +338,22 @@ impl Player<'_, '_> {
         Ok(())
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn message(
         &mut self,
         route: Route,
         topic: &str,
+        cdr: bool,
         index: u64,
         log_time: u64,
         data: &[u8],
     ) -> Result<(), ReplayError> {
-        let decode_err = |e: serde_json::Error| ReplayError::Decode {
+        let failed = |message: String| ReplayError::Decode {
             topic: topic.to_string(),
             index,
-            message: e.to_string(),
+            message,
         };
+        let decode_err = |e: serde_json::Error| failed(e.to_string());
         self.out.messages += 1;
         let decoded = match route {
             Route::Truth => {
@@ -309,18 +364,22 @@ impl Player<'_, '_> {
                 return Ok(());
             }
             Route::Sensor(v) => {
-                Decoded::Sensor(v, serde_json::from_slice(data).map_err(decode_err)?)
+                Decoded::Sensor(v, per_vehicle(cdr, data, SensorIn::record).map_err(failed)?)
             }
-            Route::Actuation(v) => {
-                Decoded::Actuation(v, serde_json::from_slice(data).map_err(decode_err)?)
-            }
+            Route::Actuation(v) => Decoded::Actuation(
+                v,
+                per_vehicle(cdr, data, ActuationIn::record).map_err(failed)?,
+            ),
             Route::Control(v) => {
-                Decoded::Control(v, serde_json::from_slice(data).map_err(decode_err)?)
+                Decoded::Control(v, per_vehicle(cdr, data, |c: Control| c).map_err(failed)?)
             }
-            Route::V2v(v) => Decoded::Beacon(v, serde_json::from_slice(data).map_err(decode_err)?),
-            Route::Observer(v) => {
-                Decoded::Telemetry(v, serde_json::from_slice(data).map_err(decode_err)?)
+            Route::V2v(v) => {
+                Decoded::Beacon(v, per_vehicle(cdr, data, |b: Beacon| b).map_err(failed)?)
             }
+            Route::Observer(v) => Decoded::Telemetry(
+                v,
+                per_vehicle(cdr, data, |t: ObserverTelemetry| t).map_err(failed)?,
+            ),
             Route::Events => Decoded::Event(serde_json::from_slice(data).map_err(decode_err)?),
             Route::Scene => Decoded::Scene,
             Route::Other => Decoded::Other,
@@ -330,7 +389,7 @@ impl Player<'_, '_> {
             open.log_time == log_time
                 && match &decoded {
                     Decoded::Scene => true,
-                    Decoded::Sensor(v, s) => s.step == open.step && !open.sensor_seen[*v],
+                    Decoded::Sensor(v, s) => s.sample.step == open.step && !open.sensor_seen[*v],
                     Decoded::Actuation(v, a) => a.step == open.step && !self.actuation_seen[*v],
                     Decoded::Control(v, c) => c.step == open.step && open.control[*v].is_none(),
                     Decoded::Beacon(v, b) => b.step == open.step && open.beacon[*v].is_none(),
@@ -358,16 +417,7 @@ impl Player<'_, '_> {
             Decoded::Sensor(v, s) => {
                 if let Some(row) = open.rows[v].as_mut() {
                     row.delivered = u8::from(s.delivered);
-                    row.sensor = SensorSample {
-                        step: s.step,
-                        vehicle: s.vehicle,
-                        has_predecessor: s.has_predecessor,
-                        phase: s.phase,
-                        _reserved: [0; 2],
-                        predecessor: s.predecessor,
-                        v: s.v,
-                        omega: s.omega,
-                    };
+                    row.sensor = s.sample;
                 }
                 open.sensor_seen[v] = true;
             }
@@ -424,10 +474,13 @@ pub fn replay(
 ) -> Result<Replayed, ReplayError> {
     let id = identity(info)?;
     let n = id.scenario.platoon.followers + 1;
-    let routes: BTreeMap<u16, (Route, &str)> = info
+    let routes: BTreeMap<u16, (Route, &str, bool)> = info
         .channels
         .iter()
-        .map(|c| (c.id, (route(&c.topic, n), c.topic.as_str())))
+        .map(|c| {
+            let cdr = c.message_encoding == CDR;
+            (c.id, (route(&c.topic, n), c.topic.as_str(), cdr))
+        })
         .collect();
     let mut player = Player {
         sinks,
@@ -459,8 +512,12 @@ pub fn replay(
         else {
             return Flow::Continue;
         };
-        let (route, topic) = routes.get(&channel).copied().unwrap_or((Route::Other, ""));
-        let r = player.message(route, topic, index, log_time, data);
+        let (route, topic, cdr) =
+            routes
+                .get(&channel)
+                .copied()
+                .unwrap_or((Route::Other, "", false));
+        let r = player.message(route, topic, cdr, index, log_time, data);
         index += 1;
         match r {
             Ok(()) => Flow::Continue,

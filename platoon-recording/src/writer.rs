@@ -1,25 +1,27 @@
-//! The MCAP recording of a run (DESIGN.md, "Recording (MCAP)").
+//! The MCAP recording of a run (docs/ARCHITECTURE.md, "Recording").
 //!
-//! Every channel uses message encoding `json` and schema encoding `jsonschema`, so any MCAP reader
-//! and Foxglove can open a run:
+//! Every message is decodable from the schema in the file alone. The per-vehicle streams, nine
+//! tenths of the data, are CDR with `ros2msg` schemas ([`crate::cdr`]); the truth contract, the
+//! events and Foxglove's well-known topics are JSON with JSON Schemas:
 //!
-//! | topic                   | schema                          | one message per            |
-//! |-------------------------|---------------------------------|----------------------------|
-//! | `/plant/truth`          | `platoon.TruthSample`           | step (the DESIGN contract) |
-//! | `/vehicle/<i>/sensor`   | `platoon.SensorSample`          | step, vehicles 0..=n       |
-//! | `/vehicle/<i>/actuation`| `platoon.Actuation`             | step, vehicles 0..=n       |
-//! | `/vehicle/<i>/control`  | `platoon.Control`               | step the agent computed    |
-//! | `/vehicle/<i>/v2v`      | `platoon.Beacon`                | step the agent computed    |
-//! | `/vehicle/<i>/observer` | `platoon.ObserverTelemetry`     | step the follower computed |
-//! | `/platoon/events`       | `platoon.Event`                 | event                      |
-//! | `/log`                  | `foxglove.Log`                  | log line                   |
-//! | `/scene`                | `foxglove.SceneUpdate`          | `scene()` call             |
-//! | `/tf`                   | `foxglove.FrameTransform`       | vehicle per `scene()` call |
+//! | topic                   | schema                                  | encoding | one message per            |
+//! |-------------------------|-----------------------------------------|----------|----------------------------|
+//! | `/plant/truth`          | `platoon.TruthSample`                   | json     | step (the truth contract)  |
+//! | `/vehicle/<i>/sensor`   | `platoon_msgs/msg/SensorSample`         | cdr      | step, vehicles 0..=n       |
+//! | `/vehicle/<i>/actuation`| `platoon_msgs/msg/Actuation`            | cdr      | step, vehicles 0..=n       |
+//! | `/vehicle/<i>/control`  | `platoon_msgs/msg/Control`              | cdr      | step the agent computed    |
+//! | `/vehicle/<i>/v2v`      | `platoon_msgs/msg/Beacon`               | cdr      | step the agent computed    |
+//! | `/vehicle/<i>/observer` | `platoon_msgs/msg/ObserverTelemetry`    | cdr      | step the follower computed |
+//! | `/platoon/events`       | `platoon.Event`                         | json     | event                      |
+//! | `/log`                  | `foxglove.Log`                          | json     | log line                   |
+//! | `/scene`                | `foxglove.SceneUpdate`                  | json     | `scene()` call             |
+//! | `/tf`                   | `foxglove.FrameTransform`               | json     | vehicle per `scene()` call |
 //!
 //! `log_time` = `publish_time` = simulation time in ns, `sequence` counts per channel from 1.
-//! The message body is `serde_json` of the whole struct, so the same message always gives the
-//! same bytes; the schemas of our own topics are written by hand below and a unit test keeps them
-//! in sync with the structs. The Foxglove schemas are vendored from npm `@foxglove/schemas`
+//! A JSON body is `serde_json` of the whole struct and a CDR body is written field by field, so
+//! the same message always gives the same bytes; the JSON Schemas of our own topics are written
+//! by hand below and a unit test keeps them in sync with the structs (the CDR schemas: the same in
+//! [`crate::cdr`]). The Foxglove schemas are vendored from npm `@foxglove/schemas`
 //! (`../schemas/foxglove/`).
 //!
 //! A step reaches the recorder whole ([`StepSink::step`]), so a run stopped in the middle of a
@@ -47,12 +49,20 @@ use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
 use platoon_model::sink::{LogLine, SinkError, StepSink, StepView};
 use platoon_model::topics::mcap as topic;
 use platoon_model::{
-    AgentRecord, Beacon, Control, Event, Mode, ModeSet, ObserverTelemetry, PlantRow, Scenario,
+    AgentRecord, Beacon, Control, Event, ModeSet, ObserverTelemetry, PlantRow, Scenario,
     SensorSample, TruthSample,
 };
 use serde::ser::{SerializeSeq, Serializer};
 use serde::Serialize;
 use serde_json::{json, Value};
+
+use crate::cdr::{
+    ActuationRecord, CdrMessage, CdrWriter, SensorRecord, MESSAGE_ENCODING as CDR_MESSAGE_ENCODING,
+    SCHEMA_ENCODING as CDR_SCHEMA_ENCODING,
+};
+
+const JSON: &str = "json";
+const JSONSCHEMA: &str = "jsonschema";
 
 const SCENE_UPDATE_SCHEMA: &str = include_str!("../schemas/foxglove/SceneUpdate.json");
 const FRAME_TRANSFORM_SCHEMA: &str = include_str!("../schemas/foxglove/FrameTransform.json");
@@ -60,10 +70,17 @@ const LOG_SCHEMA: &str = include_str!("../schemas/foxglove/Log.json");
 
 /// Target uncompressed chunk size.
 const CHUNK_SIZE: u64 = 1024 * 1024;
+/// zstd level of the chunks. Measured on the recorded paper run (README, "Performance"): level
+/// 1 took 20% less recorder CPU than the crate's default (3) for a file 0.6% larger (57.7 against
+/// 58.0 MB; with JSON everywhere level 1 was even 9% smaller); lz4 took about 10% less CPU again
+/// but wrote 71.7 MB.
+const ZSTD_LEVEL: u32 = 1;
 /// The leader path of `/scene` gets a new point once the leader is this far from the last one [m].
 const PATH_STEP: f64 = 0.05;
 /// Vehicle box of `/scene` (length, width, height) [m].
 const VEHICLE_SIZE: (f64, f64, f64) = (0.3, 0.2, 0.1);
+/// The vehicle entities of `/scene` are sent again this often [s].
+pub const SCENE_KEYFRAME: f64 = 1.0;
 
 /// Writes one run to an MCAP file.
 pub struct Recorder {
@@ -73,6 +90,7 @@ pub struct Recorder {
     chans: Vec<Chan>,
     /// The topic of each channel.
     topic_names: Vec<String>,
+    specs: Vec<ChannelSpec>,
     truth_ch: usize,
     events_ch: usize,
     log_ch: usize,
@@ -84,25 +102,59 @@ pub struct Recorder {
     frames: Vec<String>,
     /// `<i>`, the text label of each vehicle in `/scene`.
     labels: Vec<String>,
-    /// Decimated leader path (x, y) for `/scene`.
-    leader_path: Vec<[f64; 2]>,
+    /// The leader's path points (x, y) not sent yet, after the last one sent.
+    path_tail: Vec<[f64; 2]>,
+    /// Path segments sent so far (their entity ids count up).
+    path_segments: u64,
+    /// When the vehicle entities were last sent [s].
+    vehicles_sent: Option<f64>,
     /// `/scene` and `/tf` every this many steps (about 50 ms).
     scene_every: u64,
 }
 
-/// The MCAP writer and what every message write shares.
+/// The MCAP writer (if the run records to a file), the taps, and what every message write
+/// shares.
 struct Sink {
-    writer: Writer<BufWriter<File>>,
+    writer: Option<Writer<BufWriter<File>>>,
     /// The file being written (`FILE.partial`).
     path: PathBuf,
     /// Reused JSON buffer.
     buf: Vec<u8>,
     messages: u64,
+    taps: Vec<Box<dyn Tap>>,
 }
 
 struct Chan {
+    /// Its index in the recorder's channel list ([`Recorder::channels`]).
+    index: usize,
+    /// Its MCAP channel id.
     id: u16,
     sequence: u32,
+    /// Message bytes written to the file, before compression.
+    bytes: u64,
+}
+
+/// One channel of a recording, as a live viewer advertises it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelSpec {
+    pub topic: String,
+    /// Message encoding (`json` or `cdr`).
+    pub encoding: &'static str,
+    pub schema_name: String,
+    /// Schema encoding (`jsonschema` or `ros2msg`).
+    pub schema_encoding: &'static str,
+    pub schema: String,
+}
+
+/// Somewhere else the messages of a recording go as they are made: the live view. A tap must
+/// never block the run (it queues or drops).
+pub trait Tap: Send {
+    /// The recording's channels, once, before any message.
+    fn attach(&mut self, channels: &[ChannelSpec]);
+    /// Whether anyone wants the messages of channel `chan` now (they are encoded only then).
+    fn wants(&self, chan: usize) -> bool;
+    /// A message of channel `chan` at `log_time_ns`, in the channel's encoding.
+    fn message(&mut self, chan: usize, log_time_ns: u64, data: &[u8]);
 }
 
 struct VehicleChans {
@@ -117,6 +169,7 @@ struct VehicleChans {
 struct Layout {
     chans: Vec<Chan>,
     names: Vec<String>,
+    specs: Vec<ChannelSpec>,
     truth_ch: usize,
     events_ch: usize,
     log_ch: usize,
@@ -126,29 +179,74 @@ struct Layout {
 }
 
 impl Layout {
-    /// Registers the schemas and the channels of a platoon of `n` followers.
-    fn register(w: &mut Writer<BufWriter<File>>, n: usize) -> Result<Layout, McapError> {
-        let mut schema = |name: &str, data: &[u8]| w.add_schema(name, "jsonschema", data);
-        let own = |v: Value| serde_json::to_vec(&v).expect("a JSON value serializes");
-        let truth_s = schema("platoon.TruthSample", &own(truth_schema()))?;
-        let sensor_s = schema("platoon.SensorSample", &own(sensor_schema()))?;
-        let actuation_s = schema("platoon.Actuation", &own(actuation_schema()))?;
-        let control_s = schema("platoon.Control", &own(control_schema()))?;
-        let beacon_s = schema("platoon.Beacon", &own(beacon_schema()))?;
-        let observer_s = schema("platoon.ObserverTelemetry", &own(observer_schema()))?;
-        let event_s = schema("platoon.Event", &own(event_schema()))?;
-        let log_s = schema("foxglove.Log", LOG_SCHEMA.as_bytes())?;
-        let scene_s = schema("foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA.as_bytes())?;
-        let tf_s = schema("foxglove.FrameTransform", FRAME_TRANSFORM_SCHEMA.as_bytes())?;
+    /// Registers the schemas and the channels of a platoon of `n` followers (in the MCAP
+    /// file, if there is one).
+    fn register(
+        mut w: Option<&mut Writer<BufWriter<File>>>,
+        n: usize,
+    ) -> Result<Layout, McapError> {
+        let own = |v: Value| serde_json::to_string(&v).expect("a JSON value serializes");
+        let json = |name: &'static str, text: String| (name, JSON, JSONSCHEMA, text);
+        let cdr = |name: &'static str, text: &str| {
+            (
+                name,
+                CDR_MESSAGE_ENCODING,
+                CDR_SCHEMA_ENCODING,
+                text.to_string(),
+            )
+        };
+        // (schema name, message encoding, schema encoding, schema)
+        let schemas: Vec<(&str, &'static str, &'static str, String)> = vec![
+            json("platoon.TruthSample", own(truth_schema())),
+            cdr(SensorRecord::SCHEMA_NAME, SensorRecord::SCHEMA),
+            cdr(ActuationRecord::SCHEMA_NAME, ActuationRecord::SCHEMA),
+            cdr(Control::SCHEMA_NAME, Control::SCHEMA),
+            cdr(Beacon::SCHEMA_NAME, Beacon::SCHEMA),
+            cdr(ObserverTelemetry::SCHEMA_NAME, ObserverTelemetry::SCHEMA),
+            json("platoon.Event", own(event_schema())),
+            json("foxglove.Log", LOG_SCHEMA.to_string()),
+            json("foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA.to_string()),
+            json(
+                "foxglove.FrameTransform",
+                FRAME_TRANSFORM_SCHEMA.to_string(),
+            ),
+        ];
+        let mut ids = Vec::with_capacity(schemas.len());
+        for (name, _, schema_encoding, data) in &schemas {
+            ids.push(match w.as_deref_mut() {
+                Some(w) => w.add_schema(name, schema_encoding, data.as_bytes())?,
+                None => 0,
+            });
+        }
+        let [truth_s, sensor_s, actuation_s, control_s, beacon_s, observer_s, event_s, log_s, scene_s, tf_s] =
+            [0usize, 1, 2, 3, 4, 5, 6, 7, 8, 9];
 
         let mut chans = Vec::new();
         let mut names = Vec::new();
+        let mut specs = Vec::new();
         let no_metadata = BTreeMap::new();
-        let mut channel = |schema_id: u16, topic: &str| -> Result<usize, McapError> {
-            let id = w.add_channel(schema_id, topic, "json", &no_metadata)?;
-            chans.push(Chan { id, sequence: 0 });
+        let mut channel = |schema: usize, topic: &str| -> Result<usize, McapError> {
+            let (schema_name, encoding, schema_encoding, text) = &schemas[schema];
+            let id = match w.as_deref_mut() {
+                Some(w) => w.add_channel(ids[schema], topic, encoding, &no_metadata)?,
+                None => 0,
+            };
+            let index = chans.len();
+            chans.push(Chan {
+                index,
+                id,
+                sequence: 0,
+                bytes: 0,
+            });
             names.push(topic.to_string());
-            Ok(chans.len() - 1)
+            specs.push(ChannelSpec {
+                topic: topic.to_string(),
+                encoding,
+                schema_name: schema_name.to_string(),
+                schema_encoding,
+                schema: text.clone(),
+            });
+            Ok(index)
         };
         let truth_ch = channel(truth_s, topic::TRUTH)?;
         let mut vehicles = Vec::with_capacity(n + 1);
@@ -176,6 +274,7 @@ impl Layout {
         Ok(Layout {
             chans,
             names,
+            specs,
             truth_ch,
             events_ch,
             log_ch,
@@ -194,6 +293,8 @@ pub struct RecordSummary {
     pub bytes: u64,
     /// Messages per topic.
     pub topics: BTreeMap<String, u64>,
+    /// Message bytes per topic, before compression.
+    pub topic_bytes: BTreeMap<String, u64>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -272,11 +373,8 @@ fn mcap_error(path: &Path, source: McapError) -> RecordError {
 }
 
 impl Sink {
-    fn mcap_err(&self, source: McapError) -> RecordError {
-        mcap_error(&self.path, source)
-    }
-
-    /// Serializes `msg` into the reused buffer and writes it on `chan` at `ns`.
+    /// Serializes `msg` into the reused buffer and writes it on `chan` at `ns`, to the file and
+    /// to every tap that wants it (not serialized at all when neither does).
     fn write<T: Serialize + ?Sized>(
         &mut self,
         chan: &mut Chan,
@@ -284,6 +382,13 @@ impl Sink {
         what: &'static str,
         msg: &T,
     ) -> Result<(), RecordError> {
+        let sequence = chan.sequence.wrapping_add(1);
+        chan.sequence = sequence;
+        self.messages += 1;
+        let tapped = self.taps.iter().any(|t| t.wants(chan.index));
+        if self.writer.is_none() && !tapped {
+            return Ok(());
+        }
         self.buf.clear();
         if let Err(source) = serde_json::to_writer(&mut self.buf, msg) {
             return Err(RecordError::Json {
@@ -292,17 +397,53 @@ impl Sink {
                 source,
             });
         }
-        let header = MessageHeader {
-            channel_id: chan.id,
-            sequence: chan.sequence.wrapping_add(1),
-            log_time: ns,
-            publish_time: ns,
-        };
-        self.writer
-            .write_to_known_channel(&header, &self.buf)
-            .map_err(|e| self.mcap_err(e))?;
-        chan.sequence = header.sequence;
+        self.emit(chan, sequence, ns, tapped)
+    }
+
+    /// Encodes `msg` as CDR into the reused buffer and writes it like [`Sink::write`].
+    fn write_cdr<T: CdrMessage>(
+        &mut self,
+        chan: &mut Chan,
+        ns: u64,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        let sequence = chan.sequence.wrapping_add(1);
+        chan.sequence = sequence;
         self.messages += 1;
+        let tapped = self.taps.iter().any(|t| t.wants(chan.index));
+        if self.writer.is_none() && !tapped {
+            return Ok(());
+        }
+        self.buf.clear();
+        msg.encode(&mut CdrWriter::new(&mut self.buf));
+        self.emit(chan, sequence, ns, tapped)
+    }
+
+    /// Writes the message in the buffer to the file and to the taps that want it.
+    fn emit(
+        &mut self,
+        chan: &mut Chan,
+        sequence: u32,
+        ns: u64,
+        tapped: bool,
+    ) -> Result<(), RecordError> {
+        if let Some(w) = self.writer.as_mut() {
+            chan.bytes += self.buf.len() as u64;
+            let header = MessageHeader {
+                channel_id: chan.id,
+                sequence,
+                log_time: ns,
+                publish_time: ns,
+            };
+            if let Err(e) = w.write_to_known_channel(&header, &self.buf) {
+                return Err(mcap_error(&self.path, e));
+            }
+        }
+        if tapped {
+            for t in self.taps.iter_mut().filter(|t| t.wants(chan.index)) {
+                t.message(chan.index, ns, &self.buf);
+            }
+        }
         Ok(())
     }
 }
@@ -320,6 +461,64 @@ impl Recorder {
         scenario_text: &str,
         mode: &str,
     ) -> Result<Recorder, RecordError> {
+        Recorder::open(Some(path), scenario, scenario_text, mode)
+    }
+
+    /// A recorder that writes no file, only to its taps (the live view of `--no-record`).
+    pub fn without_file(scenario: &Scenario, mode: &str) -> Recorder {
+        Recorder::open(None, scenario, "", mode).expect("no file, nothing to fail")
+    }
+
+    fn open(
+        path: Option<&Path>,
+        scenario: &Scenario,
+        scenario_text: &str,
+        mode: &str,
+    ) -> Result<Recorder, RecordError> {
+        let n = scenario.platoon.followers;
+        let recorder = |sink: Sink, layout: Layout| {
+            let Layout {
+                chans,
+                names,
+                specs,
+                truth_ch,
+                events_ch,
+                log_ch,
+                scene_ch,
+                tf_ch,
+                vehicles,
+            } = layout;
+            Recorder {
+                sink,
+                path: path.map(Path::to_path_buf).unwrap_or_default(),
+                chans,
+                topic_names: names,
+                specs,
+                truth_ch,
+                events_ch,
+                log_ch,
+                scene_ch,
+                tf_ch,
+                vehicles,
+                frames: (0..=n).map(|i| format!("vehicle_{i}")).collect(),
+                labels: (0..=n).map(|i| i.to_string()).collect(),
+                path_tail: Vec::new(),
+                path_segments: 0,
+                vehicles_sent: None,
+                scene_every: ((0.05 / scenario.time.dt).round() as u64).max(1),
+            }
+        };
+        let Some(path) = path else {
+            let sink = Sink {
+                writer: None,
+                path: PathBuf::new(),
+                buf: Vec::with_capacity(16 * 1024),
+                messages: 0,
+                taps: Vec::new(),
+            };
+            let layout = Layout::register(None, n).expect("no file, nothing to fail");
+            return Ok(recorder(sink, layout));
+        };
         let partial = temp_path(path, "partial");
         let file = File::options()
             .write(true)
@@ -333,6 +532,7 @@ impl Recorder {
         let writer = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .chunk_size(Some(CHUNK_SIZE))
+            .compression_level(ZSTD_LEVEL)
             // Compress on the writing thread: the machine has 2 cores and the simulation uses them.
             .compression_threads(0)
             // Assemble each chunk in memory and write it whole, instead of streaming it behind a
@@ -340,15 +540,8 @@ impl Recorder {
             .disable_seeking(true)
             .create(BufWriter::with_capacity(256 * 1024, file))
             .map_err(mk_err)?;
-        let mut sink = Sink {
-            writer,
-            path: partial.clone(),
-            buf: Vec::with_capacity(16 * 1024),
-            messages: 0,
-        };
-
-        let n = scenario.platoon.followers;
-        let layout = Layout::register(&mut sink.writer, n).map_err(mk_err)?;
+        let mut writer = writer;
+        let layout = Layout::register(Some(&mut writer), n).map_err(mk_err)?;
 
         let metadata = Metadata {
             name: "scenario".into(),
@@ -365,8 +558,8 @@ impl Recorder {
             ]),
         };
         // Writing the metadata closes the chunk that holds the schemas and channels.
-        sink.writer.write_metadata(&metadata).map_err(mk_err)?;
-        sink.writer
+        writer.write_metadata(&metadata).map_err(mk_err)?;
+        writer
             .attach(&Attachment {
                 // Fixed times keep the file reproducible: same run, same bytes.
                 log_time: 0,
@@ -376,34 +569,26 @@ impl Recorder {
                 data: Cow::Borrowed(scenario_text.as_bytes()),
             })
             .map_err(mk_err)?;
-        sink.writer.flush().map_err(mk_err)?;
+        writer.flush().map_err(mk_err)?;
+        let sink = Sink {
+            writer: Some(writer),
+            path: partial.clone(),
+            buf: Vec::with_capacity(16 * 1024),
+            messages: 0,
+            taps: Vec::new(),
+        };
+        Ok(recorder(sink, layout))
+    }
 
-        let Layout {
-            chans,
-            names,
-            truth_ch,
-            events_ch,
-            log_ch,
-            scene_ch,
-            tf_ch,
-            vehicles,
-        } = layout;
-        Ok(Recorder {
-            sink,
-            path: path.to_path_buf(),
-            chans,
-            topic_names: names,
-            truth_ch,
-            events_ch,
-            log_ch,
-            scene_ch,
-            tf_ch,
-            vehicles,
-            frames: (0..=n).map(|i| format!("vehicle_{i}")).collect(),
-            labels: (0..=n).map(|i| i.to_string()).collect(),
-            leader_path: Vec::new(),
-            scene_every: ((0.05 / scenario.time.dt).round() as u64).max(1),
-        })
+    /// The channels of the recording, in the order taps see them.
+    pub fn channels(&self) -> &[ChannelSpec] {
+        &self.specs
+    }
+
+    /// Sends every message from now on to `tap` as well.
+    pub fn add_tap(&mut self, mut tap: Box<dyn Tap>) {
+        tap.attach(&self.specs);
+        self.sink.taps.push(tap);
     }
 
     /// The file being written until [`Recorder::finish`] renames it.
@@ -434,19 +619,18 @@ impl Recorder {
     /// `/vehicle/<s.vehicle>/sensor`; `delivered` when the sample reached the agent.
     pub fn sensor(&mut self, t: f64, s: &SensorSample, delivered: bool) -> Result<(), RecordError> {
         let i = self.vehicle("sensor", s.vehicle)?.sensor;
-        let msg = SensorMsg {
-            sample: s,
+        let msg = SensorRecord {
+            sample: *s,
             delivered,
         };
-        self.sink
-            .write(&mut self.chans[i], time_ns(t), "sensor", &msg)
+        self.sink.write_cdr(&mut self.chans[i], time_ns(t), &msg)
     }
 
     /// `/vehicle/<i>/actuation`: what the plant applied to vehicle i and why.
     pub fn actuation(&mut self, row: &PlantRow) -> Result<(), RecordError> {
         let i = self.vehicle("actuation", row.vehicle.id)?.actuation;
         let a = &row.applied;
-        let msg = ActuationMsg {
+        let msg = ActuationRecord {
             step: row.step,
             vehicle: row.vehicle.id,
             u: a.u,
@@ -456,20 +640,19 @@ impl Recorder {
             modes: ModeSet::from_bits(row.modes),
         };
         self.sink
-            .write(&mut self.chans[i], time_ns(row.t), "actuation", &msg)
+            .write_cdr(&mut self.chans[i], time_ns(row.t), &msg)
     }
 
     /// `/vehicle/<c.vehicle>/control`.
     pub fn control(&mut self, t: f64, c: &Control) -> Result<(), RecordError> {
         let i = self.vehicle("control", c.vehicle)?.control;
-        self.sink
-            .write(&mut self.chans[i], time_ns(t), "control", c)
+        self.sink.write_cdr(&mut self.chans[i], time_ns(t), c)
     }
 
     /// `/vehicle/<b.vehicle>/v2v`.
     pub fn beacon(&mut self, t: f64, b: &Beacon) -> Result<(), RecordError> {
         let i = self.vehicle("v2v", b.vehicle)?.v2v;
-        self.sink.write(&mut self.chans[i], time_ns(t), "v2v", b)
+        self.sink.write_cdr(&mut self.chans[i], time_ns(t), b)
     }
 
     /// `/vehicle/<o.vehicle>/observer` (followers only).
@@ -478,8 +661,7 @@ impl Recorder {
             .vehicle("observer", o.vehicle)?
             .observer
             .expect("vehicle() checked the observer channel");
-        self.sink
-            .write(&mut self.chans[i], time_ns(t), "observer", o)
+        self.sink.write_cdr(&mut self.chans[i], time_ns(t), o)
     }
 
     /// `/platoon/events`: `{"step", "t", "vehicle", "kind", "detail"}`, `vehicle` -1 when the
@@ -515,33 +697,52 @@ impl Recorder {
         Ok(())
     }
 
-    /// `/scene` (`foxglove.SceneUpdate`: a box per vehicle, the leader's in another colour, and
-    /// the line strip `leader_path`) and `/tf` (`foxglove.FrameTransform` `world` ->
-    /// `vehicle_<i>` per vehicle), at `truth.t`. The caller decides how often (~every 50 ms).
+    /// `/scene` (`foxglove.SceneUpdate`) and `/tf` (`foxglove.FrameTransform` `world` ->
+    /// `vehicle_<i>` per vehicle), at `truth.t`; the caller decides how often (~every 50 ms).
+    ///
+    /// What does not change is not sent again, so the scene grows linearly with the run: the
+    /// vehicles are boxes frame-locked to their `vehicle_<i>` frames (only `/tf` moves them),
+    /// sent with the first update and again every [`SCENE_KEYFRAME`] seconds (for a viewer that
+    /// starts in the middle); the leader's path goes out as segments of the new points only,
+    /// each its own entity (`leader_path/<n>`, kept forever), so the whole path stays drawn.
     pub fn scene(&mut self, truth: &TruthSample) -> Result<(), RecordError> {
         if let Some(leader) = truth.vehicles.iter().find(|v| v.id == 0) {
-            let moved = self
-                .leader_path
-                .last()
-                .is_none_or(|p| (leader.x - p[0]).hypot(leader.y - p[1]) > PATH_STEP);
+            let last = self.path_tail.last();
+            let moved = last.is_none_or(|p| (leader.x - p[0]).hypot(leader.y - p[1]) > PATH_STEP);
             if moved && leader.x.is_finite() && leader.y.is_finite() {
-                self.leader_path.push([leader.x, leader.y]);
+                self.path_tail.push([leader.x, leader.y]);
             }
         }
         let ns = time_ns(truth.t);
         let timestamp = Time::from_ns(ns);
-        let update = SceneUpdate {
-            deletions: [],
-            entities: Entities {
-                timestamp,
-                truth,
-                frames: &self.frames,
-                labels: &self.labels,
-                leader_path: &self.leader_path,
-            },
-        };
-        let chan = &mut self.chans[self.scene_ch];
-        self.sink.write(chan, ns, "scene", &update)?;
+        let vehicles = self
+            .vehicles_sent
+            .is_none_or(|sent| truth.t - sent >= SCENE_KEYFRAME - 1e-9);
+        let segment = self.path_tail.len() >= 2;
+        if vehicles || segment {
+            let segment_id = format!("leader_path/{}", self.path_segments);
+            let update = SceneUpdate {
+                deletions: [],
+                entities: Entities {
+                    timestamp,
+                    vehicles: if vehicles { &truth.vehicles } else { &[] },
+                    frames: &self.frames,
+                    labels: &self.labels,
+                    segment: segment.then_some((segment_id.as_str(), self.path_tail.as_slice())),
+                },
+            };
+            let chan = &mut self.chans[self.scene_ch];
+            self.sink.write(chan, ns, "scene", &update)?;
+            if vehicles {
+                self.vehicles_sent = Some(truth.t);
+            }
+            if segment {
+                self.path_segments += 1;
+                let last = *self.path_tail.last().expect("two points");
+                self.path_tail.clear();
+                self.path_tail.push(last);
+            }
+        }
         for v in &truth.vehicles {
             let child = name_of(&self.frames, v.id, "vehicle_");
             let tf = FrameTransform {
@@ -563,22 +764,38 @@ impl Recorder {
 
     /// Closes the current chunk and flushes the file: everything written so far survives a kill.
     pub fn flush(&mut self) -> Result<(), RecordError> {
-        let r = self.sink.writer.flush();
-        r.map_err(|e| self.sink.mcap_err(e))
+        match self.sink.writer.as_mut() {
+            Some(w) => w.flush().map_err(|e| mcap_error(&self.sink.path, e)),
+            None => Ok(()),
+        }
     }
 
     /// Writes the summary and index, syncs the file and renames `FILE.partial` to `FILE`.
-    pub fn finish(self) -> Result<RecordSummary, RecordError> {
+    /// (A recorder without a file has nothing to finish: `None`.)
+    pub fn finish(self) -> Result<Option<RecordSummary>, RecordError> {
         let topics = self.topic_counts();
-        let Recorder { mut sink, path, .. } = self;
-        let partial = sink.path.clone();
-        sink.writer.finish().map_err(|e| sink.mcap_err(e))?;
+        let topic_bytes = self
+            .topic_names
+            .iter()
+            .zip(&self.chans)
+            .map(|(name, c)| (name.clone(), c.bytes))
+            .collect();
+        let Recorder { sink, path, .. } = self;
+        let Sink {
+            writer,
+            path: partial,
+            messages,
+            ..
+        } = sink;
+        let Some(mut writer) = writer else {
+            return Ok(None);
+        };
+        writer.finish().map_err(|e| mcap_error(&partial, e))?;
         let io_err = |source| RecordError::Io {
             path: partial.clone(),
             source,
         };
-        let file = sink
-            .writer
+        let file = writer
             .into_inner()
             .into_inner()
             .map_err(|e| io_err(e.into_error()))?;
@@ -590,12 +807,13 @@ impl Recorder {
             to: path.clone(),
             source,
         })?;
-        Ok(RecordSummary {
+        Ok(Some(RecordSummary {
             path,
-            messages: sink.messages,
+            messages,
             bytes,
             topics,
-        })
+            topic_bytes,
+        }))
     }
 
     /// Messages per topic so far (the channels' sequence counters).
@@ -647,31 +865,6 @@ impl StepSink for Recorder {
     fn flush(&mut self) -> Result<(), SinkError> {
         Ok(Recorder::flush(self)?)
     }
-}
-
-// ---------------------------------------------------------------------------------------------
-// Message bodies of our own topics besides the platoon-model structs.
-
-/// `/vehicle/<i>/sensor`: the sample and whether it reached the agent.
-#[derive(Serialize)]
-struct SensorMsg<'a> {
-    #[serde(flatten)]
-    sample: &'a SensorSample,
-    delivered: bool,
-}
-
-/// `/vehicle/<i>/actuation`.
-#[derive(Serialize)]
-struct ActuationMsg {
-    step: u64,
-    vehicle: u32,
-    u: f64,
-    omega: f64,
-    omega_dot: f64,
-    /// The agent's control of this step arrived in time.
-    received: bool,
-    /// Plant-side degraded modes (hold, brake, standstill, delayed).
-    modes: ModeSet,
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -792,13 +985,14 @@ struct SceneUpdate<'a> {
     entities: Entities<'a>,
 }
 
-/// The entities of one `/scene` message, serialized straight from the truth sample.
+/// The entities of one `/scene` message: the vehicles (if any) and a new path segment (if any).
 struct Entities<'a> {
     timestamp: Time,
-    truth: &'a TruthSample,
+    vehicles: &'a [platoon_model::VehicleTruth],
     frames: &'a [String],
     labels: &'a [String],
-    leader_path: &'a [[f64; 2]],
+    /// (entity id, points).
+    segment: Option<(&'a str, &'a [[f64; 2]])>,
 }
 
 /// A primitive array of a `SceneEntity` holding zero or one element.
@@ -888,33 +1082,39 @@ fn name_of<'a>(names: &'a [String], id: u32, prefix: &str) -> Cow<'a, str> {
 
 impl Serialize for Entities<'_> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let mut seq = s.serialize_seq(Some(self.truth.vehicles.len() + 1))?;
-        for v in &self.truth.vehicles {
+        let count = self.vehicles.len() + usize::from(self.segment.is_some());
+        let mut seq = s.serialize_seq(Some(count))?;
+        let origin = Pose {
+            position: Vec3 {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
+            orientation: Quat::IDENTITY,
+        };
+        let lifted = |z: f64| Pose {
+            position: Vec3 { x: 0.0, y: 0.0, z },
+            orientation: Quat::IDENTITY,
+        };
+        for v in self.vehicles {
             let id = name_of(self.frames, v.id, "vehicle_");
             let label = name_of(self.labels, v.id, "");
             let leader = v.id == 0;
-            let orientation = Quat::yaw(v.theta);
             let (l, w, h) = VEHICLE_SIZE;
+            // in its own frame, which `/tf` moves: sent once, drawn forever
             seq.serialize_element(&Entity {
                 timestamp: self.timestamp,
-                frame_id: "world",
+                frame_id: &id,
                 id: &id,
                 lifetime: Time::default(),
-                frame_locked: false,
+                frame_locked: true,
                 metadata: [KeyValue {
                     key: "role",
                     value: if leader { "leader" } else { "follower" },
                 }],
                 arrows: [],
                 cubes: Prims(Some(Cube {
-                    pose: Pose {
-                        position: Vec3 {
-                            x: v.x,
-                            y: v.y,
-                            z: 0.5 * h,
-                        },
-                        orientation,
-                    },
+                    pose: lifted(0.5 * h),
                     size: Vec3 { x: l, y: w, z: h },
                     color: if leader { LEADER_COLOR } else { FOLLOWER_COLOR },
                 })),
@@ -923,14 +1123,7 @@ impl Serialize for Entities<'_> {
                 lines: Prims(None),
                 triangles: [],
                 texts: Prims(Some(Text {
-                    pose: Pose {
-                        position: Vec3 {
-                            x: v.x,
-                            y: v.y,
-                            z: h + 0.1,
-                        },
-                        orientation: Quat::IDENTITY,
-                    },
+                    pose: lifted(h + 0.1),
                     billboard: true,
                     font_size: 14.0,
                     scale_invariant: true,
@@ -940,41 +1133,36 @@ impl Serialize for Entities<'_> {
                 models: [],
             })?;
         }
-        seq.serialize_element(&Entity {
-            timestamp: self.timestamp,
-            frame_id: "world",
-            id: "leader_path",
-            lifetime: Time::default(),
-            frame_locked: false,
-            metadata: [KeyValue {
-                key: "role",
-                value: "path",
-            }],
-            arrows: [],
-            cubes: Prims(None),
-            spheres: [],
-            cylinders: [],
-            lines: Prims(Some(Line {
-                kind: 0,
-                pose: Pose {
-                    position: Vec3 {
-                        x: 0.0,
-                        y: 0.0,
-                        z: 0.0,
-                    },
-                    orientation: Quat::IDENTITY,
-                },
-                thickness: 0.02,
-                scale_invariant: false,
-                points: Points(self.leader_path),
-                color: PATH_COLOR,
-                colors: [],
-                indices: [],
-            })),
-            triangles: [],
-            texts: Prims(None),
-            models: [],
-        })?;
+        if let Some((id, points)) = self.segment {
+            seq.serialize_element(&Entity {
+                timestamp: self.timestamp,
+                frame_id: "world",
+                id,
+                lifetime: Time::default(),
+                frame_locked: false,
+                metadata: [KeyValue {
+                    key: "role",
+                    value: "path",
+                }],
+                arrows: [],
+                cubes: Prims(None),
+                spheres: [],
+                cylinders: [],
+                lines: Prims(Some(Line {
+                    kind: 0,
+                    pose: origin,
+                    thickness: 0.02,
+                    scale_invariant: false,
+                    points: Points(points),
+                    color: PATH_COLOR,
+                    colors: [],
+                    indices: [],
+                })),
+                triangles: [],
+                texts: Prims(None),
+                models: [],
+            })?;
+        }
         seq.end()
     }
 }
@@ -992,14 +1180,6 @@ fn num() -> Value {
 
 fn string() -> Value {
     json!({ "type": "string" })
-}
-
-fn boolean() -> Value {
-    json!({ "type": "boolean" })
-}
-
-fn vec3() -> Value {
-    json!({ "type": "array", "items": { "type": "number" }, "minItems": 3, "maxItems": 3 })
 }
 
 fn array(items: Value) -> Value {
@@ -1068,114 +1248,6 @@ fn truth_schema() -> Value {
     )
 }
 
-fn sensor_schema() -> Value {
-    object(
-        "platoon.SensorSample",
-        "Onboard measurements of one vehicle at one step: predecessor pose in the own body frame, odometry",
-        vec![
-            ("step", uint()),
-            ("vehicle", uint()),
-            ("has_predecessor", uint()),
-            ("phase", uint()),
-            (
-                "predecessor",
-                sub_object(
-                    "platoon.RelativePose",
-                    "Pose of the predecessor in the vehicle's body frame [m, m, rad]",
-                    vec![("x", num()), ("y", num()), ("theta", num())],
-                ),
-            ),
-            ("v", num()),
-            ("omega", num()),
-            ("delivered", boolean()),
-        ],
-    )
-}
-
-fn modes() -> Value {
-    json!({ "type": "array", "items": { "type": "string", "enum": Mode::ALL.map(Mode::name) } })
-}
-
-fn actuation_schema() -> Value {
-    object(
-        "platoon.Actuation",
-        "What the plant applied to one vehicle over [t_step, t_step+1): its agent's control (late under a delay fault), or a hold, braking or standstill when no control arrived",
-        vec![
-            ("step", uint()),
-            ("vehicle", uint()),
-            ("u", num()),
-            ("omega", num()),
-            ("omega_dot", num()),
-            ("received", boolean()),
-            ("modes", modes()),
-        ],
-    )
-}
-
-fn control_schema() -> Value {
-    object(
-        "platoon.Control",
-        "Control of one vehicle for the interval [t_step, t_step+1)",
-        vec![
-            ("step", uint()),
-            ("vehicle", uint()),
-            ("u", num()),
-            ("omega", num()),
-            ("omega_dot", num()),
-        ],
-    )
-}
-
-fn beacon_schema() -> Value {
-    object(
-        "platoon.Beacon",
-        "V2V broadcast of one vehicle after computing a step",
-        vec![
-            ("step", uint()),
-            ("vehicle", uint()),
-            ("v", num()),
-            ("omega", num()),
-            ("e_x", num()),
-            ("e_y", num()),
-            ("e_theta", num()),
-        ],
-    )
-}
-
-fn observer_schema() -> Value {
-    object(
-        "platoon.ObserverTelemetry",
-        "Observer and controller internals of a follower at one step ([x, y, theta] channels)",
-        vec![
-            ("step", uint()),
-            ("vehicle", uint()),
-            ("coupled", uint()),
-            ("e_bar", vec3()),
-            ("gamma", vec3()),
-            ("delta_hat", vec3()),
-            ("gamma_hat", vec3()),
-            ("s", vec3()),
-            ("s_bar", vec3()),
-            ("v_pse", num()),
-            ("theta_pse", num()),
-            ("kappa", num()),
-            ("alpha", num()),
-            ("alpha_dot", num()),
-            ("q_coupling", num()),
-            (
-                "pred_beacon_age",
-                json!({ "type": "integer", "minimum": -1 }),
-            ),
-            (
-                "rear_beacon_age",
-                json!({ "type": "integer", "minimum": -1 }),
-            ),
-            ("modes", modes()),
-            ("skipped_steps", uint()),
-        ],
-    )
-}
-
 fn event_schema() -> Value {
     object(
         "platoon.Event",
@@ -1196,7 +1268,7 @@ mod tests {
     use mcap::read::{LinearReader, Options};
     use mcap::records::Record;
     use mcap::MessageStream;
-    use platoon_model::{ErrorTruth, EventDetail, VehicleTruth};
+    use platoon_model::{ErrorTruth, EventDetail, Mode, VehicleTruth};
     use std::collections::HashMap;
 
     /// A unique path in the temp dir, removed (with its `.partial`) on drop.
@@ -1434,43 +1506,8 @@ mod tests {
             ..Default::default()
         };
         let event = Event::new(0, 0.0, None, EventDetail::Recovered { silent_steps: 3 });
-        let sample = SensorSample::default();
-        let observer = ObserverTelemetry {
-            modes: ModeSet::EMPTY.with(Mode::Decoupled, true).bits(),
-            ..Default::default()
-        };
-        let actuation = ActuationMsg {
-            step: 0,
-            vehicle: 0,
-            u: 0.0,
-            omega: 0.0,
-            omega_dot: 0.0,
-            received: false,
-            modes: ModeSet::EMPTY.with(Mode::Brake, true),
-        };
         let cases = [
             (truth_schema(), serde_json::to_value(&truth).unwrap()),
-            (
-                sensor_schema(),
-                serde_json::to_value(SensorMsg {
-                    sample: &sample,
-                    delivered: true,
-                })
-                .unwrap(),
-            ),
-            (
-                actuation_schema(),
-                serde_json::to_value(&actuation).unwrap(),
-            ),
-            (
-                control_schema(),
-                serde_json::to_value(Control::default()).unwrap(),
-            ),
-            (
-                beacon_schema(),
-                serde_json::to_value(Beacon::default()).unwrap(),
-            ),
-            (observer_schema(), serde_json::to_value(observer).unwrap()),
             (event_schema(), serde_json::to_value(&event).unwrap()),
         ];
         for (schema, value) in &cases {
@@ -1518,8 +1555,10 @@ mod tests {
         for k in 0..steps {
             expected += write_step(&mut rec, k, n);
             if k % 2 == 0 {
+                // the first scene has the vehicles; the leader moves less than a path step
+                // in between, so later ones have no new path point and only /tf goes out
                 rec.scene(&truth_at(k, n)).unwrap();
-                expected += 1 + (n as u64 + 1);
+                expected += u64::from(k == 0) + (n as u64 + 1);
             }
             if k == 3 {
                 rec.flush().unwrap();
@@ -1560,7 +1599,7 @@ mod tests {
         let bad = ObserverTelemetry::default(); // vehicle 0 has no observer
         assert!(rec.observer(0.0, &bad).is_err());
 
-        let summary = rec.finish().unwrap();
+        let summary = rec.finish().unwrap().expect("a file");
         assert_eq!(summary.path, tmp.0);
         assert_eq!(summary.messages, expected);
         assert!(!partial.exists());
@@ -1575,14 +1614,32 @@ mod tests {
         for m in MessageStream::new(&buf).unwrap() {
             let m = m.unwrap();
             let ch = &m.channel;
-            assert_eq!(ch.message_encoding, "json");
             let schema = ch.schema.as_ref().expect("every channel has a schema");
-            assert_eq!(schema.encoding, "jsonschema");
             schemas.insert(ch.topic.clone(), schema.name.clone());
             let seq = last_seq.entry(ch.id).or_insert(0);
             assert_eq!(m.sequence, *seq + 1, "{}", ch.topic);
             *seq = m.sequence;
             assert_eq!(m.log_time, m.publish_time);
+            *counts.entry(ch.topic.clone()).or_insert(0) += 1;
+            if ch.topic.starts_with("/vehicle/") {
+                // The per-vehicle streams are CDR: each decodes whole with its schema's type.
+                assert_eq!(ch.message_encoding, "cdr", "{}", ch.topic);
+                assert_eq!(schema.encoding, "ros2msg", "{}", ch.topic);
+                let stream = ch.topic.rsplit('/').next().unwrap();
+                let decoded = match stream {
+                    "sensor" => SensorRecord::decode(&m.data).map(|r| r.sample.vehicle),
+                    "actuation" => ActuationRecord::decode(&m.data).map(|r| r.vehicle),
+                    "control" => Control::decode(&m.data).map(|r| r.vehicle),
+                    "v2v" => Beacon::decode(&m.data).map(|r| r.vehicle),
+                    "observer" => ObserverTelemetry::decode(&m.data).map(|r| r.vehicle),
+                    other => panic!("unexpected stream {other}"),
+                };
+                let vehicle = decoded.unwrap_or_else(|e| panic!("{}: {e}", ch.topic));
+                assert_eq!(ch.topic, format!("/vehicle/{vehicle}/{stream}"));
+                continue;
+            }
+            assert_eq!(ch.message_encoding, "json");
+            assert_eq!(schema.encoding, "jsonschema");
             let value: Value = serde_json::from_slice(&m.data).unwrap();
             let schema_json: Value = serde_json::from_slice(&schema.data).unwrap();
             check(&schema_json, &value, &ch.topic);
@@ -1592,8 +1649,9 @@ mod tests {
             }
             if ch.topic == "/scene" {
                 let entities = value["entities"].as_array().unwrap();
-                assert_eq!(entities.len(), n + 2);
-                assert_eq!(entities[n + 1]["id"], json!("leader_path"));
+                assert_eq!(entities.len(), n + 1);
+                assert_eq!(entities[1]["frame_id"], json!("vehicle_1"));
+                assert_eq!(entities[1]["frame_locked"], json!(true));
                 let ts = &entities[0]["timestamp"];
                 let ns = ts["sec"].as_u64().unwrap() * 1_000_000_000 + ts["nsec"].as_u64().unwrap();
                 assert_eq!(ns, m.log_time);
@@ -1601,7 +1659,6 @@ mod tests {
             if ch.topic == "/log" {
                 assert!(value["level"].as_u64().unwrap() <= 5);
             }
-            *counts.entry(ch.topic.clone()).or_insert(0) += 1;
         }
         assert_eq!(truth_steps, (0..steps).collect::<Vec<_>>());
         for i in 0..=n {
@@ -1611,14 +1668,17 @@ mod tests {
             let observer = counts.get(&format!("/vehicle/{i}/observer")).copied();
             assert_eq!(observer, if i == 0 { None } else { Some(steps) });
         }
-        assert_eq!(counts["/scene"], 3);
+        assert_eq!(counts["/scene"], 1);
         assert_eq!(counts["/tf"], 3 * (n as u64 + 1));
         assert_eq!(counts["/platoon/events"], 2);
         assert_eq!(counts["/log"], 2);
         assert_eq!(schemas["/scene"], "foxglove.SceneUpdate");
         assert_eq!(schemas["/tf"], "foxglove.FrameTransform");
         assert_eq!(schemas["/log"], "foxglove.Log");
-        assert_eq!(schemas["/vehicle/1/observer"], "platoon.ObserverTelemetry");
+        assert_eq!(
+            schemas["/vehicle/1/observer"],
+            "platoon_msgs/msg/ObserverTelemetry"
+        );
 
         // The summary: every channel up front (also the ones without messages), stats.
         let sum = mcap::Summary::read(&buf).unwrap().expect("a summary");
@@ -1638,6 +1698,89 @@ mod tests {
         assert_eq!(att.name, "scenario.toml");
         assert_eq!(att.media_type, "application/toml");
         assert_eq!(&att.data[..], text.as_bytes());
+    }
+
+    /// Bytes of `/scene` and `/tf` for a leader driving a circle for `seconds`, a scene every
+    /// 50 ms.
+    fn scene_bytes(seconds: f64) -> u64 {
+        let tmp = TempPath::new(&format!("scene{seconds}"));
+        let n = 3;
+        let mut rec = Recorder::create(&tmp.0, &scenario(n), "", "fused").unwrap();
+        let mut truth = truth_at(0, n);
+        for k in 0..(seconds * 20.0) as u64 {
+            let t = k as f64 * 0.05;
+            truth.t = t;
+            truth.step = k * 50;
+            for (i, v) in truth.vehicles.iter_mut().enumerate() {
+                let a = 0.5 * t - 0.1 * i as f64;
+                (v.x, v.y, v.theta) = (6.0 * a.sin(), 6.0 * (1.0 - a.cos()), a);
+            }
+            rec.scene(&truth).unwrap();
+        }
+        rec.finish().unwrap().expect("a file").bytes
+    }
+
+    #[test]
+    fn scene_and_tf_grow_linearly_with_the_run() {
+        // the whole file is mostly /scene and /tf here; the fixed part (schemas, metadata) is
+        // the same for both lengths
+        let base = scene_bytes(0.05);
+        let short = scene_bytes(20.0) - base;
+        let long = scene_bytes(200.0) - base;
+        let ratio = long as f64 / short as f64;
+        assert!((9.0..12.0).contains(&ratio), "200 s / 20 s = {ratio}");
+    }
+
+    #[test]
+    fn the_path_goes_out_as_segments_that_join_up_and_the_vehicles_as_frame_locked_boxes() {
+        let tmp = TempPath::new("segments");
+        let n = 1;
+        let mut rec = Recorder::create(&tmp.0, &scenario(n), "", "fused").unwrap();
+        let mut truth = truth_at(0, n);
+        for k in 0..60u64 {
+            truth.t = k as f64 * 0.05;
+            truth.step = k * 50;
+            truth.vehicles[0].x = 0.15 * k as f64; // 3 m/s: 3 path points per update
+            rec.scene(&truth).unwrap();
+        }
+        rec.finish().unwrap();
+        let buf = std::fs::read(&tmp.0).unwrap();
+        let mut path: Vec<[f64; 2]> = Vec::new();
+        let mut vehicle_updates = 0;
+        let mut ids = std::collections::BTreeSet::new();
+        for m in MessageStream::new(&buf).unwrap() {
+            let m = m.unwrap();
+            if m.channel.topic != "/scene" {
+                continue;
+            }
+            let v: Value = serde_json::from_slice(&m.data).unwrap();
+            for e in v["entities"].as_array().unwrap() {
+                if e["metadata"][0]["value"] == "path" {
+                    assert!(
+                        ids.insert(e["id"].as_str().unwrap().to_string()),
+                        "id reused"
+                    );
+                    let pts = e["lines"][0]["points"].as_array().unwrap();
+                    let first = [pts[0]["x"].as_f64().unwrap(), pts[0]["y"].as_f64().unwrap()];
+                    if let Some(last) = path.last() {
+                        assert_eq!(*last, first, "segments join up");
+                    }
+                    path.extend(
+                        pts.iter()
+                            .skip(usize::from(!path.is_empty()))
+                            .map(|p| [p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap()]),
+                    );
+                } else {
+                    assert_eq!(e["frame_locked"], json!(true));
+                    vehicle_updates += 1;
+                }
+            }
+        }
+        // every 5 cm of the leader's 8.85 m, each point once
+        assert_eq!(path.len(), 60);
+        assert!(path.windows(2).all(|w| w[1][0] > w[0][0]));
+        // the vehicles at the start and every second: t = 0, 1, 2
+        assert_eq!(vehicle_updates, 3 * (n + 1));
     }
 
     #[test]

@@ -69,6 +69,16 @@ pub struct BenchArgs {
     /// Replace an existing output file that platoon did not write (regular files only).
     #[arg(long)]
     pub force: bool,
+    /// Repetitions of every measurement (medians are reported, with the spread).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// Seconds of each real-time run at the scenario's period and size (0: none).
+    #[arg(long, value_name = "SECONDS", default_value_t = 10.0)]
+    pub realtime: f64,
+    /// Length of the long recorded run whose `/scene` + `/tf` bytes are compared with a run
+    /// of the scenario's length (fused, the scenario's size; 0: none).
+    #[arg(long, value_name = "SECONDS", default_value_t = 200.0)]
+    pub scene_growth: f64,
 }
 
 /// Arguments of the plant process (the scenario and namespace come in the environment).
@@ -170,6 +180,11 @@ pub struct RunArgs {
     /// or crashed from outside the schedule, or timed out), instead of going on degraded.
     #[arg(long)]
     pub strict: bool,
+    /// Serve the running platoon to Foxglove over its WebSocket protocol at ADDR (HOST:PORT;
+    /// port 0 picks a free one), on the same topics as the recording [default ADDR:
+    /// 127.0.0.1:8765]. Most useful with `--mode realtime`.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
 }
 
 #[derive(Debug, Args)]
@@ -227,12 +242,14 @@ pub enum CliError {
     Interrupted(i32),
     #[error(transparent)]
     Look(#[from] crate::inspect::LookError),
+    #[error(transparent)]
+    Live(#[from] crate::live::LiveError),
 }
 
 impl CliError {
     pub fn exit_code(&self) -> i32 {
         match self {
-            CliError::Scenario(_) | CliError::Output(_) => 2,
+            CliError::Scenario(_) | CliError::Output(_) | CliError::Live(_) => 2,
             CliError::Write { .. } | CliError::Stdout(_) | CliError::RunFailed(_) => 1,
             CliError::Interrupted(sig) => 128 + sig,
             CliError::Look(e) => e.exit_code(),
@@ -250,7 +267,7 @@ fn signal_name(sig: i32) -> &'static str {
 }
 
 /// Writes `text` to stdout.
-fn print_out(text: &str) -> Result<(), CliError> {
+pub(crate) fn print_out(text: &str) -> Result<(), CliError> {
     crate::console::out(text).map_err(CliError::Stdout)
 }
 
@@ -425,6 +442,10 @@ pub struct MetricsReport {
     pub wall_s: f64,
     pub steps_per_s: f64,
     pub deadline_misses: u64,
+    /// The plant's step latency (process runs), wall clock [us].
+    pub step_latency: Option<platoon_analysis::StepLatencyMetrics>,
+    /// CPU time of the recorder: the collector thread of a process run [s].
+    pub recorder_cpu_s: Option<f64>,
     /// One line per notable event (faults, detections, mode changes, collisions, the end).
     pub events: Vec<String>,
     pub diverged: bool,
@@ -477,6 +498,8 @@ impl MetricsReport {
             wall_s,
             steps_per_s: details.steps as f64 / wall_s.max(1e-9),
             deadline_misses: details.deadline_misses,
+            step_latency: details.step_latency,
+            recorder_cpu_s: None,
             events,
             diverged: end == EndReason::Diverged || !details.finite,
             end: match end {
@@ -538,7 +561,7 @@ fn run_fused_with(
         end
     };
     let recording = match recorder {
-        Some(r) => Some(r.finish().map_err(|e| CliError::RunFailed(e.to_string()))?),
+        Some(r) => r.finish().map_err(|e| CliError::RunFailed(e.to_string()))?,
         None => None,
     };
     let wall_s = started.elapsed().as_secs_f64();
@@ -587,7 +610,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Compare(args) => compare(args),
         Command::Show(args) => print_out(&args.resolve()?.to_toml()),
         Command::Schema => print_out(&Scenario::json_schema()),
-        Command::Bench(args) => bench(args),
+        Command::Bench(args) => crate::bench::bench(args),
         Command::Info(args) => Ok(crate::inspect::info(&args)?),
         Command::Inspect(args) => Ok(crate::inspect::inspect(&args)?),
         Command::Recover(args) => Ok(crate::inspect::recover_command(&args)?),
@@ -606,7 +629,7 @@ fn scenario_text(args: &ScenarioArgs, resolved: &Scenario) -> String {
 
 impl ScenarioArgs {
     /// The files the command reads.
-    fn inputs(&self) -> Vec<&Path> {
+    pub(crate) fn inputs(&self) -> Vec<&Path> {
         self.scenario.iter().map(PathBuf::as_path).collect()
     }
 }
@@ -642,6 +665,14 @@ fn run(args: RunArgs) -> Result<(), CliError> {
         .find(|o| o.kind == Kind::Recording)
         .map(|o| o.path.clone());
     crate::signals::install_stop_handlers();
+    let live = match &args.live {
+        Some(addr) => {
+            let server = crate::live::LiveServer::bind(addr)?;
+            note!("platoon: live view on ws://{}", server.addr());
+            Some(std::sync::Arc::new(server))
+        }
+        None => None,
+    };
     if !args.quiet {
         note!(
             "platoon: {} ({}), {} followers, {} steps of {} s, mode {}{}",
@@ -660,13 +691,18 @@ fn run(args: RunArgs) -> Result<(), CliError> {
     let text = scenario_text(&args.scenario, &scenario);
     let (report, interrupted) = match args.mode {
         Mode::Fused => {
-            let recorder = match &record {
+            let mut recorder = match &record {
                 Some(p) => Some(
                     Recorder::create(p, &scenario, &text, Mode::Fused.name())
                         .map_err(|e| CliError::RunFailed(e.to_string()))?,
                 ),
-                None => None,
+                None => live
+                    .as_ref()
+                    .map(|_| Recorder::without_file(&scenario, Mode::Fused.name())),
             };
+            if let (Some(r), Some(l)) = (recorder.as_mut(), &live) {
+                r.add_tap(l.tap());
+            }
             crate::signals::install_stop_handlers();
             let report = run_fused_recorded(&scenario, recorder, || {
                 crate::signals::stop_signal().is_some()
@@ -686,6 +722,7 @@ fn run(args: RunArgs) -> Result<(), CliError> {
                 progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
                 echo_logs: false,
                 floor: false,
+                live: live.clone(),
             };
             let out =
                 run_processes(&scenario, &run).map_err(|e| CliError::RunFailed(e.to_string()))?;
@@ -746,7 +783,8 @@ fn process_report(scenario: &Scenario, mode: Mode, out: ProcessOutcome) -> Metri
         (None, Some(_)) => EndReason::Stopped,
         (None, None) => EndReason::Completed,
     };
-    MetricsReport::new(
+    let recorder_cpu_s = out.recorder_cpu_s;
+    let mut report = MetricsReport::new(
         scenario,
         mode,
         out.metrics,
@@ -756,7 +794,9 @@ fn process_report(scenario: &Scenario, mode: Mode, out: ProcessOutcome) -> Metri
         out.recording,
         out.unscheduled,
         out.streams,
-    )
+    );
+    report.recorder_cpu_s = Some(recorder_cpu_s);
+    report
 }
 
 fn compare(args: CompareArgs) -> Result<(), CliError> {
@@ -798,123 +838,6 @@ fn compare(args: CompareArgs) -> Result<(), CliError> {
     }
     if !args.quiet {
         print_out(&md)?;
-    }
-    Ok(())
-}
-
-/// One row of `platoon bench` (the bench JSON contract of DESIGN.md, plus wall times).
-#[derive(Debug, Clone, Serialize)]
-pub struct BenchRow {
-    pub followers: usize,
-    pub steps: u64,
-    pub fused_steps_per_s: f64,
-    /// Same processes and messages, agents answer at once, no math, no recording.
-    pub floor_steps_per_s: f64,
-    pub lockstep_steps_per_s: f64,
-    pub lockstep_recorded_steps_per_s: f64,
-    /// Launch to finished recording, lockstep recorded [s].
-    pub lockstep_recorded_wall_s: f64,
-    pub lockstep_wall_s: f64,
-    pub recording_bytes: u64,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct BenchReport {
-    pub scenario: String,
-    pub dt: f64,
-    pub duration: f64,
-    pub rows: Vec<BenchRow>,
-}
-
-fn bench(args: BenchArgs) -> Result<(), CliError> {
-    let base = args.scenario.resolve()?;
-    let sized = |n: usize| {
-        let mut s = base.clone();
-        s.platoon.followers = n;
-        s.validate().map(|()| s).map_err(|(key, message)| {
-            CliError::Scenario(ScenarioError::Invalid {
-                origin: format!("--sizes {n}"),
-                key,
-                message,
-            })
-        })
-    };
-    // every size is checked before the first runs
-    args.sizes.iter().try_for_each(|&n| sized(n).map(drop))?;
-    let outs: Vec<Output> = args
-        .json
-        .iter()
-        .map(|p| Output::new("--json", p, Kind::BenchJson))
-        .collect();
-    let _claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
-    let tmp = std::env::temp_dir().join(format!("platoon-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&tmp).map_err(|source| CliError::Write {
-        path: tmp.display().to_string(),
-        source,
-    })?;
-    let mut rows = Vec::new();
-    let result = (|| -> Result<(), CliError> {
-        for &n in &args.sizes {
-            let s = sized(n)?;
-            let text = s.to_toml();
-            let fused = run_and_measure(&s);
-            let process = |record: Option<PathBuf>, floor: bool| {
-                let run = ProcessRun {
-                    pacing: Pacing::Lockstep,
-                    record,
-                    scenario_text: text.clone(),
-                    progress: false,
-                    echo_logs: false,
-                    floor,
-                };
-                let out =
-                    run_processes(&s, &run).map_err(|e| CliError::RunFailed(e.to_string()))?;
-                match out.interrupted {
-                    Some(sig) => Err(CliError::Interrupted(sig)),
-                    None => Ok(out),
-                }
-            };
-            let floor = process(None, true)?;
-            let lockstep = process(None, false)?;
-            let file = tmp.join(format!("bench-{n}.mcap"));
-            let recorded = process(Some(file.clone()), false)?;
-            let _ = std::fs::remove_file(&file);
-            let rate = |o: &ProcessOutcome| o.metrics.steps as f64 / o.wall_s;
-            let row = BenchRow {
-                followers: n,
-                steps: fused.steps,
-                fused_steps_per_s: fused.steps_per_s,
-                floor_steps_per_s: rate(&floor),
-                lockstep_steps_per_s: rate(&lockstep),
-                lockstep_recorded_steps_per_s: rate(&recorded),
-                lockstep_recorded_wall_s: recorded.wall_s,
-                lockstep_wall_s: lockstep.wall_s,
-                recording_bytes: recorded.recording.as_ref().map_or(0, |r| r.bytes),
-            };
-            note!(
-                "{n:>4} followers: fused {:>9.0}  floor {:>7.0}  lockstep {:>7.0}  recorded {:>7.0} steps/s ({:.2} s end to end)",
-                row.fused_steps_per_s,
-                row.floor_steps_per_s,
-                row.lockstep_steps_per_s,
-                row.lockstep_recorded_steps_per_s,
-                row.lockstep_recorded_wall_s
-            );
-            rows.push(row);
-        }
-        Ok(())
-    })();
-    let _ = std::fs::remove_dir_all(&tmp);
-    result?;
-    let report = BenchReport {
-        scenario: base.name.clone(),
-        dt: base.time.dt,
-        duration: base.time.duration,
-        rows,
-    };
-    print_out(&report::bench_markdown(&report))?;
-    if let Some(p) = &args.json {
-        let json = serde_json::to_string_pretty(&report).expect("bench serializes");
-        write_atomically(p, &(json + "\n"))?;
     }
     Ok(())
 }

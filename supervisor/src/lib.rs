@@ -2,10 +2,12 @@
 //! collector, the in-process (`fused`) runner, the sinks a run's steps go to (recording,
 //! metrics), the metrics of the paper (eqs. (41), (42), mesh ratio, path departure) and reports.
 
+mod bench;
 mod cli;
 mod console;
 mod fused;
 mod inspect;
+mod live;
 pub mod outputs;
 mod plot;
 mod report;
@@ -18,6 +20,7 @@ pub use cli::{
     FaultReport, MetricsReport, Mode,
 };
 pub use fused::{diverged, run_fused, run_fused_with, FusedEnd, DIVERGENCE_LIMIT_M};
+pub use live::{LiveError, LiveServer};
 pub use platoon_analysis::{
     ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
     VehicleMetrics, VehicleModes,

@@ -136,13 +136,19 @@ pub(crate) fn collect(
             records,
             tick: ipc("recorder tick", tick.listener_builder().create())?,
         };
-        let recorder = match &run.record {
+        let mut recorder = match &run.record {
             Some(path) => Some(
                 Recorder::create(path, scenario, &run.scenario_text, run.pacing.name())
                     .map_err(|e| RuntimeError::Record(e.to_string()))?,
             ),
-            None => None,
+            None => run
+                .live
+                .as_ref()
+                .map(|_| Recorder::without_file(scenario, run.pacing.name())),
         };
+        if let (Some(r), Some(live)) = (recorder.as_mut(), &run.live) {
+            r.add_tap(live.tap());
+        }
         Ok((node, ports, recorder))
     };
     let (_node, ports, mut recorder) = match setup() {
@@ -209,10 +215,9 @@ pub(crate) fn collect(
     };
     tail?;
     let recording = match recorder {
-        Some(r) => Some(
-            r.finish()
-                .map_err(|e| RuntimeError::Record(e.to_string()))?,
-        ),
+        Some(r) => r
+            .finish()
+            .map_err(|e| RuntimeError::Record(e.to_string()))?,
         None => None,
     };
     let mut streams = vec![
@@ -235,6 +240,7 @@ pub(crate) fn collect(
         });
     }
     Ok(Collected {
+        cpu_s: thread_cpu_s(),
         end: end.map(|(_, reason)| reason),
         metrics: metrics.finish(),
         notable: notable.0,
@@ -469,4 +475,16 @@ fn stop_to_sink(s: Stop) -> platoon_model::sink::SinkError {
         Stop::Ipc(e) => Box::new(e),
         Stop::Sink(e) => e.into(),
     }
+}
+
+/// CPU seconds (user + system) the calling thread has used so far, so the
+/// recorder's cost can be reported apart from the processes it records.
+fn thread_cpu_s() -> f64 {
+    // SAFETY: `getrusage` only writes into the zeroed struct we own.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    if unsafe { libc::getrusage(libc::RUSAGE_THREAD, &mut usage) } != 0 {
+        return f64::NAN;
+    }
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    secs(usage.ru_utime) + secs(usage.ru_stime)
 }

@@ -46,7 +46,7 @@ impl Pacing {
 }
 
 /// What a process run is asked to do.
-#[derive(Debug, Clone)]
+#[derive(Clone)]
 pub struct ProcessRun {
     pub pacing: Pacing,
     /// Record to this MCAP file; `None` with `--no-record`.
@@ -58,6 +58,8 @@ pub struct ProcessRun {
     pub echo_logs: bool,
     /// Agents answer at once with a zero control, without their controllers (bench floor).
     pub floor: bool,
+    /// Serve the run live (the recorder's steps go to it too).
+    pub live: Option<std::sync::Arc<crate::live::LiveServer>>,
 }
 
 /// Published and recorded samples of one stream.
@@ -93,6 +95,8 @@ pub struct ProcessOutcome {
     pub interrupted: Option<i32>,
     pub unscheduled: Vec<Unscheduled>,
     pub streams: Vec<StreamCount>,
+    /// CPU time of the recorder (the collector thread) [s].
+    pub recorder_cpu_s: f64,
 }
 
 /// Why a process run failed.
@@ -121,6 +125,8 @@ pub(crate) enum Note {
 
 /// What the collector produced.
 pub(crate) struct Collected {
+    /// CPU time of the collector thread (reading, encoding, compressing, writing) [s].
+    pub cpu_s: f64,
     pub end: Option<EndReason>,
     pub metrics: RunMetrics,
     pub notable: Vec<Event>,
