@@ -264,7 +264,13 @@ fn regression_a_truncated_file_is_read_up_to_the_last_complete_chunk() {
     let inspected = json(&o);
     assert_eq!(inspected["truncated"], true);
     let steps = inspected["steps"].as_u64().unwrap();
-    assert!(steps >= 12_000, "{steps} steps read");
+    // every complete step: each truth in the intact part but a last one the break cut
+    let truths = json(&run(&["info", "--json", path(&cut60)]))["steps"]
+        .as_u64()
+        .unwrap();
+    let cut_step = u64::from(!inspected["dropped_step"].is_null());
+    assert_eq!(steps, truths - cut_step, "{inspected:?}");
+    assert!(steps >= 11_800, "{steps} steps read from 60 % of 20000");
     assert!(stderr(&o).contains("platoon recover"));
 
     let fixed = dir.path("fixed.mcap");
