@@ -6,7 +6,6 @@
 
 use crate::sweep_table::{Group, Sweep, PLOTTED_METRICS, SWEEP_METRICS};
 use plotters::prelude::*;
-use std::sync::Once;
 
 /// Size of every plot [px].
 const WIDTH: u32 = 960;
@@ -103,18 +102,6 @@ pub fn curves(sweep: &Sweep, m: Option<usize>) -> (XAxis, Vec<Curve>) {
     (axis, out)
 }
 
-/// Registers the bundled font once (plotters' `ab_glyph` text needs a registered font).
-fn register_font() {
-    static ONCE: Once = Once::new();
-    ONCE.call_once(|| {
-        let _ = plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            dejavu::sans::regular(),
-        );
-    });
-}
-
 /// A line plot of `curves` as PNG bytes. NaN points are left out (a gap in the line).
 pub fn line_plot_png(
     title: &str,
@@ -122,7 +109,7 @@ pub fn line_plot_png(
     y_label: &str,
     curves: &[Curve],
 ) -> Result<Vec<u8>, String> {
-    register_font();
+    crate::plots::fonts();
     let finite = |p: &&(f64, f64, f64)| p.0.is_finite() && p.1.is_finite();
     let all: Vec<(f64, f64, f64)> = curves
         .iter()
@@ -277,16 +264,7 @@ pub fn line_plot_png(
         }
         root.present().map_err(e)?;
     }
-    let mut png = Vec::new();
-    image::ImageEncoder::write_image(
-        image::codecs::png::PngEncoder::new(&mut png),
-        &buf,
-        WIDTH,
-        HEIGHT,
-        image::ColorType::Rgb8,
-    )
-    .map_err(|e| e.to_string())?;
-    Ok(png)
+    crate::plots::encode_png(&buf, WIDTH, HEIGHT).map_err(|e| e.to_string())
 }
 
 /// The file names of a sweep's plots, in the order [`sweep_plots`] makes them.

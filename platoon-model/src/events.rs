@@ -18,12 +18,12 @@
 
 use crate::faults::{FaultKind, ProcessAction};
 use iceoryx2::prelude::ZeroCopySend;
-use serde::{Serialize, Serializer};
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::fmt;
 
 /// A degraded mode of one vehicle. The first four belong to the plant (what it applies to a
 /// vehicle), the others to the vehicle's agent (what information its controller uses).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Mode {
     /// The plant holds the vehicle's last control: no control arrived for this step.
@@ -140,8 +140,18 @@ impl Serialize for ModeSet {
     }
 }
 
+impl<'de> Deserialize<'de> for ModeSet {
+    /// From the list of mode names.
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<ModeSet, D::Error> {
+        let modes = Vec::<Mode>::deserialize(d)?;
+        Ok(modes
+            .into_iter()
+            .fold(ModeSet::EMPTY, |set, m| set.with(m, true)))
+    }
+}
+
 /// How a process ended, as its parent saw it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(tag = "how", rename_all = "snake_case")]
 pub enum ExitCause {
     /// Exit status 0.
@@ -224,7 +234,7 @@ pub fn signal_name(signal: i32) -> String {
 }
 
 /// How a fault nobody scheduled was noticed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(tag = "by", rename_all = "snake_case")]
 pub enum Detection {
     /// The supervisor saw the agent process end.
@@ -250,7 +260,7 @@ impl fmt::Display for Detection {
 }
 
 /// What an event says; recorded as `"kind"` and `"detail"`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", content = "detail", rename_all = "snake_case")]
 pub enum EventDetail {
     /// A process of the run started.
@@ -342,13 +352,16 @@ impl EventDetail {
 }
 
 /// Something that happened at a step, to a vehicle or to the run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Event {
     pub step: u64,
     /// Simulation time [s].
     pub t: f64,
     /// The vehicle concerned (recorded as -1 for none).
-    #[serde(serialize_with = "vehicle_or_minus_one")]
+    #[serde(
+        serialize_with = "vehicle_or_minus_one",
+        deserialize_with = "vehicle_from_minus_one"
+    )]
     pub vehicle: Option<u32>,
     #[serde(flatten)]
     pub detail: EventDetail,
@@ -356,6 +369,16 @@ pub struct Event {
 
 fn vehicle_or_minus_one<S: Serializer>(v: &Option<u32>, s: S) -> Result<S::Ok, S::Error> {
     s.serialize_i64(v.map_or(-1, i64::from))
+}
+
+fn vehicle_from_minus_one<'de, D: Deserializer<'de>>(d: D) -> Result<Option<u32>, D::Error> {
+    let v = i64::deserialize(d)?;
+    if v == -1 {
+        return Ok(None);
+    }
+    u32::try_from(v)
+        .map(Some)
+        .map_err(|_| serde::de::Error::custom(format!("expected a vehicle id or -1, got {v}")))
 }
 
 impl Event {
@@ -640,6 +663,66 @@ mod tests {
             ExitCause::from_status(Some(3), None).to_string(),
             "exited with status 3"
         );
+    }
+
+    #[test]
+    fn events_and_mode_sets_read_back_as_they_were_written() {
+        let events = [
+            Event::new(0, 0.0, None, EventDetail::Stopped { signal: 2 }),
+            Event::new(
+                8000,
+                8.000000000000002,
+                Some(3),
+                EventDetail::ModeLeft {
+                    mode: Mode::PredecessorFromSensor,
+                    duration_s: 0.1 + 0.2,
+                },
+            ),
+            Event::new(
+                12,
+                0.012,
+                Some(1),
+                EventDetail::FaultDetected {
+                    detection: Detection::Exited {
+                        cause: ExitCause::KilledFromOutside { signal: 9 },
+                    },
+                },
+            ),
+            Event::new(
+                5,
+                0.005,
+                Some(2),
+                EventDetail::FaultApplied {
+                    fault: FaultKind::Stall,
+                    index: 1,
+                    action: Some(ProcessAction::Stop),
+                },
+            ),
+            Event::new(
+                20000,
+                20.0,
+                None,
+                EventDetail::ProcessExit {
+                    process: "plant".into(),
+                    pid: 42,
+                    cause: ExitCause::Success,
+                    scheduled: false,
+                },
+            ),
+            Event::new(7, 0.007, Some(4), EventDetail::DeadlineMiss {}),
+        ];
+        for e in events {
+            let text = serde_json::to_string(&e).unwrap();
+            let back: Event = serde_json::from_str(&text).unwrap();
+            assert_eq!(back, e, "{text}");
+        }
+        let bad = r#"{"step":1,"t":0.0,"vehicle":-2,"kind":"deadline_miss","detail":{}}"#;
+        assert!(serde_json::from_str::<Event>(bad).is_err());
+        let s = ModeSet::EMPTY
+            .with(Mode::Brake, true)
+            .with(Mode::LowSpeed, true);
+        let back: ModeSet = serde_json::from_str(&serde_json::to_string(&s).unwrap()).unwrap();
+        assert_eq!(back, s);
     }
 
     #[test]

@@ -420,7 +420,7 @@ fn sweep_files() -> Vec<(String, Kind)> {
         ("sweep.json".to_string(), Kind::SweepJson),
         ("summary.md".to_string(), Kind::SweepMarkdown),
     ];
-    files.extend(plot_files().into_iter().map(|f| (f, Kind::Png)));
+    files.extend(plot_files().into_iter().map(|f| (f, Kind::Figure)));
     files
 }
 
