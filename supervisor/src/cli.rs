@@ -459,8 +459,9 @@ pub struct MetricsReport {
     pub deadline_misses: u64,
     /// The plant's step latency (process runs), wall clock [us].
     pub step_latency: Option<platoon_analysis::StepLatencyMetrics>,
-    /// CPU time of the recorder: the collector thread of a process run [s].
-    pub recorder_cpu_s: Option<f64>,
+    /// CPU time of the supervisor process of a process run: collecting, recording (with its
+    /// compression worker), supervising [s].
+    pub supervisor_cpu_s: Option<f64>,
     /// One line per notable event (faults, detections, mode changes, collisions, the end).
     pub events: Vec<String>,
     pub diverged: bool,
@@ -518,7 +519,7 @@ impl MetricsReport {
             steps_per_s: details.steps as f64 / wall_s.max(1e-9),
             deadline_misses: details.deadline_misses,
             step_latency: details.step_latency,
-            recorder_cpu_s: None,
+            supervisor_cpu_s: None,
             events,
             diverged: end == EndReason::Diverged || !details.finite,
             end: match end {
@@ -803,7 +804,7 @@ fn process_report(scenario: &Scenario, mode: Mode, out: ProcessOutcome) -> Metri
         (None, Some(_)) => EndReason::Stopped,
         (None, None) => EndReason::Completed,
     };
-    let recorder_cpu_s = out.recorder_cpu_s;
+    let supervisor_cpu_s = out.supervisor_cpu_s;
     let mut report = MetricsReport::new(
         scenario,
         mode,
@@ -815,7 +816,7 @@ fn process_report(scenario: &Scenario, mode: Mode, out: ProcessOutcome) -> Metri
         out.unscheduled,
         out.streams,
     );
-    report.recorder_cpu_s = Some(recorder_cpu_s);
+    report.supervisor_cpu_s = Some(supervisor_cpu_s);
     report
 }
 

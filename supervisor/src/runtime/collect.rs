@@ -240,7 +240,7 @@ pub(crate) fn collect(
         });
     }
     Ok(Collected {
-        cpu_s: thread_cpu_s(),
+        cpu_s: process_cpu_s(),
         end: end.map(|(_, reason)| reason),
         metrics: metrics.finish(),
         notable: notable.0,
@@ -477,12 +477,12 @@ fn stop_to_sink(s: Stop) -> platoon_model::sink::SinkError {
     }
 }
 
-/// CPU seconds (user + system) the calling thread has used so far, so the
-/// recorder's cost can be reported apart from the processes it records.
-fn thread_cpu_s() -> f64 {
+/// CPU seconds (user + system) the supervisor process has used so far, all its threads: the
+/// collector, the recorder's compression worker, the supervision (not the children).
+fn process_cpu_s() -> f64 {
     // SAFETY: `getrusage` only writes into the zeroed struct we own.
     let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    if unsafe { libc::getrusage(libc::RUSAGE_THREAD, &mut usage) } != 0 {
+    if unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut usage) } != 0 {
         return f64::NAN;
     }
     let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;

@@ -95,8 +95,8 @@ pub struct ProcessOutcome {
     pub interrupted: Option<i32>,
     pub unscheduled: Vec<Unscheduled>,
     pub streams: Vec<StreamCount>,
-    /// CPU time of the recorder (the collector thread) [s].
-    pub recorder_cpu_s: f64,
+    /// CPU time of the supervisor process (collecting, recording, supervising) [s].
+    pub supervisor_cpu_s: f64,
 }
 
 /// Why a process run failed.
@@ -125,7 +125,7 @@ pub(crate) enum Note {
 
 /// What the collector produced.
 pub(crate) struct Collected {
-    /// CPU time of the collector thread (reading, encoding, compressing, writing) [s].
+    /// CPU time of the supervisor process when the collector finished [s].
     pub cpu_s: f64,
     pub end: Option<EndReason>,
     pub metrics: RunMetrics,

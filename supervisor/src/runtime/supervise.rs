@@ -447,6 +447,6 @@ fn supervise(
         interrupted,
         unscheduled,
         streams: c.streams,
-        recorder_cpu_s: c.cpu_s,
+        supervisor_cpu_s: c.cpu_s,
     })
 }
