@@ -35,14 +35,17 @@ impl Drop for TempDir {
 
 /// Runs `platoon ARGS` to completion, in a process group of its own that is killed if the run
 /// hangs past two minutes. The recording it wrote (`--out`), if any, must pass the independent
-/// reader ([`assert_valid_recording`]).
+/// reader ([`assert_valid_recording`]): that of every `run` (a failed one too: it keeps what it
+/// recorded) and of any other command that succeeded (a refused `recover` wrote nothing there).
 pub fn run(args: &[&str]) -> Output {
     let output = run_unchecked(args);
-    check_recording_of(args);
+    if output.status.success() || args.first() == Some(&"run") {
+        check_recording_of(args);
+    }
     output
 }
 
-/// The recording of a finished `platoon run ... --out FILE` goes through the independent reader.
+/// The recording of a successful `platoon run ... --out FILE` goes through the independent reader.
 fn check_recording_of(args: &[&str]) {
     let out = args.windows(2).find(|w| w[0] == "--out").map(|w| w[1]);
     if let Some(out) = out.map(Path::new).filter(|p| p.is_file()) {
