@@ -937,3 +937,50 @@ fn regression_a_full_disk_is_reported_as_no_space_left_on_device_with_the_path()
         assert!(!err.contains("panicked"), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn regression_bench_says_when_the_platoon_diverged_and_over_which_steps_its_rates_are() {
+    // At 16 followers or more the paper scenario's proposed controller diverges (README,
+    // "Performance"); the bench went on as if the whole run had been measured. A huge observer
+    // gain makes a 2-follower platoon diverge at step 504 of 1000.
+    let dir = TempDir::new("bench-diverged");
+    let json = dir.path("bench.json");
+    let common = [
+        "bench",
+        "--sizes",
+        "2",
+        "--duration",
+        "1",
+        "--repeat",
+        "1",
+        "--realtime",
+        "0",
+        "--scene-growth",
+        "0",
+        "--force",
+        "--json",
+        json.to_str().unwrap(),
+    ];
+    let mut args = common.to_vec();
+    args.extend(["--set", "controller.observer.mu=1000000"]);
+    let o = platoon(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
+    assert!(
+        text.contains("diverged at step 504 of 1000"),
+        "the bench names the step: {text}"
+    );
+    let b: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let row = &b["rows"][0];
+    assert_eq!(row["steps"], 1000);
+    assert_eq!(row["steps_run"], 504);
+    assert!(row["lockstep_recorded_steps_per_s"].as_f64().unwrap() > 0.0);
+
+    // a platoon that holds runs every step, and nothing is said of divergence
+    let o = platoon(&common);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
+    assert!(!text.contains("diverged"), "{text}");
+    let b: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(b["rows"][0]["steps_run"], 1000);
+}

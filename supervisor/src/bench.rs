@@ -50,7 +50,11 @@ impl Stat {
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchRow {
     pub followers: usize,
+    /// Steps of the scenario.
     pub steps: u64,
+    /// Steps the runs made: fewer than `steps` when the platoon diverged (every mode stops at
+    /// the same step: lockstep equals fused). The rates are over the steps run.
+    pub steps_run: u64,
     pub repeats: usize,
     pub fused_steps_per_s: f64,
     /// Same processes and messages, agents answer at once, no math, no recording.
@@ -178,6 +182,7 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
                 (vec![], vec![], vec![], vec![], vec![]);
             let (mut ratio, mut lockstep_wall) = (vec![], vec![]);
             let (mut bytes, mut scene_bytes) = (0, 0);
+            let mut steps_run = s.time.steps();
             for _ in 0..repeats {
                 fused.push(run_and_measure(&s).steps_per_s);
                 floor.push(rate(&process_run(&s, Pacing::Lockstep, None, true)?));
@@ -188,6 +193,7 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
                 lockstep.push(rate(&plain));
                 lockstep_wall.push(plain.wall_s);
                 recorded.push(rate(&rec));
+                steps_run = steps_run.min(rec.metrics.steps).min(plain.metrics.steps);
                 recorded_wall.push(rec.wall_s);
                 ratio.push(rate(&rec) / rate(&plain));
                 if let Some(r) = &rec.recording {
@@ -210,6 +216,7 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
             let row = BenchRow {
                 followers: n,
                 steps: s.time.steps(),
+                steps_run,
                 repeats,
                 fused_steps_per_s: spread.fused_steps_per_s.median,
                 floor_steps_per_s: spread.floor_steps_per_s.median,
@@ -231,6 +238,13 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
                 100.0 * row.recorded_over_lockstep.median,
                 row.lockstep_recorded_wall_s
             );
+            if row.steps_run < row.steps {
+                note!(
+                    "{n:>4} followers: the platoon diverged at step {} of {}: the rates are over the steps it ran",
+                    row.steps_run,
+                    row.steps
+                );
+            }
             rows.push(row);
         }
         let realtime = if args.realtime > 0.0 {

@@ -394,6 +394,16 @@ pub fn bench_markdown(b: &crate::bench::BenchReport) -> String {
             r.scene_bytes as f64 / 1e6
         );
     }
+    for r in b.rows.iter().filter(|r| r.steps_run < r.steps) {
+        let _ = writeln!(
+            s,
+            "\nAt {} followers the platoon diverged at step {} of {} (t = {} s): the rates are over the steps it ran.",
+            r.followers,
+            r.steps_run,
+            r.steps,
+            r.steps_run as f64 * b.dt
+        );
+    }
     if let Some(rt) = &b.realtime {
         let _ = writeln!(
             s,
