@@ -52,6 +52,11 @@ pub enum PlantProcessError {
 /// Longest single block in a wait, after which the plant checks that its supervisor lives.
 const WAIT_SLICE: Duration = Duration::from_millis(200);
 const STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
+/// The longest the plant sleeps between looks for the agents' joins. Measured (strace of a
+/// 10-step run): the plant woke for only some of the joins' notifications and slept out a whole
+/// `WAIT_SLICE` for the rest, 200 of the 260 ms a short run took; why is not known. Joins
+/// happen once per agent, so looking every 2 ms costs nothing.
+const JOIN_POLL: Duration = Duration::from_millis(2);
 
 fn supervisor_alive(ppid: libc::pid_t) -> bool {
     // SAFETY: getppid has no preconditions.
@@ -72,6 +77,10 @@ struct Ports {
 
 impl Ports {
     fn open(node: &Node<Ipc>, ns: &RunNamespace, n: usize) -> Result<Ports, IpcError> {
+        // The listener of the agents' `done` first, so that it exists before any agent can join
+        // (an agent joins as soon as it sees its control subscriber).
+        let done = open_wake(node, ns, wake::DONE)?;
+        let done = ipc("listener done", done.listener_builder().create())?;
         let mut sensors = Vec::with_capacity(n);
         let mut controls = Vec::with_capacity(n);
         for i in 0..n {
@@ -90,7 +99,6 @@ impl Ports {
         let requests = open_stream::<ProcessRequest>(node, ns, &topics::REQUESTS, 0)?;
         let notices = open_stream::<SupervisorNotice>(node, ns, &topics::NOTICES, 0)?;
         let tick = open_wake(node, ns, wake::TICK)?;
-        let done = open_wake(node, ns, wake::DONE)?;
         let supervise = open_wake(node, ns, wake::SUPERVISE)?;
         Ok(Ports {
             sensors,
@@ -100,7 +108,7 @@ impl Ports {
             requests: publisher(&requests, "requests")?,
             notices: subscriber(&notices, ns, &topics::NOTICES, "notices")?,
             tick: ipc("notifier tick", tick.notifier_builder().create())?,
-            done: ipc("listener done", done.listener_builder().create())?,
+            done,
             supervise: ipc("notifier supervise", supervise.notifier_builder().create())?,
         })
     }
@@ -278,7 +286,7 @@ pub fn run_plant_process(
         if Instant::now() > give_up {
             return Err(PlantProcessError::StartupTimeout(STARTUP_TIMEOUT));
         }
-        plant.wait(&mut yields, give_up)?;
+        plant.wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;
     }
     tracing::info!(vehicles = n, ?pacing, "plant: all agents connected");
 
@@ -347,7 +355,7 @@ pub fn run_plant_process(
                 while !joined[a.vehicle] && Instant::now() < give_up {
                     plant.take_controls(&mut sched, k, &mut joined, Phase::Join, false)?;
                     if !joined[a.vehicle] {
-                        plant.wait(&mut yields, give_up)?;
+                        plant.wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;
                     }
                 }
                 if !joined[a.vehicle] {

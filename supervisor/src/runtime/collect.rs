@@ -390,8 +390,14 @@ impl Collector<'_> {
                     }
                     None if expected && self.agents[v].is_none() => {
                         if Instant::now() > give_up {
+                            let held = self.pending_records[v]
+                                .next
+                                .map(|r| format!("step {} phase {}", r.step, r.phase));
                             return Err(Stop::Sink(format!(
-                                "the record of vehicle {v} for step {k} did not arrive although the plant received its control"
+                                "the record of vehicle {v} for step {k} did not arrive although the plant received its control (records of it so far: {}, the last sequence number {}, held back: {})",
+                                self.records_counted[v].recorded,
+                                self.records_counted[v].last_seq,
+                                held.as_deref().unwrap_or("none")
                             )));
                         }
                         std::thread::yield_now();
