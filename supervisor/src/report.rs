@@ -397,7 +397,7 @@ pub fn bench_markdown(b: &crate::bench::BenchReport) -> String {
     for r in b.rows.iter().filter(|r| r.steps_run < r.steps) {
         let _ = writeln!(
             s,
-            "\nAt {} followers the platoon diverged at step {} of {} (t = {} s): the rates are over the steps it ran.",
+            "\nAt {} followers the platoon diverged at step {} of {} (t = {:.3} s): the rates are over the steps it ran.",
             r.followers,
             r.steps_run,
             r.steps,
