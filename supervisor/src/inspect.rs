@@ -8,7 +8,7 @@
 
 use crate::console::note;
 use crate::outputs::{self, Kind, Output, OutputError};
-use crate::report::event_line;
+use crate::report::{eq41_table, event_line, observer_table};
 use clap::Args;
 use platoon_analysis::{MetricsAccumulator, RunMetrics};
 use platoon_model::sink::{NotableEvents, StepSink};
@@ -610,16 +610,10 @@ fn metrics_text(scenario: &Scenario, m: &RunMetrics) -> String {
         "metrics, recomputed from /plant/truth and the observer topics ({} steps):",
         m.steps
     );
-    let _ = writeln!(s, "eq. (41)          MAE        RMSE");
-    let _ = writeln!(
-        s,
-        "  e_xy [cm]   {:>9.4}   {:>9.4}",
-        m.e_xy_mae_cm, m.e_xy_rmse_cm
-    );
-    let _ = writeln!(
-        s,
-        "  e_th [deg]  {:>9.4}   {:>9.4}",
-        m.e_theta_mae_deg, m.e_theta_rmse_deg
+    eq41_table(
+        &mut s,
+        [m.e_xy_mae_cm, m.e_xy_rmse_cm],
+        [m.e_theta_mae_deg, m.e_theta_rmse_deg],
     );
     let w = scenario.metrics.disturbance_window;
     let pw = scenario.metrics.path_departure_window;
@@ -645,22 +639,7 @@ fn metrics_text(scenario: &Scenario, m: &RunMetrics) -> String {
         );
     }
     if let Some(o) = &m.observer {
-        let _ = writeln!(
-            s,
-            "eq. (42) from t = {} s   MAE    RMSE   peak [0,{}] s   settling [s]   (x, y: cm/s; theta: deg/s)",
-            scenario.metrics.observer_from, scenario.metrics.observer_from
-        );
-        for (name, c) in [("x", &o.x), ("y", &o.y), ("theta", &o.theta)] {
-            let _ = writeln!(
-                s,
-                "  {:<5}  {:>13.3} {:>7.3} {:>14.3} {:>14}",
-                name,
-                c.mae,
-                c.rmse,
-                c.peak,
-                opt(c.settling_time_s, 2)
-            );
-        }
+        observer_table(&mut s, scenario, o);
     }
     let _ = writeln!(
         s,

@@ -79,16 +79,10 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
         r.steps_per_s,
         r.deadline_misses
     );
-    let _ = writeln!(s, "eq. (41)          MAE        RMSE");
-    let _ = writeln!(
-        s,
-        "  e_xy [cm]   {:>9.4}   {:>9.4}",
-        r.e_xy_mae_cm, r.e_xy_rmse_cm
-    );
-    let _ = writeln!(
-        s,
-        "  e_th [deg]  {:>9.4}   {:>9.4}",
-        r.e_theta_mae_deg, r.e_theta_rmse_deg
+    eq41_table(
+        &mut s,
+        [r.e_xy_mae_cm, r.e_xy_rmse_cm],
+        [r.e_theta_mae_deg, r.e_theta_rmse_deg],
     );
     let _ = writeln!(
         s,
@@ -133,22 +127,7 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
         );
     }
     if let Some(o) = &r.details.observer {
-        let _ = writeln!(
-            s,
-            "eq. (42) from t = {} s   MAE    RMSE   peak [0,{}] s   settling [s]   (x, y: cm/s; theta: deg/s)",
-            scenario.metrics.observer_from, scenario.metrics.observer_from
-        );
-        for (name, c) in [("x", &o.x), ("y", &o.y), ("theta", &o.theta)] {
-            let _ = writeln!(
-                s,
-                "  {:<5}  {:>13.3} {:>7.3} {:>14.3} {:>14}",
-                name,
-                c.mae,
-                c.rmse,
-                c.peak,
-                opt(c.settling_time_s, 2)
-            );
-        }
+        observer_table(&mut s, scenario, o);
     }
     faults_summary(&mut s, r);
     for e in &r.events {
@@ -164,6 +143,41 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
         );
     }
     s
+}
+
+/// The whole-run errors of eq. (41): `[MAE, RMSE]` of e_xy [cm] and of e_theta [deg].
+pub(crate) fn eq41_table(s: &mut String, e_xy_cm: [f64; 2], e_theta_deg: [f64; 2]) {
+    let _ = writeln!(s, "eq. (41)          MAE        RMSE");
+    let _ = writeln!(s, "  e_xy [cm]   {:>9.4}   {:>9.4}", e_xy_cm[0], e_xy_cm[1]);
+    let _ = writeln!(
+        s,
+        "  e_th [deg]  {:>9.4}   {:>9.4}",
+        e_theta_deg[0], e_theta_deg[1]
+    );
+}
+
+/// The observer's estimation errors of eq. (42), per channel.
+pub(crate) fn observer_table(
+    s: &mut String,
+    scenario: &Scenario,
+    o: &platoon_analysis::ObserverMetrics,
+) {
+    let _ = writeln!(
+        s,
+        "eq. (42) from t = {} s   MAE    RMSE   peak [0,{}] s   settling [s]   (x, y: cm/s; theta: deg/s)",
+        scenario.metrics.observer_from, scenario.metrics.observer_from
+    );
+    for (name, c) in [("x", &o.x), ("y", &o.y), ("theta", &o.theta)] {
+        let _ = writeln!(
+            s,
+            "  {:<5}  {:>13.3} {:>7.3} {:>14.3} {:>14}",
+            name,
+            c.mae,
+            c.rmse,
+            c.peak,
+            opt(c.settling_time_s, 2)
+        );
+    }
 }
 
 /// Faults, unscheduled faults, time in degraded modes, gaps and stream counts.
