@@ -354,3 +354,27 @@ fn regression_as_printed_the_growing_gain_of_eq_22_and_28_destabilises_the_plato
     assert!(matches!(end, FusedEnd::Completed { .. }), "c1: {end:?}");
     assert!(peak > 0.01, "c1: largest |e| over the last 10 s: {peak} m");
 }
+
+#[test]
+fn long_platoons_of_the_proposed_method_diverge_where_c3_and_follow_hold() {
+    // The open finding of README "Long platoons": pinned, so that a change that removes it (or
+    // moves it) is seen. 24 followers of the paper scenario: proposed diverges at 5.71 s.
+    let mut s = paper_sim(ControllerKind::Proposed);
+    s.platoon.followers = 24;
+    let r = run_and_measure(&s);
+    assert!(r.diverged, "24 followers of proposed held the 20 s");
+    assert!(
+        (5000..6500).contains(&r.steps),
+        "diverged at step {} (5710 when pinned)",
+        r.steps
+    );
+    // 14 followers hold, and so do C3 and previous-vehicle following at 24
+    s.platoon.followers = 14;
+    assert!(!run_and_measure(&s).diverged, "14 followers diverged");
+    for kind in [ControllerKind::C3, ControllerKind::Follow] {
+        let mut s = paper_sim(kind);
+        s.platoon.followers = 24;
+        let r = run_and_measure(&s);
+        assert!(!r.diverged && r.details.finite, "{kind} diverged at 24");
+    }
+}
