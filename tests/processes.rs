@@ -74,7 +74,7 @@ fn one_truth_per_step_and_one_message_per_vehicle_per_step_on_every_topic() {
             assert_eq!(topics[&format!("/vehicle/{i}/observer")].len(), steps);
         }
     }
-    // the truth contract of DESIGN.md, in step order
+    // the /plant/truth contract (README, "The runtime"), in step order
     for (k, m) in topics["/plant/truth"].iter().enumerate() {
         let v: serde_json::Value = serde_json::from_slice(m).unwrap();
         assert_eq!(v["step"], k as u64);

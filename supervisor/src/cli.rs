@@ -1,4 +1,5 @@
-//! The `platoon` command line (the contract of DESIGN.md) and what each subcommand does.
+//! The `platoon` command line and what each subcommand does. Its commands, flags and exit
+//! statuses are a contract other tools rely on (README, "Commands").
 
 use crate::console::note;
 use crate::fused::{diverged_event, run_fused, FusedEnd};
@@ -433,7 +434,8 @@ fn seconds(d: f64) -> String {
     }
 }
 
-/// The metrics JSON of DESIGN.md (plus the details of [`RunMetrics`]).
+/// The metrics JSON, whose keys are a contract (README, "Metrics"), plus the details of
+/// [`RunMetrics`].
 #[derive(Debug, Clone, Serialize)]
 pub struct MetricsReport {
     pub scenario: String,
