@@ -1,36 +1,10 @@
 //! `platoon sweep`: the grid, its outputs (CSV, JSON, summary, plots), bad specs, and that a
 //! sweep's rows are the runs `platoon run --mode fused` makes of the same points.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
-fn platoon(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_platoon"))
-        .args(args)
-        .output()
-        .expect("run platoon")
-}
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> Self {
-        let p = std::env::temp_dir().join(format!("platoon-sweep-{tag}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        TempDir(p)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+mod common;
+use common::{run as platoon, stderr, TempDir};
 
 fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()

@@ -21,10 +21,10 @@ pub use messages::{
     Phase, PlantRow, ProcessRequest, SensorSample, SupervisorNotice, TruthSample, VehicleTruth,
 };
 pub use scenario::{
-    parse_seed, read_scenario_file, AccelSegment, Channel, ControllerKind, ControllerSpec,
-    DegradedSpec, Discretisation, DisturbanceSpec, InitialSpec, LeaderSpec, LookAheadGains,
-    MetricsSpec, NeighbourInfo, NoiseSpec, ObserverSpec, Override, PlantSpec, PlatoonSpec, Profile,
-    ProposedGains, ReferenceResult, Scenario, ScenarioError, ScenarioSource, SmcGains, TimeSpec,
-    TruthAlpha, V2vSpec, YawSegment, MAX_FOLLOWERS, MAX_SCENARIO_FILE_BYTES, MAX_STEPS,
-    MAX_SUBSTEPS, PAPER_SIM_TOML,
+    file_kind, parse_seed, read_scenario_file, AccelSegment, Channel, ControllerKind,
+    ControllerSpec, DegradedSpec, Discretisation, DisturbanceSpec, InitialSpec, LeaderSpec,
+    LookAheadGains, MetricsSpec, NeighbourInfo, NoiseSpec, ObserverSpec, Override, PlantSpec,
+    PlatoonSpec, Profile, ProposedGains, ReferenceResult, Scenario, ScenarioError, ScenarioSource,
+    SmcGains, TimeSpec, TruthAlpha, V2vSpec, YawSegment, MAX_FOLLOWERS, MAX_SCENARIO_FILE_BYTES,
+    MAX_STEPS, MAX_SUBSTEPS, PAPER_SIM_TOML,
 };

@@ -1306,11 +1306,32 @@ pub fn parse_seed(s: &str) -> Option<u64> {
     }
 }
 
+/// What a file that is not a regular file is, for messages (`otherwise` when it is none of
+/// directory, symbolic link, device, FIFO or socket).
+pub fn file_kind(ft: &std::fs::FileType, otherwise: &'static str) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    if ft.is_dir() {
+        "a directory"
+    } else if ft.is_symlink() {
+        "a symbolic link"
+    } else if ft.is_char_device() {
+        "a character device"
+    } else if ft.is_block_device() {
+        "a block device"
+    } else if ft.is_fifo() {
+        "a FIFO"
+    } else if ft.is_socket() {
+        "a socket"
+    } else {
+        otherwise
+    }
+}
+
 /// Reads a scenario file: a regular file (symbolic links followed) of at most
 /// [`MAX_SCENARIO_FILE_BYTES`], in UTF-8. A FIFO or device is refused without reading from it.
 pub fn read_scenario_file(path: &Path) -> Result<String, ScenarioError> {
     use std::io::Read;
-    use std::os::unix::fs::{FileTypeExt, OpenOptionsExt};
+    use std::os::unix::fs::OpenOptionsExt;
     let label = path.display().to_string();
     let read_err = |source| ScenarioError::Read {
         path: label.clone(),
@@ -1325,19 +1346,7 @@ pub fn read_scenario_file(path: &Path) -> Result<String, ScenarioError> {
     let meta = file.metadata().map_err(read_err)?;
     let ft = meta.file_type();
     if !ft.is_file() {
-        let what = if ft.is_dir() {
-            "a directory"
-        } else if ft.is_char_device() {
-            "a character device"
-        } else if ft.is_block_device() {
-            "a block device"
-        } else if ft.is_fifo() {
-            "a FIFO"
-        } else if ft.is_socket() {
-            "a socket"
-        } else {
-            "not a file"
-        };
+        let what = file_kind(&ft, "not a file");
         return Err(ScenarioError::NotAFile { path: label, what });
     }
     let too_large = |bytes| ScenarioError::TooLarge {

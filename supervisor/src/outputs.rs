@@ -15,10 +15,11 @@
 //!
 //! Every problem is an [`OutputError`] (exit 2) that names the option and the path.
 
+use platoon_model::file_kind;
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Write};
 use std::os::fd::AsRawFd;
-use std::os::unix::fs::{FileTypeExt, MetadataExt, OpenOptionsExt};
+use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
 use std::path::{Component, Path, PathBuf};
 
 /// Files larger than this are not read to tell whether platoon wrote them (its JSON and
@@ -360,25 +361,6 @@ fn check(out: &Output) -> Result<Identity, OutputError> {
         path: resolved_dir.join(name),
         existing,
     })
-}
-
-/// What a file that is not a regular file is, for messages.
-fn file_kind(ft: &std::fs::FileType, otherwise: &'static str) -> &'static str {
-    if ft.is_dir() {
-        "a directory"
-    } else if ft.is_symlink() {
-        "a symbolic link"
-    } else if ft.is_char_device() {
-        "a character device"
-    } else if ft.is_block_device() {
-        "a block device"
-    } else if ft.is_fifo() {
-        "a FIFO"
-    } else if ft.is_socket() {
-        "a socket"
-    } else {
-        otherwise
-    }
 }
 
 /// Whether the regular file `path` holds what platoon writes as `kind`.
