@@ -769,3 +769,40 @@ fn a_diverging_platoon_stops_at_the_same_step_as_fused_and_exits_1() {
     assert_eq!(reports[0]["steps"], reports[1]["steps"]);
     assert_eq!(reports[0]["details"], reports[1]["details"]);
 }
+
+/// The recorder used to connect to the plant's and the agents' publishers only when it first
+/// looked at them, after the first rows came. On a busy host it looked after a short run had
+/// ended and its processes had exited: what they sent was never seen ("the record of vehicle 2
+/// for step 0 did not arrive", once in CI), or the run waited for rows forever. Now the plant
+/// sends nothing before the recorder says it is connected, so a recorder that starts late only
+/// delays the start.
+#[test]
+fn regression_a_recorder_behind_the_plant_still_gets_every_record_of_a_short_run() {
+    let dir = TempDir::new("late-recorder");
+    let mcap = dir.path("run.mcap");
+    let late = Duration::from_millis(400);
+    let started = Instant::now();
+    let o = platoon()
+        .args(["run", "--followers", "2", "--duration", "0.05", "--strict"])
+        .args(["--quiet", "--out", mcap.to_str().unwrap()])
+        .env(
+            "PLATOON_TEST_HOOK",
+            format!("late-recorder:{}", late.as_millis()),
+        )
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        started.elapsed() >= late,
+        "the hook did not delay the recorder"
+    );
+    assert_valid_recording(&mcap);
+    let topics = read_mcap(&mcap);
+    assert_eq!(topics["/plant/truth"].len(), 50);
+    for i in 0..=2 {
+        for t in ["sensor", "actuation", "control", "v2v"] {
+            let topic = format!("/vehicle/{i}/{t}");
+            assert_eq!(topics[&topic].len(), 50, "{topic}");
+        }
+    }
+}

@@ -151,6 +151,8 @@ struct PlantLoop<'a> {
     received: Vec<Option<Control>>,
     /// The supervisor asked the run to end after the current step.
     end_requested: bool,
+    /// The supervisor said the recorder is connected ([`NoticeKind::RecorderReady`]).
+    recorder_ready: bool,
 }
 
 impl PlantLoop<'_> {
@@ -190,6 +192,7 @@ impl PlantLoop<'_> {
             let v = n.vehicle as usize;
             match NoticeKind::from_code(n.kind) {
                 Some(NoticeKind::EndRun) => self.end_requested = true,
+                Some(NoticeKind::RecorderReady) => self.recorder_ready = true,
                 Some(NoticeKind::Exited) if v < sched.vehicles() => {
                     let code = (n.status >= 0).then_some(n.status);
                     let signal = (n.signal > 0).then_some(n.signal);
@@ -274,6 +277,7 @@ pub fn run_plant_process(
         max_yields: yields_before_blocking(),
         received: vec![None; n],
         end_requested: false,
+        recorder_ready: false,
     };
     let mut joined = vec![false; n];
 
@@ -289,6 +293,20 @@ pub fn run_plant_process(
         plant.wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;
     }
     tracing::info!(vehicles = n, ?pacing, "plant: all agents connected");
+    // ... and the recorder is connected to every publisher that feeds it: a subscriber that
+    // first looks for a publisher after that publisher's process ended never sees what it sent.
+    while !plant.recorder_ready {
+        plant.take_notices(&mut sched)?;
+        if plant.end_requested {
+            break;
+        }
+        if Instant::now() > give_up {
+            return Err(PlantProcessError::StartupTimeout(STARTUP_TIMEOUT));
+        }
+        if !plant.recorder_ready {
+            plant.wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;
+        }
+    }
 
     // The announcement round: the sensor samples of step 0, answered by beacons only.
     let samples = sched.announce().to_vec();

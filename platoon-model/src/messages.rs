@@ -346,6 +346,9 @@ pub enum NoticeKind {
     Continued = 3,
     /// The run is to end after the current step (a signal reached the supervisor).
     EndRun = 4,
+    /// The recorder is connected to the plant's rows and events and to every agent's records:
+    /// the plant may send its first sample.
+    RecorderReady = 5,
 }
 
 impl NoticeKind {
@@ -355,6 +358,7 @@ impl NoticeKind {
             NoticeKind::Stopped,
             NoticeKind::Continued,
             NoticeKind::EndRun,
+            NoticeKind::RecorderReady,
         ]
         .into_iter()
         .find(|k| *k as u8 == c)

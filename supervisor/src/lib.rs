@@ -36,7 +36,17 @@ pub use runtime::{
 };
 
 /// Quiets iceoryx2's own logger (it would print a warning about its missing config file);
-/// errors still show.
+/// errors still show. `PLATOON_IOX_LOG` (`trace`, `debug`, `info`, `warn`, `error`, `fatal`)
+/// sets another level, to see what iceoryx2 says about its connections.
 pub fn quiet_iceoryx2() {
-    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
+    use iceoryx2::prelude::LogLevel;
+    let level = match std::env::var("PLATOON_IOX_LOG").as_deref() {
+        Ok("trace") => LogLevel::Trace,
+        Ok("debug") => LogLevel::Debug,
+        Ok("info") => LogLevel::Info,
+        Ok("warn") => LogLevel::Warn,
+        Ok("fatal") => LogLevel::Fatal,
+        _ => LogLevel::Error,
+    };
+    iceoryx2::prelude::set_log_level(level);
 }

@@ -45,7 +45,8 @@ const JOIN_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// Test hook: `PLATOON_TEST_HOOK=<panic|hang>:<vehicle>:<step>` makes that agent panic, or
 /// stop answering while it stays alive, at that step, so the tests can check how a crash of an
-/// agent's own and a hung agent are detected and named.
+/// agent's own and a hung agent are detected and named. (`late-recorder:<ms>` is the
+/// supervisor's: its recorder starts late.)
 pub const ENV_TEST_HOOK: &str = "PLATOON_TEST_HOOK";
 
 /// What the test hook does.

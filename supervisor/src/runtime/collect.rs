@@ -2,6 +2,10 @@
 //! agent's records in step order, and hands each complete step to the sinks (recorder,
 //! metrics) through the same [`Fanout`] the fused runner uses.
 //!
+//! Before the first step it connects to every publisher that feeds it and says so: the
+//! supervisor tells the plant ([`NoticeKind::RecorderReady`](platoon_model::NoticeKind)),
+//! which sends nothing before.
+//!
 //! It waits only on the plant (the clock): the plant publishes a step's rows after every
 //! control it received, and an agent publishes its record before its control, so by the time
 //! the rows of step k are here, every record they say was received is here too. Records of
@@ -49,10 +53,16 @@ impl From<IpcError> for Stop {
     }
 }
 
+type Service<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>;
+
 struct Ports {
     rows: Subscriber<Ipc, [PlantRow], ()>,
     events: Subscriber<Ipc, EventWire, ()>,
     records: Vec<Subscriber<Ipc, AgentRecord, ()>>,
+    /// The services of the subscribers, to see their publishers come.
+    rows_service: Service<[PlantRow]>,
+    events_service: Service<EventWire>,
+    record_services: Vec<Service<AgentRecord>>,
     tick: iceoryx2::port::listener::Listener<Ipc>,
 }
 
@@ -109,13 +119,31 @@ impl Counted {
     }
 }
 
+/// What the supervisor and its collector thread share.
+#[derive(Default)]
+pub(crate) struct CollectorFlags {
+    /// Set by the supervisor when no `End` record will come: keep the complete steps, stop.
+    pub abort: AtomicBool,
+    /// Set by the collector once it is connected to every publisher that feeds it.
+    pub connected: AtomicBool,
+    /// Steps collected so far.
+    pub progress: AtomicU64,
+}
+
+/// Test hook: `PLATOON_TEST_HOOK=late-recorder:<ms>` makes the collector wait that long before
+/// it first looks for its publishers, as a recorder thread that a busy host schedules late.
+fn late_recorder_hook() -> Option<Duration> {
+    let v = std::env::var(vehicle_agent::ENV_TEST_HOOK).ok()?;
+    let ms = v.strip_prefix("late-recorder:")?.parse().ok()?;
+    Some(Duration::from_millis(ms))
+}
+
 /// Runs the collector of a process run (see the module docs).
 pub(crate) fn collect(
     scenario: &Scenario,
     ns: &RunNamespace,
     run: &ProcessRun,
-    abort: &AtomicBool,
-    progress: &AtomicU64,
+    flags: &CollectorFlags,
     notes: mpsc::Receiver<Note>,
     ready: mpsc::Sender<Result<(), RuntimeError>>,
 ) -> Result<Collected, RuntimeError> {
@@ -125,15 +153,20 @@ pub(crate) fn collect(
         let rows = open_slice_stream::<PlantRow>(&node, ns, &topics::PLANT)?;
         let events = open_stream::<EventWire>(&node, ns, &topics::EVENTS, 0)?;
         let mut records = Vec::with_capacity(n);
+        let mut record_services = Vec::with_capacity(n);
         for i in 0..n {
             let f = open_stream::<AgentRecord>(&node, ns, &topics::RECORD, i)?;
             records.push(subscriber(&f, ns, &topics::RECORD, "recorder records")?);
+            record_services.push(f);
         }
         let tick = platoon_model::services::open_wake(&node, ns, wake::TICK)?;
         let ports = Ports {
             rows: slice_subscriber(&rows, ns, &topics::PLANT, "recorder rows")?,
             events: subscriber(&events, ns, &topics::EVENTS, "recorder events")?,
             records,
+            rows_service: rows,
+            events_service: events,
+            record_services,
             tick: ipc("recorder tick", tick.listener_builder().create())?,
         };
         let mut recorder = match &run.record {
@@ -171,7 +204,8 @@ pub(crate) fn collect(
         echo: run.echo_logs,
         ports: &ports,
         waitset: &waitset,
-        abort,
+        abort: &flags.abort,
+        connected: &flags.connected,
         max_yields,
         rows: Vec::with_capacity(n),
         truth: TruthSample::default(),
@@ -189,7 +223,7 @@ pub(crate) fn collect(
             sinks.push(r);
         }
         let mut fanout = Fanout::new(scenario, sinks);
-        let result = c.steps(&mut fanout, &notes, progress);
+        let result = c.steps(&mut fanout, &notes, &flags.progress);
         // what is left: late records, and the notes until the supervisor closes them
         let tail = c
             .drain_rest(&mut fanout, &notes, result.is_ok())
@@ -255,6 +289,8 @@ struct Collector<'a> {
     ports: &'a Ports,
     waitset: &'a WaitSet<Ipc>,
     abort: &'a AtomicBool,
+    /// Set once every publisher that feeds the recorder is connected ([`Collector::connect`]).
+    connected: &'a AtomicBool,
     max_yields: usize,
     rows: Vec<PlantRow>,
     truth: TruthSample,
@@ -307,11 +343,7 @@ impl Collector<'_> {
     ) -> Result<(u64, EndReason), Stop> {
         let sink = |e: platoon_model::sink::SinkError| Stop::Sink(e.to_string());
         let mut last_flush = Instant::now();
-        // every publisher exists (the plant waited for every agent): connect before the data
-        // flows, so no record can pass a subscriber that has not connected yet
-        for r in &self.ports.records {
-            ipc("connect records", r.update_connections())?;
-        }
+        self.connect()?;
         loop {
             self.next_rows()?;
             let first = self.rows[0];
@@ -345,6 +377,41 @@ impl Collector<'_> {
                 }
                 last_flush = Instant::now();
             }
+        }
+    }
+
+    /// Waits until the plant's rows and events and every agent's records have their
+    /// publisher, connects the subscribers to them and says so (`connected`); the plant sends
+    /// its first sample only then. A subscriber connects to a publisher when it first looks
+    /// after the publisher registered: if the publisher's process ended before (a short run, a
+    /// recorder behind on a busy host), what it sent was never seen (regression test
+    /// `regression_a_recorder_behind_the_plant_still_gets_every_record_of_a_short_run`).
+    fn connect(&self) -> Result<(), Stop> {
+        if let Some(late) = late_recorder_hook() {
+            std::thread::sleep(late);
+        }
+        let has_publisher = |n: usize| n > 0;
+        loop {
+            let p = &self.ports;
+            let all = has_publisher(p.rows_service.dynamic_config().number_of_publishers())
+                && has_publisher(p.events_service.dynamic_config().number_of_publishers())
+                && p.record_services
+                    .iter()
+                    .all(|f| has_publisher(f.dynamic_config().number_of_publishers()));
+            if all {
+                ipc("connect rows", p.rows.update_connections())?;
+                ipc("connect events", p.events.update_connections())?;
+                for r in &p.records {
+                    ipc("connect records", r.update_connections())?;
+                }
+                self.connected.store(true, Ordering::SeqCst);
+                return Ok(());
+            }
+            if self.abort.load(Ordering::Relaxed) {
+                return Err(Stop::Aborted);
+            }
+            // start-up only: the publishers come within milliseconds of each other
+            std::thread::sleep(Duration::from_millis(1));
         }
     }
 

@@ -4,7 +4,7 @@
 //! declares the agent silent), turns SIGINT, SIGTERM and SIGHUP into an in-band end of the run,
 //! and at the end stops and reaps every child before the collector finishes the recording.
 
-use super::collect::collect;
+use super::collect::{collect, CollectorFlags};
 use super::spawn::{agent_args, spawn, ChildChange, ChildProc, Role};
 use super::stop::stop_children;
 use super::{Collected, Note, ProcessOutcome, ProcessRun, RuntimeError, Unscheduled};
@@ -22,7 +22,7 @@ use platoon_model::{
     signal_name, Event, EventDetail, ExitCause, NoticeKind, ProcessAction, ProcessRequest,
     Scenario, SupervisorNotice,
 };
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::Ordering;
 use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
@@ -30,6 +30,10 @@ use std::time::{Duration, Instant};
 const END_PATIENCE: Duration = Duration::from_secs(5);
 /// Longest wait of the supervisor's loop between looks at the children.
 const LOOP_WAIT: Duration = Duration::from_millis(5);
+/// How long the collector may go without a new step once the plant has ended (it sent its last
+/// rows before it exited, so they are here at once unless a connection is broken), before the
+/// supervisor stops it and fails the run with what was recorded.
+const COLLECTOR_PATIENCE: Duration = Duration::from_secs(5);
 
 /// Runs `scenario` as 1 plant + n+1 agent processes.
 pub fn run_processes(
@@ -49,6 +53,8 @@ pub fn run_processes(
 struct Ports {
     requests: Subscriber<Ipc, ProcessRequest, ()>,
     notices: Publisher<Ipc, SupervisorNotice, ()>,
+    notices_service:
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, SupervisorNotice, ()>,
     supervise: Listener<Ipc>,
     done: Notifier<Ipc>,
 }
@@ -62,9 +68,18 @@ impl Ports {
         Ok(Ports {
             requests: subscriber(&requests, ns, &topics::REQUESTS, "requests")?,
             notices: publisher(&notices, "notices")?,
+            notices_service: notices,
             supervise: ipc("listener supervise", supervise.listener_builder().create())?,
             done: ipc("notifier done", done.notifier_builder().create())?,
         })
+    }
+
+    /// The plant's subscriber of the notices exists: a notice sent earlier would be lost.
+    fn plant_listens(&self) -> bool {
+        self.notices_service
+            .dynamic_config()
+            .number_of_subscribers()
+            > 0
     }
 
     fn notice(
@@ -264,19 +279,15 @@ fn supervise(
 ) -> Result<ProcessOutcome, RuntimeError> {
     let n = scenario.platoon.followers + 1;
     let (notes_tx, notes_rx) = mpsc::channel::<Note>();
-    let abort = Arc::new(AtomicBool::new(false));
-    let progress = Arc::new(AtomicU64::new(0));
+    let flags = Arc::new(CollectorFlags::default());
     let (ready_tx, ready_rx) = mpsc::channel::<Result<(), RuntimeError>>();
 
     let collector = {
         let scenario = scenario.clone();
         let ns = ns.clone();
-        let abort = abort.clone();
-        let progress = progress.clone();
+        let flags = flags.clone();
         let run = run.clone();
-        std::thread::spawn(move || {
-            collect(&scenario, &ns, &run, &abort, &progress, notes_rx, ready_tx)
-        })
+        std::thread::spawn(move || collect(&scenario, &ns, &run, &flags, notes_rx, ready_tx))
     };
     match ready_rx.recv() {
         Ok(Ok(())) => {}
@@ -333,6 +344,7 @@ fn supervise(
     let mut interrupted = None;
     let mut end_asked: Option<Instant> = None;
     let mut hard_stop = false;
+    let mut recorder_ready_sent = false;
     while sup.failure.is_none() {
         if let Some(sig) = signals::stop_signal() {
             if end_asked.is_none() {
@@ -350,6 +362,10 @@ fn supervise(
             sup.execute(&r)?;
         }
         sup.poll_children();
+        if !recorder_ready_sent && flags.connected.load(Ordering::SeqCst) && ports.plant_listens() {
+            ports.notice(0, NoticeKind::RecorderReady, None, 0)?;
+            recorder_ready_sent = true;
+        }
         for (v, kind, cause, signal) in std::mem::take(&mut sup.notices) {
             ports.notice(v, kind, cause, signal)?;
         }
@@ -364,7 +380,7 @@ fn supervise(
             break;
         }
         if let Some(b) = &bar {
-            b.set_position(progress.load(Ordering::Relaxed));
+            b.set_position(flags.progress.load(Ordering::Relaxed));
         }
         ipc(
             "supervisor wait",
@@ -405,7 +421,7 @@ fn supervise(
     drop(notes);
     if sup.plant_exit.is_none_or(|c| !c.is_success()) || hard_stop {
         // no End record will come: the collector keeps the complete steps it has
-        abort.store(true, Ordering::SeqCst);
+        flags.abort.store(true, Ordering::SeqCst);
     }
     for c in sup.children.iter_mut() {
         if let Some(h) = c.log_reader.take() {
@@ -420,6 +436,13 @@ fn supervise(
         ..
     } = sup;
     drop(notes_tx);
+    let mut failure = failure;
+    if let Some(stalled_at) = await_collector(&collector, &flags) {
+        failure.get_or_insert(format!(
+            "the recorder received nothing from the plant for {} s after the plant ended (its last complete step: {stalled_at}); an iceoryx2 connection between them is broken",
+            COLLECTOR_PATIENCE.as_secs()
+        ));
+    }
     let collected = collector
         .join()
         .map_err(|_| RuntimeError::ChildFailed("the collector thread panicked".into()))?;
@@ -449,4 +472,27 @@ fn supervise(
         streams: c.streams,
         supervisor_cpu_s: c.cpu_s,
     })
+}
+
+/// Waits for the collector to finish, as long as it makes progress (or the run ended without
+/// its `End` record, then it finishes on `abort`). If it makes none for [`COLLECTOR_PATIENCE`],
+/// it is told to abort; returns the step it stalled at then.
+fn await_collector<T>(
+    collector: &std::thread::JoinHandle<T>,
+    flags: &CollectorFlags,
+) -> Option<u64> {
+    let mut last = flags.progress.load(Ordering::Relaxed);
+    let mut since = Instant::now();
+    while !collector.is_finished() {
+        let now = flags.progress.load(Ordering::Relaxed);
+        if now != last {
+            last = now;
+            since = Instant::now();
+        } else if since.elapsed() > COLLECTOR_PATIENCE {
+            flags.abort.store(true, Ordering::SeqCst);
+            return Some(last);
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    None
 }
