@@ -45,6 +45,10 @@ pub enum PlantProcessError {
     Ipc(#[from] IpcError),
     #[error("the agents did not connect within {0:?}")]
     StartupTimeout(Duration),
+    #[error(
+        "the supervisor did not say within {0:?} of the last join that the recorder is connected"
+    )]
+    RecorderTimeout(Duration),
     #[error("terminated by a signal or by the end of the supervisor")]
     Terminated,
 }
@@ -56,6 +60,9 @@ const STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
 /// 10-step run): the plant woke for only some of the joins' notifications and slept out a whole
 /// `WAIT_SLICE` for the rest, 200 of the 260 ms a short run took; why is not known. Joins
 /// happen once per agent, so looking every 2 ms costs nothing.
+/// How long the plant waits, after the last join, for the recorder to be connected (its
+/// publishers exist by then: this takes milliseconds).
+const RECORDER_TIMEOUT: Duration = Duration::from_secs(10);
 const JOIN_POLL: Duration = Duration::from_millis(2);
 
 fn supervisor_alive(ppid: libc::pid_t) -> bool {
@@ -295,13 +302,14 @@ pub fn run_plant_process(
     tracing::info!(vehicles = n, ?pacing, "plant: all agents connected");
     // ... and the recorder is connected to every publisher that feeds it: a subscriber that
     // first looks for a publisher after that publisher's process ended never sees what it sent.
+    let give_up = Instant::now() + RECORDER_TIMEOUT;
     while !plant.recorder_ready {
         plant.take_notices(&mut sched)?;
         if plant.end_requested {
             break;
         }
         if Instant::now() > give_up {
-            return Err(PlantProcessError::StartupTimeout(STARTUP_TIMEOUT));
+            return Err(PlantProcessError::RecorderTimeout(RECORDER_TIMEOUT));
         }
         if !plant.recorder_ready {
             plant.wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;

@@ -391,6 +391,8 @@ impl Collector<'_> {
             std::thread::sleep(late);
         }
         let has_publisher = |n: usize| n > 0;
+        let since = Instant::now();
+        let mut told = false;
         loop {
             let p = &self.ports;
             let all = has_publisher(p.rows_service.dynamic_config().number_of_publishers())
@@ -409,6 +411,25 @@ impl Collector<'_> {
             }
             if self.abort.load(Ordering::Relaxed) {
                 return Err(Stop::Aborted);
+            }
+            if !told && since.elapsed() > Duration::from_secs(10) {
+                told = true;
+                let mut missing: Vec<String> = Vec::new();
+                if p.rows_service.dynamic_config().number_of_publishers() == 0 {
+                    missing.push(topics::PLANT.service(0));
+                }
+                if p.events_service.dynamic_config().number_of_publishers() == 0 {
+                    missing.push(topics::EVENTS.service(0));
+                }
+                for (v, f) in p.record_services.iter().enumerate() {
+                    if f.dynamic_config().number_of_publishers() == 0 {
+                        missing.push(topics::RECORD.service(v));
+                    }
+                }
+                eprintln!(
+                    "platoon: the recorder has waited 10 s for the publishers of {}",
+                    missing.join(", ")
+                );
             }
             // start-up only: the publishers come within milliseconds of each other
             std::thread::sleep(Duration::from_millis(1));

@@ -82,6 +82,12 @@ impl Ports {
             > 0
     }
 
+    /// Makes the notices publisher look at the service's subscribers again at its next send
+    /// (a subscriber that comes and goes changes their list).
+    fn look_again(&self) {
+        drop(self.notices_service.subscriber_builder().create());
+    }
+
     fn notice(
         &self,
         vehicle: usize,
@@ -344,7 +350,7 @@ fn supervise(
     let mut interrupted = None;
     let mut end_asked: Option<Instant> = None;
     let mut hard_stop = false;
-    let mut recorder_ready_sent = false;
+    let mut recorder_ready = RecorderReady::default();
     while sup.failure.is_none() {
         if let Some(sig) = signals::stop_signal() {
             if end_asked.is_none() {
@@ -362,10 +368,7 @@ fn supervise(
             sup.execute(&r)?;
         }
         sup.poll_children();
-        if !recorder_ready_sent && flags.connected.load(Ordering::SeqCst) && ports.plant_listens() {
-            ports.notice(0, NoticeKind::RecorderReady, None, 0)?;
-            recorder_ready_sent = true;
-        }
+        recorder_ready.send_when_due(&ports, &flags, &sup.notes)?;
         for (v, kind, cause, signal) in std::mem::take(&mut sup.notices) {
             ports.notice(v, kind, cause, signal)?;
         }
@@ -472,6 +475,52 @@ fn supervise(
         streams: c.streams,
         supervisor_cpu_s: c.cpu_s,
     })
+}
+
+/// The notice [`NoticeKind::RecorderReady`]: sent once the recorder is connected and the
+/// plant listens, and sent again every [`RecorderReady::RESEND`] while the plant has not
+/// started (after making the publisher look at its subscribers again): the plant waits for it,
+/// and a notice is lost if the publisher missed the plant's subscriber.
+#[derive(Default)]
+struct RecorderReady {
+    sent_at: Option<Instant>,
+    first_sent: Option<Instant>,
+    warned: bool,
+}
+
+impl RecorderReady {
+    const RESEND: Duration = Duration::from_millis(250);
+
+    fn send_when_due(
+        &mut self,
+        ports: &Ports,
+        flags: &CollectorFlags,
+        notes: &mpsc::Sender<Note>,
+    ) -> Result<(), IpcError> {
+        let started = flags.progress.load(Ordering::Relaxed) > 0;
+        if started || !flags.connected.load(Ordering::SeqCst) || !ports.plant_listens() {
+            return Ok(());
+        }
+        match self.sent_at {
+            Some(t) if t.elapsed() < Self::RESEND => return Ok(()),
+            Some(_) => ports.look_again(),
+            None => self.first_sent = Some(Instant::now()),
+        }
+        let waiting = self.first_sent.map_or(Duration::ZERO, |t| t.elapsed());
+        if waiting > Duration::from_secs(1) && !self.warned {
+            self.warned = true;
+            let _ = notes.send(Note::Log {
+                process: "supervisor".into(),
+                line: format!(
+                    "WARN platoon::supervise: the plant has not started {:.1} s after the notice that the recorder is connected; sending it again",
+                    waiting.as_secs_f64()
+                ),
+            });
+        }
+        ports.notice(0, NoticeKind::RecorderReady, None, 0)?;
+        self.sent_at = Some(Instant::now());
+        Ok(())
+    }
 }
 
 /// Waits for the collector to finish, as long as it makes progress (or the run ended without
