@@ -66,6 +66,25 @@ struct Ports {
     tick: iceoryx2::port::listener::Listener<Ipc>,
 }
 
+impl Ports {
+    /// The services that feed the recorder and have no publisher yet.
+    fn missing_publishers(&self) -> Vec<String> {
+        let mut missing = Vec::new();
+        if self.rows_service.dynamic_config().number_of_publishers() == 0 {
+            missing.push(topics::PLANT.service(0));
+        }
+        if self.events_service.dynamic_config().number_of_publishers() == 0 {
+            missing.push(topics::EVENTS.service(0));
+        }
+        for (v, f) in self.record_services.iter().enumerate() {
+            if f.dynamic_config().number_of_publishers() == 0 {
+                missing.push(topics::RECORD.service(v));
+            }
+        }
+        missing
+    }
+}
+
 /// One subscriber's next sample, held back until its step comes.
 struct Pending<T> {
     next: Option<T>,
@@ -390,17 +409,12 @@ impl Collector<'_> {
         if let Some(late) = late_recorder_hook() {
             std::thread::sleep(late);
         }
-        let has_publisher = |n: usize| n > 0;
         let since = Instant::now();
         let mut told = false;
         loop {
-            let p = &self.ports;
-            let all = has_publisher(p.rows_service.dynamic_config().number_of_publishers())
-                && has_publisher(p.events_service.dynamic_config().number_of_publishers())
-                && p.record_services
-                    .iter()
-                    .all(|f| has_publisher(f.dynamic_config().number_of_publishers()));
-            if all {
+            let missing = self.ports.missing_publishers();
+            if missing.is_empty() {
+                let p = &self.ports;
                 ipc("connect rows", p.rows.update_connections())?;
                 ipc("connect events", p.events.update_connections())?;
                 for r in &p.records {
@@ -414,18 +428,6 @@ impl Collector<'_> {
             }
             if !told && since.elapsed() > Duration::from_secs(10) {
                 told = true;
-                let mut missing: Vec<String> = Vec::new();
-                if p.rows_service.dynamic_config().number_of_publishers() == 0 {
-                    missing.push(topics::PLANT.service(0));
-                }
-                if p.events_service.dynamic_config().number_of_publishers() == 0 {
-                    missing.push(topics::EVENTS.service(0));
-                }
-                for (v, f) in p.record_services.iter().enumerate() {
-                    if f.dynamic_config().number_of_publishers() == 0 {
-                        missing.push(topics::RECORD.service(v));
-                    }
-                }
                 eprintln!(
                     "platoon: the recorder has waited 10 s for the publishers of {}",
                     missing.join(", ")
