@@ -60,10 +60,10 @@ const STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
 /// 10-step run): the plant woke for only some of the joins' notifications and slept out a whole
 /// `WAIT_SLICE` for the rest, 200 of the 260 ms a short run took; why is not known. Joins
 /// happen once per agent, so looking every 2 ms costs nothing.
+const JOIN_POLL: Duration = Duration::from_millis(2);
 /// How long the plant waits, after the last join, for the recorder to be connected (its
 /// publishers exist by then: this takes milliseconds).
 const RECORDER_TIMEOUT: Duration = Duration::from_secs(10);
-const JOIN_POLL: Duration = Duration::from_millis(2);
 
 fn supervisor_alive(ppid: libc::pid_t) -> bool {
     // SAFETY: getppid has no preconditions.
@@ -303,17 +303,15 @@ pub fn run_plant_process(
     // ... and the recorder is connected to every publisher that feeds it: a subscriber that
     // first looks for a publisher after that publisher's process ended never sees what it sent.
     let give_up = Instant::now() + RECORDER_TIMEOUT;
-    while !plant.recorder_ready {
+    loop {
         plant.take_notices(&mut sched)?;
-        if plant.end_requested {
+        if plant.recorder_ready || plant.end_requested {
             break;
         }
         if Instant::now() > give_up {
             return Err(PlantProcessError::RecorderTimeout(RECORDER_TIMEOUT));
         }
-        if !plant.recorder_ready {
-            plant.wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;
-        }
+        plant.wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;
     }
 
     // The announcement round: the sensor samples of step 0, answered by beacons only.

@@ -435,11 +435,10 @@ fn supervise(
         notes: notes_tx,
         children,
         unscheduled,
-        failure,
+        mut failure,
         ..
     } = sup;
     drop(notes_tx);
-    let mut failure = failure;
     if let Some(stalled_at) = await_collector(&collector, &flags) {
         failure.get_or_insert(format!(
             "the recorder received nothing from the plant for {} s after the plant ended (its last complete step: {stalled_at}); an iceoryx2 connection between them is broken",
