@@ -16,7 +16,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
-use platoon_model::services::{
+use platoon_ipc::{
     create_node, install_child_signal_handling, ipc, open_slice_stream, open_stream, open_wake,
     publisher, slice_publisher, subscriber, termination_requested, yields_before_blocking, Ipc,
     IpcError, RunNamespace,
@@ -24,8 +24,8 @@ use platoon_model::services::{
 use platoon_model::topics::{self, wake};
 use platoon_model::{
     Control, ControlMsg, Detection, EndReason, Event, EventDetail, EventWire, ExitCause,
-    NoticeKind, Phase, PlantRow, ProcessAction, ProcessRequest, Scenario, SensorSample,
-    SupervisorNotice,
+    NoticeKind, Phase, PlantRow, ProcessAction, ProcessRequest, Scenario, ScheduledAction,
+    SensorSample, SupervisorNotice,
 };
 use std::time::{Duration, Instant};
 
@@ -258,7 +258,8 @@ impl PlantLoop<'_> {
     }
 }
 
-/// Runs the plant of `scenario` in namespace `ns` until the last step (or a stop).
+/// Runs the plant of `scenario` in namespace `ns` until the last step (or a stop), in five
+/// phases: the agents join, the recorder connects, the announcement round, the steps, the end.
 pub fn run_plant_process(
     scenario: &Scenario,
     ns: &RunNamespace,
@@ -270,168 +271,239 @@ pub fn run_plant_process(
     let n = scenario.platoon.followers + 1;
     let node = create_node(ns, "plant", SignalHandlingMode::Disabled)?;
     let ports = Ports::open(&node, ns, n)?;
-    let waitset = platoon_model::services::waitset()?;
+    let waitset = platoon_ipc::waitset()?;
     let _guard = ipc("waitset attach", waitset.attach_notification(&ports.done))?;
     let model = match pacing {
         Pacing::Lockstep => ActuationModel::Plant,
         Pacing::Realtime => ActuationModel::Agent,
     };
-    let mut sched = StepSchedule::new(scenario, model);
-    let mut plant = PlantLoop {
-        ports: &ports,
-        waitset: &waitset,
-        ppid,
-        max_yields: yields_before_blocking(),
-        received: vec![None; n],
-        end_requested: false,
-        recorder_ready: false,
+    let mut run = PlantRun {
+        sched: StepSchedule::new(scenario, model),
+        plant: PlantLoop {
+            ports: &ports,
+            waitset: &waitset,
+            ppid,
+            max_yields: yields_before_blocking(),
+            received: vec![None; n],
+            end_requested: false,
+            recorder_ready: false,
+        },
+        joined: vec![false; n],
+        pacing,
+        dt: scenario.time.dt,
+        step_timeout: Duration::from_secs_f64(scenario.degraded.step_timeout),
+        restart_timeout: Duration::from_secs_f64(scenario.degraded.restart_timeout),
+        wire: Vec::with_capacity(16),
+        events_sent: 0,
+        latency: StepLatency::with_capacity(0),
     };
-    let mut joined = vec![false; n];
-
-    // Every agent says it is connected (its ports exist) before the first sample: samples sent
-    // earlier would not reach it (no history).
-    let give_up = Instant::now() + STARTUP_TIMEOUT;
-    let mut yields = 0;
-    while !joined.iter().all(|j| *j) {
-        plant.take_controls(&mut sched, 0, &mut joined, Phase::Join, false)?;
-        if Instant::now() > give_up {
-            return Err(PlantProcessError::StartupTimeout(STARTUP_TIMEOUT));
-        }
-        plant.wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;
-    }
+    run.await_joins()?;
     tracing::info!(vehicles = n, ?pacing, "plant: all agents connected");
-    // ... and the recorder is connected to every publisher that feeds it: a subscriber that
-    // first looks for a publisher after that publisher's process ended never sees what it sent.
-    let give_up = Instant::now() + RECORDER_TIMEOUT;
-    loop {
-        plant.take_notices(&mut sched)?;
-        if plant.recorder_ready || plant.end_requested {
-            break;
-        }
-        if Instant::now() > give_up {
-            return Err(PlantProcessError::RecorderTimeout(RECORDER_TIMEOUT));
-        }
-        plant.wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;
-    }
+    run.await_recorder()?;
+    run.announce()?;
+    let end = run.steps()?;
+    run.finish(end)
+}
 
-    // The announcement round: the sensor samples of step 0, answered by beacons only.
-    let samples = sched.announce().to_vec();
-    for (v, s) in samples.iter().enumerate() {
-        ports.send_sensor(v, s)?;
-    }
-    ipc("notify tick", ports.tick.notify())?;
-    let everyone = vec![true; n];
-    collect(
-        &mut plant,
-        &mut sched,
-        0,
-        Phase::Announce,
-        &everyone,
-        None,
-        false,
-        &mut joined,
-    )?;
-    plant.received.iter_mut().for_each(|r| *r = None);
+/// The plant process's run: the schedule, the ports' loop and what the steps keep.
+struct PlantRun<'a> {
+    sched: StepSchedule,
+    plant: PlantLoop<'a>,
+    /// Which agents have joined (their ports exist): only those are sent samples.
+    joined: Vec<bool>,
+    pacing: Pacing,
+    dt: f64,
+    step_timeout: Duration,
+    restart_timeout: Duration,
+    /// The events of the step being sent.
+    wire: Vec<EventWire>,
+    events_sent: u64,
+    latency: StepLatency,
+}
 
-    let steps = sched.steps();
-    let step_timeout = Duration::from_secs_f64(scenario.degraded.step_timeout);
-    let restart_timeout = Duration::from_secs_f64(scenario.degraded.restart_timeout);
-    let dt = Duration::from_secs_f64(scenario.time.dt);
-    let t0 = Instant::now();
-    let mut end = EndReason::Completed;
-    let mut wire = Vec::with_capacity(16);
-    let mut events_sent = 0u64;
-    let mut latency = StepLatency::with_capacity(steps as usize);
-    for k in 0..steps {
-        plant.take_notices(&mut sched)?;
-        if plant.end_requested {
-            end = EndReason::Stopped;
-            break;
-        }
-        if pacing == Pacing::Realtime {
-            let start = t0 + Duration::from_secs_f64(k as f64 * scenario.time.dt);
-            let now = Instant::now();
-            if start > now {
-                std::thread::sleep(start - now);
+impl PlantRun<'_> {
+    /// Every agent says it is connected (its ports exist) before the first sample: samples
+    /// sent earlier would not reach it (no history).
+    fn await_joins(&mut self) -> Result<(), PlantProcessError> {
+        let give_up = Instant::now() + STARTUP_TIMEOUT;
+        let mut yields = 0;
+        while !self.joined.iter().all(|j| *j) {
+            self.plant
+                .take_controls(&mut self.sched, 0, &mut self.joined, Phase::Join, false)?;
+            if Instant::now() > give_up {
+                return Err(PlantProcessError::StartupTimeout(STARTUP_TIMEOUT));
             }
+            self.plant
+                .wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;
         }
-        let start = sched.begin();
-        if start.diverged {
-            end = EndReason::Diverged;
-            break;
+        Ok(())
+    }
+
+    /// The recorder is connected to every publisher that feeds it: a subscriber that first
+    /// looks for a publisher after that publisher's process ended never sees what it sent.
+    fn await_recorder(&mut self) -> Result<(), PlantProcessError> {
+        let give_up = Instant::now() + RECORDER_TIMEOUT;
+        let mut yields = 0;
+        loop {
+            self.plant.take_notices(&mut self.sched)?;
+            if self.plant.recorder_ready || self.plant.end_requested {
+                return Ok(());
+            }
+            if Instant::now() > give_up {
+                return Err(PlantProcessError::RecorderTimeout(RECORDER_TIMEOUT));
+            }
+            self.plant
+                .wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;
         }
-        let actions = start.actions.to_vec();
-        for a in &actions {
-            ports.request(k, a.vehicle, a.action)?;
+    }
+
+    /// The announcement round: the sensor samples of step 0, answered by beacons only.
+    fn announce(&mut self) -> Result<(), PlantProcessError> {
+        let ports = self.plant.ports;
+        let samples = self.sched.announce().to_vec();
+        for (v, s) in samples.iter().enumerate() {
+            ports.send_sensor(v, s)?;
+        }
+        ipc("notify tick", ports.tick.notify())?;
+        let everyone = vec![true; self.joined.len()];
+        collect(
+            &mut self.plant,
+            &mut self.sched,
+            0,
+            Phase::Announce,
+            &everyone,
+            None,
+            false,
+            &mut self.joined,
+        )?;
+        self.plant.received.iter_mut().for_each(|r| *r = None);
+        Ok(())
+    }
+
+    /// Every step of the run, until the last, a divergence or a stop.
+    fn steps(&mut self) -> Result<EndReason, PlantProcessError> {
+        let steps = self.sched.steps();
+        self.latency = StepLatency::with_capacity(steps as usize);
+        let t0 = Instant::now();
+        for k in 0..steps {
+            self.plant.take_notices(&mut self.sched)?;
+            if self.plant.end_requested {
+                return Ok(EndReason::Stopped);
+            }
+            if self.pacing == Pacing::Realtime {
+                let start = t0 + Duration::from_secs_f64(k as f64 * self.dt);
+                let now = Instant::now();
+                if start > now {
+                    std::thread::sleep(start - now);
+                }
+            }
+            let start = self.sched.begin();
+            if start.diverged {
+                return Ok(EndReason::Diverged);
+            }
+            let actions = start.actions.to_vec();
+            self.act(k, &actions)?;
+            self.step(k, t0)?;
+        }
+        Ok(EndReason::Completed)
+    }
+
+    /// Asks the supervisor for the process actions due at step `k`. Lockstep: a restarted
+    /// agent joins before its first sample, so the run does not depend on how long its start
+    /// took.
+    fn act(&mut self, k: u64, actions: &[ScheduledAction]) -> Result<(), PlantProcessError> {
+        for a in actions {
+            self.plant.ports.request(k, a.vehicle, a.action)?;
             if a.action == ProcessAction::Restart {
-                joined[a.vehicle] = false;
+                self.joined[a.vehicle] = false;
             }
         }
-        // Lockstep: a restarted agent joins before its first sample, so the run does not
-        // depend on how long its start took.
-        if pacing == Pacing::Lockstep {
-            for a in actions
-                .iter()
-                .filter(|a| a.action == ProcessAction::Restart)
-            {
-                let give_up = Instant::now() + restart_timeout;
-                let mut yields = 0;
-                while !joined[a.vehicle] && Instant::now() < give_up {
-                    plant.take_controls(&mut sched, k, &mut joined, Phase::Join, false)?;
-                    if !joined[a.vehicle] {
-                        plant.wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;
-                    }
-                }
-                if !joined[a.vehicle] {
-                    let waited = restart_timeout.as_millis().min(u32::MAX as u128) as u32;
-                    tracing::error!(
-                        vehicle = a.vehicle,
-                        "plant: the restarted agent did not join"
-                    );
-                    sched.restart_failed(a.vehicle, waited);
+        if self.pacing != Pacing::Lockstep {
+            return Ok(());
+        }
+        for a in actions
+            .iter()
+            .filter(|a| a.action == ProcessAction::Restart)
+        {
+            let give_up = Instant::now() + self.restart_timeout;
+            let mut yields = 0;
+            while !self.joined[a.vehicle] && Instant::now() < give_up {
+                self.plant.take_controls(
+                    &mut self.sched,
+                    k,
+                    &mut self.joined,
+                    Phase::Join,
+                    false,
+                )?;
+                if !self.joined[a.vehicle] {
+                    self.plant
+                        .wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;
                 }
             }
+            if !self.joined[a.vehicle] {
+                let waited = self.restart_timeout.as_millis().min(u32::MAX as u128) as u32;
+                tracing::error!(
+                    vehicle = a.vehicle,
+                    "plant: the restarted agent did not join"
+                );
+                self.sched.restart_failed(a.vehicle, waited);
+            }
         }
-        let start = sched.current();
+        Ok(())
+    }
+
+    /// Step `k` once its actions are done: the samples out, the controls in (or their
+    /// absence detected), the events and rows to the recorder.
+    fn step(&mut self, k: u64, t0: Instant) -> Result<(), PlantProcessError> {
+        let ports = self.plant.ports;
+        let start = self.sched.current();
         for (v, sample) in start.sensors.iter().enumerate() {
-            if start.deliver[v] && joined[v] {
+            if start.deliver[v] && self.joined[v] {
                 ports.send_sensor(v, sample)?;
             }
         }
         ipc("notify tick", ports.tick.notify())?;
         let ask = start.ask.to_vec();
         let waited_since = Instant::now();
-        let deadline = match pacing {
+        let deadline = match self.pacing {
             // the agents get at least half a period from the moment their samples went out,
             // so a plant overrun is not blamed on them
-            Pacing::Realtime => (t0 + Duration::from_secs_f64((k + 1) as f64 * scenario.time.dt))
-                .max(waited_since + dt / 2),
-            Pacing::Lockstep => waited_since + step_timeout,
+            Pacing::Realtime => (t0 + Duration::from_secs_f64((k + 1) as f64 * self.dt))
+                .max(waited_since + Duration::from_secs_f64(self.dt) / 2),
+            Pacing::Lockstep => waited_since + self.step_timeout,
         };
         collect(
-            &mut plant,
-            &mut sched,
+            &mut self.plant,
+            &mut self.sched,
             k,
             Phase::Control,
             &ask,
             Some(deadline),
-            pacing == Pacing::Realtime,
-            &mut joined,
+            self.pacing == Pacing::Realtime,
+            &mut self.joined,
         )?;
-        latency.push(waited_since.elapsed());
+        self.latency.push(waited_since.elapsed());
+        self.detect_missing(k, &ask, waited_since);
+        self.publish_end_of_step(k)
+    }
+
+    /// An agent asked for step `k` that did not answer: a deadline miss (real time) or, in
+    /// lockstep, a silent agent.
+    fn detect_missing(&mut self, k: u64, ask: &[bool], waited_since: Instant) {
         for (v, asked) in ask.iter().enumerate() {
-            let on_time = plant.received[v].is_some_and(|c| c.step == k);
-            if !asked || on_time || sched.is_detected(v).is_some() {
+            let on_time = self.plant.received[v].is_some_and(|c| c.step == k);
+            if !asked || on_time || self.sched.is_detected(v).is_some() {
                 continue;
             }
-            match pacing {
+            match self.pacing {
                 Pacing::Realtime => {
-                    sched.push_event(EventDetail::DeadlineMiss {}, Some(v as u32));
+                    self.sched
+                        .push_event(EventDetail::DeadlineMiss {}, Some(v as u32));
                 }
                 Pacing::Lockstep => {
                     let waited_ms = waited_since.elapsed().as_millis().min(u32::MAX as u128);
                     tracing::warn!(vehicle = v, waited_ms, "plant: agent timed out");
-                    sched.detected(
+                    self.sched.detected(
                         v,
                         Detection::Timeout {
                             waited_ms: waited_ms as u32,
@@ -440,19 +512,25 @@ pub fn run_plant_process(
                 }
             }
         }
-        let end_of_step = sched.end(&plant.received);
-        wire.clear();
-        wire.extend(end_of_step.events.iter().filter_map(|e| e.to_wire()));
-        for w in wire.iter_mut() {
-            events_sent += 1;
-            w.seq = events_sent;
+    }
+
+    /// Applies the controls of step `k`, sends its events and rows, and forgets the controls
+    /// (real time keeps a late control until a newer one arrives).
+    fn publish_end_of_step(&mut self, k: u64) -> Result<(), PlantProcessError> {
+        let ports = self.plant.ports;
+        let end_of_step = self.sched.end(&self.plant.received);
+        self.wire.clear();
+        self.wire
+            .extend(end_of_step.events.iter().filter_map(|e| e.to_wire()));
+        for w in self.wire.iter_mut() {
+            self.events_sent += 1;
+            w.seq = self.events_sent;
             let s = ipc("loan event", ports.events.loan_uninit())?;
             ipc("send event", s.write_payload(*w).send())?;
         }
         ports.send_rows(end_of_step.rows)?;
-        for r in plant.received.iter_mut() {
-            // real time keeps a late control until a newer one arrives
-            if pacing == Pacing::Lockstep {
+        for r in self.plant.received.iter_mut() {
+            if self.pacing == Pacing::Lockstep {
                 *r = None;
             } else if let Some(c) = r {
                 if c.step < k {
@@ -460,38 +538,44 @@ pub fn run_plant_process(
                 }
             }
         }
+        Ok(())
     }
-    if let Some(detail) = latency.summary() {
-        // Stamped at the last step that ran, so that no event of the run lies after it.
-        let last = sched.step().saturating_sub(1);
-        let e = Event::new(last, last as f64 * sched.dt(), None, detail);
-        if let Some(w) = e.to_wire() {
-            let s = ipc("loan event", ports.events.loan_uninit())?;
-            let w = EventWire {
-                seq: events_sent + 1,
-                ..w
-            };
-            ipc("send event", s.write_payload(w).send())?;
+
+    /// The end: the step latencies as an event, the `End` record, and the stop to every agent.
+    fn finish(mut self, end: EndReason) -> Result<u64, PlantProcessError> {
+        let ports = self.plant.ports;
+        if let Some(detail) = self.latency.summary() {
+            // Stamped at the last step that ran, so that no event of the run lies after it.
+            let last = self.sched.step().saturating_sub(1);
+            let e = Event::new(last, last as f64 * self.sched.dt(), None, detail);
+            if let Some(w) = e.to_wire() {
+                let s = ipc("loan event", ports.events.loan_uninit())?;
+                let w = EventWire {
+                    seq: self.events_sent + 1,
+                    ..w
+                };
+                ipc("send event", s.write_payload(w).send())?;
+            }
         }
+        ports.send_rows(&[self.sched.end_marker(end)])?;
+        let stop = SensorSample {
+            step: self.sched.step(),
+            phase: Phase::Stop.code(),
+            ..SensorSample::default()
+        };
+        for v in 0..self.joined.len() {
+            ports.send_sensor(
+                v,
+                &SensorSample {
+                    vehicle: v as u32,
+                    ..stop
+                },
+            )?;
+        }
+        ipc("notify tick", ports.tick.notify())?;
+        tracing::info!(steps = self.sched.step(), ?end, "plant: done");
+        Ok(self.sched.step())
     }
-    ports.send_rows(&[sched.end_marker(end)])?;
-    let stop = SensorSample {
-        step: sched.step(),
-        phase: Phase::Stop.code(),
-        ..SensorSample::default()
-    };
-    for v in 0..n {
-        ports.send_sensor(
-            v,
-            &SensorSample {
-                vehicle: v as u32,
-                ..stop
-            },
-        )?;
-    }
-    ipc("notify tick", ports.tick.notify())?;
-    tracing::info!(steps = sched.step(), ?end, "plant: done");
-    Ok(sched.step())
 }
 
 /// The plant's step latencies (sending the samples to having the controls) [us].

@@ -17,6 +17,7 @@
 //! records; [`Event::to_wire`] and [`Event::from_wire`] convert.
 
 use crate::faults::{FaultKind, ProcessAction};
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::fmt;
@@ -552,7 +553,8 @@ fn cause_from_code(how: u8, value: i32) -> ExitCause {
 
 /// An [`Event`] of the plant as a fixed-size shared-memory record (`platoon/events`).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 pub struct EventWire {
     /// Counts the plant's events from 1.
     pub seq: u64,

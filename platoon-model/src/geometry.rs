@@ -16,6 +16,7 @@
 //! assert!((((d.x - pred.x).powi(2) + (d.y - pred.y).powi(2)).sqrt() - l).abs() < 1e-12);
 //! ```
 
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 use nalgebra::{Rotation2, Vector2};
 use serde::{Deserialize, Serialize};
@@ -41,7 +42,8 @@ impl Posture {
 /// The predecessor's pose as measured by a follower's onboard sensor, in the follower's body
 /// frame (x forward, y left).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 pub struct RelativePose {
     pub x: f64,
     pub y: f64,

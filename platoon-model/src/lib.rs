@@ -6,7 +6,6 @@ mod faults;
 pub mod geometry;
 mod messages;
 mod scenario;
-pub mod services;
 pub mod sink;
 pub mod topics;
 

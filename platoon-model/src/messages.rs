@@ -4,6 +4,7 @@
 
 use crate::events::ModeSet;
 use crate::geometry::RelativePose;
+#[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
@@ -45,7 +46,8 @@ impl Phase {
 /// What vehicle `vehicle`'s onboard sensors measure at step `step`: the predecessor's pose in
 /// its own body frame, and its own odometry (speed and angular velocity, with noise).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 pub struct SensorSample {
     pub step: u64,
     pub vehicle: u32,
@@ -70,7 +72,8 @@ impl SensorSample {
 
 /// What a vehicle broadcasts to its neighbours over V2V after computing step `step`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 pub struct Beacon {
     pub step: u64,
     pub vehicle: u32,
@@ -102,7 +105,8 @@ impl Beacon {
 
 /// A vehicle's control for the interval `[t_step, t_step+1)`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 pub struct Control {
     pub step: u64,
     pub vehicle: u32,
@@ -120,7 +124,8 @@ pub struct Control {
 /// What an agent sends the plant: its control for a step, or (by `phase`) that it joined or
 /// announced itself.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 pub struct ControlMsg {
     /// [`Phase`] code: `Control`, `Announce` or `Join`.
     pub phase: u8,
@@ -138,7 +143,8 @@ fn deserialize_modes<'de, D: Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
 
 /// Observer, controller and link internals of a follower at one step (x, y, theta channels).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 pub struct ObserverTelemetry {
     pub step: u64,
     pub vehicle: u32,
@@ -183,7 +189,8 @@ pub struct ObserverTelemetry {
 
 /// True state of one vehicle at a step (`/plant/truth`).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 pub struct VehicleTruth {
     pub id: u32,
     pub x: f64,
@@ -196,7 +203,8 @@ pub struct VehicleTruth {
 
 /// True relative posture errors (2)-(3) of follower `id` (`/plant/truth`).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 pub struct ErrorTruth {
     pub id: u32,
     pub e_x: f64,
@@ -216,7 +224,8 @@ pub struct TruthSample {
 /// Everything a vehicle agent publishes for the recording at one step: its control (as sent
 /// to the plant), its beacon (as sent over V2V) and its internals.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 pub struct AgentRecord {
     /// Counts this process's records from 1 (a restarted agent starts again at 1).
     pub seq: u64,
@@ -237,7 +246,8 @@ pub struct AgentRecord {
 /// n + 1 rows per step goes to the recorder (`platoon/plant`); row 0 is the leader and carries
 /// zero errors.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 pub struct PlantRow {
     pub step: u64,
     pub t: f64,
@@ -312,7 +322,8 @@ impl EndReason {
 
 /// The plant asks the supervisor to act on an agent process (`platoon/requests`).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 pub struct ProcessRequest {
     pub step: u64,
     pub vehicle: u32,
@@ -323,7 +334,8 @@ pub struct ProcessRequest {
 
 /// What the supervisor tells the plant about the agent processes (`platoon/notices`).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, Default, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
 pub struct SupervisorNotice {
     pub vehicle: u32,
     /// [`NoticeKind`] code.

@@ -1,5 +1,5 @@
 //! Every stream of a run, declared once: its iceoryx2 service, payload, who publishes and who
-//! reads it, how it is delivered, and the MCAP topics it is recorded on. The services module
+//! reads it, how it is delivered, and the MCAP topics it is recorded on. `platoon-ipc`
 //! opens services from these declarations, the recorder names its channels with them, and
 //! `docs/ARCHITECTURE.md` prints the same table (a test keeps them in step).
 //!

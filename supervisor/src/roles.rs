@@ -4,7 +4,7 @@
 
 use crate::cli::{AgentRoleArgs, CliError, Mode, PlantRoleArgs};
 use crate::runtime::ENV_SCENARIO;
-use platoon_model::services::RunNamespace;
+use platoon_ipc::RunNamespace;
 use platoon_model::{Scenario, ScenarioError};
 
 /// Logs of a child process: plain `LEVEL target: file:line: message` lines on stderr, which

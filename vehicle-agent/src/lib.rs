@@ -437,7 +437,8 @@ impl FollowerAgent {
         self.last_pose = None;
     }
 
-    /// One step of Algorithm 1 with the neighbours' beacons received so far.
+    /// One step of Algorithm 1 with the neighbours' beacons received so far: the predecessor's
+    /// pose and motion, alpha of (2), the errors (3), the coupling (8), the law, the beacon.
     pub fn step(&mut self, sensor: &SensorSample) -> AgentOutput {
         let k = sensor.step;
         let t = k as f64 * self.h;
@@ -451,44 +452,10 @@ impl FollowerAgent {
         self.last_step = Some(k);
         let mut modes = ModeSet::EMPTY;
         let window = self.limits.window;
-        let stale = self.limits.stale_steps;
         let pred = self.pred.visible(k, &self.faults, window);
         let rear = self.rear.visible(k, &self.faults, window);
-        // The predecessor's relative pose: sensed, else dead-reckoned through a dropout.
-        let pose = if sensor.has_predecessor != 0 {
-            self.estimator
-                .update(k, &sensor.predecessor, sensor.v, sensor.omega);
-            Some(sensor.predecessor)
-        } else {
-            modes = modes.with(Mode::DeadReckoning, true);
-            self.estimator.reset();
-            match (self.last_pose, self.last_pred) {
-                (Some(p), Some((vp, wp))) => {
-                    Some(dead_reckon(&p, self.h, vp, wp, sensor.v, sensor.omega))
-                }
-                _ => None,
-            }
-        };
-        // The predecessor's v, omega: its fresh beacon, else the sensor's estimate, else the
-        // last values (or the own odometry before any).
-        let fresh_pred = pred.filter(|(_, age)| *age <= stale);
-        let predicted = self.neighbours == NeighbourInfo::Predicted;
-        let (v_pred, omega_pred) = match fresh_pred {
-            // latency-compensated: the own sensor's estimate where there is one
-            // latency-compensated: a late beacon's motion is replaced by the own sensor's
-            Some((b, age)) if predicted && age > 1 => {
-                self.estimator.value().unwrap_or((b.v, b.omega))
-            }
-            Some((b, _)) => (b.v, b.omega),
-            None => {
-                modes = modes.with(Mode::PredecessorFromSensor, true);
-                self.estimator
-                    .value()
-                    .or(self.last_pred)
-                    .unwrap_or((sensor.v, 0.0))
-            }
-        };
-        self.last_pred = Some((v_pred, omega_pred));
+        let pose = self.predecessor_pose(k, sensor, &mut modes);
+        let (v_pred, omega_pred) = self.predecessor_motion(pred, sensor, &mut modes);
         let (kappa, kappa_dot) = self.curvature.update(path_curvature(v_pred, omega_pred));
         let (alpha, alpha_dot) = if self.use_arc {
             (
@@ -505,25 +472,7 @@ impl FollowerAgent {
         };
         self.last_pose = pose;
         self.last_errors = e;
-        // (8): q from the coupling state, 0 at the tail
-        let coupling = if self.is_tail {
-            CouplingNow {
-                q: 0.0,
-                rear_errors: (0.0, 0.0),
-                decoupled: false,
-                recoupling: false,
-            }
-        } else {
-            let fresh_rear = rear.filter(|(_, age)| *age <= stale);
-            let fresh_rear = match fresh_rear {
-                Some((b, _)) if predicted => {
-                    let (e_x, e_y) = self.rear_predictor.predict(&b, k);
-                    Some(Beacon { e_x, e_y, ..b })
-                }
-                other => other.map(|(b, _)| b),
-            };
-            self.coupling.update(k, fresh_rear.as_ref())
-        };
+        let coupling = self.coupling_now(k, rear);
         modes = modes
             .with(Mode::Decoupled, coupling.decoupled)
             .with(Mode::Recoupling, coupling.recoupling);
@@ -554,34 +503,132 @@ impl FollowerAgent {
             skipped_steps: skipped.min(u64::from(u32::MAX)) as u32,
             ..ObserverTelemetry::default()
         };
-        // below cruise speed ahead (a stopping predecessor): the stop-and-go law
+        let cmd = self.command(&step, pose.as_ref(), sensor.v, &mut tm);
+        if self.neighbours == NeighbourInfo::Predicted {
+            self.rear_predictor.record(k, sensor.v, cmd.omega);
+        }
+        self.output(k, sensor, cmd, e, tm)
+    }
+
+    /// The predecessor's relative pose at step `k`: sensed, else dead-reckoned through a
+    /// dropout (none before the first measurement).
+    fn predecessor_pose(
+        &mut self,
+        k: u64,
+        sensor: &SensorSample,
+        modes: &mut ModeSet,
+    ) -> Option<RelativePose> {
+        if sensor.has_predecessor != 0 {
+            self.estimator
+                .update(k, &sensor.predecessor, sensor.v, sensor.omega);
+            return Some(sensor.predecessor);
+        }
+        *modes = modes.with(Mode::DeadReckoning, true);
+        self.estimator.reset();
+        match (self.last_pose, self.last_pred) {
+            (Some(p), Some((vp, wp))) => {
+                Some(dead_reckon(&p, self.h, vp, wp, sensor.v, sensor.omega))
+            }
+            _ => None,
+        }
+    }
+
+    /// The predecessor's v, omega: its fresh beacon, else the sensor's estimate, else the last
+    /// values (or the own odometry before any).
+    fn predecessor_motion(
+        &mut self,
+        pred: Option<(Beacon, u32)>,
+        sensor: &SensorSample,
+        modes: &mut ModeSet,
+    ) -> (f64, f64) {
+        let fresh_pred = pred.filter(|(_, age)| *age <= self.limits.stale_steps);
+        let predicted = self.neighbours == NeighbourInfo::Predicted;
+        let motion = match fresh_pred {
+            // latency-compensated: a late beacon's motion is replaced by the own sensor's
+            // estimate where there is one
+            Some((b, age)) if predicted && age > 1 => {
+                self.estimator.value().unwrap_or((b.v, b.omega))
+            }
+            Some((b, _)) => (b.v, b.omega),
+            None => {
+                *modes = modes.with(Mode::PredecessorFromSensor, true);
+                self.estimator
+                    .value()
+                    .or(self.last_pred)
+                    .unwrap_or((sensor.v, 0.0))
+            }
+        };
+        self.last_pred = Some(motion);
+        motion
+    }
+
+    /// The coupling of (8) at step `k`: q from the coupling state and the rear neighbour's
+    /// errors (predicted to step `k` in the `predicted` variant), q = 0 at the tail.
+    fn coupling_now(&mut self, k: u64, rear: Option<(Beacon, u32)>) -> CouplingNow {
+        if self.is_tail {
+            return CouplingNow {
+                q: 0.0,
+                rear_errors: (0.0, 0.0),
+                decoupled: false,
+                recoupling: false,
+            };
+        }
+        let fresh_rear = rear.filter(|(_, age)| *age <= self.limits.stale_steps);
+        let fresh_rear = match fresh_rear {
+            Some((b, _)) if self.neighbours == NeighbourInfo::Predicted => {
+                let (e_x, e_y) = self.rear_predictor.predict(&b, k);
+                Some(Beacon { e_x, e_y, ..b })
+            }
+            other => other.map(|(b, _)| b),
+        };
+        self.coupling.update(k, fresh_rear.as_ref())
+    }
+
+    /// The command of the step: the law, or the stop-and-go law below cruise speed ahead (a
+    /// stopping predecessor), with hysteresis; the law starts afresh after a low-speed spell.
+    fn command(
+        &mut self,
+        step: &FollowerStep,
+        pose: Option<&RelativePose>,
+        v: f64,
+        tm: &mut ObserverTelemetry,
+    ) -> laws::Command {
         let was_low = self.low_speed;
         self.low_speed = if was_low {
-            v_pred < 2.0 * self.limits.low_speed
+            step.v_pred < 2.0 * self.limits.low_speed
         } else {
-            v_pred < self.limits.low_speed
+            step.v_pred < self.limits.low_speed
         };
-        let cmd = if self.low_speed {
+        if self.low_speed {
             tm.modes = ModeSet::from_bits(tm.modes)
                 .with(Mode::LowSpeed, true)
                 .bits();
-            laws::stop_and_go(
-                pose.as_ref(),
+            return laws::stop_and_go(
+                pose,
                 self.look_ahead,
-                sensor.v,
-                v_pred,
+                v,
+                step.v_pred,
                 self.h,
                 self.limits.max_accel,
-            )
-        } else {
-            if was_low {
-                self.law = self.fresh_law.clone();
-            }
-            self.law.control(&step, &mut tm)
-        };
-        if predicted {
-            self.rear_predictor.record(k, sensor.v, cmd.omega);
+            );
         }
+        if was_low {
+            self.law = self.fresh_law.clone();
+        }
+        self.law.control(step, tm)
+    }
+
+    /// The control, the beacon (the velocity information the neighbours use, as measured:
+    /// noisy, `noise.velocity_ratio`, `noise.omega_ratio`; the own speed, and the angular
+    /// velocity driven over the coming period) and the telemetry of step `k`.
+    fn output(
+        &mut self,
+        k: u64,
+        sensor: &SensorSample,
+        cmd: laws::Command,
+        e: RelativeErrors,
+        tm: ObserverTelemetry,
+    ) -> AgentOutput {
         AgentOutput {
             control: Control {
                 step: k,
@@ -596,9 +643,6 @@ impl FollowerAgent {
                 vehicle: self.id,
                 announce: 0,
                 _reserved: [0; 3],
-                // the velocity information the neighbours use, as measured (noisy,
-                // `noise.velocity_ratio`, `noise.omega_ratio`): the own speed, and the angular
-                // velocity driven over the coming period
                 v: sensor.v,
                 omega: self.reported_omega.measure(cmd.omega, k),
                 e_x: e.e_x,

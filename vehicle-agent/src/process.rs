@@ -17,7 +17,7 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::waitset::WaitSetRunResult;
-use platoon_model::services::{
+use platoon_ipc::{
     create_node, install_child_signal_handling, ipc, open_stream, open_wake, publisher, subscriber,
     termination_requested, yields_before_blocking, Ipc, IpcError, RunNamespace,
 };
@@ -148,7 +148,7 @@ pub fn run_agent_process(
         SignalHandlingMode::Disabled,
     )?;
     let ports = Ports::open(&node, ns, vehicle, followers)?;
-    let waitset = platoon_model::services::waitset()?;
+    let waitset = platoon_ipc::waitset()?;
     let _guard = ipc("waitset attach", waitset.attach_notification(&ports.tick))?;
     let hook = test_hook(vehicle);
     let faults = scenario.fault_schedule();

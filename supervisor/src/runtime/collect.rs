@@ -19,7 +19,7 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use platoon_analysis::MetricsAccumulator;
-use platoon_model::services::{
+use platoon_ipc::{
     create_node, ipc, open_slice_stream, open_stream, slice_subscriber, subscriber,
     yields_before_blocking, Ipc, IpcError, RunNamespace,
 };
@@ -178,7 +178,7 @@ pub(crate) fn collect(
             records.push(subscriber(&f, ns, &topics::RECORD, "recorder records")?);
             record_services.push(f);
         }
-        let tick = platoon_model::services::open_wake(&node, ns, wake::TICK)?;
+        let tick = platoon_ipc::open_wake(&node, ns, wake::TICK)?;
         let ports = Ports {
             rows: slice_subscriber(&rows, ns, &topics::PLANT, "recorder rows")?,
             events: subscriber(&events, ns, &topics::EVENTS, "recorder events")?,
@@ -213,7 +213,7 @@ pub(crate) fn collect(
             return Err(e);
         }
     };
-    let waitset = platoon_model::services::waitset()?;
+    let waitset = platoon_ipc::waitset()?;
     let _guard = ipc("attach tick", waitset.attach_notification(&ports.tick))?;
     let max_yields = yields_before_blocking();
 

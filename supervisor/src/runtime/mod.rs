@@ -21,7 +21,7 @@ mod supervise;
 pub use supervise::run_processes;
 
 use platoon_analysis::RunMetrics;
-use platoon_model::services::IpcError;
+use platoon_ipc::IpcError;
 use platoon_model::{EndReason, Event};
 use platoon_recording::RecordSummary;
 use std::path::PathBuf;

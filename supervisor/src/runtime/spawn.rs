@@ -4,7 +4,7 @@
 //! read line by line into the recording's log.
 
 use super::{Note, RuntimeError, ENV_SCENARIO};
-use platoon_model::services::RunNamespace;
+use platoon_ipc::RunNamespace;
 use platoon_model::ExitCause;
 use std::io::{BufRead, BufReader};
 use std::os::unix::process::CommandExt;

@@ -14,7 +14,7 @@ use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use platoon_model::services::{
+use platoon_ipc::{
     create_node, ipc, open_stream, open_wake, publisher, subscriber, Ipc, IpcError, RunNamespace,
 };
 use platoon_model::topics::{self, wake};
@@ -309,7 +309,7 @@ fn supervise(
     }
     let node = create_node(ns, "supervisor", SignalHandlingMode::Disabled)?;
     let ports = Ports::open(&node, ns)?;
-    let waitset = platoon_model::services::waitset()?;
+    let waitset = platoon_ipc::waitset()?;
     let _guard = ipc(
         "attach supervise",
         waitset.attach_notification(&ports.supervise),

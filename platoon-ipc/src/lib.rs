@@ -1,6 +1,6 @@
 //! The iceoryx2 set-up every process of a run shares: one configuration (a run-unique prefix,
 //! capacities from the platoon size and its fault schedule) and the services of
-//! [`crate::topics`] with their delivery. The supervisor creates every service before it starts
+//! [`platoon_model::topics`] with their delivery. The supervisor creates every service before it starts
 //! the plant and the agents, so its settings are the ones in force; the others open them.
 //!
 //! Streams read by agents ([`Delivery::Latest`]) are rings of the newest samples: a stopped or
@@ -9,7 +9,7 @@
 //! the platoon instead of losing samples.
 //!
 //! ```
-//! use platoon_model::services::{collector_buffer, Capacities, RunNamespace};
+//! use platoon_ipc::{collector_buffer, Capacities, RunNamespace};
 //! use platoon_model::Scenario;
 //! // 64 followers: 65 agents and the recorder listen on `platoon/tick`
 //! let mut s = Scenario::paper_sim();
@@ -22,13 +22,13 @@
 //! assert_eq!(collector_buffer(65), 1008);
 //! ```
 
-use crate::topics::{self, Delivery, Stream};
-use crate::Scenario;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
+use platoon_model::topics::{self, Delivery, Stream};
+use platoon_model::Scenario;
 use std::fmt;
 
 pub type Ipc = ipc::Service;
