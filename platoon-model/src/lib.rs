@@ -5,6 +5,7 @@ mod events;
 mod faults;
 pub mod geometry;
 mod messages;
+mod problem;
 mod scenario;
 pub mod services;
 pub mod sink;
@@ -20,6 +21,7 @@ pub use messages::{
     AgentRecord, Beacon, Control, ControlMsg, EndReason, ErrorTruth, NoticeKind, ObserverTelemetry,
     Phase, PlantRow, ProcessRequest, SensorSample, SupervisorNotice, TruthSample, VehicleTruth,
 };
+pub use problem::KeyProblem;
 pub use scenario::{
     file_kind, parse_seed, read_scenario_file, AccelSegment, Channel, ControllerKind,
     ControllerSpec, DegradedSpec, Discretisation, DisturbanceSpec, InitialSpec, LeaderSpec,

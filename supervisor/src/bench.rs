@@ -151,11 +151,11 @@ pub fn bench(args: BenchArgs) -> Result<(), CliError> {
     let sized = |n: usize| {
         let mut s = base.clone();
         s.platoon.followers = n;
-        s.validate().map(|()| s).map_err(|(key, message)| {
+        s.validate().map(|()| s).map_err(|e| {
             CliError::Scenario(ScenarioError::Invalid {
                 origin: format!("--sizes {n}"),
-                key,
-                message,
+                key: e.key,
+                message: e.message,
             })
         })
     };

@@ -371,7 +371,7 @@ impl ScenarioArgs {
             t.dt,
             t.duration,
         )
-        .map_err(|(key, message)| {
+        .map_err(|platoon_model::KeyProblem { key, message }| {
             // `faults[i].field`: a `--fault` when i is past the scenario's own faults
             let index = key
                 .strip_prefix("faults[")

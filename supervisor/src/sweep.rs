@@ -283,7 +283,7 @@ pub fn build_grid(
                 t.dt,
                 t.duration,
             )
-            .map_err(|(key, message)| {
+            .map_err(|platoon_model::KeyProblem { key, message }| {
                 bad(
                     &v.spec,
                     format!(
