@@ -153,23 +153,7 @@ pub fn run_agent_process(
     let hook = test_hook(vehicle);
     let faults = scenario.fault_schedule();
 
-    // Join once the plant listens: a message sent before its subscriber exists is lost.
-    let give_up = Instant::now() + JOIN_TIMEOUT;
-    while ports
-        .control_service
-        .dynamic_config()
-        .number_of_subscribers()
-        == 0
-    {
-        if Instant::now() > give_up {
-            return Err(AgentProcessError::PlantTimeout(JOIN_TIMEOUT));
-        }
-        // SAFETY: getppid has no preconditions.
-        if termination_requested() || unsafe { libc::getppid() } != ppid {
-            return Err(AgentProcessError::Terminated);
-        }
-        std::thread::sleep(Duration::from_millis(1));
-    }
+    join_plant(&ports, ppid)?;
     let mut seq = 0;
     let mut record = |phase: Phase, step: u64| {
         seq += 1;
@@ -216,37 +200,9 @@ pub fn run_agent_process(
                 agent.receive(*side, &b);
             }
         }
-        match hook {
-            Some((TestHook::Panic, at)) if at == k => {
-                panic!("vehicle-agent {vehicle}: test hook {ENV_TEST_HOOK} at step {k}")
-            }
-            Some((TestHook::Hang, at)) if at == k => {
-                tracing::warn!(vehicle, step = k, "vehicle-agent: test hook: hanging");
-                while !termination_requested() {
-                    std::thread::sleep(Duration::from_millis(20));
-                }
-                return Err(AgentProcessError::Terminated);
-            }
-            _ => {}
-        }
+        run_test_hook(hook, vehicle, k)?;
         let mut r = record(Phase::Control, k);
-        if floor {
-            // the same messages as a real step, without the math
-            r.control.step = k;
-            r.control.vehicle = vehicle as u32;
-            r.beacon.step = k;
-            r.beacon.vehicle = vehicle as u32;
-        } else {
-            let o = agent.step(&s);
-            r.control = o.control;
-            r.beacon = o.beacon;
-            if let Some(t) = o.telemetry {
-                r.telemetry = t;
-                r.has_telemetry = 1;
-            } else {
-                r.telemetry = ObserverTelemetry::default();
-            }
-        }
+        compute_step(&mut agent, &s, floor, &mut r);
         if realtime {
             let delay = faults.actuation_delay_steps(vehicle, k);
             if delay > 0 {
@@ -258,6 +214,70 @@ pub fn run_agent_process(
     }
     tracing::info!(vehicle, steps, published = seq, "vehicle-agent: done");
     Ok(steps)
+}
+
+/// Joins once the plant listens (a message sent before its subscriber exists is lost): a
+/// control message of phase `Join`, not counted as a record.
+fn join_plant(ports: &Ports, ppid: libc::pid_t) -> Result<(), AgentProcessError> {
+    let give_up = Instant::now() + JOIN_TIMEOUT;
+    while ports
+        .control_service
+        .dynamic_config()
+        .number_of_subscribers()
+        == 0
+    {
+        if Instant::now() > give_up {
+            return Err(AgentProcessError::PlantTimeout(JOIN_TIMEOUT));
+        }
+        // SAFETY: getppid has no preconditions.
+        if termination_requested() || unsafe { libc::getppid() } != ppid {
+            return Err(AgentProcessError::Terminated);
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    Ok(())
+}
+
+/// The test hook at step `k`: a panic, or a hang until terminated.
+fn run_test_hook(
+    hook: Option<(TestHook, u64)>,
+    vehicle: usize,
+    k: u64,
+) -> Result<(), AgentProcessError> {
+    match hook {
+        Some((TestHook::Panic, at)) if at == k => {
+            panic!("vehicle-agent {vehicle}: test hook {ENV_TEST_HOOK} at step {k}")
+        }
+        Some((TestHook::Hang, at)) if at == k => {
+            tracing::warn!(vehicle, step = k, "vehicle-agent: test hook: hanging");
+            while !termination_requested() {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            Err(AgentProcessError::Terminated)
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Fills the record `r` of step `s`: the agent's control, beacon and telemetry, or with
+/// `floor` the same messages without the math.
+fn compute_step(agent: &mut VehicleAgent, s: &SensorSample, floor: bool, r: &mut AgentRecord) {
+    if floor {
+        r.control.step = s.step;
+        r.control.vehicle = r.vehicle;
+        r.beacon.step = s.step;
+        r.beacon.vehicle = r.vehicle;
+        return;
+    }
+    let o = agent.step(s);
+    r.control = o.control;
+    r.beacon = o.beacon;
+    if let Some(t) = o.telemetry {
+        r.telemetry = t;
+        r.has_telemetry = 1;
+    } else {
+        r.telemetry = ObserverTelemetry::default();
+    }
 }
 
 fn test_hook(vehicle: usize) -> Option<(TestHook, u64)> {
