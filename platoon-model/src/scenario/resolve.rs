@@ -94,6 +94,9 @@ impl Scenario {
         let scenario = deserialize(doc)
             .map_err(|problem| ScenarioError::invalid(layers.origin_of(&problem.key).1, problem))?;
         scenario.check().map_err(|problem| layers.blame(problem))?;
+        scenario
+            .check_degraded()
+            .map_err(|problem| layers.blame(problem))?;
         Ok(scenario)
     }
 

@@ -384,3 +384,23 @@ fn regression_the_scenario_name_is_a_plain_file_name() {
     }
     Scenario::resolve(ScenarioSource::BuiltIn, &["name=\"my run (v2)\"".into()]).unwrap();
 }
+
+#[test]
+fn regression_a_bad_degraded_value_or_vehicle_length_is_refused_when_resolving_not_in_the_children()
+{
+    // Resolving checked every part but the degraded modes and the vehicle length, which only
+    // the plant and agent processes checked: `platoon run --set degraded.step_timeout=-1`
+    // started the run and failed with exit 1 instead of refusing the input with exit 2.
+    let o = vec!["degraded.step_timeout=-1".to_string()];
+    let e = Scenario::resolve(ScenarioSource::BuiltIn, &o).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "--set `degraded.step_timeout=-1`: key `degraded.step_timeout`: expected a number > 0, got -1"
+    );
+    let e = resolve_text("[platoon]\nvehicle_length = -1\n", &[]).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains("key `platoon.vehicle_length`: expected a length >= 0 m, got -1"),
+        "{text}"
+    );
+}

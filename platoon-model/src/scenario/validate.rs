@@ -29,6 +29,14 @@ pub(super) struct Problem {
     pub(super) alternatives: Vec<KeyProblem>,
 }
 
+impl From<KeyProblem> for Problem {
+    fn from(p: KeyProblem) -> Problem {
+        Problem {
+            alternatives: vec![p],
+        }
+    }
+}
+
 impl Problem {
     fn at(key: impl Into<String>, message: impl Into<String>) -> Problem {
         Problem {
@@ -44,7 +52,7 @@ impl Problem {
     }
 
     /// The preferred alternative.
-    fn first(mut self) -> KeyProblem {
+    pub(super) fn first(mut self) -> KeyProblem {
         self.alternatives.swap_remove(0)
     }
 }
@@ -106,14 +114,21 @@ impl Scenario {
     /// Checks the values that types alone cannot: the key, and what was expected there.
     pub fn validate(&self) -> Result<(), KeyProblem> {
         self.check().map_err(Problem::first)?;
-        self.degraded.validate(self.time.dt)?;
-        self.platoon.validate_vehicle_length()?;
+        self.check_degraded().map_err(Problem::first)?;
         validate_faults(
             &self.faults,
             self.platoon.followers,
             self.time.dt,
             self.time.duration,
         )
+    }
+
+    /// The degraded modes and the vehicle length, checked after [`Scenario::check`] (a run
+    /// checks its faults once the command line's are added).
+    pub(super) fn check_degraded(&self) -> Result<(), Problem> {
+        self.degraded.validate(self.time.dt)?;
+        self.platoon.validate_vehicle_length()?;
+        Ok(())
     }
 
     /// [`Scenario::validate`] of every part but the degraded modes, the vehicle length and the
