@@ -2,26 +2,26 @@
 //! collector, the in-process (`fused`) runner, the sinks a run's steps go to (recording,
 //! metrics), the metrics of the paper (eqs. (41), (42), mesh ratio, path departure) and reports.
 
-mod bench;
-mod cli;
+mod args;
+mod commands;
 mod console;
+mod error;
+mod event_line;
 mod fused;
-mod inspect;
 mod live;
+mod look;
+mod measure;
 pub mod outputs;
-mod plot;
 mod report;
-mod roles;
 mod runtime;
 pub mod signals;
-pub mod sweep;
 
-pub use cli::{
-    command_line, execute, run_and_measure, run_fused_recorded, Cli, CliError, Command,
-    FaultReport, MetricsReport, Mode,
-};
+pub use args::Mode;
+pub use commands::{command_line, execute, plant_main, sweep, vehicle_agent_main, Cli, Command};
+pub use error::CliError;
 pub use fused::{diverged, run_fused, run_fused_with, FusedEnd, DIVERGENCE_LIMIT_M};
 pub use live::{LiveError, LiveServer};
+pub use measure::{run_and_measure, run_fused_recorded, FaultReport, MetricsReport};
 pub use platoon_analysis::{
     ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
     VehicleMetrics, VehicleModes,
@@ -30,7 +30,6 @@ pub use platoon_model::sink::{
     notable, EventDeriver, Fanout, LogLine, NotableEvents, SinkError, StepSink, StepView,
 };
 pub use platoon_recording::{RecordError, RecordSummary, Recorder};
-pub use roles::{plant_main, vehicle_agent_main};
 pub use runtime::{
     run_processes, Pacing, ProcessOutcome, ProcessRun, RuntimeError, StreamCount, Unscheduled,
 };

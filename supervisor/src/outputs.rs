@@ -11,14 +11,14 @@
 //!   to the end of the command, so a second command on the same output exits 2 and leaves the
 //!   first one's file alone.
 //! - A file is written as a temporary file of its own beside it ([`temp_path`]) and renamed over
-//!   the output when complete.
+//!   the output when complete ([`write_atomically`]).
 //!
-//! Every problem is an [`OutputError`] (exit 2) that names the option and the path.
+//! Every problem of the checks is an [`OutputError`] (exit 2) that names the option and the
+//! path; a write that fails is a [`WriteError`] (exit 1).
 
 use platoon_model::file_kind;
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Write};
-use std::os::fd::AsRawFd;
 use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
 use std::path::{Component, Path, PathBuf};
 
@@ -265,6 +265,34 @@ pub fn default_recording(name: &str) -> Result<PathBuf, OutputError> {
 
 pub use platoon_recording::temp_path;
 
+/// A file that could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: cannot write: {source}", .path.display())]
+pub struct WriteError {
+    pub path: PathBuf,
+    #[source]
+    pub source: std::io::Error,
+}
+
+/// Writes `bytes` to `path` through a temporary file of its own in the same directory, so that a
+/// reader never sees half a file (the output was checked and locked by [`claim`]).
+pub fn write_atomically(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), WriteError> {
+    let tmp = temp_path(path, "tmp");
+    let written = File::options()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .and_then(|mut f| f.write_all(bytes.as_ref()).and_then(|()| f.sync_all()))
+        .and_then(|()| std::fs::rename(&tmp, path));
+    written.map_err(|source| {
+        let _ = std::fs::remove_file(&tmp);
+        WriteError {
+            path: path.to_path_buf(),
+            source,
+        }
+    })
+}
+
 /// Where an output is, to tell whether two names are the same file.
 #[derive(Debug)]
 struct Identity {
@@ -382,8 +410,9 @@ fn sniff(path: &Path, kind: Kind) -> bool {
     file.take(limit).read_to_end(&mut bytes).is_ok() && kind.written_by_platoon(&bytes)
 }
 
-/// An exclusive `flock` of `.NAME.lock` beside an output; the file holds the holder's pid and
-/// is removed when the lock is released.
+/// An exclusive lock ([`File::try_lock`], a `flock` on Linux) of `.NAME.lock` beside an output,
+/// held as long as the file is open; the file holds the holder's pid and is removed when the
+/// lock is released.
 #[derive(Debug)]
 struct Lock {
     path: PathBuf,
@@ -417,10 +446,9 @@ impl Lock {
                 .map_err(|e| {
                     unwritable(format!("cannot create files in {}: {e}", dir.display()))
                 })?;
-            // SAFETY: flock on a descriptor this function owns.
-            if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
-                let e = std::io::Error::last_os_error();
-                if e.raw_os_error() == Some(libc::EWOULDBLOCK) {
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
                     let mut pid = String::new();
                     let _ = (&file).take(32).read_to_string(&mut pid);
                     let pid = pid.trim();
@@ -434,7 +462,9 @@ impl Lock {
                         holder,
                     });
                 }
-                return Err(unwritable(format!("cannot lock {}: {e}", path.display())));
+                Err(std::fs::TryLockError::Error(e)) => {
+                    return Err(unwritable(format!("cannot lock {}: {e}", path.display())));
+                }
             }
             let locked = file.metadata().map_err(|e| unwritable(e.to_string()))?;
             let current = std::fs::symlink_metadata(&path).ok();

@@ -1,60 +1,8 @@
 //! Readable tables of a run and of a comparison, next to the paper's numbers.
 
-use crate::cli::MetricsReport;
-use platoon_model::{ControllerKind, Event, EventDetail, Scenario};
+use crate::measure::MetricsReport;
+use platoon_model::{ControllerKind, Scenario};
 use std::fmt::Write;
-
-/// One line for an event: `t = 8.000 s (step 8000), vehicle 3: fault applied: kill`.
-pub fn event_line(e: &Event) -> String {
-    let who = match e.vehicle {
-        Some(v) => format!(", vehicle {v}"),
-        None => String::new(),
-    };
-    let what = match &e.detail {
-        EventDetail::FaultApplied { fault, action, .. } => match action {
-            Some(a) => format!("fault {fault} applied ({})", a.name()),
-            None => format!("fault {fault} applied"),
-        },
-        EventDetail::FaultEnded { fault, action, .. } => match action {
-            Some(a) => format!("fault {fault} ended ({})", a.name()),
-            None => format!("fault {fault} ended"),
-        },
-        EventDetail::FaultDetected { detection } => {
-            format!("fault nobody scheduled, detected: {detection}")
-        }
-        EventDetail::Recovered { silent_steps } => {
-            format!("answers again after {silent_steps} silent steps")
-        }
-        EventDetail::RestartFailed { waited_ms } => {
-            format!("restart failed: no join within {waited_ms} ms")
-        }
-        EventDetail::Reinitialised { skipped_steps } => {
-            format!("re-initialised after skipping {skipped_steps} steps")
-        }
-        EventDetail::ModeEntered { mode } => format!("entered mode {mode}"),
-        EventDetail::ModeLeft { mode, duration_s } => {
-            format!("left mode {mode} after {duration_s:.3} s")
-        }
-        EventDetail::Collision { gap_m } => format!("collision (gap {gap_m:.3} m)"),
-        EventDetail::CollisionEnded {
-            min_gap_m,
-            duration_s,
-        } => format!("collision over after {duration_s:.3} s (smallest gap {min_gap_m:.3} m)"),
-        EventDetail::ProcessExit { process, cause, .. } => format!("{process} {cause}"),
-        EventDetail::ProcessStart { process, pid } => format!("{process} started (pid {pid})"),
-        EventDetail::Announce { .. } => "announced".to_string(),
-        EventDetail::DeadlineMiss {} => "deadline missed".to_string(),
-        EventDetail::StepLatency {
-            p50_us,
-            p99_us,
-            max_us,
-            ..
-        } => format!("step latency p50 {p50_us} us, p99 {p99_us} us, max {max_us} us"),
-        EventDetail::Diverged {} => "diverged".to_string(),
-        EventDetail::Stopped { signal } => format!("stopped by signal {signal}"),
-    };
-    format!("t = {:.3} s (step {}){who}: {what}", e.t, e.step)
-}
 
 fn opt(v: Option<f64>, digits: usize) -> String {
     match v {
@@ -238,6 +186,14 @@ pub fn compare_markdown(scenario: &Scenario, rows: &[MetricsReport]) -> String {
         scenario.time.duration,
         scenario.seed
     );
+    whole_run_rows(&mut s, scenario, rows);
+    settled_rows(&mut s, rows);
+    observer_rows(&mut s, scenario, rows);
+    s
+}
+
+/// Table 2 of the paper: eq. (41) over the whole run, next to the paper's numbers.
+fn whole_run_rows(s: &mut String, scenario: &Scenario, rows: &[MetricsReport]) {
     let _ = writeln!(
         s,
         "| Method | e_xy MAE [cm] | paper | e_th MAE [deg] | paper | e_xy RMSE [cm] | paper | e_th RMSE [deg] | paper | max path departure [cm] | worst mesh ratio |"
@@ -284,6 +240,11 @@ pub fn compare_markdown(scenario: &Scenario, rows: &[MetricsReport]) -> String {
             }
         );
     }
+}
+
+/// eq. (41) over the samples from t = 5 s on (after the start-up transient), and how much of
+/// the whole-run error came before.
+fn settled_rows(s: &mut String, rows: &[MetricsReport]) {
     let _ = writeln!(
         s,
         "\nFrom t = {} s on (disturbance rejection, after the start-up transient from the initial postures), eq. (41) over those samples:\n",
@@ -315,6 +276,11 @@ pub fn compare_markdown(scenario: &Scenario, rows: &[MetricsReport]) -> String {
             100.0 * (1.0 - late_share)
         );
     }
+}
+
+/// Table 3 of the paper: the observer's estimation errors of eq. (42), for the methods that
+/// have an observer.
+fn observer_rows(s: &mut String, scenario: &Scenario, rows: &[MetricsReport]) {
     let with_observer: Vec<&MetricsReport> = rows
         .iter()
         .filter(|r| {
@@ -368,90 +334,4 @@ pub fn compare_markdown(scenario: &Scenario, rows: &[MetricsReport]) -> String {
             );
         }
     }
-    s
-}
-
-/// The bench table (steps/s per platoon size, medians) and the real-time figures.
-pub fn bench_markdown(b: &crate::bench::BenchReport) -> String {
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        "Scenario `{}`, {} s at dt = {} s per run; medians of {} repetitions (range in brackets).\n",
-        b.scenario,
-        b.duration,
-        b.dt,
-        b.rows.first().map_or(0, |r| r.repeats)
-    );
-    let _ = writeln!(
-        s,
-        "| followers | fused [steps/s] | floor [steps/s] | lockstep [steps/s] | lockstep recorded [steps/s] | recorded / lockstep | recorded, launch to finished MCAP [s] | MCAP [MB] | /scene + /tf [MB] |"
-    );
-    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
-    for r in &b.rows {
-        let range =
-            |st: &crate::bench::Stat| format!("{:.0} [{:.0}-{:.0}]", st.median, st.min, st.max);
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} | {} | {} | {:.0}% [{:.0}-{:.0}] | {:.2} [{:.2}-{:.2}] | {:.1} | {:.2} |",
-            r.followers,
-            range(&r.spread.fused_steps_per_s),
-            range(&r.spread.floor_steps_per_s),
-            range(&r.spread.lockstep_steps_per_s),
-            range(&r.spread.lockstep_recorded_steps_per_s),
-            100.0 * r.recorded_over_lockstep.median,
-            100.0 * r.recorded_over_lockstep.min,
-            100.0 * r.recorded_over_lockstep.max,
-            r.spread.lockstep_recorded_wall_s.median,
-            r.spread.lockstep_recorded_wall_s.min,
-            r.spread.lockstep_recorded_wall_s.max,
-            r.recording_bytes as f64 / 1e6,
-            r.scene_bytes as f64 / 1e6
-        );
-    }
-    for r in b.rows.iter().filter(|r| r.steps_run < r.steps) {
-        let _ = writeln!(
-            s,
-            "\nAt {} followers the platoon diverged at step {} of {} (t = {:.3} s): the rates are over the steps it ran.",
-            r.followers,
-            r.steps_run,
-            r.steps,
-            r.steps_run as f64 * b.dt
-        );
-    }
-    if let Some(rt) = &b.realtime {
-        let _ = writeln!(
-            s,
-            "\nReal time, {} followers at dt = {} s for {} s, {} repetitions: deadlines missed {:.3}% [{:.3}-{:.3}]; step latency p50 {:.0} us [{:.0}-{:.0}], p99 {:.0} us [{:.0}-{:.0}], max {:.0} us [{:.0}-{:.0}].",
-            rt.followers,
-            rt.dt,
-            rt.duration_s,
-            rt.repeats,
-            100.0 * rt.miss_rate.median,
-            100.0 * rt.miss_rate.min,
-            100.0 * rt.miss_rate.max,
-            rt.step_latency_p50_us.median,
-            rt.step_latency_p50_us.min,
-            rt.step_latency_p50_us.max,
-            rt.step_latency_p99_us.median,
-            rt.step_latency_p99_us.min,
-            rt.step_latency_p99_us.max,
-            rt.step_latency_max_us.median,
-            rt.step_latency_max_us.min,
-            rt.step_latency_max_us.max
-        );
-    }
-    if let Some(g) = &b.scene_growth {
-        let _ = writeln!(
-            s,
-            "\n/scene + /tf, {} followers (fused, recorded, bytes before compression): {:.2} MB in {} s, {:.2} MB in {} s: {:.1} times the bytes for {:.0} times the length.",
-            g.followers,
-            g.short_bytes as f64 / 1e6,
-            g.short_s,
-            g.long_bytes as f64 / 1e6,
-            g.long_s,
-            g.ratio,
-            g.long_s / g.short_s
-        );
-    }
-    s
 }

@@ -11,16 +11,16 @@
 //! output does not depend on the thread count. The tables and plots are
 //! [`platoon_analysis::sweep_table`] and [`platoon_analysis::sweep_plot`].
 
-use crate::cli::{run_fused_recorded, write_atomically, CliError, MetricsReport, ScenarioArgs};
+use crate::args::{add_fault_specs, parse_controller, FaultSpecError, ScenarioArgs};
 use crate::console::note;
-use crate::outputs::{self, Kind};
+use crate::error::CliError;
+use crate::measure::{run_fused_recorded, MetricsReport};
+use crate::outputs::{self, write_atomically, Kind};
 use clap::Args;
 use platoon_analysis::sweep_plot::{plot_files, sweep_plots};
 use platoon_analysis::sweep_table::{Sweep, SweepRow};
-use platoon_model::{
-    validate_faults, ControllerKind, EventDetail, FaultSpec, Override, Scenario, ScenarioError,
-};
-use std::path::{Path, PathBuf};
+use platoon_model::{ControllerKind, EventDetail, Override, Scenario, ScenarioError};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -42,7 +42,7 @@ pub struct SweepArgs {
     #[arg(long = "vary", value_name = "KEY=VALUES")]
     pub vary: Vec<String>,
     /// Comma-separated methods [default: the scenario's].
-    #[arg(long, value_delimiter = ',', value_parser = crate::cli::parse_controller,
+    #[arg(long, value_delimiter = ',', value_parser = parse_controller,
           conflicts_with = "controller")]
     pub controllers: Vec<ControllerKind>,
     /// Seeds `A..B` (both included) or one seed [default: the scenario's].
@@ -273,24 +273,12 @@ pub fn build_grid(
             if v.key != FAULT_KEY || value == "none" {
                 continue;
             }
-            let f = FaultSpec::parse(value)
-                .map_err(|e| bad(&v.spec, format!("fault `{value}`: {}", e.message)))?;
-            scenario.faults.push(f);
-            let t = &scenario.time;
-            validate_faults(
-                &scenario.faults,
-                scenario.platoon.followers,
-                t.dt,
-                t.duration,
-            )
-            .map_err(|(key, message)| {
-                bad(
-                    &v.spec,
-                    format!(
-                        "fault `{value}`: {}: {message}",
-                        key.split_once('.').map_or(key.as_str(), |(_, f)| f)
-                    ),
-                )
+            add_fault_specs(&mut scenario, &[value]).map_err(|e| {
+                let message = match e {
+                    FaultSpecError::Parse { message, .. } => message,
+                    FaultSpecError::Invalid { field, message, .. } => format!("{field}: {message}"),
+                };
+                bad(&v.spec, format!("fault `{value}`: {message}"))
             })?;
         }
         let kinds: Vec<ControllerKind> = if controllers.is_empty() {
@@ -424,27 +412,8 @@ fn sweep_files() -> Vec<(String, Kind)> {
     files
 }
 
-/// Writes `bytes` to `path` through a temporary file beside it (see [`write_atomically`]).
-fn write_bytes_atomically(path: &Path, bytes: &[u8]) -> Result<(), CliError> {
-    use std::io::Write;
-    let tmp = outputs::temp_path(path, "tmp");
-    let written = std::fs::File::options()
-        .write(true)
-        .create_new(true)
-        .open(&tmp)
-        .and_then(|mut f| f.write_all(bytes).and_then(|()| f.sync_all()))
-        .and_then(|()| std::fs::rename(&tmp, path));
-    written.map_err(|source| {
-        let _ = std::fs::remove_file(&tmp);
-        CliError::Write {
-            path: path.display().to_string(),
-            source,
-        }
-    })
-}
-
 /// `platoon sweep`.
-pub fn sweep(args: SweepArgs) -> Result<(), CliError> {
+pub fn run(args: SweepArgs) -> Result<(), CliError> {
     let started = Instant::now();
     let varies = args
         .vary
@@ -506,13 +475,13 @@ pub fn sweep(args: SweepArgs) -> Result<(), CliError> {
         rows,
     };
     let dir = &args.out;
-    write_atomically(&dir.join("sweep.csv"), &sweep.csv())?;
-    write_atomically(&dir.join("sweep.json"), &sweep.json())?;
+    write_atomically(&dir.join("sweep.csv"), sweep.csv())?;
+    write_atomically(&dir.join("sweep.json"), sweep.json())?;
     let summary = sweep.summary_markdown();
     write_atomically(&dir.join("summary.md"), &summary)?;
-    let plots = sweep_plots(&sweep).map_err(|e| CliError::RunFailed(format!("plotting: {e}")))?;
+    let plots = sweep_plots(&sweep).map_err(CliError::SweepPlots)?;
     for (name, png) in plots {
-        write_bytes_atomically(&dir.join(name), &png)?;
+        write_atomically(&dir.join(name), png)?;
     }
     if !args.quiet {
         let diverged = sweep.rows.iter().filter(|r| r.diverged).count();
@@ -524,7 +493,7 @@ pub fn sweep(args: SweepArgs) -> Result<(), CliError> {
             plot_files().len(),
             dir.display()
         );
-        crate::cli::print_out(&summary)?;
+        crate::console::out(&summary).map_err(CliError::Stdout)?;
     }
     Ok(())
 }

@@ -1,13 +1,10 @@
-//! `platoon plot FILE.mcap --out DIR`: the paper's figures of a recorded run, and the
-//! overlays `platoon compare` writes next to its table.
+//! `platoon plot FILE.mcap --out DIR`: the paper's figures of a recorded run, as PNG files.
 
-use crate::console::note;
-use crate::inspect::{warn_truncated, InspectError, LookError};
-use crate::outputs::{self, Kind, OutputError};
+use crate::error::{CliError, InspectError, PlotCommandError};
+use crate::look::warn_truncated;
+use crate::outputs::{self, Kind};
 use clap::Args;
-use platoon_analysis::{
-    plot_overlays, plot_run, PlotError, RunSeries, OVERLAY_FIGURES, RUN_FIGURES,
-};
+use platoon_analysis::{plot_run, RunSeries, RUN_FIGURES};
 use platoon_recording::{identity, read_file, replay, FileInfo};
 use std::path::{Path, PathBuf};
 
@@ -26,41 +23,13 @@ pub struct PlotArgs {
     pub quiet: bool,
 }
 
-/// Why `platoon plot` failed.
-#[derive(Debug, thiserror::Error)]
-pub enum PlotCommandError {
-    #[error(transparent)]
-    Inspect(#[from] InspectError),
-    #[error(transparent)]
-    Output(#[from] OutputError),
-    #[error(transparent)]
-    Plot(#[from] PlotError),
-    #[error("cannot write to standard output: {0}")]
-    Stdout(#[source] std::io::Error),
-}
-
-impl PlotCommandError {
-    pub fn exit_code(&self) -> i32 {
-        match self {
-            PlotCommandError::Inspect(InspectError::Read(_) | InspectError::NotPlatoon { .. })
-            | PlotCommandError::Output(_) => 2,
-            _ => 1,
-        }
-    }
-}
-
 /// The figure files of `plot` in `dir`, as outputs.
-pub fn run_figure_files() -> Vec<(&'static str, Kind)> {
+fn run_figure_files() -> Vec<(&'static str, Kind)> {
     RUN_FIGURES.iter().map(|f| (*f, Kind::Figure)).collect()
 }
 
-/// The overlay files `compare --out DIR` writes.
-pub fn overlay_files() -> Vec<(&'static str, Kind)> {
-    OVERLAY_FIGURES.iter().map(|f| (*f, Kind::Figure)).collect()
-}
-
 /// `platoon plot`.
-pub fn plot(args: &PlotArgs) -> Result<(), LookError> {
+pub fn run(args: &PlotArgs) -> Result<(), CliError> {
     // bad input first: the file, then the outputs (nothing is created for a bad file)
     let data = read_file(&args.file).map_err(|r| PlotCommandError::from(InspectError::Read(r)))?;
     let info = FileInfo::of(&data);
@@ -108,19 +77,4 @@ fn label_of(file: &Path) -> String {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     name.strip_suffix(".mcap").unwrap_or(&name).to_string()
-}
-
-/// Writes the overlays of `runs` into `dir` (the caller claimed the files).
-pub fn write_overlays(
-    runs: &[RunSeries],
-    dir: &Path,
-    quiet: bool,
-) -> Result<Vec<PathBuf>, PlotError> {
-    let paths = plot_overlays(runs, dir)?;
-    if !quiet {
-        for p in &paths {
-            note!("platoon compare: wrote {}", p.display());
-        }
-    }
-    Ok(paths)
 }

@@ -1,0 +1,509 @@
+//! `platoon bench`: steps per second per platoon size, four ways side by side (fused; the
+//! messaging floor, agents answering at once without math or recording; lockstep; lockstep
+//! recorded), repeated and reported as medians with the spread, and the real-time behaviour at
+//! the scenario's period (deadline misses, the plant's step latency).
+
+use crate::args::{Mode, ScenarioArgs};
+use crate::console::note;
+use crate::error::{BenchError, CliError, SceneGrowthError};
+use crate::fused::run_fused;
+use crate::measure::run_and_measure;
+use crate::outputs::{self, write_atomically, Kind, Output};
+use crate::runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun};
+use clap::Args;
+use platoon_model::sink::Fanout;
+use platoon_model::topics::mcap as topic;
+use platoon_model::{Scenario, ScenarioError};
+use platoon_recording::Recorder;
+use serde::Serialize;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Comma-separated platoon sizes (followers).
+    #[arg(long, value_delimiter = ',', default_value = "6")]
+    pub sizes: Vec<usize>,
+    /// Write the bench JSON here.
+    #[arg(long, value_name = "FILE")]
+    pub json: Option<PathBuf>,
+    /// Replace an existing output file that platoon did not write (regular files only).
+    #[arg(long)]
+    pub force: bool,
+    /// Repetitions of every measurement (medians are reported, with the spread).
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// Seconds of each real-time run at the scenario's period and size (0: none).
+    #[arg(long, value_name = "SECONDS", default_value_t = 10.0)]
+    pub realtime: f64,
+    /// Length of the long recorded run whose `/scene` + `/tf` bytes are compared with a run
+    /// of the scenario's length (fused, the scenario's size; 0: none).
+    #[arg(long, value_name = "SECONDS", default_value_t = 200.0)]
+    pub scene_growth: f64,
+}
+
+/// The median and the spread of a measurement over the repetitions.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Stat {
+    pub median: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Stat {
+    /// Of `values` (not empty).
+    pub fn of(values: &[f64]) -> Stat {
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        let median = if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        };
+        Stat {
+            median,
+            min: v[0],
+            max: v[n - 1],
+        }
+    }
+}
+
+/// One row of `platoon bench` (the bench JSON contract: `followers`, `fused_steps_per_s`,
+/// `floor_steps_per_s`, `lockstep_steps_per_s`, `lockstep_recorded_steps_per_s`, as medians),
+/// with the spread of every figure and the wall times.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchRow {
+    pub followers: usize,
+    /// Steps of the scenario.
+    pub steps: u64,
+    /// Steps the runs made: fewer than `steps` when the platoon diverged (every mode stops at
+    /// the same step: lockstep equals fused). The rates are over the steps run.
+    pub steps_run: u64,
+    pub repeats: usize,
+    pub fused_steps_per_s: f64,
+    /// Same processes and messages, agents answer at once, no math, no recording.
+    pub floor_steps_per_s: f64,
+    pub lockstep_steps_per_s: f64,
+    pub lockstep_recorded_steps_per_s: f64,
+    /// Recorded over unrecorded lockstep speed, per repetition (the two run side by side).
+    pub recorded_over_lockstep: Stat,
+    /// Launch to finished recording, lockstep recorded [s].
+    pub lockstep_recorded_wall_s: f64,
+    pub lockstep_wall_s: f64,
+    pub recording_bytes: u64,
+    /// Bytes of `/scene` and `/tf` in the recording.
+    pub scene_bytes: u64,
+    pub spread: RowSpread,
+}
+
+/// The spread of the row's figures over the repetitions.
+#[derive(Debug, Clone, Serialize)]
+pub struct RowSpread {
+    pub fused_steps_per_s: Stat,
+    pub floor_steps_per_s: Stat,
+    pub lockstep_steps_per_s: Stat,
+    pub lockstep_recorded_steps_per_s: Stat,
+    pub lockstep_recorded_wall_s: Stat,
+}
+
+/// The real-time runs: deadline misses and the plant's step latency.
+#[derive(Debug, Clone, Serialize)]
+pub struct RealtimeBench {
+    pub followers: usize,
+    pub dt: f64,
+    pub duration_s: f64,
+    pub repeats: usize,
+    /// Missed deadlines over control slots (steps x vehicles).
+    pub miss_rate: Stat,
+    pub step_latency_p50_us: Stat,
+    pub step_latency_p99_us: Stat,
+    pub step_latency_max_us: Stat,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    pub scenario: String,
+    pub dt: f64,
+    pub duration: f64,
+    pub rows: Vec<BenchRow>,
+    pub realtime: Option<RealtimeBench>,
+    pub scene_growth: Option<SceneGrowth>,
+}
+
+/// How `/scene` and `/tf` grow with the length of a run: two recorded runs of the scenario that
+/// differ only in length (message bytes before compression).
+#[derive(Debug, Clone, Serialize)]
+pub struct SceneGrowth {
+    pub followers: usize,
+    pub short_s: f64,
+    pub long_s: f64,
+    pub short_bytes: u64,
+    pub long_bytes: u64,
+    /// `long_bytes / short_bytes`; linear growth gives `long_s / short_s`.
+    pub ratio: f64,
+}
+
+fn process_run(
+    s: &Scenario,
+    pacing: Pacing,
+    record: Option<PathBuf>,
+    floor: bool,
+) -> Result<ProcessOutcome, CliError> {
+    let run = ProcessRun {
+        pacing,
+        record,
+        scenario_text: s.to_toml(),
+        progress: false,
+        echo_logs: false,
+        floor,
+        live: None,
+    };
+    let out = run_processes(s, &run)?;
+    match out.interrupted {
+        Some(sig) => Err(CliError::Interrupted(sig)),
+        None => Ok(out),
+    }
+}
+
+fn rate(o: &ProcessOutcome) -> f64 {
+    o.metrics.steps as f64 / o.wall_s
+}
+
+/// `base` with `n` followers, validated.
+fn sized(base: &Scenario, n: usize) -> Result<Scenario, CliError> {
+    let mut s = base.clone();
+    s.platoon.followers = n;
+    s.validate().map(|()| s).map_err(|(key, message)| {
+        CliError::Scenario(ScenarioError::Invalid {
+            origin: format!("--sizes {n}"),
+            key,
+            message,
+        })
+    })
+}
+
+/// `platoon bench`: runs the bench (see the module docs).
+pub fn run(args: BenchArgs) -> Result<(), CliError> {
+    let base = args.scenario.resolve()?;
+    // every size is checked before the first runs
+    args.sizes
+        .iter()
+        .try_for_each(|&n| sized(&base, n).map(drop))?;
+    let outs: Vec<Output> = args
+        .json
+        .iter()
+        .map(|p| Output::new("--json", p, Kind::BenchJson))
+        .collect();
+    let _claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
+    let tmp = std::env::temp_dir().join(format!("platoon-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).map_err(|source| outputs::WriteError {
+        path: tmp.clone(),
+        source,
+    })?;
+    let result = measure(&args, &base, &tmp);
+    let _ = std::fs::remove_dir_all(&tmp);
+    let report = result?;
+    crate::console::out(&bench_markdown(&report)).map_err(CliError::Stdout)?;
+    if let Some(p) = &args.json {
+        let json = serde_json::to_string_pretty(&report).expect("bench serializes");
+        write_atomically(p, json + "\n")?;
+    }
+    Ok(())
+}
+
+/// Every measurement of the bench, its temporary recordings in `tmp`.
+fn measure(args: &BenchArgs, base: &Scenario, tmp: &Path) -> Result<BenchReport, CliError> {
+    let repeats = args.repeat.max(1);
+    let mut rows = Vec::new();
+    for &n in &args.sizes {
+        rows.push(size_row(&sized(base, n)?, repeats, tmp)?);
+    }
+    let realtime = if args.realtime > 0.0 {
+        Some(realtime_bench(base, args.realtime, repeats)?)
+    } else {
+        None
+    };
+    let scene_growth = if args.scene_growth > 0.0 {
+        Some(scene_growth(base, args.scene_growth, tmp)?)
+    } else {
+        None
+    };
+    Ok(BenchReport {
+        scenario: base.name.clone(),
+        dt: base.time.dt,
+        duration: base.time.duration,
+        rows,
+        realtime,
+        scene_growth,
+    })
+}
+
+/// The row of one platoon size: every way to run `s`, `repeats` times.
+fn size_row(s: &Scenario, repeats: usize, tmp: &Path) -> Result<BenchRow, CliError> {
+    let n = s.platoon.followers;
+    let (mut fused, mut floor, mut lockstep, mut recorded, mut recorded_wall) =
+        (vec![], vec![], vec![], vec![], vec![]);
+    let (mut ratio, mut lockstep_wall) = (vec![], vec![]);
+    let (mut bytes, mut scene_bytes) = (0, 0);
+    let mut steps_run = s.time.steps();
+    for _ in 0..repeats {
+        fused.push(run_and_measure(s).steps_per_s);
+        floor.push(rate(&process_run(s, Pacing::Lockstep, None, true)?));
+        let plain = process_run(s, Pacing::Lockstep, None, false)?;
+        let file = tmp.join(format!("bench-{n}.mcap"));
+        let rec = process_run(s, Pacing::Lockstep, Some(file.clone()), false)?;
+        let _ = std::fs::remove_file(&file);
+        lockstep.push(rate(&plain));
+        lockstep_wall.push(plain.wall_s);
+        recorded.push(rate(&rec));
+        steps_run = steps_run.min(rec.metrics.steps).min(plain.metrics.steps);
+        recorded_wall.push(rec.wall_s);
+        ratio.push(rate(&rec) / rate(&plain));
+        if let Some(r) = &rec.recording {
+            bytes = r.bytes;
+            scene_bytes = r
+                .topic_bytes
+                .iter()
+                .filter(|(t, _)| *t == "/scene" || *t == "/tf")
+                .map(|(_, n)| *n)
+                .sum();
+        }
+    }
+    let spread = RowSpread {
+        fused_steps_per_s: Stat::of(&fused),
+        floor_steps_per_s: Stat::of(&floor),
+        lockstep_steps_per_s: Stat::of(&lockstep),
+        lockstep_recorded_steps_per_s: Stat::of(&recorded),
+        lockstep_recorded_wall_s: Stat::of(&recorded_wall),
+    };
+    let row = BenchRow {
+        followers: n,
+        steps: s.time.steps(),
+        steps_run,
+        repeats,
+        fused_steps_per_s: spread.fused_steps_per_s.median,
+        floor_steps_per_s: spread.floor_steps_per_s.median,
+        lockstep_steps_per_s: spread.lockstep_steps_per_s.median,
+        lockstep_recorded_steps_per_s: spread.lockstep_recorded_steps_per_s.median,
+        recorded_over_lockstep: Stat::of(&ratio),
+        lockstep_recorded_wall_s: spread.lockstep_recorded_wall_s.median,
+        lockstep_wall_s: Stat::of(&lockstep_wall).median,
+        recording_bytes: bytes,
+        scene_bytes,
+        spread,
+    };
+    note!(
+        "{n:>4} followers: fused {:>9.0}  floor {:>7.0}  lockstep {:>7.0}  recorded {:>7.0} steps/s ({:.0}% of lockstep, {:.2} s end to end), medians of {repeats}",
+        row.fused_steps_per_s,
+        row.floor_steps_per_s,
+        row.lockstep_steps_per_s,
+        row.lockstep_recorded_steps_per_s,
+        100.0 * row.recorded_over_lockstep.median,
+        row.lockstep_recorded_wall_s
+    );
+    if row.steps_run < row.steps {
+        note!(
+            "{n:>4} followers: the platoon diverged at step {} of {}: the rates are over the steps it ran",
+            row.steps_run,
+            row.steps
+        );
+    }
+    Ok(row)
+}
+
+/// Real-time runs of `base` for `seconds`, unrecorded.
+fn realtime_bench(
+    base: &Scenario,
+    seconds: f64,
+    repeats: usize,
+) -> Result<RealtimeBench, CliError> {
+    let mut s = base.clone();
+    s.time.duration = (seconds / s.time.dt).round() * s.time.dt;
+    let vehicles = (s.platoon.followers + 1) as f64;
+    let (mut misses, mut p50, mut p99, mut max) = (vec![], vec![], vec![], vec![]);
+    for _ in 0..repeats {
+        let o = process_run(&s, Pacing::Realtime, None, false)?;
+        let slots = o.metrics.steps as f64 * vehicles;
+        misses.push(o.metrics.deadline_misses as f64 / slots.max(1.0));
+        let l = o
+            .metrics
+            .step_latency
+            .ok_or(CliError::Bench(BenchError::NoStepLatency))?;
+        p50.push(l.p50_us);
+        p99.push(l.p99_us);
+        max.push(l.max_us);
+    }
+    let r = RealtimeBench {
+        followers: s.platoon.followers,
+        dt: s.time.dt,
+        duration_s: s.time.duration,
+        repeats,
+        miss_rate: Stat::of(&misses),
+        step_latency_p50_us: Stat::of(&p50),
+        step_latency_p99_us: Stat::of(&p99),
+        step_latency_max_us: Stat::of(&max),
+    };
+    note!(
+        "real time, {} followers at {} s for {} s: {:.3}% deadlines missed, step latency p50 {:.0} us, p99 {:.0} us, max {:.0} us (medians of {repeats})",
+        r.followers,
+        r.dt,
+        r.duration_s,
+        100.0 * r.miss_rate.median,
+        r.step_latency_p50_us.median,
+        r.step_latency_p99_us.median,
+        r.step_latency_max_us.median
+    );
+    Ok(r)
+}
+
+/// `/scene` + `/tf` bytes of fused recorded runs of `base` and of `base` lasting `long_s`.
+fn scene_growth(base: &Scenario, long_s: f64, tmp: &Path) -> Result<SceneGrowth, CliError> {
+    let bytes = |seconds: f64| {
+        scene_bytes(base, seconds, tmp)
+            .map_err(|source| CliError::Bench(BenchError::SceneGrowth { seconds, source }))
+    };
+    let short_s = base.time.duration;
+    let (short_bytes, long_bytes) = (bytes(short_s)?, bytes(long_s)?);
+    let g = SceneGrowth {
+        followers: base.platoon.followers,
+        short_s,
+        long_s,
+        short_bytes,
+        long_bytes,
+        ratio: long_bytes as f64 / short_bytes.max(1) as f64,
+    };
+    note!(
+        "/scene + /tf: {:.2} MB in {short_s} s, {:.2} MB in {long_s} s: {:.1} times for {:.0} times the length",
+        short_bytes as f64 / 1e6,
+        long_bytes as f64 / 1e6,
+        g.ratio,
+        long_s / short_s
+    );
+    Ok(g)
+}
+
+/// `/scene` + `/tf` bytes of a fused recorded run of `base` lasting `seconds`.
+fn scene_bytes(base: &Scenario, seconds: f64, tmp: &Path) -> Result<u64, SceneGrowthError> {
+    let mut s = base.clone();
+    s.time.duration = (seconds / s.time.dt).round() * s.time.dt;
+    let file = tmp.join(format!("scene-{seconds}.mcap"));
+    let mut recorder = Recorder::create(&file, &s, "", Mode::Fused.name())?;
+    {
+        let mut fanout = Fanout::new(&s, vec![&mut recorder]);
+        run_fused(&s, &mut fanout, || false).map_err(SceneGrowthError::Sink)?;
+    }
+    let summary = recorder.finish()?;
+    let _ = std::fs::remove_file(&file);
+    let summary = summary.ok_or(SceneGrowthError::NoFile)?;
+    Ok([topic::SCENE, topic::TF]
+        .iter()
+        .filter_map(|t| summary.topic_bytes.get(*t))
+        .sum())
+}
+
+/// The bench table (steps/s per platoon size, medians) and the real-time figures.
+fn bench_markdown(b: &BenchReport) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Scenario `{}`, {} s at dt = {} s per run; medians of {} repetitions (range in brackets).\n",
+        b.scenario,
+        b.duration,
+        b.dt,
+        b.rows.first().map_or(0, |r| r.repeats)
+    );
+    let _ = writeln!(
+        s,
+        "| followers | fused [steps/s] | floor [steps/s] | lockstep [steps/s] | lockstep recorded [steps/s] | recorded / lockstep | recorded, launch to finished MCAP [s] | MCAP [MB] | /scene + /tf [MB] |"
+    );
+    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    for r in &b.rows {
+        let range =
+            |st: &Stat| format!("{:.0} [{:.0}-{:.0}]", st.median, st.min, st.max);
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {:.0}% [{:.0}-{:.0}] | {:.2} [{:.2}-{:.2}] | {:.1} | {:.2} |",
+            r.followers,
+            range(&r.spread.fused_steps_per_s),
+            range(&r.spread.floor_steps_per_s),
+            range(&r.spread.lockstep_steps_per_s),
+            range(&r.spread.lockstep_recorded_steps_per_s),
+            100.0 * r.recorded_over_lockstep.median,
+            100.0 * r.recorded_over_lockstep.min,
+            100.0 * r.recorded_over_lockstep.max,
+            r.spread.lockstep_recorded_wall_s.median,
+            r.spread.lockstep_recorded_wall_s.min,
+            r.spread.lockstep_recorded_wall_s.max,
+            r.recording_bytes as f64 / 1e6,
+            r.scene_bytes as f64 / 1e6
+        );
+    }
+    for r in b.rows.iter().filter(|r| r.steps_run < r.steps) {
+        let _ = writeln!(
+            s,
+            "\nAt {} followers the platoon diverged at step {} of {} (t = {:.3} s): the rates are over the steps it ran.",
+            r.followers,
+            r.steps_run,
+            r.steps,
+            r.steps_run as f64 * b.dt
+        );
+    }
+    if let Some(rt) = &b.realtime {
+        let _ = writeln!(
+            s,
+            "\nReal time, {} followers at dt = {} s for {} s, {} repetitions: deadlines missed {:.3}% [{:.3}-{:.3}]; step latency p50 {:.0} us [{:.0}-{:.0}], p99 {:.0} us [{:.0}-{:.0}], max {:.0} us [{:.0}-{:.0}].",
+            rt.followers,
+            rt.dt,
+            rt.duration_s,
+            rt.repeats,
+            100.0 * rt.miss_rate.median,
+            100.0 * rt.miss_rate.min,
+            100.0 * rt.miss_rate.max,
+            rt.step_latency_p50_us.median,
+            rt.step_latency_p50_us.min,
+            rt.step_latency_p50_us.max,
+            rt.step_latency_p99_us.median,
+            rt.step_latency_p99_us.min,
+            rt.step_latency_p99_us.max,
+            rt.step_latency_max_us.median,
+            rt.step_latency_max_us.min,
+            rt.step_latency_max_us.max
+        );
+    }
+    if let Some(g) = &b.scene_growth {
+        let _ = writeln!(
+            s,
+            "\n/scene + /tf, {} followers (fused, recorded, bytes before compression): {:.2} MB in {} s, {:.2} MB in {} s: {:.1} times the bytes for {:.0} times the length.",
+            g.followers,
+            g.short_bytes as f64 / 1e6,
+            g.short_s,
+            g.long_bytes as f64 / 1e6,
+            g.long_s,
+            g.ratio,
+            g.long_s / g.short_s
+        );
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_stat_is_the_median_and_the_range() {
+        assert_eq!(
+            Stat::of(&[3.0, 1.0, 2.0]),
+            Stat {
+                median: 2.0,
+                min: 1.0,
+                max: 3.0
+            }
+        );
+        assert_eq!(Stat::of(&[4.0, 1.0]).median, 2.5);
+        assert_eq!(Stat::of(&[7.0]).min, 7.0);
+    }
+}

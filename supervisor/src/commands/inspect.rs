@@ -1,0 +1,287 @@
+//! `platoon inspect FILE.mcap [--json]`: a recorded run's story: its identity, its events in
+//! step order, and its metrics recomputed from the recording by the sinks a run uses. A
+//! truncated file is told up to its break, said so and exits 1; a file that cannot be read or
+//! is no platoon recording exits 2.
+
+use crate::error::{CliError, InspectError};
+use crate::event_line::event_line;
+use crate::look::{status_line, RunIdentity};
+use crate::report::{eq41_table, observer_table};
+use clap::Args;
+use platoon_analysis::{MetricsAccumulator, RunMetrics};
+use platoon_model::sink::{NotableEvents, SinkError, StepSink, StepView};
+use platoon_model::{Event, EventDetail, Scenario};
+use platoon_recording::{identity, read_file, replay, Break, FileInfo, Identity, Replayed};
+use serde::Serialize;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Args)]
+pub struct InspectArgs {
+    /// The recording (a finished `.mcap`, a `.partial` or a truncated copy).
+    #[arg(value_name = "FILE.mcap")]
+    pub file: PathBuf,
+    /// Print JSON instead of text (for scripts).
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// What `inspect` computes from a recording.
+pub struct Inspection {
+    pub info: FileInfo,
+    pub identity: Identity,
+    pub replayed: Replayed,
+    pub events: Vec<Event>,
+    pub notable: Vec<Event>,
+    pub metrics: RunMetrics,
+}
+
+/// Keeps every event.
+#[derive(Default)]
+struct AllEvents(Vec<Event>);
+
+impl StepSink for AllEvents {
+    fn step(&mut self, _view: &StepView<'_>) -> Result<(), SinkError> {
+        Ok(())
+    }
+
+    fn event(&mut self, e: &Event) -> Result<(), SinkError> {
+        self.0.push(e.clone());
+        Ok(())
+    }
+}
+
+/// Plays `file` back to the metrics and event sinks a run uses, plus `extra`.
+pub fn inspect_file(
+    file: &Path,
+    extra: Option<&mut dyn StepSink>,
+) -> Result<Inspection, InspectError> {
+    let data = read_file(file)?;
+    let info = FileInfo::of(&data);
+    let identity = identity(&info).map_err(|source| InspectError::NotPlatoon {
+        file: file.to_path_buf(),
+        source,
+    })?;
+    let mut metrics = MetricsAccumulator::new(&identity.scenario);
+    let mut notable = NotableEvents::default();
+    let mut all = AllEvents::default();
+    let replayed = {
+        let mut sinks: Vec<&mut dyn StepSink> = vec![&mut metrics, &mut notable, &mut all];
+        if let Some(e) = extra {
+            sinks.push(e);
+        }
+        replay(&data, &info, &mut sinks).map_err(|source| InspectError::Replay {
+            file: file.to_path_buf(),
+            source,
+        })?
+    };
+    let mut events = all.0;
+    events.sort_by_key(|e| e.step);
+    let mut notable = notable.0;
+    notable.sort_by_key(|e| e.step);
+    Ok(Inspection {
+        info,
+        identity,
+        replayed,
+        events,
+        notable,
+        metrics: metrics.finish(),
+    })
+}
+
+/// `inspect --json`.
+#[derive(Serialize)]
+struct InspectJson<'a> {
+    file: String,
+    truncated: bool,
+    #[serde(rename = "break")]
+    broke: Option<&'a Break>,
+    /// How to get a finished copy of a truncated file.
+    recover: Option<String>,
+    identity: RunIdentity,
+    steps: u64,
+    first_step: Option<u64>,
+    last_step: Option<u64>,
+    dropped_step: Option<&'a platoon_recording::DroppedStep>,
+    messages: u64,
+    scenario: &'a str,
+    controller: &'a str,
+    mode: &'a str,
+    followers: usize,
+    seed: u64,
+    dt: f64,
+    e_xy_mae_cm: f64,
+    e_theta_mae_deg: f64,
+    e_xy_rmse_cm: f64,
+    e_theta_rmse_deg: f64,
+    deadline_misses: u64,
+    collisions: u64,
+    min_gap_m: Option<f64>,
+    /// Every recorded event, in step order.
+    events: &'a [Event],
+    /// The notable ones, as lines.
+    event_lines: Vec<String>,
+    /// The metrics as the run computes them (`details` of the run's metrics JSON).
+    details: &'a RunMetrics,
+}
+
+/// `platoon inspect FILE.mcap [--json]`.
+pub fn run(args: &InspectArgs) -> Result<(), CliError> {
+    let r = inspect_file(&args.file, None)?;
+    let id = RunIdentity::of(&r.identity);
+    let m = &r.metrics;
+    let broke = r.info.scan.broke.as_ref();
+    if args.json {
+        let j = InspectJson {
+            file: args.file.display().to_string(),
+            truncated: broke.is_some(),
+            broke,
+            recover: broke.map(|_| format!("platoon recover {}", args.file.display())),
+            steps: r.replayed.steps,
+            first_step: r.replayed.first_step,
+            last_step: r.replayed.last_step,
+            dropped_step: r.replayed.dropped.as_ref(),
+            messages: r.info.messages,
+            scenario: &id.scenario,
+            controller: &id.controller,
+            mode: &id.mode,
+            followers: id.followers,
+            seed: id.seed,
+            dt: id.dt,
+            e_xy_mae_cm: m.e_xy_mae_cm,
+            e_theta_mae_deg: m.e_theta_mae_deg,
+            e_xy_rmse_cm: m.e_xy_rmse_cm,
+            e_theta_rmse_deg: m.e_theta_rmse_deg,
+            deadline_misses: m.deadline_misses,
+            collisions: m.collisions,
+            min_gap_m: m.min_gap_m,
+            events: &r.events,
+            event_lines: r.notable.iter().map(event_line).collect(),
+            details: m,
+            identity: id.clone(),
+        };
+        let text = serde_json::to_string_pretty(&j).expect("inspect serializes") + "\n";
+        crate::console::out(&text).map_err(InspectError::Stdout)?;
+    } else {
+        crate::console::out(&inspect_text(&args.file, &r, &id)).map_err(InspectError::Stdout)?;
+    }
+    match broke {
+        Some(b) => Err(InspectError::Truncated {
+            file: args.file.clone(),
+            broke: b.clone(),
+        }
+        .into()),
+        None => Ok(()),
+    }
+}
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or_else(|| "-".to_string(), |x| format!("{x:.digits$}"))
+}
+
+fn inspect_text(file: &Path, r: &Inspection, id: &RunIdentity) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "file:         {}", file.display());
+    let _ = writeln!(s, "status:       {}", status_line(&r.info));
+    id.lines(&mut s);
+    let p = &r.replayed;
+    let _ = writeln!(
+        s,
+        "steps:        {} recorded{}",
+        p.steps,
+        match (p.first_step, p.last_step) {
+            (Some(a), Some(b)) => format!(" (steps {a} to {b})"),
+            _ => String::new(),
+        }
+    );
+    if let Some(d) = &p.dropped {
+        let _ = writeln!(
+            s,
+            "              step {} is cut by the break ({} of its messages are there) and left out",
+            d.step, d.messages
+        );
+    }
+
+    // The story: every event but the routine ones, in step order; those counted.
+    let routine = |e: &Event| {
+        matches!(
+            e.detail,
+            EventDetail::DeadlineMiss {}
+                | EventDetail::ProcessStart { .. }
+                | EventDetail::Announce { .. }
+        )
+    };
+    let count = |f: fn(&EventDetail) -> bool| r.events.iter().filter(|e| f(&e.detail)).count();
+    let told: Vec<&Event> = r.events.iter().filter(|e| !routine(e)).collect();
+    let _ = writeln!(
+        s,
+        "events:       {} ({} process starts, {} announcements, {} deadline misses)",
+        r.events.len(),
+        count(|d| matches!(d, EventDetail::ProcessStart { .. })),
+        count(|d| matches!(d, EventDetail::Announce { .. })),
+        count(|d| matches!(d, EventDetail::DeadlineMiss {})),
+    );
+    const SHOWN: usize = 200;
+    for e in told.iter().take(SHOWN) {
+        let _ = writeln!(s, "  {}", event_line(e));
+    }
+    if told.len() > SHOWN {
+        let _ = writeln!(
+            s,
+            "  ... and {} more (`--json` lists every event)",
+            told.len() - SHOWN
+        );
+    }
+    let _ = write!(s, "{}", metrics_text(&r.identity.scenario, &r.metrics));
+    s
+}
+
+/// The metrics of a run as a table.
+fn metrics_text(scenario: &Scenario, m: &RunMetrics) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "metrics, recomputed from /plant/truth and the observer topics ({} steps):",
+        m.steps
+    );
+    eq41_table(
+        &mut s,
+        [m.e_xy_mae_cm, m.e_xy_rmse_cm],
+        [m.e_theta_mae_deg, m.e_theta_rmse_deg],
+    );
+    let w = scenario.metrics.disturbance_window;
+    let pw = scenario.metrics.path_departure_window;
+    let _ = writeln!(
+        s,
+        "vehicle  MAE xy[cm] th[deg]  peak in [{}, {}] s: x[cm] y[cm] th[deg]  mesh x   mesh y   path dep. [{}, {}] s / run [cm]",
+        w[0], w[1], pw[0], pw[1]
+    );
+    for v in &m.vehicles {
+        let _ = writeln!(
+            s,
+            "{:>7}  {:>10.4} {:>7.4}  {:>29.3} {:>5.3} {:>7.3}  {:>7} {:>7}  {:>14.2} / {:.2}",
+            v.id,
+            v.e_xy_mae_cm,
+            v.e_theta_mae_deg,
+            v.peak_e_x_cm,
+            v.peak_e_y_cm,
+            v.peak_e_theta_deg,
+            opt(v.mesh_ratio_x, 3),
+            opt(v.mesh_ratio_y, 3),
+            v.path_departure_cm,
+            v.path_departure_all_cm
+        );
+    }
+    if let Some(o) = &m.observer {
+        observer_table(&mut s, scenario, o);
+    }
+    let _ = writeln!(
+        s,
+        "collisions {}, smallest gap {} m, deadline misses {}, detections {}",
+        m.collisions,
+        opt(m.min_gap_m, 3),
+        m.deadline_misses,
+        m.detections.len()
+    );
+    s
+}

@@ -1,0 +1,110 @@
+//! The `platoon` command line: one module per subcommand, each with its arguments and its
+//! `run`. Its commands, flags and exit statuses are a contract other tools rely on (README,
+//! "Commands").
+//!
+//! The commands share only what lies below them (the scenario arguments, the error type,
+//! running and measuring a run, the outputs, the tables); none imports another but `compare`
+//! and `plant`/`vehicle-agent` theirs ([`child`]).
+
+mod bench;
+mod child;
+mod compare;
+mod info;
+mod inspect;
+mod plant;
+mod plot;
+mod recover;
+mod run;
+mod schema;
+mod show;
+pub mod sweep;
+mod vehicle_agent;
+
+pub use self::plant::main as plant_main;
+pub use self::vehicle_agent::main as vehicle_agent_main;
+
+use crate::args::ScenarioArgs;
+use crate::error::{exit_status, CliError};
+use clap::{Parser, Subcommand};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "platoon",
+    version,
+    about = "Multi-process simulator of a vehicle platoon under the robust bidirectional controller of Boo, Jo, Chwa"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a scenario (default: the paper's simulation scenario, built in).
+    Run(run::RunArgs),
+    /// Run several controllers on one scenario and tabulate them next to the paper's numbers.
+    Compare(compare::CompareArgs),
+    /// Print the resolved scenario (after every override) as TOML.
+    Show(ScenarioArgs),
+    /// Print the JSON Schema of a resolved scenario.
+    Schema,
+    /// Measure steps/s per platoon size: fused, the process floor, lockstep, lockstep recorded.
+    Bench(bench::BenchArgs),
+    /// Run a grid of fused runs over scenario keys, controllers, seeds and faults in parallel;
+    /// write one row per run (CSV, JSON), a summary over the seeds and a plot per metric.
+    Sweep(sweep::SweepArgs),
+    /// Sum up a recording: duration, steps, channels, compression, metadata, the run's identity.
+    Info(info::InfoArgs),
+    /// Tell a recorded run's story: identity, events in step order, metrics recomputed.
+    Inspect(inspect::InspectArgs),
+    /// Write what is intact of a truncated recording as a finished, indexed copy.
+    Recover(recover::RecoverArgs),
+    /// Draw the paper's figures of a recorded run as PNG files.
+    Plot(plot::PlotArgs),
+    /// (internal) Run the plant of a supervised run.
+    #[command(name = "__plant", hide = true)]
+    Plant(plant::PlantRoleArgs),
+    /// (internal) Run one vehicle agent of a supervised run.
+    #[command(name = "__vehicle-agent", hide = true)]
+    VehicleAgent(vehicle_agent::AgentRoleArgs),
+}
+
+/// The whole `platoon` command: parses the arguments, runs the command, prints its error, and
+/// returns the exit status. Nothing it prints panics: a closed or full stdout is exit 1 with the
+/// cause on stderr, a closed or full stderr exit 1.
+pub fn command_line() -> i32 {
+    let code = match Cli::try_parse() {
+        Ok(cli) => exit_status(execute(cli)),
+        // --help and --version go to stdout
+        Err(e) if !e.use_stderr() => {
+            exit_status(crate::console::out(&e.render().to_string()).map_err(CliError::Stdout))
+        }
+        Err(e) => {
+            crate::console::note!("{}", e.render().to_string().trim_end());
+            e.exit_code()
+        }
+    };
+    if code == 0 && crate::console::stderr_failed() {
+        1
+    } else {
+        code
+    }
+}
+
+/// Runs the command `cli` names.
+pub fn execute(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Compare(args) => compare::run(args),
+        Command::Show(args) => show::run(&args),
+        Command::Schema => schema::run(),
+        Command::Bench(args) => bench::run(args),
+        Command::Sweep(args) => sweep::run(args),
+        Command::Info(args) => info::run(&args),
+        Command::Inspect(args) => inspect::run(&args),
+        Command::Recover(args) => recover::run(&args),
+        Command::Plot(args) => plot::run(&args),
+        Command::Plant(args) => plant::run(&args),
+        Command::VehicleAgent(args) => vehicle_agent::run(&args),
+    }
+}

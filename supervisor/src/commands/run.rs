@@ -1,0 +1,221 @@
+//! `platoon run`: one run of a scenario, fused or as processes (lockstep, real time), recorded
+//! to MCAP unless `--no-record`, optionally served live; the metrics as a table or JSON.
+
+use crate::args::{Mode, ScenarioArgs};
+use crate::console::note;
+use crate::error::CliError;
+use crate::event_line::event_line;
+use crate::live::LiveServer;
+use crate::measure::{process_report, run_fused_recorded, MetricsReport};
+use crate::outputs::{self, Kind, Output};
+use crate::runtime::{run_processes, Pacing, ProcessRun};
+use clap::Args;
+use platoon_model::{EventDetail, Scenario};
+use platoon_recording::Recorder;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// How the platoon is run.
+    #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
+    pub mode: Mode,
+    /// The MCAP recording [default: <scenario name>.mcap].
+    #[arg(long, value_name = "FILE.mcap")]
+    pub out: Option<PathBuf>,
+    /// Do not record.
+    #[arg(long, conflicts_with = "out")]
+    pub no_record: bool,
+    /// Write the metrics JSON here (`-`: to stdout, instead of the table).
+    #[arg(long, value_name = "FILE")]
+    pub metrics_json: Option<PathBuf>,
+    /// Replace an existing output file that platoon did not write (regular files only).
+    #[arg(long)]
+    pub force: bool,
+    /// Print nothing but errors.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Fail the run (exit 1) when a fault nobody scheduled happens (an agent killed, stopped
+    /// or crashed from outside the schedule, or timed out), instead of going on degraded.
+    #[arg(long)]
+    pub strict: bool,
+    /// Serve the running platoon to Foxglove over its WebSocket protocol at ADDR (HOST:PORT;
+    /// port 0 picks a free one), on the same topics as the recording [default ADDR:
+    /// 127.0.0.1:8765]. Most useful with `--mode realtime`.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
+}
+
+/// `platoon run`.
+pub fn run(args: RunArgs) -> Result<(), CliError> {
+    let scenario = args.scenario.resolve()?;
+    let outs = run_outputs(&args, &scenario)?;
+    let _claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
+    let record = outs
+        .iter()
+        .find(|o| o.kind == Kind::Recording)
+        .map(|o| o.path.clone());
+    crate::signals::install_stop_handlers();
+    let live = start_live(args.live.as_deref())?;
+    if !args.quiet {
+        announce(&args, &scenario, record.as_deref());
+    }
+    let text = scenario_text(&args.scenario, &scenario);
+    let (report, interrupted) = match args.mode {
+        Mode::Fused => run_fused_mode(&scenario, record.as_deref(), &text, live.as_ref())?,
+        Mode::Lockstep | Mode::Realtime => {
+            let run = ProcessRun {
+                pacing: if args.mode == Mode::Lockstep {
+                    Pacing::Lockstep
+                } else {
+                    Pacing::Realtime
+                },
+                record,
+                scenario_text: text,
+                progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
+                echo_logs: false,
+                floor: false,
+                live,
+            };
+            let out = run_processes(&scenario, &run)?;
+            let interrupted = out.interrupted;
+            (process_report(&scenario, args.mode, out), interrupted)
+        }
+    };
+    print_report(&args, &scenario, &report)?;
+    check_outcome(&args, &report, interrupted)
+}
+
+/// `--metrics-json -`: the metrics go to stdout.
+fn is_stdout(p: &Path) -> bool {
+    p.as_os_str() == "-"
+}
+
+/// The outputs of `run`: the recording (`--out`, or `NAME.mcap`) and the metrics JSON.
+fn run_outputs(args: &RunArgs, scenario: &Scenario) -> Result<Vec<Output>, CliError> {
+    let mut outs = Vec::new();
+    match (&args.out, args.no_record) {
+        (_, true) => {}
+        (Some(p), false) => outs.push(Output::new("--out", p, Kind::Recording)),
+        (None, false) => {
+            let p = outputs::default_recording(&scenario.name)?;
+            outs.push(Output::new("the default --out", &p, Kind::Recording));
+        }
+    }
+    if let Some(p) = args.metrics_json.as_deref().filter(|p| !is_stdout(p)) {
+        outs.push(Output::new("--metrics-json", p, Kind::Metrics));
+    }
+    Ok(outs)
+}
+
+/// The live view of `--live ADDR`, bound before the run starts.
+fn start_live(addr: Option<&str>) -> Result<Option<Arc<LiveServer>>, CliError> {
+    let Some(addr) = addr else { return Ok(None) };
+    let server = LiveServer::bind(addr)?;
+    note!("platoon: live view on ws://{}", server.addr());
+    Ok(Some(Arc::new(server)))
+}
+
+/// The line that says what is about to run.
+fn announce(args: &RunArgs, scenario: &Scenario, record: Option<&Path>) {
+    note!(
+        "platoon: {} ({}), {} followers, {} steps of {} s, mode {}{}",
+        scenario.name,
+        scenario.controller.kind,
+        scenario.platoon.followers,
+        scenario.time.steps(),
+        scenario.time.dt,
+        args.mode.name(),
+        record
+            .map(|p| format!(", recording to {}", p.display()))
+            .unwrap_or_default()
+    );
+}
+
+/// The scenario file's text for the recording, or the resolved TOML without a file.
+fn scenario_text(args: &ScenarioArgs, resolved: &Scenario) -> String {
+    args.scenario
+        .as_ref()
+        .and_then(|p| platoon_model::read_scenario_file(p).ok())
+        .unwrap_or_else(|| resolved.to_toml())
+}
+
+/// `--mode fused`: the run in this process, recorded to `record` and served to `live`; the
+/// report and the stop signal that cut it short.
+fn run_fused_mode(
+    scenario: &Scenario,
+    record: Option<&Path>,
+    text: &str,
+    live: Option<&Arc<LiveServer>>,
+) -> Result<(MetricsReport, Option<i32>), CliError> {
+    let mut recorder = match record {
+        Some(p) => Some(Recorder::create(p, scenario, text, Mode::Fused.name())?),
+        None => live.map(|_| Recorder::without_file(scenario, Mode::Fused.name())),
+    };
+    if let (Some(r), Some(l)) = (recorder.as_mut(), live) {
+        r.add_tap(l.tap());
+    }
+    let report = run_fused_recorded(scenario, recorder, || {
+        crate::signals::stop_signal().is_some()
+    })?;
+    Ok((report, crate::signals::stop_signal()))
+}
+
+/// The metrics JSON (to its file or stdout) and the table.
+fn print_report(
+    args: &RunArgs,
+    scenario: &Scenario,
+    report: &MetricsReport,
+) -> Result<(), CliError> {
+    let json = || serde_json::to_string_pretty(report).expect("metrics serialize") + "\n";
+    match &args.metrics_json {
+        Some(p) if is_stdout(p) => crate::console::out(&json()).map_err(CliError::Stdout)?,
+        Some(p) => outputs::write_atomically(p, json())?,
+        None => {}
+    }
+    if !args.quiet && !args.metrics_json.as_deref().is_some_and(is_stdout) {
+        crate::console::out(&crate::report::run_table(scenario, report))
+            .map_err(CliError::Stdout)?;
+    }
+    Ok(())
+}
+
+/// How the run ends for the command: interrupted (128 + the signal), diverged, or with
+/// faults nobody scheduled under `--strict` (exit 1), else fine.
+fn check_outcome(
+    args: &RunArgs,
+    report: &MetricsReport,
+    interrupted: Option<i32>,
+) -> Result<(), CliError> {
+    if let Some(sig) = interrupted {
+        if let Some(r) = &report.recording {
+            eprintln!(
+                "platoon: interrupted; recording finished in {}",
+                r.path.display()
+            );
+        }
+        return Err(CliError::Interrupted(sig));
+    }
+    if report.diverged {
+        let at = report
+            .fault_events
+            .iter()
+            .find(|e| matches!(e.detail, EventDetail::Diverged {}))
+            .map(|e| (e.step, e.t));
+        return Err(CliError::Diverged { at });
+    }
+    if args.strict {
+        let unscheduled: Vec<String> = report
+            .fault_events
+            .iter()
+            .filter(|e| matches!(e.detail, EventDetail::FaultDetected { .. }))
+            .map(event_line)
+            .collect();
+        if !unscheduled.is_empty() {
+            return Err(CliError::Unscheduled(unscheduled));
+        }
+    }
+    Ok(())
+}

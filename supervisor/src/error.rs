@@ -1,0 +1,270 @@
+//! How a command fails: [`CliError`], the error of every command, with its exit status (bad
+//! input 2, a run or a write that failed 1, a stop signal 128 + the signal), and the errors of
+//! the commands that look at a recording (`info`, `inspect`, `recover`, `plot`).
+//!
+//! Every message is the one the user reads after `error: ` (tests pin them); the cause of a
+//! failure stays reachable through [`std::error::Error::source`].
+
+use crate::live::LiveError;
+use crate::outputs::{OutputError, WriteError};
+use crate::runtime::RuntimeError;
+use platoon_analysis::PlotError;
+use platoon_model::sink::SinkError;
+use platoon_model::ScenarioError;
+use platoon_recording::{Break, ReadError, RecordError, RecoverError, ReplayError};
+use std::path::{Path, PathBuf};
+
+/// How a command failed (see the module docs).
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    #[error("cannot write to standard output: {0}")]
+    Stdout(#[source] std::io::Error),
+    #[error("interrupted by signal {0} ({name})", name = signal_name(*.0))]
+    Interrupted(i32),
+    #[error(transparent)]
+    Live(#[from] LiveError),
+    /// A recording could not be created or finished.
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// A step or an event could not be handed to a sink (the recorder) of a fused run.
+    #[error("recording: {0}")]
+    Recording(#[source] SinkError),
+    /// A process run failed.
+    #[error(transparent)]
+    Runtime(#[from] RuntimeError),
+    /// The run's platoon diverged, at the step and time of its `diverged` event if there was
+    /// one.
+    #[error(
+        "the platoon diverged{}: a state became non-finite or an error exceeded {} m",
+        diverged_at(.at),
+        crate::fused::DIVERGENCE_LIMIT_M
+    )]
+    Diverged { at: Option<(u64, f64)> },
+    /// `run --strict` saw faults nobody scheduled (their event lines).
+    #[error("--strict: faults nobody scheduled: {}", .0.join("; "))]
+    Unscheduled(Vec<String>),
+    /// A figure of `compare --out` could not be drawn or written.
+    #[error(transparent)]
+    Figure(#[from] PlotError),
+    /// The plots of `sweep` could not be drawn (`platoon_analysis::sweep_plot` tells why in
+    /// words only).
+    #[error("plotting: {0}")]
+    SweepPlots(String),
+    /// A measurement of `bench` failed.
+    #[error(transparent)]
+    Bench(#[from] BenchError),
+    /// The plant process of a supervised run failed.
+    #[error("plant: {0}")]
+    Plant(#[source] plant::PlantProcessError),
+    /// A vehicle-agent process of a supervised run failed.
+    #[error("vehicle-agent {vehicle}: {source}")]
+    VehicleAgent {
+        vehicle: usize,
+        #[source]
+        source: vehicle_agent::AgentProcessError,
+    },
+    #[error(transparent)]
+    Info(#[from] InfoError),
+    #[error(transparent)]
+    Inspect(#[from] InspectError),
+    #[error(transparent)]
+    Recover(#[from] RecoverCommandError),
+    #[error(transparent)]
+    Plot(#[from] PlotCommandError),
+}
+
+impl CliError {
+    /// The exit status of the command that failed so.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            CliError::Scenario(_) | CliError::Output(_) | CliError::Live(_) => 2,
+            CliError::Write(_)
+            | CliError::Stdout(_)
+            | CliError::Record(_)
+            | CliError::Recording(_)
+            | CliError::Runtime(_)
+            | CliError::Diverged { .. }
+            | CliError::Unscheduled(_)
+            | CliError::Figure(_)
+            | CliError::SweepPlots(_)
+            | CliError::Bench(_)
+            | CliError::Plant(_)
+            | CliError::VehicleAgent { .. } => 1,
+            CliError::Interrupted(sig) => 128 + sig,
+            CliError::Info(e) => e.exit_code(),
+            CliError::Inspect(e) => e.exit_code(),
+            CliError::Recover(e) => e.exit_code(),
+            CliError::Plot(e) => e.exit_code(),
+        }
+    }
+}
+
+/// Prints the error of a command (`error: ...` on stderr) and returns its exit status.
+pub(crate) fn exit_status(result: Result<(), CliError>) -> i32 {
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            crate::console::note!("error: {e}");
+            e.exit_code()
+        }
+    }
+}
+
+fn signal_name(sig: i32) -> &'static str {
+    match sig {
+        libc::SIGHUP => "SIGHUP",
+        libc::SIGINT => "SIGINT",
+        libc::SIGTERM => "SIGTERM",
+        _ => "a signal",
+    }
+}
+
+/// ` at step K (t = T s)`, or nothing.
+fn diverged_at(at: &Option<(u64, f64)>) -> String {
+    at.map(|(step, t)| format!(" at step {step} (t = {t:.3} s)"))
+        .unwrap_or_default()
+}
+
+/// Why a measurement of `platoon bench` failed.
+#[derive(Debug, thiserror::Error)]
+pub enum BenchError {
+    #[error("the real-time run reported no step latency")]
+    NoStepLatency,
+    /// A fused recorded run of the scene-growth measurement, `seconds` long.
+    #[error("scene growth, {seconds} s: {source}")]
+    SceneGrowth {
+        seconds: f64,
+        #[source]
+        source: SceneGrowthError,
+    },
+}
+
+/// Why a recorded run of the scene-growth measurement failed.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneGrowthError {
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    #[error(transparent)]
+    Sink(SinkError),
+    #[error("no file")]
+    NoFile,
+}
+
+/// Why `platoon info` failed.
+#[derive(Debug, thiserror::Error)]
+pub enum InfoError {
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    #[error("{}: {}", .file.display(), truncation_note(.file, .broke))]
+    Truncated { file: PathBuf, broke: Break },
+    #[error("cannot write to standard output: {0}")]
+    Stdout(#[source] std::io::Error),
+}
+
+impl InfoError {
+    /// 2 for a file that cannot be read, 1 for a truncated file or a failed write.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            InfoError::Read(_) => 2,
+            InfoError::Truncated { .. } | InfoError::Stdout(_) => 1,
+        }
+    }
+}
+
+/// Why `platoon inspect` (or the reading of `plot`) failed.
+#[derive(Debug, thiserror::Error)]
+pub enum InspectError {
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    #[error("{}: expected a platoon recording: {source}", .file.display())]
+    NotPlatoon { file: PathBuf, source: ReplayError },
+    #[error("{}: {source}", .file.display())]
+    Replay { file: PathBuf, source: ReplayError },
+    #[error("{}: {}", .file.display(), truncation_note(.file, .broke))]
+    Truncated { file: PathBuf, broke: Break },
+    #[error("cannot write to standard output: {0}")]
+    Stdout(#[source] std::io::Error),
+}
+
+impl InspectError {
+    /// 2 for a file that cannot be read or is no platoon recording, 1 otherwise.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            InspectError::Read(_) | InspectError::NotPlatoon { .. } => 2,
+            _ => 1,
+        }
+    }
+}
+
+/// Why `platoon recover` failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RecoverCommandError {
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    #[error("--out {}: the file exists; pass --force to replace it", .0.display())]
+    Exists(PathBuf),
+    #[error("--out {}: it is the input {}; recover never writes over its input", .output.display(), .input.display())]
+    IsInput { output: PathBuf, input: PathBuf },
+    #[error(transparent)]
+    Recover(#[from] RecoverError),
+    #[error("cannot write to standard output: {0}")]
+    Stdout(#[source] std::io::Error),
+}
+
+impl RecoverCommandError {
+    /// 2 for bad input (the file, the output), 1 for a recovery or a write that failed.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            RecoverCommandError::Read(_)
+            | RecoverCommandError::Output(_)
+            | RecoverCommandError::Exists(_)
+            | RecoverCommandError::IsInput { .. } => 2,
+            RecoverCommandError::Recover(_) | RecoverCommandError::Stdout(_) => 1,
+        }
+    }
+}
+
+/// Why `platoon plot` failed.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotCommandError {
+    #[error(transparent)]
+    Inspect(#[from] InspectError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    #[error("cannot write to standard output: {0}")]
+    Stdout(#[source] std::io::Error),
+}
+
+impl PlotCommandError {
+    /// 2 for bad input (the file, the outputs), 1 for a figure or a write that failed.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            PlotCommandError::Inspect(InspectError::Read(_) | InspectError::NotPlatoon { .. })
+            | PlotCommandError::Output(_) => 2,
+            _ => 1,
+        }
+    }
+}
+
+/// What a truncated `file` means for the reader, and how to get a finished copy.
+pub(crate) fn truncation_note(file: &Path, broke: &Break) -> String {
+    let what = if broke.data_complete {
+        "its summary is damaged, every message is there"
+    } else {
+        "what could be read is shown"
+    };
+    format!(
+        "the file is truncated {broke} ({what}); `platoon recover {}` writes a finished copy",
+        file.display()
+    )
+}

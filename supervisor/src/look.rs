@@ -1,0 +1,116 @@
+//! What the commands that look at a recording share: the run's identity as they report it,
+//! the status line of a file, byte counts for people, the warning about a truncated file.
+
+use crate::console::note;
+use crate::error::truncation_note;
+use platoon_model::{to_step, FaultSpec};
+use platoon_recording::{Break, FileInfo, Identity};
+use serde::Serialize;
+use std::fmt::Write;
+use std::path::Path;
+
+/// A number of bytes for people: `71.3 MB`.
+pub(crate) fn bytes(b: u64) -> String {
+    if b >= 1_000_000 {
+        format!("{:.1} MB", b as f64 / 1e6)
+    } else if b >= 1000 {
+        format!("{:.1} kB", b as f64 / 1e3)
+    } else {
+        format!("{b} B")
+    }
+}
+
+/// The run's identity as `info` and `inspect` report it.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunIdentity {
+    pub scenario: String,
+    pub controller: String,
+    pub seed: u64,
+    pub followers: usize,
+    pub mode: String,
+    pub dt: f64,
+    pub duration: f64,
+    pub look_ahead: f64,
+    pub faults: Vec<FaultLine>,
+}
+
+/// A scheduled fault of the run's identity.
+#[derive(Debug, Clone, Serialize)]
+pub struct FaultLine {
+    #[serde(flatten)]
+    pub spec: FaultSpec,
+    pub step: u64,
+    pub description: String,
+}
+
+impl RunIdentity {
+    pub(crate) fn of(id: &Identity) -> RunIdentity {
+        let s = &id.scenario;
+        RunIdentity {
+            scenario: s.name.clone(),
+            controller: s.controller.kind.name().to_string(),
+            seed: s.seed,
+            followers: s.platoon.followers,
+            mode: id.mode.clone(),
+            dt: s.time.dt,
+            duration: s.time.duration,
+            look_ahead: s.platoon.look_ahead,
+            faults: s
+                .faults
+                .iter()
+                .map(|f| FaultLine {
+                    spec: f.clone(),
+                    step: to_step(f.start(), s.time.dt),
+                    description: f.describe(),
+                })
+                .collect(),
+        }
+    }
+
+    /// The identity as aligned `key:   value` lines.
+    pub(crate) fn lines(&self, s: &mut String) {
+        let _ = writeln!(s, "scenario:     {}", self.scenario);
+        let _ = writeln!(s, "controller:   {}", self.controller);
+        let _ = writeln!(s, "seed:         {}", self.seed);
+        let _ = writeln!(s, "followers:    {}", self.followers);
+        let _ = writeln!(s, "mode:         {}", self.mode);
+        let _ = writeln!(
+            s,
+            "time:         {} s of {} s steps ({} steps)",
+            self.duration,
+            self.dt,
+            to_step(self.duration, self.dt)
+        );
+        if self.faults.is_empty() {
+            let _ = writeln!(s, "faults:       none");
+        } else {
+            let _ = writeln!(s, "faults:       {}", self.faults.len());
+            for f in &self.faults {
+                let _ = writeln!(s, "  {} (step {})", f.description, f.step);
+            }
+        }
+    }
+}
+
+/// Finished and indexed, or truncated and where.
+pub(crate) fn status_line(info: &FileInfo) -> String {
+    match &info.scan.broke {
+        None => format!(
+            "finished and indexed ({} chunk indexes)",
+            info.scan.chunk_indexes
+        ),
+        Some(b) => format!(
+            "TRUNCATED {b}; read up to byte {} of {}",
+            info.scan.intact_bytes, info.scan.file_bytes
+        ),
+    }
+}
+
+/// Prints a warning on stderr that `file` is truncated (for commands that go on).
+pub fn warn_truncated(file: &Path, broke: &Break) {
+    note!(
+        "warning: {}: {}",
+        file.display(),
+        truncation_note(file, broke)
+    );
+}

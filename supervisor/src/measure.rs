@@ -1,0 +1,239 @@
+//! Running a scenario and measuring it: the metrics JSON of a run ([`MetricsReport`], whose
+//! keys are a contract), gathered from a fused run ([`run_fused_recorded`]) or from the outcome
+//! of a process run ([`process_report`]).
+
+use crate::args::Mode;
+use crate::error::CliError;
+use crate::event_line::event_line;
+use crate::fused::{diverged_event, run_fused, FusedEnd};
+use crate::runtime::{ProcessOutcome, StreamCount, Unscheduled};
+use platoon_analysis::{MetricsAccumulator, RunMetrics};
+use platoon_model::sink::{Fanout, NotableEvents, StepSink};
+use platoon_model::{to_step, ControllerKind, EndReason, Event, EventDetail, FaultSpec, Scenario};
+use platoon_recording::{RecordSummary, Recorder};
+use serde::Serialize;
+use std::time::Instant;
+
+/// A scheduled fault as the metrics JSON reports it.
+#[derive(Debug, Clone, Serialize)]
+pub struct FaultReport {
+    #[serde(flatten)]
+    pub spec: FaultSpec,
+    /// The step at which it acts.
+    pub step: u64,
+    /// A line for people.
+    pub description: String,
+    /// Its `fault_applied` event was seen (false when the run ended before).
+    pub applied: bool,
+}
+
+fn fault_reports(scenario: &Scenario, events: &[Event]) -> Vec<FaultReport> {
+    scenario
+        .faults
+        .iter()
+        .enumerate()
+        .map(|(i, f)| FaultReport {
+            spec: f.clone(),
+            step: to_step(f.start(), scenario.time.dt),
+            description: f.describe(),
+            applied: events
+                .iter()
+                .any(|e| matches!(e.detail, EventDetail::FaultApplied { index, .. } if index == i)),
+        })
+        .collect()
+}
+
+/// The metrics JSON, whose keys are a contract (README, "Metrics"), plus the details of
+/// [`RunMetrics`].
+#[derive(Debug, Clone, Serialize)]
+pub struct MetricsReport {
+    pub scenario: String,
+    pub controller: ControllerKind,
+    pub mode: &'static str,
+    pub followers: usize,
+    pub seed: u64,
+    pub steps: u64,
+    pub dt: f64,
+    pub look_ahead: f64,
+    pub e_xy_mae_cm: f64,
+    pub e_theta_mae_deg: f64,
+    pub e_xy_rmse_cm: f64,
+    pub e_theta_rmse_deg: f64,
+    /// The four numbers of (41) over the samples from t = 5 s on (after the start-up
+    /// transient).
+    pub e_xy_mae_cm_from_5s: f64,
+    pub e_theta_mae_deg_from_5s: f64,
+    pub e_xy_rmse_cm_from_5s: f64,
+    pub e_theta_rmse_deg_from_5s: f64,
+    pub wall_s: f64,
+    pub steps_per_s: f64,
+    pub deadline_misses: u64,
+    /// The plant's step latency (process runs), wall clock [us].
+    pub step_latency: Option<platoon_analysis::StepLatencyMetrics>,
+    /// CPU time of the supervisor process of a process run: collecting, recording (with its
+    /// compression worker), supervising [s].
+    pub supervisor_cpu_s: Option<f64>,
+    /// One line per notable event (faults, detections, mode changes, collisions, the end).
+    pub events: Vec<String>,
+    pub diverged: bool,
+    /// How the steps ended: `completed`, `diverged` or `stopped`.
+    pub end: &'static str,
+    /// The scheduled faults, what they are and when they acted.
+    pub faults: Vec<FaultReport>,
+    /// Smallest bumper-to-bumper gap between consecutive vehicles [m].
+    pub min_gap_m: Option<f64>,
+    pub collisions: u64,
+    /// Faults nobody scheduled (process runs), with their cause.
+    pub unscheduled: Vec<Unscheduled>,
+    /// The notable events as recorded (structured).
+    pub fault_events: Vec<Event>,
+    /// Published and recorded samples per stream (process runs).
+    pub streams: Vec<StreamCount>,
+    /// The finished recording, if the run recorded.
+    pub recording: Option<RecordSummary>,
+    pub details: RunMetrics,
+}
+
+impl MetricsReport {
+    /// The report of a run of `scenario` in `mode`.
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        scenario: &Scenario,
+        mode: Mode,
+        details: RunMetrics,
+        end: EndReason,
+        wall_s: f64,
+        notable: Vec<Event>,
+        recording: Option<RecordSummary>,
+        unscheduled: Vec<Unscheduled>,
+        streams: Vec<StreamCount>,
+    ) -> MetricsReport {
+        let events = notable.iter().map(event_line).collect();
+        MetricsReport {
+            scenario: scenario.name.clone(),
+            controller: scenario.controller.kind,
+            mode: mode.name(),
+            followers: scenario.platoon.followers,
+            seed: scenario.seed,
+            steps: details.steps,
+            dt: scenario.time.dt,
+            look_ahead: scenario.platoon.look_ahead,
+            e_xy_mae_cm: details.e_xy_mae_cm,
+            e_theta_mae_deg: details.e_theta_mae_deg,
+            e_xy_rmse_cm: details.e_xy_rmse_cm,
+            e_theta_rmse_deg: details.e_theta_rmse_deg,
+            e_xy_mae_cm_from_5s: details.e_xy_mae_cm_from_5s,
+            e_theta_mae_deg_from_5s: details.e_theta_mae_deg_from_5s,
+            e_xy_rmse_cm_from_5s: details.e_xy_rmse_cm_from_5s,
+            e_theta_rmse_deg_from_5s: details.e_theta_rmse_deg_from_5s,
+            wall_s,
+            steps_per_s: details.steps as f64 / wall_s.max(1e-9),
+            deadline_misses: details.deadline_misses,
+            step_latency: details.step_latency,
+            supervisor_cpu_s: None,
+            events,
+            diverged: end == EndReason::Diverged || !details.finite,
+            end: match end {
+                EndReason::Completed => "completed",
+                EndReason::Diverged => "diverged",
+                EndReason::Stopped => "stopped",
+            },
+            faults: fault_reports(scenario, &notable),
+            min_gap_m: details.min_gap_m,
+            collisions: details.collisions,
+            unscheduled,
+            fault_events: notable,
+            streams,
+            recording,
+            details,
+        }
+    }
+}
+
+/// Runs `scenario` fused and gathers its metrics.
+pub fn run_and_measure(scenario: &Scenario) -> MetricsReport {
+    run_fused_recorded(scenario, None, || false).expect("no recorder, no recording error")
+}
+
+/// Runs `scenario` fused, recording to `recorder` if given, and gathers its metrics; `stop`
+/// is asked between steps whether to end early.
+pub fn run_fused_recorded(
+    scenario: &Scenario,
+    recorder: Option<Recorder>,
+    stop: impl FnMut() -> bool,
+) -> Result<MetricsReport, CliError> {
+    run_fused_measured(scenario, recorder, None, stop)
+}
+
+/// [`run_fused_recorded`], the steps and events also to `extra` (the curves of `compare`).
+pub(crate) fn run_fused_measured(
+    scenario: &Scenario,
+    mut recorder: Option<Recorder>,
+    extra: Option<&mut dyn StepSink>,
+    stop: impl FnMut() -> bool,
+) -> Result<MetricsReport, CliError> {
+    let started = Instant::now();
+    let mut metrics = MetricsAccumulator::new(scenario);
+    let mut notable = NotableEvents::default();
+    let end = {
+        let mut sinks: Vec<&mut dyn StepSink> = vec![&mut metrics, &mut notable];
+        if let Some(r) = recorder.as_mut() {
+            sinks.push(r);
+        }
+        if let Some(e) = extra {
+            sinks.push(e);
+        }
+        let mut fanout = Fanout::new(scenario, sinks);
+        let end = run_fused(scenario, &mut fanout, stop).map_err(CliError::Recording)?;
+        if let FusedEnd::Diverged { step, t } = end {
+            fanout
+                .event(&diverged_event(step, t))
+                .map_err(CliError::Recording)?;
+        }
+        end
+    };
+    let recording = match recorder {
+        Some(r) => r.finish()?,
+        None => None,
+    };
+    let wall_s = started.elapsed().as_secs_f64();
+    let end = match end {
+        FusedEnd::Completed { .. } => EndReason::Completed,
+        FusedEnd::Diverged { .. } => EndReason::Diverged,
+        FusedEnd::Stopped { .. } => EndReason::Stopped,
+    };
+    Ok(MetricsReport::new(
+        scenario,
+        Mode::Fused,
+        metrics.finish(),
+        end,
+        wall_s,
+        notable.0,
+        recording,
+        Vec::new(),
+        Vec::new(),
+    ))
+}
+
+/// The report of a process run of `scenario` in `mode`.
+pub(crate) fn process_report(scenario: &Scenario, mode: Mode, out: ProcessOutcome) -> MetricsReport {
+    let end = match (out.end, out.interrupted) {
+        (Some(e), _) => e,
+        (None, Some(_)) => EndReason::Stopped,
+        (None, None) => EndReason::Completed,
+    };
+    let supervisor_cpu_s = out.supervisor_cpu_s;
+    let mut report = MetricsReport::new(
+        scenario,
+        mode,
+        out.metrics,
+        end,
+        out.wall_s,
+        out.notable,
+        out.recording,
+        out.unscheduled,
+        out.streams,
+    );
+    report.supervisor_cpu_s = Some(supervisor_cpu_s);
+    report
+}
