@@ -214,7 +214,10 @@ pub(crate) fn add_fault_specs(
             .and_then(|i| i.parse::<usize>().ok());
         FaultSpecError::Invalid {
             spec: index.filter(|i| *i >= first).map(|i| i - first),
-            field: key.split_once('.').map_or(key.as_str(), |(_, f)| f).to_string(),
+            field: key
+                .split_once('.')
+                .map_or(key.as_str(), |(_, f)| f)
+                .to_string(),
             key,
             message,
         }

@@ -216,7 +216,11 @@ pub(crate) fn run_fused_measured(
 }
 
 /// The report of a process run of `scenario` in `mode`.
-pub(crate) fn process_report(scenario: &Scenario, mode: Mode, out: ProcessOutcome) -> MetricsReport {
+pub(crate) fn process_report(
+    scenario: &Scenario,
+    mode: Mode,
+    out: ProcessOutcome,
+) -> MetricsReport {
     let end = match (out.end, out.interrupted) {
         (Some(e), _) => e,
         (None, Some(_)) => EndReason::Stopped,

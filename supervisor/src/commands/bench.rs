@@ -421,8 +421,7 @@ fn bench_markdown(b: &BenchReport) -> String {
     );
     let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in &b.rows {
-        let range =
-            |st: &Stat| format!("{:.0} [{:.0}-{:.0}]", st.median, st.min, st.max);
+        let range = |st: &Stat| format!("{:.0} [{:.0}-{:.0}]", st.median, st.min, st.max);
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {:.0}% [{:.0}-{:.0}] | {:.2} [{:.2}-{:.2}] | {:.1} | {:.2} |",

@@ -14,7 +14,7 @@
 //! notes (process exits, last log lines) until the supervisor closes them.
 
 use super::logs::parse_log_line;
-use super::{Collected, Note, ProcessRun, RuntimeError, StreamCount};
+use super::{Collected, Note, ProcessRun, RecordingError, RuntimeError, StreamCount};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
@@ -23,7 +23,7 @@ use platoon_model::services::{
     create_node, ipc, open_slice_stream, open_stream, slice_subscriber, subscriber,
     yields_before_blocking, Ipc, IpcError, RunNamespace,
 };
-use platoon_model::sink::{Fanout, LogLine, NotableEvents, StepSink, StepView};
+use platoon_model::sink::{Fanout, LogLine, NotableEvents, SinkError, StepSink, StepView};
 use platoon_model::topics::{self, wake};
 use platoon_model::{
     AgentRecord, EndReason, Event, EventWire, Phase, PlantRow, Scenario, TruthSample,
@@ -42,14 +42,31 @@ const RECORD_PATIENCE: Duration = Duration::from_secs(2);
 
 /// Why the collector stopped early.
 enum Stop {
+    /// The supervisor said no `End` record will come.
     Aborted,
     Ipc(IpcError),
-    Sink(String),
+    Recording(RecordingError),
 }
 
 impl From<IpcError> for Stop {
     fn from(e: IpcError) -> Self {
         Stop::Ipc(e)
+    }
+}
+
+impl Stop {
+    /// A sink's error as a stop.
+    fn sink(e: SinkError) -> Stop {
+        Stop::Recording(RecordingError::Sink(e))
+    }
+
+    /// A stop while the collector takes the last messages: a failure of the recording.
+    fn into_recording(self) -> RecordingError {
+        match self {
+            Stop::Aborted => RecordingError::Aborted,
+            Stop::Ipc(e) => RecordingError::Ipc(e),
+            Stop::Recording(e) => e,
+        }
     }
 }
 
@@ -157,86 +174,26 @@ fn late_recorder_hook() -> Option<Duration> {
     Some(Duration::from_millis(ms))
 }
 
-/// Runs the collector of a process run (see the module docs).
+/// Runs the collector of a process run (see the module docs). `ready` gets a message once the
+/// collector's ports and recorder are open; if they cannot be, it is dropped unsent and the
+/// collector returns why.
 pub(crate) fn collect(
     scenario: &Scenario,
     ns: &RunNamespace,
     run: &ProcessRun,
     flags: &CollectorFlags,
     notes: mpsc::Receiver<Note>,
-    ready: mpsc::Sender<Result<(), RuntimeError>>,
+    ready: mpsc::Sender<()>,
 ) -> Result<Collected, RuntimeError> {
-    let n = scenario.platoon.followers + 1;
-    let setup = || -> Result<_, RuntimeError> {
-        let node = create_node(ns, "recorder", SignalHandlingMode::Disabled)?;
-        let rows = open_slice_stream::<PlantRow>(&node, ns, &topics::PLANT)?;
-        let events = open_stream::<EventWire>(&node, ns, &topics::EVENTS, 0)?;
-        let mut records = Vec::with_capacity(n);
-        let mut record_services = Vec::with_capacity(n);
-        for i in 0..n {
-            let f = open_stream::<AgentRecord>(&node, ns, &topics::RECORD, i)?;
-            records.push(subscriber(&f, ns, &topics::RECORD, "recorder records")?);
-            record_services.push(f);
-        }
-        let tick = platoon_model::services::open_wake(&node, ns, wake::TICK)?;
-        let ports = Ports {
-            rows: slice_subscriber(&rows, ns, &topics::PLANT, "recorder rows")?,
-            events: subscriber(&events, ns, &topics::EVENTS, "recorder events")?,
-            records,
-            rows_service: rows,
-            events_service: events,
-            record_services,
-            tick: ipc("recorder tick", tick.listener_builder().create())?,
-        };
-        let mut recorder = match &run.record {
-            Some(path) => Some(
-                Recorder::create(path, scenario, &run.scenario_text, run.pacing.name())
-                    .map_err(|e| RuntimeError::Record(e.to_string()))?,
-            ),
-            None => run
-                .live
-                .as_ref()
-                .map(|_| Recorder::without_file(scenario, run.pacing.name())),
-        };
-        if let (Some(r), Some(live)) = (recorder.as_mut(), &run.live) {
-            r.add_tap(live.tap());
-        }
-        Ok((node, ports, recorder))
-    };
-    let (_node, ports, mut recorder) = match setup() {
-        Ok(v) => {
-            let _ = ready.send(Ok(()));
-            v
-        }
-        Err(e) => {
-            let _ = ready.send(Err(RuntimeError::ChildFailed(e.to_string())));
-            return Err(e);
-        }
-    };
+    let (_node, ports) = open_ports(scenario, ns)?;
+    let mut recorder = open_recorder(scenario, run)?;
+    let _ = ready.send(());
     let waitset = platoon_model::services::waitset()?;
     let _guard = ipc("attach tick", waitset.attach_notification(&ports.tick))?;
-    let max_yields = yields_before_blocking();
-
     let mut metrics = MetricsAccumulator::new(scenario);
     let mut notable = NotableEvents::default();
-    let mut c = Collector {
-        echo: run.echo_logs,
-        ports: &ports,
-        waitset: &waitset,
-        abort: &flags.abort,
-        connected: &flags.connected,
-        max_yields,
-        rows: Vec::with_capacity(n),
-        truth: TruthSample::default(),
-        agents: vec![None; n],
-        pending_events: Pending::new(),
-        pending_records: (0..n).map(|_| Pending::new()).collect(),
-        events_counted: Counted::default(),
-        records_counted: (0..n).map(|_| Counted::default()).collect(),
-        t_now: 0.0,
-        log_buf: String::new(),
-    };
-    let outcome = {
+    let mut c = Collector::new(run.echo_logs, &ports, &waitset, flags, scenario);
+    let (result, tail) = {
         let mut sinks: Vec<&mut dyn StepSink> = vec![&mut metrics, &mut notable];
         if let Some(r) = recorder.as_mut() {
             sinks.push(r);
@@ -244,54 +201,28 @@ pub(crate) fn collect(
         let mut fanout = Fanout::new(scenario, sinks);
         let result = c.steps(&mut fanout, &notes, &flags.progress);
         // what is left: late records, and the notes until the supervisor closes them
-        let tail = c
-            .drain_rest(&mut fanout, &notes, result.is_ok())
-            .map_err(|e| RuntimeError::Record(e.to_string()));
+        let tail = c.drain_rest(&mut fanout, &notes, result.is_ok());
         (result, tail)
     };
-    let (result, tail) = outcome;
     let end = match result {
         Ok(end) => Some(end),
         Err(Stop::Aborted) => None,
-        Err(Stop::Ipc(e)) => {
+        Err(stop) => {
             if let Some(r) = recorder {
                 let _ = r.finish();
             }
-            return Err(e.into());
-        }
-        Err(Stop::Sink(e)) => {
-            if let Some(r) = recorder {
-                let _ = r.finish();
-            }
-            return Err(RuntimeError::Record(e));
+            return Err(match stop {
+                Stop::Ipc(e) => e.into(),
+                other => other.into_recording().into(),
+            });
         }
     };
     tail?;
     let recording = match recorder {
-        Some(r) => r
-            .finish()
-            .map_err(|e| RuntimeError::Record(e.to_string()))?,
+        Some(r) => r.finish()?,
         None => None,
     };
-    let mut streams = vec![
-        StreamCount {
-            stream: topics::PLANT.service(0),
-            published: end.map_or(0, |(steps, _)| steps),
-            recorded: metrics.steps(),
-        },
-        StreamCount {
-            stream: topics::EVENTS.service(0),
-            published: c.events_counted.published(),
-            recorded: c.events_counted.recorded,
-        },
-    ];
-    for (i, r) in c.records_counted.iter().enumerate() {
-        streams.push(StreamCount {
-            stream: topics::RECORD.service(i),
-            published: r.published(),
-            recorded: r.recorded,
-        });
-    }
+    let streams = c.stream_counts(end.map_or(0, |(steps, _)| steps), metrics.steps());
     Ok(Collected {
         cpu_s: process_cpu_s(),
         end: end.map(|(_, reason)| reason),
@@ -300,6 +231,54 @@ pub(crate) fn collect(
         recording,
         streams,
     })
+}
+
+/// The collector's node and its subscribers: the plant's rows and events, every agent's
+/// records, the plant's tick.
+fn open_ports(scenario: &Scenario, ns: &RunNamespace) -> Result<(Node<Ipc>, Ports), IpcError> {
+    let n = scenario.platoon.followers + 1;
+    let node = create_node(ns, "recorder", SignalHandlingMode::Disabled)?;
+    let rows = open_slice_stream::<PlantRow>(&node, ns, &topics::PLANT)?;
+    let events = open_stream::<EventWire>(&node, ns, &topics::EVENTS, 0)?;
+    let mut records = Vec::with_capacity(n);
+    let mut record_services = Vec::with_capacity(n);
+    for i in 0..n {
+        let f = open_stream::<AgentRecord>(&node, ns, &topics::RECORD, i)?;
+        records.push(subscriber(&f, ns, &topics::RECORD, "recorder records")?);
+        record_services.push(f);
+    }
+    let tick = platoon_model::services::open_wake(&node, ns, wake::TICK)?;
+    let ports = Ports {
+        rows: slice_subscriber(&rows, ns, &topics::PLANT, "recorder rows")?,
+        events: subscriber(&events, ns, &topics::EVENTS, "recorder events")?,
+        records,
+        rows_service: rows,
+        events_service: events,
+        record_services,
+        tick: ipc("recorder tick", tick.listener_builder().create())?,
+    };
+    Ok((node, ports))
+}
+
+/// The recorder of the run: to its file, or without one for the live view alone (which it
+/// taps); none when the run neither records nor serves.
+fn open_recorder(scenario: &Scenario, run: &ProcessRun) -> Result<Option<Recorder>, RuntimeError> {
+    let mut recorder = match &run.record {
+        Some(path) => Some(Recorder::create(
+            path,
+            scenario,
+            &run.scenario_text,
+            run.pacing.name(),
+        )?),
+        None => run
+            .live
+            .as_ref()
+            .map(|_| Recorder::without_file(scenario, run.pacing.name())),
+    };
+    if let (Some(r), Some(live)) = (recorder.as_mut(), &run.live) {
+        r.add_tap(live.tap());
+    }
+    Ok(recorder)
 }
 
 struct Collector<'a> {
@@ -322,7 +301,59 @@ struct Collector<'a> {
     log_buf: String,
 }
 
-impl Collector<'_> {
+impl<'a> Collector<'a> {
+    fn new(
+        echo: bool,
+        ports: &'a Ports,
+        waitset: &'a WaitSet<Ipc>,
+        flags: &'a CollectorFlags,
+        scenario: &Scenario,
+    ) -> Self {
+        let n = scenario.platoon.followers + 1;
+        Collector {
+            echo,
+            ports,
+            waitset,
+            abort: &flags.abort,
+            connected: &flags.connected,
+            max_yields: yields_before_blocking(),
+            rows: Vec::with_capacity(n),
+            truth: TruthSample::default(),
+            agents: vec![None; n],
+            pending_events: Pending::new(),
+            pending_records: (0..n).map(|_| Pending::new()).collect(),
+            events_counted: Counted::default(),
+            records_counted: (0..n).map(|_| Counted::default()).collect(),
+            t_now: 0.0,
+            log_buf: String::new(),
+        }
+    }
+
+    /// Published and recorded samples per stream: the plant's rows (`steps` published, as the
+    /// `End` record says; `collected` recorded), its events and every agent's records.
+    fn stream_counts(&self, steps: u64, collected: u64) -> Vec<StreamCount> {
+        let mut streams = vec![
+            StreamCount {
+                stream: topics::PLANT.service(0),
+                published: steps,
+                recorded: collected,
+            },
+            StreamCount {
+                stream: topics::EVENTS.service(0),
+                published: self.events_counted.published(),
+                recorded: self.events_counted.recorded,
+            },
+        ];
+        for (i, r) in self.records_counted.iter().enumerate() {
+            streams.push(StreamCount {
+                stream: topics::RECORD.service(i),
+                published: r.published(),
+                recorded: r.recorded,
+            });
+        }
+        streams
+    }
+
     /// Blocks (event driven) until the next rows of the plant are here; copies them.
     fn next_rows(&mut self) -> Result<(), Stop> {
         let mut yields = 0;
@@ -360,7 +391,7 @@ impl Collector<'_> {
         notes: &mpsc::Receiver<Note>,
         progress: &AtomicU64,
     ) -> Result<(u64, EndReason), Stop> {
-        let sink = |e: platoon_model::sink::SinkError| Stop::Sink(e.to_string());
+        let sink = Stop::sink;
         let mut last_flush = Instant::now();
         self.connect()?;
         loop {
@@ -449,7 +480,7 @@ impl Collector<'_> {
             let Some(w) = w else { return Ok(()) };
             self.events_counted.saw(w.seq);
             if let Some(e) = Event::from_wire(&w) {
-                fanout.event(&e).map_err(|e| Stop::Sink(e.to_string()))?;
+                fanout.event(&e).map_err(Stop::sink)?;
             }
         }
     }
@@ -473,22 +504,19 @@ impl Collector<'_> {
                         if r.phase == Phase::Control.code() && r.step == k {
                             self.agents[v] = Some(r);
                         } else {
-                            fanout
-                                .extra_record(self.t_now, &r)
-                                .map_err(|e| Stop::Sink(e.to_string()))?;
+                            fanout.extra_record(self.t_now, &r).map_err(Stop::sink)?;
                         }
                     }
                     None if expected && self.agents[v].is_none() => {
                         if Instant::now() > give_up {
-                            let held = self.pending_records[v]
-                                .next
-                                .map(|r| format!("step {} phase {}", r.step, r.phase));
-                            return Err(Stop::Sink(format!(
-                                "the record of vehicle {v} for step {k} did not arrive although the plant received its control (records of it so far: {}, the last sequence number {}, held back: {})",
-                                self.records_counted[v].recorded,
-                                self.records_counted[v].last_seq,
-                                held.as_deref().unwrap_or("none")
-                            )));
+                            let counted = &self.records_counted[v];
+                            return Err(Stop::Recording(RecordingError::MissingRecord {
+                                vehicle: v,
+                                step: k,
+                                recorded: counted.recorded,
+                                last_seq: counted.last_seq,
+                                held: self.pending_records[v].next.map(|r| (r.step, r.phase)),
+                            }));
                         }
                         std::thread::yield_now();
                     }
@@ -503,18 +531,14 @@ impl Collector<'_> {
         &mut self,
         fanout: &mut Fanout<'_>,
         notes: &mpsc::Receiver<Note>,
-    ) -> Result<(), platoon_model::sink::SinkError> {
+    ) -> Result<(), SinkError> {
         while let Ok(note) = notes.try_recv() {
             self.note(fanout, note)?;
         }
         Ok(())
     }
 
-    fn note(
-        &mut self,
-        fanout: &mut Fanout<'_>,
-        note: Note,
-    ) -> Result<(), platoon_model::sink::SinkError> {
+    fn note(&mut self, fanout: &mut Fanout<'_>, note: Note) -> Result<(), SinkError> {
         match note {
             Note::Log { process, line } => {
                 let parsed: LogLine<'_> = parse_log_line(&process, &line, &mut self.log_buf);
@@ -538,9 +562,10 @@ impl Collector<'_> {
         fanout: &mut Fanout<'_>,
         notes: &mpsc::Receiver<Note>,
         complete: bool,
-    ) -> Result<(), platoon_model::sink::SinkError> {
+    ) -> Result<(), RecordingError> {
         if complete {
-            self.take_events(fanout, u64::MAX).map_err(stop_to_sink)?;
+            self.take_events(fanout, u64::MAX)
+                .map_err(Stop::into_recording)?;
             for v in 0..self.agents.len() {
                 let sub = &self.ports.records[v];
                 while let Some(r) = self.pending_records[v]
@@ -548,28 +573,22 @@ impl Collector<'_> {
                         || ipc("receive record", sub.receive()).map(|s| s.map(|s| *s)),
                         |_| true,
                     )
-                    .map_err(|e| Box::new(e) as platoon_model::sink::SinkError)?
+                    .map_err(RecordingError::Ipc)?
                 {
                     self.records_counted[v].saw(r.seq);
-                    fanout.extra_record(self.t_now, &r)?;
+                    fanout
+                        .extra_record(self.t_now, &r)
+                        .map_err(RecordingError::Sink)?;
                 }
             }
         }
         loop {
             match notes.recv_timeout(Duration::from_millis(100)) {
-                Ok(note) => self.note(fanout, note)?,
+                Ok(note) => self.note(fanout, note).map_err(RecordingError::Sink)?,
                 Err(mpsc::RecvTimeoutError::Timeout) => {}
                 Err(mpsc::RecvTimeoutError::Disconnected) => return Ok(()),
             }
         }
-    }
-}
-
-fn stop_to_sink(s: Stop) -> platoon_model::sink::SinkError {
-    match s {
-        Stop::Aborted => "aborted".into(),
-        Stop::Ipc(e) => Box::new(e),
-        Stop::Sink(e) => e.into(),
     }
 }
 

@@ -22,8 +22,9 @@ pub use supervise::run_processes;
 
 use platoon_analysis::RunMetrics;
 use platoon_model::services::IpcError;
-use platoon_model::{EndReason, Event};
-use platoon_recording::RecordSummary;
+use platoon_model::sink::SinkError;
+use platoon_model::{EndReason, Event, ExitCause};
+use platoon_recording::{RecordError, RecordSummary};
 use std::path::PathBuf;
 
 /// Environment variable that carries the resolved scenario (TOML) to the children.
@@ -110,10 +111,59 @@ pub enum RuntimeError {
         #[source]
         source: std::io::Error,
     },
+    /// The recording could not be created or finished.
     #[error("recording: {0}")]
-    Record(String),
-    #[error("{0}")]
-    ChildFailed(String),
+    Record(#[from] RecordError),
+    /// The collector could not pass the run's messages on to the recording and the metrics.
+    #[error("recording: {0}")]
+    Recording(#[from] RecordingError),
+    /// The plant process failed (it ended otherwise than by finishing its steps).
+    #[error("the plant {0}")]
+    PlantFailed(ExitCause),
+    /// The plant ended, but the collector got no new step for `patience_s`.
+    #[error(
+        "the recorder received nothing from the plant for {patience_s} s after the plant ended (its last complete step: {stalled_at}); an iceoryx2 connection between them is broken"
+    )]
+    RecorderStalled { stalled_at: u64, patience_s: u64 },
+    #[error("the collector thread ended before it was ready")]
+    CollectorNotReady,
+    #[error("the collector thread panicked")]
+    CollectorPanicked,
+}
+
+/// Why the collector could not pass the run's messages on to its sinks (the recorder, the
+/// metrics).
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    #[error(transparent)]
+    Sink(SinkError),
+    /// A connection failed while the collector took the last messages after the steps.
+    #[error(transparent)]
+    Ipc(IpcError),
+    /// The supervisor aborted the collector while it took the last messages.
+    #[error("aborted")]
+    Aborted,
+    /// The plant received the control of `vehicle` for `step`, but its record (published
+    /// before the control) did not come.
+    #[error(
+        "the record of vehicle {vehicle} for step {step} did not arrive although the plant received its control (records of it so far: {recorded}, the last sequence number {last_seq}, held back: {})",
+        held_back(.held)
+    )]
+    MissingRecord {
+        vehicle: usize,
+        step: u64,
+        recorded: u64,
+        last_seq: u64,
+        /// The step and phase of the record held back for a later step, if any.
+        held: Option<(u64, u8)>,
+    },
+}
+
+fn held_back(held: &Option<(u64, u8)>) -> String {
+    match held {
+        Some((step, phase)) => format!("step {step} phase {phase}"),
+        None => "none".to_string(),
+    }
 }
 
 /// Messages from the supervisor's main thread and the children's log readers to the

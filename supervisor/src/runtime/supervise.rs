@@ -24,6 +24,7 @@ use platoon_model::{
 };
 use std::sync::atomic::Ordering;
 use std::sync::{mpsc, Arc};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// How long the plant gets to end the run after a signal before everything is killed.
@@ -130,7 +131,7 @@ struct Supervisor<'a> {
     /// The run is ending (a signal, or the plant is done): exits are no longer faults.
     ending: bool,
     plant_exit: Option<ExitCause>,
-    failure: Option<String>,
+    failure: Option<RuntimeError>,
     /// Notices for the plant, not sent yet.
     notices: Vec<(usize, NoticeKind, Option<ExitCause>, i32)>,
 }
@@ -225,17 +226,7 @@ impl Supervisor<'_> {
                 (ChildChange::Exited(cause), role) => {
                     // an agent that ends normally was told to (the plant's STOP)
                     let scheduled = c.kill_scheduled || cause.is_success();
-                    let _ = self.notes.send(Note::Event(Event::new(
-                        0,
-                        0.0,
-                        c.vehicle().map(|v| v as u32),
-                        EventDetail::ProcessExit {
-                            process: c.name.clone(),
-                            pid: c.pid as u32,
-                            cause,
-                            scheduled: c.kill_scheduled,
-                        },
-                    )));
+                    let _ = self.notes.send(exit_note(c, cause));
                     match role {
                         Role::Plant => self.plant_exit = Some(cause),
                         Role::Agent { vehicle } if !scheduled && !ending => {
@@ -277,36 +268,214 @@ impl Supervisor<'_> {
     }
 }
 
+impl<'a> Supervisor<'a> {
+    fn new(
+        scenario: &Scenario,
+        ns: &'a RunNamespace,
+        run: &'a ProcessRun,
+        notes: mpsc::Sender<Note>,
+    ) -> Self {
+        let n = scenario.platoon.followers + 1;
+        Supervisor {
+            scenario_toml: scenario.to_toml(),
+            ns,
+            run,
+            notes,
+            children: Vec::with_capacity(n + 1),
+            restarts: vec![0; n],
+            unscheduled: Vec::new(),
+            ending: false,
+            plant_exit: None,
+            failure: None,
+            notices: Vec::new(),
+        }
+    }
+
+    /// Starts the plant, then every agent (they join the plant once it listens); a child that
+    /// cannot be started is the run's failure.
+    fn start_all(&mut self) {
+        let plant_args = vec![
+            "__plant".into(),
+            "--mode".into(),
+            self.run.pacing.name().into(),
+        ];
+        let started = self
+            .start(Role::Plant, "plant".into(), plant_args)
+            .and_then(|()| (0..self.restarts.len()).try_for_each(|v| self.start_agent(v)));
+        if let Err(e) = started {
+            self.failure = Some(e);
+        }
+    }
+
+    /// The supervisor's loop, until the plant exits, the collector finishes, the run fails or
+    /// the plant does not end the run within [`END_PATIENCE`] of a stop signal.
+    fn watch<T>(
+        &mut self,
+        ports: &Ports,
+        waitset: &WaitSet<Ipc>,
+        flags: &CollectorFlags,
+        collector: &JoinHandle<T>,
+        steps: u64,
+    ) -> Result<Watched, RuntimeError> {
+        let bar = self.run.progress.then(|| progress_bar(steps));
+        let mut watched = Watched {
+            interrupted: None,
+            hard_stop: false,
+        };
+        let mut end_asked: Option<Instant> = None;
+        let mut recorder_ready = RecorderReady::default();
+        while self.failure.is_none() {
+            if let Some(sig) = signals::stop_signal() {
+                if end_asked.is_none() {
+                    watched.interrupted = Some(sig);
+                    self.ending = true;
+                    end_asked = Some(Instant::now());
+                    ports.notice(0, NoticeKind::EndRun, None, 0)?;
+                } else if end_asked.is_some_and(|t| t.elapsed() > END_PATIENCE) {
+                    watched.hard_stop = true;
+                    break;
+                }
+            }
+            while let Some(r) = ipc("receive request", ports.requests.receive())? {
+                let r = *r;
+                self.execute(&r)?;
+            }
+            self.poll_children();
+            recorder_ready.send_when_due(ports, flags, &self.notes)?;
+            for (v, kind, cause, signal) in std::mem::take(&mut self.notices) {
+                ports.notice(v, kind, cause, signal)?;
+            }
+            if let Some(cause) = self.plant_exit {
+                self.ending = true;
+                if !cause.is_success() && watched.interrupted.is_none() {
+                    self.failure = Some(RuntimeError::PlantFailed(cause));
+                }
+                break;
+            }
+            if collector.is_finished() {
+                break;
+            }
+            if let Some(b) = &bar {
+                b.set_position(flags.progress.load(Ordering::Relaxed));
+            }
+            ipc(
+                "supervisor wait",
+                waitset.wait_and_process_once_with_timeout(
+                    |_| {
+                        ports.supervise.try_wait(|_| {}).ok();
+                        CallbackProgression::Continue
+                    },
+                    LOOP_WAIT,
+                ),
+            )?;
+        }
+        if let Some(b) = &bar {
+            b.finish_and_clear();
+        }
+        Ok(watched)
+    }
+
+    /// Stops and reaps every child (the agents end on the plant's STOP; a failed or hard-stopped
+    /// run does not wait for them), tells the collector when no `End` record will come, and
+    /// waits for the children's log readers.
+    fn stop_all(&mut self, hard_stop: bool, flags: &CollectorFlags) {
+        self.ending = true;
+        let patience = if self.failure.is_none() && !hard_stop {
+            Duration::from_secs(2)
+        } else {
+            Duration::ZERO
+        };
+        let notes = self.notes.clone();
+        stop_children(&mut self.children, patience, |c| {
+            let _ = notes.send(exit_note(c, c.exit.expect("reaped")));
+        });
+        drop(notes);
+        if self.plant_exit.is_none_or(|c| !c.is_success()) || hard_stop {
+            // no End record will come: the collector keeps the complete steps it has
+            flags.abort.store(true, Ordering::SeqCst);
+        }
+        for c in self.children.iter_mut() {
+            if let Some(h) = c.log_reader.take() {
+                let _ = h.join();
+            }
+        }
+    }
+}
+
+/// How the supervisor's loop ended.
+struct Watched {
+    /// The stop signal that ended the run.
+    interrupted: Option<i32>,
+    /// The plant did not end the run in time after the signal.
+    hard_stop: bool,
+}
+
+/// The event of `c`'s exit, for the recording.
+fn exit_note(c: &ChildProc, cause: ExitCause) -> Note {
+    Note::Event(Event::new(
+        0,
+        0.0,
+        c.vehicle().map(|v| v as u32),
+        EventDetail::ProcessExit {
+            process: c.name.clone(),
+            pid: c.pid as u32,
+            cause,
+            scheduled: c.kill_scheduled,
+        },
+    ))
+}
+
+fn progress_bar(steps: u64) -> indicatif::ProgressBar {
+    let b = indicatif::ProgressBar::new(steps);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} steps ({per_sec})",
+        )
+        .expect("valid template"),
+    );
+    b
+}
+
+type Collector = JoinHandle<Result<Collected, RuntimeError>>;
+
+/// Starts the collector thread and waits until its ports and recorder are open (or returns
+/// why they could not be).
+fn start_collector(
+    scenario: &Scenario,
+    ns: &RunNamespace,
+    run: &ProcessRun,
+    flags: &Arc<CollectorFlags>,
+    notes: mpsc::Receiver<Note>,
+) -> Result<Collector, RuntimeError> {
+    let (ready_tx, ready_rx) = mpsc::channel::<()>();
+    let collector = {
+        let scenario = scenario.clone();
+        let ns = ns.clone();
+        let flags = flags.clone();
+        let run = run.clone();
+        std::thread::spawn(move || collect(&scenario, &ns, &run, &flags, notes, ready_tx))
+    };
+    match ready_rx.recv() {
+        Ok(()) => Ok(collector),
+        // it ended before it was ready: its error
+        Err(_) => Err(match collector.join() {
+            Ok(Err(e)) => e,
+            Ok(Ok(_)) | Err(_) => RuntimeError::CollectorNotReady,
+        }),
+    }
+}
+
+/// The run: the collector, the ports, the children, the supervisor's loop, then the end of
+/// everything and the collector's results.
 fn supervise(
     scenario: &Scenario,
     run: &ProcessRun,
     ns: &RunNamespace,
     started: Instant,
 ) -> Result<ProcessOutcome, RuntimeError> {
-    let n = scenario.platoon.followers + 1;
     let (notes_tx, notes_rx) = mpsc::channel::<Note>();
     let flags = Arc::new(CollectorFlags::default());
-    let (ready_tx, ready_rx) = mpsc::channel::<Result<(), RuntimeError>>();
-
-    let collector = {
-        let scenario = scenario.clone();
-        let ns = ns.clone();
-        let flags = flags.clone();
-        let run = run.clone();
-        std::thread::spawn(move || collect(&scenario, &ns, &run, &flags, notes_rx, ready_tx))
-    };
-    match ready_rx.recv() {
-        Ok(Ok(())) => {}
-        Ok(Err(e)) => {
-            let _ = collector.join();
-            return Err(e);
-        }
-        Err(_) => {
-            return Err(RuntimeError::ChildFailed(
-                "the collector thread ended before it was ready".into(),
-            ))
-        }
-    }
+    let collector = start_collector(scenario, ns, run, &flags, notes_rx)?;
     let node = create_node(ns, "supervisor", SignalHandlingMode::Disabled)?;
     let ports = Ports::open(&node, ns)?;
     let waitset = platoon_model::services::waitset()?;
@@ -314,123 +483,10 @@ fn supervise(
         "attach supervise",
         waitset.attach_notification(&ports.supervise),
     )?;
-
-    let mut sup = Supervisor {
-        scenario_toml: scenario.to_toml(),
-        ns,
-        run,
-        notes: notes_tx,
-        children: Vec::with_capacity(n + 1),
-        restarts: vec![0; n],
-        unscheduled: Vec::new(),
-        ending: false,
-        plant_exit: None,
-        failure: None,
-        notices: Vec::new(),
-    };
-    // the plant first: the agents join it once it listens
-    let plant_args = vec!["__plant".into(), "--mode".into(), run.pacing.name().into()];
-    let started_all = sup
-        .start(Role::Plant, "plant".into(), plant_args)
-        .and_then(|()| (0..n).try_for_each(|v| sup.start_agent(v)));
-    if let Err(e) = started_all {
-        sup.failure = Some(e.to_string());
-    }
-
-    let bar = run.progress.then(|| {
-        let b = indicatif::ProgressBar::new(scenario.time.steps());
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{spinner} [{elapsed_precise}] {wide_bar} {pos}/{len} steps ({per_sec})",
-            )
-            .expect("valid template"),
-        );
-        b
-    });
-    let mut interrupted = None;
-    let mut end_asked: Option<Instant> = None;
-    let mut hard_stop = false;
-    let mut recorder_ready = RecorderReady::default();
-    while sup.failure.is_none() {
-        if let Some(sig) = signals::stop_signal() {
-            if end_asked.is_none() {
-                interrupted = Some(sig);
-                sup.ending = true;
-                end_asked = Some(Instant::now());
-                ports.notice(0, NoticeKind::EndRun, None, 0)?;
-            } else if end_asked.is_some_and(|t| t.elapsed() > END_PATIENCE) {
-                hard_stop = true;
-                break;
-            }
-        }
-        while let Some(r) = ipc("receive request", ports.requests.receive())? {
-            let r = *r;
-            sup.execute(&r)?;
-        }
-        sup.poll_children();
-        recorder_ready.send_when_due(&ports, &flags, &sup.notes)?;
-        for (v, kind, cause, signal) in std::mem::take(&mut sup.notices) {
-            ports.notice(v, kind, cause, signal)?;
-        }
-        if let Some(cause) = sup.plant_exit {
-            sup.ending = true;
-            if !cause.is_success() && interrupted.is_none() {
-                sup.failure = Some(format!("the plant {cause}"));
-            }
-            break;
-        }
-        if collector.is_finished() {
-            break;
-        }
-        if let Some(b) = &bar {
-            b.set_position(flags.progress.load(Ordering::Relaxed));
-        }
-        ipc(
-            "supervisor wait",
-            waitset.wait_and_process_once_with_timeout(
-                |_| {
-                    ports.supervise.try_wait(|_| {}).ok();
-                    CallbackProgression::Continue
-                },
-                LOOP_WAIT,
-            ),
-        )?;
-    }
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
-    sup.ending = true;
-    // The agents end on the plant's STOP; a failed or interrupted run does not wait for them.
-    let patience = if sup.failure.is_none() && !hard_stop {
-        Duration::from_secs(2)
-    } else {
-        Duration::ZERO
-    };
-    let notes = sup.notes.clone();
-    stop_children(&mut sup.children, patience, |c| {
-        let cause = c.exit.expect("reaped");
-        let _ = notes.send(Note::Event(Event::new(
-            0,
-            0.0,
-            c.vehicle().map(|v| v as u32),
-            EventDetail::ProcessExit {
-                process: c.name.clone(),
-                pid: c.pid as u32,
-                cause,
-                scheduled: c.kill_scheduled,
-            },
-        )));
-    });
-    drop(notes);
-    if sup.plant_exit.is_none_or(|c| !c.is_success()) || hard_stop {
-        // no End record will come: the collector keeps the complete steps it has
-        flags.abort.store(true, Ordering::SeqCst);
-    }
-    for c in sup.children.iter_mut() {
-        if let Some(h) = c.log_reader.take() {
-            let _ = h.join();
-        }
-    }
+    let mut sup = Supervisor::new(scenario, ns, run, notes_tx);
+    sup.start_all();
+    let watched = sup.watch(&ports, &waitset, &flags, &collector, scenario.time.steps())?;
+    sup.stop_all(watched.hard_stop, &flags);
     let Supervisor {
         notes: notes_tx,
         children,
@@ -440,14 +496,14 @@ fn supervise(
     } = sup;
     drop(notes_tx);
     if let Some(stalled_at) = await_collector(&collector, &flags) {
-        failure.get_or_insert(format!(
-            "the recorder received nothing from the plant for {} s after the plant ended (its last complete step: {stalled_at}); an iceoryx2 connection between them is broken",
-            COLLECTOR_PATIENCE.as_secs()
-        ));
+        failure.get_or_insert(RuntimeError::RecorderStalled {
+            stalled_at,
+            patience_s: COLLECTOR_PATIENCE.as_secs(),
+        });
     }
     let collected = collector
         .join()
-        .map_err(|_| RuntimeError::ChildFailed("the collector thread panicked".into()))?;
+        .map_err(|_| RuntimeError::CollectorPanicked)?;
     let wall_s = started.elapsed().as_secs_f64();
     if let Some(f) = failure {
         if let Ok(Collected {
@@ -459,7 +515,7 @@ fn supervise(
                 r.path.display()
             );
         }
-        return Err(RuntimeError::ChildFailed(f));
+        return Err(f);
     }
     let c = collected?;
     drop(children);
@@ -469,7 +525,7 @@ fn supervise(
         notable: c.notable,
         recording: c.recording,
         wall_s,
-        interrupted,
+        interrupted: watched.interrupted,
         unscheduled,
         streams: c.streams,
         supervisor_cpu_s: c.cpu_s,
