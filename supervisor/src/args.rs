@@ -71,13 +71,20 @@ fn parse_seed(s: &str) -> Result<u64, String> {
     })
 }
 
+/// A controller name that names none (`--controller`, `--controllers`).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "unknown controller `{name}`: expected one of {}",
+    ControllerKind::ALL.map(|k| k.name()).join(", ")
+)]
+pub(crate) struct UnknownController {
+    name: String,
+}
+
 /// clap's parser of a controller name (`--controller`, `--controllers`).
-pub(crate) fn parse_controller(s: &str) -> Result<ControllerKind, String> {
-    ControllerKind::parse(s).ok_or_else(|| {
-        format!(
-            "unknown controller `{s}`: expected one of {}",
-            ControllerKind::ALL.map(|k| k.name()).join(", ")
-        )
+pub(crate) fn parse_controller(s: &str) -> Result<ControllerKind, UnknownController> {
+    ControllerKind::parse(s).ok_or_else(|| UnknownController {
+        name: s.to_string(),
     })
 }
 

@@ -40,13 +40,26 @@ const POLL: Duration = Duration::from_millis(5);
 #[derive(Debug, thiserror::Error)]
 pub enum LiveError {
     #[error("--live `{addr}`: expected HOST:PORT, e.g. 127.0.0.1:8765 ({reason})")]
-    Address { addr: String, reason: String },
+    Address {
+        addr: String,
+        #[source]
+        reason: AddressError,
+    },
     #[error("--live `{addr}`: cannot listen there: {source}")]
     Bind {
         addr: String,
         #[source]
         source: std::io::Error,
     },
+}
+
+/// Why `--live ADDR` names no address to listen on.
+#[derive(Debug, thiserror::Error)]
+pub enum AddressError {
+    #[error(transparent)]
+    Resolve(std::io::Error),
+    #[error("it names no address")]
+    NoAddress,
 }
 
 /// What the server and its client threads share.
@@ -77,15 +90,15 @@ pub struct LiveServer {
 impl LiveServer {
     /// Listens on `addr` (HOST:PORT; port 0 picks a free one) and accepts clients from now on.
     pub fn bind(addr: &str) -> Result<LiveServer, LiveError> {
-        let bad = |reason: String| LiveError::Address {
+        let bad = |reason: AddressError| LiveError::Address {
             addr: addr.to_string(),
             reason,
         };
         let resolved = addr
             .to_socket_addrs()
-            .map_err(|e| bad(e.to_string()))?
+            .map_err(|e| bad(AddressError::Resolve(e)))?
             .next()
-            .ok_or_else(|| bad("it names no address".into()))?;
+            .ok_or_else(|| bad(AddressError::NoAddress))?;
         let listener = TcpListener::bind(resolved).map_err(|source| LiveError::Bind {
             addr: addr.to_string(),
             source,

@@ -146,11 +146,47 @@ pub enum OutputError {
         expected: &'static str,
     },
     #[error("{output}: cannot write there: {reason}")]
-    Unwritable { output: String, reason: String },
+    Unwritable {
+        output: String,
+        #[source]
+        reason: Unwritable,
+    },
     #[error("{output}: another platoon command{holder} is writing it")]
     Busy { output: String, holder: String },
     #[error("{output}: expected a file name")]
     NoFileName { output: String },
+}
+
+/// Why the place of an output takes no file.
+#[derive(Debug, thiserror::Error)]
+pub enum Unwritable {
+    /// The file or its directory could not be looked at.
+    #[error(transparent)]
+    Io(std::io::Error),
+    #[error("{} is not a directory", .0.display())]
+    NotADirectory(PathBuf),
+    #[error("the directory {} does not exist", .0.display())]
+    NoDirectory(PathBuf),
+    #[error("{}: {source}", .dir.display())]
+    Directory {
+        dir: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot create the directory: {0}")]
+    CreateDirectory(#[source] std::io::Error),
+    #[error("cannot create files in {}: {source}", .dir.display())]
+    CreateFiles {
+        dir: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot lock {}: {source}", .path.display())]
+    Lock {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 /// The outputs of a command, checked and locked; the locks are released (and their files
@@ -208,7 +244,7 @@ pub fn claim_in_dir(
     force: bool,
 ) -> Result<Claim, OutputError> {
     let label = format!("{option} {}", dir.display());
-    let unwritable = |reason: String| OutputError::Unwritable {
+    let unwritable = |reason: Unwritable| OutputError::Unwritable {
         output: label.clone(),
         reason,
     };
@@ -225,19 +261,18 @@ pub fn claim_in_dir(
             })
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => return Err(unwritable(e.to_string())),
+        Err(e) => return Err(unwritable(Unwritable::Io(e))),
     }
     // The directory is new: nothing in it can be an input or an existing file.
     let mut ancestor = dir.parent();
     while let Some(a) = ancestor.filter(|a| !a.as_os_str().is_empty()) {
         match std::fs::metadata(a) {
             Ok(m) if m.is_dir() => break,
-            Ok(_) => return Err(unwritable(format!("{} is not a directory", a.display()))),
+            Ok(_) => return Err(unwritable(Unwritable::NotADirectory(a.to_path_buf()))),
             Err(_) => ancestor = a.parent(),
         }
     }
-    std::fs::create_dir_all(dir)
-        .map_err(|e| unwritable(format!("cannot create the directory: {e}")))?;
+    std::fs::create_dir_all(dir).map_err(|e| unwritable(Unwritable::CreateDirectory(e)))?;
     claim(inputs, &outputs, force).inspect_err(|_| {
         let _ = std::fs::remove_dir(dir);
     })
@@ -355,20 +390,24 @@ fn check(out: &Output) -> Result<Identity, OutputError> {
         return Err(OutputError::NoFileName { output: label });
     };
     let dir = dir_of(&out.path);
-    let unwritable = |reason: String| OutputError::Unwritable {
+    let unwritable = |reason: Unwritable| OutputError::Unwritable {
         output: label.clone(),
         reason,
     };
     let resolved_dir = match std::fs::metadata(dir) {
-        Ok(m) if m.is_dir() => std::fs::canonicalize(dir).map_err(|e| unwritable(e.to_string()))?,
-        Ok(_) => return Err(unwritable(format!("{} is not a directory", dir.display()))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err(unwritable(format!(
-                "the directory {} does not exist",
-                dir.display()
-            )))
+        Ok(m) if m.is_dir() => {
+            std::fs::canonicalize(dir).map_err(|e| unwritable(Unwritable::Io(e)))?
         }
-        Err(e) => return Err(unwritable(format!("{}: {e}", dir.display()))),
+        Ok(_) => return Err(unwritable(Unwritable::NotADirectory(dir.to_path_buf()))),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(unwritable(Unwritable::NoDirectory(dir.to_path_buf())))
+        }
+        Err(source) => {
+            return Err(unwritable(Unwritable::Directory {
+                dir: dir.to_path_buf(),
+                source,
+            }))
+        }
     };
     let existing = match std::fs::symlink_metadata(&out.path) {
         Ok(m) if m.file_type().is_file() => Some(Existing {
@@ -383,7 +422,7 @@ fn check(out: &Output) -> Result<Identity, OutputError> {
             })
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-        Err(e) => return Err(unwritable(e.to_string())),
+        Err(e) => return Err(unwritable(Unwritable::Io(e))),
     };
     Ok(Identity {
         path: resolved_dir.join(name),
@@ -428,7 +467,7 @@ impl Lock {
             .unwrap_or_default();
         let dir = dir_of(&out.path);
         let path = dir.join(format!(".{name}.lock"));
-        let unwritable = |reason: String| OutputError::Unwritable {
+        let unwritable = |reason: Unwritable| OutputError::Unwritable {
             output: out.label(),
             reason,
         };
@@ -443,8 +482,11 @@ impl Lock {
                 .mode(0o644)
                 .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
                 .open(&path)
-                .map_err(|e| {
-                    unwritable(format!("cannot create files in {}: {e}", dir.display()))
+                .map_err(|source| {
+                    unwritable(Unwritable::CreateFiles {
+                        dir: dir.to_path_buf(),
+                        source,
+                    })
                 })?;
             match file.try_lock() {
                 Ok(()) => {}
@@ -463,10 +505,10 @@ impl Lock {
                     });
                 }
                 Err(std::fs::TryLockError::Error(e)) => {
-                    return Err(unwritable(format!("cannot lock {}: {e}", path.display())));
+                    return Err(unwritable(Unwritable::Lock { path, source: e }));
                 }
             }
-            let locked = file.metadata().map_err(|e| unwritable(e.to_string()))?;
+            let locked = file.metadata().map_err(|e| unwritable(Unwritable::Io(e)))?;
             let current = std::fs::symlink_metadata(&path).ok();
             if current.is_some_and(|c| c.dev() == locked.dev() && c.ino() == locked.ino()) {
                 let mut f = &file;

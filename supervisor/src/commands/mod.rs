@@ -3,8 +3,8 @@
 //! "Commands").
 //!
 //! The commands share only what lies below them (the scenario arguments, the error type,
-//! running and measuring a run, the outputs, the tables); none imports another but `compare`
-//! and `plant`/`vehicle-agent` theirs ([`child`]).
+//! running and measuring a run, the outputs, the tables); none imports another, and `plant`
+//! and `vehicle-agent` share [`child`].
 
 mod bench;
 mod child;
