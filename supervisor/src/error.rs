@@ -268,3 +268,45 @@ pub(crate) fn truncation_note(file: &Path, broke: &Break) -> String {
         file.display()
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runtime::RecordingError;
+    use std::error::Error;
+
+    #[test]
+    fn a_failure_reads_as_before_and_keeps_its_cause() {
+        let e = CliError::from(RuntimeError::Spawn {
+            what: "plant".into(),
+            source: std::io::Error::other("no such file"),
+        });
+        assert_eq!(
+            (e.to_string(), e.exit_code()),
+            ("cannot start plant: no such file".into(), 1)
+        );
+        assert_eq!(e.source().unwrap().to_string(), "no such file");
+
+        let e = CliError::from(RuntimeError::Recording(RecordingError::Sink(
+            "disk full".into(),
+        )));
+        assert_eq!(e.to_string(), "recording: disk full");
+        assert_eq!(e.source().unwrap().to_string(), "disk full");
+
+        let e = CliError::from(WriteError {
+            path: "out/m.json".into(),
+            source: std::io::Error::other("read-only"),
+        });
+        assert_eq!(e.to_string(), "out/m.json: cannot write: read-only");
+        assert_eq!(e.source().unwrap().to_string(), "read-only");
+
+        let e = CliError::Diverged {
+            at: Some((504, 0.504)),
+        };
+        assert!(
+            e.to_string()
+                .starts_with("the platoon diverged at step 504 (t = 0.504 s): a state"),
+            "{e}"
+        );
+    }
+}

@@ -18,9 +18,12 @@ pub mod signals;
 
 pub use args::Mode;
 pub use commands::{command_line, execute, plant_main, sweep, vehicle_agent_main, Cli, Command};
-pub use error::CliError;
+pub use error::{
+    BenchError, CliError, InfoError, InspectError, PlotCommandError, RecoverCommandError,
+    SceneGrowthError,
+};
 pub use fused::{diverged, run_fused, run_fused_with, FusedEnd, DIVERGENCE_LIMIT_M};
-pub use live::{LiveError, LiveServer};
+pub use live::{AddressError, LiveError, LiveServer};
 pub use measure::{run_and_measure, run_fused_recorded, FaultReport, MetricsReport};
 pub use platoon_analysis::{
     ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
@@ -31,7 +34,8 @@ pub use platoon_model::sink::{
 };
 pub use platoon_recording::{RecordError, RecordSummary, Recorder};
 pub use runtime::{
-    run_processes, Pacing, ProcessOutcome, ProcessRun, RuntimeError, StreamCount, Unscheduled,
+    run_processes, Pacing, ProcessOutcome, ProcessRun, RecordingError, RuntimeError, StreamCount,
+    Unscheduled,
 };
 
 /// Quiets iceoryx2's own logger (it would print a warning about its missing config file);
