@@ -11,14 +11,14 @@
 //!   to the end of the command, so a second command on the same output exits 2 and leaves the
 //!   first one's file alone.
 //! - A file is written as a temporary file of its own beside it ([`temp_path`]) and renamed over
-//!   the output when complete.
+//!   the output when complete ([`write_atomically`]).
 //!
-//! Every problem is an [`OutputError`] (exit 2) that names the option and the path.
+//! Every problem of the checks is an [`OutputError`] (exit 2) that names the option and the
+//! path; a write that fails is a [`WriteError`] (exit 1).
 
 use platoon_model::file_kind;
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Write};
-use std::os::fd::AsRawFd;
 use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
 use std::path::{Component, Path, PathBuf};
 
@@ -146,11 +146,47 @@ pub enum OutputError {
         expected: &'static str,
     },
     #[error("{output}: cannot write there: {reason}")]
-    Unwritable { output: String, reason: String },
+    Unwritable {
+        output: String,
+        #[source]
+        reason: Unwritable,
+    },
     #[error("{output}: another platoon command{holder} is writing it")]
     Busy { output: String, holder: String },
     #[error("{output}: expected a file name")]
     NoFileName { output: String },
+}
+
+/// Why the place of an output takes no file.
+#[derive(Debug, thiserror::Error)]
+pub enum Unwritable {
+    /// The file or its directory could not be looked at.
+    #[error(transparent)]
+    Io(std::io::Error),
+    #[error("{} is not a directory", .0.display())]
+    NotADirectory(PathBuf),
+    #[error("the directory {} does not exist", .0.display())]
+    NoDirectory(PathBuf),
+    #[error("{}: {source}", .dir.display())]
+    Directory {
+        dir: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot create the directory: {0}")]
+    CreateDirectory(#[source] std::io::Error),
+    #[error("cannot create files in {}: {source}", .dir.display())]
+    CreateFiles {
+        dir: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot lock {}: {source}", .path.display())]
+    Lock {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 /// The outputs of a command, checked and locked; the locks are released (and their files
@@ -208,7 +244,7 @@ pub fn claim_in_dir(
     force: bool,
 ) -> Result<Claim, OutputError> {
     let label = format!("{option} {}", dir.display());
-    let unwritable = |reason: String| OutputError::Unwritable {
+    let unwritable = |reason: Unwritable| OutputError::Unwritable {
         output: label.clone(),
         reason,
     };
@@ -225,19 +261,18 @@ pub fn claim_in_dir(
             })
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => return Err(unwritable(e.to_string())),
+        Err(e) => return Err(unwritable(Unwritable::Io(e))),
     }
     // The directory is new: nothing in it can be an input or an existing file.
     let mut ancestor = dir.parent();
     while let Some(a) = ancestor.filter(|a| !a.as_os_str().is_empty()) {
         match std::fs::metadata(a) {
             Ok(m) if m.is_dir() => break,
-            Ok(_) => return Err(unwritable(format!("{} is not a directory", a.display()))),
+            Ok(_) => return Err(unwritable(Unwritable::NotADirectory(a.to_path_buf()))),
             Err(_) => ancestor = a.parent(),
         }
     }
-    std::fs::create_dir_all(dir)
-        .map_err(|e| unwritable(format!("cannot create the directory: {e}")))?;
+    std::fs::create_dir_all(dir).map_err(|e| unwritable(Unwritable::CreateDirectory(e)))?;
     claim(inputs, &outputs, force).inspect_err(|_| {
         let _ = std::fs::remove_dir(dir);
     })
@@ -264,6 +299,34 @@ pub fn default_recording(name: &str) -> Result<PathBuf, OutputError> {
 }
 
 pub use platoon_recording::temp_path;
+
+/// A file that could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: cannot write: {source}", .path.display())]
+pub struct WriteError {
+    pub path: PathBuf,
+    #[source]
+    pub source: std::io::Error,
+}
+
+/// Writes `bytes` to `path` through a temporary file of its own in the same directory, so that a
+/// reader never sees half a file (the output was checked and locked by [`claim`]).
+pub fn write_atomically(path: &Path, bytes: impl AsRef<[u8]>) -> Result<(), WriteError> {
+    let tmp = temp_path(path, "tmp");
+    let written = File::options()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .and_then(|mut f| f.write_all(bytes.as_ref()).and_then(|()| f.sync_all()))
+        .and_then(|()| std::fs::rename(&tmp, path));
+    written.map_err(|source| {
+        let _ = std::fs::remove_file(&tmp);
+        WriteError {
+            path: path.to_path_buf(),
+            source,
+        }
+    })
+}
 
 /// Where an output is, to tell whether two names are the same file.
 #[derive(Debug)]
@@ -327,20 +390,24 @@ fn check(out: &Output) -> Result<Identity, OutputError> {
         return Err(OutputError::NoFileName { output: label });
     };
     let dir = dir_of(&out.path);
-    let unwritable = |reason: String| OutputError::Unwritable {
+    let unwritable = |reason: Unwritable| OutputError::Unwritable {
         output: label.clone(),
         reason,
     };
     let resolved_dir = match std::fs::metadata(dir) {
-        Ok(m) if m.is_dir() => std::fs::canonicalize(dir).map_err(|e| unwritable(e.to_string()))?,
-        Ok(_) => return Err(unwritable(format!("{} is not a directory", dir.display()))),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            return Err(unwritable(format!(
-                "the directory {} does not exist",
-                dir.display()
-            )))
+        Ok(m) if m.is_dir() => {
+            std::fs::canonicalize(dir).map_err(|e| unwritable(Unwritable::Io(e)))?
         }
-        Err(e) => return Err(unwritable(format!("{}: {e}", dir.display()))),
+        Ok(_) => return Err(unwritable(Unwritable::NotADirectory(dir.to_path_buf()))),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return Err(unwritable(Unwritable::NoDirectory(dir.to_path_buf())))
+        }
+        Err(source) => {
+            return Err(unwritable(Unwritable::Directory {
+                dir: dir.to_path_buf(),
+                source,
+            }))
+        }
     };
     let existing = match std::fs::symlink_metadata(&out.path) {
         Ok(m) if m.file_type().is_file() => Some(Existing {
@@ -355,7 +422,7 @@ fn check(out: &Output) -> Result<Identity, OutputError> {
             })
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => None,
-        Err(e) => return Err(unwritable(e.to_string())),
+        Err(e) => return Err(unwritable(Unwritable::Io(e))),
     };
     Ok(Identity {
         path: resolved_dir.join(name),
@@ -382,8 +449,9 @@ fn sniff(path: &Path, kind: Kind) -> bool {
     file.take(limit).read_to_end(&mut bytes).is_ok() && kind.written_by_platoon(&bytes)
 }
 
-/// An exclusive `flock` of `.NAME.lock` beside an output; the file holds the holder's pid and
-/// is removed when the lock is released.
+/// An exclusive lock ([`File::try_lock`], a `flock` on Linux) of `.NAME.lock` beside an output,
+/// held as long as the file is open; the file holds the holder's pid and is removed when the
+/// lock is released.
 #[derive(Debug)]
 struct Lock {
     path: PathBuf,
@@ -399,7 +467,7 @@ impl Lock {
             .unwrap_or_default();
         let dir = dir_of(&out.path);
         let path = dir.join(format!(".{name}.lock"));
-        let unwritable = |reason: String| OutputError::Unwritable {
+        let unwritable = |reason: Unwritable| OutputError::Unwritable {
             output: out.label(),
             reason,
         };
@@ -414,13 +482,15 @@ impl Lock {
                 .mode(0o644)
                 .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
                 .open(&path)
-                .map_err(|e| {
-                    unwritable(format!("cannot create files in {}: {e}", dir.display()))
+                .map_err(|source| {
+                    unwritable(Unwritable::CreateFiles {
+                        dir: dir.to_path_buf(),
+                        source,
+                    })
                 })?;
-            // SAFETY: flock on a descriptor this function owns.
-            if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) } != 0 {
-                let e = std::io::Error::last_os_error();
-                if e.raw_os_error() == Some(libc::EWOULDBLOCK) {
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => {
                     let mut pid = String::new();
                     let _ = (&file).take(32).read_to_string(&mut pid);
                     let pid = pid.trim();
@@ -434,9 +504,11 @@ impl Lock {
                         holder,
                     });
                 }
-                return Err(unwritable(format!("cannot lock {}: {e}", path.display())));
+                Err(std::fs::TryLockError::Error(e)) => {
+                    return Err(unwritable(Unwritable::Lock { path, source: e }));
+                }
             }
-            let locked = file.metadata().map_err(|e| unwritable(e.to_string()))?;
+            let locked = file.metadata().map_err(|e| unwritable(Unwritable::Io(e)))?;
             let current = std::fs::symlink_metadata(&path).ok();
             if current.is_some_and(|c| c.dev() == locked.dev() && c.ino() == locked.ino()) {
                 let mut f = &file;
