@@ -1,0 +1,164 @@
+//! The channels of a recording: every schema and channel, registered up front in a fixed
+//! order (the truth, then per vehicle sensor, actuation, control, v2v and observer, then the
+//! events, the log, the scene and the transforms).
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+
+use mcap::{McapError, Writer};
+use platoon_model::topics::mcap as topic;
+use platoon_model::{Beacon, Control, ObserverTelemetry};
+use serde_json::Value;
+
+use super::schemas::{
+    event_schema, truth_schema, FRAME_TRANSFORM_SCHEMA, LOG_SCHEMA, SCENE_UPDATE_SCHEMA,
+};
+use super::sink::Chan;
+use crate::cdr::{
+    ActuationRecord, CdrMessage, SensorRecord, MESSAGE_ENCODING as CDR_MESSAGE_ENCODING,
+    SCHEMA_ENCODING as CDR_SCHEMA_ENCODING,
+};
+
+const JSON: &str = "json";
+const JSONSCHEMA: &str = "jsonschema";
+
+/// One channel of a recording, as a live viewer advertises it.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ChannelSpec {
+    pub topic: String,
+    /// Message encoding (`json` or `cdr`).
+    pub encoding: &'static str,
+    pub schema_name: String,
+    /// Schema encoding (`jsonschema` or `ros2msg`).
+    pub schema_encoding: &'static str,
+    pub schema: String,
+}
+
+pub(super) struct VehicleChans {
+    pub(super) sensor: usize,
+    pub(super) actuation: usize,
+    pub(super) control: usize,
+    pub(super) v2v: usize,
+    pub(super) observer: Option<usize>,
+}
+
+/// Every schema and channel of a recording, registered up front (indices into `chans`).
+pub(super) struct Layout {
+    pub(super) chans: Vec<Chan>,
+    pub(super) names: Vec<String>,
+    pub(super) specs: Vec<ChannelSpec>,
+    pub(super) truth_ch: usize,
+    pub(super) events_ch: usize,
+    pub(super) log_ch: usize,
+    pub(super) scene_ch: usize,
+    pub(super) tf_ch: usize,
+    pub(super) vehicles: Vec<VehicleChans>,
+}
+
+impl Layout {
+    /// Registers the schemas and the channels of a platoon of `n` followers (in the MCAP
+    /// file, if there is one).
+    pub(super) fn register(
+        mut w: Option<&mut Writer<BufWriter<File>>>,
+        n: usize,
+    ) -> Result<Layout, McapError> {
+        let own = |v: Value| serde_json::to_string(&v).expect("a JSON value serializes");
+        let json = |name: &'static str, text: String| (name, JSON, JSONSCHEMA, text);
+        let cdr = |name: &'static str, text: &str| {
+            (
+                name,
+                CDR_MESSAGE_ENCODING,
+                CDR_SCHEMA_ENCODING,
+                text.to_string(),
+            )
+        };
+        // (schema name, message encoding, schema encoding, schema)
+        let schemas: Vec<(&str, &'static str, &'static str, String)> = vec![
+            json("platoon.TruthSample", own(truth_schema())),
+            cdr(SensorRecord::SCHEMA_NAME, SensorRecord::SCHEMA),
+            cdr(ActuationRecord::SCHEMA_NAME, ActuationRecord::SCHEMA),
+            cdr(Control::SCHEMA_NAME, Control::SCHEMA),
+            cdr(Beacon::SCHEMA_NAME, Beacon::SCHEMA),
+            cdr(ObserverTelemetry::SCHEMA_NAME, ObserverTelemetry::SCHEMA),
+            json("platoon.Event", own(event_schema())),
+            json("foxglove.Log", LOG_SCHEMA.to_string()),
+            json("foxglove.SceneUpdate", SCENE_UPDATE_SCHEMA.to_string()),
+            json(
+                "foxglove.FrameTransform",
+                FRAME_TRANSFORM_SCHEMA.to_string(),
+            ),
+        ];
+        let mut ids = Vec::with_capacity(schemas.len());
+        for (name, _, schema_encoding, data) in &schemas {
+            ids.push(match w.as_deref_mut() {
+                Some(w) => w.add_schema(name, schema_encoding, data.as_bytes())?,
+                None => 0,
+            });
+        }
+        let [truth_s, sensor_s, actuation_s, control_s, beacon_s, observer_s, event_s, log_s, scene_s, tf_s] =
+            [0usize, 1, 2, 3, 4, 5, 6, 7, 8, 9];
+
+        let mut chans = Vec::new();
+        let mut names = Vec::new();
+        let mut specs = Vec::new();
+        let no_metadata = BTreeMap::new();
+        let mut channel = |schema: usize, topic: &str| -> Result<usize, McapError> {
+            let (schema_name, encoding, schema_encoding, text) = &schemas[schema];
+            let id = match w.as_deref_mut() {
+                Some(w) => w.add_channel(ids[schema], topic, encoding, &no_metadata)?,
+                None => 0,
+            };
+            let index = chans.len();
+            chans.push(Chan {
+                index,
+                id,
+                sequence: 0,
+                bytes: 0,
+            });
+            names.push(topic.to_string());
+            specs.push(ChannelSpec {
+                topic: topic.to_string(),
+                encoding,
+                schema_name: schema_name.to_string(),
+                schema_encoding,
+                schema: text.clone(),
+            });
+            Ok(index)
+        };
+        let truth_ch = channel(truth_s, topic::TRUTH)?;
+        let mut vehicles = Vec::with_capacity(n + 1);
+        for i in 0..=n {
+            let sensor = channel(sensor_s, &topic::sensor(i))?;
+            let actuation = channel(actuation_s, &topic::actuation(i))?;
+            let control = channel(control_s, &topic::control(i))?;
+            let v2v = channel(beacon_s, &topic::v2v(i))?;
+            let observer = match i {
+                0 => None,
+                _ => Some(channel(observer_s, &topic::observer(i))?),
+            };
+            vehicles.push(VehicleChans {
+                sensor,
+                actuation,
+                control,
+                v2v,
+                observer,
+            });
+        }
+        let events_ch = channel(event_s, topic::EVENTS)?;
+        let log_ch = channel(log_s, topic::LOG)?;
+        let scene_ch = channel(scene_s, topic::SCENE)?;
+        let tf_ch = channel(tf_s, topic::TF)?;
+        Ok(Layout {
+            chans,
+            names,
+            specs,
+            truth_ch,
+            events_ch,
+            log_ch,
+            scene_ch,
+            tf_ch,
+            vehicles,
+        })
+    }
+}

@@ -1,0 +1,548 @@
+//! The MCAP recording of a run (docs/ARCHITECTURE.md, "Recording").
+//!
+//! Every message is decodable from the schema in the file alone. The per-vehicle streams, nine
+//! tenths of the data, are CDR with `ros2msg` schemas ([`crate::cdr`]); the truth contract, the
+//! events and Foxglove's well-known topics are JSON with JSON Schemas:
+//!
+//! | topic                   | schema                                  | encoding | one message per            |
+//! |-------------------------|-----------------------------------------|----------|----------------------------|
+//! | `/plant/truth`          | `platoon.TruthSample`                   | json     | step (the truth contract)  |
+//! | `/vehicle/<i>/sensor`   | `platoon_msgs/msg/SensorSample`         | cdr      | step, vehicles 0..=n       |
+//! | `/vehicle/<i>/actuation`| `platoon_msgs/msg/Actuation`            | cdr      | step, vehicles 0..=n       |
+//! | `/vehicle/<i>/control`  | `platoon_msgs/msg/Control`              | cdr      | step the agent computed    |
+//! | `/vehicle/<i>/v2v`      | `platoon_msgs/msg/Beacon`               | cdr      | step the agent computed    |
+//! | `/vehicle/<i>/observer` | `platoon_msgs/msg/ObserverTelemetry`    | cdr      | step the follower computed |
+//! | `/platoon/events`       | `platoon.Event`                         | json     | event                      |
+//! | `/log`                  | `foxglove.Log`                          | json     | log line                   |
+//! | `/scene`                | `foxglove.SceneUpdate`                  | json     | `scene()` call             |
+//! | `/tf`                   | `foxglove.FrameTransform`               | json     | vehicle per `scene()` call |
+//!
+//! `log_time` = `publish_time` = simulation time in ns, `sequence` counts per channel from 1.
+//! A JSON body is `serde_json` of the whole struct and a CDR body is written field by field, so
+//! the same message always gives the same bytes; the JSON Schemas of our own topics are derived
+//! from the types with `schemars` ([`schemas`]; the CDR schemas are declared with their fields in
+//! [`crate::cdr`]). The Foxglove schemas are vendored from npm `@foxglove/schemas`
+//! (`../schemas/foxglove/`).
+//!
+//! A step reaches the recorder whole ([`StepSink::step`]), so a run stopped in the middle of a
+//! step never records half of it.
+//!
+//! The file is written as `FILE.<pid>-<n>.partial` (a name of its own,
+//! [`temp_path`]) and renamed to `FILE` by [`Recorder::finish`]. Chunks
+//! are assembled in memory and written whole (zstd, ~1 MiB uncompressed), so no placeholder
+//! chunk header sits in the file while a chunk is open: a killed writer leaves its `.partial`
+//! with every chunk written out by [`Recorder::flush`] readable by a linear reader that ignores
+//! the missing end magic (Rust `MessageStream` with `Options::IgnoreEndMagic`, Python
+//! `NonSeekingReader`); of what followed the last flush, chunks closed by size may be there too,
+//! and readers stop at the first incomplete record.
+//! A `Recorder` dropped without `finish()` (an error path, a panic) still completes the MCAP
+//! summary (the crate's `Drop`), but leaves the file under its `.partial` name.
+
+//!
+//! The modules: [`layout`] registers every schema and channel, [`sink`] writes a message to the
+//! file and the taps, [`scene`] makes the Foxglove messages (`/scene`, `/tf`, `/log`) and
+//! [`schemas`] the JSON Schemas.
+
+mod layout;
+mod scene;
+mod schemas;
+mod sink;
+#[cfg(test)]
+mod tests;
+
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use mcap::records::Metadata;
+use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
+use platoon_model::sink::{LogLine, SinkError, StepSink, StepView};
+use platoon_model::{
+    AgentRecord, Beacon, Control, Event, ModeSet, ObserverTelemetry, PlantRow, Scenario,
+    SensorSample, TruthSample,
+};
+
+use crate::cdr::{ActuationRecord, SensorRecord};
+use layout::{Layout, VehicleChans};
+use scene::{LogMsg, Time};
+use sink::{mcap_error, Chan, Sink};
+
+pub use layout::ChannelSpec;
+pub use scene::SCENE_KEYFRAME;
+pub use sink::Tap;
+
+/// Target uncompressed chunk size.
+const CHUNK_SIZE: u64 = 1024 * 1024;
+/// zstd level of the chunks. Measured on the recorded paper run (README, "Performance"): level
+/// 1 took 20% less recorder CPU than the crate's default (3) for a file 0.6% larger (57.7 against
+/// 58.0 MB; with JSON everywhere level 1 was even 9% smaller); lz4 took about 10% less CPU again
+/// but wrote 71.7 MB.
+const ZSTD_LEVEL: u32 = 1;
+/// zstd worker threads. One worker compresses a chunk while the collector goes on reading and
+/// encoding the next: measured on the paper run (farm-bench, 7 pairs), 10% less wall time and
+/// 10% less CPU than compressing on the collector thread, and 15% faster than two workers (which
+/// compete with the platoon for the 2 cores).
+const COMPRESSION_THREADS: u32 = 1;
+
+/// Writes one run to an MCAP file.
+pub struct Recorder {
+    sink: Sink,
+    /// The final path (the file is written at `sink.path` until `finish()`).
+    path: PathBuf,
+    chans: Vec<Chan>,
+    /// The topic of each channel.
+    topic_names: Vec<String>,
+    specs: Vec<ChannelSpec>,
+    truth_ch: usize,
+    events_ch: usize,
+    log_ch: usize,
+    scene_ch: usize,
+    tf_ch: usize,
+    /// Per vehicle 0..=n: its channels.
+    vehicles: Vec<VehicleChans>,
+    /// `vehicle_<i>`, the frame and entity names of `/scene` and `/tf`, for i = 0..=n.
+    frames: Vec<String>,
+    /// `<i>`, the text label of each vehicle in `/scene`.
+    labels: Vec<String>,
+    /// The leader's path points (x, y) not sent yet, after the last one sent.
+    path_tail: Vec<[f64; 2]>,
+    /// Path segments sent so far (their entity ids count up).
+    path_segments: u64,
+    /// When the vehicle entities were last sent [s].
+    vehicles_sent: Option<f64>,
+    /// `/scene` and `/tf` every this many steps (about 50 ms).
+    scene_every: u64,
+}
+
+/// What a finished recording holds.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct RecordSummary {
+    pub path: PathBuf,
+    pub messages: u64,
+    pub bytes: u64,
+    /// Messages per topic.
+    pub topics: BTreeMap<String, u64>,
+    /// Message bytes per topic, before compression.
+    pub topic_bytes: BTreeMap<String, u64>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    #[error("cannot create recording {}: {source}", .path.display())]
+    Create {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("recording {}: {source}", .path.display())]
+    Mcap { path: PathBuf, source: McapError },
+    #[error("cannot write {}: {source}", .path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("recording {}: cannot encode a {what} message as JSON: {source}", .path.display())]
+    Json {
+        path: PathBuf,
+        what: &'static str,
+        source: serde_json::Error,
+    },
+    #[error(
+        "recording {}: no {topic} channel for vehicle {vehicle} (channels exist for vehicles {first}..={last})",
+        .path.display()
+    )]
+    UnknownVehicle {
+        path: PathBuf,
+        topic: &'static str,
+        vehicle: u32,
+        first: u32,
+        last: u32,
+    },
+    #[error("recording {}: cannot rename {} to it: {source}", .to.display(), .from.display())]
+    Rename {
+        from: PathBuf,
+        to: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// A path beside `path` that no other writer uses: `NAME.<pid>-<n>.<suffix>`.
+pub fn temp_path(path: &Path, suffix: &str) -> PathBuf {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static NEXT: AtomicU64 = AtomicU64::new(0);
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!("{name}.{}-{n}.{suffix}", std::process::id()))
+}
+
+/// The run's identity: the metadata record `scenario` and the attachment `scenario.toml`.
+fn write_scenario(
+    writer: &mut Writer<BufWriter<File>>,
+    scenario: &Scenario,
+    scenario_text: &str,
+    mode: &str,
+) -> Result<(), McapError> {
+    let metadata = Metadata {
+        name: "scenario".into(),
+        metadata: BTreeMap::from([
+            ("name".to_string(), scenario.name.clone()),
+            ("seed".to_string(), scenario.seed.to_string()),
+            (
+                "followers".to_string(),
+                scenario.platoon.followers.to_string(),
+            ),
+            (
+                "look_ahead".to_string(),
+                scenario.platoon.look_ahead.to_string(),
+            ),
+            ("mode".to_string(), mode.to_string()),
+            ("resolved_toml".to_string(), scenario.to_toml()),
+        ]),
+    };
+    // Writing the metadata closes the chunk that holds the schemas and channels.
+    writer.write_metadata(&metadata)?;
+    writer.attach(&Attachment {
+        // Fixed times keep the file reproducible: same run, same bytes.
+        log_time: 0,
+        create_time: 0,
+        name: "scenario.toml".into(),
+        media_type: "application/toml".into(),
+        data: Cow::Borrowed(scenario_text.as_bytes()),
+    })
+}
+
+/// Simulation time [s] -> MCAP time [ns] (0 for negative or non-finite times).
+fn time_ns(t: f64) -> u64 {
+    if t.is_finite() && t > 0.0 {
+        // `as` saturates beyond u64::MAX ns (585 years).
+        (t * 1e9).round() as u64
+    } else {
+        0
+    }
+}
+
+impl Recorder {
+    /// Creates the recording `path`: the file is written as `path.<pid>-<n>.partial` (a new file)
+    /// and renamed to `path` by [`Recorder::finish`]. Registers every schema and channel (per
+    /// vehicle 0..=n, observer for followers 1..=n), writes the metadata record `scenario` (keys
+    /// `name`, `seed`, `followers`, `look_ahead`, `mode`, `resolved_toml`) and the attachment
+    /// `scenario.toml` (`application/toml`, `scenario_text`), then flushes, so even a writer killed
+    /// before its first message leaves a readable file.
+    pub fn create(
+        path: &Path,
+        scenario: &Scenario,
+        scenario_text: &str,
+        mode: &str,
+    ) -> Result<Recorder, RecordError> {
+        Recorder::open(Some(path), scenario, scenario_text, mode)
+    }
+
+    /// A recorder that writes no file, only to its taps (the live view of `--no-record`).
+    pub fn without_file(scenario: &Scenario, mode: &str) -> Recorder {
+        Recorder::open(None, scenario, "", mode).expect("no file, nothing to fail")
+    }
+
+    fn open(
+        path: Option<&Path>,
+        scenario: &Scenario,
+        scenario_text: &str,
+        mode: &str,
+    ) -> Result<Recorder, RecordError> {
+        let n = scenario.platoon.followers;
+        let Some(path) = path else {
+            let layout = Layout::register(None, n).expect("no file, nothing to fail");
+            return Ok(Recorder::new(
+                Sink::new(None, PathBuf::new()),
+                layout,
+                PathBuf::new(),
+                scenario,
+            ));
+        };
+        let partial = temp_path(path, "partial");
+        let file = File::options()
+            .write(true)
+            .create_new(true)
+            .open(&partial)
+            .map_err(|source| RecordError::Create {
+                path: partial.clone(),
+                source,
+            })?;
+        let mk_err = |source| mcap_error(&partial, source);
+        let mut writer = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .chunk_size(Some(CHUNK_SIZE))
+            .compression_level(ZSTD_LEVEL)
+            .compression_threads(COMPRESSION_THREADS)
+            // Assemble each chunk in memory and write it whole, instead of streaming it behind a
+            // placeholder header: an open chunk never sits half-written in the file (module docs).
+            .disable_seeking(true)
+            .create(BufWriter::with_capacity(256 * 1024, file))
+            .map_err(mk_err)?;
+        let layout = Layout::register(Some(&mut writer), n).map_err(mk_err)?;
+        write_scenario(&mut writer, scenario, scenario_text, mode).map_err(mk_err)?;
+        writer.flush().map_err(mk_err)?;
+        let sink = Sink::new(Some(writer), partial.clone());
+        Ok(Recorder::new(sink, layout, path.to_path_buf(), scenario))
+    }
+
+    /// A recorder of `scenario` writing to `sink` the channels of `layout`; `path` is the final
+    /// path of its file.
+    fn new(sink: Sink, layout: Layout, path: PathBuf, scenario: &Scenario) -> Recorder {
+        let n = scenario.platoon.followers;
+        let Layout {
+            chans,
+            names,
+            specs,
+            truth_ch,
+            events_ch,
+            log_ch,
+            scene_ch,
+            tf_ch,
+            vehicles,
+        } = layout;
+        Recorder {
+            sink,
+            path,
+            chans,
+            topic_names: names,
+            specs,
+            truth_ch,
+            events_ch,
+            log_ch,
+            scene_ch,
+            tf_ch,
+            vehicles,
+            frames: (0..=n).map(|i| format!("vehicle_{i}")).collect(),
+            labels: (0..=n).map(|i| i.to_string()).collect(),
+            path_tail: Vec::new(),
+            path_segments: 0,
+            vehicles_sent: None,
+            scene_every: ((0.05 / scenario.time.dt).round() as u64).max(1),
+        }
+    }
+
+    /// The channels of the recording, in the order taps see them.
+    pub fn channels(&self) -> &[ChannelSpec] {
+        &self.specs
+    }
+
+    /// Sends every message from now on to `tap` as well.
+    pub fn add_tap(&mut self, mut tap: Box<dyn Tap>) {
+        tap.attach(&self.specs);
+        self.sink.taps.push(tap);
+    }
+
+    /// The file being written until [`Recorder::finish`] renames it.
+    pub fn partial_path(&self) -> &Path {
+        &self.sink.path
+    }
+
+    fn vehicle(&self, topic: &'static str, vehicle: u32) -> Result<&VehicleChans, RecordError> {
+        let found = self
+            .vehicles
+            .get(vehicle as usize)
+            .filter(|v| topic != "observer" || v.observer.is_some());
+        found.ok_or_else(|| RecordError::UnknownVehicle {
+            path: self.sink.path.clone(),
+            topic,
+            vehicle,
+            first: if topic == "observer" { 1 } else { 0 },
+            last: self.vehicles.len() as u32 - 1,
+        })
+    }
+
+    /// `/plant/truth`, at `truth.t`.
+    pub fn truth(&mut self, truth: &TruthSample) -> Result<(), RecordError> {
+        let chan = &mut self.chans[self.truth_ch];
+        self.sink.write(chan, time_ns(truth.t), "truth", truth)
+    }
+
+    /// `/vehicle/<s.vehicle>/sensor`; `delivered` when the sample reached the agent.
+    pub fn sensor(&mut self, t: f64, s: &SensorSample, delivered: bool) -> Result<(), RecordError> {
+        let i = self.vehicle("sensor", s.vehicle)?.sensor;
+        let msg = SensorRecord {
+            sample: *s,
+            delivered,
+        };
+        self.sink.write_cdr(&mut self.chans[i], time_ns(t), &msg)
+    }
+
+    /// `/vehicle/<i>/actuation`: what the plant applied to vehicle i and why.
+    pub fn actuation(&mut self, row: &PlantRow) -> Result<(), RecordError> {
+        let i = self.vehicle("actuation", row.vehicle.id)?.actuation;
+        let a = &row.applied;
+        let msg = ActuationRecord {
+            step: row.step,
+            vehicle: row.vehicle.id,
+            u: a.u,
+            omega: a.omega,
+            omega_dot: a.omega_dot,
+            received: row.received != 0,
+            modes: ModeSet::from_bits(row.modes),
+        };
+        self.sink
+            .write_cdr(&mut self.chans[i], time_ns(row.t), &msg)
+    }
+
+    /// `/vehicle/<c.vehicle>/control`.
+    pub fn control(&mut self, t: f64, c: &Control) -> Result<(), RecordError> {
+        let i = self.vehicle("control", c.vehicle)?.control;
+        self.sink.write_cdr(&mut self.chans[i], time_ns(t), c)
+    }
+
+    /// `/vehicle/<b.vehicle>/v2v`.
+    pub fn beacon(&mut self, t: f64, b: &Beacon) -> Result<(), RecordError> {
+        let i = self.vehicle("v2v", b.vehicle)?.v2v;
+        self.sink.write_cdr(&mut self.chans[i], time_ns(t), b)
+    }
+
+    /// `/vehicle/<o.vehicle>/observer` (followers only).
+    pub fn observer(&mut self, t: f64, o: &ObserverTelemetry) -> Result<(), RecordError> {
+        let i = self
+            .vehicle("observer", o.vehicle)?
+            .observer
+            .expect("vehicle() checked the observer channel");
+        self.sink.write_cdr(&mut self.chans[i], time_ns(t), o)
+    }
+
+    /// `/platoon/events`: `{"step", "t", "vehicle", "kind", "detail"}`, `vehicle` -1 when the
+    /// event concerns no single vehicle.
+    pub fn event(&mut self, e: &Event) -> Result<(), RecordError> {
+        let chan = &mut self.chans[self.events_ch];
+        self.sink.write(chan, time_ns(e.t), "event", e)
+    }
+
+    /// `/log` as `foxglove.Log`; `level` 1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL (0 UNKNOWN;
+    /// above 5 is written as 5).
+    pub fn log(&mut self, t: f64, line: &LogLine<'_>) -> Result<(), RecordError> {
+        let ns = time_ns(t);
+        let msg = LogMsg {
+            timestamp: Time::from_ns(ns),
+            level: line.level.min(5),
+            message: line.message,
+            name: line.name,
+            file: line.file,
+            line: line.line,
+        };
+        let chan = &mut self.chans[self.log_ch];
+        self.sink.write(chan, ns, "log", &msg)
+    }
+
+    /// An agent's record: `/vehicle/<i>/control`, `/v2v` and (followers) `/observer`.
+    pub fn agent_record(&mut self, t: f64, r: &AgentRecord) -> Result<(), RecordError> {
+        self.control(t, &r.control)?;
+        self.beacon(t, &r.beacon)?;
+        if r.has_telemetry != 0 {
+            self.observer(t, &r.telemetry)?;
+        }
+        Ok(())
+    }
+
+    /// Closes the current chunk and flushes the file: everything written so far survives a kill.
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        match self.sink.writer.as_mut() {
+            Some(w) => w.flush().map_err(|e| mcap_error(&self.sink.path, e)),
+            None => Ok(()),
+        }
+    }
+
+    /// Writes the summary and index, syncs the file and renames `FILE.partial` to `FILE`.
+    /// (A recorder without a file has nothing to finish: `None`.)
+    pub fn finish(self) -> Result<Option<RecordSummary>, RecordError> {
+        let topics = self.topic_counts();
+        let topic_bytes = self
+            .topic_names
+            .iter()
+            .zip(&self.chans)
+            .map(|(name, c)| (name.clone(), c.bytes))
+            .collect();
+        let Recorder { sink, path, .. } = self;
+        let Sink {
+            writer,
+            path: partial,
+            messages,
+            ..
+        } = sink;
+        let Some(mut writer) = writer else {
+            return Ok(None);
+        };
+        writer.finish().map_err(|e| mcap_error(&partial, e))?;
+        let io_err = |source| RecordError::Io {
+            path: partial.clone(),
+            source,
+        };
+        let file = writer
+            .into_inner()
+            .into_inner()
+            .map_err(|e| io_err(e.into_error()))?;
+        file.sync_all().map_err(io_err)?;
+        let bytes = file.metadata().map_err(io_err)?.len();
+        drop(file);
+        std::fs::rename(&partial, &path).map_err(|source| RecordError::Rename {
+            from: partial.clone(),
+            to: path.clone(),
+            source,
+        })?;
+        Ok(Some(RecordSummary {
+            path,
+            messages,
+            bytes,
+            topics,
+            topic_bytes,
+        }))
+    }
+
+    /// Messages per topic so far (the channels' sequence counters).
+    fn topic_counts(&self) -> BTreeMap<String, u64> {
+        self.topic_names
+            .iter()
+            .zip(&self.chans)
+            .map(|(name, c)| (name.clone(), u64::from(c.sequence)))
+            .collect()
+    }
+
+    /// Messages written so far, on every topic.
+    pub fn messages_written(&self) -> u64 {
+        self.sink.messages
+    }
+}
+
+impl StepSink for Recorder {
+    fn step(&mut self, view: &StepView<'_>) -> Result<(), SinkError> {
+        let t = view.t;
+        self.truth(view.truth)?;
+        if view.step.is_multiple_of(self.scene_every) {
+            self.scene(view.truth)?;
+        }
+        for row in view.rows {
+            self.sensor(t, &row.sensor, row.delivered != 0)?;
+            self.actuation(row)?;
+        }
+        for r in view.agents.iter().flatten() {
+            self.agent_record(t, r)?;
+        }
+        Ok(())
+    }
+
+    fn event(&mut self, e: &Event) -> Result<(), SinkError> {
+        Ok(Recorder::event(self, e)?)
+    }
+
+    /// A late record is written when it is taken (its `step` says which step it is of), so
+    /// every channel's times go forward.
+    fn extra_record(&mut self, t: f64, r: &AgentRecord) -> Result<(), SinkError> {
+        Ok(self.agent_record(t, r)?)
+    }
+
+    fn log(&mut self, t: f64, line: &LogLine<'_>) -> Result<(), SinkError> {
+        Ok(Recorder::log(self, t, line)?)
+    }
+
+    fn flush(&mut self) -> Result<(), SinkError> {
+        Ok(Recorder::flush(self)?)
+    }
+}

@@ -1,0 +1,147 @@
+//! Where a message goes once it is made: the MCAP file (if the run records to one) and the taps
+//! that want it, each message serialized once into a reused buffer.
+
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use mcap::records::MessageHeader;
+use mcap::{McapError, Writer};
+use serde::Serialize;
+
+use super::{ChannelSpec, RecordError};
+use crate::cdr::{CdrMessage, CdrWriter};
+
+/// The MCAP writer (if the run records to a file), the taps, and what every message write
+/// shares.
+pub(super) struct Sink {
+    pub(super) writer: Option<Writer<BufWriter<File>>>,
+    /// The file being written (`FILE.partial`).
+    pub(super) path: PathBuf,
+    /// Reused JSON buffer.
+    pub(super) buf: Vec<u8>,
+    pub(super) messages: u64,
+    pub(super) taps: Vec<Box<dyn Tap>>,
+}
+
+pub(super) struct Chan {
+    /// Its index in the recorder's channel list ([`super::Recorder::channels`]).
+    pub(super) index: usize,
+    /// Its MCAP channel id.
+    pub(super) id: u16,
+    pub(super) sequence: u32,
+    /// Message bytes written to the file, before compression.
+    pub(super) bytes: u64,
+}
+
+/// Somewhere else the messages of a recording go as they are made: the live view. A tap must
+/// never block the run (it queues or drops).
+pub trait Tap: Send {
+    /// The recording's channels, once, before any message.
+    fn attach(&mut self, channels: &[ChannelSpec]);
+    /// Whether anyone wants the messages of channel `chan` now (they are encoded only then).
+    fn wants(&self, chan: usize) -> bool;
+    /// A message of channel `chan` at `log_time_ns`, in the channel's encoding.
+    fn message(&mut self, chan: usize, log_time_ns: u64, data: &[u8]);
+}
+
+/// An MCAP error; an I/O error inside it (a full disk) is reported as itself.
+pub(super) fn mcap_error(path: &Path, source: McapError) -> RecordError {
+    match source {
+        McapError::Io(source) => RecordError::Io {
+            path: path.to_path_buf(),
+            source,
+        },
+        source => RecordError::Mcap {
+            path: path.to_path_buf(),
+            source,
+        },
+    }
+}
+
+impl Sink {
+    /// Writes to `writer` (if any), whose file is `path`; no tap yet.
+    pub(super) fn new(writer: Option<Writer<BufWriter<File>>>, path: PathBuf) -> Sink {
+        Sink {
+            writer,
+            path,
+            buf: Vec::with_capacity(16 * 1024),
+            messages: 0,
+            taps: Vec::new(),
+        }
+    }
+
+    /// Serializes `msg` into the reused buffer and writes it on `chan` at `ns`, to the file and
+    /// to every tap that wants it (not serialized at all when neither does).
+    pub(super) fn write<T: Serialize + ?Sized>(
+        &mut self,
+        chan: &mut Chan,
+        ns: u64,
+        what: &'static str,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        let sequence = chan.sequence.wrapping_add(1);
+        chan.sequence = sequence;
+        self.messages += 1;
+        let tapped = self.taps.iter().any(|t| t.wants(chan.index));
+        if self.writer.is_none() && !tapped {
+            return Ok(());
+        }
+        self.buf.clear();
+        if let Err(source) = serde_json::to_writer(&mut self.buf, msg) {
+            return Err(RecordError::Json {
+                path: self.path.clone(),
+                what,
+                source,
+            });
+        }
+        self.emit(chan, sequence, ns, tapped)
+    }
+
+    /// Encodes `msg` as CDR into the reused buffer and writes it like [`Sink::write`].
+    pub(super) fn write_cdr<T: CdrMessage>(
+        &mut self,
+        chan: &mut Chan,
+        ns: u64,
+        msg: &T,
+    ) -> Result<(), RecordError> {
+        let sequence = chan.sequence.wrapping_add(1);
+        chan.sequence = sequence;
+        self.messages += 1;
+        let tapped = self.taps.iter().any(|t| t.wants(chan.index));
+        if self.writer.is_none() && !tapped {
+            return Ok(());
+        }
+        self.buf.clear();
+        msg.encode(&mut CdrWriter::new(&mut self.buf));
+        self.emit(chan, sequence, ns, tapped)
+    }
+
+    /// Writes the message in the buffer to the file and to the taps that want it.
+    fn emit(
+        &mut self,
+        chan: &mut Chan,
+        sequence: u32,
+        ns: u64,
+        tapped: bool,
+    ) -> Result<(), RecordError> {
+        if let Some(w) = self.writer.as_mut() {
+            chan.bytes += self.buf.len() as u64;
+            let header = MessageHeader {
+                channel_id: chan.id,
+                sequence,
+                log_time: ns,
+                publish_time: ns,
+            };
+            if let Err(e) = w.write_to_known_channel(&header, &self.buf) {
+                return Err(mcap_error(&self.path, e));
+            }
+        }
+        if tapped {
+            for t in self.taps.iter_mut().filter(|t| t.wants(chan.index)) {
+                t.message(chan.index, ns, &self.buf);
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,640 @@
+//! The recorder's tests: every message against its schema, the scene, determinism, a killed
+//! writer and a full disk.
+
+use super::schemas::{
+    event_schema, truth_schema, FRAME_TRANSFORM_SCHEMA, LOG_SCHEMA, SCENE_UPDATE_SCHEMA,
+};
+use super::*;
+use crate::cdr::CdrMessage;
+use mcap::read::{LinearReader, Options};
+use mcap::records::MessageHeader;
+use mcap::records::Record;
+use mcap::MessageStream;
+use platoon_model::{ErrorTruth, EventDetail, Mode, VehicleTruth};
+use serde_json::{json, Value};
+use std::collections::HashMap;
+
+/// A unique path in the temp dir, removed (with its `.partial`) on drop.
+struct TempPath(PathBuf);
+
+impl TempPath {
+    fn new(tag: &str) -> TempPath {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos())
+            .unwrap_or(0);
+        TempPath(std::env::temp_dir().join(format!(
+            "platoon-recording-{tag}-{}-{nanos}.mcap",
+            std::process::id()
+        )))
+    }
+}
+
+impl Drop for TempPath {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.0);
+        // and its `.partial` files
+        let name = self.0.file_name().unwrap().to_string_lossy().into_owned();
+        for e in std::fs::read_dir(self.0.parent().unwrap())
+            .into_iter()
+            .flatten()
+        {
+            let Ok(e) = e else { continue };
+            let other = e.file_name().to_string_lossy().into_owned();
+            if other.starts_with(&format!("{name}.")) && other.ends_with(".partial") {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
+fn scenario(followers: usize) -> Scenario {
+    let mut s = Scenario::paper_sim();
+    s.platoon.followers = followers;
+    s
+}
+
+fn truth_at(step: u64, n: usize) -> TruthSample {
+    let t = step as f64 * 0.001;
+    TruthSample {
+        step,
+        t,
+        vehicles: (0..=n as u32)
+            .map(|id| VehicleTruth {
+                id,
+                x: 3.0 * t - 0.6 * id as f64,
+                y: 0.1 * id as f64,
+                theta: 0.01 * step as f64,
+                v: 3.0,
+                omega: 0.0,
+            })
+            .collect(),
+        errors: (1..=n as u32)
+            .map(|id| ErrorTruth {
+                id,
+                e_x: 0.01,
+                e_y: -0.02,
+                e_theta: 0.001,
+            })
+            .collect(),
+    }
+}
+
+/// One step on every per-step topic; returns the number of messages written.
+fn write_step(rec: &mut Recorder, step: u64, n: usize) -> u64 {
+    let truth = truth_at(step, n);
+    let t = truth.t;
+    let before = rec.messages_written();
+    rec.truth(&truth).unwrap();
+    for i in 0..=n as u32 {
+        rec.sensor(
+            t,
+            &SensorSample {
+                step,
+                vehicle: i,
+                has_predecessor: (i > 0).into(),
+                v: 3.0,
+                ..Default::default()
+            },
+            true,
+        )
+        .unwrap();
+        rec.actuation(&PlantRow {
+            step,
+            t,
+            vehicle: VehicleTruth {
+                id: i,
+                ..Default::default()
+            },
+            modes: ModeSet::EMPTY.with(Mode::Hold, i == 1).bits(),
+            ..Default::default()
+        })
+        .unwrap();
+        rec.control(
+            t,
+            &Control {
+                step,
+                vehicle: i,
+                u: 0.5,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        rec.beacon(
+            t,
+            &Beacon {
+                step,
+                vehicle: i,
+                v: 3.0,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        if i > 0 {
+            rec.observer(
+                t,
+                &ObserverTelemetry {
+                    step,
+                    vehicle: i,
+                    e_bar: [1.0, 2.0, 3.0],
+                    ..Default::default()
+                },
+            )
+            .unwrap();
+        }
+    }
+    rec.messages_written() - before
+}
+
+/// Keys and types of `value` against `schema`: every key declared, every required key
+/// present, `integer`/`number`/`string`/`boolean`/`array`/`object` as declared, recursively.
+fn check(schema: &Value, value: &Value, at: &str) {
+    if let Some(ty) = schema.get("type").and_then(Value::as_str) {
+        let ok = match ty {
+            "integer" => value.is_i64() || value.is_u64(),
+            "number" => value.is_number(),
+            "string" => value.is_string(),
+            "boolean" => value.is_boolean(),
+            "array" => value.is_array(),
+            "object" => value.is_object(),
+            _ => true,
+        };
+        assert!(ok, "{at}: {value} is not of type {ty}");
+    }
+    if let (Some(props), Some(obj)) = (
+        schema.get("properties").and_then(Value::as_object),
+        value.as_object(),
+    ) {
+        for (k, v) in obj {
+            let sub = props
+                .get(k)
+                .unwrap_or_else(|| panic!("{at}: key `{k}` is not declared in the schema"));
+            check(sub, v, &format!("{at}.{k}"));
+        }
+        for k in schema["required"].as_array().into_iter().flatten() {
+            let k = k.as_str().unwrap();
+            assert!(obj.contains_key(k), "{at}: required key `{k}` is missing");
+        }
+    }
+    if let (Some(items), Some(arr)) = (schema.get("items"), value.as_array()) {
+        for (i, v) in arr.iter().enumerate() {
+            check(items, v, &format!("{at}[{i}]"));
+        }
+    }
+}
+
+/// Our own schemas: closed objects, required = all properties, recursively, and the `Default`
+/// value of each message has exactly the declared keys, with the declared types (`number`
+/// for f64, `integer` for the integer fields).
+fn check_exact(schema: &Value, value: &Value, at: &str) {
+    match schema["type"].as_str() {
+        // an open object (an event's detail): any fields
+        Some("object") if schema.get("properties").is_none() => {
+            assert!(value.is_object(), "{at}: not an object")
+        }
+        Some("object") => {
+            let props = schema["properties"].as_object().unwrap();
+            let obj = value
+                .as_object()
+                .unwrap_or_else(|| panic!("{at}: not an object"));
+            assert_eq!(schema["additionalProperties"], json!(false), "{at}");
+            let sorted = |mut v: Vec<String>| {
+                v.sort_unstable();
+                v
+            };
+            let declared = sorted(props.keys().cloned().collect());
+            let required = sorted(
+                schema["required"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|k| k.as_str().unwrap().to_string())
+                    .collect(),
+            );
+            assert_eq!(
+                declared, required,
+                "{at}: required must list every property"
+            );
+            let present = sorted(obj.keys().cloned().collect());
+            assert_eq!(
+                declared, present,
+                "{at}: schema properties vs serialized keys"
+            );
+            for (k, sub) in props {
+                check_exact(sub, &obj[k], &format!("{at}.{k}"));
+            }
+        }
+        Some("array") => {
+            let arr = value
+                .as_array()
+                .unwrap_or_else(|| panic!("{at}: not an array"));
+            assert!(!arr.is_empty(), "{at}: give the test a non-empty array");
+            for (i, v) in arr.iter().enumerate() {
+                check_exact(&schema["items"], v, &format!("{at}[{i}]"));
+            }
+        }
+        Some("integer") => assert!(value.is_u64() || value.is_i64(), "{at}: {value}"),
+        Some("number") => assert!(value.is_f64(), "{at}: {value} should be an f64 field"),
+        Some("string") => assert!(value.is_string(), "{at}: {value}"),
+        Some("boolean") => assert!(value.is_boolean(), "{at}: {value}"),
+        other => panic!("{at}: unexpected type {other:?}"),
+    }
+}
+
+#[test]
+fn schemas_match_the_structs() {
+    let truth = TruthSample {
+        vehicles: vec![VehicleTruth::default()],
+        errors: vec![ErrorTruth::default()],
+        ..Default::default()
+    };
+    let event = Event::new(0, 0.0, None, EventDetail::Recovered { silent_steps: 3 });
+    let cases = [
+        (truth_schema(), serde_json::to_value(&truth).unwrap()),
+        (event_schema(), serde_json::to_value(&event).unwrap()),
+    ];
+    for (schema, value) in &cases {
+        let title = schema["title"].as_str().unwrap();
+        check_exact(schema, value, title);
+    }
+}
+
+#[test]
+fn vendored_foxglove_schemas_parse() {
+    for (text, title) in [
+        (SCENE_UPDATE_SCHEMA, "foxglove.SceneUpdate"),
+        (FRAME_TRANSFORM_SCHEMA, "foxglove.FrameTransform"),
+        (LOG_SCHEMA, "foxglove.Log"),
+    ] {
+        let v: Value = serde_json::from_str(text).unwrap();
+        assert_eq!(v["title"], json!(title));
+    }
+}
+
+#[test]
+fn time_conversion() {
+    assert_eq!(time_ns(0.0), 0);
+    assert_eq!(time_ns(-1.0), 0);
+    assert_eq!(time_ns(f64::NAN), 0);
+    assert_eq!(time_ns(0.001), 1_000_000);
+    let t = Time::from_ns(time_ns(3.999_999_999_9));
+    assert_eq!((t.sec, t.nsec), (4, 0));
+    let t = Time::from_ns(12_999_999_999);
+    assert_eq!((t.sec, t.nsec), (12, 999_999_999));
+}
+
+#[test]
+fn records_reads_back() {
+    let n = 2;
+    let tmp = TempPath::new("full");
+    let sc = scenario(n);
+    let text = "# my scenario\n[platoon]\nfollowers = 2\n";
+    let mut rec = Recorder::create(&tmp.0, &sc, text, "fused").unwrap();
+    let partial = rec.partial_path().to_path_buf();
+    assert!(partial.exists());
+    assert!(!tmp.0.exists());
+    let steps = 5u64;
+    let mut expected = 0;
+    for k in 0..steps {
+        expected += write_step(&mut rec, k, n);
+        if k % 2 == 0 {
+            // the first scene has the vehicles; the leader moves less than a path step
+            // in between, so later ones have no new path point and only /tf goes out
+            rec.scene(&truth_at(k, n)).unwrap();
+            expected += u64::from(k == 0) + (n as u64 + 1);
+        }
+        if k == 3 {
+            rec.flush().unwrap();
+        }
+    }
+    rec.event(&Event::new(
+        2,
+        0.002,
+        Some(1),
+        EventDetail::ModeEntered {
+            mode: Mode::DeadReckoning,
+        },
+    ))
+    .unwrap();
+    rec.event(&Event::new(3, 0.003, None, EventDetail::Diverged {}))
+        .unwrap();
+    let line = |level, message| LogLine {
+        level,
+        name: "supervisor",
+        file: "supervisor/src/cli.rs",
+        line: 7,
+        message,
+    };
+    rec.log(0.004, &line(2, "hello")).unwrap();
+    rec.log(0.004, &line(9, "clamped")).unwrap();
+    expected += 4;
+    assert_eq!(rec.messages_written(), expected);
+    // Unknown vehicles are errors, not silent drops.
+    let bad = SensorSample {
+        vehicle: 7,
+        ..Default::default()
+    };
+    let err = rec.sensor(0.0, &bad, true).unwrap_err().to_string();
+    assert!(
+        err.contains("vehicle 7") && err.contains(".partial"),
+        "{err}"
+    );
+    let bad = ObserverTelemetry::default(); // vehicle 0 has no observer
+    assert!(rec.observer(0.0, &bad).is_err());
+
+    let summary = rec.finish().unwrap().expect("a file");
+    assert_eq!(summary.path, tmp.0);
+    assert_eq!(summary.messages, expected);
+    assert!(!partial.exists());
+    let buf = std::fs::read(&tmp.0).unwrap();
+    assert_eq!(summary.bytes, buf.len() as u64);
+
+    // Every message: encodings, schema, sequence, time, JSON against its schema.
+    let mut counts: HashMap<String, u64> = HashMap::new();
+    let mut last_seq: HashMap<u16, u32> = HashMap::new();
+    let mut truth_steps = Vec::new();
+    let mut schemas: HashMap<String, String> = HashMap::new();
+    for m in MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        let ch = &m.channel;
+        let schema = ch.schema.as_ref().expect("every channel has a schema");
+        schemas.insert(ch.topic.clone(), schema.name.clone());
+        let seq = last_seq.entry(ch.id).or_insert(0);
+        assert_eq!(m.sequence, *seq + 1, "{}", ch.topic);
+        *seq = m.sequence;
+        assert_eq!(m.log_time, m.publish_time);
+        *counts.entry(ch.topic.clone()).or_insert(0) += 1;
+        if ch.topic.starts_with("/vehicle/") {
+            // The per-vehicle streams are CDR: each decodes whole with its schema's type.
+            assert_eq!(ch.message_encoding, "cdr", "{}", ch.topic);
+            assert_eq!(schema.encoding, "ros2msg", "{}", ch.topic);
+            let stream = ch.topic.rsplit('/').next().unwrap();
+            let decoded = match stream {
+                "sensor" => SensorRecord::decode(&m.data).map(|r| r.sample.vehicle),
+                "actuation" => ActuationRecord::decode(&m.data).map(|r| r.vehicle),
+                "control" => Control::decode(&m.data).map(|r| r.vehicle),
+                "v2v" => Beacon::decode(&m.data).map(|r| r.vehicle),
+                "observer" => ObserverTelemetry::decode(&m.data).map(|r| r.vehicle),
+                other => panic!("unexpected stream {other}"),
+            };
+            let vehicle = decoded.unwrap_or_else(|e| panic!("{}: {e}", ch.topic));
+            assert_eq!(ch.topic, format!("/vehicle/{vehicle}/{stream}"));
+            continue;
+        }
+        assert_eq!(ch.message_encoding, "json");
+        assert_eq!(schema.encoding, "jsonschema");
+        let value: Value = serde_json::from_slice(&m.data).unwrap();
+        let schema_json: Value = serde_json::from_slice(&schema.data).unwrap();
+        check(&schema_json, &value, &ch.topic);
+        if ch.topic == "/plant/truth" {
+            truth_steps.push(value["step"].as_u64().unwrap());
+            assert_eq!(m.log_time, time_ns(value["t"].as_f64().unwrap()));
+        }
+        if ch.topic == "/scene" {
+            let entities = value["entities"].as_array().unwrap();
+            assert_eq!(entities.len(), n + 1);
+            assert_eq!(entities[1]["frame_id"], json!("vehicle_1"));
+            assert_eq!(entities[1]["frame_locked"], json!(true));
+            let ts = &entities[0]["timestamp"];
+            let ns = ts["sec"].as_u64().unwrap() * 1_000_000_000 + ts["nsec"].as_u64().unwrap();
+            assert_eq!(ns, m.log_time);
+        }
+        if ch.topic == "/log" {
+            assert!(value["level"].as_u64().unwrap() <= 5);
+        }
+    }
+    assert_eq!(truth_steps, (0..steps).collect::<Vec<_>>());
+    for i in 0..=n {
+        for s in ["sensor", "actuation", "control", "v2v"] {
+            assert_eq!(counts[&format!("/vehicle/{i}/{s}")], steps, "{i} {s}");
+        }
+        let observer = counts.get(&format!("/vehicle/{i}/observer")).copied();
+        assert_eq!(observer, if i == 0 { None } else { Some(steps) });
+    }
+    assert_eq!(counts["/scene"], 1);
+    assert_eq!(counts["/tf"], 3 * (n as u64 + 1));
+    assert_eq!(counts["/platoon/events"], 2);
+    assert_eq!(counts["/log"], 2);
+    assert_eq!(schemas["/scene"], "foxglove.SceneUpdate");
+    assert_eq!(schemas["/tf"], "foxglove.FrameTransform");
+    assert_eq!(schemas["/log"], "foxglove.Log");
+    assert_eq!(
+        schemas["/vehicle/1/observer"],
+        "platoon_msgs/msg/ObserverTelemetry"
+    );
+
+    // The summary: every channel up front (also the ones without messages), stats.
+    let sum = mcap::Summary::read(&buf).unwrap().expect("a summary");
+    let stats = sum.stats.as_ref().unwrap();
+    assert_eq!(stats.message_count, expected);
+    assert_eq!(stats.channel_count as usize, 1 + 4 * (n + 1) + n + 4);
+    assert_eq!(stats.attachment_count, 1);
+    assert_eq!(stats.metadata_count, 1);
+    let md = mcap::read::metadata(&buf, &sum.metadata_indexes[0]).unwrap();
+    assert_eq!(md.name, "scenario");
+    assert_eq!(md.metadata["name"], sc.name);
+    assert_eq!(md.metadata["seed"], sc.seed.to_string());
+    assert_eq!(md.metadata["followers"], "2");
+    assert_eq!(md.metadata["mode"], "fused");
+    assert_eq!(md.metadata["resolved_toml"], sc.to_toml());
+    let att = mcap::read::attachment(&buf, &sum.attachment_indexes[0]).unwrap();
+    assert_eq!(att.name, "scenario.toml");
+    assert_eq!(att.media_type, "application/toml");
+    assert_eq!(&att.data[..], text.as_bytes());
+}
+
+/// Bytes of `/scene` and `/tf` for a leader driving a circle for `seconds`, a scene every
+/// 50 ms.
+fn scene_bytes(seconds: f64) -> u64 {
+    let tmp = TempPath::new(&format!("scene{seconds}"));
+    let n = 3;
+    let mut rec = Recorder::create(&tmp.0, &scenario(n), "", "fused").unwrap();
+    let mut truth = truth_at(0, n);
+    for k in 0..(seconds * 20.0) as u64 {
+        let t = k as f64 * 0.05;
+        truth.t = t;
+        truth.step = k * 50;
+        for (i, v) in truth.vehicles.iter_mut().enumerate() {
+            let a = 0.5 * t - 0.1 * i as f64;
+            (v.x, v.y, v.theta) = (6.0 * a.sin(), 6.0 * (1.0 - a.cos()), a);
+        }
+        rec.scene(&truth).unwrap();
+    }
+    rec.finish().unwrap().expect("a file").bytes
+}
+
+#[test]
+fn scene_and_tf_grow_linearly_with_the_run() {
+    // the whole file is mostly /scene and /tf here; the fixed part (schemas, metadata) is
+    // the same for both lengths
+    let base = scene_bytes(0.05);
+    let short = scene_bytes(20.0) - base;
+    let long = scene_bytes(200.0) - base;
+    let ratio = long as f64 / short as f64;
+    assert!((9.0..12.0).contains(&ratio), "200 s / 20 s = {ratio}");
+}
+
+#[test]
+fn the_path_goes_out_as_segments_that_join_up_and_the_vehicles_as_frame_locked_boxes() {
+    let tmp = TempPath::new("segments");
+    let n = 1;
+    let mut rec = Recorder::create(&tmp.0, &scenario(n), "", "fused").unwrap();
+    let mut truth = truth_at(0, n);
+    for k in 0..60u64 {
+        truth.t = k as f64 * 0.05;
+        truth.step = k * 50;
+        truth.vehicles[0].x = 0.15 * k as f64; // 3 m/s: 3 path points per update
+        rec.scene(&truth).unwrap();
+    }
+    rec.finish().unwrap();
+    let buf = std::fs::read(&tmp.0).unwrap();
+    let mut path: Vec<[f64; 2]> = Vec::new();
+    let mut vehicle_updates = 0;
+    let mut ids = std::collections::BTreeSet::new();
+    for m in MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        if m.channel.topic != "/scene" {
+            continue;
+        }
+        let v: Value = serde_json::from_slice(&m.data).unwrap();
+        for e in v["entities"].as_array().unwrap() {
+            if e["metadata"][0]["value"] == "path" {
+                assert!(
+                    ids.insert(e["id"].as_str().unwrap().to_string()),
+                    "id reused"
+                );
+                let pts = e["lines"][0]["points"].as_array().unwrap();
+                let first = [pts[0]["x"].as_f64().unwrap(), pts[0]["y"].as_f64().unwrap()];
+                if let Some(last) = path.last() {
+                    assert_eq!(*last, first, "segments join up");
+                }
+                path.extend(
+                    pts.iter()
+                        .skip(usize::from(!path.is_empty()))
+                        .map(|p| [p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap()]),
+                );
+            } else {
+                assert_eq!(e["frame_locked"], json!(true));
+                vehicle_updates += 1;
+            }
+        }
+    }
+    // every 5 cm of the leader's 8.85 m, each point once
+    assert_eq!(path.len(), 60);
+    assert!(path.windows(2).all(|w| w[1][0] > w[0][0]));
+    // the vehicles at the start and every second: t = 0, 1, 2
+    assert_eq!(vehicle_updates, 3 * (n + 1));
+}
+
+#[test]
+fn same_messages_same_bytes() {
+    let n = 1;
+    let files: Vec<Vec<u8>> = (0..2)
+        .map(|k| {
+            let tmp = TempPath::new(&format!("det{k}"));
+            let sc = scenario(n);
+            let mut rec = Recorder::create(&tmp.0, &sc, "x = 1\n", "fused").unwrap();
+            for step in 0..20 {
+                write_step(&mut rec, step, n);
+                rec.scene(&truth_at(step, n)).unwrap();
+            }
+            rec.finish().unwrap();
+            std::fs::read(&tmp.0).unwrap()
+        })
+        .collect();
+    assert!(
+        files[0] == files[1],
+        "two identical runs give different files"
+    );
+}
+
+#[test]
+fn killed_writer_leaves_the_flushed_prefix() {
+    let n = 2;
+    let tmp = TempPath::new("killed");
+    let mut rec = Recorder::create(&tmp.0, &scenario(n), "a = 1\n", "fused").unwrap();
+    let mut flushed = 0;
+    for k in 0..10 {
+        flushed += write_step(&mut rec, k, n);
+    }
+    rec.flush().unwrap();
+    // Plenty more that never gets flushed: part of it reaches the file.
+    for k in 10..3000 {
+        write_step(&mut rec, k, n);
+    }
+    // A kill: no finish(), no Drop (which would complete the file).
+    let partial = rec.partial_path().to_path_buf();
+    std::mem::forget(rec);
+
+    assert!(!tmp.0.exists(), "only finish() gives the final name");
+    let buf = std::fs::read(&partial).unwrap();
+    assert!(
+        !buf.ends_with(mcap::MAGIC),
+        "the file must not look finished"
+    );
+    let mut read = 0;
+    let mut topics = std::collections::BTreeSet::new();
+    for m in MessageStream::new_with_options(&buf, Options::IgnoreEndMagic.into()).unwrap() {
+        let Ok(m) = m else { break };
+        topics.insert(m.channel.topic.clone());
+        read += 1;
+    }
+    assert!(read >= flushed, "read {read} of {flushed} flushed messages");
+    assert!(topics.contains("/plant/truth") && topics.contains("/vehicle/2/observer"));
+    // The metadata and the attachment are in the prefix too.
+    let mut names = Vec::new();
+    for r in LinearReader::new_with_options(&buf, Options::IgnoreEndMagic.into()).unwrap() {
+        match r {
+            Ok(Record::Metadata(m)) => names.push(m.name),
+            Ok(Record::Attachment { header, .. }) => names.push(header.name),
+            Ok(_) => {}
+            Err(_) => break,
+        }
+    }
+    assert_eq!(names, ["scenario", "scenario.toml"]);
+}
+
+#[test]
+fn regression_a_full_disk_is_reported_as_no_space_left_on_device_with_the_path() {
+    use std::io::{Seek, SeekFrom, Write};
+    /// A device that is full after 4 KiB.
+    struct Full(u64);
+    impl Write for Full {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            if self.0 + b.len() as u64 > 4096 {
+                return Err(std::io::Error::from_raw_os_error(libc::ENOSPC));
+            }
+            self.0 += b.len() as u64;
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+    impl Seek for Full {
+        fn seek(&mut self, _: SeekFrom) -> std::io::Result<u64> {
+            Ok(self.0)
+        }
+    }
+    let mut w = WriteOptions::new()
+        .compression(None)
+        .chunk_size(Some(512))
+        .disable_seeking(true)
+        .create(Full(0))
+        .unwrap();
+    let ch = w.add_channel(0, "/t", "json", &BTreeMap::new()).unwrap();
+    let header = |sequence| MessageHeader {
+        channel_id: ch,
+        sequence,
+        log_time: 0,
+        publish_time: 0,
+    };
+    let err = (0..10_000)
+        .find_map(|i| w.write_to_known_channel(&header(i), &[7; 100]).err())
+        .expect("the device fills up");
+    let path = Path::new("/data/run.mcap.1-0.partial");
+    let msg = mcap_error(path, err).to_string();
+    assert!(msg.contains("No space left on device"), "{msg}");
+    assert!(msg.contains("/data/run.mcap.1-0.partial"), "{msg}");
+    std::mem::forget(w); // its Drop would write again
+}
