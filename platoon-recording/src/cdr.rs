@@ -27,7 +27,6 @@
 //! assert_eq!(Control::decode(&buf).unwrap(), control);
 //! ```
 
-use platoon_model::geometry::RelativePose;
 use platoon_model::{Beacon, Control, Mode, ModeSet, ObserverTelemetry, SensorSample};
 
 /// Schema encoding of the CDR channels.
@@ -294,15 +293,141 @@ pub trait CdrMessage: Sized {
     }
 }
 
-/// Separator of the nested definitions in a `ros2msg` schema.
-macro_rules! nested {
-    ($name:literal) => {
+/// Declares a message recorded in CDR from one list of its fields, in the order they are
+/// written: the `impl CdrMessage` with its `ros2msg` schema text, its encoder and its reader.
+///
+/// ```text
+/// cdr_message! {
+///     Type = "platoon_msgs/msg/Name";
+///     "# the message's comment, one literal a line";
+///     codec field # "the field's comment";          // self.field
+///     codec field in outer # "...";                 // self.outer.field
+///     Nested field in outer => { "# its comment"; codec x # "..."; ... };
+/// }
+/// ```
+///
+/// A codec is a method of [`CdrWriter`] and of [`CdrReader`] (`u64`, `u32`, `u8`, `i32`, `f64`,
+/// `bool`, `f64_3` for `float64[3]`, `modes` for a [`ModeSet`] as `string[]`, `mode_bits` for
+/// the bits of one); a nested message is written inline and its definition appended to the
+/// schema. The reader starts from `Type::default()`, so fields not listed keep their defaults.
+macro_rules! cdr_message {
+    (
+        $ty:ty = $schema_name:literal;
+        $($doc:literal;)+
+        $(
+            $codec:ident $name:ident $(in $outer:ident)? $(# $comment:literal)? $(=> $nested:tt)?;
+        )+
+    ) => {
+        impl CdrMessage for $ty {
+            const SCHEMA_NAME: &'static str = $schema_name;
+            const SCHEMA: &'static str = concat!(
+                $($doc, "\n",)+
+                $(ros_type!($codec), " ", stringify!($name), $(" # ", $comment,)? "\n",)+
+                $($(nested_definition!($codec $nested),)?)+
+            );
+
+            fn encode(&self, w: &mut CdrWriter<'_>) {
+                let msg = self;
+                $(cdr_field!(encode w, msg $(.$outer)?, $codec $name $(=> $nested)?);)+
+            }
+
+            #[allow(clippy::field_reassign_with_default)]
+            fn read(r: &mut CdrReader<'_>) -> Result<Self, CdrDecodeError> {
+                let mut msg = <$ty>::default();
+                $(cdr_field!(read r, msg $(.$outer)?, $codec $name $(=> $nested)?);)+
+                Ok(msg)
+            }
+        }
+    };
+}
+
+/// The `ros2msg` type of a codec of [`cdr_message!`] (a nested message: its name).
+macro_rules! ros_type {
+    (u64) => {
+        "uint64"
+    };
+    (u32) => {
+        "uint32"
+    };
+    (u8) => {
+        "uint8"
+    };
+    (i32) => {
+        "int32"
+    };
+    (f64) => {
+        "float64"
+    };
+    (bool) => {
+        "bool"
+    };
+    (f64_3) => {
+        "float64[3]"
+    };
+    (modes) => {
+        "string[]"
+    };
+    (mode_bits) => {
+        "string[]"
+    };
+    ($nested:ident) => {
+        stringify!($nested)
+    };
+}
+
+/// The definition of a nested message, appended to a `ros2msg` schema after a separator.
+macro_rules! nested_definition {
+    ($nested:ident { $($doc:literal;)+ $($codec:ident $name:ident $(# $comment:literal)?;)+ }) => {
         concat!(
             "================================================================================\n",
             "MSG: platoon_msgs/",
-            $name,
-            "\n"
+            stringify!($nested),
+            "\n",
+            $($doc, "\n",)+
+            $(ros_type!($codec), " ", stringify!($name), $(" # ", $comment,)? "\n",)+
         )
+    };
+}
+
+/// Writes (`encode`) or reads (`read`) the field `name` of `base` for [`cdr_message!`]; a nested
+/// message field by field, its fields named `name.field` in errors.
+macro_rules! cdr_field {
+    (encode $w:ident, $base:expr, $nested:ident $name:ident
+        => { $($doc:literal;)+ $($codec:ident $field:ident $(# $comment:literal)?;)+ }) => {
+        $(cdr_codec!(encode $w, $codec, $base.$name.$field);)+
+    };
+    (read $r:ident, $base:expr, $nested:ident $name:ident
+        => { $($doc:literal;)+ $($codec:ident $field:ident $(# $comment:literal)?;)+ }) => {
+        $(
+            $base.$name.$field = cdr_codec!(
+                read $r, $codec, concat!(stringify!($name), ".", stringify!($field))
+            );
+        )+
+    };
+    (encode $w:ident, $base:expr, $codec:ident $name:ident) => {
+        cdr_codec!(encode $w, $codec, $base.$name)
+    };
+    (read $r:ident, $base:expr, $codec:ident $name:ident) => {
+        $base.$name = cdr_codec!(read $r, $codec, stringify!($name))
+    };
+}
+
+/// One value through a codec of [`cdr_message!`].
+macro_rules! cdr_codec {
+    (encode $w:ident, f64_3, $v:expr) => {
+        $w.f64_array(&$v)
+    };
+    (encode $w:ident, mode_bits, $v:expr) => {
+        $w.modes(ModeSet::from_bits($v))
+    };
+    (encode $w:ident, $codec:ident, $v:expr) => {
+        $w.$codec($v)
+    };
+    (read $r:ident, mode_bits, $name:expr) => {
+        $r.modes($name)?.bits()
+    };
+    (read $r:ident, $codec:ident, $name:expr) => {
+        $r.$codec($name)?
     };
 }
 
@@ -324,59 +449,22 @@ pub struct SensorRecord {
     pub delivered: bool,
 }
 
-impl CdrMessage for SensorRecord {
-    const SCHEMA_NAME: &'static str = "platoon_msgs/msg/SensorSample";
-    const SCHEMA: &'static str = concat!(
-        "# What vehicle `vehicle`'s onboard sensors measured at step `step`, with noise.\n",
-        "uint64 step\n",
-        "uint32 vehicle\n",
-        "uint8 has_predecessor # 1 for a follower (the predecessor's pose is measured)\n",
-        "uint8 phase # 0 control, 1 announce, 2 stop, 3 join, 4 end\n",
-        "RelativePose predecessor\n",
-        "float64 v # measured speed [m/s]\n",
-        "float64 omega # measured angular velocity [rad/s]\n",
-        "bool delivered # the sample reached the agent\n",
-        nested!("RelativePose"),
-        "# The predecessor's pose in the follower's body frame (x forward, y left).\n",
-        "float64 x # [m]\n",
-        "float64 y # [m]\n",
-        "float64 theta # [rad]\n",
-    );
-
-    fn encode(&self, w: &mut CdrWriter<'_>) {
-        let s = &self.sample;
-        w.u64(s.step);
-        w.u32(s.vehicle);
-        w.u8(s.has_predecessor);
-        w.u8(s.phase);
-        w.f64(s.predecessor.x);
-        w.f64(s.predecessor.y);
-        w.f64(s.predecessor.theta);
-        w.f64(s.v);
-        w.f64(s.omega);
-        w.bool(self.delivered);
-    }
-
-    fn read(r: &mut CdrReader<'_>) -> Result<Self, CdrDecodeError> {
-        let sample = SensorSample {
-            step: r.u64("step")?,
-            vehicle: r.u32("vehicle")?,
-            has_predecessor: r.u8("has_predecessor")?,
-            phase: r.u8("phase")?,
-            predecessor: RelativePose {
-                x: r.f64("predecessor.x")?,
-                y: r.f64("predecessor.y")?,
-                theta: r.f64("predecessor.theta")?,
-            },
-            v: r.f64("v")?,
-            omega: r.f64("omega")?,
-            ..SensorSample::default()
-        };
-        Ok(SensorRecord {
-            sample,
-            delivered: r.bool("delivered")?,
-        })
-    }
+cdr_message! {
+    SensorRecord = "platoon_msgs/msg/SensorSample";
+    "# What vehicle `vehicle`'s onboard sensors measured at step `step`, with noise.";
+    u64 step in sample;
+    u32 vehicle in sample;
+    u8 has_predecessor in sample # "1 for a follower (the predecessor's pose is measured)";
+    u8 phase in sample # "0 control, 1 announce, 2 stop, 3 join, 4 end";
+    RelativePose predecessor in sample => {
+        "# The predecessor's pose in the follower's body frame (x forward, y left).";
+        f64 x # "[m]";
+        f64 y # "[m]";
+        f64 theta # "[rad]";
+    };
+    f64 v in sample # "measured speed [m/s]";
+    f64 omega in sample # "measured angular velocity [rad/s]";
+    bool delivered # "the sample reached the agent";
 }
 
 /// `/vehicle/<i>/actuation`: the control the plant applied to vehicle i over a step, and why.
@@ -393,186 +481,69 @@ pub struct ActuationRecord {
     pub modes: ModeSet,
 }
 
-impl CdrMessage for ActuationRecord {
-    const SCHEMA_NAME: &'static str = "platoon_msgs/msg/Actuation";
-    const SCHEMA: &'static str = concat!(
-        "# The control the plant applied to vehicle `vehicle` over [t_step, t_step+1).\n",
-        "uint64 step\n",
-        "uint32 vehicle\n",
-        "float64 u # acceleration input [m/s^2]\n",
-        "float64 omega # angular velocity input [rad/s]\n",
-        "float64 omega_dot # its rate, the leader's profile only [rad/s^2]\n",
-        "bool received # the agent's control for this step arrived in time\n",
-        "string[] modes # the plant's degraded modes: hold, brake, standstill, ...\n",
-    );
-
-    fn encode(&self, w: &mut CdrWriter<'_>) {
-        w.u64(self.step);
-        w.u32(self.vehicle);
-        w.f64(self.u);
-        w.f64(self.omega);
-        w.f64(self.omega_dot);
-        w.bool(self.received);
-        w.modes(self.modes);
-    }
-
-    fn read(r: &mut CdrReader<'_>) -> Result<Self, CdrDecodeError> {
-        Ok(ActuationRecord {
-            step: r.u64("step")?,
-            vehicle: r.u32("vehicle")?,
-            u: r.f64("u")?,
-            omega: r.f64("omega")?,
-            omega_dot: r.f64("omega_dot")?,
-            received: r.bool("received")?,
-            modes: r.modes("modes")?,
-        })
-    }
+cdr_message! {
+    ActuationRecord = "platoon_msgs/msg/Actuation";
+    "# The control the plant applied to vehicle `vehicle` over [t_step, t_step+1).";
+    u64 step;
+    u32 vehicle;
+    f64 u # "acceleration input [m/s^2]";
+    f64 omega # "angular velocity input [rad/s]";
+    f64 omega_dot # "its rate, the leader's profile only [rad/s^2]";
+    bool received # "the agent's control for this step arrived in time";
+    modes modes # "the plant's degraded modes: hold, brake, standstill, ...";
 }
 
-impl CdrMessage for Control {
-    const SCHEMA_NAME: &'static str = "platoon_msgs/msg/Control";
-    const SCHEMA: &'static str = concat!(
-        "# The control vehicle `vehicle`'s agent computed for [t_step, t_step+1).\n",
-        "uint64 step\n",
-        "uint32 vehicle\n",
-        "float64 u # acceleration input [m/s^2]\n",
-        "float64 omega # angular velocity input [rad/s]\n",
-        "float64 omega_dot # its rate, the leader's profile only [rad/s^2]\n",
-    );
-
-    fn encode(&self, w: &mut CdrWriter<'_>) {
-        w.u64(self.step);
-        w.u32(self.vehicle);
-        w.f64(self.u);
-        w.f64(self.omega);
-        w.f64(self.omega_dot);
-    }
-
-    fn read(r: &mut CdrReader<'_>) -> Result<Self, CdrDecodeError> {
-        Ok(Control {
-            step: r.u64("step")?,
-            vehicle: r.u32("vehicle")?,
-            u: r.f64("u")?,
-            omega: r.f64("omega")?,
-            omega_dot: r.f64("omega_dot")?,
-            ..Control::default()
-        })
-    }
+cdr_message! {
+    Control = "platoon_msgs/msg/Control";
+    "# The control vehicle `vehicle`'s agent computed for [t_step, t_step+1).";
+    u64 step;
+    u32 vehicle;
+    f64 u # "acceleration input [m/s^2]";
+    f64 omega # "angular velocity input [rad/s]";
+    f64 omega_dot # "its rate, the leader's profile only [rad/s^2]";
 }
 
-impl CdrMessage for Beacon {
-    const SCHEMA_NAME: &'static str = "platoon_msgs/msg/Beacon";
-    const SCHEMA: &'static str = concat!(
-        "# What vehicle `vehicle` broadcast over V2V after computing step `step`.\n",
-        "uint64 step\n",
-        "uint32 vehicle\n",
-        "float64 v # its speed [m/s]\n",
-        "float64 omega # its angular velocity [rad/s]\n",
-        "float64 e_x # its relative posture errors (3) [m]\n",
-        "float64 e_y # [m]\n",
-        "float64 e_theta # [rad]\n",
-    );
-
-    fn encode(&self, w: &mut CdrWriter<'_>) {
-        w.u64(self.step);
-        w.u32(self.vehicle);
-        w.f64(self.v);
-        w.f64(self.omega);
-        w.f64(self.e_x);
-        w.f64(self.e_y);
-        w.f64(self.e_theta);
-    }
-
-    fn read(r: &mut CdrReader<'_>) -> Result<Self, CdrDecodeError> {
-        Ok(Beacon {
-            step: r.u64("step")?,
-            vehicle: r.u32("vehicle")?,
-            v: r.f64("v")?,
-            omega: r.f64("omega")?,
-            e_x: r.f64("e_x")?,
-            e_y: r.f64("e_y")?,
-            e_theta: r.f64("e_theta")?,
-            ..Beacon::default()
-        })
-    }
+cdr_message! {
+    Beacon = "platoon_msgs/msg/Beacon";
+    "# What vehicle `vehicle` broadcast over V2V after computing step `step`.";
+    u64 step;
+    u32 vehicle;
+    f64 v # "its speed [m/s]";
+    f64 omega # "its angular velocity [rad/s]";
+    f64 e_x # "its relative posture errors (3) [m]";
+    f64 e_y # "[m]";
+    f64 e_theta # "[rad]";
 }
 
-impl CdrMessage for ObserverTelemetry {
-    const SCHEMA_NAME: &'static str = "platoon_msgs/msg/ObserverTelemetry";
-    const SCHEMA: &'static str = concat!(
-        "# Observer, controller and link internals of follower `vehicle` at step `step`;\n",
-        "# the arrays are the x, y and theta channels.\n",
-        "uint64 step\n",
-        "uint32 vehicle\n",
-        "uint32 coupled # 1 when the errors were coupled with the rear vehicle's (8)\n",
-        "float64[3] e_bar # coupled errors (8) [m, m, rad]\n",
-        "float64[3] gamma # the known part of the error dynamics (11)\n",
-        "float64[3] delta_hat # the observer's disturbance estimate (15)-(20)\n",
-        "float64[3] gamma_hat # the adaptive gains (17)\n",
-        "float64[3] s # the observer's sliding variable (15)\n",
-        "float64[3] s_bar # the integral sliding variable (16)\n",
-        "float64 v_pse # pseudo speed (9) [m/s]\n",
-        "float64 theta_pse # pseudo heading (9) [rad]\n",
-        "float64 kappa # the predecessor's filtered curvature [1/m]\n",
-        "float64 alpha # the look-ahead angle (2) [rad]\n",
-        "float64 alpha_dot # its rate (7) [rad/s]\n",
-        "float64 q_coupling # the weight of the rear vehicle's errors in (8)\n",
-        "int32 pred_beacon_age # steps since the predecessor's beacon was sent (-1 none)\n",
-        "int32 rear_beacon_age # the same for the rear neighbour's beacon\n",
-        "string[] modes # the agent's degraded modes\n",
-        "uint32 skipped_steps # steps skipped before this one and re-initialised after\n",
-    );
-
-    fn encode(&self, w: &mut CdrWriter<'_>) {
-        w.u64(self.step);
-        w.u32(self.vehicle);
-        w.u32(self.coupled);
-        w.f64_array(&self.e_bar);
-        w.f64_array(&self.gamma);
-        w.f64_array(&self.delta_hat);
-        w.f64_array(&self.gamma_hat);
-        w.f64_array(&self.s);
-        w.f64_array(&self.s_bar);
-        w.f64(self.v_pse);
-        w.f64(self.theta_pse);
-        w.f64(self.kappa);
-        w.f64(self.alpha);
-        w.f64(self.alpha_dot);
-        w.f64(self.q_coupling);
-        w.i32(self.pred_beacon_age);
-        w.i32(self.rear_beacon_age);
-        w.modes(ModeSet::from_bits(self.modes));
-        w.u32(self.skipped_steps);
-    }
-
-    fn read(r: &mut CdrReader<'_>) -> Result<Self, CdrDecodeError> {
-        Ok(ObserverTelemetry {
-            step: r.u64("step")?,
-            vehicle: r.u32("vehicle")?,
-            coupled: r.u32("coupled")?,
-            e_bar: r.f64_3("e_bar")?,
-            gamma: r.f64_3("gamma")?,
-            delta_hat: r.f64_3("delta_hat")?,
-            gamma_hat: r.f64_3("gamma_hat")?,
-            s: r.f64_3("s")?,
-            s_bar: r.f64_3("s_bar")?,
-            v_pse: r.f64("v_pse")?,
-            theta_pse: r.f64("theta_pse")?,
-            kappa: r.f64("kappa")?,
-            alpha: r.f64("alpha")?,
-            alpha_dot: r.f64("alpha_dot")?,
-            q_coupling: r.f64("q_coupling")?,
-            pred_beacon_age: r.i32("pred_beacon_age")?,
-            rear_beacon_age: r.i32("rear_beacon_age")?,
-            modes: r.modes("modes")?.bits(),
-            skipped_steps: r.u32("skipped_steps")?,
-        })
-    }
+cdr_message! {
+    ObserverTelemetry = "platoon_msgs/msg/ObserverTelemetry";
+    "# Observer, controller and link internals of follower `vehicle` at step `step`;";
+    "# the arrays are the x, y and theta channels.";
+    u64 step;
+    u32 vehicle;
+    u32 coupled # "1 when the errors were coupled with the rear vehicle's (8)";
+    f64_3 e_bar # "coupled errors (8) [m, m, rad]";
+    f64_3 gamma # "the known part of the error dynamics (11)";
+    f64_3 delta_hat # "the observer's disturbance estimate (15)-(20)";
+    f64_3 gamma_hat # "the adaptive gains (17)";
+    f64_3 s # "the observer's sliding variable (15)";
+    f64_3 s_bar # "the integral sliding variable (16)";
+    f64 v_pse # "pseudo speed (9) [m/s]";
+    f64 theta_pse # "pseudo heading (9) [rad]";
+    f64 kappa # "the predecessor's filtered curvature [1/m]";
+    f64 alpha # "the look-ahead angle (2) [rad]";
+    f64 alpha_dot # "its rate (7) [rad/s]";
+    f64 q_coupling # "the weight of the rear vehicle's errors in (8)";
+    i32 pred_beacon_age # "steps since the predecessor's beacon was sent (-1 none)";
+    i32 rear_beacon_age # "the same for the rear neighbour's beacon";
+    mode_bits modes # "the agent's degraded modes";
+    u32 skipped_steps # "steps skipped before this one and re-initialised after";
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use platoon_model::geometry::RelativePose;
 
     fn roundtrip<T: CdrMessage + PartialEq + std::fmt::Debug>(msg: T) -> Vec<u8> {
         let mut buf = Vec::new();
