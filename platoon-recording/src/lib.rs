@@ -21,11 +21,11 @@ pub use cdr::{
     SCHEMA_ENCODING as CDR_SCHEMA_ENCODING,
 };
 pub use reader::{
-    check_magic, read_file, scan, AttachmentInfo, Break, ChannelInfo, FileInfo, Flow, Item,
+    check_magic, read_file, scan, AttachmentInfo, Break, ChannelInfo, FileInfo, Item, NotMcap,
     ReadError, Scan,
 };
 pub use recover::{default_output, recover, RecoverError, Recovery};
-pub use replay::{identity, replay, DroppedStep, Identity, ReplayError, Replayed};
+pub use replay::{identity, replay, DecodeError, DroppedStep, Identity, ReplayError, Replayed};
 pub use writer::{
     temp_path, ChannelSpec, RecordError, RecordSummary, Recorder, Tap, SCENE_KEYFRAME,
 };

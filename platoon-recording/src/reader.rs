@@ -9,6 +9,7 @@
 
 use std::collections::BTreeMap;
 use std::fmt;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use mcap::read::ChunkReader;
@@ -32,7 +33,7 @@ pub enum ReadError {
         source: std::io::Error,
     },
     #[error("{}: not an MCAP file ({why}); expected an MCAP recording", .path.display())]
-    NotMcap { path: PathBuf, why: String },
+    NotMcap { path: PathBuf, why: NotMcap },
 }
 
 /// Reads the file `path` whole, after checking that it is a regular file that starts with the
@@ -83,14 +84,25 @@ pub fn read_file(path: &Path) -> Result<Vec<u8>, ReadError> {
     Ok(bytes)
 }
 
+/// Why bytes are not an MCAP file ([`check_magic`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum NotMcap {
+    #[error("the file is empty")]
+    Empty,
+    #[error("the file has only {0} bytes")]
+    Short(usize),
+    #[error("it does not start with the MCAP magic bytes")]
+    NoMagic,
+}
+
 /// Whether `bytes` start like an MCAP file; the reason if not.
-pub fn check_magic(bytes: &[u8]) -> Result<(), String> {
+pub fn check_magic(bytes: &[u8]) -> Result<(), NotMcap> {
     if bytes.is_empty() {
-        Err("the file is empty".into())
+        Err(NotMcap::Empty)
     } else if bytes.len() < mcap::MAGIC.len() {
-        Err(format!("the file has only {} bytes", bytes.len()))
+        Err(NotMcap::Short(bytes.len()))
     } else if !bytes.starts_with(mcap::MAGIC) {
-        Err("it does not start with the MCAP magic bytes".into())
+        Err(NotMcap::NoMagic)
     } else {
         Ok(())
     }
@@ -178,13 +190,6 @@ impl Scan {
     }
 }
 
-/// Whether [`scan`] goes on after an item.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Flow {
-    Continue,
-    Stop,
-}
-
 fn opcode_name(op: u8) -> String {
     let name = match op {
         op::HEADER => "header",
@@ -207,8 +212,11 @@ fn opcode_name(op: u8) -> String {
     name.to_string()
 }
 
-/// Hands one record's content to `on`; `Flow::Stop` when `on` says so.
-fn visit<'a>(record: &'a Record<'a>, on: &mut impl FnMut(Item<'_>) -> Flow) -> Flow {
+/// Hands one record's content to `on`; `Break` when `on` says so.
+fn visit<'a>(
+    record: &'a Record<'a>,
+    on: &mut impl FnMut(Item<'_>) -> ControlFlow<()>,
+) -> ControlFlow<()> {
     let item = match record {
         Record::Schema { header, data } => Item::Schema {
             id: header.id,
@@ -241,7 +249,7 @@ fn visit<'a>(record: &'a Record<'a>, on: &mut impl FnMut(Item<'_>) -> Flow) -> F
             create_time: header.create_time,
             data,
         },
-        _ => return Flow::Continue,
+        _ => return ControlFlow::Continue(()),
     };
     on(item)
 }
@@ -250,49 +258,99 @@ fn visit<'a>(record: &'a Record<'a>, on: &mut impl FnMut(Item<'_>) -> Flow) -> F
 /// schema, channel, message, metadata and attachment to `on`, in file order, chunks unpacked.
 /// Stops at the first record that is incomplete or cannot be read, and says where in
 /// [`Scan::broke`]. `bytes` must start with the magic ([`check_magic`]).
-pub fn scan(bytes: &[u8], mut on: impl FnMut(Item<'_>) -> Flow) -> Scan {
+pub fn scan(bytes: &[u8], mut on: impl FnMut(Item<'_>) -> ControlFlow<()>) -> Scan {
     let magic = mcap::MAGIC.len();
-    let mut s = Scan {
-        file_bytes: bytes.len() as u64,
-        intact_bytes: magic.min(bytes.len()) as u64,
-        ..Scan::default()
+    let mut scanner = Scanner {
+        bytes,
+        s: Scan {
+            file_bytes: bytes.len() as u64,
+            intact_bytes: magic.min(bytes.len()) as u64,
+            ..Scan::default()
+        },
+        data_end: false,
     };
-    let mut data_end = false;
     let mut pos = magic;
-    let broke = |offset: usize, reason: String, data_end: bool| {
-        Some(Break {
+    while let Some(end) = scanner.record(pos, &mut on) {
+        pos = end;
+    }
+    scanner.s
+}
+
+/// The state of a [`scan`]: what it found so far and whether it is past the data section.
+struct Scanner<'b> {
+    bytes: &'b [u8],
+    s: Scan,
+    /// The `DataEnd` record was read: what follows is the summary section.
+    data_end: bool,
+}
+
+impl<'b> Scanner<'b> {
+    /// The file breaks at `offset`.
+    fn broke(&mut self, offset: usize, reason: String) {
+        self.s.broke = Some(Break {
             offset: offset as u64,
             reason,
-            data_complete: data_end,
-        })
-    };
-    loop {
+            data_complete: self.data_end,
+        });
+    }
+
+    /// Reads the record at `pos` and hands on what it holds; the end of the record, or `None`
+    /// when the scan ends there (the file breaks, finishes, or `on` stops it).
+    fn record(
+        &mut self,
+        pos: usize,
+        on: &mut impl FnMut(Item<'_>) -> ControlFlow<()>,
+    ) -> Option<usize> {
+        let (opcode, body) = self.frame(pos)?;
+        let end = pos + RECORD_HEADER + body.len();
+        let record = match mcap::parse_record(opcode, body) {
+            Ok(r) => r,
+            Err(e) => {
+                let reason = format!("a {} record cannot be read: {e}", opcode_name(opcode));
+                self.broke(pos, reason);
+                return None;
+            }
+        };
+        match &record {
+            Record::Chunk { header, data } => self.chunk(pos, end, header, data, on)?,
+            Record::DataEnd(_) => self.data_end = true,
+            Record::ChunkIndex(_) => self.s.chunk_indexes += 1,
+            Record::Footer(_) => {
+                self.footer(end);
+                return None;
+            }
+            // In the summary, schemas and channels repeat those of the data section.
+            _ if self.data_end => {}
+            r => self.hand_on(r, end, on)?,
+        }
+        self.s.intact_bytes = end as u64;
+        Some(end)
+    }
+
+    /// The opcode and the body of the record at `pos`, if the file holds it whole.
+    fn frame(&mut self, pos: usize) -> Option<(u8, &'b [u8])> {
+        let bytes = self.bytes;
         let left = bytes.len().saturating_sub(pos);
         if left == 0 {
-            let reason = if data_end {
+            let reason = if self.data_end {
                 "the file ends inside the summary section, before its footer (every message is there)"
-                    .to_string()
             } else {
                 "the file ends here, between two records: it has no data end record, summary or end magic (the writer did not finish it)"
-                    .to_string()
             };
-            s.broke = broke(pos, reason, data_end);
-            return s;
+            self.broke(pos, reason.to_string());
+            return None;
         }
         if left < RECORD_HEADER {
-            s.broke = broke(
-                pos,
-                format!(
-                    "the file ends inside a record header ({left} of {RECORD_HEADER} bytes){}",
-                    if data_end {
-                        " in the summary section"
-                    } else {
-                        ""
-                    }
-                ),
-                data_end,
+            let summary = if self.data_end {
+                " in the summary section"
+            } else {
+                ""
+            };
+            let reason = format!(
+                "the file ends inside a record header ({left} of {RECORD_HEADER} bytes){summary}"
             );
-            return s;
+            self.broke(pos, reason);
+            return None;
         }
         let opcode = bytes[pos];
         let mut len = [0u8; 8];
@@ -300,99 +358,88 @@ pub fn scan(bytes: &[u8], mut on: impl FnMut(Item<'_>) -> Flow) -> Scan {
         let len = u64::from_le_bytes(len);
         let available = (left - RECORD_HEADER) as u64;
         if len > available {
-            s.broke = broke(
-                pos,
-                format!(
-                    "the file ends inside a {} record: it is {len} bytes long, {available} are there",
-                    opcode_name(opcode)
-                ),
-                data_end,
+            let reason = format!(
+                "the file ends inside a {} record: it is {len} bytes long, {available} are there",
+                opcode_name(opcode)
             );
-            return s;
+            self.broke(pos, reason);
+            return None;
         }
         let body_start = pos + RECORD_HEADER;
-        let end = body_start + len as usize;
-        let body = &bytes[body_start..end];
-        let record = match mcap::parse_record(opcode, body) {
+        Some((opcode, &bytes[body_start..body_start + len as usize]))
+    }
+
+    /// Unpacks the chunk at `pos` (ending at `end`) whole and hands on its records; `None` when
+    /// the scan ends here.
+    fn chunk(
+        &mut self,
+        pos: usize,
+        end: usize,
+        header: &mcap::records::ChunkHeader,
+        data: &[u8],
+        on: &mut impl FnMut(Item<'_>) -> ControlFlow<()>,
+    ) -> Option<()> {
+        let reader = match ChunkReader::new(header.clone(), data) {
             Ok(r) => r,
             Err(e) => {
-                s.broke = broke(
-                    pos,
-                    format!("a {} record cannot be read: {e}", opcode_name(opcode)),
-                    data_end,
-                );
-                return s;
+                self.broke(pos, format!("a chunk cannot be read: {e}"));
+                return None;
             }
         };
-        match &record {
-            Record::Chunk { header, data } => {
-                let reader = match ChunkReader::new(header.clone(), data) {
-                    Ok(r) => r,
-                    Err(e) => {
-                        s.broke = broke(pos, format!("a chunk cannot be read: {e}"), data_end);
-                        return s;
-                    }
-                };
-                // A chunk is read whole before its records are handed on, so a damaged chunk
-                // gives nothing rather than half a chunk.
-                let mut inner = Vec::new();
-                for r in reader {
-                    match r {
-                        Ok(r) => inner.push(r),
-                        Err(e) => {
-                            s.broke =
-                                broke(pos, format!("a chunk cannot be unpacked: {e}"), data_end);
-                            return s;
-                        }
-                    }
-                }
-                s.chunks += 1;
-                *s.compression.entry(header.compression.clone()).or_default() += 1;
-                s.chunk_bytes += header.compressed_size;
-                s.chunk_uncompressed_bytes += header.uncompressed_size;
-                for r in &inner {
-                    if visit(r, &mut on) == Flow::Stop {
-                        s.intact_bytes = end as u64;
-                        s.stopped = true;
-                        return s;
-                    }
-                }
-            }
-            Record::DataEnd(_) => data_end = true,
-            Record::ChunkIndex(_) => s.chunk_indexes += 1,
-            Record::Footer(_) => {
-                s.intact_bytes = end as u64;
-                let tail = &bytes[end..];
-                if tail.len() < magic || &tail[..magic] != mcap::MAGIC {
-                    s.broke = broke(
-                        end,
-                        "the file ends after the footer without the end magic".into(),
-                        data_end,
-                    );
-                } else if tail.len() > magic {
-                    s.broke = broke(
-                        end + magic,
-                        format!("{} bytes follow the end magic", tail.len() - magic),
-                        data_end,
-                    );
-                } else {
-                    s.intact_bytes = bytes.len() as u64;
-                    s.finished = true;
-                }
-                return s;
-            }
-            // In the summary, schemas and channels repeat those of the data section.
-            _ if data_end => {}
-            r => {
-                if visit(r, &mut on) == Flow::Stop {
-                    s.intact_bytes = end as u64;
-                    s.stopped = true;
-                    return s;
+        // A chunk is read whole before its records are handed on, so a damaged chunk gives
+        // nothing rather than half a chunk.
+        let mut inner = Vec::new();
+        for r in reader {
+            match r {
+                Ok(r) => inner.push(r),
+                Err(e) => {
+                    self.broke(pos, format!("a chunk cannot be unpacked: {e}"));
+                    return None;
                 }
             }
         }
-        s.intact_bytes = end as u64;
-        pos = end;
+        let s = &mut self.s;
+        s.chunks += 1;
+        *s.compression.entry(header.compression.clone()).or_default() += 1;
+        s.chunk_bytes += header.compressed_size;
+        s.chunk_uncompressed_bytes += header.uncompressed_size;
+        for r in &inner {
+            self.hand_on(r, end, on)?;
+        }
+        Some(())
+    }
+
+    /// Hands `record` to `on`; `None` when `on` stops the scan (the record ending at `end`
+    /// counts as read).
+    fn hand_on(
+        &mut self,
+        record: &Record<'_>,
+        end: usize,
+        on: &mut impl FnMut(Item<'_>) -> ControlFlow<()>,
+    ) -> Option<()> {
+        if visit(record, on).is_break() {
+            self.s.intact_bytes = end as u64;
+            self.s.stopped = true;
+            return None;
+        }
+        Some(())
+    }
+
+    /// The footer ends at `end`: the end magic must follow, and nothing after it.
+    fn footer(&mut self, end: usize) {
+        let magic = mcap::MAGIC.len();
+        self.s.intact_bytes = end as u64;
+        let tail = &self.bytes[end..];
+        if tail.len() < magic || &tail[..magic] != mcap::MAGIC {
+            let reason = "the file ends after the footer without the end magic".to_string();
+            self.broke(end, reason);
+        } else if tail.len() > magic {
+            let reason = format!("{} bytes follow the end magic", tail.len() - magic);
+            self.broke(end + magic, reason);
+        } else {
+            self.s.intact_bytes = self.bytes.len() as u64;
+            self.s.finished = true;
+        }
     }
 }
 
@@ -508,7 +555,7 @@ impl FileInfo {
                     });
                 }
             }
-            Flow::Continue
+            ControlFlow::Continue(())
         });
         info.scan = scan;
         info
@@ -540,16 +587,17 @@ mod tests {
         let mut items = 0;
         let s = scan(bytes, |_| {
             items += 1;
-            Flow::Continue
+            ControlFlow::Continue(())
         });
         (s, items)
     }
 
     #[test]
     fn only_files_that_start_with_the_magic_are_mcap() {
-        assert!(check_magic(b"").unwrap_err().contains("empty"));
+        assert!(check_magic(b"").unwrap_err().to_string().contains("empty"));
         assert!(check_magic(&mcap::MAGIC[..4])
             .unwrap_err()
+            .to_string()
             .contains("only 4 bytes"));
         assert!(check_magic(b"name = \"paper-sim\"\n").is_err());
         assert!(check_magic(mcap::MAGIC).is_ok());

@@ -9,12 +9,13 @@
 use std::borrow::Cow;
 use std::fs::File;
 use std::io::BufWriter;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, McapError, WriteOptions};
 
-use crate::reader::{scan, Break, FileInfo, Flow, Item};
+use crate::reader::{scan, Break, FileInfo, Item};
 use crate::replay::{replay, DroppedStep, ReplayError};
 use crate::writer::temp_path;
 
@@ -170,7 +171,7 @@ fn write_copy(bytes: &[u8], path: &Path, keep: u64) -> Result<u64, RecoverError>
             } => {
                 index += 1;
                 if index > keep {
-                    return Flow::Continue;
+                    return ControlFlow::Continue(());
                 }
                 let header = MessageHeader {
                     channel_id: channel,
@@ -199,10 +200,10 @@ fn write_copy(bytes: &[u8], path: &Path, keep: u64) -> Result<u64, RecoverError>
             }),
         };
         match r {
-            Ok(()) => Flow::Continue,
+            Ok(()) => ControlFlow::Continue(()),
             Err(e) => {
                 failure = Some(e);
-                Flow::Stop
+                ControlFlow::Break(())
             }
         }
     });

@@ -19,6 +19,7 @@
 //! agent whose control the plant received); otherwise it is dropped and [`Replayed`] says so.
 
 use std::collections::BTreeMap;
+use std::ops::ControlFlow;
 
 use platoon_model::sink::{SinkError, StepSink, StepView};
 use platoon_model::topics::mcap as topic;
@@ -31,7 +32,7 @@ use serde::Deserialize;
 use crate::cdr::{
     ActuationRecord, CdrDecodeError, CdrMessage, SensorRecord, MESSAGE_ENCODING as CDR,
 };
-use crate::reader::{scan, FileInfo, Flow, Item};
+use crate::reader::{scan, FileInfo, Item};
 
 /// Why a recording cannot be played back.
 #[derive(Debug, thiserror::Error)]
@@ -40,11 +41,11 @@ pub enum ReplayError {
     NotPlatoon(String),
     #[error("the recorded scenario cannot be read: {0}")]
     Scenario(String),
-    #[error("message {index} on {topic} cannot be decoded: {message}")]
+    #[error("message {index} on {topic} cannot be decoded: {source}")]
     Decode {
         topic: String,
         index: u64,
-        message: String,
+        source: DecodeError,
     },
     #[error("{0}")]
     Sink(SinkError),
@@ -171,18 +172,25 @@ impl SensorIn {
     }
 }
 
+/// Why a recorded message cannot be decoded.
+#[derive(Debug, thiserror::Error)]
+pub enum DecodeError {
+    #[error(transparent)]
+    Cdr(#[from] CdrDecodeError),
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+}
+
 /// A per-vehicle message in its channel's encoding: CDR, or JSON read as `J` and converted.
 fn per_vehicle<T: CdrMessage, J: serde::de::DeserializeOwned>(
     cdr: bool,
     data: &[u8],
     from_json: impl FnOnce(J) -> T,
-) -> Result<T, String> {
+) -> Result<T, DecodeError> {
     if cdr {
-        T::decode(data).map_err(|e: CdrDecodeError| e.to_string())
+        Ok(T::decode(data)?)
     } else {
-        serde_json::from_slice(data)
-            .map(from_json)
-            .map_err(|e| e.to_string())
+        Ok(serde_json::from_slice(data).map(from_json)?)
     }
 }
 
@@ -348,12 +356,12 @@ impl Player<'_, '_> {
         log_time: u64,
         data: &[u8],
     ) -> Result<(), ReplayError> {
-        let failed = |message: String| ReplayError::Decode {
+        let failed = |source: DecodeError| ReplayError::Decode {
             topic: topic.to_string(),
             index,
-            message,
+            source,
         };
-        let decode_err = |e: serde_json::Error| failed(e.to_string());
+        let decode_err = |e: serde_json::Error| failed(DecodeError::Json(e));
         self.out.messages += 1;
         let decoded = match route {
             Route::Truth => {
@@ -510,7 +518,7 @@ pub fn replay(
             ..
         } = item
         else {
-            return Flow::Continue;
+            return ControlFlow::Continue(());
         };
         let (route, topic, cdr) =
             routes
@@ -520,10 +528,10 @@ pub fn replay(
         let r = player.message(route, topic, cdr, index, log_time, data);
         index += 1;
         match r {
-            Ok(()) => Flow::Continue,
+            Ok(()) => ControlFlow::Continue(()),
             Err(e) => {
                 failure = Some(e);
-                Flow::Stop
+                ControlFlow::Break(())
             }
         }
     });
