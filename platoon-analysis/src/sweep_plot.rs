@@ -5,6 +5,7 @@
 //! the seed. PNG, drawn with plotters and the bundled DejaVu Sans font.
 
 use crate::sweep_table::{Group, Sweep, PLOTTED_METRICS, SWEEP_METRICS};
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// Size of every plot [px].
@@ -102,102 +103,216 @@ pub fn curves(sweep: &Sweep, m: Option<usize>) -> (XAxis, Vec<Curve>) {
     (axis, out)
 }
 
+/// Why a sweep plot could not be made: the drawing failed (plotters' message), or the PNG
+/// encoding.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepPlotError {
+    #[error("{0}")]
+    Draw(String),
+    #[error(transparent)]
+    Png(#[from] png::EncodingError),
+}
+
+fn draw_err<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> SweepPlotError {
+    SweepPlotError::Draw(e.to_string())
+}
+
+/// The axes of a line plot: the x and y ranges, padded, and whether y is logarithmic (then the
+/// y range is of log10 values, and `low` the smallest mean).
+struct Axes {
+    x: (f64, f64),
+    y: (f64, f64),
+    log: bool,
+    low: f64,
+}
+
+impl Axes {
+    /// The axes that show every finite point of `curves` and its error bar.
+    fn of(curves: &[Curve]) -> Axes {
+        let all: Vec<(f64, f64, f64)> = curves
+            .iter()
+            .flat_map(|c| c.points.iter().filter(finite).copied())
+            .collect();
+        let (mut x0, mut x1) = all
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.0), b.max(p.0))
+            });
+        let (ymin, ymax) = all
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.1 - p.2.max(0.0)), b.max(p.1 + p.2.max(0.0)))
+            });
+        let low = all.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+        let log = low > 0.0 && ymax / low > LOG_AXIS_RATIO;
+        let axes = Axes {
+            x: (0.0, 0.0),
+            y: (0.0, 0.0),
+            log,
+            low,
+        };
+        let (mut y0, mut y1) = if all.is_empty() {
+            (0.0, 1.0)
+        } else {
+            (
+                axes.tr(ymin.max(if log { low * 0.5 } else { ymin })),
+                axes.tr(ymax),
+            )
+        };
+        if !(x0.is_finite() && x1.is_finite()) {
+            (x0, x1) = (0.0, 1.0);
+        }
+        if x1 - x0 <= 0.0 {
+            (x0, x1) = (x0 - 0.5, x1 + 0.5);
+        } else {
+            let pad = 0.03 * (x1 - x0);
+            (x0, x1) = (x0 - pad, x1 + pad);
+        }
+        if y1 - y0 <= 0.0 {
+            (y0, y1) = (y0 - 0.5, y1 + 0.5);
+        } else {
+            let pad = 0.06 * (y1 - y0);
+            (y0, y1) = (
+                if log || y0 < 0.0 {
+                    y0 - pad
+                } else {
+                    (y0 - pad).max(0.0)
+                },
+                y1 + pad,
+            );
+        }
+        Axes {
+            x: (x0, x1),
+            y: (y0, y1),
+            ..axes
+        }
+    }
+
+    /// A value on the y axis (its log10 on a logarithmic one).
+    fn tr(&self, y: f64) -> f64 {
+        if self.log {
+            y.max(self.low * 0.5).log10()
+        } else {
+            y
+        }
+    }
+
+    /// The label of a y tick at `y` (on the axis' scale).
+    fn y_label(&self, y: f64) -> String {
+        let v = if self.log { 10f64.powf(y) } else { y };
+        let a = v.abs();
+        if a != 0.0 && !(1e-3..1e5).contains(&a) {
+            format!("{v:.1e}")
+        } else if self.log {
+            // three significant digits: 31.6, 3.16, 0.316
+            let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
+            format!("{v:.decimals$}")
+        } else {
+            format!("{}", (v * 1e4).round() / 1e4)
+        }
+    }
+}
+
+/// A point that can be drawn.
+fn finite(p: &&(f64, f64, f64)) -> bool {
+    p.0.is_finite() && p.1.is_finite()
+}
+
+/// The label of an x tick at `x`: the category there, if the axis has categories.
+fn x_label(axis: &XAxis, x: f64) -> String {
+    match &axis.categories {
+        Some(c) => {
+            let i = x.round();
+            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < c.len() {
+                c[i as usize].clone()
+            } else {
+                String::new()
+            }
+        }
+        None => format!("{}", (x * 1e9).round() / 1e9),
+    }
+}
+
+type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Curve `i`: its line (broken at NaN points), its points, its error bars, its legend entry.
+fn draw_curve(
+    chart: &mut Chart<'_, '_>,
+    axes: &Axes,
+    i: usize,
+    c: &Curve,
+) -> Result<(), SweepPlotError> {
+    let color = Palette99::pick(i).to_rgba();
+    // segments between consecutive finite points only: a NaN breaks the line
+    let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
+    for p in &c.points {
+        if p.0.is_finite() && p.1.is_finite() {
+            runs.last_mut()
+                .expect("non-empty")
+                .push((p.0, axes.tr(p.1)));
+        } else if !runs.last().expect("non-empty").is_empty() {
+            runs.push(Vec::new());
+        }
+    }
+    let mut first = true;
+    for run in runs.into_iter().filter(|r| !r.is_empty()) {
+        let series = chart
+            .draw_series(LineSeries::new(run.clone(), color.stroke_width(2)))
+            .map_err(draw_err)?;
+        if first {
+            series.label(c.label.as_str()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
+            });
+            first = false;
+        }
+        chart
+            .draw_series(run.iter().map(|&p| Circle::new(p, 3, color.filled())))
+            .map_err(draw_err)?;
+    }
+    chart
+        .draw_series(
+            c.points
+                .iter()
+                .filter(finite)
+                .filter(|p| p.2 > 0.0)
+                .map(|p| {
+                    PathElement::new(
+                        vec![(p.0, axes.tr(p.1 - p.2)), (p.0, axes.tr(p.1 + p.2))],
+                        color,
+                    )
+                }),
+        )
+        .map_err(draw_err)?;
+    Ok(())
+}
+
 /// A line plot of `curves` as PNG bytes. NaN points are left out (a gap in the line).
 pub fn line_plot_png(
     title: &str,
     axis: &XAxis,
     y_label: &str,
     curves: &[Curve],
-) -> Result<Vec<u8>, String> {
+) -> Result<Vec<u8>, SweepPlotError> {
     crate::plots::fonts();
-    let finite = |p: &&(f64, f64, f64)| p.0.is_finite() && p.1.is_finite();
-    let all: Vec<(f64, f64, f64)> = curves
-        .iter()
-        .flat_map(|c| c.points.iter().filter(finite).copied())
-        .collect();
-    let (mut x0, mut x1) = all
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p.0), b.max(p.0))
-        });
-    let (ymin, ymax) = all
-        .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
-            (a.min(p.1 - p.2.max(0.0)), b.max(p.1 + p.2.max(0.0)))
-        });
-    let low = all.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
-    let log = low > 0.0 && ymax / low > LOG_AXIS_RATIO;
-    let tr = |y: f64| if log { y.max(low * 0.5).log10() } else { y };
-    let (mut y0, mut y1) = if all.is_empty() {
-        (0.0, 1.0)
-    } else {
-        (tr(ymin.max(if log { low * 0.5 } else { ymin })), tr(ymax))
-    };
-    if !(x0.is_finite() && x1.is_finite()) {
-        (x0, x1) = (0.0, 1.0);
-    }
-    if x1 - x0 <= 0.0 {
-        (x0, x1) = (x0 - 0.5, x1 + 0.5);
-    } else {
-        let pad = 0.03 * (x1 - x0);
-        (x0, x1) = (x0 - pad, x1 + pad);
-    }
-    if y1 - y0 <= 0.0 {
-        (y0, y1) = (y0 - 0.5, y1 + 0.5);
-    } else {
-        let pad = 0.06 * (y1 - y0);
-        (y0, y1) = (
-            if log || y0 < 0.0 {
-                y0 - pad
-            } else {
-                (y0 - pad).max(0.0)
-            },
-            y1 + pad,
-        );
-    }
-    fn e<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> String {
-        e.to_string()
-    }
+    let axes = Axes::of(curves);
     let mut buf = vec![0u8; (WIDTH * HEIGHT * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, (WIDTH, HEIGHT)).into_drawing_area();
-        root.fill(&WHITE).map_err(e)?;
+        root.fill(&WHITE).map_err(draw_err)?;
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 22))
             .margin(14)
             .x_label_area_size(48)
             .y_label_area_size(72)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(e)?;
-        let categories = axis.categories.clone();
-        let x_format = move |x: &f64| match &categories {
-            Some(c) => {
-                let i = x.round();
-                if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < c.len() {
-                    c[i as usize].clone()
-                } else {
-                    String::new()
-                }
-            }
-            None => format!("{}", (x * 1e9).round() / 1e9),
-        };
-        let y_format = move |y: &f64| {
-            let v = if log { 10f64.powf(*y) } else { *y };
-            let a = v.abs();
-            if a != 0.0 && !(1e-3..1e5).contains(&a) {
-                format!("{v:.1e}")
-            } else if log {
-                // three significant digits: 31.6, 3.16, 0.316
-                let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
-                format!("{v:.decimals$}")
-            } else {
-                format!("{}", (v * 1e4).round() / 1e4)
-            }
-        };
+            .build_cartesian_2d(axes.x.0..axes.x.1, axes.y.0..axes.y.1)
+            .map_err(draw_err)?;
+        let x_format = |x: &f64| x_label(axis, *x);
+        let y_format = |y: &f64| axes.y_label(*y);
         chart
             .configure_mesh()
             .x_desc(axis.label.as_str())
-            .y_desc(if log {
+            .y_desc(if axes.log {
                 format!("{y_label} (log scale)")
             } else {
                 y_label.to_string()
@@ -210,47 +325,9 @@ pub fn line_plot_png(
             .y_label_formatter(&y_format)
             .label_style(("sans-serif", 15))
             .draw()
-            .map_err(e)?;
+            .map_err(draw_err)?;
         for (i, c) in curves.iter().enumerate() {
-            let color = Palette99::pick(i).to_rgba();
-            // segments between consecutive finite points only: a NaN breaks the line
-            let mut runs: Vec<Vec<(f64, f64)>> = vec![Vec::new()];
-            for p in &c.points {
-                if p.0.is_finite() && p.1.is_finite() {
-                    runs.last_mut().expect("non-empty").push((p.0, tr(p.1)));
-                } else if !runs.last().expect("non-empty").is_empty() {
-                    runs.push(Vec::new());
-                }
-            }
-            let mut first = true;
-            for run in runs.into_iter().filter(|r| !r.is_empty()) {
-                let series = chart
-                    .draw_series(LineSeries::new(run.clone(), color.stroke_width(2)))
-                    .map_err(e)?;
-                if first {
-                    series.label(c.label.as_str()).legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
-                    });
-                    first = false;
-                }
-                chart
-                    .draw_series(run.iter().map(|&p| Circle::new(p, 3, color.filled())))
-                    .map_err(e)?;
-            }
-            chart
-                .draw_series(
-                    c.points
-                        .iter()
-                        .filter(finite)
-                        .filter(|p| p.2 > 0.0)
-                        .map(|p| {
-                            PathElement::new(
-                                vec![(p.0, tr(p.1 - p.2)), (p.0, tr(p.1 + p.2))],
-                                color,
-                            )
-                        }),
-                )
-                .map_err(e)?;
+            draw_curve(&mut chart, &axes, i, c)?;
         }
         if !curves.is_empty() {
             chart
@@ -260,11 +337,11 @@ pub fn line_plot_png(
                 .background_style(WHITE.mix(0.85))
                 .border_style(BLACK)
                 .draw()
-                .map_err(e)?;
+                .map_err(draw_err)?;
         }
-        root.present().map_err(e)?;
+        root.present().map_err(draw_err)?;
     }
-    crate::plots::encode_png(&buf, WIDTH, HEIGHT).map_err(|e| e.to_string())
+    Ok(crate::plots::encode_png(&buf, WIDTH, HEIGHT)?)
 }
 
 /// The file names of a sweep's plots, in the order [`sweep_plots`] makes them.
@@ -278,7 +355,7 @@ pub fn plot_files() -> Vec<String> {
 
 /// Every plot of a sweep: `(file name, PNG bytes)`, one per plotted metric and one of the
 /// fraction of diverged runs.
-pub fn sweep_plots(sweep: &Sweep) -> Result<Vec<(String, Vec<u8>)>, String> {
+pub fn sweep_plots(sweep: &Sweep) -> Result<Vec<(String, Vec<u8>)>, SweepPlotError> {
     let mut out = Vec::new();
     for (m, metric) in SWEEP_METRICS[..PLOTTED_METRICS].iter().enumerate() {
         let (axis, c) = curves(sweep, Some(m));
