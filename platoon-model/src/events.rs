@@ -25,6 +25,7 @@ use std::fmt;
 /// vehicle), the others to the vehicle's agent (what information its controller uses).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
+#[derive(schemars::JsonSchema)]
 pub enum Mode {
     /// The plant holds the vehicle's last control: no control arrived for this step.
     Hold,
@@ -151,7 +152,7 @@ impl<'de> Deserialize<'de> for ModeSet {
 }
 
 /// How a process ended, as its parent saw it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "how", rename_all = "snake_case")]
 pub enum ExitCause {
     /// Exit status 0.
@@ -234,7 +235,7 @@ pub fn signal_name(signal: i32) -> String {
 }
 
 /// How a fault nobody scheduled was noticed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "by", rename_all = "snake_case")]
 pub enum Detection {
     /// The supervisor saw the agent process end.
@@ -260,7 +261,7 @@ impl fmt::Display for Detection {
 }
 
 /// What an event says; recorded as `"kind"` and `"detail"`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "kind", content = "detail", rename_all = "snake_case")]
 pub enum EventDetail {
     /// A process of the run started.
@@ -352,7 +353,8 @@ impl EventDetail {
 }
 
 /// Something that happened at a step, to a vehicle or to the run.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[schemars(deny_unknown_fields)]
 pub struct Event {
     pub step: u64,
     /// Simulation time [s].
@@ -362,6 +364,7 @@ pub struct Event {
         serialize_with = "vehicle_or_minus_one",
         deserialize_with = "vehicle_from_minus_one"
     )]
+    #[schemars(with = "i64", range(min = -1))]
     pub vehicle: Option<u32>,
     #[serde(flatten)]
     pub detail: EventDetail,

@@ -607,7 +607,7 @@ pub enum Presence {
 }
 
 /// What the supervisor does to an agent process at a step boundary.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ProcessAction {
     Kill,

@@ -182,8 +182,10 @@ pub struct ObserverTelemetry {
 }
 
 /// True state of one vehicle at a step (`/plant/truth`).
+#[derive(schemars::JsonSchema)]
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[schemars(deny_unknown_fields)]
 pub struct VehicleTruth {
     pub id: u32,
     pub x: f64,
@@ -195,8 +197,10 @@ pub struct VehicleTruth {
 }
 
 /// True relative posture errors (2)-(3) of follower `id` (`/plant/truth`).
+#[derive(schemars::JsonSchema)]
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize, ZeroCopySend)]
+#[schemars(deny_unknown_fields)]
 pub struct ErrorTruth {
     pub id: u32,
     pub e_x: f64,
@@ -205,7 +209,8 @@ pub struct ErrorTruth {
 }
 
 /// Ground truth at one step: the `/plant/truth` contract.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[schemars(deny_unknown_fields)]
 pub struct TruthSample {
     pub step: u64,
     pub t: f64,

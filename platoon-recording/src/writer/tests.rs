@@ -146,116 +146,192 @@ fn write_step(rec: &mut Recorder, step: u64, n: usize) -> u64 {
     rec.messages_written() - before
 }
 
-/// Keys and types of `value` against `schema`: every key declared, every required key
-/// present, `integer`/`number`/`string`/`boolean`/`array`/`object` as declared, recursively.
-fn check(schema: &Value, value: &Value, at: &str) {
-    if let Some(ty) = schema.get("type").and_then(Value::as_str) {
-        let ok = match ty {
-            "integer" => value.is_i64() || value.is_u64(),
-            "number" => value.is_number(),
-            "string" => value.is_string(),
-            "boolean" => value.is_boolean(),
-            "array" => value.is_array(),
-            "object" => value.is_object(),
-            _ => true,
+/// Whether `value` is valid against `schema`, for the keywords of our schemas and of Foxglove's
+/// (`type`, `const`, `enum`, `minimum`, `maximum`, `properties`, `required`, `items`, `oneOf`,
+/// `additionalProperties: false`, `unevaluatedProperties: false` over `oneOf`); other keywords
+/// are ignored. (tests/validate_mcap.py validates with the full `jsonschema`.)
+fn valid(schema: &Value, value: &Value) -> bool {
+    let Some(s) = schema.as_object() else {
+        return true;
+    };
+    let is = |ty: &str| match ty {
+        "integer" => value.is_i64() || value.is_u64(),
+        "number" => value.is_number(),
+        "string" => value.is_string(),
+        "boolean" => value.is_boolean(),
+        "array" => value.is_array(),
+        "object" => value.is_object(),
+        "null" => value.is_null(),
+        _ => true,
+    };
+    let typed = match s.get("type") {
+        Some(Value::String(ty)) => is(ty),
+        Some(Value::Array(tys)) => tys.iter().filter_map(Value::as_str).any(is),
+        _ => true,
+    };
+    let bounded = value.as_f64().is_none_or(|v| {
+        s.get("minimum")
+            .and_then(Value::as_f64)
+            .is_none_or(|m| v >= m)
+            && s.get("maximum")
+                .and_then(Value::as_f64)
+                .is_none_or(|m| v <= m)
+    });
+    if !typed
+        || !bounded
+        || s.get("const").is_some_and(|c| c != value)
+        || s.get("enum")
+            .and_then(Value::as_array)
+            .is_some_and(|e| !e.contains(value))
+    {
+        return false;
+    }
+    if let (Some(items), Some(arr)) = (s.get("items"), value.as_array()) {
+        if !arr.iter().all(|v| valid(items, v)) {
+            return false;
+        }
+    }
+    let props = |s: &Value| s.get("properties").and_then(Value::as_object).cloned();
+    let mut known: Vec<String> = props(schema)
+        .into_iter()
+        .flatten()
+        .map(|(k, _)| k)
+        .collect();
+    if let Some(alternatives) = s.get("oneOf").and_then(Value::as_array) {
+        let matching: Vec<&Value> = alternatives.iter().filter(|a| valid(a, value)).collect();
+        let [one] = matching[..] else {
+            return false;
         };
-        assert!(ok, "{at}: {value} is not of type {ty}");
+        known.extend(props(one).into_iter().flatten().map(|(k, _)| k));
     }
-    if let (Some(props), Some(obj)) = (
-        schema.get("properties").and_then(Value::as_object),
-        value.as_object(),
-    ) {
-        for (k, v) in obj {
-            let sub = props
-                .get(k)
-                .unwrap_or_else(|| panic!("{at}: key `{k}` is not declared in the schema"));
-            check(sub, v, &format!("{at}.{k}"));
-        }
-        for k in schema["required"].as_array().into_iter().flatten() {
-            let k = k.as_str().unwrap();
-            assert!(obj.contains_key(k), "{at}: required key `{k}` is missing");
-        }
-    }
-    if let (Some(items), Some(arr)) = (schema.get("items"), value.as_array()) {
-        for (i, v) in arr.iter().enumerate() {
-            check(items, v, &format!("{at}[{i}]"));
-        }
-    }
+    let Some(obj) = value.as_object() else {
+        return true;
+    };
+    let closed = |key: &str| s.get(key) == Some(&Value::Bool(false));
+    let declared = |k: &String| props(schema).is_some_and(|p| p.contains_key(k));
+    props(schema)
+        .into_iter()
+        .flatten()
+        .all(|(k, sub)| obj.get(&k).is_none_or(|v| valid(&sub, v)))
+        && s.get("required")
+            .and_then(Value::as_array)
+            .into_iter()
+            .flatten()
+            .filter_map(Value::as_str)
+            .all(|k| obj.contains_key(k))
+        && (!closed("additionalProperties") || obj.keys().all(declared))
+        && (!closed("unevaluatedProperties") || obj.keys().all(|k| known.contains(k)))
 }
 
-/// Our own schemas: closed objects, required = all properties, recursively, and the `Default`
-/// value of each message has exactly the declared keys, with the declared types (`number`
-/// for f64, `integer` for the integer fields).
-fn check_exact(schema: &Value, value: &Value, at: &str) {
-    match schema["type"].as_str() {
-        // an open object (an event's detail): any fields
-        Some("object") if schema.get("properties").is_none() => {
-            assert!(value.is_object(), "{at}: not an object")
-        }
-        Some("object") => {
-            let props = schema["properties"].as_object().unwrap();
-            let obj = value
-                .as_object()
-                .unwrap_or_else(|| panic!("{at}: not an object"));
-            assert_eq!(schema["additionalProperties"], json!(false), "{at}");
-            let sorted = |mut v: Vec<String>| {
-                v.sort_unstable();
-                v
-            };
-            let declared = sorted(props.keys().cloned().collect());
-            let required = sorted(
-                schema["required"]
-                    .as_array()
-                    .unwrap()
-                    .iter()
-                    .map(|k| k.as_str().unwrap().to_string())
-                    .collect(),
-            );
-            assert_eq!(
-                declared, required,
-                "{at}: required must list every property"
-            );
-            let present = sorted(obj.keys().cloned().collect());
-            assert_eq!(
-                declared, present,
-                "{at}: schema properties vs serialized keys"
-            );
-            for (k, sub) in props {
-                check_exact(sub, &obj[k], &format!("{at}.{k}"));
-            }
-        }
-        Some("array") => {
-            let arr = value
-                .as_array()
-                .unwrap_or_else(|| panic!("{at}: not an array"));
-            assert!(!arr.is_empty(), "{at}: give the test a non-empty array");
-            for (i, v) in arr.iter().enumerate() {
-                check_exact(&schema["items"], v, &format!("{at}[{i}]"));
-            }
-        }
-        Some("integer") => assert!(value.is_u64() || value.is_i64(), "{at}: {value}"),
-        Some("number") => assert!(value.is_f64(), "{at}: {value} should be an f64 field"),
-        Some("string") => assert!(value.is_string(), "{at}: {value}"),
-        Some("boolean") => assert!(value.is_boolean(), "{at}: {value}"),
-        other => panic!("{at}: unexpected type {other:?}"),
-    }
+/// One event of every kind.
+fn every_event() -> Vec<Event> {
+    use platoon_model::{Detection, ExitCause, FaultKind, ProcessAction};
+    let process = || "agent-3".to_string();
+    let details = [
+        EventDetail::ProcessStart {
+            process: process(),
+            pid: 7,
+        },
+        EventDetail::ProcessExit {
+            process: process(),
+            pid: 7,
+            cause: ExitCause::KilledFromOutside { signal: 9 },
+            scheduled: true,
+        },
+        EventDetail::Announce {
+            v: 3.0,
+            omega: 0.0,
+            e_x: 0.5,
+            e_y: 0.0,
+            e_theta: 0.0,
+        },
+        EventDetail::FaultApplied {
+            fault: FaultKind::Kill,
+            index: 0,
+            action: Some(ProcessAction::Kill),
+        },
+        EventDetail::FaultEnded {
+            fault: FaultKind::V2v,
+            index: 1,
+            action: None,
+        },
+        EventDetail::FaultDetected {
+            detection: Detection::Exited {
+                cause: ExitCause::Failed { status: 3 },
+            },
+        },
+        EventDetail::Recovered { silent_steps: 3 },
+        EventDetail::RestartFailed { waited_ms: 100 },
+        EventDetail::Reinitialised { skipped_steps: 2 },
+        EventDetail::ModeEntered {
+            mode: Mode::DeadReckoning,
+        },
+        EventDetail::ModeLeft {
+            mode: Mode::Hold,
+            duration_s: 0.5,
+        },
+        EventDetail::Collision { gap_m: -0.01 },
+        EventDetail::CollisionEnded {
+            min_gap_m: -0.02,
+            duration_s: 0.1,
+        },
+        EventDetail::DeadlineMiss {},
+        EventDetail::StepLatency {
+            steps: 10,
+            p50_us: 1.0,
+            p99_us: 2.0,
+            max_us: 3.0,
+        },
+        EventDetail::Diverged {},
+        EventDetail::Stopped { signal: 15 },
+    ];
+    details
+        .into_iter()
+        .enumerate()
+        .map(|(i, d)| Event::new(i as u64, i as f64 * 0.001, (i % 2 == 0).then_some(2), d))
+        .collect()
 }
 
 #[test]
-fn schemas_match_the_structs() {
-    let truth = TruthSample {
-        vehicles: vec![VehicleTruth::default()],
-        errors: vec![ErrorTruth::default()],
-        ..Default::default()
-    };
-    let event = Event::new(0, 0.0, None, EventDetail::Recovered { silent_steps: 3 });
-    let cases = [
-        (truth_schema(), serde_json::to_value(&truth).unwrap()),
-        (event_schema(), serde_json::to_value(&event).unwrap()),
-    ];
-    for (schema, value) in &cases {
-        let title = schema["title"].as_str().unwrap();
-        check_exact(schema, value, title);
+fn the_derived_schemas_take_every_message_and_only_those() {
+    let truth = serde_json::to_value(truth_at(3, 2)).unwrap();
+    let schema = truth_schema();
+    assert_eq!(schema["title"], json!("platoon.TruthSample"));
+    assert!(valid(&schema, &truth), "{schema:#}");
+    let mut extra = truth.clone();
+    extra["vehicles"][0]["z"] = json!(0.0);
+    assert!(!valid(&schema, &extra), "closed objects");
+    let mut missing = truth.clone();
+    missing.as_object_mut().unwrap().remove("errors");
+    assert!(!valid(&schema, &missing), "every field required");
+
+    let schema = event_schema();
+    assert_eq!(schema["title"], json!("platoon.Event"));
+    let events = every_event();
+    let kinds = schema["oneOf"].as_array().unwrap().len();
+    assert_eq!(
+        events.len(),
+        kinds,
+        "one event of each of the {kinds} kinds"
+    );
+    for e in &events {
+        let value = serde_json::to_value(e).unwrap();
+        assert!(valid(&schema, &value), "{value}");
+    }
+    let value = serde_json::to_value(&events[0]).unwrap();
+    for (key, bad) in [
+        ("vehicle", json!(-2)),
+        ("kind", json!("no_such_kind")),
+        ("extra", json!(1)),
+        ("detail", json!({})),
+    ] {
+        let mut wrong = value.clone();
+        wrong[key] = bad;
+        assert!(!valid(&schema, &wrong), "{wrong}");
+    }
+    // Nothing refers elsewhere: a reader needs no `$ref` resolution.
+    for s in [truth_schema(), event_schema()] {
+        assert!(!s.to_string().contains("$ref"), "{s}");
     }
 }
 
@@ -385,7 +461,7 @@ fn records_reads_back() {
         assert_eq!(schema.encoding, "jsonschema");
         let value: Value = serde_json::from_slice(&m.data).unwrap();
         let schema_json: Value = serde_json::from_slice(&schema.data).unwrap();
-        check(&schema_json, &value, &ch.topic);
+        assert!(valid(&schema_json, &value), "{}: {value}", ch.topic);
         if ch.topic == "/plant/truth" {
             truth_steps.push(value["step"].as_u64().unwrap());
             assert_eq!(m.log_time, time_ns(value["t"].as_f64().unwrap()));
