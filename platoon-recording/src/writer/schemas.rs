@@ -5,7 +5,7 @@
 use platoon_model::{Event, TruthSample};
 use schemars::generate::{Contract, SchemaSettings};
 use schemars::JsonSchema;
-use serde_json::Value;
+use serde_json::{json, Value};
 
 pub(super) const SCENE_UPDATE_SCHEMA: &str =
     include_str!("../../schemas/foxglove/SceneUpdate.json");
@@ -35,5 +35,58 @@ pub(super) fn truth_schema() -> Value {
 /// `platoon.Event`, of [`Event`]: `step`, `t`, `vehicle` (-1 for none), and one of the kinds,
 /// each with the fields of its `detail`.
 pub(super) fn event_schema() -> Value {
-    schema_of::<Event>("platoon.Event")
+    let mut schema = schema_of::<Event>("platoon.Event");
+    lift_common_properties(&mut schema);
+    schema
+}
+
+/// Declares the properties that every `oneOf` alternative of `schema` has (an event's `kind`
+/// and `detail`) at the top as well, required, with what the alternatives have in common: the
+/// list of their `const`s, and their common `type` (an object with an empty `properties`:
+/// Foxglove's parser reads the properties of every object). The alternatives still say which
+/// fields go with which kind; a reader that looks only at the top-level properties (Foxglove's
+/// datatypes) sees every field.
+fn lift_common_properties(schema: &mut Value) {
+    let props = |a: &Value| a["properties"].as_object().cloned().unwrap_or_default();
+    let alternatives: Vec<_> = schema["oneOf"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(props)
+        .collect();
+    let Some(first) = alternatives.first() else {
+        return;
+    };
+    let mut lifted = Vec::new();
+    for name in first.keys() {
+        let Some(subs) = alternatives
+            .iter()
+            .map(|a| a.get(name))
+            .collect::<Option<Vec<_>>>()
+        else {
+            continue;
+        };
+        let mut common = json!({});
+        let ty = &subs[0]["type"];
+        if subs.iter().all(|s| &s["type"] == ty) && !ty.is_null() {
+            common["type"] = ty.clone();
+            if ty == "object" {
+                common["properties"] = json!({});
+            }
+        }
+        if let Some(consts) = subs
+            .iter()
+            .map(|s| s.get("const").cloned())
+            .collect::<Option<Vec<_>>>()
+        {
+            common["enum"] = Value::Array(consts);
+        }
+        lifted.push((name.clone(), common));
+    }
+    for (name, sub) in lifted {
+        schema["properties"][&name] = sub;
+        if let Some(required) = schema["required"].as_array_mut() {
+            required.push(Value::from(name));
+        }
+    }
 }

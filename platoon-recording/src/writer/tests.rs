@@ -314,6 +314,11 @@ fn the_derived_schemas_take_every_message_and_only_those() {
         kinds,
         "one event of each of the {kinds} kinds"
     );
+    // `kind` and `detail` are declared at the top too (Foxglove's datatypes).
+    let listed = schema["properties"]["kind"]["enum"].as_array().unwrap();
+    let named: Vec<Value> = events.iter().map(|e| json!(e.detail.kind())).collect();
+    assert_eq!(listed, &named);
+    assert_eq!(schema["properties"]["detail"]["type"], json!("object"));
     for e in &events {
         let value = serde_json::to_value(e).unwrap();
         assert!(valid(&schema, &value), "{value}");
