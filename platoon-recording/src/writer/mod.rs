@@ -22,7 +22,7 @@
 //! the same message always gives the same bytes; the JSON Schemas of our own topics are derived
 //! from the types with `schemars` ([`schemas`]; the CDR schemas are declared with their fields in
 //! [`crate::cdr`]). The Foxglove schemas are vendored from npm `@foxglove/schemas`
-//! (`../schemas/foxglove/`).
+//! (`platoon-recording/schemas/foxglove/`).
 //!
 //! A step reaches the recorder whole ([`StepSink::step`]), so a run stopped in the middle of a
 //! step never records half of it.
@@ -37,7 +37,6 @@
 //! and readers stop at the first incomplete record.
 //! A `Recorder` dropped without `finish()` (an error path, a panic) still completes the MCAP
 //! summary (the crate's `Drop`), but leaves the file under its `.partial` name.
-
 //!
 //! The modules: [`layout`] registers every schema and channel, [`sink`] writes a message to the
 //! file and the taps, [`scene`] makes the Foxglove messages (`/scene`, `/tf`, `/log`) and
