@@ -513,7 +513,10 @@ fn decode_png(p: &Path) -> (u32, u32, Vec<u8>) {
     let mut reader = decoder
         .read_info()
         .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
-    let mut buf = vec![0; reader.output_buffer_size()];
+    let size = reader
+        .output_buffer_size()
+        .unwrap_or_else(|| panic!("{}: the image is too large to decode", p.display()));
+    let mut buf = vec![0; size];
     let info = reader.next_frame(&mut buf).unwrap();
     assert_eq!(info.color_type, png::ColorType::Rgb, "{}", p.display());
     buf.truncate(info.buffer_size());

@@ -15,7 +15,7 @@
 use platoon_model::geometry::{wrap_angle, RelativePose};
 use platoon_model::NoiseSpec;
 use rand_chacha::ChaCha8Rng;
-use rand_core::{RngCore, SeedableRng};
+use rand_core::{Rng, SeedableRng};
 
 /// Stream id of the sensor noise (other random streams of a run use other ids).
 const SENSOR_STREAM: u64 = 1;
