@@ -25,7 +25,7 @@ use platoon_model::topics::{self, wake};
 use platoon_model::{
     Control, ControlMsg, Detection, EndReason, Event, EventDetail, EventWire, ExitCause,
     NoticeKind, Phase, PlantRow, ProcessAction, ProcessRequest, Scenario, ScheduledAction,
-    SensorSample, SupervisorNotice,
+    SensorSample, SupervisorNotice, PROTOCOL_VERSION,
 };
 use std::time::{Duration, Instant};
 
@@ -51,6 +51,14 @@ pub enum PlantProcessError {
     RecorderTimeout(Duration),
     #[error("terminated by a signal or by the end of the supervisor")]
     Terminated,
+    #[error(
+        "vehicle {vehicle}'s agent joined with agent protocol version {agent}, but this platoon speaks version {plant} (docs/AGENT-PROTOCOL.md)"
+    )]
+    ProtocolMismatch {
+        vehicle: usize,
+        agent: u16,
+        plant: u16,
+    },
 }
 
 /// Longest single block in a wait, after which the plant checks that its supervisor lives.
@@ -225,7 +233,7 @@ impl PlantLoop<'_> {
         joined: &mut [bool],
         phase: Phase,
         late: bool,
-    ) -> Result<(), IpcError> {
+    ) -> Result<(), PlantProcessError> {
         for (v, (sub, joined)) in self
             .ports
             .controls
@@ -235,6 +243,13 @@ impl PlantLoop<'_> {
         {
             while let Some(m) = ipc("receive control", sub.receive())? {
                 match Phase::from_code(m.phase) {
+                    Some(Phase::Join) if m.protocol != PROTOCOL_VERSION => {
+                        return Err(PlantProcessError::ProtocolMismatch {
+                            vehicle: v,
+                            agent: m.protocol,
+                            plant: PROTOCOL_VERSION,
+                        });
+                    }
                     Some(Phase::Join) => *joined = true,
                     Some(p) if p == phase && m.control.step == step => {
                         if phase == Phase::Control && sched.is_detected(v) == Some(false) {

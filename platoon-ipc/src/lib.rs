@@ -462,3 +462,35 @@ pub fn yields_before_blocking() -> usize {
         .and_then(|v| v.parse().ok())
         .unwrap_or(20)
 }
+
+#[cfg(test)]
+mod tests {
+    use iceoryx2::prelude::ZeroCopySend;
+    use platoon_model::geometry::RelativePose;
+    use platoon_model::layout::agent_layouts;
+    use platoon_model::{
+        AgentRecord, Beacon, Control, ControlMsg, ObserverTelemetry, SensorSample,
+    };
+
+    #[test]
+    fn the_iceoryx2_type_names_are_those_of_the_layout_tables() {
+        // SAFETY: type_name only returns the derive's constant.
+        let names = unsafe {
+            [
+                ("RelativePose", RelativePose::type_name()),
+                ("SensorSample", SensorSample::type_name()),
+                ("Beacon", Beacon::type_name()),
+                ("Control", Control::type_name()),
+                ("ControlMsg", ControlMsg::type_name()),
+                ("ObserverTelemetry", ObserverTelemetry::type_name()),
+                ("AgentRecord", AgentRecord::type_name()),
+            ]
+        };
+        let layouts = agent_layouts();
+        assert_eq!(layouts.len(), names.len());
+        for (name, type_name) in names {
+            let l = layouts.iter().find(|l| l.name == name).unwrap();
+            assert_eq!(l.type_name, type_name, "{name}");
+        }
+    }
+}

@@ -554,7 +554,11 @@ fn cause_from_code(how: u8, value: i32) -> ExitCause {
 /// An [`Event`] of the plant as a fixed-size shared-memory record (`platoon/events`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("platoon.EventWire.v1")
+)]
 pub struct EventWire {
     /// Counts the plant's events from 1.
     pub seq: u64,

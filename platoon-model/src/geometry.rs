@@ -43,7 +43,11 @@ impl Posture {
 /// frame (x forward, y left).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("platoon.RelativePose.v1")
+)]
 pub struct RelativePose {
     pub x: f64,
     pub y: f64,

@@ -4,6 +4,7 @@
 mod events;
 mod faults;
 pub mod geometry;
+pub mod layout;
 mod messages;
 mod problem;
 mod scenario;
@@ -19,6 +20,7 @@ pub use faults::{
 pub use messages::{
     AgentRecord, Beacon, Control, ControlMsg, EndReason, ErrorTruth, NoticeKind, ObserverTelemetry,
     Phase, PlantRow, ProcessRequest, SensorSample, SupervisorNotice, TruthSample, VehicleTruth,
+    PROTOCOL_VERSION,
 };
 pub use problem::KeyProblem;
 pub use scenario::{

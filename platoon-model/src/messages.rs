@@ -47,7 +47,11 @@ impl Phase {
 /// its own body frame, and its own odometry (speed and angular velocity, with noise).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("platoon.SensorSample.v1")
+)]
 pub struct SensorSample {
     pub step: u64,
     pub vehicle: u32,
@@ -73,7 +77,7 @@ impl SensorSample {
 /// What a vehicle broadcasts to its neighbours over V2V after computing step `step`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("platoon.Beacon.v1"))]
 pub struct Beacon {
     pub step: u64,
     pub vehicle: u32,
@@ -106,7 +110,7 @@ impl Beacon {
 /// A vehicle's control for the interval `[t_step, t_step+1)`.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(feature = "ipc", derive(ZeroCopySend), type_name("platoon.Control.v1"))]
 pub struct Control {
     pub step: u64,
     pub vehicle: u32,
@@ -121,15 +125,29 @@ pub struct Control {
     pub omega_dot: f64,
 }
 
+/// The version of the agent protocol (`docs/AGENT-PROTOCOL.md`) this build speaks. An agent
+/// says which version it speaks in its join ([`ControlMsg::protocol`]); the plant refuses a
+/// join of another version. Raise it with any change of a service, a payload's layout or
+/// meaning, or the order of a step; the payloads' iceoryx2 type names (`platoon.Beacon.v1`)
+/// carry their own layout version.
+pub const PROTOCOL_VERSION: u16 = 1;
+
 /// What an agent sends the plant: its control for a step, or (by `phase`) that it joined or
 /// announced itself.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("platoon.ControlMsg.v1")
+)]
 pub struct ControlMsg {
     /// [`Phase`] code: `Control`, `Announce` or `Join`.
     pub phase: u8,
-    pub _reserved: [u8; 7],
+    pub _reserved: u8,
+    /// The protocol version the agent speaks ([`PROTOCOL_VERSION`]); read in the `Join`.
+    pub protocol: u16,
+    pub _reserved2: [u8; 4],
     pub control: Control,
 }
 
@@ -144,7 +162,11 @@ fn deserialize_modes<'de, D: Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
 /// Observer, controller and link internals of a follower at one step (x, y, theta channels).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("platoon.ObserverTelemetry.v1")
+)]
 pub struct ObserverTelemetry {
     pub step: u64,
     pub vehicle: u32,
@@ -190,7 +212,11 @@ pub struct ObserverTelemetry {
 /// True state of one vehicle at a step (`/plant/truth`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("platoon.VehicleTruth.v1")
+)]
 pub struct VehicleTruth {
     pub id: u32,
     pub x: f64,
@@ -204,7 +230,11 @@ pub struct VehicleTruth {
 /// True relative posture errors (2)-(3) of follower `id` (`/plant/truth`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("platoon.ErrorTruth.v1")
+)]
 pub struct ErrorTruth {
     pub id: u32,
     pub e_x: f64,
@@ -225,7 +255,11 @@ pub struct TruthSample {
 /// to the plant), its beacon (as sent over V2V) and its internals.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("platoon.AgentRecord.v1")
+)]
 pub struct AgentRecord {
     /// Counts this process's records from 1 (a restarted agent starts again at 1).
     pub seq: u64,
@@ -247,7 +281,11 @@ pub struct AgentRecord {
 /// zero errors.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("platoon.PlantRow.v1")
+)]
 pub struct PlantRow {
     pub step: u64,
     pub t: f64,
@@ -323,7 +361,11 @@ impl EndReason {
 /// The plant asks the supervisor to act on an agent process (`platoon/requests`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("platoon.ProcessRequest.v1")
+)]
 pub struct ProcessRequest {
     pub step: u64,
     pub vehicle: u32,
@@ -335,7 +377,11 @@ pub struct ProcessRequest {
 /// What the supervisor tells the plant about the agent processes (`platoon/notices`).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-#[cfg_attr(feature = "ipc", derive(ZeroCopySend))]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("platoon.SupervisorNotice.v1")
+)]
 pub struct SupervisorNotice {
     pub vehicle: u32,
     /// [`NoticeKind`] code.

@@ -24,6 +24,7 @@ use platoon_ipc::{
 use platoon_model::topics::{self, wake};
 use platoon_model::{
     AgentRecord, Beacon, Control, ControlMsg, ObserverTelemetry, Phase, Scenario, SensorSample,
+    PROTOCOL_VERSION,
 };
 use std::time::{Duration, Instant};
 
@@ -114,8 +115,9 @@ impl Ports {
         let c = ipc("loan control", self.control.loan_uninit())?;
         let msg = ControlMsg {
             phase: step.phase,
-            _reserved: [0; 7],
+            protocol: PROTOCOL_VERSION,
             control: step.control,
+            ..ControlMsg::default()
         };
         ipc("send control", c.write_payload(msg).send())?;
         ipc("notify done", self.done.notify())?;

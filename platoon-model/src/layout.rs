@@ -1,0 +1,537 @@
+//! The memory layouts of the agent protocol's payloads (`docs/AGENT-PROTOCOL.md`), read off
+//! the Rust types: every field's name, offset, size and type, each struct's size, alignment and
+//! iceoryx2 type name. The C header `include/platoon_agent.h` and the Python `ctypes`
+//! definitions `python/platoon_agent/layouts.py` are generated from these tables
+//! ([`c_header`], [`python_ctypes`]); a test keeps the committed files in step, and another
+//! compiles the header and imports the Python module and compares every size and offset.
+//!
+//! Offsets and sizes come from `offset_of!` and `size_of` of the real fields, so they follow any
+//! change of the types. What this module declares by hand is the list of fields and their wire
+//! types; [`Layout::check`] holds them to the types: the fields must tile the struct from byte 0
+//! to its size without a gap or an overlap (the payloads spell their padding out as `_reserved`
+//! fields), and each declared wire type must have its field's size. A field added, removed,
+//! retyped or moved without this table fails that check.
+//!
+//! ```
+//! use platoon_model::layout::{agent_layouts, Layout};
+//! let layouts = agent_layouts();
+//! let beacon = layouts.iter().find(|l| l.name == "Beacon").unwrap();
+//! assert_eq!(beacon.type_name, "platoon.Beacon.v1");
+//! assert_eq!((beacon.size, beacon.align), (56, 8));
+//! assert!(layouts.iter().all(|l| l.check(&layouts).is_ok()));
+//! ```
+
+use crate::geometry::RelativePose;
+use crate::messages::{
+    AgentRecord, Beacon, Control, ControlMsg, ObserverTelemetry, SensorSample, PROTOCOL_VERSION,
+};
+use std::fmt::Write as _;
+use std::mem::{align_of, offset_of, size_of};
+
+/// A scalar of the wire format (little-endian, as the host).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Scalar {
+    U8,
+    U16,
+    U32,
+    I32,
+    U64,
+    F64,
+}
+
+impl Scalar {
+    pub fn size(self) -> usize {
+        match self {
+            Scalar::U8 => 1,
+            Scalar::U16 => 2,
+            Scalar::U32 | Scalar::I32 => 4,
+            Scalar::U64 | Scalar::F64 => 8,
+        }
+    }
+
+    fn c(self) -> &'static str {
+        match self {
+            Scalar::U8 => "uint8_t",
+            Scalar::U16 => "uint16_t",
+            Scalar::U32 => "uint32_t",
+            Scalar::I32 => "int32_t",
+            Scalar::U64 => "uint64_t",
+            Scalar::F64 => "double",
+        }
+    }
+
+    fn ctypes(self) -> &'static str {
+        match self {
+            Scalar::U8 => "ctypes.c_uint8",
+            Scalar::U16 => "ctypes.c_uint16",
+            Scalar::U32 => "ctypes.c_uint32",
+            Scalar::I32 => "ctypes.c_int32",
+            Scalar::U64 => "ctypes.c_uint64",
+            Scalar::F64 => "ctypes.c_double",
+        }
+    }
+}
+
+/// The wire type of a field.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WireType {
+    Scalar(Scalar),
+    /// `[scalar; n]`.
+    Array(Scalar, usize),
+    /// Another payload of the table, by its Rust name.
+    Struct(&'static str),
+}
+
+/// One field of a payload.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Field {
+    pub name: &'static str,
+    pub offset: usize,
+    /// `size_of` the Rust field.
+    pub size: usize,
+    pub wire: WireType,
+}
+
+/// One payload: its Rust name, iceoryx2 type name, size, alignment and fields in order.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Layout {
+    pub name: &'static str,
+    pub type_name: &'static str,
+    pub size: usize,
+    pub align: usize,
+    pub fields: Vec<Field>,
+}
+
+/// Why a [`Layout`] does not describe its Rust type.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum LayoutError {
+    #[error("{layout}: field `{field}` starts at byte {offset}, expected {expected} (a field is missing from the table, or padding is implicit)")]
+    Gap {
+        layout: &'static str,
+        field: &'static str,
+        offset: usize,
+        expected: usize,
+    },
+    #[error("{layout}: the fields end at byte {end}, the struct has {size} bytes")]
+    Tail {
+        layout: &'static str,
+        end: usize,
+        size: usize,
+    },
+    #[error("{layout}: field `{field}` has {size} bytes, its wire type {wire:?} has {wire_size}")]
+    Size {
+        layout: &'static str,
+        field: &'static str,
+        size: usize,
+        wire: WireType,
+        wire_size: usize,
+    },
+    #[error("{layout}: field `{field}` is a struct `{target}` that the table does not hold (or holds only after it)")]
+    UnknownStruct {
+        layout: &'static str,
+        field: &'static str,
+        target: &'static str,
+    },
+}
+
+impl Layout {
+    /// The size of `wire` as `layouts` (the structs before this one) define it.
+    fn wire_size(wire: WireType, layouts: &[Layout]) -> Option<usize> {
+        match wire {
+            WireType::Scalar(s) => Some(s.size()),
+            WireType::Array(s, n) => Some(s.size() * n),
+            WireType::Struct(name) => layouts.iter().find(|l| l.name == name).map(|l| l.size),
+        }
+    }
+
+    /// Checks that the fields tile the struct and that each wire type has its field's size.
+    pub fn check(&self, layouts: &[Layout]) -> Result<(), LayoutError> {
+        let mut end = 0;
+        for f in &self.fields {
+            if f.offset != end {
+                return Err(LayoutError::Gap {
+                    layout: self.name,
+                    field: f.name,
+                    offset: f.offset,
+                    expected: end,
+                });
+            }
+            let wire_size = Self::wire_size(f.wire, layouts).ok_or(LayoutError::UnknownStruct {
+                layout: self.name,
+                field: f.name,
+                target: match f.wire {
+                    WireType::Struct(t) => t,
+                    _ => "",
+                },
+            })?;
+            if wire_size != f.size {
+                return Err(LayoutError::Size {
+                    layout: self.name,
+                    field: f.name,
+                    size: f.size,
+                    wire: f.wire,
+                    wire_size,
+                });
+            }
+            end = f.offset + f.size;
+        }
+        if end != self.size {
+            return Err(LayoutError::Tail {
+                layout: self.name,
+                end,
+                size: self.size,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The size of a field, through a projection (`|s: &T| &s.field`).
+fn size_of_field<T, F>(_: fn(&T) -> &F) -> usize {
+    size_of::<F>()
+}
+
+/// The layout of `$t` with the fields listed (name: wire type), offsets and sizes read off it.
+macro_rules! layout {
+    ($t:ident, [$($field:ident: $wire:expr),* $(,)?]) => {
+        Layout {
+            name: stringify!($t),
+            type_name: concat!("platoon.", stringify!($t), ".v1"),
+            size: size_of::<$t>(),
+            align: align_of::<$t>(),
+            fields: vec![$(Field {
+                name: stringify!($field),
+                offset: offset_of!($t, $field),
+                size: size_of_field(|s: &$t| &s.$field),
+                wire: $wire,
+            }),*],
+        }
+    };
+}
+
+/// Every payload an agent reads or writes, each after the structs it holds.
+pub fn agent_layouts() -> Vec<Layout> {
+    use Scalar::*;
+    use WireType::{Array as A, Scalar as S, Struct as St};
+    vec![
+        layout!(RelativePose, [x: S(F64), y: S(F64), theta: S(F64)]),
+        layout!(SensorSample, [
+            step: S(U64), vehicle: S(U32), has_predecessor: S(U8), phase: S(U8),
+            _reserved: A(U8, 2), predecessor: St("RelativePose"), v: S(F64), omega: S(F64),
+        ]),
+        layout!(Beacon, [
+            step: S(U64), vehicle: S(U32), announce: S(U8), _reserved: A(U8, 3),
+            v: S(F64), omega: S(F64), e_x: S(F64), e_y: S(F64), e_theta: S(F64),
+        ]),
+        layout!(Control, [
+            step: S(U64), vehicle: S(U32), _reserved: S(U32),
+            u: S(F64), omega: S(F64), omega_dot: S(F64),
+        ]),
+        layout!(ControlMsg, [
+            phase: S(U8), _reserved: S(U8), protocol: S(U16), _reserved2: A(U8, 4),
+            control: St("Control"),
+        ]),
+        layout!(ObserverTelemetry, [
+            step: S(U64), vehicle: S(U32), coupled: S(U32),
+            e_bar: A(F64, 3), gamma: A(F64, 3), delta_hat: A(F64, 3), gamma_hat: A(F64, 3),
+            s: A(F64, 3), s_bar: A(F64, 3), v_pse: S(F64), theta_pse: S(F64),
+            kappa: S(F64), alpha: S(F64), alpha_dot: S(F64), q_coupling: S(F64),
+            pred_beacon_age: S(I32), rear_beacon_age: S(I32), modes: S(U32), skipped_steps: S(U32),
+        ]),
+        layout!(AgentRecord, [
+            seq: S(U64), step: S(U64), vehicle: S(U32), phase: S(U8), has_telemetry: S(U8),
+            _reserved: A(U8, 2), control: St("Control"), beacon: St("Beacon"),
+            telemetry: St("ObserverTelemetry"),
+        ]),
+    ]
+}
+
+fn banner(comment: &str) -> String {
+    format!(
+        "{comment} Generated from the Rust types by platoon-model's `layout` module: do not edit.\n\
+         {comment} Regenerate with `PLATOON_UPDATE_LAYOUTS=1 cargo test -p platoon-model layouts`.\n\
+         {comment} The agent protocol, version {PROTOCOL_VERSION}: docs/AGENT-PROTOCOL.md.\n"
+    )
+}
+
+/// The C header of the payloads: one `typedef struct` each, with the sizes and offsets checked
+/// by `_Static_assert` when it is compiled, and the type names and protocol version as macros.
+pub fn c_header() -> String {
+    let mut h = banner("//");
+    h.push_str("#ifndef PLATOON_AGENT_H\n#define PLATOON_AGENT_H\n\n#include <stddef.h>\n#include <stdint.h>\n\n");
+    let _ = writeln!(h, "#define PLATOON_PROTOCOL_VERSION {PROTOCOL_VERSION}\n");
+    for l in agent_layouts() {
+        let _ = writeln!(h, "/* iceoryx2 type name of platoon_{}: */", l.name);
+        let _ = writeln!(
+            h,
+            "#define PLATOON_{}_TYPE_NAME \"{}\"",
+            l.name.to_uppercase(),
+            l.type_name
+        );
+        let _ = writeln!(h, "typedef struct platoon_{} {{", l.name);
+        for f in &l.fields {
+            let decl = match f.wire {
+                WireType::Scalar(s) => format!("{} {}", s.c(), f.name),
+                WireType::Array(s, n) => format!("{} {}[{n}]", s.c(), f.name),
+                WireType::Struct(t) => format!("platoon_{t} {}", f.name),
+            };
+            let _ = writeln!(h, "    {decl}; /* offset {} */", f.offset);
+        }
+        let _ = writeln!(h, "}} platoon_{};", l.name);
+        let _ = writeln!(
+            h,
+            "_Static_assert(sizeof(platoon_{0}) == {1}, \"platoon_{0}: {1} bytes\");",
+            l.name, l.size
+        );
+        let _ = writeln!(
+            h,
+            "_Static_assert(_Alignof(platoon_{0}) == {1}, \"platoon_{0}: aligned to {1}\");",
+            l.name, l.align
+        );
+        for f in &l.fields {
+            let _ = writeln!(
+                h,
+                "_Static_assert(offsetof(platoon_{0}, {1}) == {2}, \"platoon_{0}.{1} at {2}\");",
+                l.name, f.name, f.offset
+            );
+        }
+        h.push('\n');
+    }
+    h.push_str("#endif /* PLATOON_AGENT_H */\n");
+    h
+}
+
+/// The Python `ctypes` definitions of the payloads, for PyPI `iceoryx2` (a payload class with a
+/// static `type_name()`), with the sizes and offsets the module checks when it is imported.
+pub fn python_ctypes() -> String {
+    let mut p = banner("#");
+    p.push_str("\"\"\"The agent protocol's payloads as ctypes structures (generated).\"\"\"\n\nfrom __future__ import annotations\n\nimport ctypes\n\n");
+    let _ = writeln!(p, "PROTOCOL_VERSION = {PROTOCOL_VERSION}\n");
+    let mut names = Vec::new();
+    for l in agent_layouts() {
+        names.push(l.name);
+        let _ = writeln!(p, "\nclass {}(ctypes.Structure):", l.name);
+        let _ = writeln!(p, "    \"\"\"`{}`, {} bytes.\"\"\"\n", l.type_name, l.size);
+        p.push_str("    _fields_ = [\n");
+        for f in &l.fields {
+            let ty = match f.wire {
+                WireType::Scalar(s) => s.ctypes().to_string(),
+                WireType::Array(s, n) => format!("{} * {n}", s.ctypes()),
+                WireType::Struct(t) => t.to_string(),
+            };
+            let _ = writeln!(p, "        (\"{}\", {ty}),", f.name);
+        }
+        p.push_str("    ]\n\n    @staticmethod\n    def type_name() -> str:\n");
+        let _ = writeln!(p, "        return \"{}\"\n", l.type_name);
+    }
+    p.push_str(
+        "\n# (size, alignment, {field: offset}) of each payload, as the Rust types have them.\n",
+    );
+    p.push_str("RUST_LAYOUTS: dict[str, tuple[int, int, dict[str, int]]] = {\n");
+    for l in agent_layouts() {
+        let fields: Vec<String> = l
+            .fields
+            .iter()
+            .map(|f| format!("\"{}\": {}", f.name, f.offset))
+            .collect();
+        let _ = writeln!(
+            p,
+            "    \"{}\": ({}, {}, {{{}}}),",
+            l.name,
+            l.size,
+            l.align,
+            fields.join(", ")
+        );
+    }
+    p.push_str("}\n\n");
+    let _ = writeln!(
+        p,
+        "for _cls in ({},):\n    _size, _align, _offsets = RUST_LAYOUTS[_cls.__name__]\n    assert ctypes.sizeof(_cls) == _size, _cls\n    assert ctypes.alignment(_cls) == _align, _cls\n    for _name, _offset in _offsets.items():\n        assert getattr(_cls, _name).offset == _offset, (_cls, _name)",
+        names.join(", ")
+    );
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_layout_tiles_its_struct_and_declares_each_field_with_its_size() {
+        let layouts = agent_layouts();
+        for (i, l) in layouts.iter().enumerate() {
+            l.check(&layouts[..i]).unwrap();
+        }
+        assert_eq!(layouts.len(), 7);
+    }
+
+    #[test]
+    fn a_table_that_misses_a_field_or_gives_it_the_wrong_type_fails_the_check() {
+        let layouts = agent_layouts();
+        let beacon = layouts.iter().find(|l| l.name == "Beacon").unwrap();
+        let mut missing = beacon.clone();
+        missing.fields.remove(2); // `announce`
+        assert!(matches!(
+            missing.check(&layouts),
+            Err(LayoutError::Gap {
+                field: "_reserved",
+                ..
+            })
+        ));
+        let mut retyped = beacon.clone();
+        retyped.fields[1].wire = WireType::Scalar(Scalar::U64);
+        assert!(matches!(
+            retyped.check(&layouts),
+            Err(LayoutError::Size {
+                field: "vehicle",
+                ..
+            })
+        ));
+        let mut cut = beacon.clone();
+        cut.fields.pop();
+        assert!(matches!(cut.check(&layouts), Err(LayoutError::Tail { .. })));
+    }
+
+    #[test]
+    fn the_sizes_are_those_of_the_protocol_document() {
+        let size = |name: &str| {
+            agent_layouts()
+                .into_iter()
+                .find(|l| l.name == name)
+                .unwrap()
+                .size
+        };
+        // docs/AGENT-PROTOCOL.md: RelativePose 24, SensorSample 56, Beacon 56, Control 40,
+        // ControlMsg 48, ObserverTelemetry 224, AgentRecord 344
+        assert_eq!(size("RelativePose"), 24);
+        assert_eq!(size("SensorSample"), 56);
+        assert_eq!(size("Beacon"), 56);
+        assert_eq!(size("Control"), 40);
+        assert_eq!(size("ControlMsg"), 48);
+        assert_eq!(size("ObserverTelemetry"), 224);
+        assert_eq!(size("AgentRecord"), 344);
+    }
+
+    fn committed(rel: &str, fresh: &str) {
+        let path = format!("{}/../{rel}", env!("CARGO_MANIFEST_DIR"));
+        if std::env::var_os("PLATOON_UPDATE_LAYOUTS").is_some() {
+            if let Some(dir) = std::path::Path::new(&path).parent() {
+                std::fs::create_dir_all(dir).unwrap();
+            }
+            std::fs::write(&path, fresh).unwrap();
+        }
+        let text = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(
+            text == fresh,
+            "{rel} is stale: run `PLATOON_UPDATE_LAYOUTS=1 cargo test -p platoon-model layouts`"
+        );
+    }
+
+    #[test]
+    fn committed_layouts_are_up_to_date() {
+        committed("include/platoon_agent.h", &c_header());
+        committed("python/platoon_agent/layouts.py", &python_ctypes());
+    }
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("platoon-layouts-{}-{name}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn the_generated_c_header_compiles_and_its_sizes_and_offsets_are_the_rust_ones() {
+        // The header's _Static_asserts hold the Rust sizes, alignments and offsets; the program
+        // prints what the C compiler laid out, compared here with the table.
+        let dir = scratch("c");
+        std::fs::write(dir.join("platoon_agent.h"), c_header()).unwrap();
+        let mut prog =
+            String::from("#include <stdio.h>\n#include \"platoon_agent.h\"\nint main(void) {\n");
+        for l in agent_layouts() {
+            let _ = writeln!(
+                prog,
+                "    printf(\"{0} %zu %zu\\n\", sizeof(platoon_{0}), _Alignof(platoon_{0}));",
+                l.name
+            );
+            for f in &l.fields {
+                let _ = writeln!(
+                    prog,
+                    "    printf(\"{0}.{1} %zu\\n\", offsetof(platoon_{0}, {1}));",
+                    l.name, f.name
+                );
+            }
+        }
+        prog.push_str("    return 0;\n}\n");
+        std::fs::write(dir.join("check.c"), prog).unwrap();
+        let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+        let out = std::process::Command::new(&cc)
+            .args(["-std=c11", "-Wall", "-Werror", "-o"])
+            .arg(dir.join("check"))
+            .arg(dir.join("check.c"))
+            .output()
+            .unwrap_or_else(|e| panic!("cannot run the C compiler `{cc}` (set CC): {e}"));
+        assert!(
+            out.status.success(),
+            "{cc} refused the header: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let run = std::process::Command::new(dir.join("check"))
+            .output()
+            .unwrap();
+        let mut expected = String::new();
+        for l in agent_layouts() {
+            let _ = writeln!(expected, "{} {} {}", l.name, l.size, l.align);
+            for f in &l.fields {
+                let _ = writeln!(expected, "{}.{} {}", l.name, f.name, f.offset);
+            }
+        }
+        assert_eq!(String::from_utf8_lossy(&run.stdout), expected);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn the_generated_python_ctypes_import_and_their_sizes_and_offsets_are_the_rust_ones() {
+        let dir = scratch("py");
+        std::fs::write(dir.join("layouts.py"), python_ctypes()).unwrap();
+        let mut script = String::from("import ctypes, layouts\n");
+        for l in agent_layouts() {
+            let _ = writeln!(
+                script,
+                "print('{0}', ctypes.sizeof(layouts.{0}), ctypes.alignment(layouts.{0}), layouts.{0}.type_name())",
+                l.name
+            );
+            for f in &l.fields {
+                let _ = writeln!(
+                    script,
+                    "print('{0}.{1}', layouts.{0}.{1}.offset)",
+                    l.name, f.name
+                );
+            }
+        }
+        let out = std::process::Command::new("python3")
+            .arg("-c")
+            .arg(&script)
+            .current_dir(&dir)
+            .output()
+            .unwrap_or_else(|e| panic!("cannot run python3: {e}"));
+        assert!(
+            out.status.success(),
+            "python3: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let mut expected = String::new();
+        for l in agent_layouts() {
+            let _ = writeln!(
+                expected,
+                "{} {} {} {}",
+                l.name, l.size, l.align, l.type_name
+            );
+            for f in &l.fields {
+                let _ = writeln!(expected, "{}.{} {}", l.name, f.name, f.offset);
+            }
+        }
+        assert_eq!(String::from_utf8_lossy(&out.stdout), expected);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
