@@ -52,10 +52,9 @@ pub enum CliError {
     /// A figure of `compare --out` could not be drawn or written.
     #[error(transparent)]
     Figure(#[from] PlotError),
-    /// The plots of `sweep` could not be drawn (`platoon_analysis::sweep_plot` tells why in
-    /// words only).
+    /// The plots of `sweep` could not be drawn or encoded.
     #[error("plotting: {0}")]
-    SweepPlots(String),
+    SweepPlots(#[source] platoon_analysis::sweep_plot::SweepPlotError),
     /// A measurement of `bench` failed.
     #[error(transparent)]
     Bench(#[from] BenchError),
