@@ -534,4 +534,27 @@ mod tests {
         assert_eq!(String::from_utf8_lossy(&out.stdout), expected);
         let _ = std::fs::remove_dir_all(&dir);
     }
+
+    #[test]
+    fn the_python_package_of_the_repository_imports_with_the_protocol_version_and_type_names() {
+        let python = format!("{}/../python", env!("CARGO_MANIFEST_DIR"));
+        let out = std::process::Command::new("python3")
+            .args([
+                "-c",
+                "import platoon_agent as p; print(p.PROTOCOL_VERSION, p.Beacon.type_name(), p.AgentRecord.type_name())",
+            ])
+            .env("PYTHONPATH", &python)
+            .env("PYTHONDONTWRITEBYTECODE", "1")
+            .output()
+            .unwrap_or_else(|e| panic!("cannot run python3: {e}"));
+        assert!(
+            out.status.success(),
+            "python3: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(
+            String::from_utf8_lossy(&out.stdout),
+            format!("{PROTOCOL_VERSION} platoon.Beacon.v1 platoon.AgentRecord.v1\n")
+        );
+    }
 }

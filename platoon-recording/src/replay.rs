@@ -40,7 +40,7 @@ pub enum ReplayError {
     #[error("not a platoon recording: {0}")]
     NotPlatoon(String),
     #[error("the recorded scenario cannot be read: {0}")]
-    Scenario(String),
+    Scenario(#[source] platoon_model::ScenarioError),
     #[error("message {index} on {topic} cannot be decoded: {source}")]
     Decode {
         topic: String,
@@ -48,7 +48,7 @@ pub enum ReplayError {
         source: DecodeError,
     },
     #[error("{0}")]
-    Sink(SinkError),
+    Sink(#[source] SinkError),
 }
 
 /// The run's identity, from the metadata record `scenario`.
@@ -67,8 +67,8 @@ pub fn identity(info: &FileInfo) -> Result<Identity, ReplayError> {
     let toml = meta.get("resolved_toml").ok_or_else(|| {
         ReplayError::NotPlatoon("its metadata `scenario` has no `resolved_toml`".to_string())
     })?;
-    let scenario = Scenario::resolve_text("the recorded scenario", toml)
-        .map_err(|e| ReplayError::Scenario(e.to_string()))?;
+    let scenario =
+        Scenario::resolve_text("the recorded scenario", toml).map_err(ReplayError::Scenario)?;
     Ok(Identity {
         scenario,
         mode: meta.get("mode").cloned().unwrap_or_default(),

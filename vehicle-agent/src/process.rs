@@ -46,7 +46,8 @@ const JOIN_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// Test hook: `PLATOON_TEST_HOOK=<panic|hang>:<vehicle>:<step>` makes that agent panic, or
 /// stop answering while it stays alive, at that step, so the tests can check how a crash of an
-/// agent's own and a hung agent are detected and named. (`late-recorder:<ms>` is the
+/// agent's own and a hung agent are detected and named; `protocol:<vehicle>:<version>` makes it
+/// join speaking another protocol version. (`late-recorder:<ms>` is the
 /// supervisor's: its recorder starts late.)
 pub const ENV_TEST_HOOK: &str = "PLATOON_TEST_HOOK";
 
@@ -55,6 +56,8 @@ pub const ENV_TEST_HOOK: &str = "PLATOON_TEST_HOOK";
 enum TestHook {
     Panic,
     Hang,
+    /// `protocol:<vehicle>:<version>`: the agent joins speaking that protocol version.
+    Protocol,
 }
 
 struct Ports {
@@ -67,6 +70,8 @@ struct Ports {
     done: Notifier<Ipc>,
     control_service:
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, ControlMsg, ()>,
+    /// The protocol version the agent's messages say it speaks.
+    protocol: u16,
 }
 
 impl Ports {
@@ -102,6 +107,7 @@ impl Ports {
             tick: ipc("listener tick", tick.listener_builder().create())?,
             done: ipc("notifier done", done.notifier_builder().create())?,
             control_service: control,
+            protocol: PROTOCOL_VERSION,
         })
     }
 
@@ -115,7 +121,7 @@ impl Ports {
         let c = ipc("loan control", self.control.loan_uninit())?;
         let msg = ControlMsg {
             phase: step.phase,
-            protocol: PROTOCOL_VERSION,
+            protocol: self.protocol,
             control: step.control,
             ..ControlMsg::default()
         };
@@ -149,10 +155,13 @@ pub fn run_agent_process(
         &format!("vehicle-agent-{vehicle}"),
         SignalHandlingMode::Disabled,
     )?;
-    let ports = Ports::open(&node, ns, vehicle, followers)?;
+    let mut ports = Ports::open(&node, ns, vehicle, followers)?;
     let waitset = platoon_ipc::waitset()?;
     let _guard = ipc("waitset attach", waitset.attach_notification(&ports.tick))?;
     let hook = test_hook(vehicle);
+    if let Some((TestHook::Protocol, version)) = hook {
+        ports.protocol = version.min(u64::from(u16::MAX)) as u16;
+    }
     let faults = scenario.fault_schedule();
 
     join_plant(&ports, ppid)?;
@@ -288,6 +297,7 @@ fn test_hook(vehicle: usize) -> Option<(TestHook, u64)> {
     let hook = match parts.next()? {
         "panic" => TestHook::Panic,
         "hang" => TestHook::Hang,
+        "protocol" => TestHook::Protocol,
         _ => return None,
     };
     let who: usize = parts.next()?.parse().ok()?;
