@@ -841,3 +841,40 @@ fn an_agent_that_joins_with_another_protocol_version_is_refused_naming_both_vers
     let topics = read_mcap(&mcap);
     assert!(json_of(&topics, "/plant/truth").is_empty());
 }
+
+#[test]
+fn a_heterogeneous_platoon_in_lockstep_equals_fused_bit_for_bit_and_differs_from_the_uniform_one() {
+    // tests/fixtures/heterogeneous.toml: vehicle 3 on C3, vehicle 5 on C2, the rest proposed.
+    let dir = TempDir::new("heterogeneous");
+    let fixture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tests/fixtures/heterogeneous.toml"
+    );
+    let mut recorded = Vec::new();
+    for (name, mode, file) in [
+        ("lockstep", "lockstep", Some(fixture)),
+        ("fused", "fused", Some(fixture)),
+        ("uniform", "fused", None),
+    ] {
+        let mcap = dir.path(&format!("{name}.mcap"));
+        let mut args = vec!["run"];
+        args.extend(file);
+        args.extend(["--mode", mode, "--quiet", "--out", mcap.to_str().unwrap()]);
+        args.extend(["--duration", "2"]);
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(0), "{name}: {}", stderr(&o));
+        recorded.push(data_topics(&read_mcap(&mcap)));
+    }
+    assert_eq!(recorded[0], recorded[1], "lockstep differs from fused");
+    assert_eq!(recorded[0]["/plant/truth"].len(), 2000);
+    // the methods of vehicles 3 and 5 change the run
+    assert_ne!(recorded[0]["/plant/truth"], recorded[2]["/plant/truth"]);
+    // every follower's streams are whole, whatever its method
+    for i in 1..=6 {
+        assert_eq!(
+            recorded[0][&format!("/vehicle/{i}/control")].len(),
+            2000,
+            "{i}"
+        );
+    }
+}

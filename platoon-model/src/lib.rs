@@ -28,6 +28,6 @@ pub use scenario::{
     ControllerSpec, DegradedSpec, Discretisation, DisturbanceSpec, InitialSpec, LeaderSpec,
     LookAheadGains, MetricsSpec, NeighbourInfo, NoiseSpec, ObserverSpec, Override, PlantSpec,
     PlatoonSpec, Profile, ProposedGains, ReferenceResult, Scenario, ScenarioError, ScenarioSource,
-    SmcGains, TimeSpec, TruthAlpha, V2vSpec, YawSegment, MAX_FOLLOWERS, MAX_SCENARIO_FILE_BYTES,
-    MAX_STEPS, MAX_SUBSTEPS, PAPER_SIM_TOML,
+    SmcGains, TimeSpec, TruthAlpha, V2vSpec, VehicleSpec, YawSegment, MAX_FOLLOWERS,
+    MAX_SCENARIO_FILE_BYTES, MAX_STEPS, MAX_SUBSTEPS, PAPER_SIM_TOML,
 };

@@ -353,16 +353,18 @@ impl PlatoonController for Law {
 }
 
 impl FollowerAgent {
+    /// Follower `id` of `scenario`, running its own method (`[[vehicles]]`) or the platoon's.
     pub fn new(scenario: &Scenario, id: u32) -> Self {
         let c = &scenario.controller;
+        let kind = scenario.controller_of(id as usize);
         let h = scenario.time.dt;
-        let law = match c.kind {
+        let law = match kind {
             ControllerKind::Proposed => Law::Proposed(ProposedLaw::new(c, true, h)),
             ControllerKind::C1 => Law::Proposed(ProposedLaw::new(c, false, h)),
             ControllerKind::C2 | ControllerKind::Follow => Law::Smc(SmcLaw::new(c)),
             ControllerKind::C3 => Law::LookAhead(LookAheadLaw::new(c)),
         };
-        let uncoupled = matches!(c.kind, ControllerKind::C3 | ControllerKind::Follow);
+        let uncoupled = matches!(kind, ControllerKind::C3 | ControllerKind::Follow);
         let limits = Limits::new(scenario);
         let d = &scenario.degraded;
         let i = id as usize;
@@ -372,7 +374,7 @@ impl FollowerAgent {
             look_ahead: scenario.platoon.look_ahead,
             lambda: if uncoupled { 1.0 } else { c.lambda },
             is_tail: i == scenario.platoon.followers,
-            use_arc: c.kind != ControllerKind::Follow,
+            use_arc: kind != ControllerKind::Follow,
             curvature_tau: c.curvature_tau,
             curvature: CurvatureFilter::new(c.curvature_tau, h),
             fresh_law: law.clone(),
@@ -921,6 +923,76 @@ mod tests {
                     out.control.omega
                 );
             }
+        }
+    }
+
+    /// The outputs of follower `id` of `s` over 200 steps of a curve, fed the same sensor
+    /// samples and neighbour beacons whatever its method.
+    fn outputs_of(s: &Scenario, id: u32) -> Vec<AgentOutput> {
+        let mut f = FollowerAgent::new(s, id);
+        (0..200u64)
+            .map(|k| {
+                let t = k as f64 * s.time.dt;
+                let beacon = |vehicle: u32, e: f64| Beacon {
+                    step: k.saturating_sub(1),
+                    vehicle,
+                    announce: u8::from(k == 0),
+                    v: 3.0,
+                    omega: 0.4 * (2.0 * t).sin(),
+                    e_x: e,
+                    e_y: -e,
+                    ..Beacon::default()
+                };
+                f.receive(Side::Predecessor, &beacon(id - 1, 0.01));
+                f.receive(Side::Rear, &beacon(id + 1, 0.02 * (3.0 * t).cos()));
+                f.step(&SensorSample {
+                    step: k,
+                    vehicle: id,
+                    has_predecessor: 1,
+                    predecessor: platoon_model::geometry::RelativePose {
+                        x: 0.55 + 0.01 * t,
+                        y: 0.02 * t.sin(),
+                        theta: 0.05 * t,
+                    },
+                    v: 3.0 - 0.1 * t,
+                    omega: 0.3 * t,
+                    ..SensorSample::default()
+                })
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_follower_of_a_heterogeneous_platoon_runs_its_own_method_and_the_others_the_platoons() {
+        let mut mixed = Scenario::paper_sim();
+        mixed.vehicles = vec![platoon_model::VehicleSpec {
+            id: 3,
+            controller: Some(ControllerKind::C3),
+        }];
+        let mut all_c3 = Scenario::paper_sim();
+        all_c3.controller.kind = ControllerKind::C3;
+        let proposed = Scenario::paper_sim();
+        assert!(mixed.is_heterogeneous() && !proposed.is_heterogeneous());
+        // the paper's Table 2 is not printed next to a mixed platoon's numbers
+        assert!(mixed.reference(ControllerKind::Proposed).is_none());
+        assert!(proposed.reference(ControllerKind::Proposed).is_some());
+        assert_eq!(mixed.controller_of(3), ControllerKind::C3);
+        assert_eq!(mixed.controller_of(2), ControllerKind::Proposed);
+        // vehicle 3 of the mixed platoon is the C3 of an all-C3 platoon, bit for bit (C3 does
+        // not couple the rear errors: lambda = 1, q = 0) ...
+        assert_eq!(outputs_of(&mixed, 3), outputs_of(&all_c3, 3));
+        // ... and not the proposed method of the platoon-wide setting
+        assert_ne!(
+            outputs_of(&mixed, 3).last().unwrap().control,
+            outputs_of(&proposed, 3).last().unwrap().control
+        );
+        // its neighbours keep the platoon's method
+        for id in [2, 4] {
+            assert_eq!(
+                outputs_of(&mixed, id),
+                outputs_of(&proposed, id),
+                "vehicle {id}"
+            );
         }
     }
 }

@@ -39,6 +39,6 @@ pub use spec::{
     AccelSegment, Channel, ControllerKind, ControllerSpec, DegradedSpec, Discretisation,
     DisturbanceSpec, InitialSpec, LeaderSpec, LookAheadGains, MetricsSpec, NeighbourInfo,
     NoiseSpec, ObserverSpec, PlantSpec, PlatoonSpec, Profile, ProposedGains, ReferenceResult,
-    Scenario, SmcGains, TimeSpec, TruthAlpha, V2vSpec, YawSegment,
+    Scenario, SmcGains, TimeSpec, TruthAlpha, V2vSpec, VehicleSpec, YawSegment,
 };
 pub use validate::{MAX_FOLLOWERS, MAX_STEPS, MAX_SUBSTEPS};

@@ -40,6 +40,21 @@ pub struct Scenario {
     /// Published results to print next to ours (e.g. the paper's Table 2).
     #[serde(default)]
     pub reference_results: Vec<ReferenceResult>,
+    /// Vehicles that differ from the platoon-wide settings (a heterogeneous platoon), at most
+    /// one entry per follower.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub vehicles: Vec<VehicleSpec>,
+}
+
+/// What one follower does differently from the rest of the platoon.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleSpec {
+    /// The follower (1..n).
+    pub id: usize,
+    /// Its method, in place of `controller.kind` (the gains stay the platoon's `controller`
+    /// tables).
+    pub controller: Option<ControllerKind>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -439,6 +454,22 @@ pub struct ReferenceResult {
 }
 
 impl Scenario {
+    /// The method follower `id` runs: its `[[vehicles]]` entry's, else `controller.kind`.
+    pub fn controller_of(&self, id: usize) -> ControllerKind {
+        self.vehicles
+            .iter()
+            .find(|v| v.id == id)
+            .and_then(|v| v.controller)
+            .unwrap_or(self.controller.kind)
+    }
+
+    /// True when some follower runs another method than `controller.kind`.
+    pub fn is_heterogeneous(&self) -> bool {
+        (1..=self.platoon.followers).any(|i| self.controller_of(i) != self.controller.kind)
+    }
+}
+
+impl Scenario {
     /// The resolved scenario as TOML.
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("a scenario serializes to TOML")
@@ -477,8 +508,12 @@ impl Scenario {
         out
     }
 
-    /// The reference result for `kind`, if the scenario carries one.
+    /// The reference result for `kind`, if the scenario carries one; none for a mixed platoon
+    /// (`[[vehicles]]` with another method), whose numbers are not the paper's method's.
     pub fn reference(&self, kind: ControllerKind) -> Option<&ReferenceResult> {
+        if self.is_heterogeneous() {
+            return None;
+        }
         self.reference_results.iter().find(|r| r.controller == kind)
     }
 

@@ -404,3 +404,31 @@ fn regression_a_bad_degraded_value_or_vehicle_length_is_refused_when_resolving_n
         "{text}"
     );
 }
+
+#[test]
+fn a_vehicles_entry_must_name_a_follower_once() {
+    let ok = resolve_text("[[vehicles]]\nid = 6\ncontroller = \"follow\"\n", &[]).unwrap();
+    assert_eq!(ok.controller_of(6), ControllerKind::Follow);
+    assert_eq!(ok.controller_of(5), ControllerKind::Proposed);
+    for (text, expected) in [
+        (
+            "[[vehicles]]\nid = 0\n",
+            "key `vehicles[0].id`: expected a follower, 1 to 6 (`platoon.followers`), got 0",
+        ),
+        (
+            "[[vehicles]]\nid = 7\n",
+            "key `vehicles[0].id`: expected a follower, 1 to 6 (`platoon.followers`), got 7",
+        ),
+        (
+            "[[vehicles]]\nid = 2\n[[vehicles]]\nid = 2\n",
+            "key `vehicles[1].id`: expected each follower once, got 2 again",
+        ),
+    ] {
+        let e = resolve_text(text, &[]).unwrap_err().to_string();
+        assert!(e.contains(expected), "{text:?}: {e}");
+    }
+    let e = resolve_text("[[vehicles]]\nid = 2\ncontroller = \"c9\"\n", &[])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("vehicles[0].controller"), "{e}");
+}

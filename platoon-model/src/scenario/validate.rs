@@ -8,7 +8,7 @@
 use super::spec::{
     AccelSegment, Channel, ControllerSpec, DegradedSpec, DisturbanceSpec, InitialSpec, LeaderSpec,
     LookAheadGains, MetricsSpec, NoiseSpec, ObserverSpec, PlantSpec, PlatoonSpec, Profile,
-    ProposedGains, ReferenceResult, Scenario, SmcGains, TimeSpec, V2vSpec, YawSegment,
+    ProposedGains, ReferenceResult, Scenario, SmcGains, TimeSpec, V2vSpec, VehicleSpec, YawSegment,
 };
 use crate::faults::{validate_faults, MAX_DELAY_STEPS};
 use crate::problem::KeyProblem;
@@ -149,6 +149,15 @@ impl Scenario {
         self.metrics.validate()?;
         for (i, r) in self.reference_results.iter().enumerate() {
             r.validate(i)?;
+        }
+        for (i, v) in self.vehicles.iter().enumerate() {
+            v.validate(i, self.platoon.followers)?;
+            if self.vehicles[..i].iter().any(|w| w.id == v.id) {
+                return Err(Problem::at(
+                    format!("vehicles[{i}].id"),
+                    format!("expected each follower once, got {} again", v.id),
+                ));
+            }
         }
         Ok(())
     }
@@ -656,6 +665,22 @@ impl DegradedSpec {
                 format!(
                     "expected a fraction of leader.speed below 0.5, got {}",
                     self.low_speed
+                ),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl VehicleSpec {
+    /// Entry `i` of `[[vehicles]]`: a follower of the platoon's `followers`.
+    fn validate(&self, i: usize, followers: usize) -> Result<(), Problem> {
+        if self.id == 0 || self.id > followers {
+            return Err(Problem::at(
+                format!("vehicles[{i}].id"),
+                format!(
+                    "expected a follower, 1 to {followers} (`platoon.followers`), got {}",
+                    self.id
                 ),
             ));
         }
