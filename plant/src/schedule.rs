@@ -102,6 +102,9 @@ pub struct StepSchedule {
     truth: TruthSample,
     rows: Vec<PlantRow>,
     events: Vec<Event>,
+    /// How many of `events` the last [`StepSchedule::end`] handed out: the next `begin` drops
+    /// those and keeps what came after (a detection between two steps).
+    handed_out: usize,
     ask: Vec<bool>,
     deliver: Vec<bool>,
     applied: Vec<Control>,
@@ -144,6 +147,7 @@ impl StepSchedule {
             truth: TruthSample::default(),
             rows: vec![PlantRow::default(); n],
             events: Vec::with_capacity(16),
+            handed_out: 0,
             ask: vec![false; n],
             deliver: vec![false; n],
             applied: vec![Control::default(); n],
@@ -195,7 +199,10 @@ impl StepSchedule {
         for s in &mut self.sensors {
             s.phase = Phase::Control.code();
         }
-        self.events.clear();
+        // the events of the last step were handed out; a detection since (a notice taken between
+        // two steps, or during the announcement round) belongs to this step
+        self.events.drain(..self.handed_out);
+        self.handed_out = 0;
         let t = self.plant.time();
         for tr in self.faults.transitions_at(k) {
             let action = self
@@ -351,6 +358,7 @@ impl StepSchedule {
             };
         }
         self.plant.apply(&self.applied);
+        self.handed_out = self.events.len();
         StepEnd {
             rows: &self.rows,
             events: &self.events,
@@ -481,6 +489,35 @@ mod tests {
             assert_eq!((r.received, r.delivered, r.modes), (1, 1, 0));
             assert_eq!(r.applied.u, 0.1);
         }
+    }
+
+    #[test]
+    fn regression_a_detection_between_two_steps_or_before_step_0_is_an_event_of_the_next_step() {
+        // `begin` cleared every event, so a detection made between `end` of one step and
+        // `begin` of the next (the plant takes the supervisor's notices there, and during the
+        // announcement round) silenced the agent without any `fault_detected` in the recording.
+        let s = scenario(&[]);
+        let mut sched = StepSchedule::new(&s, ActuationModel::Plant);
+        sched.announce();
+        let none = vec![None; sched.vehicles()];
+        sched.detected(2, Detection::Stopped { signal: 19 });
+        let start = sched.begin();
+        assert!(!start.ask[2], "a detected agent is not asked");
+        let kinds = |events: &[Event]| -> Vec<(&'static str, u64, Option<u32>)> {
+            events
+                .iter()
+                .map(|e| (e.detail.kind(), e.step, e.vehicle))
+                .collect()
+        };
+        let end = sched.end(&none);
+        assert_eq!(kinds(end.events), [("fault_detected", 0, Some(2))]);
+        sched.detected(4, Detection::Stopped { signal: 19 });
+        sched.begin();
+        let end = sched.end(&none);
+        assert_eq!(kinds(end.events), [("fault_detected", 1, Some(4))]);
+        // handed out once: the next step starts without them
+        sched.begin();
+        assert!(sched.end(&none).events.is_empty());
     }
 
     #[test]
