@@ -433,6 +433,23 @@ mod tests {
         committed("python/platoon_agent/layouts.py", &python_ctypes());
     }
 
+    /// The table as the C and Python checks print it: `NAME SIZE ALIGN [TYPE_NAME]`, then
+    /// `NAME.FIELD OFFSET` for each field.
+    fn listing(with_type_name: bool) -> String {
+        let mut out = String::new();
+        for l in agent_layouts() {
+            let _ = write!(out, "{} {} {}", l.name, l.size, l.align);
+            if with_type_name {
+                let _ = write!(out, " {}", l.type_name);
+            }
+            out.push('\n');
+            for f in &l.fields {
+                let _ = writeln!(out, "{}.{} {}", l.name, f.name, f.offset);
+            }
+        }
+        out
+    }
+
     fn scratch(name: &str) -> std::path::PathBuf {
         let dir =
             std::env::temp_dir().join(format!("platoon-layouts-{}-{name}", std::process::id()));
@@ -479,14 +496,7 @@ mod tests {
         let run = std::process::Command::new(dir.join("check"))
             .output()
             .unwrap();
-        let mut expected = String::new();
-        for l in agent_layouts() {
-            let _ = writeln!(expected, "{} {} {}", l.name, l.size, l.align);
-            for f in &l.fields {
-                let _ = writeln!(expected, "{}.{} {}", l.name, f.name, f.offset);
-            }
-        }
-        assert_eq!(String::from_utf8_lossy(&run.stdout), expected);
+        assert_eq!(String::from_utf8_lossy(&run.stdout), listing(false));
         let _ = std::fs::remove_dir_all(&dir);
     }
 
@@ -520,18 +530,7 @@ mod tests {
             "python3: {}",
             String::from_utf8_lossy(&out.stderr)
         );
-        let mut expected = String::new();
-        for l in agent_layouts() {
-            let _ = writeln!(
-                expected,
-                "{} {} {} {}",
-                l.name, l.size, l.align, l.type_name
-            );
-            for f in &l.fields {
-                let _ = writeln!(expected, "{}.{} {}", l.name, f.name, f.offset);
-            }
-        }
-        assert_eq!(String::from_utf8_lossy(&out.stdout), expected);
+        assert_eq!(String::from_utf8_lossy(&out.stdout), listing(true));
         let _ = std::fs::remove_dir_all(&dir);
     }
 
