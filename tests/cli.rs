@@ -892,7 +892,7 @@ fn on_a_small_disk(mnt: &Path, fill: bool, args: &[&str]) -> Option<Output> {
 #[test]
 fn regression_a_full_disk_is_reported_as_no_space_left_on_device_with_the_path() {
     // The recorder's side is also pinned without a mount by the unit test of the same name in
-    // supervisor/src/recording.rs.
+    // platoon-recording/src/writer/tests.rs (the recording only, not the metrics JSON).
     let dir = TempDir::new("disk-full");
     let mnt = dir.path("mnt");
     std::fs::create_dir(&mnt).unwrap();
