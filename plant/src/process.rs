@@ -292,8 +292,10 @@ pub fn run_plant_process(
         Pacing::Lockstep => ActuationModel::Plant,
         Pacing::Realtime => ActuationModel::Agent,
     };
+    let sched = StepSchedule::new(scenario, model);
+    let latency = StepLatency::with_capacity(sched.steps() as usize);
     let mut run = PlantRun {
-        sched: StepSchedule::new(scenario, model),
+        sched,
         plant: PlantLoop {
             ports: &ports,
             waitset: &waitset,
@@ -310,7 +312,7 @@ pub fn run_plant_process(
         restart_timeout: Duration::from_secs_f64(scenario.degraded.restart_timeout),
         wire: Vec::with_capacity(16),
         events_sent: 0,
-        latency: StepLatency::with_capacity(0),
+        latency,
     };
     run.await_joins()?;
     tracing::info!(vehicles = n, ?pacing, "plant: all agents connected");
@@ -398,7 +400,6 @@ impl PlantRun<'_> {
     /// Every step of the run, until the last, a divergence or a stop.
     fn steps(&mut self) -> Result<EndReason, PlantProcessError> {
         let steps = self.sched.steps();
-        self.latency = StepLatency::with_capacity(steps as usize);
         let t0 = Instant::now();
         for k in 0..steps {
             self.plant.take_notices(&mut self.sched)?;

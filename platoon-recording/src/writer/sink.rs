@@ -80,14 +80,9 @@ impl Sink {
         what: &'static str,
         msg: &T,
     ) -> Result<(), RecordError> {
-        let sequence = chan.sequence.wrapping_add(1);
-        chan.sequence = sequence;
-        self.messages += 1;
-        let tapped = self.taps.iter().any(|t| t.wants(chan.index));
-        if self.writer.is_none() && !tapped {
+        let Some((sequence, tapped)) = self.next_message(chan) else {
             return Ok(());
-        }
-        self.buf.clear();
+        };
         if let Err(source) = serde_json::to_writer(&mut self.buf, msg) {
             return Err(RecordError::Json {
                 path: self.path.clone(),
@@ -105,16 +100,25 @@ impl Sink {
         ns: u64,
         msg: &T,
     ) -> Result<(), RecordError> {
+        let Some((sequence, tapped)) = self.next_message(chan) else {
+            return Ok(());
+        };
+        msg.encode(&mut CdrWriter::new(&mut self.buf));
+        self.emit(chan, sequence, ns, tapped)
+    }
+
+    /// Counts a message of `chan` and gives its sequence number and whether a tap wants it,
+    /// with the buffer cleared for its encoding; `None` when neither a file nor a tap takes it.
+    fn next_message(&mut self, chan: &mut Chan) -> Option<(u32, bool)> {
         let sequence = chan.sequence.wrapping_add(1);
         chan.sequence = sequence;
         self.messages += 1;
         let tapped = self.taps.iter().any(|t| t.wants(chan.index));
         if self.writer.is_none() && !tapped {
-            return Ok(());
+            return None;
         }
         self.buf.clear();
-        msg.encode(&mut CdrWriter::new(&mut self.buf));
-        self.emit(chan, sequence, ns, tapped)
+        Some((sequence, tapped))
     }
 
     /// Writes the message in the buffer to the file and to the taps that want it.
