@@ -31,6 +31,10 @@ use platoon_model::topics::{self, Delivery, Stream};
 use platoon_model::Scenario;
 use std::fmt;
 
+pub mod environment;
+
+pub use environment::{RunEnvironment, RunEnvironmentError};
+
 pub type Ipc = ipc::Service;
 
 /// Where iceoryx2 keeps its node and service files: tmpfs, not the default `/tmp/iceoryx2`.

@@ -266,7 +266,14 @@ impl fmt::Display for Detection {
 #[serde(tag = "kind", content = "detail", rename_all = "snake_case")]
 pub enum EventDetail {
     /// A process of the run started.
-    ProcessStart { process: String, pid: u32 },
+    ProcessStart {
+        process: String,
+        pid: u32,
+        /// The program and its arguments, for an agent program of the user's own
+        /// (`[[agents]]`, `--agent`); absent for the built-in processes.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        command: Option<Vec<String>>,
+    },
     /// A process of the run ended; `scheduled` when a fault of the schedule ended it.
     ProcessExit {
         process: String,

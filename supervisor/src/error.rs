@@ -21,6 +21,9 @@ pub enum CliError {
     Scenario(#[from] ScenarioError),
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// An agent program of the user's own cannot be started (`--agent`, `[[agents]]`).
+    #[error(transparent)]
+    Agent(#[from] crate::agents::AgentSpecError),
     #[error(transparent)]
     Write(#[from] WriteError),
     #[error("cannot write to standard output: {0}")]
@@ -82,7 +85,10 @@ impl CliError {
     /// The exit status of the command that failed so.
     pub fn exit_code(&self) -> i32 {
         match self {
-            CliError::Scenario(_) | CliError::Output(_) | CliError::Live(_) => 2,
+            CliError::Scenario(_)
+            | CliError::Output(_)
+            | CliError::Agent(_)
+            | CliError::Live(_) => 2,
             CliError::Write(_)
             | CliError::Stdout(_)
             | CliError::Record(_)

@@ -40,7 +40,16 @@ pub fn event_line(e: &Event) -> String {
             duration_s,
         } => format!("collision over after {duration_s:.3} s (smallest gap {min_gap_m:.3} m)"),
         EventDetail::ProcessExit { process, cause, .. } => format!("{process} {cause}"),
-        EventDetail::ProcessStart { process, pid } => format!("{process} started (pid {pid})"),
+        EventDetail::ProcessStart {
+            process,
+            pid,
+            command: None,
+        } => format!("{process} started (pid {pid})"),
+        EventDetail::ProcessStart {
+            process,
+            pid,
+            command: Some(c),
+        } => format!("{process} started (pid {pid}): {}", c.join(" ")),
         EventDetail::Announce { .. } => "announced".to_string(),
         EventDetail::DeadlineMiss {} => "deadline missed".to_string(),
         EventDetail::StepLatency {

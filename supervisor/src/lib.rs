@@ -2,6 +2,7 @@
 //! collector, the in-process (`fused`) runner, the sinks a run's steps go to (recording,
 //! metrics), the metrics of the paper (eqs. (41), (42), mesh ratio, path departure) and reports.
 
+pub mod agents;
 mod args;
 mod commands;
 mod console;

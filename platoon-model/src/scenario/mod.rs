@@ -36,9 +36,9 @@ pub use overrides::Override;
 pub use resolve::{ScenarioSource, PAPER_SIM_TOML};
 pub use seed::parse_seed;
 pub use spec::{
-    AccelSegment, Channel, ControllerKind, ControllerSpec, DegradedSpec, Discretisation,
+    AccelSegment, AgentSpec, Channel, ControllerKind, ControllerSpec, DegradedSpec, Discretisation,
     DisturbanceSpec, InitialSpec, LeaderSpec, LookAheadGains, MetricsSpec, NeighbourInfo,
     NoiseSpec, ObserverSpec, PlantSpec, PlatoonSpec, Profile, ProposedGains, ReferenceResult,
     Scenario, SmcGains, TimeSpec, TruthAlpha, V2vSpec, VehicleSpec, YawSegment,
 };
-pub use validate::{MAX_FOLLOWERS, MAX_STEPS, MAX_SUBSTEPS};
+pub use validate::{validate_agents, MAX_FOLLOWERS, MAX_STEPS, MAX_SUBSTEPS};

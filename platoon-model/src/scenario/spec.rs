@@ -44,6 +44,23 @@ pub struct Scenario {
     /// one entry per follower.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub vehicles: Vec<VehicleSpec>,
+    /// Vehicles driven by a program of the user's own in place of the built-in agent
+    /// (`--agent VEHICLE=COMMAND` adds to them), at most one entry per vehicle.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub agents: Vec<AgentSpec>,
+}
+
+/// A program of the user's own as a vehicle's agent (`docs/AGENT-PROTOCOL.md`): started for
+/// that vehicle, with the run's identity in its environment, and supervised like a built-in
+/// agent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct AgentSpec {
+    /// The vehicle (0 = the leader, 1..n the followers).
+    pub vehicle: usize,
+    /// The program and its arguments, run without a shell; a program without a `/` is looked
+    /// up in `PATH`, a relative path is taken from the working directory.
+    pub command: Vec<String>,
 }
 
 /// What one follower does differently from the rest of the platoon.
@@ -454,6 +471,14 @@ pub struct ReferenceResult {
 }
 
 impl Scenario {
+    /// The command of vehicle `id`'s own agent program, if it has one (`[[agents]]`).
+    pub fn agent_command(&self, id: usize) -> Option<&[String]> {
+        self.agents
+            .iter()
+            .find(|a| a.vehicle == id)
+            .map(|a| a.command.as_slice())
+    }
+
     /// The method follower `id` runs: its `[[vehicles]]` entry's, else `controller.kind`.
     pub fn controller_of(&self, id: usize) -> ControllerKind {
         self.vehicles

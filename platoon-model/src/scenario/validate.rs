@@ -6,9 +6,10 @@
 //! message that fits it, so that resolution can blame the one that was set last.
 
 use super::spec::{
-    AccelSegment, Channel, ControllerSpec, DegradedSpec, DisturbanceSpec, InitialSpec, LeaderSpec,
-    LookAheadGains, MetricsSpec, NoiseSpec, ObserverSpec, PlantSpec, PlatoonSpec, Profile,
-    ProposedGains, ReferenceResult, Scenario, SmcGains, TimeSpec, V2vSpec, VehicleSpec, YawSegment,
+    AccelSegment, AgentSpec, Channel, ControllerSpec, DegradedSpec, DisturbanceSpec, InitialSpec,
+    LeaderSpec, LookAheadGains, MetricsSpec, NoiseSpec, ObserverSpec, PlantSpec, PlatoonSpec,
+    Profile, ProposedGains, ReferenceResult, Scenario, SmcGains, TimeSpec, V2vSpec, VehicleSpec,
+    YawSegment,
 };
 use crate::faults::{validate_faults, MAX_DELAY_STEPS};
 use crate::problem::KeyProblem;
@@ -159,6 +160,7 @@ impl Scenario {
                 ));
             }
         }
+        validate_agents(&self.agents, self.platoon.followers)?;
         Ok(())
     }
 }
@@ -669,6 +671,47 @@ impl DegradedSpec {
             ));
         }
         Ok(())
+    }
+}
+
+/// The `[[agents]]` of a platoon of `followers`: vehicles of the platoon, each once, each with
+/// a program (whether it can be run is the launcher's to check).
+pub fn validate_agents(agents: &[AgentSpec], followers: usize) -> Result<(), KeyProblem> {
+    for (i, a) in agents.iter().enumerate() {
+        a.validate(i, followers).map_err(Problem::first)?;
+        if agents[..i].iter().any(|b| b.vehicle == a.vehicle) {
+            return Err(KeyProblem::new(
+                format!("agents[{i}].vehicle"),
+                format!("expected each vehicle once, got {} again", a.vehicle),
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl AgentSpec {
+    /// Entry `i` of `[[agents]]`: a vehicle of the platoon, and a program to run.
+    fn validate(&self, i: usize, followers: usize) -> Result<(), Problem> {
+        if self.vehicle > followers {
+            return Err(Problem::at(
+                format!("agents[{i}].vehicle"),
+                format!(
+                    "expected a vehicle, 0 (the leader) to {followers} (`platoon.followers`), got {}",
+                    self.vehicle
+                ),
+            ));
+        }
+        match self.command.first() {
+            None => Err(Problem::at(
+                format!("agents[{i}].command"),
+                "expected a program and its arguments, got an empty list",
+            )),
+            Some(p) if p.is_empty() => Err(Problem::at(
+                format!("agents[{i}].command"),
+                "expected a program name, got an empty string",
+            )),
+            Some(_) => Ok(()),
+        }
     }
 }
 

@@ -231,6 +231,12 @@ fn every_event() -> Vec<Event> {
         EventDetail::ProcessStart {
             process: process(),
             pid: 7,
+            command: None,
+        },
+        EventDetail::ProcessStart {
+            process: process(),
+            pid: 8,
+            command: Some(vec!["python3".into(), "my agent.py".into()]),
         },
         EventDetail::ProcessExit {
             process: process(),

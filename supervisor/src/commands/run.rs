@@ -19,6 +19,12 @@ use std::sync::Arc;
 pub struct RunArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
+    /// Run a program of your own as vehicle VEHICLE's agent (0 = the leader) in place of the
+    /// built-in one: `VEHICLE=COMMAND`, e.g. `--agent '3=python3 examples/follow.py'`
+    /// (repeatable; COMMAND is split like a shell would, and run without one). Added to the
+    /// scenario's `[[agents]]`. See docs/AGENT-PROTOCOL.md.
+    #[arg(long = "agent", value_name = "VEHICLE=COMMAND")]
+    pub agent: Vec<String>,
     /// How the platoon is run.
     #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
     pub mode: Mode,
@@ -50,7 +56,8 @@ pub struct RunArgs {
 
 /// `platoon run`.
 pub fn run(args: RunArgs) -> Result<(), CliError> {
-    let scenario = args.scenario.resolve()?;
+    let mut scenario = args.scenario.resolve()?;
+    crate::agents::add_agent_args(&mut scenario, &args.agent, args.mode)?;
     let outs = run_outputs(&args, &scenario)?;
     let _claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
     let record = outs

@@ -27,9 +27,6 @@ use platoon_model::{EndReason, Event, ExitCause};
 use platoon_recording::{RecordError, RecordSummary};
 use std::path::PathBuf;
 
-/// Environment variable that carries the resolved scenario (TOML) to the children.
-pub const ENV_SCENARIO: &str = "PLATOON_SCENARIO";
-
 /// How the plant paces a process run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Pacing {

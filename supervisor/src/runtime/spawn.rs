@@ -1,12 +1,12 @@
 //! Starting the plant and agent processes: each is the `platoon` executable started again in
-//! its role (named `plant` / `vehicle-agent` in `ps`), with the resolved scenario and the run's
-//! namespace in its environment, dying with the supervisor (`PR_SET_PDEATHSIG`), its stderr
-//! read line by line into the recording's log.
+//! its role (named `plant` / `vehicle-agent` in `ps`), or a user's own agent program, with the
+//! run's identity in its environment ([`platoon_ipc::environment`]), dying with the supervisor
+//! (`PR_SET_PDEATHSIG`), its stderr (and a user's program's stdout) read line by line into the
+//! recording's log.
 
-use super::{Note, RuntimeError, ENV_SCENARIO};
-use platoon_ipc::RunNamespace;
+use super::{Note, RuntimeError};
 use platoon_model::ExitCause;
-use std::io::{BufRead, BufReader};
+use std::io::{BufRead, BufReader, Read};
 use std::os::unix::process::CommandExt;
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
@@ -34,35 +34,55 @@ pub(crate) struct ChildProc {
     pub stop_scheduled: bool,
     /// Stopped by a signal, as last seen.
     pub stopped: bool,
-    pub log_reader: Option<JoinHandle<()>>,
+    /// The threads that read its stderr (and stdout) into the log.
+    pub log_readers: Vec<JoinHandle<()>>,
+    /// The command line of a user's own agent program.
+    pub command: Option<Vec<String>>,
 }
 
-/// Starts `role` with `args`.
+/// What a child process runs.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Program<'a> {
+    /// The `platoon` executable in a role, with these arguments.
+    BuiltIn(&'a [String]),
+    /// A user's own agent program: the program and its arguments.
+    External(&'a [String]),
+}
+
+/// Starts `role` running `program` with `env` added to its environment.
 pub(crate) fn spawn(
     role: Role,
     name: String,
-    args: &[String],
-    scenario_toml: &str,
-    ns: &RunNamespace,
+    program: Program<'_>,
+    env: &[(&'static str, String)],
     notes: &mpsc::Sender<Note>,
 ) -> Result<ChildProc, RuntimeError> {
-    let exe = std::env::current_exe().map_err(|source| RuntimeError::Spawn {
+    let spawn_error = |source| RuntimeError::Spawn {
         what: name.clone(),
         source,
-    })?;
+    };
     // SAFETY: getpid has no preconditions.
     let supervisor = unsafe { libc::getpid() };
-    let argv0 = match role {
-        Role::Plant => "plant",
-        Role::Agent { .. } => "vehicle-agent",
+    let mut cmd = match program {
+        Program::BuiltIn(args) => {
+            let exe = std::env::current_exe().map_err(spawn_error)?;
+            let mut cmd = Command::new(exe);
+            cmd.arg0(match role {
+                Role::Plant => "plant",
+                Role::Agent { .. } => "vehicle-agent",
+            })
+            .args(args)
+            .stdout(Stdio::null());
+            cmd
+        }
+        Program::External(command) => {
+            let mut cmd = Command::new(&command[0]);
+            cmd.args(&command[1..]).stdout(Stdio::piped());
+            cmd
+        }
     };
-    let mut cmd = Command::new(exe);
-    cmd.arg0(argv0)
-        .args(args)
-        .env(ENV_SCENARIO, scenario_toml)
-        .env(RunNamespace::ENV_PREFIX, &ns.prefix)
+    cmd.envs(env.iter().map(|(k, v)| (k, v)))
         .stdin(Stdio::null())
-        .stdout(Stdio::null())
         .stderr(Stdio::piped());
     // SAFETY: prctl and getppid are async-signal-safe; nothing else runs between fork and exec.
     unsafe {
@@ -77,25 +97,14 @@ pub(crate) fn spawn(
             Ok(())
         });
     }
-    let mut child = cmd.spawn().map_err(|source| RuntimeError::Spawn {
-        what: name.clone(),
-        source,
-    })?;
-    let log_reader = child.stderr.take().map(|stderr| {
-        let tx = notes.clone();
-        let process = name.clone();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-                let note = Note::Log {
-                    process: process.clone(),
-                    line,
-                };
-                if tx.send(note).is_err() {
-                    break;
-                }
-            }
-        })
-    });
+    let mut child = cmd.spawn().map_err(spawn_error)?;
+    let mut log_readers = Vec::new();
+    if let Some(stderr) = child.stderr.take() {
+        log_readers.push(log_reader(stderr, name.clone(), notes.clone()));
+    }
+    if let Some(stdout) = child.stdout.take() {
+        log_readers.push(log_reader(stdout, name.clone(), notes.clone()));
+    }
     let pid = child.id() as libc::pid_t;
     Ok(ChildProc {
         name,
@@ -106,7 +115,30 @@ pub(crate) fn spawn(
         kill_scheduled: false,
         stop_scheduled: false,
         stopped: false,
-        log_reader,
+        log_readers,
+        command: match program {
+            Program::External(c) => Some(c.to_vec()),
+            Program::BuiltIn(_) => None,
+        },
+    })
+}
+
+/// A thread that sends every line of `pipe` to the log as `process`'s.
+fn log_reader(
+    pipe: impl Read + Send + 'static,
+    process: String,
+    tx: mpsc::Sender<Note>,
+) -> JoinHandle<()> {
+    std::thread::spawn(move || {
+        for line in BufReader::new(pipe).lines().map_while(Result::ok) {
+            let note = Note::Log {
+                process: process.clone(),
+                line,
+            };
+            if tx.send(note).is_err() {
+                break;
+            }
+        }
     })
 }
 

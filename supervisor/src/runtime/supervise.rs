@@ -5,7 +5,7 @@
 //! and at the end stops and reaps every child before the collector finishes the recording.
 
 use super::collect::{collect, CollectorFlags};
-use super::spawn::{agent_args, spawn, ChildChange, ChildProc, Role};
+use super::spawn::{agent_args, spawn, ChildChange, ChildProc, Program, Role};
 use super::stop::stop_children;
 use super::{Collected, Note, ProcessOutcome, ProcessRun, RuntimeError, Unscheduled};
 use crate::signals;
@@ -15,7 +15,8 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use platoon_ipc::{
-    create_node, ipc, open_stream, open_wake, publisher, subscriber, Ipc, IpcError, RunNamespace,
+    create_node, ipc, open_stream, open_wake, publisher, subscriber, Ipc, IpcError, RunEnvironment,
+    RunNamespace,
 };
 use platoon_model::topics::{self, wake};
 use platoon_model::{
@@ -121,7 +122,9 @@ impl Ports {
 
 /// The supervisor's view of the run.
 struct Supervisor<'a> {
-    scenario_toml: String,
+    scenario: &'a Scenario,
+    /// The resolved scenario, as a file of the run's that every child reads.
+    scenario_path: std::path::PathBuf,
     ns: &'a RunNamespace,
     run: &'a ProcessRun,
     notes: mpsc::Sender<Note>,
@@ -137,8 +140,22 @@ struct Supervisor<'a> {
 }
 
 impl Supervisor<'_> {
-    fn start(&mut self, role: Role, name: String, args: Vec<String>) -> Result<(), RuntimeError> {
-        let child = spawn(role, name, &args, &self.scenario_toml, self.ns, &self.notes)?;
+    fn start(
+        &mut self,
+        role: Role,
+        name: String,
+        program: Program<'_>,
+    ) -> Result<(), RuntimeError> {
+        let env = RunEnvironment::variables(
+            self.ns,
+            &self.scenario_path,
+            match role {
+                Role::Agent { vehicle } => Some(vehicle),
+                Role::Plant => None,
+            },
+            self.run.pacing == super::Pacing::Realtime,
+        );
+        let child = spawn(role, name, program, &env, &self.notes)?;
         let _ = self.notes.send(Note::Event(Event::new(
             0,
             0.0,
@@ -146,6 +163,7 @@ impl Supervisor<'_> {
             EventDetail::ProcessStart {
                 process: child.name.clone(),
                 pid: child.pid as u32,
+                command: child.command.clone(),
             },
         )));
         self.children.push(child);
@@ -153,16 +171,29 @@ impl Supervisor<'_> {
     }
 
     fn start_agent(&mut self, vehicle: usize) -> Result<(), RuntimeError> {
-        let name = match self.restarts[vehicle] {
-            0 => format!("vehicle-agent {vehicle}"),
-            r => format!("vehicle-agent {vehicle} (restart {r})"),
+        let scenario = self.scenario;
+        let command = scenario.agent_command(vehicle);
+        let what = if command.is_some() {
+            "external-agent"
+        } else {
+            "vehicle-agent"
         };
-        let args = agent_args(
-            vehicle,
-            self.run.pacing == super::Pacing::Realtime,
-            self.run.floor,
-        );
-        self.start(Role::Agent { vehicle }, name, args)
+        let name = match self.restarts[vehicle] {
+            0 => format!("{what} {vehicle}"),
+            r => format!("{what} {vehicle} (restart {r})"),
+        };
+        let role = Role::Agent { vehicle };
+        match command {
+            Some(command) => self.start(role, name, Program::External(command)),
+            None => {
+                let args = agent_args(
+                    vehicle,
+                    self.run.pacing == super::Pacing::Realtime,
+                    self.run.floor,
+                );
+                self.start(role, name, Program::BuiltIn(&args))
+            }
+        }
     }
 
     /// The running process of `vehicle`'s agent.
@@ -270,14 +301,16 @@ impl Supervisor<'_> {
 
 impl<'a> Supervisor<'a> {
     fn new(
-        scenario: &Scenario,
+        scenario: &'a Scenario,
+        scenario_path: std::path::PathBuf,
         ns: &'a RunNamespace,
         run: &'a ProcessRun,
         notes: mpsc::Sender<Note>,
     ) -> Self {
         let n = scenario.platoon.followers + 1;
         Supervisor {
-            scenario_toml: scenario.to_toml(),
+            scenario,
+            scenario_path,
             ns,
             run,
             notes,
@@ -300,7 +333,7 @@ impl<'a> Supervisor<'a> {
             self.run.pacing.name().into(),
         ];
         let started = self
-            .start(Role::Plant, "plant".into(), plant_args)
+            .start(Role::Plant, "plant".into(), Program::BuiltIn(&plant_args))
             .and_then(|()| (0..self.restarts.len()).try_for_each(|v| self.start_agent(v)));
         if let Err(e) = started {
             self.failure = Some(e);
@@ -395,7 +428,7 @@ impl<'a> Supervisor<'a> {
             flags.abort.store(true, Ordering::SeqCst);
         }
         for c in self.children.iter_mut() {
-            if let Some(h) = c.log_reader.take() {
+            for h in c.log_readers.drain(..) {
                 let _ = h.join();
             }
         }
@@ -483,7 +516,13 @@ fn supervise(
         "attach supervise",
         waitset.attach_notification(&ports.supervise),
     )?;
-    let mut sup = Supervisor::new(scenario, ns, run, notes_tx);
+    let scenario_path =
+        ns.write_scenario(&scenario.to_toml())
+            .map_err(|source| RuntimeError::Spawn {
+                what: format!("the run: cannot write {}", ns.scenario_path().display()),
+                source,
+            })?;
+    let mut sup = Supervisor::new(scenario, scenario_path, ns, run, notes_tx);
     sup.start_all();
     let watched = sup.watch(&ports, &waitset, &flags, &collector, scenario.time.steps())?;
     sup.stop_all(watched.hard_stop, &flags);
