@@ -962,7 +962,10 @@ fn regression_bench_says_when_the_platoon_diverged_and_over_which_steps_its_rate
         json.to_str().unwrap(),
     ];
     let mut args = common.to_vec();
+    // the actuator bounds raised: the unstable observer's commands grow past 1e4 rad/s before
+    // the platoon diverges, and the plant would refuse them (docs/AGENT-PROTOCOL.md)
     args.extend(["--set", "controller.observer.mu=1000000"]);
+    args.extend(["--set", "plant.max_omega=1e12", "--set", "plant.max_u=1e12"]);
     let o = platoon(&args);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = format!("{}{}", String::from_utf8_lossy(&o.stdout), stderr(&o));

@@ -808,41 +808,6 @@ fn regression_a_recorder_behind_the_plant_still_gets_every_record_of_a_short_run
 }
 
 #[test]
-fn an_agent_that_joins_with_another_protocol_version_is_refused_naming_both_versions() {
-    // docs/AGENT-PROTOCOL.md: the join carries the agent's protocol version; the plant refuses
-    // another one, so the run ends (exit 1) before its first step, naming the vehicle and both
-    // versions, and leaves nothing behind.
-    let dir = TempDir::new("protocol");
-    let mcap = dir.path("run.mcap");
-    let child = platoon()
-        .args(["run", "--followers", "3", "--duration", "1", "--quiet"])
-        .args(["--out", mcap.to_str().unwrap()])
-        .env("PLATOON_TEST_HOOK", "protocol:2:7")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let pid = child.id();
-    let o = child.wait_with_output().unwrap();
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    let err = stderr(&o);
-    assert!(
-        err.contains(
-            "vehicle 2's agent joined with agent protocol version 7, but this platoon speaks version 1"
-        ),
-        "{err}"
-    );
-    assert!(
-        err.contains("error: the plant exited with status 1"),
-        "{err}"
-    );
-    assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
-    assert_valid_recording(&mcap);
-    let topics = read_mcap(&mcap);
-    assert!(json_of(&topics, "/plant/truth").is_empty());
-}
-
-#[test]
 fn a_heterogeneous_platoon_in_lockstep_equals_fused_bit_for_bit_and_differs_from_the_uniform_one() {
     // tests/fixtures/heterogeneous.toml: vehicle 3 on C3, vehicle 5 on C2, the rest proposed.
     let dir = TempDir::new("heterogeneous");

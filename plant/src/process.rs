@@ -24,8 +24,8 @@ use platoon_ipc::{
 use platoon_model::topics::{self, wake};
 use platoon_model::{
     Control, ControlMsg, Detection, EndReason, Event, EventDetail, EventWire, ExitCause,
-    NoticeKind, Phase, PlantRow, ProcessAction, ProcessRequest, Scenario, ScheduledAction,
-    SensorSample, SupervisorNotice, PROTOCOL_VERSION,
+    NoticeKind, Phase, PlantRow, ProcessAction, ProcessRequest, RequestKind, Scenario,
+    ScheduledAction, SensorSample, SupervisorNotice, PROTOCOL_VERSION,
 };
 use std::time::{Duration, Instant};
 
@@ -43,27 +43,16 @@ pub enum Pacing {
 pub enum PlantProcessError {
     #[error(transparent)]
     Ipc(#[from] IpcError),
-    #[error("the agents did not connect within {0:?}")]
-    StartupTimeout(Duration),
     #[error(
         "the supervisor did not say within {0:?} of the last join that the recorder is connected"
     )]
     RecorderTimeout(Duration),
     #[error("terminated by a signal or by the end of the supervisor")]
     Terminated,
-    #[error(
-        "vehicle {vehicle}'s agent joined with agent protocol version {agent}, but this platoon speaks version {plant} (docs/AGENT-PROTOCOL.md)"
-    )]
-    ProtocolMismatch {
-        vehicle: usize,
-        agent: u16,
-        plant: u16,
-    },
 }
 
 /// Longest single block in a wait, after which the plant checks that its supervisor lives.
 const WAIT_SLICE: Duration = Duration::from_millis(200);
-const STARTUP_TIMEOUT: Duration = Duration::from_secs(30);
 /// The longest the plant sleeps between looks for the agents' joins. Measured (strace of a
 /// 10-step run): the plant woke for only some of the joins' notifications and slept out a whole
 /// `WAIT_SLICE` for the rest, 200 of the 260 ms a short run took; why is not known. Joins
@@ -143,11 +132,23 @@ impl Ports {
     }
 
     fn request(&self, step: u64, vehicle: usize, action: ProcessAction) -> Result<(), IpcError> {
+        self.tell(step, vehicle, RequestKind::Action, action.code())
+    }
+
+    /// A request of `kind` to the supervisor.
+    fn tell(
+        &self,
+        step: u64,
+        vehicle: usize,
+        kind: RequestKind,
+        action: u8,
+    ) -> Result<(), IpcError> {
         let r = ProcessRequest {
             step,
             vehicle: vehicle as u32,
-            action: action.code(),
-            _reserved: [0; 3],
+            action,
+            kind: kind as u8,
+            _reserved: [0; 2],
         };
         let sample = ipc("loan request", self.requests.loan_uninit())?;
         ipc("send request", sample.write_payload(r).send())?;
@@ -168,6 +169,12 @@ struct PlantLoop<'a> {
     end_requested: bool,
     /// The supervisor said the recorder is connected ([`NoticeKind::RecorderReady`]).
     recorder_ready: bool,
+    /// Agents whose join was refused (another protocol version).
+    refused: Vec<bool>,
+    /// The last step each agent answered (its control accepted).
+    answered: Vec<Option<u64>>,
+    /// The last step whose control of each agent was refused ([`PlantLoop::take_answer`]).
+    refused_at: Vec<Option<u64>>,
 }
 
 impl PlantLoop<'_> {
@@ -225,7 +232,9 @@ impl PlantLoop<'_> {
     }
 
     /// Takes the controls that arrived for `step` (phase `Control`), and the joins and
-    /// announcements. Controls of agents found silent before mean they are back.
+    /// announcements. Controls of agents found silent before mean they are back. A control
+    /// that breaks the protocol (another vehicle, a step not asked or answered before, values
+    /// beyond the actuator limits) is not applied, and silences its agent as a detection.
     fn take_controls(
         &mut self,
         sched: &mut StepSchedule,
@@ -234,42 +243,86 @@ impl PlantLoop<'_> {
         phase: Phase,
         late: bool,
     ) -> Result<(), PlantProcessError> {
-        for (v, (sub, joined)) in self
-            .ports
-            .controls
-            .iter()
-            .zip(joined.iter_mut())
-            .enumerate()
-        {
-            while let Some(m) = ipc("receive control", sub.receive())? {
+        for (v, joined) in joined.iter_mut().enumerate() {
+            while let Some(m) = ipc("receive control", self.ports.controls[v].receive())? {
+                let m = *m;
                 match Phase::from_code(m.phase) {
-                    Some(Phase::Join) if m.protocol != PROTOCOL_VERSION => {
-                        return Err(PlantProcessError::ProtocolMismatch {
-                            vehicle: v,
-                            agent: m.protocol,
-                            plant: PROTOCOL_VERSION,
-                        });
+                    Some(Phase::Join) if m.protocol != PROTOCOL_VERSION && !self.refused[v] => {
+                        self.refused[v] = true;
+                        tracing::error!(
+                            vehicle = v,
+                            agent = m.protocol,
+                            plant = PROTOCOL_VERSION,
+                            "plant: refused the join of an agent speaking another protocol version (docs/AGENT-PROTOCOL.md)"
+                        );
+                        sched.detected(
+                            v,
+                            Detection::ProtocolMismatch {
+                                agent: m.protocol,
+                                plant: PROTOCOL_VERSION,
+                            },
+                        );
                     }
+                    Some(Phase::Join) if m.protocol != PROTOCOL_VERSION => {}
                     Some(Phase::Join) => *joined = true,
-                    Some(p) if p == phase && m.control.step == step => {
-                        if phase == Phase::Control && sched.is_detected(v) == Some(false) {
-                            sched.recovered(v);
-                        }
+                    Some(Phase::Announce) if phase == Phase::Announce => {
                         self.received[v] = Some(m.control);
                     }
-                    // real time: a control that missed its deadline takes effect now
-                    Some(Phase::Control)
-                        if late
-                            && m.control.step < step
-                            && self.received[v].is_none_or(|c| c.step < m.control.step) =>
-                    {
-                        self.received[v] = Some(m.control);
+                    Some(Phase::Control) if phase == Phase::Control => {
+                        self.take_answer(sched, v, step, &m.control, late);
                     }
                     _ => {}
                 }
             }
         }
         Ok(())
+    }
+
+    /// Agent `v`'s control `c` while the plant collects `step`. A control that breaks the
+    /// protocol is refused: the vehicle is held for the step as with no control, and the agent
+    /// is asked again at the next step (so a lockstep run stays a pure function of the
+    /// scenario and the agents' programs). The first refusal of a spell is a `fault_detected`
+    /// event, the next accepted control a `recovered` one.
+    fn take_answer(
+        &mut self,
+        sched: &mut StepSchedule,
+        v: usize,
+        step: u64,
+        c: &Control,
+        late: bool,
+    ) {
+        let fault = if c.vehicle as usize != v {
+            Some(Detection::WrongVehicle { got: c.vehicle })
+        } else if c.step > step || self.answered[v].is_some_and(|a| c.step <= a) {
+            Some(Detection::WrongStep { got: c.step })
+        } else {
+            sched.invalid_input(c)
+        };
+        if let Some(d) = fault {
+            if self.refused_at[v] != Some(step) {
+                self.refused_at[v] = Some(step);
+                tracing::warn!(vehicle = v, step, "plant: refused a control: {d}");
+                sched.refuse(v, d);
+            }
+            return;
+        }
+        if c.step == step {
+            sched.accept(v);
+            if sched.is_detected(v) == Some(false) {
+                sched.recovered(v);
+            }
+            self.answered[v] = Some(step);
+            self.received[v] = Some(*c);
+        } else if late && self.received[v].is_none_or(|r| r.step < c.step) {
+            // real time: a control that missed its deadline takes effect now
+            self.answered[v] = Some(c.step);
+            self.received[v] = Some(*c);
+        }
+    }
+
+    /// Agent `v` has answered `step`, or had its control of it refused.
+    fn has_answered(&self, v: usize, step: u64) -> bool {
+        self.received[v].is_some_and(|c| c.step == step) || self.refused_at[v] == Some(step)
     }
 }
 
@@ -304,6 +357,9 @@ pub fn run_plant_process(
             received: vec![None; n],
             end_requested: false,
             recorder_ready: false,
+            refused: vec![false; n],
+            answered: vec![None; n],
+            refused_at: vec![None; n],
         },
         joined: vec![false; n],
         pacing,
@@ -315,7 +371,7 @@ pub fn run_plant_process(
         latency,
     };
     run.await_joins()?;
-    tracing::info!(vehicles = n, ?pacing, "plant: all agents connected");
+    run.tell_roster()?;
     run.await_recorder()?;
     run.announce()?;
     let end = run.steps()?;
@@ -340,19 +396,49 @@ struct PlantRun<'a> {
 
 impl PlantRun<'_> {
     /// Every agent says it is connected (its ports exist) before the first sample: samples
-    /// sent earlier would not reach it (no history).
+    /// sent earlier would not reach it (no history). An agent refused (another protocol
+    /// version), one whose process ended, and one that has not joined within
+    /// `degraded.restart_timeout` are not waited for: they are detections, and their vehicles
+    /// start silent (a late join is taken, as a restart's is).
     fn await_joins(&mut self) -> Result<(), PlantProcessError> {
-        let give_up = Instant::now() + STARTUP_TIMEOUT;
+        let started = Instant::now();
+        let give_up = started + self.restart_timeout;
         let mut yields = 0;
-        while !self.joined.iter().all(|j| *j) {
+        loop {
             self.plant
                 .take_controls(&mut self.sched, 0, &mut self.joined, Phase::Join, false)?;
+            self.plant.take_notices(&mut self.sched)?;
+            let waiting = |v: usize| {
+                !self.joined[v] && !self.plant.refused[v] && self.sched.is_detected(v).is_none()
+            };
+            let pending: Vec<usize> = (0..self.joined.len()).filter(|&v| waiting(v)).collect();
+            if pending.is_empty() || self.plant.end_requested {
+                break;
+            }
             if Instant::now() > give_up {
-                return Err(PlantProcessError::StartupTimeout(STARTUP_TIMEOUT));
+                let waited_ms = started.elapsed().as_millis().min(u32::MAX as u128) as u32;
+                for v in pending {
+                    tracing::error!(vehicle = v, waited_ms, "plant: the agent did not join");
+                    self.sched.detected(v, Detection::NeverJoined { waited_ms });
+                }
+                break;
             }
             self.plant
                 .wait(&mut yields, (Instant::now() + JOIN_POLL).min(give_up))?;
         }
+        let joined = self.joined.iter().filter(|j| **j).count();
+        tracing::info!(joined, vehicles = self.joined.len(), pacing = ?self.pacing, "plant: agents connected");
+        Ok(())
+    }
+
+    /// Tells the supervisor which agents joined, so that its recorder connects to their
+    /// publishers and does not wait for the others'.
+    fn tell_roster(&self) -> Result<(), PlantProcessError> {
+        let ports = self.plant.ports;
+        for (v, _) in self.joined.iter().enumerate().filter(|(_, j)| **j) {
+            ports.tell(0, v, RequestKind::Joined, 0)?;
+        }
+        ports.tell(0, 0, RequestKind::RosterComplete, 0)?;
         Ok(())
     }
 
@@ -382,17 +468,27 @@ impl PlantRun<'_> {
             ports.send_sensor(v, s)?;
         }
         ipc("notify tick", ports.tick.notify())?;
-        let everyone = vec![true; self.joined.len()];
+        let asked: Vec<bool> = (0..self.joined.len())
+            .map(|v| self.joined[v] && self.sched.is_detected(v).is_none())
+            .collect();
+        let waited_since = Instant::now();
         collect(
             &mut self.plant,
             &mut self.sched,
             0,
             Phase::Announce,
-            &everyone,
-            None,
+            &asked,
+            Some(waited_since + self.step_timeout),
             false,
             &mut self.joined,
         )?;
+        for v in (0..asked.len()).filter(|&v| asked[v]) {
+            if self.plant.received[v].is_none() && self.sched.is_detected(v).is_none() {
+                let waited_ms = waited_since.elapsed().as_millis().min(u32::MAX as u128) as u32;
+                tracing::warn!(vehicle = v, waited_ms, "plant: agent did not announce");
+                self.sched.detected(v, Detection::Timeout { waited_ms });
+            }
+        }
         self.plant.received.iter_mut().for_each(|r| *r = None);
         Ok(())
     }
@@ -507,7 +603,7 @@ impl PlantRun<'_> {
     /// lockstep, a silent agent.
     fn detect_missing(&mut self, k: u64, ask: &[bool], waited_since: Instant) {
         for (v, asked) in ask.iter().enumerate() {
-            let on_time = self.plant.received[v].is_some_and(|c| c.step == k);
+            let on_time = self.plant.has_answered(v, k);
             if !asked || on_time || self.sched.is_detected(v).is_some() {
                 continue;
             }
@@ -574,6 +670,8 @@ impl PlantRun<'_> {
             }
         }
         ports.send_rows(&[self.sched.end_marker(end)])?;
+        // before the stop, so that the supervisor takes the agents' exits as the end
+        ports.tell(self.sched.step(), 0, RequestKind::Stopping, 0)?;
         let stop = SensorSample {
             step: self.sched.step(),
             phase: Phase::Stop.code(),
@@ -642,11 +740,8 @@ fn collect(
     loop {
         plant.take_controls(sched, step, joined, phase, late)?;
         plant.take_notices(sched)?;
-        let missing = (0..ask.len()).any(|v| {
-            ask[v]
-                && sched.is_detected(v).is_none()
-                && plant.received[v].is_none_or(|c| c.step != step)
-        });
+        let missing = (0..ask.len())
+            .any(|v| ask[v] && sched.is_detected(v).is_none() && !plant.has_answered(v, step));
         if !missing {
             return Ok(());
         }

@@ -38,8 +38,8 @@
 use crate::actuation::Actuator;
 use crate::{truth_diverged, Plant};
 use platoon_model::{
-    Control, Detection, EndReason, Event, EventDetail, FaultSchedule, Phase, PlantRow, Presence,
-    ProcessAction, Scenario, ScheduledAction, SensorSample, TruthSample,
+    Control, ControlInput, Detection, EndReason, Event, EventDetail, FaultSchedule, Phase,
+    PlantRow, Presence, ProcessAction, Scenario, ScheduledAction, SensorSample, TruthSample,
 };
 
 /// Who makes a `delay` fault late.
@@ -108,6 +108,11 @@ pub struct StepSchedule {
     ask: Vec<bool>,
     deliver: Vec<bool>,
     applied: Vec<Control>,
+    /// The actuator limits (`plant.max_u`, `plant.max_omega`).
+    max_u: f64,
+    max_omega: f64,
+    /// Since when each agent's controls are refused ([`StepSchedule::refuse`]).
+    refusing_since: Vec<Option<u64>>,
 }
 
 impl StepSchedule {
@@ -142,6 +147,9 @@ impl StepSchedule {
             model,
             steps: scenario.time.steps(),
             dt: scenario.time.dt,
+            max_u: scenario.plant.max_u,
+            max_omega: scenario.plant.max_omega,
+            refusing_since: vec![None; n],
             step0_sensed: false,
             sensors: vec![SensorSample::default(); n],
             truth: TruthSample::default(),
@@ -293,6 +301,41 @@ impl StepSchedule {
                     silent_steps: k - d.since,
                 },
             ));
+        }
+    }
+
+    /// What is wrong with control `c`'s values, if anything: an input that is not finite or
+    /// beyond the actuator limits (`plant.max_u`; `plant.max_omega` for omega and omega_dot).
+    pub fn invalid_input(&self, c: &Control) -> Option<Detection> {
+        [
+            (ControlInput::U, c.u, self.max_u),
+            (ControlInput::Omega, c.omega, self.max_omega),
+            (ControlInput::OmegaDot, c.omega_dot, self.max_omega),
+        ]
+        .into_iter()
+        .find(|(_, value, limit)| value.is_nan() || value.abs() > *limit)
+        .map(|(input, value, _)| Detection::InvalidControl { input, value })
+    }
+
+    /// Agent `v`'s control of the current step breaks the protocol (`why`): it is not applied
+    /// (the vehicle is held for the step), and the agent is asked again at the next step. The
+    /// first refusal of a spell is a `fault_detected` event.
+    pub fn refuse(&mut self, v: usize, why: Detection) {
+        if self.refusing_since[v].is_none() {
+            self.refusing_since[v] = Some(self.plant.step());
+            self.push_event(
+                EventDetail::FaultDetected { detection: why },
+                Some(v as u32),
+            );
+        }
+    }
+
+    /// Agent `v`'s control of the current step is accepted: a spell of refusals ends with a
+    /// `recovered` event.
+    pub fn accept(&mut self, v: usize) {
+        if let Some(since) = self.refusing_since[v].take() {
+            let silent_steps = self.plant.step() - since;
+            self.push_event(EventDetail::Recovered { silent_steps }, Some(v as u32));
         }
     }
 
@@ -545,5 +588,72 @@ mod tests {
             EventDetail::Recovered { silent_steps: 1 }
         );
         assert!(sched.begin().ask[5]);
+    }
+
+    #[test]
+    fn a_control_beyond_the_actuator_limits_is_refused_once_per_spell_without_silencing_its_agent()
+    {
+        let s = scenario(&[]);
+        let mut sched = StepSchedule::new(&s, ActuationModel::Plant);
+        let ok = Control {
+            u: -s.plant.max_u,
+            omega: s.plant.max_omega,
+            omega_dot: -s.plant.max_omega,
+            ..Control::default()
+        };
+        assert_eq!(
+            sched.invalid_input(&ok),
+            None,
+            "the limits themselves are allowed"
+        );
+        for (bad, input) in [
+            (Control { u: f64::NAN, ..ok }, ControlInput::U),
+            (
+                Control {
+                    u: s.plant.max_u * 1.000001,
+                    ..ok
+                },
+                ControlInput::U,
+            ),
+            (
+                Control {
+                    omega: f64::NEG_INFINITY,
+                    ..ok
+                },
+                ControlInput::Omega,
+            ),
+            (
+                Control {
+                    omega_dot: 2.0 * s.plant.max_omega,
+                    ..ok
+                },
+                ControlInput::OmegaDot,
+            ),
+        ] {
+            match sched.invalid_input(&bad) {
+                Some(Detection::InvalidControl { input: i, .. }) => assert_eq!(i, input),
+                other => panic!("{bad:?}: {other:?}"),
+            }
+        }
+        sched.announce();
+        let none = vec![None; sched.vehicles()];
+        sched.begin();
+        let why = sched.invalid_input(&Control { u: f64::NAN, ..ok }).unwrap();
+        sched.refuse(2, why);
+        assert_eq!(
+            sched.end(&none).events.len(),
+            1,
+            "the first refusal is an event"
+        );
+        assert!(sched.begin().ask[2], "a refusal does not silence the agent");
+        sched.refuse(2, why);
+        assert!(sched.end(&none).events.is_empty(), "one event per spell");
+        sched.begin();
+        sched.accept(2);
+        let end = sched.end(&none);
+        assert_eq!(
+            end.events[0].detail,
+            EventDetail::Recovered { silent_steps: 2 }
+        );
     }
 }

@@ -236,7 +236,7 @@ pub fn signal_name(signal: i32) -> String {
 }
 
 /// How a fault nobody scheduled was noticed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(tag = "by", rename_all = "snake_case")]
 pub enum Detection {
     /// The supervisor saw the agent process end.
@@ -245,6 +245,61 @@ pub enum Detection {
     Stopped { signal: i32 },
     /// The agent did not answer within `degraded.step_timeout` (lockstep).
     Timeout { waited_ms: u32 },
+    /// The agent did not join within `degraded.restart_timeout` of the plant's start.
+    NeverJoined { waited_ms: u32 },
+    /// The agent joined speaking another protocol version: it was refused.
+    ProtocolMismatch { agent: u16, plant: u16 },
+    /// A control message for another step than the one asked (`got`).
+    WrongStep { got: u64 },
+    /// A control message on this vehicle's stream that names another vehicle (`got`).
+    WrongVehicle { got: u32 },
+    /// A control input that is not finite, or beyond the scenario's actuator limit
+    /// (`plant.max_u`, `plant.max_omega`); the control was not applied.
+    InvalidControl {
+        input: ControlInput,
+        /// The value sent; recorded as null when it is not finite (JSON has no NaN).
+        #[serde(with = "maybe_finite")]
+        #[schemars(with = "Option<f64>")]
+        value: f64,
+    },
+}
+
+/// An `f64` that may be NaN or infinite, in JSON: null for those (read back as NaN).
+mod maybe_finite {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        match v.is_finite() {
+            true => s.serialize_f64(*v),
+            false => s.serialize_none(),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
+}
+
+/// An input of a [`crate::Control`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ControlInput {
+    /// `u`, the longitudinal input [m/s^2].
+    U,
+    /// `omega`, the angular velocity [rad/s].
+    Omega,
+    /// `omega_dot`, its rate over the period [rad/s^2].
+    OmegaDot,
+}
+
+impl ControlInput {
+    pub fn name(self) -> &'static str {
+        match self {
+            ControlInput::U => "u",
+            ControlInput::Omega => "omega",
+            ControlInput::OmegaDot => "omega_dot",
+        }
+    }
 }
 
 impl fmt::Display for Detection {
@@ -257,6 +312,24 @@ impl fmt::Display for Detection {
             Detection::Timeout { waited_ms } => {
                 write!(f, "it did not answer within {waited_ms} ms")
             }
+            Detection::NeverJoined { waited_ms } => {
+                write!(f, "its agent did not join within {waited_ms} ms")
+            }
+            Detection::ProtocolMismatch { agent, plant } => write!(
+                f,
+                "its agent joined speaking agent protocol version {agent}, but this platoon speaks version {plant}: refused"
+            ),
+            Detection::WrongStep { got } => {
+                write!(f, "it sent a control for step {got}, not for this step")
+            }
+            Detection::WrongVehicle { got } => {
+                write!(f, "it sent a control that names vehicle {got}")
+            }
+            Detection::InvalidControl { input, value } => write!(
+                f,
+                "it sent {} = {value}, not finite or beyond the actuator limit",
+                input.name()
+            ),
         }
     }
 }
@@ -448,6 +521,29 @@ impl Event {
                         w.code = 2;
                         w.index = waited_ms;
                     }
+                    Detection::NeverJoined { waited_ms } => {
+                        w.code = 3;
+                        w.index = waited_ms;
+                    }
+                    Detection::ProtocolMismatch { agent, plant } => {
+                        w.code = 4;
+                        w.index = u32::from(agent);
+                        w.value = f64::from(plant);
+                    }
+                    Detection::WrongStep { got } => {
+                        w.code = 5;
+                        w.value = got as f64;
+                        w.extra[0] = f64::from_bits(got);
+                    }
+                    Detection::WrongVehicle { got } => {
+                        w.code = 6;
+                        w.index = got;
+                    }
+                    Detection::InvalidControl { input, value } => {
+                        w.code = 7;
+                        w.action = input as u8;
+                        w.value = value;
+                    }
                 }
             }
             EventDetail::Recovered { silent_steps } => {
@@ -497,7 +593,25 @@ impl Event {
                     1 => Detection::Stopped {
                         signal: w.index as i32,
                     },
-                    _ => Detection::Timeout { waited_ms: w.index },
+                    2 => Detection::Timeout { waited_ms: w.index },
+                    3 => Detection::NeverJoined { waited_ms: w.index },
+                    4 => Detection::ProtocolMismatch {
+                        agent: w.index as u16,
+                        plant: w.value as u16,
+                    },
+                    5 => Detection::WrongStep {
+                        got: w.extra[0].to_bits(),
+                    },
+                    6 => Detection::WrongVehicle { got: w.index },
+                    7 => Detection::InvalidControl {
+                        input: match w.action {
+                            0 => ControlInput::U,
+                            1 => ControlInput::Omega,
+                            _ => ControlInput::OmegaDot,
+                        },
+                        value: w.value,
+                    },
+                    _ => return None,
                 },
             },
             k if k == WireKind::Recovered as u16 => EventDetail::Recovered {
@@ -616,6 +730,30 @@ mod tests {
             },
             EventDetail::FaultDetected {
                 detection: Detection::Timeout { waited_ms: 500 },
+            },
+            EventDetail::FaultDetected {
+                detection: Detection::NeverJoined { waited_ms: 10_000 },
+            },
+            EventDetail::FaultDetected {
+                detection: Detection::ProtocolMismatch { agent: 7, plant: 1 },
+            },
+            EventDetail::FaultDetected {
+                detection: Detection::WrongStep { got: u64::MAX - 3 },
+            },
+            EventDetail::FaultDetected {
+                detection: Detection::WrongVehicle { got: 9 },
+            },
+            EventDetail::FaultDetected {
+                detection: Detection::InvalidControl {
+                    input: ControlInput::Omega,
+                    value: f64::INFINITY,
+                },
+            },
+            EventDetail::FaultDetected {
+                detection: Detection::InvalidControl {
+                    input: ControlInput::OmegaDot,
+                    value: -3e9,
+                },
             },
             EventDetail::Recovered { silent_steps: 1234 },
             EventDetail::RestartFailed { waited_ms: 10_000 },

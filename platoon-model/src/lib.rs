@@ -11,7 +11,9 @@ mod scenario;
 pub mod sink;
 pub mod topics;
 
-pub use events::{signal_name, Detection, Event, EventDetail, EventWire, ExitCause, Mode, ModeSet};
+pub use events::{
+    signal_name, ControlInput, Detection, Event, EventDetail, EventWire, ExitCause, Mode, ModeSet,
+};
 pub use faults::{
     keyed_normal, mix64, to_step, validate_faults, DurationRule, FaultKind, FaultParseError,
     FaultSchedule, FaultSpec, FaultTransition, LinkFault, Presence, ProcessAction, ScheduledAction,
@@ -19,8 +21,8 @@ pub use faults::{
 };
 pub use messages::{
     AgentRecord, Beacon, Control, ControlMsg, EndReason, ErrorTruth, NoticeKind, ObserverTelemetry,
-    Phase, PlantRow, ProcessRequest, SensorSample, SupervisorNotice, TruthSample, VehicleTruth,
-    PROTOCOL_VERSION,
+    Phase, PlantRow, ProcessRequest, RequestKind, SensorSample, SupervisorNotice, TruthSample,
+    VehicleTruth, PROTOCOL_VERSION,
 };
 pub use problem::KeyProblem;
 pub use scenario::{

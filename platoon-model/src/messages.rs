@@ -374,9 +374,40 @@ impl EndReason {
 pub struct ProcessRequest {
     pub step: u64,
     pub vehicle: u32,
-    /// [`crate::ProcessAction`] code.
+    /// [`crate::ProcessAction`] code (`kind` [`RequestKind::Action`]); for
+    /// [`RequestKind::Joined`], 1 when the agent publishes its records.
     pub action: u8,
-    pub _reserved: [u8; 3],
+    /// [`RequestKind`] code.
+    pub kind: u8,
+    pub _reserved: [u8; 2],
+}
+
+/// What a [`ProcessRequest`] of the plant is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum RequestKind {
+    /// Carry out `action` on `vehicle`'s agent.
+    Action = 0,
+    /// `vehicle`'s agent has joined (before the first step); `action` 1: it publishes records.
+    Joined = 1,
+    /// Every agent that joined before the first step has been told ([`RequestKind::Joined`]).
+    RosterComplete = 2,
+    /// The steps are over: the plant is telling the agents to stop, and their exits are the
+    /// end of the run.
+    Stopping = 3,
+}
+
+impl RequestKind {
+    pub fn from_code(c: u8) -> Option<RequestKind> {
+        [
+            RequestKind::Action,
+            RequestKind::Joined,
+            RequestKind::RosterComplete,
+            RequestKind::Stopping,
+        ]
+        .into_iter()
+        .find(|k| *k as u8 == c)
+    }
 }
 
 /// What the supervisor tells the plant about the agent processes (`platoon/notices`).

@@ -113,7 +113,14 @@ pub fn run_fused(
             };
             let out = agent.step(&sensors[v]);
             records[v] = Some(record_of(&out, Phase::Control, &mut seq[v]));
-            received[v] = Some(out.control);
+            // as the plant process does: a control beyond the actuator limits is refused
+            match sched.invalid_input(&out.control) {
+                Some(why) => sched.refuse(v, why),
+                None => {
+                    sched.accept(v);
+                    received[v] = Some(out.control);
+                }
+            }
         }
         let sent: Vec<bool> = records.iter().map(Option::is_some).collect();
         let beacons: Vec<_> = records

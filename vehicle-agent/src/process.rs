@@ -47,8 +47,10 @@ const JOIN_TIMEOUT: Duration = Duration::from_secs(30);
 /// Test hook: `PLATOON_TEST_HOOK=<panic|hang>:<vehicle>:<step>` makes that agent panic, or
 /// stop answering while it stays alive, at that step, so the tests can check how a crash of an
 /// agent's own and a hung agent are detected and named; `protocol:<vehicle>:<version>` makes it
-/// join speaking another protocol version. (`late-recorder:<ms>` is the
-/// supervisor's: its recorder starts late.)
+/// join speaking another protocol version; `<exit|wrong-step|wrong-vehicle|nan|huge>:<vehicle>:<step>`
+/// make it break the protocol at that step as a user's broken agent would: exit with status 0,
+/// send its control for step + 5 or naming another vehicle, or with u = NaN or omega = 1e9.
+/// (`late-recorder:<ms>` is the supervisor's: its recorder starts late.)
 pub const ENV_TEST_HOOK: &str = "PLATOON_TEST_HOOK";
 
 /// What the test hook does.
@@ -58,6 +60,12 @@ enum TestHook {
     Hang,
     /// `protocol:<vehicle>:<version>`: the agent joins speaking that protocol version.
     Protocol,
+    /// Exits with status 0 before the plant's stop.
+    Exit,
+    WrongStep,
+    WrongVehicle,
+    NotFinite,
+    Huge,
 }
 
 struct Ports {
@@ -211,9 +219,12 @@ pub fn run_agent_process(
                 agent.receive(*side, &b);
             }
         }
-        run_test_hook(hook, vehicle, k)?;
+        if run_test_hook(hook, vehicle, k)? {
+            break;
+        }
         let mut r = record(Phase::Control, k);
         compute_step(&mut agent, &s, floor, &mut r);
+        break_protocol(hook, k, &mut r);
         if realtime {
             let delay = faults.actuation_delay_steps(vehicle, k);
             if delay > 0 {
@@ -249,13 +260,14 @@ fn join_plant(ports: &Ports, ppid: libc::pid_t) -> Result<(), AgentProcessError>
     Ok(())
 }
 
-/// The test hook at step `k`: a panic, or a hang until terminated.
+/// The test hook at step `k`: a panic, a hang until terminated, or (`true`) an exit.
 fn run_test_hook(
     hook: Option<(TestHook, u64)>,
     vehicle: usize,
     k: u64,
-) -> Result<(), AgentProcessError> {
+) -> Result<bool, AgentProcessError> {
     match hook {
+        Some((TestHook::Exit, at)) if at == k => Ok(true),
         Some((TestHook::Panic, at)) if at == k => {
             panic!("vehicle-agent {vehicle}: test hook {ENV_TEST_HOOK} at step {k}")
         }
@@ -266,7 +278,22 @@ fn run_test_hook(
             }
             Err(AgentProcessError::Terminated)
         }
-        _ => Ok(()),
+        _ => Ok(false),
+    }
+}
+
+/// The test hook's broken control at step `k` (`r` as it is published).
+fn break_protocol(hook: Option<(TestHook, u64)>, k: u64, r: &mut AgentRecord) {
+    let Some((hook, at)) = hook.filter(|(_, at)| *at == k) else {
+        return;
+    };
+    let _ = at;
+    match hook {
+        TestHook::WrongStep => r.control.step = k + 5,
+        TestHook::WrongVehicle => r.control.vehicle += 100,
+        TestHook::NotFinite => r.control.u = f64::NAN,
+        TestHook::Huge => r.control.omega = 1e9,
+        _ => {}
     }
 }
 
@@ -298,6 +325,11 @@ fn test_hook(vehicle: usize) -> Option<(TestHook, u64)> {
         "panic" => TestHook::Panic,
         "hang" => TestHook::Hang,
         "protocol" => TestHook::Protocol,
+        "exit" => TestHook::Exit,
+        "wrong-step" => TestHook::WrongStep,
+        "wrong-vehicle" => TestHook::WrongVehicle,
+        "nan" => TestHook::NotFinite,
+        "huge" => TestHook::Huge,
         _ => return None,
     };
     let who: usize = parts.next()?.parse().ok()?;

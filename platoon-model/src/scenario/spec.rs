@@ -113,6 +113,12 @@ pub struct PlantSpec {
     pub truth_curvature_tau: f64,
     /// Which angular rate the ground-truth curvature kappa = rate / v of (2) is taken from.
     pub truth_alpha: TruthAlpha,
+    /// The largest |u| an actuator takes [m/s^2]: a control beyond it (or not finite) is
+    /// refused as a fault of the agent (`fault_detected`, `invalid_control`) and the vehicle
+    /// is held as with no control. A sanity bound against broken agents, not a saturation.
+    pub max_u: f64,
+    /// The largest |omega| (and |omega_dot| in [rad/s^2]) an actuator takes [rad/s].
+    pub max_omega: f64,
 }
 
 /// The angular rate of the predecessor from which the ground truth takes kappa of (2).

@@ -301,7 +301,9 @@ impl PlantSpec {
                 ),
             ));
         }
-        positive("plant.truth_curvature_tau", self.truth_curvature_tau)
+        positive("plant.truth_curvature_tau", self.truth_curvature_tau)?;
+        positive("plant.max_u", self.max_u)?;
+        positive("plant.max_omega", self.max_omega)
     }
 }
 

@@ -233,11 +233,6 @@ fn every_event() -> Vec<Event> {
             pid: 7,
             command: None,
         },
-        EventDetail::ProcessStart {
-            process: process(),
-            pid: 8,
-            command: Some(vec!["python3".into(), "my agent.py".into()]),
-        },
         EventDetail::ProcessExit {
             process: process(),
             pid: 7,
@@ -329,6 +324,20 @@ fn the_derived_schemas_take_every_message_and_only_those() {
         let value = serde_json::to_value(e).unwrap();
         assert!(valid(&schema, &value), "{value}");
     }
+    // an agent program of the user's own: its command is part of its start
+    let external = Event::new(
+        0,
+        0.0,
+        Some(2),
+        EventDetail::ProcessStart {
+            process: "external-agent 2".into(),
+            pid: 8,
+            command: Some(vec!["python3".into(), "my agent.py".into()]),
+        },
+    );
+    let value = serde_json::to_value(&external).unwrap();
+    assert!(valid(&schema, &value), "{value}");
+    assert_eq!(value["detail"]["command"][1], json!("my agent.py"));
     let value = serde_json::to_value(&events[0]).unwrap();
     for (key, bad) in [
         ("vehicle", json!(-2)),

@@ -84,7 +84,7 @@ struct Ports {
 }
 
 impl Ports {
-    /// The services that feed the recorder and have no publisher yet.
+    /// The plant's services that feed the recorder and have no publisher yet.
     fn missing_publishers(&self) -> Vec<String> {
         let mut missing = Vec::new();
         if self.rows_service.dynamic_config().number_of_publishers() == 0 {
@@ -93,12 +93,15 @@ impl Ports {
         if self.events_service.dynamic_config().number_of_publishers() == 0 {
             missing.push(topics::EVENTS.service(0));
         }
-        for (v, f) in self.record_services.iter().enumerate() {
-            if f.dynamic_config().number_of_publishers() == 0 {
-                missing.push(topics::RECORD.service(v));
-            }
-        }
         missing
+    }
+
+    /// Vehicle `v`'s agent has a record publisher.
+    fn publishes_records(&self, v: usize) -> bool {
+        self.record_services[v]
+            .dynamic_config()
+            .number_of_publishers()
+            > 0
     }
 }
 
@@ -155,6 +158,21 @@ impl Counted {
     }
 }
 
+/// Files record `r`, which came on vehicle `v`'s stream, under vehicle `v`: the recorder
+/// writes a record's parts to the channels their `vehicle` fields name, and an agent of the
+/// user's own may fill them wrongly (the plant refuses its control then, as a detection).
+/// The leader has no observer channel.
+fn file_under(r: &mut AgentRecord, v: usize) {
+    let v = v as u32;
+    r.vehicle = v;
+    r.control.vehicle = v;
+    r.beacon.vehicle = v;
+    r.telemetry.vehicle = v;
+    if v == 0 {
+        r.has_telemetry = 0;
+    }
+}
+
 /// What the supervisor and its collector thread share.
 #[derive(Default)]
 pub(crate) struct CollectorFlags {
@@ -162,8 +180,32 @@ pub(crate) struct CollectorFlags {
     pub abort: AtomicBool,
     /// Set by the collector once it is connected to every publisher that feeds it.
     pub connected: AtomicBool,
+    /// Set by the supervisor when the plant has told it the whole roster.
+    pub roster_told: AtomicBool,
     /// Steps collected so far.
     pub progress: AtomicU64,
+    /// The vehicles whose agents joined before the first step, once the plant has said so
+    /// (`None` before): the recorder connects to their publishers and waits for no other.
+    pub roster: std::sync::Mutex<Option<Vec<bool>>>,
+}
+
+impl CollectorFlags {
+    /// The plant said `vehicle`'s agent joined.
+    pub fn joined(&self, vehicle: usize, vehicles: usize) {
+        let mut r = self.roster_lock();
+        r.get_or_insert_with(|| vec![false; vehicles])[vehicle.min(vehicles - 1)] = true;
+    }
+
+    /// The plant has told every agent that joined.
+    pub fn roster_complete(&self, vehicles: usize) {
+        self.roster_lock()
+            .get_or_insert_with(|| vec![false; vehicles]);
+        self.roster_told.store(true, Ordering::SeqCst);
+    }
+
+    fn roster_lock(&self) -> std::sync::MutexGuard<'_, Option<Vec<bool>>> {
+        self.roster.lock().unwrap_or_else(|e| e.into_inner())
+    }
 }
 
 /// Test hook: `PLATOON_TEST_HOOK=late-recorder:<ms>` makes the collector wait that long before
@@ -289,6 +331,10 @@ struct Collector<'a> {
     abort: &'a AtomicBool,
     /// Set once every publisher that feeds the recorder is connected ([`Collector::connect`]).
     connected: &'a AtomicBool,
+    flags: &'a CollectorFlags,
+    /// The vehicles whose records are waited for: their agents joined with a record publisher
+    /// (or a record of theirs came since). An agent may leave its records out.
+    records_expected: Vec<bool>,
     max_yields: usize,
     rows: Vec<PlantRow>,
     truth: TruthSample,
@@ -316,6 +362,8 @@ impl<'a> Collector<'a> {
             waitset,
             abort: &flags.abort,
             connected: &flags.connected,
+            flags,
+            records_expected: vec![false; n],
             max_yields: yields_before_blocking(),
             rows: Vec::with_capacity(n),
             truth: TruthSample::default(),
@@ -436,15 +484,25 @@ impl<'a> Collector<'a> {
     /// after the publisher registered: if the publisher's process ended before (a short run, a
     /// recorder behind on a busy host), what it sent was never seen (regression test
     /// `regression_a_recorder_behind_the_plant_still_gets_every_record_of_a_short_run`).
-    fn connect(&self) -> Result<(), Stop> {
+    fn connect(&mut self) -> Result<(), Stop> {
         if let Some(late) = late_recorder_hook() {
             std::thread::sleep(late);
         }
         let since = Instant::now();
         let mut told = false;
         loop {
-            let missing = self.ports.missing_publishers();
+            let mut missing = self.ports.missing_publishers();
+            if !self.flags.roster_told.load(Ordering::SeqCst) {
+                missing.push("the plant's roster of the agents that joined".into());
+            }
             if missing.is_empty() {
+                let roster = self.flags.roster_lock().clone().unwrap_or_default();
+                for (v, expected) in self.records_expected.iter_mut().enumerate() {
+                    // an agent creates its ports before it joins: a record publisher of a
+                    // joined agent exists now, or never will
+                    *expected =
+                        roster.get(v).copied().unwrap_or(false) && self.ports.publishes_records(v);
+                }
                 let p = &self.ports;
                 ipc("connect rows", p.rows.update_connections())?;
                 ipc("connect events", p.events.update_connections())?;
@@ -490,7 +548,7 @@ impl<'a> Collector<'a> {
     fn take_records(&mut self, fanout: &mut Fanout<'_>, k: u64) -> Result<(), Stop> {
         for v in 0..self.agents.len() {
             self.agents[v] = None;
-            let expected = self.rows[v].received != 0;
+            let expected = self.rows[v].received != 0 && self.records_expected[v];
             let give_up = Instant::now() + RECORD_PATIENCE;
             loop {
                 let sub = &self.ports.records[v];
@@ -499,7 +557,9 @@ impl<'a> Collector<'a> {
                     |r| r.step <= k || r.phase != Phase::Control.code(),
                 )?;
                 match r {
-                    Some(r) => {
+                    Some(mut r) => {
+                        file_under(&mut r, v);
+                        self.records_expected[v] = true;
                         self.records_counted[v].saw(r.seq);
                         if r.phase == Phase::Control.code() && r.step == k {
                             self.agents[v] = Some(r);

@@ -20,8 +20,8 @@ use platoon_ipc::{
 };
 use platoon_model::topics::{self, wake};
 use platoon_model::{
-    signal_name, Event, EventDetail, ExitCause, NoticeKind, ProcessAction, ProcessRequest,
-    Scenario, SupervisorNotice,
+    signal_name, Beacon, ControlMsg, Event, EventDetail, ExitCause, NoticeKind, ProcessAction,
+    ProcessRequest, RequestKind, Scenario, SensorSample, SupervisorNotice,
 };
 use std::sync::atomic::Ordering;
 use std::sync::{mpsc, Arc};
@@ -137,6 +137,8 @@ struct Supervisor<'a> {
     failure: Option<RuntimeError>,
     /// Notices for the plant, not sent yet.
     notices: Vec<(usize, NoticeKind, Option<ExitCause>, i32)>,
+    /// Agents seen exiting with status 0, not judged yet ([`Supervisor::judge_clean_exits`]).
+    clean_exits: Vec<(String, usize)>,
 }
 
 impl Supervisor<'_> {
@@ -204,9 +206,28 @@ impl Supervisor<'_> {
             .find(|c| c.role == Role::Agent { vehicle } && c.exit.is_none())
     }
 
-    /// Carries out a process action the plant asked for.
-    fn execute(&mut self, r: &ProcessRequest) -> Result<(), RuntimeError> {
+    /// Carries out what the plant asked for: a process action, or news of the roster and
+    /// of the end.
+    fn execute(&mut self, r: &ProcessRequest, flags: &CollectorFlags) -> Result<(), RuntimeError> {
         let v = r.vehicle as usize;
+        let vehicles = self.restarts.len();
+        match RequestKind::from_code(r.kind) {
+            Some(RequestKind::Action) => {}
+            Some(RequestKind::Joined) => {
+                flags.joined(v, vehicles);
+                return Ok(());
+            }
+            Some(RequestKind::RosterComplete) => {
+                flags.roster_complete(vehicles);
+                return Ok(());
+            }
+            Some(RequestKind::Stopping) => {
+                // the agents exit on the plant's stop now: their exits are the run's end
+                self.ending = true;
+                return Ok(());
+            }
+            None => return Ok(()),
+        }
         let Some(action) = ProcessAction::from_code(r.action) else {
             return Ok(());
         };
@@ -247,6 +268,22 @@ impl Supervisor<'_> {
         Ok(())
     }
 
+    /// Judges the agents that exited with status 0 since the last look, now that the requests
+    /// sent before their exits are in: before the plant's stop, an exit is a fault.
+    fn judge_clean_exits(&mut self) {
+        for (process, vehicle) in std::mem::take(&mut self.clean_exits) {
+            if !self.ending {
+                self.unscheduled.push(Unscheduled {
+                    process,
+                    vehicle: Some(vehicle),
+                    what: ExitCause::Success.to_string(),
+                });
+                self.notices
+                    .push((vehicle, NoticeKind::Exited, Some(ExitCause::Success), 0));
+            }
+        }
+    }
+
     /// Looks at every child; queues notices to the plant about faults nobody scheduled.
     fn poll_children(&mut self) {
         let notices = &mut self.notices;
@@ -255,12 +292,17 @@ impl Supervisor<'_> {
             let Some(change) = c.poll() else { continue };
             match (change, c.role) {
                 (ChildChange::Exited(cause), role) => {
-                    // an agent that ends normally was told to (the plant's STOP)
-                    let scheduled = c.kill_scheduled || cause.is_success();
                     let _ = self.notes.send(exit_note(c, cause));
                     match role {
                         Role::Plant => self.plant_exit = Some(cause),
-                        Role::Agent { vehicle } if !scheduled && !ending => {
+                        // an agent ends normally when the plant tells it to: judged once the
+                        // plant's requests sent before the exit are in
+                        Role::Agent { vehicle }
+                            if cause.is_success() && !c.kill_scheduled && !ending =>
+                        {
+                            self.clean_exits.push((c.name.clone(), vehicle));
+                        }
+                        Role::Agent { vehicle } if !c.kill_scheduled && !ending => {
                             self.unscheduled.push(Unscheduled {
                                 process: c.name.clone(),
                                 vehicle: Some(vehicle),
@@ -321,6 +363,7 @@ impl<'a> Supervisor<'a> {
             plant_exit: None,
             failure: None,
             notices: Vec::new(),
+            clean_exits: Vec::new(),
         }
     }
 
@@ -357,6 +400,7 @@ impl<'a> Supervisor<'a> {
         };
         let mut end_asked: Option<Instant> = None;
         let mut recorder_ready = RecorderReady::default();
+        let mut plant_seen = false;
         while self.failure.is_none() {
             if let Some(sig) = signals::stop_signal() {
                 if end_asked.is_none() {
@@ -371,12 +415,20 @@ impl<'a> Supervisor<'a> {
             }
             while let Some(r) = ipc("receive request", ports.requests.receive())? {
                 let r = *r;
-                self.execute(&r)?;
+                self.execute(&r, flags)?;
             }
+            self.judge_clean_exits();
             self.poll_children();
             recorder_ready.send_when_due(ports, flags, &self.notes)?;
-            for (v, kind, cause, signal) in std::mem::take(&mut self.notices) {
-                ports.notice(v, kind, cause, signal)?;
+            // a notice sent before the plant's subscriber exists is lost: keep them until then
+            if !plant_seen && ports.plant_listens() {
+                plant_seen = true;
+                ports.look_again();
+            }
+            if plant_seen {
+                for (v, kind, cause, signal) in std::mem::take(&mut self.notices) {
+                    ports.notice(v, kind, cause, signal)?;
+                }
             }
             if let Some(cause) = self.plant_exit {
                 self.ending = true;
@@ -434,6 +486,37 @@ impl<'a> Supervisor<'a> {
         }
     }
 }
+
+/// Every service an agent opens, created with the run's capacities before any child starts
+/// (the recorder's `record/{i}` and the `tick` and `done` events are created before too), and
+/// held for the run: an agent of the user's own only opens, and finds them all.
+struct AgentServices {
+    _sensors: Vec<PubSubFactory<Ipc, SensorSample, ()>>,
+    _v2v: Vec<PubSubFactory<Ipc, Beacon, ()>>,
+    _controls: Vec<PubSubFactory<Ipc, ControlMsg, ()>>,
+}
+
+impl AgentServices {
+    fn create(node: &Node<Ipc>, ns: &RunNamespace, vehicles: usize) -> Result<Self, IpcError> {
+        let mut s = AgentServices {
+            _sensors: Vec::with_capacity(vehicles),
+            _v2v: Vec::with_capacity(vehicles),
+            _controls: Vec::with_capacity(vehicles),
+        };
+        for i in 0..vehicles {
+            s._sensors
+                .push(open_stream::<SensorSample>(node, ns, &topics::SENSOR, i)?);
+            s._v2v
+                .push(open_stream::<Beacon>(node, ns, &topics::V2V, i)?);
+            s._controls
+                .push(open_stream::<ControlMsg>(node, ns, &topics::CONTROL, i)?);
+        }
+        Ok(s)
+    }
+}
+
+type PubSubFactory<S, T, U> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, U>;
 
 /// How the supervisor's loop ended.
 struct Watched {
@@ -511,6 +594,7 @@ fn supervise(
     let collector = start_collector(scenario, ns, run, &flags, notes_rx)?;
     let node = create_node(ns, "supervisor", SignalHandlingMode::Disabled)?;
     let ports = Ports::open(&node, ns)?;
+    let _agent_services = AgentServices::create(&node, ns, scenario.platoon.followers + 1)?;
     let waitset = platoon_ipc::waitset()?;
     let _guard = ipc(
         "attach supervise",

@@ -1,0 +1,253 @@
+//! Agents that break the protocol (docs/AGENT-PROTOCOL.md, section 10), at process level: a
+//! program that cannot be started, one that never joins, exits at once or before the stop,
+//! and controls with the wrong step or vehicle, non-finite or absurd values, or another
+//! protocol version. Each is detected at the step it happens as a `fault_detected` event with
+//! its cause, the vehicle goes to its degraded mode, the rest of the platoon goes on, `--strict`
+//! fails the run, and nothing is left behind.
+
+mod common;
+
+use common::*;
+use std::collections::BTreeMap;
+use std::process::Command;
+
+/// A lockstep run of 3 followers for 1 s with `args`, recorded in `dir`: the exit status, the
+/// stderr and the recording's topics; nothing may be left behind.
+fn short_run(
+    dir: &TempDir,
+    name: &str,
+    args: &[&str],
+    hook: Option<&str>,
+) -> (Option<i32>, String, BTreeMap<String, Vec<Vec<u8>>>) {
+    let mcap = dir.path(&format!("{name}.mcap"));
+    let mut cmd = platoon();
+    cmd.args(["run", "--followers", "3", "--duration", "1", "--quiet"])
+        .args(["--out", mcap.to_str().unwrap()])
+        .args(args);
+    if let Some(h) = hook {
+        cmd.env("PLATOON_TEST_HOOK", h);
+    }
+    let (o, pid) = output_with_pid(&mut cmd);
+    assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
+    let topics = if mcap.exists() {
+        assert_valid_recording(&mcap);
+        read_mcap(&mcap)
+    } else {
+        BTreeMap::new()
+    };
+    (o.status.code(), stderr(&o), topics)
+}
+
+/// Runs `cmd` to its end and returns its output and pid.
+fn output_with_pid(cmd: &mut Command) -> (std::process::Output, u32) {
+    let child = cmd
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let pid = child.id();
+    (child.wait_with_output().unwrap(), pid)
+}
+
+/// Some process runs with a command line that contains `needle` (NUL-separated arguments).
+fn running(needle: &str) -> bool {
+    std::fs::read_dir("/proc").unwrap().flatten().any(|e| {
+        std::fs::read(e.path().join("cmdline"))
+            .is_ok_and(|c| String::from_utf8_lossy(&c).contains(needle))
+    })
+}
+
+/// The one `fault_detected` event of `vehicle`, which must say `by`.
+fn detection<'a>(events: &'a [serde_json::Value], vehicle: i64, by: &str) -> &'a serde_json::Value {
+    let found = events_of(events, "fault_detected", Some(vehicle));
+    assert_eq!(found.len(), 1, "{found:?}");
+    assert_eq!(found[0]["detail"]["detection"]["by"], by, "{}", found[0]);
+    found[0]
+}
+
+/// Vehicle `vehicle` entered `mode` at `step`.
+fn entered_at(events: &[serde_json::Value], vehicle: i64, mode: &str) -> u64 {
+    events_of(events, "mode_entered", Some(vehicle))
+        .into_iter()
+        .find(|e| e["detail"]["mode"] == mode)
+        .unwrap_or_else(|| panic!("vehicle {vehicle} never entered {mode}"))["step"]
+        .as_u64()
+        .unwrap()
+}
+
+#[test]
+fn an_agent_program_that_cannot_be_started_exits_2_before_anything_starts() {
+    let dir = TempDir::new("bad-program");
+    let plain = dir.path("not-executable.py");
+    std::fs::write(&plain, "print('hi')\n").unwrap();
+    for (agent, says) in [
+        (
+            "2=no-such-agent-program --x".to_string(),
+            "the program `no-such-agent-program` is not found in PATH".to_string(),
+        ),
+        (
+            format!("2={}", plain.display()),
+            format!("the program `{}` is not executable", plain.display()),
+        ),
+        (
+            "7=sh".to_string(),
+            "key `agents[0].vehicle`: expected a vehicle, 0 (the leader) to 3".to_string(),
+        ),
+        (
+            "2=python3 'unclosed".to_string(),
+            "a single quote is not closed".to_string(),
+        ),
+    ] {
+        let (code, err, topics) = short_run(&dir, "bad", &["--agent", &agent], None);
+        assert_eq!(code, Some(2), "{agent}: {err}");
+        assert!(
+            err.contains(&says) && err.contains("--agent"),
+            "{agent}: {err}"
+        );
+        assert!(topics.is_empty(), "{agent}: a recording was started");
+    }
+}
+
+#[test]
+fn an_agent_that_never_joins_is_detected_at_step_0_and_its_vehicle_held_then_braked() {
+    let dir = TempDir::new("never-joins");
+    let args = [
+        "--agent",
+        "2=sleep 29.75",
+        "--set",
+        "degraded.restart_timeout=0.5",
+    ];
+    let (code, err, topics) = short_run(&dir, "never", &args, None);
+    assert_eq!(code, Some(0), "{err}");
+    let events = json_of(&topics, "/platoon/events");
+    let d = detection(&events, 2, "never_joined");
+    assert_eq!(d["step"], 0);
+    assert_eq!(entered_at(&events, 2, "hold"), 0);
+    assert_eq!(
+        entered_at(&events, 2, "brake"),
+        100,
+        "degraded.hold is 0.1 s"
+    );
+    // the others go on: every step of the run is recorded, the others' records too
+    let truth = json_of(&topics, "/plant/truth");
+    assert_eq!(truth.len(), 1000);
+    assert_eq!(topics["/vehicle/3/control"].len(), 1000);
+    assert!(!topics.contains_key("/vehicle/2/control"));
+    let start = events_of(&events, "process_start", Some(2));
+    assert_eq!(
+        start[0]["detail"]["command"],
+        serde_json::json!(["sleep", "29.75"])
+    );
+    assert!(
+        !running("sleep\u{0}29.75"),
+        "the agent program outlived its run"
+    );
+    assert_eq!(start[0]["detail"]["process"], "external-agent 2");
+    let (code, err, _) = short_run(&dir, "strict", &[&args[..], &["--strict"]].concat(), None);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("its agent did not join within"), "{err}");
+}
+
+#[test]
+fn agents_that_exit_at_once_or_before_the_stop_are_detected_where_they_exit() {
+    let dir = TempDir::new("exits");
+    let (code, err, topics) = short_run(
+        &dir,
+        "at-once",
+        &["--agent", "2=true", "--agent", "3=false"],
+        None,
+    );
+    assert_eq!(code, Some(0), "{err}");
+    let events = json_of(&topics, "/platoon/events");
+    let ok = detection(&events, 2, "exited");
+    assert_eq!(ok["detail"]["detection"]["cause"]["how"], "success");
+    let failed = detection(&events, 3, "exited");
+    assert_eq!(failed["detail"]["detection"]["cause"]["status"], 1);
+    assert_eq!(entered_at(&events, 3, "hold"), 0);
+    // a built-in agent that exits with status 0 at step 300, before the plant's stop
+    let (code, err, topics) = short_run(&dir, "exit0", &["--strict"], Some("exit:2:300"));
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("vehicle 2: fault nobody scheduled, detected: its process exited normally"),
+        "{err}"
+    );
+    let events = json_of(&topics, "/platoon/events");
+    let d = detection(&events, 2, "exited");
+    let step = d["step"].as_u64().unwrap();
+    assert!((300..310).contains(&step), "detected at {step}");
+}
+
+#[test]
+fn controls_that_break_the_protocol_are_refused_at_their_step_and_the_vehicle_held_for_it() {
+    let dir = TempDir::new("bad-controls");
+    for (hook, by) in [
+        ("wrong-step:2:300", "wrong_step"),
+        ("wrong-vehicle:2:300", "wrong_vehicle"),
+        ("nan:2:300", "invalid_control"),
+        ("huge:2:300", "invalid_control"),
+    ] {
+        let (code, err, topics) = short_run(&dir, by, &[], Some(hook));
+        assert_eq!(code, Some(0), "{hook}: {err}");
+        let events = json_of(&topics, "/platoon/events");
+        let d = detection(&events, 2, by);
+        assert_eq!(d["step"], 300, "{hook}");
+        match hook {
+            "wrong-step:2:300" => assert_eq!(d["detail"]["detection"]["got"], 305),
+            "wrong-vehicle:2:300" => assert_eq!(d["detail"]["detection"]["got"], 102),
+            "huge:2:300" => {
+                assert_eq!(d["detail"]["detection"]["input"], "omega");
+                assert_eq!(d["detail"]["detection"]["value"], 1e9);
+            }
+            _ => assert_eq!(d["detail"]["detection"]["input"], "u"),
+        }
+        // held for that step, asked again at the next, which it answers
+        assert_eq!(entered_at(&events, 2, "hold"), 300, "{hook}");
+        let back = events_of(&events, "recovered", Some(2));
+        assert_eq!(back.len(), 1, "{hook}: {back:?}");
+        assert_eq!(back[0]["step"], 301);
+        // the plant's row of step 300 says no control was received
+        let truth = json_of(&topics, "/plant/truth");
+        assert_eq!(truth.len(), 1000, "{hook}: the run went on");
+        // the record was filed under the stream it came on, whatever it said
+        assert_eq!(topics["/vehicle/2/control"].len(), 1000, "{hook}");
+    }
+    let (code, err, _) = short_run(&dir, "strict", &["--strict"], Some("nan:1:10"));
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("it sent u = NaN"), "{err}");
+}
+
+#[test]
+fn regression_a_lockstep_run_with_a_refused_control_is_a_pure_function_of_its_inputs() {
+    // a refused control holds the vehicle for its step only and the agent is asked again at
+    // the next: the run does not depend on when the agent's next answer arrives
+    let dir = TempDir::new("refused-determinism");
+    let (_, _, a) = short_run(&dir, "a", &[], Some("huge:3:200"));
+    let (_, _, b) = short_run(&dir, "b", &[], Some("huge:3:200"));
+    assert_eq!(a["/plant/truth"], b["/plant/truth"]);
+    assert_eq!(a["/vehicle/3/control"], b["/vehicle/3/control"]);
+}
+
+#[test]
+fn an_agent_that_joins_with_another_protocol_version_is_refused_naming_both_versions() {
+    // the join carries the agent's protocol version; the plant refuses another one: the
+    // vehicle starts silent (held, then braked), the rest of the platoon runs, and the event
+    // names both versions; `--strict` fails the run
+    let dir = TempDir::new("protocol");
+    let (code, err, topics) = short_run(&dir, "protocol", &[], Some("protocol:2:7"));
+    assert_eq!(code, Some(0), "{err}");
+    let events = json_of(&topics, "/platoon/events");
+    let d = detection(&events, 2, "protocol_mismatch");
+    assert_eq!(d["step"], 0);
+    assert_eq!(d["detail"]["detection"]["agent"], 7);
+    assert_eq!(d["detail"]["detection"]["plant"], 1);
+    assert_eq!(entered_at(&events, 2, "hold"), 0);
+    assert_eq!(json_of(&topics, "/plant/truth").len(), 1000);
+    let (code, err, _) = short_run(&dir, "strict", &["--strict"], Some("protocol:2:7"));
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains(
+            "its agent joined speaking agent protocol version 7, but this platoon speaks version 1"
+        ),
+        "{err}"
+    );
+}
