@@ -284,6 +284,21 @@ fn remove_prefixed_in(dir: &std::path::Path, prefix: &str, depth: usize) -> usiz
     removed
 }
 
+/// Quiets iceoryx2's own logger (it would print a warning about its missing config file);
+/// errors still show. `PLATOON_IOX_LOG` (`trace`, `debug`, `info`, `warn`, `error`, `fatal`)
+/// sets another level, to see what iceoryx2 says about its connections.
+pub fn quiet_iceoryx2() {
+    let level = match std::env::var("PLATOON_IOX_LOG").as_deref() {
+        Ok("trace") => LogLevel::Trace,
+        Ok("debug") => LogLevel::Debug,
+        Ok("info") => LogLevel::Info,
+        Ok("warn") => LogLevel::Warn,
+        Ok("fatal") => LogLevel::Fatal,
+        _ => LogLevel::Error,
+    };
+    set_log_level(level);
+}
+
 fn service_name(name: &str) -> Result<ServiceName, IpcError> {
     ServiceName::new(name).map_err(|e| ipc_err(format!("service name `{name}`"))(&e))
 }

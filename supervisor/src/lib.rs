@@ -39,18 +39,4 @@ pub use runtime::{
     Unscheduled,
 };
 
-/// Quiets iceoryx2's own logger (it would print a warning about its missing config file);
-/// errors still show. `PLATOON_IOX_LOG` (`trace`, `debug`, `info`, `warn`, `error`, `fatal`)
-/// sets another level, to see what iceoryx2 says about its connections.
-pub fn quiet_iceoryx2() {
-    use iceoryx2::prelude::LogLevel;
-    let level = match std::env::var("PLATOON_IOX_LOG").as_deref() {
-        Ok("trace") => LogLevel::Trace,
-        Ok("debug") => LogLevel::Debug,
-        Ok("info") => LogLevel::Info,
-        Ok("warn") => LogLevel::Warn,
-        Ok("fatal") => LogLevel::Fatal,
-        _ => LogLevel::Error,
-    };
-    iceoryx2::prelude::set_log_level(level);
-}
+pub use platoon_ipc::quiet_iceoryx2;

@@ -47,6 +47,7 @@
 //! assert_eq!(out.control.omega, 0.0); // omega_0(0) = 0 in eq. (40)
 //! ```
 
+pub mod client;
 mod laws;
 mod neighbours;
 mod observer;
@@ -330,7 +331,8 @@ impl RearPredictor {
 }
 
 /// The method a follower runs; each variant implements [`PlatoonController`].
-// One law per agent, stepped in place: no boxing, no indirection on the per-step path.
+// One law per agent, stepped in place: no boxing, no indirection on the per-step path of the
+// built-in laws (only a user's own law, `Custom`, is behind a pointer).
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Law {
@@ -340,6 +342,23 @@ pub enum Law {
     Smc(SmcLaw),
     /// C3.
     LookAhead(LookAheadLaw),
+    /// A law of the user's own ([`FollowerAgent::with_controller`]).
+    Custom(CustomLaw),
+}
+
+impl Law {
+    /// The built-in law of follower `id` of `scenario`: its own method (`[[vehicles]]`) or the
+    /// platoon's, with the scenario's gains.
+    pub fn built_in(scenario: &Scenario, id: u32) -> Law {
+        let c = &scenario.controller;
+        let h = scenario.time.dt;
+        match scenario.controller_of(id as usize) {
+            ControllerKind::Proposed => Law::Proposed(ProposedLaw::new(c, true, h)),
+            ControllerKind::C1 => Law::Proposed(ProposedLaw::new(c, false, h)),
+            ControllerKind::C2 | ControllerKind::Follow => Law::Smc(SmcLaw::new(c)),
+            ControllerKind::C3 => Law::LookAhead(LookAheadLaw::new(c)),
+        }
+    }
 }
 
 impl PlatoonController for Law {
@@ -348,22 +367,68 @@ impl PlatoonController for Law {
             Law::Proposed(l) => l.control(step, telemetry),
             Law::Smc(l) => l.control(step, telemetry),
             Law::LookAhead(l) => l.control(step, telemetry),
+            Law::Custom(l) => l.0.control(step, telemetry),
         }
+    }
+}
+
+/// A user's own [`PlatoonController`], boxed. It is `Clone`: the follower keeps the law as
+/// constructed and starts again from a copy of it after a re-initialisation (a gap in the
+/// steps longer than `degraded.reinit_after`) and after a low-speed spell.
+pub struct CustomLaw(Box<dyn DynLaw>);
+
+impl CustomLaw {
+    pub fn new<L: PlatoonController + Clone + Send + 'static>(law: L) -> Self {
+        CustomLaw(Box::new(law))
+    }
+}
+
+impl Clone for CustomLaw {
+    fn clone(&self) -> Self {
+        CustomLaw(self.0.clone_box())
+    }
+}
+
+impl std::fmt::Debug for CustomLaw {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("CustomLaw(..)")
+    }
+}
+
+/// A [`PlatoonController`] that can be cloned behind a pointer.
+trait DynLaw: PlatoonController + Send {
+    fn clone_box(&self) -> Box<dyn DynLaw>;
+}
+
+impl<L: PlatoonController + Clone + Send + 'static> DynLaw for L {
+    fn clone_box(&self) -> Box<dyn DynLaw> {
+        Box::new(self.clone())
     }
 }
 
 impl FollowerAgent {
     /// Follower `id` of `scenario`, running its own method (`[[vehicles]]`) or the platoon's.
     pub fn new(scenario: &Scenario, id: u32) -> Self {
+        FollowerAgent::with_law(scenario, id, Law::built_in(scenario, id))
+    }
+
+    /// Follower `id` of `scenario` with a law of the user's own: the whole pipeline of the
+    /// vehicle's method (curvature, alpha of (2), errors (3), coupling (8) with its lambda and
+    /// q, the degraded modes and the stop-and-go law at low speed) around `law` in place of
+    /// the method's law. The law sees a [`FollowerStep`] and returns a [`Command`].
+    pub fn with_controller<L: PlatoonController + Clone + Send + 'static>(
+        scenario: &Scenario,
+        id: u32,
+        law: L,
+    ) -> Self {
+        FollowerAgent::with_law(scenario, id, Law::Custom(CustomLaw::new(law)))
+    }
+
+    /// Follower `id` of `scenario` running `law` in the pipeline of its method.
+    pub fn with_law(scenario: &Scenario, id: u32, law: Law) -> Self {
         let c = &scenario.controller;
         let kind = scenario.controller_of(id as usize);
         let h = scenario.time.dt;
-        let law = match kind {
-            ControllerKind::Proposed => Law::Proposed(ProposedLaw::new(c, true, h)),
-            ControllerKind::C1 => Law::Proposed(ProposedLaw::new(c, false, h)),
-            ControllerKind::C2 | ControllerKind::Follow => Law::Smc(SmcLaw::new(c)),
-            ControllerKind::C3 => Law::LookAhead(LookAheadLaw::new(c)),
-        };
         let uncoupled = matches!(kind, ControllerKind::C3 | ControllerKind::Follow);
         let limits = Limits::new(scenario);
         let d = &scenario.degraded;
@@ -725,6 +790,21 @@ impl VehicleAgent {
             VehicleAgent::Leader(LeaderAgent::new(scenario))
         } else {
             VehicleAgent::Follower(FollowerAgent::new(scenario, id))
+        }
+    }
+
+    /// Vehicle `id` of `scenario` with a law of the user's own
+    /// ([`FollowerAgent::with_controller`]); the leader (id 0) drives the reference and has no
+    /// use for `law`.
+    pub fn with_controller<L: PlatoonController + Clone + Send + 'static>(
+        scenario: &Scenario,
+        id: u32,
+        law: L,
+    ) -> Self {
+        if id == 0 {
+            VehicleAgent::Leader(LeaderAgent::new(scenario))
+        } else {
+            VehicleAgent::Follower(FollowerAgent::with_controller(scenario, id, law))
         }
     }
 

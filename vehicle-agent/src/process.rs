@@ -10,6 +10,7 @@
 //!
 //! [`Delivery::Latest`]: platoon_model::topics::Delivery::Latest
 
+use crate::client::Agent;
 use crate::{Side, VehicleAgent};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -142,10 +143,32 @@ pub fn run_agent_process(
     realtime: bool,
     floor: bool,
 ) -> Result<u64, AgentProcessError> {
+    check_vehicle(scenario, vehicle)?;
+    let mut agent = VehicleAgent::new(scenario, vehicle as u32);
+    run_loop(&mut agent, scenario, ns, vehicle, realtime, floor)
+}
+
+/// `vehicle` is one of the platoon of `scenario`.
+pub(crate) fn check_vehicle(scenario: &Scenario, vehicle: usize) -> Result<(), AgentProcessError> {
     let followers = scenario.platoon.followers;
     if vehicle > followers {
         return Err(AgentProcessError::NoSuchVehicle { vehicle, followers });
     }
+    Ok(())
+}
+
+/// The transport loop of an agent process (join, announcement, control steps, stop) around
+/// `agent`; [`run_agent_process`] and [`crate::client::run`].
+pub(crate) fn run_loop<A: Agent + ?Sized>(
+    agent: &mut A,
+    scenario: &Scenario,
+    ns: &RunNamespace,
+    vehicle: usize,
+    realtime: bool,
+    floor: bool,
+) -> Result<u64, AgentProcessError> {
+    check_vehicle(scenario, vehicle)?;
+    let followers = scenario.platoon.followers;
     install_child_signal_handling();
     let max_yields = yields_before_blocking();
     // SAFETY: getppid has no preconditions.
@@ -184,7 +207,6 @@ pub fn run_agent_process(
     })?;
     tracing::info!(vehicle, "vehicle-agent: joined");
 
-    let mut agent = VehicleAgent::new(scenario, vehicle as u32);
     let mut steps = 0;
     let mut last: Option<u64> = None;
     loop {
@@ -213,7 +235,7 @@ pub fn run_agent_process(
         }
         run_test_hook(hook, vehicle, k)?;
         let mut r = record(Phase::Control, k);
-        compute_step(&mut agent, &s, floor, &mut r);
+        compute_step(agent, &s, floor, &mut r);
         if realtime {
             let delay = faults.actuation_delay_steps(vehicle, k);
             if delay > 0 {
@@ -272,7 +294,12 @@ fn run_test_hook(
 
 /// Fills the record `r` of step `s`: the agent's control, beacon and telemetry, or with
 /// `floor` the same messages without the math.
-fn compute_step(agent: &mut VehicleAgent, s: &SensorSample, floor: bool, r: &mut AgentRecord) {
+fn compute_step<A: Agent + ?Sized>(
+    agent: &mut A,
+    s: &SensorSample,
+    floor: bool,
+    r: &mut AgentRecord,
+) {
     if floor {
         r.control.step = s.step;
         r.control.vehicle = r.vehicle;

@@ -20,13 +20,23 @@ pub(super) fn init_child_logging() {
 
 /// The scenario and the namespace `platoon run` put in the environment of its children.
 pub(super) fn from_environment() -> Result<(Scenario, RunNamespace), CliError> {
-    let env = RunEnvironment::from_env().map_err(|e| match e {
-        RunEnvironmentError::Scenario(e) => CliError::Scenario(e),
-        other => CliError::Scenario(ScenarioError::Invalid {
-            origin: "environment".into(),
-            key: "run".into(),
-            message: other.to_string(),
-        }),
-    })?;
+    let env = run_environment()?;
     Ok((env.scenario, env.ns))
+}
+
+/// The run `platoon run` put in the environment of its children.
+pub(super) fn run_environment() -> Result<RunEnvironment, CliError> {
+    RunEnvironment::from_env().map_err(|e| match e {
+        RunEnvironmentError::Scenario(e) => CliError::Scenario(e),
+        other => environment_error(other.to_string()),
+    })
+}
+
+/// A problem with the environment of a child, as a scenario error of origin `environment`.
+pub(super) fn environment_error(message: String) -> CliError {
+    CliError::Scenario(ScenarioError::Invalid {
+        origin: "environment".into(),
+        key: "run".into(),
+        message,
+    })
 }

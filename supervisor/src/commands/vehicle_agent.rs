@@ -1,7 +1,7 @@
 //! `platoon __vehicle-agent` (hidden) and the standalone `vehicle-agent` binary: one vehicle
 //! agent process of a supervised run.
 
-use super::child::{from_environment, init_child_logging};
+use super::child::{environment_error, init_child_logging, run_environment};
 use crate::args::Mode;
 use crate::error::{exit_status, CliError};
 use clap::Args;
@@ -9,35 +9,34 @@ use clap::Args;
 /// Arguments of a vehicle-agent process.
 #[derive(Debug, Clone, Args)]
 pub struct AgentRoleArgs {
-    /// Vehicle id (0 = leader).
+    /// Vehicle id (0 = leader); default: `PLATOON_VEHICLE` of the environment.
     #[arg(long)]
-    pub vehicle: usize,
+    pub vehicle: Option<usize>,
     /// Answer every step at once with a zero control (no math): the benchmark floor.
     #[arg(long)]
     pub floor: bool,
-    #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
-    pub mode: Mode,
+    /// lockstep or realtime; default: `PLATOON_MODE` of the environment, else lockstep.
+    #[arg(long, value_enum)]
+    pub mode: Option<Mode>,
 }
 
-/// Runs the agent of `args.vehicle` in the run the environment names.
+/// Runs the agent of `args.vehicle` (or of `PLATOON_VEHICLE`) in the run the environment names.
 pub fn run(args: &AgentRoleArgs) -> Result<(), CliError> {
     init_child_logging();
-    let (scenario, ns) = from_environment()?;
-    vehicle_agent::run_agent_process(
-        &scenario,
-        &ns,
-        args.vehicle,
-        args.mode == Mode::Realtime,
-        args.floor,
-    )
-    .map(|_| ())
-    .map_err(|source| {
-        tracing::error!("vehicle-agent {}: {source}", args.vehicle);
-        CliError::VehicleAgent {
-            vehicle: args.vehicle,
-            source,
-        }
-    })
+    let env = run_environment()?;
+    let vehicle = args.vehicle.or(env.vehicle).ok_or_else(|| {
+        environment_error(format!(
+            "no --vehicle, and {} is not set",
+            platoon_ipc::environment::ENV_VEHICLE
+        ))
+    })?;
+    let realtime = args.mode.map_or(env.realtime, |m| m == Mode::Realtime);
+    vehicle_agent::run_agent_process(&env.scenario, &env.ns, vehicle, realtime, args.floor)
+        .map(|_| ())
+        .map_err(|source| {
+            tracing::error!("vehicle-agent {vehicle}: {source}");
+            CliError::VehicleAgent { vehicle, source }
+        })
 }
 
 #[derive(Debug, clap::Parser)]
