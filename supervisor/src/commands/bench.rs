@@ -190,6 +190,7 @@ fn sized(base: &Scenario, n: usize) -> Result<Scenario, CliError> {
 /// `platoon bench`: runs the bench (see the module docs).
 pub fn run(args: BenchArgs) -> Result<(), CliError> {
     let base = args.scenario.resolve()?;
+    crate::agents::refuse_agents(&base, "bench")?;
     // every size is checked before the first runs
     args.sizes
         .iter()

@@ -33,6 +33,7 @@ pub struct CompareArgs {
 /// `platoon compare`.
 pub fn run(args: CompareArgs) -> Result<(), CliError> {
     let base = args.scenario.resolve()?;
+    crate::agents::refuse_agents(&base, "compare")?;
     let mut files = vec![
         ("compare.md", Kind::CompareMarkdown),
         ("compare.json", Kind::CompareJson),

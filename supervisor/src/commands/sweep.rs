@@ -433,6 +433,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         }));
     }
     let base = args.scenario.resolve()?;
+    crate::agents::refuse_agents(&base, "sweep")?;
     let jobs = build_grid(&args.scenario, &varies, &args.controllers, seeds.as_deref())?;
     let files = sweep_files();
     let named: Vec<(&str, Kind)> = files.iter().map(|(f, k)| (f.as_str(), *k)).collect();
