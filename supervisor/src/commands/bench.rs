@@ -42,6 +42,27 @@ pub struct BenchArgs {
     /// of the scenario's length (fused, the scenario's size; 0: none).
     #[arg(long, value_name = "SECONDS", default_value_t = 200.0)]
     pub scene_growth: f64,
+    /// Also time the scenario with a program of your own as vehicle VEHICLE's agent (as
+    /// `run --agent`; repeatable), lockstep and recorded, against the all-built-in run.
+    #[arg(long = "agent", value_name = "VEHICLE=COMMAND")]
+    pub agent: Vec<String>,
+}
+
+/// `--agent`: the scenario with programs of the user's own as agents, lockstep and recorded,
+/// side by side with the same run of built-in agents.
+#[derive(Debug, Clone, Serialize)]
+pub struct AgentBench {
+    pub followers: usize,
+    pub agents: Vec<platoon_model::AgentSpec>,
+    pub repeats: usize,
+    pub steps: u64,
+    /// Steps the runs with the agents made.
+    pub steps_run: u64,
+    pub recorded_steps_per_s: Stat,
+    /// Launch to finished recording [s].
+    pub recorded_wall_s: Stat,
+    pub built_in_recorded_steps_per_s: Stat,
+    pub built_in_recorded_wall_s: Stat,
 }
 
 /// The median and the spread of a measurement over the repetitions.
@@ -131,6 +152,8 @@ pub struct BenchReport {
     pub rows: Vec<BenchRow>,
     pub realtime: Option<RealtimeBench>,
     pub scene_growth: Option<SceneGrowth>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub agents: Option<AgentBench>,
 }
 
 /// How `/scene` and `/tf` grow with the length of a run: two recorded runs of the scenario that
@@ -191,6 +214,14 @@ fn sized(base: &Scenario, n: usize) -> Result<Scenario, CliError> {
 pub fn run(args: BenchArgs) -> Result<(), CliError> {
     let base = args.scenario.resolve()?;
     crate::agents::refuse_agents(&base, "bench")?;
+    let with_agents = match args.agent.is_empty() {
+        true => None,
+        false => {
+            let mut s = base.clone();
+            crate::agents::add_agent_args(&mut s, &args.agent, Mode::Lockstep)?;
+            Some(s)
+        }
+    };
     // every size is checked before the first runs
     args.sizes
         .iter()
@@ -206,7 +237,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         path: tmp.clone(),
         source,
     })?;
-    let result = measure(&args, &base, &tmp);
+    let result = measure(&args, &base, with_agents.as_ref(), &tmp);
     let _ = std::fs::remove_dir_all(&tmp);
     let report = result?;
     crate::console::out(&bench_markdown(&report)).map_err(CliError::Stdout)?;
@@ -218,7 +249,12 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
 }
 
 /// Every measurement of the bench, its temporary recordings in `tmp`.
-fn measure(args: &BenchArgs, base: &Scenario, tmp: &Path) -> Result<BenchReport, CliError> {
+fn measure(
+    args: &BenchArgs,
+    base: &Scenario,
+    with_agents: Option<&Scenario>,
+    tmp: &Path,
+) -> Result<BenchReport, CliError> {
     let repeats = args.repeat.max(1);
     let mut rows = Vec::new();
     for &n in &args.sizes {
@@ -234,6 +270,10 @@ fn measure(args: &BenchArgs, base: &Scenario, tmp: &Path) -> Result<BenchReport,
     } else {
         None
     };
+    let agents = match with_agents {
+        Some(s) => Some(agent_bench(base, s, repeats, tmp)?),
+        None => None,
+    };
     Ok(BenchReport {
         scenario: base.name.clone(),
         dt: base.time.dt,
@@ -241,7 +281,60 @@ fn measure(args: &BenchArgs, base: &Scenario, tmp: &Path) -> Result<BenchReport,
         rows,
         realtime,
         scene_growth,
+        agents,
     })
+}
+
+/// `with_agents` (the scenario with the `--agent` programs) and `base`, lockstep and
+/// recorded, `repeats` times each, alternating.
+fn agent_bench(
+    base: &Scenario,
+    with_agents: &Scenario,
+    repeats: usize,
+    tmp: &Path,
+) -> Result<AgentBench, CliError> {
+    let (mut rate_a, mut wall_a, mut rate_b, mut wall_b) = (vec![], vec![], vec![], vec![]);
+    let mut steps_run = with_agents.time.steps();
+    let file = tmp.join("bench-agents.mcap");
+    for _ in 0..repeats {
+        let a = process_run(with_agents, Pacing::Lockstep, Some(file.clone()), false)?;
+        let b = process_run(base, Pacing::Lockstep, Some(file.clone()), false)?;
+        let _ = std::fs::remove_file(&file);
+        steps_run = steps_run.min(a.metrics.steps);
+        rate_a.push(rate(&a));
+        wall_a.push(a.wall_s);
+        rate_b.push(rate(&b));
+        wall_b.push(b.wall_s);
+    }
+    let r = AgentBench {
+        followers: base.platoon.followers,
+        agents: with_agents.agents.clone(),
+        repeats,
+        steps: with_agents.time.steps(),
+        steps_run,
+        recorded_steps_per_s: Stat::of(&rate_a),
+        recorded_wall_s: Stat::of(&wall_a),
+        built_in_recorded_steps_per_s: Stat::of(&rate_b),
+        built_in_recorded_wall_s: Stat::of(&wall_b),
+    };
+    note!(
+        "with your agents ({}): lockstep recorded {:.0} steps/s, {:.2} s end to end; all built-in {:.0} steps/s, {:.2} s (medians of {repeats})",
+        agent_list(&r.agents),
+        r.recorded_steps_per_s.median,
+        r.recorded_wall_s.median,
+        r.built_in_recorded_steps_per_s.median,
+        r.built_in_recorded_wall_s.median
+    );
+    Ok(r)
+}
+
+/// `3: python3 examples/follow.py; 5: ...`.
+fn agent_list(agents: &[platoon_model::AgentSpec]) -> String {
+    agents
+        .iter()
+        .map(|a| format!("{}: {}", a.vehicle, a.command.join(" ")))
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 /// The row of one platoon size: every way to run `s`, `repeats` times.
@@ -451,6 +544,22 @@ fn bench_markdown(b: &BenchReport) -> String {
             r.steps_run,
             r.steps,
             r.steps_run as f64 * b.dt
+        );
+    }
+    if let Some(a) = &b.agents {
+        let range = |st: &Stat, d: usize| {
+            format!("{:.d$} [{:.d$}-{:.d$}]", st.median, st.min, st.max, d = d)
+        };
+        let _ = writeln!(
+            s,
+            "\nWith agents of your own ({}), {} followers, lockstep recorded, {} repetitions: {} steps/s, launch to finished MCAP {} s; all built-in: {} steps/s, {} s.",
+            agent_list(&a.agents),
+            a.followers,
+            a.repeats,
+            range(&a.recorded_steps_per_s, 0),
+            range(&a.recorded_wall_s, 2),
+            range(&a.built_in_recorded_steps_per_s, 0),
+            range(&a.built_in_recorded_wall_s, 2),
         );
     }
     if let Some(rt) = &b.realtime {
