@@ -171,6 +171,15 @@ fn faults_summary(s: &mut String, r: &MetricsReport) {
             r.streams.len()
         );
     }
+    // an agent may leave its records out (docs/AGENT-PROTOCOL.md, section 6)
+    for c in r.streams.iter().filter(|c| c.published == 0) {
+        if let Some(v) = c.stream.strip_prefix("platoon/record/") {
+            let _ = writeln!(
+                s,
+                "vehicle {v} published no records: its /vehicle/{v}/control, /v2v and /observer streams are absent from the recording"
+            );
+        }
+    }
 }
 
 /// A Markdown Table-2-style comparison, ours next to the paper's, plus Table-3-style
