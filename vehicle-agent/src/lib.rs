@@ -47,6 +47,8 @@
 //! assert_eq!(out.control.omega, 0.0); // omega_0(0) = 0 in eq. (40)
 //! ```
 
+#[cfg(test)]
+mod golden;
 mod laws;
 mod neighbours;
 mod observer;

@@ -1,0 +1,646 @@
+"""A vehicle of a platoon run in Python: the agent loop of docs/AGENT-PROTOCOL.md.
+
+`run(step)` does everything but the control law: it joins the run, answers the announcement,
+waits for each step's sensor sample, keeps the neighbours' beacons and hands the step function
+the newest usable ones, publishes the beacon, the record and the control in the protocol's
+order, and returns at the Stop. It mirrors the built-in agent (`vehicle-agent/src/process.rs`).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import sys
+import time
+import tomllib
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping, Optional, Protocol, Sequence, Union
+
+from platoon_agent.faults import FaultSchedule, rust_round
+from platoon_agent.geometry import relative_errors
+from platoon_agent.layouts import (
+    PROTOCOL_VERSION,
+    AgentRecord,
+    Beacon,
+    Control,
+    ControlMsg,
+    ObserverTelemetry,
+    SensorSample,
+)
+from platoon_agent.noise import ReportedOmega
+
+__all__ = [
+    "Agent",
+    "AgentCore",
+    "BeaconLink",
+    "Env",
+    "PHASE_ANNOUNCE",
+    "PHASE_CONTROL",
+    "PHASE_JOIN",
+    "PHASE_STOP",
+    "StepFunction",
+    "StepResult",
+    "env",
+    "load_env",
+    "run",
+]
+
+PHASE_CONTROL = 0
+PHASE_ANNOUNCE = 1
+PHASE_STOP = 2
+PHASE_JOIN = 3
+
+#: The longest a wait blocks before it looks at the parent process and SIGTERM [s].
+WAIT_SLICE = 0.2
+#: How long the agent waits for the run's services and for the plant [s].
+JOIN_TIMEOUT = 30.0
+
+_memmove = ctypes.memmove
+_addressof = ctypes.addressof
+
+
+# ------------------------------------------------------------------------------------------
+# The environment the supervisor gives an agent
+
+
+@dataclass(frozen=True)
+class Env:
+    """What the supervisor tells an agent (section 11), with the scenario keys it needs."""
+
+    #: The vehicle id i (0 = the leader).
+    vehicle: int
+    #: n = `platoon.followers`; vehicles are 0..n.
+    followers: int
+    #: `time.dt`, the control period [s].
+    dt: float
+    #: `platoon.look_ahead`, l of (2) [m].
+    look_ahead: float
+    #: `lockstep` or `realtime`.
+    mode: str
+    #: The plant's protocol version.
+    protocol: int
+    #: iceoryx2 `global.prefix` and `global.root_path` of the run.
+    iox_prefix: str
+    iox_root: str
+    #: The resolved scenario, as `tomllib` reads it: every key is there.
+    scenario: Mapping[str, Any] = field(repr=False)
+    seed: int = 0
+    #: `degraded.stale_after` in control periods (at least 1).
+    stale_steps: int = 1
+    #: How old a beacon may be and still be looked at [control periods].
+    window: int = 2
+    #: The V2V and delay faults the agent carries out itself.
+    faults: FaultSchedule = field(default=None, repr=False)  # type: ignore[assignment]
+
+    @property
+    def is_leader(self) -> bool:
+        return self.vehicle == 0
+
+    @property
+    def is_tail(self) -> bool:
+        return self.vehicle == self.followers
+
+
+def _scenario_from(value: str) -> dict[str, Any]:
+    """`PLATOON_SCENARIO` is the path of the resolved scenario's TOML file, or its text."""
+    if "\n" not in value and os.path.isfile(value):
+        with open(value, "rb") as f:
+            return tomllib.load(f)
+    return tomllib.loads(value)
+
+
+def load_env(environ: Optional[Mapping[str, str]] = None) -> Env:
+    """The agent's environment from `environ` (default: `os.environ`)."""
+    e = os.environ if environ is None else environ
+
+    def need(name: str) -> str:
+        try:
+            return e[name]
+        except KeyError:
+            raise RuntimeError(
+                f"{name} is not set: this program is started by `platoon run --agent`"
+            ) from None
+
+    scenario = _scenario_from(need("PLATOON_SCENARIO"))
+    dt = float(scenario["time"]["dt"])
+    faults = FaultSchedule(scenario)
+    stale_steps = max(1, int(rust_round(float(scenario["degraded"]["stale_after"]) / dt)))
+    return Env(
+        vehicle=int(need("PLATOON_VEHICLE")),
+        followers=int(scenario["platoon"]["followers"]),
+        dt=dt,
+        look_ahead=float(scenario["platoon"]["look_ahead"]),
+        mode=e.get("PLATOON_MODE", "lockstep"),
+        protocol=int(e.get("PLATOON_PROTOCOL", str(PROTOCOL_VERSION))),
+        iox_prefix=need("PLATOON_IOX_PREFIX"),
+        iox_root=e.get("PLATOON_IOX_ROOT", "/dev/shm/platoon-iceoryx2/"),
+        scenario=scenario,
+        seed=int(scenario.get("seed", 0)),
+        stale_steps=stale_steps,
+        window=max(stale_steps, faults.max_link_delay + 1) + 1,
+        faults=faults,
+    )
+
+
+_ENV: Optional[Env] = None
+
+
+def env() -> Env:
+    """The agent's environment (read once)."""
+    global _ENV
+    if _ENV is None:
+        _ENV = load_env()
+    return _ENV
+
+
+# ------------------------------------------------------------------------------------------
+# Beacons
+
+
+class BeaconLink:
+    """The beacons of one neighbour as the receiver holds them (`vehicle_agent::BeaconLink`):
+    in sending order, repeats ignored, the newest `window + 2` kept. The structures are reused:
+    a beacon handed out is valid until `window + 2` newer ones came in."""
+
+    __slots__ = ("sender", "receiver", "window", "faults", "capacity", "history", "spare")
+
+    def __init__(
+        self, sender: int, receiver: int, window: int, faults: Optional[FaultSchedule] = None
+    ) -> None:
+        self.sender = sender
+        self.receiver = receiver
+        self.window = window
+        self.faults = faults if faults is not None and not faults.nominal_links else None
+        self.capacity = window + 2
+        #: (sent_after, beacon), oldest first
+        self.history: deque[tuple[int, Beacon]] = deque()
+        self.spare = [Beacon() for _ in range(self.capacity + 1)]
+
+    def receive_from(self, address: int) -> None:
+        """A beacon came in, at `address` (a sample's payload): copied if it is newer."""
+        b = self.spare[-1]
+        _memmove(_addressof(b), address, 56)
+        self._keep(b)
+
+    def receive(self, beacon: Beacon) -> None:
+        """A beacon came in (copied if it is newer than the last one)."""
+        b = self.spare[-1]
+        _memmove(_addressof(b), _addressof(beacon), 56)
+        self._keep(b)
+
+    def _keep(self, b: Beacon) -> None:
+        s = -1 if b.announce else b.step
+        h = self.history
+        if h and h[-1][0] >= s:
+            return
+        self.spare.pop()
+        if len(h) == self.capacity:
+            self.spare.append(h.popleft()[1])
+        h.append((s, b))
+
+    def clear(self) -> None:
+        while self.history:
+            self.spare.append(self.history.popleft()[1])
+
+    def visible(self, k: int) -> Optional[tuple[Beacon, int]]:
+        """The newest beacon that has arrived by step `k` and was not lost, with its age in
+        control periods (1: sent after step k-1), among those at most `window` old. A beacon
+        sent after step s arrives at s + 1 + the V2V delay; one of step k or later is never
+        used (it is kept for later steps)."""
+        window = self.window
+        faults = self.faults
+        for s, b in reversed(self.history):
+            age = k - s
+            if age < 1:
+                continue
+            if age > window:
+                return None
+            if faults is not None:
+                if s + 1 + faults.link(self.sender, s).delay_steps > k:
+                    continue
+                if faults.beacon_lost(self.sender, self.receiver, s):
+                    continue
+            return b, age
+        return None
+
+
+# ------------------------------------------------------------------------------------------
+# The user's side
+
+#: What a step returns: the control (its `step` and `vehicle` are filled in), or the control
+#: and the own errors (e_x, e_y, e_theta) of (3) for the beacon.
+StepResult = Union[Control, tuple[Control, Sequence[float]]]
+StepFunction = Callable[[SensorSample, Optional[Beacon], Optional[Beacon]], StepResult]
+
+
+class Agent:
+    """A vehicle as a class: override `step`, and `announce` if the announcement's errors
+    should not be those (3) of a target straight behind the predecessor (alpha = 0).
+
+    Set `telemetry` to an `ObserverTelemetry` to have it recorded (followers only): the loop
+    fills its `step` and `vehicle`."""
+
+    telemetry: Optional[ObserverTelemetry] = None
+
+    def __init__(self, env: Env) -> None:
+        self.env = env
+
+    def announce(self, sensor: SensorSample) -> Optional[Sequence[float]]:
+        """The errors (3) of the announcement beacon (`None`: alpha = 0)."""
+        return None
+
+    def step(
+        self, sensor: SensorSample, predecessor: Optional[Beacon], rear: Optional[Beacon]
+    ) -> StepResult:
+        """Step `sensor.step`: the sample, and the newest fresh beacon of the predecessor and
+        of the rear neighbour (`None`: missing or older than `degraded.stale_after`)."""
+        raise NotImplementedError
+
+
+class _Stepper(Protocol):
+    telemetry: Optional[ObserverTelemetry]
+
+    def announce(self, sensor: SensorSample) -> Optional[Sequence[float]]: ...
+
+    def step(
+        self, sensor: SensorSample, predecessor: Optional[Beacon], rear: Optional[Beacon]
+    ) -> StepResult: ...
+
+
+class _FunctionAgent(Agent):
+    def __init__(self, env: Env, fn: StepFunction) -> None:
+        super().__init__(env)
+        self.step = fn  # type: ignore[method-assign]
+
+
+# ------------------------------------------------------------------------------------------
+# The loop
+
+
+class Terminated(SystemExit):
+    """SIGTERM, or the parent process (the supervisor) is gone: the agent exits with 1."""
+
+
+_TERMINATE = False
+
+
+def _on_sigterm(signum: int, frame: Any) -> None:
+    global _TERMINATE
+    _TERMINATE = True
+
+
+class _Ports:
+    """The node and one port per service (section 3)."""
+
+    def __init__(self, e: Env, record: bool, check: Callable[[], None]) -> None:
+        import iceoryx2 as iox2
+
+        self.iox2 = iox2
+        iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
+        c = iox2.config.default()
+        g = c.global_cfg
+        g.prefix = iox2.FileName.new(e.iox_prefix)
+        g.root_path = iox2.Path.new(e.iox_root)
+        c.global_cfg = g
+        self.node = (
+            iox2.NodeBuilder.new()
+            .name(iox2.NodeName.new(f"python-agent-{e.vehicle}"))
+            .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+            .config(c)
+            .create(iox2.ServiceType.Ipc)
+        )
+        self.check = check
+        i = e.vehicle
+        sensor = self._open(f"platoon/sensor/{i}", SensorSample)
+        v2v = self._open(f"platoon/v2v/{i}", Beacon)
+        control = self._open(f"platoon/control/{i}", ControlMsg)
+        rec = self._open(f"platoon/record/{i}", AgentRecord) if record else None
+        self.pred = None
+        self.rear = None
+        if i > 0:
+            self.pred = self._open(f"platoon/v2v/{i - 1}", Beacon).subscriber_builder().create()
+        if i < e.followers:
+            self.rear = self._open(f"platoon/v2v/{i + 1}", Beacon).subscriber_builder().create()
+        tick = self._open_event("platoon/tick")
+        done = self._open_event("platoon/done")
+        retry = iox2.BackpressureStrategy.RetryUntilDelivered
+        self.sensor = sensor.subscriber_builder().create()
+        self.v2v = v2v.publisher_builder().backpressure_strategy(retry).create()
+        self.record = (
+            rec.publisher_builder().backpressure_strategy(retry).create() if rec else None
+        )
+        self.control = control.publisher_builder().backpressure_strategy(retry).create()
+        self.tick = tick.listener_builder().create()
+        self.done = done.notifier_builder().create()
+        self.control_service = control
+
+    def _retry(self, what: str, make: Callable[[], Any]) -> Any:
+        give_up = time.monotonic() + JOIN_TIMEOUT
+        while True:
+            try:
+                return make()
+            except Exception as err:  # the service does not exist yet
+                if time.monotonic() > give_up:
+                    raise RuntimeError(f"cannot open {what}: {err!r}") from err
+            self.check()
+            time.sleep(0.005)
+
+    def _open(self, name: str, payload: type) -> Any:
+        iox2 = self.iox2
+        service = iox2.ServiceName.new(name)
+        return self._retry(
+            name,
+            lambda: self.node.service_builder(service).publish_subscribe(payload).open(),
+        )
+
+    def _open_event(self, name: str) -> Any:
+        iox2 = self.iox2
+        service = iox2.ServiceName.new(name)
+        return self._retry(name, lambda: self.node.service_builder(service).event().open())
+
+
+def _sender(publisher: Any, size: int) -> Callable[[int], None]:
+    """Sends `size` bytes from an address: loan, copy, send (no per-call type checks)."""
+    loan = getattr(publisher, "__loan_uninit")
+
+    def send(address: int) -> None:
+        s = loan()
+        _memmove(s.payload_ptr, address, size)
+        getattr(s, "__assume_init")().send()
+
+    return send
+
+
+def _as_agent(step: Union[StepFunction, type, _Stepper], e: Env) -> _Stepper:
+    if isinstance(step, type):
+        return step(e)  # type: ignore[no-any-return]
+    if hasattr(step, "step"):
+        return step  # type: ignore[return-value]
+    return _FunctionAgent(e, step)  # type: ignore[arg-type]
+
+
+class AgentCore:
+    """Everything of a step but the messaging: the beacon bookkeeping, the call of the user's
+    step and the beacon and record it makes. It writes into `record` (an `AgentRecord`, whose
+    `control` and `beacon` are what the loop publishes); the tests drive it without a run."""
+
+    def __init__(self, e: Env, agent: _Stepper, record: Optional[AgentRecord] = None) -> None:
+        i = e.vehicle
+        self.env = e
+        self.agent = agent
+        self.vehicle = i
+        self.rec = rec = record if record is not None else AgentRecord()
+        rec.vehicle = i
+        self.control = rec.control  # views into `rec`
+        self.beacon = rec.beacon
+        self.control.vehicle = i
+        self.beacon.vehicle = i
+        self.pred = BeaconLink(i - 1, i, e.window, e.faults) if i > 0 else None
+        self.rear = BeaconLink(i + 1, i, e.window, e.faults) if i < e.followers else None
+        self.stale = e.stale_steps
+        self.look_ahead = e.look_ahead
+        omega_ratio = float(e.scenario.get("noise", {}).get("omega_ratio", 0.0))
+        self.measure = ReportedOmega(omega_ratio, e.seed, i).measure
+        self.last_errors: Sequence[float] = (0.0, 0.0, 0.0)
+        self._tm_addr = _addressof(rec.telemetry)
+        #: the ages of the beacons the last step looked at (-1: none)
+        self.pred_age = -1
+        self.rear_age = -1
+
+    def announce(self, sensor: SensorSample) -> None:
+        """The announcement (5.2): the beacon of step -1 (own odometry, and the errors the
+        agent's `announce` gives, else (3) with alpha = 0), a zero control."""
+        i = self.vehicle
+        errors = self.agent.announce(sensor)
+        if errors is None:
+            errors = self._default_errors(sensor)
+        b = self.beacon
+        b.step = 0
+        b.announce = 1
+        b.v = sensor.v
+        b.omega = sensor.omega
+        b.e_x, b.e_y, b.e_theta = errors
+        c = self.control
+        ctypes.memset(_addressof(c), 0, 40)
+        c.vehicle = i
+        rec = self.rec
+        rec.step = 0
+        rec.phase = PHASE_ANNOUNCE
+        self._no_telemetry()
+
+    def _default_errors(self, sensor: SensorSample) -> Sequence[float]:
+        if self.vehicle == 0:
+            return (0.0, 0.0, 0.0)
+        if sensor.has_predecessor:
+            return relative_errors(sensor.predecessor, self.look_ahead, 0.0)
+        return self.last_errors
+
+    def _no_telemetry(self) -> None:
+        rec = self.rec
+        if rec.has_telemetry:
+            ctypes.memset(self._tm_addr, 0, _TM_SIZE)
+            rec.has_telemetry = 0
+
+    def step(self, sensor: SensorSample) -> None:
+        """Step `sensor.step` with the beacons received so far: the user's step, then the
+        control and beacon in `rec`."""
+        k = sensor.step
+        pred = rear = None
+        stale = self.stale
+        if self.pred is not None:
+            seen = self.pred.visible(k)
+            if seen is None:
+                self.pred_age = -1
+            else:
+                self.pred_age = seen[1]
+                if seen[1] <= stale:
+                    pred = seen[0]
+        if self.rear is not None:
+            seen = self.rear.visible(k)
+            if seen is None:
+                self.rear_age = -1
+            else:
+                self.rear_age = seen[1]
+                if seen[1] <= stale:
+                    rear = seen[0]
+        agent = self.agent
+        out = agent.step(sensor, pred, rear)
+        if type(out) is tuple:
+            c, errors = out
+        else:
+            c = out
+            errors = self._default_errors(sensor)
+        self.last_errors = errors
+        omega = c.omega
+        ctrl = self.control
+        ctrl.step = k
+        ctrl.u = c.u
+        ctrl.omega = omega
+        ctrl.omega_dot = c.omega_dot
+        b = self.beacon
+        b.step = k
+        b.announce = 0
+        b.v = sensor.v
+        b.omega = self.measure(omega, k)
+        b.e_x, b.e_y, b.e_theta = errors
+        rec = self.rec
+        rec.step = k
+        rec.phase = PHASE_CONTROL
+        tm = agent.telemetry
+        if tm is not None and self.vehicle > 0:
+            tm.step = k
+            tm.vehicle = self.vehicle
+            _memmove(self._tm_addr, _addressof(tm), _TM_SIZE)
+            rec.has_telemetry = 1
+        else:
+            self._no_telemetry()
+
+
+_TM_SIZE = ctypes.sizeof(ObserverTelemetry)
+
+
+def run(
+    step: Union[StepFunction, type, _Stepper],
+    *,
+    record: bool = True,
+    environment: Optional[Env] = None,
+    yields: Optional[int] = None,
+) -> int:
+    """Runs this process as vehicle `PLATOON_VEHICLE` of the run until the plant's Stop, and
+    returns the number of steps computed.
+
+    `step` is a function `step(sensor, predecessor, rear) -> Control | (Control, errors)`, an
+    `Agent` subclass (made with the `Env`) or an object with `step` (and `announce`). The
+    beacon the neighbours get carries the own measured speed, the commanded angular velocity
+    with the scenario's odometry noise (`noise.omega_ratio`), and the errors the step returned,
+    else the errors (3) of a target straight behind the predecessor (alpha = 0).
+
+    `record=False` publishes no `AgentRecord` (today the run needs it: see section 6).
+    `yields`: `sched_yield` calls before a wait blocks (default `PLATOON_YIELDS` or 20).
+
+    Raises `Terminated` (exit status 1) on SIGTERM or when the parent process is gone.
+    """
+    e = environment if environment is not None else env()
+    i = e.vehicle
+    if i > e.followers:
+        raise ValueError(f"vehicle {i} does not exist in a platoon of {e.followers} followers")
+    if e.protocol != PROTOCOL_VERSION:
+        print(
+            f"platoon_agent: the plant speaks protocol {e.protocol}, this package "
+            f"{PROTOCOL_VERSION}",
+            file=sys.stderr,
+        )
+    agent = _as_agent(step, e)
+    max_yields = int(os.environ.get("PLATOON_YIELDS", "20")) if yields is None else yields
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    ppid = os.getppid()
+
+    def check() -> None:
+        if _TERMINATE:
+            raise Terminated(f"platoon_agent: vehicle {i}: terminated by SIGTERM")
+        if os.getppid() != ppid:
+            raise Terminated(f"platoon_agent: vehicle {i}: the parent process is gone")
+
+    ports = _Ports(e, record, check)
+    core = AgentCore(e, agent)
+    faults = e.faults
+    delays = e.mode == "realtime" and bool(faults.delays)
+
+    # every structure is made once; the loop fills them in place
+    sensor = SensorSample()
+    sensor_addr = _addressof(sensor)
+    rec = core.rec
+    rec_addr = _addressof(rec)
+    beacon_addr = _addressof(core.beacon)
+    ctrl_addr = _addressof(core.control)
+    msg = ControlMsg()
+    msg.protocol = PROTOCOL_VERSION
+    msg_addr = _addressof(msg)
+    msg_ctrl_addr = _addressof(msg.control)
+    send_beacon = _sender(ports.v2v, ctypes.sizeof(Beacon))
+    send_record = _sender(ports.record, ctypes.sizeof(AgentRecord)) if ports.record else None
+    send_control = _sender(ports.control, ctypes.sizeof(ControlMsg))
+    notify = ports.done.notify
+    receive_sensor = ports.sensor.receive
+    timed_wait = ports.tick.timed_wait
+    slice_ = ports.iox2.Duration.from_secs_f64(WAIT_SLICE)
+    sched_yield = os.sched_yield
+    links = [
+        (sub.receive, link.receive_from)
+        for sub, link in ((ports.pred, core.pred), (ports.rear, core.rear))
+        if sub is not None and link is not None
+    ]
+    core_step = core.step
+
+    def publish(phase: int) -> None:
+        """Beacon, record, control, `done` (section 6)."""
+        send_beacon(beacon_addr)
+        if send_record is not None:
+            rec.seq += 1
+            send_record(rec_addr)
+        msg.phase = phase
+        _memmove(msg_ctrl_addr, ctrl_addr, 40)
+        send_control(msg_addr)
+        notify()
+
+    # 5.1 join, once the plant listens: a control message only, zeroed; no beacon, no record
+    give_up = time.monotonic() + JOIN_TIMEOUT
+    dyn = ports.control_service.dynamic_config
+    while dyn().number_of_subscribers() == 0:
+        if time.monotonic() > give_up:
+            raise RuntimeError(f"vehicle {i}: the plant did not connect within {JOIN_TIMEOUT} s")
+        check()
+        time.sleep(0.001)
+    msg.phase = PHASE_JOIN
+    send_control(msg_addr)
+    notify()
+
+    steps = 0
+    last = -1
+    while True:
+        # the newest sample, not older than the last step computed
+        yielded = 0
+        while True:
+            newest = None
+            while True:
+                s = receive_sensor()
+                if s is None:
+                    break
+                newest = s
+            if newest is not None:
+                _memmove(sensor_addr, newest.payload_ptr, 56)
+                newest = None
+                if sensor.phase != PHASE_CONTROL or sensor.step > last:
+                    break
+            if yielded < max_yields:
+                yielded += 1
+                sched_yield()
+                continue
+            timed_wait(slice_)
+            check()
+        phase = sensor.phase
+        if phase == PHASE_CONTROL:
+            k = sensor.step
+            last = k
+            for recv, keep in links:
+                while True:
+                    b = recv()
+                    if b is None:
+                        break
+                    keep(b.payload_ptr)
+            b = None
+            core_step(sensor)
+            if delays:
+                d = faults.actuation_delay_steps(i, k)
+                if d > 0:
+                    time.sleep(d * e.dt)
+            publish(PHASE_CONTROL)
+            steps += 1
+        elif phase == PHASE_STOP:
+            return steps
+        elif phase == PHASE_ANNOUNCE:
+            core.announce(sensor)
+            publish(PHASE_ANNOUNCE)
