@@ -300,10 +300,8 @@ class _Ports:
         self.iox2 = iox2
         iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
         c = iox2.config.default()
-        g = c.global_cfg
-        g.prefix = iox2.FileName.new(e.iox_prefix)
-        g.root_path = iox2.Path.new(e.iox_root)
-        c.global_cfg = g
+        c.global_cfg.prefix = iox2.FileName.new(e.iox_prefix)
+        c.global_cfg.root_path = iox2.Path.new(e.iox_root)
         self.node = (
             iox2.NodeBuilder.new()
             .name(iox2.NodeName.new(f"python-agent-{e.vehicle}"))
@@ -588,8 +586,8 @@ def run(
 
     # 5.1 join, once the plant listens: a control message only, zeroed; no beacon, no record
     give_up = time.monotonic() + JOIN_TIMEOUT
-    dyn = ports.control_service.dynamic_config
-    while dyn().number_of_subscribers() == 0:
+    control_service = ports.control_service
+    while control_service.dynamic_config.number_of_subscribers == 0:
         if time.monotonic() > give_up:
             raise RuntimeError(f"vehicle {i}: the plant did not connect within {JOIN_TIMEOUT} s")
         check()
