@@ -1,26 +1,31 @@
-"""The smallest follower: steer onto the point l straight behind the predecessor (Kanayama).
+"""A small follower: Kanayama's law on the target posture (2) behind the predecessor.
 
     platoon run --agent 3="python3 examples/minimal.py"
+
+The package sends the beacon: the own speed, this angular velocity with the odometry noise, and
+the errors (3) with the alpha of the built-in followers. (With alpha = 0 instead, the target
+straight behind, the proposed vehicles around it lose the platoon within a second.)
 """
 
 import math
 
 import platoon_agent as pa
+from platoon_agent.geometry import Arc
 
-L = pa.env().look_ahead
+ENV = pa.env()
+arc = Arc(ENV.look_ahead, ENV.scenario["controller"]["curvature_tau"], ENV.dt)
 
 
 def step(sensor, predecessor, rear):
-    if not sensor.has_predecessor:  # a sensor dropout: keep going
-        return pa.Control()
-    e = pa.relative_errors(sensor.predecessor, L, 0.0)  # (3), alpha = 0
     v_r = predecessor.v if predecessor else sensor.v  # its beacon, else my own speed
     w_r = predecessor.omega if predecessor else 0.0
+    alpha, alpha_dot = arc.update(v_r, w_r)  # (2), from the predecessor's path curvature
+    e = pa.relative_errors(sensor.predecessor, ENV.look_ahead, alpha)  # (3)
     c, s = math.cos(e.e_theta), math.sin(e.e_theta)
     x_e, y_e = -(e.e_x * c + e.e_y * s), e.e_x * s - e.e_y * c
-    v_cmd = v_r * math.cos(e.e_theta) + 1.5 * x_e
-    omega = w_r + v_r * (1.0 * y_e - 2.0 * math.sin(e.e_theta))
-    return pa.Control(u=50.0 * (v_cmd - sensor.v), omega=omega), e
+    v_cmd = v_r * c + 1.5 * x_e
+    omega = w_r - alpha_dot + v_r * (1.0 * y_e - 2.0 * s)
+    return pa.Control(u=50.0 * (v_cmd - sensor.v), omega=omega)
 
 
 pa.run(step)

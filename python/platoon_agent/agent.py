@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Optional, Protocol, Sequence, Union
 
 from platoon_agent.faults import FaultSchedule, rust_round
-from platoon_agent.geometry import relative_errors
+from platoon_agent.geometry import Arc, relative_errors
 from platoon_agent.layouts import (
     PROTOCOL_VERSION,
     AgentRecord,
@@ -230,7 +230,8 @@ class BeaconLink:
 # The user's side
 
 #: What a step returns: the control (its `step` and `vehicle` are filled in), or the control
-#: and the own errors (e_x, e_y, e_theta) of (3) for the beacon.
+#: and the own errors (e_x, e_y, e_theta) of (3) for the beacon (else the errors with the
+#: alpha of (2) that the built-in followers use, `geometry.Arc`).
 StepResult = Union[Control, tuple[Control, Sequence[float]]]
 StepFunction = Callable[[SensorSample, Optional[Beacon], Optional[Beacon]], StepResult]
 
@@ -402,6 +403,10 @@ class AgentCore:
         omega_ratio = float(e.scenario.get("noise", {}).get("omega_ratio", 0.0))
         self.measure = ReportedOmega(omega_ratio, e.seed, i).measure
         self.last_errors: Sequence[float] = (0.0, 0.0, 0.0)
+        #: alpha of (2) for the default errors, while the step returns none of its own
+        tau = float(e.scenario.get("controller", {}).get("curvature_tau", 0.1))
+        self.arc: Optional[Arc] = Arc(e.look_ahead, tau, e.dt) if i > 0 else None
+        self.last_pred: Optional[tuple[float, float]] = None
         self._tm_addr = _addressof(rec.telemetry)
         #: the ages of the beacons the last step looked at (-1: none)
         self.pred_age = -1
@@ -413,7 +418,7 @@ class AgentCore:
         i = self.vehicle
         errors = self.agent.announce(sensor)
         if errors is None:
-            errors = self._default_errors(sensor)
+            errors = self._default_errors(sensor, 0.0)
         b = self.beacon
         b.step = 0
         b.announce = 1
@@ -428,11 +433,11 @@ class AgentCore:
         rec.phase = PHASE_ANNOUNCE
         self._no_telemetry()
 
-    def _default_errors(self, sensor: SensorSample) -> Sequence[float]:
+    def _default_errors(self, sensor: SensorSample, alpha: float) -> Sequence[float]:
         if self.vehicle == 0:
             return (0.0, 0.0, 0.0)
         if sensor.has_predecessor:
-            return relative_errors(sensor.predecessor, self.look_ahead, 0.0)
+            return relative_errors(sensor.predecessor, self.look_ahead, alpha)
         return self.last_errors
 
     def _no_telemetry(self) -> None:
@@ -463,13 +468,24 @@ class AgentCore:
                 self.rear_age = seen[1]
                 if seen[1] <= stale:
                     rear = seen[0]
+        arc = self.arc
+        if arc is not None:
+            # the predecessor's motion as the built-in followers take it: its fresh beacon,
+            # else the last one, else the own speed
+            if pred is not None:
+                motion = (pred.v, pred.omega)
+            else:
+                motion = self.last_pred or (sensor.v, 0.0)
+            self.last_pred = motion
+            arc.update(*motion)
         agent = self.agent
         out = agent.step(sensor, pred, rear)
         if type(out) is tuple:
             c, errors = out
+            self.arc = None  # the step gives its own errors
         else:
             c = out
-            errors = self._default_errors(sensor)
+            errors = self._default_errors(sensor, arc.alpha if arc is not None else 0.0)
         self.last_errors = errors
         omega = c.omega
         ctrl = self.control
@@ -512,8 +528,10 @@ def run(
     `step` is a function `step(sensor, predecessor, rear) -> Control | (Control, errors)`, an
     `Agent` subclass (made with the `Env`) or an object with `step` (and `announce`). The
     beacon the neighbours get carries the own measured speed, the commanded angular velocity
-    with the scenario's odometry noise (`noise.omega_ratio`), and the errors the step returned,
-    else the errors (3) of a target straight behind the predecessor (alpha = 0).
+    with the scenario's odometry noise (`noise.omega_ratio`), and the errors (3) the step
+    returned, else those the built-in followers report: with the alpha of (2) from the
+    predecessor's low-passed path curvature (`geometry.Arc`). A neighbour ahead that runs the
+    proposed method, C1 or C2 couples them into its own law (8).
 
     `record=False` publishes no `AgentRecord` (today the run needs it: see section 6).
     `yields`: `sched_yield` calls before a wait blocks (default `PLATOON_YIELDS` or 20).

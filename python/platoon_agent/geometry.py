@@ -13,6 +13,7 @@ from typing import NamedTuple
 from platoon_agent.layouts import RelativePose
 
 __all__ = [
+    "Arc",
     "MAX_HALF_CHORD_CURVATURE",
     "CurvatureFilter",
     "Errors",
@@ -144,3 +145,25 @@ class CurvatureFilter:
             return kappa, 0.0
         self.value += self.gain * (kappa - self.value)
         return self.value, (kappa - self.value) / self.tau
+
+
+class Arc:
+    """The arc angle alpha of (2) and its rate from the predecessor's motion, as the built-in
+    followers (but `follow`) take them: the path curvature omega / v, low-passed
+    (`controller.curvature_tau`), through `arc_angle` and `arc_angle_rate`."""
+
+    __slots__ = ("look_ahead", "curvature", "alpha", "alpha_dot")
+
+    def __init__(self, look_ahead: float, curvature_tau: float, dt: float) -> None:
+        self.look_ahead = look_ahead
+        self.curvature = CurvatureFilter(curvature_tau, dt)
+        self.alpha = 0.0
+        self.alpha_dot = 0.0
+
+    def update(self, v_pred: float, omega_pred: float) -> tuple[float, float]:
+        """Feeds this step's predecessor speed and angular velocity; returns (alpha, alpha')."""
+        l = self.look_ahead
+        kappa, kappa_dot = self.curvature.update(path_curvature(v_pred, omega_pred))
+        self.alpha = arc_angle(l, kappa)
+        self.alpha_dot = arc_angle_rate(l, kappa, kappa_dot)
+        return self.alpha, self.alpha_dot

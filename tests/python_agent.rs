@@ -1,0 +1,246 @@
+//! The Python package `python/platoon_agent` and its examples: the unit tests (`python/tests`,
+//! plain unittest, checked against numbers of the Rust code), and whole runs with a Python
+//! program as vehicle 3 (`platoon run --agent 3=...`) that must equal the lockstep run with the
+//! built-in vehicle of the same method, step for step.
+
+mod common;
+
+use common::*;
+use platoon_model::TruthSample;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+
+const REPO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+
+/// A Python with `python/requirements.txt` (PyPI iceoryx2 0.10.0, pinned) and the package
+/// installed as `pip install ./python` does: a virtual environment under the target directory,
+/// made once and reused. A stamp holding the requirements tells a finished environment, and one
+/// holding the package's sources an up-to-date install (a copy of `python/` is installed, so the
+/// source tree gets no build files); a `flock` keeps parallel test processes from racing.
+fn python_with_agent() -> PathBuf {
+    static PYTHON: OnceLock<PathBuf> = OnceLock::new();
+    PYTHON
+        .get_or_init(|| {
+            let python_dir = Path::new(REPO).join("python");
+            let requirements = python_dir.join("requirements.txt");
+            let pins = std::fs::read_to_string(&requirements).unwrap();
+            let mut sources = std::fs::read_to_string(python_dir.join("pyproject.toml")).unwrap();
+            let package = python_dir.join("platoon_agent");
+            let mut files: Vec<PathBuf> = std::fs::read_dir(&package)
+                .unwrap()
+                .flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "py"))
+                .collect();
+            files.sort();
+            for f in &files {
+                sources.push_str(&format!("\n# {}\n", f.display()));
+                sources.push_str(&std::fs::read_to_string(f).unwrap());
+            }
+            let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+            std::fs::create_dir_all(tmp).unwrap();
+            let venv = tmp.join("platoon-agent-venv");
+            let python = venv.join("bin").join("python");
+            let lock = std::fs::File::create(tmp.join("platoon-agent-venv.lock")).unwrap();
+            use std::os::fd::AsRawFd;
+            // SAFETY: flock on a descriptor owned here; released when `lock` drops.
+            assert_eq!(unsafe { libc::flock(lock.as_raw_fd(), libc::LOCK_EX) }, 0);
+            let run = |cmd: &mut Command| {
+                let o = cmd
+                    .output()
+                    .unwrap_or_else(|e| panic!("{cmd:?}: {e} (python3 is needed)"));
+                assert!(
+                    o.status.success(),
+                    "{cmd:?} failed:\n{}{}",
+                    String::from_utf8_lossy(&o.stdout),
+                    String::from_utf8_lossy(&o.stderr)
+                );
+            };
+            let pip = |args: &[&str]| {
+                let mut cmd = Command::new(&python);
+                cmd.args([
+                    "-m",
+                    "pip",
+                    "install",
+                    "--quiet",
+                    "--disable-pip-version-check",
+                ])
+                .arg("--no-input")
+                .args(args);
+                cmd
+            };
+            let deps_stamp = venv.join("platoon-requirements.txt");
+            if !std::fs::read_to_string(&deps_stamp).is_ok_and(|s| s == pins) {
+                let _ = std::fs::remove_dir_all(&venv);
+                run(Command::new("python3").args(["-m", "venv"]).arg(&venv));
+                run(&mut pip(&["-r", requirements.to_str().unwrap()]));
+                std::fs::write(&deps_stamp, &pins).unwrap();
+            }
+            let package_stamp = venv.join("platoon-agent-sources.txt");
+            if !std::fs::read_to_string(&package_stamp).is_ok_and(|s| s == sources) {
+                let copy = tmp.join("platoon-agent-src");
+                let _ = std::fs::remove_dir_all(&copy);
+                std::fs::create_dir_all(copy.join("platoon_agent")).unwrap();
+                std::fs::copy(
+                    python_dir.join("pyproject.toml"),
+                    copy.join("pyproject.toml"),
+                )
+                .unwrap();
+                for f in &files {
+                    let to = copy.join("platoon_agent").join(f.file_name().unwrap());
+                    std::fs::copy(f, to).unwrap();
+                }
+                run(&mut pip(&[
+                    "--no-deps",
+                    "--force-reinstall",
+                    copy.to_str().unwrap(),
+                ]));
+                std::fs::write(&package_stamp, &sources).unwrap();
+            }
+            python
+        })
+        .clone()
+}
+
+#[test]
+fn the_python_unit_tests_pass() {
+    let o = Command::new(python_with_agent())
+        .args(["-m", "unittest", "discover", "-s", "tests", "-t", "."])
+        .current_dir(Path::new(REPO).join("python"))
+        .env("PYTHONDONTWRITEBYTECODE", "1")
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(o.status.success(), "python/tests failed:\n{text}");
+    assert!(text.contains("\nOK"), "{text}");
+}
+
+/// The `--agent` argument that makes vehicle 3 the Python example `name`.
+fn python_vehicle(name: &str) -> String {
+    format!(
+        "3='{}' '{REPO}/examples/{name}.py'",
+        python_with_agent().display()
+    )
+}
+
+/// `platoon run SCENARIO --duration D` in lockstep, with `agent` as an extra `--agent`;
+/// returns the recorded topics.
+fn lockstep_run(
+    dir: &TempDir,
+    name: &str,
+    scenario: &Path,
+    duration: &str,
+    agent: Option<&str>,
+) -> std::collections::BTreeMap<String, Vec<Vec<u8>>> {
+    let mcap = dir.path(&format!("{name}.mcap"));
+    let mut args = vec![
+        "run",
+        scenario.to_str().unwrap(),
+        "--duration",
+        duration,
+        "--strict",
+        "--quiet",
+        "--out",
+        mcap.to_str().unwrap(),
+    ];
+    if let Some(a) = agent {
+        args.extend(["--agent", a]);
+    }
+    let o = run(&args);
+    assert_eq!(o.status.code(), Some(0), "{name}: {}", stderr(&o));
+    read_mcap(&mcap)
+}
+
+/// The largest difference of position [m] and heading [rad] of any vehicle at any step.
+fn truth_difference(a: &[Vec<u8>], b: &[Vec<u8>]) -> (f64, f64) {
+    assert_eq!(a.len(), b.len());
+    let (mut dp, mut dth): (f64, f64) = (0.0, 0.0);
+    for (x, y) in a.iter().zip(b) {
+        let x: TruthSample = serde_json::from_slice(x).unwrap();
+        let y: TruthSample = serde_json::from_slice(y).unwrap();
+        assert_eq!(x.step, y.step);
+        for (p, q) in x.vehicles.iter().zip(&y.vehicles) {
+            dp = dp.max((p.x - q.x).hypot(p.y - q.y));
+            dth = dth.max((p.theta - q.theta).abs());
+        }
+    }
+    (dp, dth)
+}
+
+/// Vehicle 3 of the paper scenario on `controller`, built in and as `examples/<example>.py`:
+/// the same truth at every step (within 1e-6 m and rad, and in fact bit for bit), and the same
+/// controls and beacons of vehicle 3.
+fn python_vehicle_equals_built_in(controller: &str, example: &str, duration: &str) {
+    let dir = TempDir::new(&format!("python-{example}"));
+    let scenario = dir.path("scenario.toml");
+    std::fs::write(
+        &scenario,
+        format!(
+            "name = \"python-{example}\"\n[[vehicles]]\nid = 3\ncontroller = \"{controller}\"\n"
+        ),
+    )
+    .unwrap();
+    let built_in = lockstep_run(&dir, "built-in", &scenario, duration, None);
+    let agent = python_vehicle(example);
+    let python = lockstep_run(&dir, "python", &scenario, duration, Some(&agent));
+    let steps = (duration.parse::<f64>().unwrap() * 1000.0).round() as usize;
+    let truth = &built_in["/plant/truth"];
+    assert_eq!(truth.len(), steps);
+    let (dp, dth) = truth_difference(truth, &python["/plant/truth"]);
+    assert!(dp <= 1e-6 && dth <= 1e-6, "{dp} m, {dth} rad");
+    assert!(
+        truth == &python["/plant/truth"],
+        "not bit for bit: {dp} m, {dth} rad"
+    );
+    for topic in ["/vehicle/3/control", "/vehicle/3/v2v", "/vehicle/4/control"] {
+        assert!(built_in[topic] == python[topic], "{topic}");
+    }
+    // the Python vehicle records no telemetry
+    assert_eq!(built_in["/vehicle/3/observer"].len(), steps);
+    assert!(
+        !python.contains_key("/vehicle/3/observer") || python["/vehicle/3/observer"].is_empty()
+    );
+}
+
+#[test]
+fn a_python_c3_vehicle_equals_the_built_in_c3_bit_for_bit() {
+    python_vehicle_equals_built_in("c3", "c3", "4");
+}
+
+#[test]
+fn a_python_follow_vehicle_equals_the_built_in_follow_bit_for_bit() {
+    // the platoon diverges at 3.3 s with vehicle 3 on follow (README, "Mixed platoons"); vehicle
+    // 3 is in the low-speed mode from 0.7 s on, again and again
+    python_vehicle_equals_built_in("follow", "follow", "3");
+}
+
+#[test]
+fn the_minimal_example_drives_vehicle_3_of_the_paper_run_as_c3_does() {
+    // examples/minimal.py is C3 without the low-speed mode, which the paper run with vehicle 3
+    // on C3 never enters
+    let dir = TempDir::new("python-minimal");
+    let scenario = dir.path("scenario.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"python-minimal\"\n[[vehicles]]\nid = 3\ncontroller = \"c3\"\n",
+    )
+    .unwrap();
+    let agent = python_vehicle("minimal");
+    let python = lockstep_run(&dir, "minimal", &scenario, "2", Some(&agent));
+    let built_in = lockstep_run(&dir, "built-in", &scenario, "2", None);
+    assert_eq!(python["/plant/truth"].len(), 2000);
+    let (dp, dth) = truth_difference(&built_in["/plant/truth"], &python["/plant/truth"]);
+    assert!(dp <= 1e-6 && dth <= 1e-6, "{dp} m, {dth} rad");
+    // vehicle 3 keeps its place: within 0.2 m of its target from 1 s on
+    for row in &python["/plant/truth"][1000..] {
+        let s: TruthSample = serde_json::from_slice(row).unwrap();
+        let e = s.errors.iter().find(|e| e.id == 3).unwrap();
+        assert!(e.e_x.hypot(e.e_y) < 0.2, "step {}: {e:?}", s.step);
+    }
+}
