@@ -180,25 +180,21 @@ class BeaconLink:
 
     def receive_from(self, address: int) -> None:
         """A beacon came in, at `address` (a sample's payload): copied if it is newer."""
-        b = self.spare[-1]
+        spare = self.spare
+        b = spare[-1]
         _memmove(_addressof(b), address, 56)
-        self._keep(b)
-
-    def receive(self, beacon: Beacon) -> None:
-        """A beacon came in (copied if it is newer than the last one)."""
-        b = self.spare[-1]
-        _memmove(_addressof(b), _addressof(beacon), 56)
-        self._keep(b)
-
-    def _keep(self, b: Beacon) -> None:
         s = -1 if b.announce else b.step
         h = self.history
         if h and h[-1][0] >= s:
             return
-        self.spare.pop()
+        spare.pop()
         if len(h) == self.capacity:
-            self.spare.append(h.popleft()[1])
+            spare.append(h.popleft()[1])
         h.append((s, b))
+
+    def receive(self, beacon: Beacon) -> None:
+        """A beacon came in (copied if it is newer than the last one)."""
+        self.receive_from(_addressof(beacon))
 
     def clear(self) -> None:
         while self.history:
@@ -515,6 +511,39 @@ class AgentCore:
 _TM_SIZE = ctypes.sizeof(ObserverTelemetry)
 
 
+class _Timing:
+    """`PLATOON_AGENT_TIMING=1`: where a step's wall-clock time goes, printed at the Stop."""
+
+    def __init__(self, vehicle: int) -> None:
+        self.vehicle = vehicle
+        self.steps = 0
+        self.beacons = self.step = self.publish = 0.0
+        self.yields = 0
+        self.start = time.perf_counter()
+        self.end = self.start
+
+    def add(self, t0: float, t1: float, t2: float, t3: float, yields: int) -> None:
+        self.steps += 1
+        self.beacons += t1 - t0
+        self.step += t2 - t1
+        self.publish += t3 - t2
+        self.yields += yields
+        self.end = t3
+
+    def report(self) -> None:
+        n = max(self.steps, 1)
+        us = 1e6 / n
+        total = (self.end - self.start) * us
+        busy = (self.beacons + self.step + self.publish) * us
+        print(
+            f"platoon_agent: vehicle {self.vehicle}: {self.steps} steps, {total:.1f} us/step: "
+            f"beacons {self.beacons * us:.1f}, step {self.step * us:.1f} (the law, the "
+            f"beacon and record made), publish {self.publish * us:.1f}, waiting "
+            f"{total - busy:.1f} ({self.yields / n:.1f} yields/step)",
+            file=sys.stderr,
+        )
+
+
 def run(
     step: Union[StepFunction, type, _Stepper],
     *,
@@ -614,6 +643,8 @@ def run(
     send_control(msg_addr)
     notify()
 
+    timing = _Timing(i) if os.environ.get("PLATOON_AGENT_TIMING") else None
+    clock = time.perf_counter
     steps = 0
     last = -1
     while True:
@@ -639,6 +670,8 @@ def run(
             check()
         phase = sensor.phase
         if phase == PHASE_CONTROL:
+            if timing is not None:
+                t0 = clock()
             k = sensor.step
             last = k
             for recv, keep in links:
@@ -648,15 +681,25 @@ def run(
                         break
                     keep(b.payload_ptr)
             b = None
+            if timing is not None:
+                t1 = clock()
             core_step(sensor)
+            if timing is not None:
+                t2 = clock()
             if delays:
                 d = faults.actuation_delay_steps(i, k)
                 if d > 0:
                     time.sleep(d * e.dt)
             publish(PHASE_CONTROL)
             steps += 1
+            if timing is not None:
+                timing.add(t0, t1, t2, clock(), yielded)
         elif phase == PHASE_STOP:
+            if timing is not None:
+                timing.report()
             return steps
         elif phase == PHASE_ANNOUNCE:
             core.announce(sensor)
             publish(PHASE_ANNOUNCE)
+            if timing is not None:
+                timing.start = clock()

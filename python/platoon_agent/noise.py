@@ -38,9 +38,25 @@ def keyed_uniform(h: int) -> float:
 def keyed_normal(seed: int, stream: int, vehicle: int, index: int) -> float:
     """A standard normal number keyed by (seed, stream, vehicle, index): Box-Muller on two
     uniforms of one hash (`platoon_model::keyed_normal`)."""
-    h = mix64((seed & _M) ^ mix64(stream ^ mix64(vehicle ^ mix64(index))))
+    # mix64 inlined five times: this runs once per step and beacon
+    z = (index + 0x9E37_79B9_7F4A_7C15) & _M
+    z = ((z ^ (z >> 30)) * 0xBF58_476D_1CE4_E5B9) & _M
+    z = ((z ^ (z >> 27)) * 0x94D0_49BB_1331_11EB) & _M
+    z = ((vehicle ^ z ^ (z >> 31)) + 0x9E37_79B9_7F4A_7C15) & _M
+    z = ((z ^ (z >> 30)) * 0xBF58_476D_1CE4_E5B9) & _M
+    z = ((z ^ (z >> 27)) * 0x94D0_49BB_1331_11EB) & _M
+    z = ((stream ^ z ^ (z >> 31)) + 0x9E37_79B9_7F4A_7C15) & _M
+    z = ((z ^ (z >> 30)) * 0xBF58_476D_1CE4_E5B9) & _M
+    z = ((z ^ (z >> 27)) * 0x94D0_49BB_1331_11EB) & _M
+    z = (((seed & _M) ^ z ^ (z >> 31)) + 0x9E37_79B9_7F4A_7C15) & _M
+    z = ((z ^ (z >> 30)) * 0xBF58_476D_1CE4_E5B9) & _M
+    z = ((z ^ (z >> 27)) * 0x94D0_49BB_1331_11EB) & _M
+    h = z ^ (z >> 31)
+    z = (h + 0x9E37_79B9_7F4A_7C15) & _M
+    z = ((z ^ (z >> 30)) * 0xBF58_476D_1CE4_E5B9) & _M
+    z = ((z ^ (z >> 27)) * 0x94D0_49BB_1331_11EB) & _M
     u1 = (float(h >> 11) + 0.5) / _TWO53
-    u2 = float(mix64(h) >> 11) / _TWO53
+    u2 = float((z ^ (z >> 31)) >> 11) / _TWO53
     return _sqrt(-2.0 * _log(u1)) * _cos(_TAU * u2)
 
 

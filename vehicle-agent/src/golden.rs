@@ -213,8 +213,8 @@ fn links() -> String {
     )
 }
 
-fn golden() -> String {
-    let mut g = String::from("{\n");
+/// mix64, keyed_normal and the reported angular velocity.
+fn keyed(g: &mut String) {
     let zs = [0u64, 1, 42, 0x0BE4_C0A7, u64::MAX, 1 << 63];
     let _ = writeln!(
         g,
@@ -250,6 +250,10 @@ fn golden() -> String {
         s.seed,
         list(cases)
     );
+}
+
+/// (2), (3), (7), the curvature filter and stop-and-go.
+fn geometry(g: &mut String) {
     let angles = [
         0.0,
         3.0,
@@ -341,6 +345,12 @@ fn golden() -> String {
             )
         }))
     );
+}
+
+fn golden() -> String {
+    let mut g = String::from("{\n");
+    keyed(&mut g);
+    geometry(&mut g);
     let _ = writeln!(g, "\"links\": {},", links());
     let paper = Scenario::paper_sim();
     let _ = writeln!(g, "\"scenario\": {},", text(&paper.to_toml()));
