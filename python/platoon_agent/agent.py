@@ -281,6 +281,8 @@ class Terminated(SystemExit):
 
 
 _TERMINATE = False
+#: The parent (the supervisor), as early as it can be read: the agent ends when it is gone.
+_PPID = os.getppid()
 
 
 def _on_sigterm(signum: int, frame: Any) -> None:
@@ -581,7 +583,7 @@ def run(
     max_yields = int(os.environ.get("PLATOON_YIELDS", "20")) if yields is None else yields
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_sigterm)
-    ppid = os.getppid()
+    ppid = _PPID
 
     def check() -> None:
         if _TERMINATE:
