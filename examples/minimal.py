@@ -1,10 +1,7 @@
-"""A small follower: Kanayama's law on the target posture (2) behind the predecessor.
+"""A follower: Kanayama's law on the target (2). `platoon run --agent 3="python3 minimal.py"`
 
-    platoon run --agent 3="python3 examples/minimal.py"
-
-The package sends the beacon: the own speed, this angular velocity with the odometry noise, and
-the errors (3) with the alpha of the built-in followers. (With alpha = 0 instead, the target
-straight behind, the proposed vehicles around it lose the platoon within a second.)
+The package sends the beacon: own speed, this omega with odometry noise, and the errors (3).
+(With alpha = 0, a target straight behind, the proposed vehicles around it lose the platoon.)
 """
 
 import math

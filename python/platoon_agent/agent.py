@@ -267,9 +267,16 @@ class _Stepper(Protocol):
 
 
 class _FunctionAgent(Agent):
+    """A step function as an `Agent`."""
+
     def __init__(self, env: Env, fn: StepFunction) -> None:
         super().__init__(env)
-        self.step = fn  # type: ignore[method-assign]
+        self.fn = fn
+
+    def step(
+        self, sensor: SensorSample, predecessor: Optional[Beacon], rear: Optional[Beacon]
+    ) -> StepResult:
+        return self.fn(sensor, predecessor, rear)
 
 
 # ------------------------------------------------------------------------------------------
@@ -372,10 +379,11 @@ def _sender(publisher: Any, size: int) -> Callable[[int], None]:
 
 def _as_agent(step: Union[StepFunction, type, _Stepper], e: Env) -> _Stepper:
     if isinstance(step, type):
-        return step(e)  # type: ignore[no-any-return]
+        made: _Stepper = step(e)
+        return made
     if hasattr(step, "step"):
         return step  # type: ignore[return-value]
-    return _FunctionAgent(e, step)  # type: ignore[arg-type]
+    return _FunctionAgent(e, step)
 
 
 class AgentCore:
@@ -399,7 +407,8 @@ class AgentCore:
         self.stale = e.stale_steps
         self.look_ahead = e.look_ahead
         omega_ratio = float(e.scenario.get("noise", {}).get("omega_ratio", 0.0))
-        self.measure = ReportedOmega(omega_ratio, e.seed, i).measure
+        self.reported_omega = ReportedOmega(omega_ratio, e.seed, i)
+        self.measure = self.reported_omega.measure
         self.last_errors: Sequence[float] = (0.0, 0.0, 0.0)
         #: alpha of (2) for the default errors, while the step returns none of its own
         tau = float(e.scenario.get("controller", {}).get("curvature_tau", 0.1))
@@ -478,11 +487,12 @@ class AgentCore:
             arc.update(*motion)
         agent = self.agent
         out = agent.step(sensor, pred, rear)
+        c: Control
         if type(out) is tuple:
             c, errors = out
             self.arc = None  # the step gives its own errors
         else:
-            c = out
+            c = out  # type: ignore[assignment]
             errors = self._default_errors(sensor, arc.alpha if arc is not None else 0.0)
         self.last_errors = errors
         omega = c.omega
@@ -649,6 +659,18 @@ def run(
     clock = time.perf_counter
     steps = 0
     last = -1
+    prepare = core.reported_omega.prepare
+
+    def drain() -> None:
+        """Takes the neighbours' beacons in (those of the step before the next arrive while
+        the agent waits for it: taking them then keeps them off the step's path)."""
+        for recv, keep in links:
+            while True:
+                b = recv()
+                if b is None:
+                    break
+                keep(b.payload_ptr)
+
     while True:
         # the newest sample, not older than the last step computed
         yielded = 0
@@ -664,6 +686,7 @@ def run(
                 newest = None
                 if sensor.phase != PHASE_CONTROL or sensor.step > last:
                     break
+            drain()
             if yielded < max_yields:
                 yielded += 1
                 sched_yield()
@@ -676,13 +699,7 @@ def run(
                 t0 = clock()
             k = sensor.step
             last = k
-            for recv, keep in links:
-                while True:
-                    b = recv()
-                    if b is None:
-                        break
-                    keep(b.payload_ptr)
-            b = None
+            drain()
             if timing is not None:
                 t1 = clock()
             core_step(sensor)
@@ -696,6 +713,7 @@ def run(
             steps += 1
             if timing is not None:
                 timing.add(t0, t1, t2, clock(), yielded)
+            prepare(k + 1)  # while the others finish the step
         elif phase == PHASE_STOP:
             if timing is not None:
                 timing.report()

@@ -63,23 +63,41 @@ def keyed_normal(seed: int, stream: int, vehicle: int, index: int) -> float:
 class ReportedOmega:
     """The angular velocity a vehicle reports in its beacon: its command as its odometry
     measures it, `omega (1 + n)`, `n ~ N(0, (ratio/3)^2)` clipped to `[-ratio, ratio]`
-    (`noise.omega_ratio`), `n` keyed by (seed, vehicle, step)."""
+    (`noise.omega_ratio`), `n` keyed by (seed, vehicle, step).
 
-    __slots__ = ("ratio", "seed", "vehicle")
+    `prepare(step)` draws a step's factor ahead of time (the agent loop does it while it waits
+    for the step), so that `measure` at that step is a multiplication."""
+
+    __slots__ = ("ratio", "seed", "vehicle", "_step", "_factor")
 
     def __init__(self, ratio: float, seed: int, vehicle: int) -> None:
         self.ratio = float(ratio)
         self.seed = seed & _M
         self.vehicle = vehicle
+        self._step = -1
+        self._factor = 1.0
 
-    def measure(self, omega: float, step: int) -> float:
-        """`omega` as measured at `step`."""
+    def factor(self, step: int) -> float:
+        """`1 + n` at `step`."""
         r = self.ratio
         if r == 0.0:
-            return omega
+            return 1.0
         n = keyed_normal(self.seed, REPORTED_OMEGA_STREAM, self.vehicle, step) * r / 3.0
         if n < -r:
             n = -r
         elif n > r:
             n = r
-        return omega * (1.0 + n)
+        return 1.0 + n
+
+    def prepare(self, step: int) -> None:
+        """Draws the factor of `step` now."""
+        self._factor = self.factor(step)
+        self._step = step
+
+    def measure(self, omega: float, step: int) -> float:
+        """`omega` as measured at `step`."""
+        if self.ratio == 0.0:
+            return omega
+        if step != self._step:
+            self.prepare(step)
+        return omega * self._factor

@@ -86,7 +86,7 @@ class Core(unittest.TestCase):
         def step(
             s: pa.SensorSample, pred: Optional[pa.Beacon], rear: Optional[pa.Beacon]
         ) -> pa.Control:
-            seen.append((pred and pred.step, rear and rear.step))
+            seen.append((pred.step if pred else None, rear.step if rear else None))
             return pa.Control(u=1.0, omega=0.5, omega_dot=0.25)
 
         e = self.env()
@@ -127,7 +127,7 @@ class Core(unittest.TestCase):
         e = self.env(0)
 
         class Leader(pa.Agent):
-            telemetry = pa.ObserverTelemetry(kappa=1.0)
+            telemetry: Optional[pa.ObserverTelemetry] = pa.ObserverTelemetry(kappa=1.0)
 
             def step(
                 self, s: pa.SensorSample, p: Optional[pa.Beacon], r: Optional[pa.Beacon]
