@@ -547,11 +547,13 @@ class _Timing:
         us = 1e6 / n
         total = (self.end - self.start) * us
         busy = (self.beacons + self.step + self.publish) * us
+        cpu = os.times()
         print(
             f"platoon_agent: vehicle {self.vehicle}: {self.steps} steps, {total:.1f} us/step: "
             f"beacons {self.beacons * us:.1f}, step {self.step * us:.1f} (the law, the "
             f"beacon and record made), publish {self.publish * us:.1f}, waiting "
-            f"{total - busy:.1f} ({self.yields / n:.1f} yields/step)",
+            f"{total - busy:.1f} ({self.yields / n:.1f} yields/step); CPU time of the process "
+            f"{(cpu.user + cpu.system) * us:.1f} us/step",
             file=sys.stderr,
         )
 
@@ -590,7 +592,11 @@ def run(
             file=sys.stderr,
         )
     agent = _as_agent(step, e)
-    max_yields = int(os.environ.get("PLATOON_YIELDS", "20")) if yields is None else yields
+    max_yields = (
+        int(os.environ.get("PLATOON_AGENT_YIELDS", os.environ.get("PLATOON_YIELDS", "20")))
+        if yields is None
+        else yields
+    )
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_sigterm)
     ppid = _PPID
