@@ -668,8 +668,7 @@ def run(
     prepare = core.reported_omega.prepare
 
     def drain() -> None:
-        """Takes the neighbours' beacons in (those of the step before the next arrive while
-        the agent waits for it: taking them then keeps them off the step's path)."""
+        """Takes the neighbours' beacons in."""
         for recv, keep in links:
             while True:
                 b = recv()
@@ -692,7 +691,6 @@ def run(
                 newest = None
                 if sensor.phase != PHASE_CONTROL or sensor.step > last:
                     break
-            drain()
             if yielded < max_yields:
                 yielded += 1
                 sched_yield()
