@@ -244,3 +244,24 @@ fn the_minimal_example_drives_vehicle_3_of_the_paper_run_as_c3_does() {
         assert!(e.e_x.hypot(e.e_y) < 0.2, "step {}: {e:?}", s.step);
     }
 }
+
+#[test]
+fn a_killed_python_vehicle_is_restarted_and_drives_again() {
+    // a restart is a fresh process that joins the running platoon: no announcement, no beacons
+    // on its first step; it answers every step from the restart on
+    let dir = TempDir::new("python-restart");
+    let scenario = dir.path("scenario.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"python-restart\"\n[[vehicles]]\nid = 3\ncontroller = \"c3\"\n\
+         [[faults]]\nkind = \"kill\"\nvehicle = 3\nstart = 1.0\n\
+         [[faults]]\nkind = \"restart\"\nvehicle = 3\nstart = 1.5\n",
+    )
+    .unwrap();
+    let agent = python_vehicle("c3");
+    let t = lockstep_run(&dir, "restart", &scenario, "3", Some(&agent));
+    assert_eq!(t["/plant/truth"].len(), 3000);
+    // steps 0..1000 and 1500..3000
+    assert_eq!(t["/vehicle/3/control"].len(), 2500);
+    assert_eq!(t["/vehicle/3/v2v"].len(), 2500);
+}
