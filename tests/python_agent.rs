@@ -31,7 +31,7 @@ fn python_with_agent() -> PathBuf {
                 .unwrap()
                 .flatten()
                 .map(|e| e.path())
-                .filter(|p| p.is_file() && !p.extension().is_some_and(|x| x == "pyc"))
+                .filter(|p| p.is_file() && p.extension().is_none_or(|x| x != "pyc"))
                 .collect();
             files.sort();
             for f in &files {
