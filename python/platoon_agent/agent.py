@@ -207,7 +207,16 @@ class BeaconLink:
         used (it is kept for later steps)."""
         window = self.window
         faults = self.faults
-        for s, b in reversed(self.history):
+        h = self.history
+        if not h:
+            return None
+        if faults is None:
+            # nominal links: the newest beacon, unless it is of step k or later
+            s, b = h[-1]
+            age = k - s
+            if age >= 1:
+                return (b, age) if age <= window else None
+        for s, b in reversed(h):
             age = k - s
             if age < 1:
                 continue
