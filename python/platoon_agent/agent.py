@@ -164,7 +164,16 @@ class BeaconLink:
     in sending order, repeats ignored, the newest `window + 2` kept. The structures are reused:
     a beacon handed out is valid until `window + 2` newer ones came in."""
 
-    __slots__ = ("sender", "receiver", "window", "faults", "capacity", "history", "spare")
+    __slots__ = (
+        "sender",
+        "receiver",
+        "window",
+        "faults",
+        "capacity",
+        "history",
+        "spare",
+        "last",
+    )
 
     def __init__(
         self, sender: int, receiver: int, window: int, faults: Optional[FaultSchedule] = None
@@ -174,31 +183,38 @@ class BeaconLink:
         self.window = window
         self.faults = faults if faults is not None and not faults.nominal_links else None
         self.capacity = window + 2
-        #: (sent_after, beacon), oldest first
-        self.history: deque[tuple[int, Beacon]] = deque()
-        self.spare = [Beacon() for _ in range(self.capacity + 1)]
+        #: (sent_after, beacon, its address), oldest first
+        self.history: deque[tuple[int, Beacon, int]] = deque()
+        self.spare = [(b, _addressof(b)) for b in (Beacon() for _ in range(self.capacity + 1))]
+        #: sent_after of the newest beacon kept
+        self.last = -2
 
     def receive_from(self, address: int) -> None:
         """A beacon came in, at `address` (a sample's payload): copied if it is newer."""
         spare = self.spare
-        b = spare[-1]
-        _memmove(_addressof(b), address, 56)
+        b, a = spare[-1]
+        _memmove(a, address, 56)
         s = -1 if b.announce else b.step
-        h = self.history
-        if h and h[-1][0] >= s:
+        if s <= self.last:
             return
+        self.last = s
         spare.pop()
+        h = self.history
         if len(h) == self.capacity:
-            spare.append(h.popleft()[1])
-        h.append((s, b))
+            _, old, old_a = h.popleft()
+            spare.append((old, old_a))
+        h.append((s, b, a))
 
     def receive(self, beacon: Beacon) -> None:
         """A beacon came in (copied if it is newer than the last one)."""
         self.receive_from(_addressof(beacon))
 
     def clear(self) -> None:
-        while self.history:
-            self.spare.append(self.history.popleft()[1])
+        h = self.history
+        while h:
+            _, b, a = h.popleft()
+            self.spare.append((b, a))
+        self.last = -2
 
     def visible(self, k: int) -> Optional[tuple[Beacon, int]]:
         """The newest beacon that has arrived by step `k` and was not lost, with its age in
@@ -212,11 +228,11 @@ class BeaconLink:
             return None
         if faults is None:
             # nominal links: the newest beacon, unless it is of step k or later
-            s, b = h[-1]
+            s, b, _ = h[-1]
             age = k - s
             if age >= 1:
                 return (b, age) if age <= window else None
-        for s, b in reversed(h):
+        for s, b, _ in reversed(h):
             age = k - s
             if age < 1:
                 continue

@@ -65,8 +65,8 @@ class Visibility(unittest.TestCase):
             link.receive(sent(k, float(k)))
             link.receive(sent(k, -1.0))  # a repeat
             link.receive(sent(k - 2, -2.0))  # an older one
-        self.assertEqual([b.step for _, b in link.history], [5, 6, 7, 8, 9])
-        self.assertEqual([b.v for _, b in link.history], [5.0, 6.0, 7.0, 8.0, 9.0])
+        self.assertEqual([b.step for _, b, _ in link.history], [5, 6, 7, 8, 9])
+        self.assertEqual([b.v for _, b, _ in link.history], [5.0, 6.0, 7.0, 8.0, 9.0])
         # the received beacon was copied: changing the original changes nothing
         original = sent(10, 10.0)
         link.receive(original)
