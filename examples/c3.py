@@ -77,4 +77,4 @@ class C3(pa.Agent):
 
 
 if __name__ == "__main__":
-    pa.run(C3)
+    pa.run(C3, rear=False)  # it does not couple its rear neighbour

@@ -78,4 +78,4 @@ class Follow(pa.Agent):
 
 
 if __name__ == "__main__":
-    pa.run(Follow)
+    pa.run(Follow, rear=False)  # it does not couple its rear neighbour

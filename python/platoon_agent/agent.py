@@ -11,6 +11,7 @@ from __future__ import annotations
 import ctypes
 import os
 import signal
+import struct
 import sys
 import time
 import tomllib
@@ -325,7 +326,7 @@ def _on_sigterm(signum: int, frame: Any) -> None:
 class _Ports:
     """The node and one port per service (section 3)."""
 
-    def __init__(self, e: Env, record: bool, check: Callable[[], None]) -> None:
+    def __init__(self, e: Env, record: bool, rear: bool, check: Callable[[], None]) -> None:
         import iceoryx2 as iox2
 
         self.iox2 = iox2
@@ -350,7 +351,7 @@ class _Ports:
         self.rear = None
         if i > 0:
             self.pred = self._open(f"platoon/v2v/{i - 1}", Beacon).subscriber_builder().create()
-        if i < e.followers:
+        if rear and i < e.followers:
             self.rear = self._open(f"platoon/v2v/{i + 1}", Beacon).subscriber_builder().create()
         tick = self._open_event("platoon/tick")
         done = self._open_event("platoon/done")
@@ -416,7 +417,13 @@ class AgentCore:
     step and the beacon and record it makes. It writes into `record` (an `AgentRecord`, whose
     `control` and `beacon` are what the loop publishes); the tests drive it without a run."""
 
-    def __init__(self, e: Env, agent: _Stepper, record: Optional[AgentRecord] = None) -> None:
+    def __init__(
+        self,
+        e: Env,
+        agent: _Stepper,
+        record: Optional[AgentRecord] = None,
+        rear: bool = True,
+    ) -> None:
         i = e.vehicle
         self.env = e
         self.agent = agent
@@ -428,7 +435,9 @@ class AgentCore:
         self.control.vehicle = i
         self.beacon.vehicle = i
         self.pred = BeaconLink(i - 1, i, e.window, e.faults) if i > 0 else None
-        self.rear = BeaconLink(i + 1, i, e.window, e.faults) if i < e.followers else None
+        self.rear = (
+            BeaconLink(i + 1, i, e.window, e.faults) if rear and i < e.followers else None
+        )
         self.stale = e.stale_steps
         self.look_ahead = e.look_ahead
         omega_ratio = float(e.scenario.get("noise", {}).get("omega_ratio", 0.0))
@@ -440,6 +449,7 @@ class AgentCore:
         self.arc: Optional[Arc] = Arc(e.look_ahead, tau, e.dt) if i > 0 else None
         self.last_pred: Optional[tuple[float, float]] = None
         self._tm_addr = _addressof(rec.telemetry)
+        self._rec_bytes = memoryview(rec).cast("B")
         #: the ages of the beacons the last step looked at (-1: none)
         self.pred_age = -1
         self.rear_age = -1
@@ -521,30 +531,49 @@ class AgentCore:
             errors = self._default_errors(sensor, arc.alpha if arc is not None else 0.0)
         self.last_errors = errors
         omega = c.omega
-        ctrl = self.control
-        ctrl.step = k
-        ctrl.u = c.u
-        ctrl.omega = omega
-        ctrl.omega_dot = c.omega_dot
-        b = self.beacon
-        b.step = k
-        b.announce = 0
-        b.v = sensor.v
-        b.omega = self.measure(omega, k)
-        b.e_x, b.e_y, b.e_theta = errors
-        rec = self.rec
-        rec.step = k
-        rec.phase = PHASE_CONTROL
         tm = agent.telemetry
-        if tm is not None and self.vehicle > 0:
+        i = self.vehicle
+        if tm is not None and i > 0:
             tm.step = k
-            tm.vehicle = self.vehicle
+            tm.vehicle = i
             _memmove(self._tm_addr, _addressof(tm), _TM_SIZE)
-            rec.has_telemetry = 1
+            has_telemetry = 1
         else:
             self._no_telemetry()
+            has_telemetry = 0
+        # the record from `step` to the end of the beacon in one write (its control and beacon
+        # are what the loop publishes)
+        e_x, e_y, e_theta = errors
+        _RECORD_STEP.pack_into(
+            self._rec_bytes,
+            8,
+            k,
+            i,
+            PHASE_CONTROL,
+            has_telemetry,
+            k,
+            i,
+            c.u,
+            omega,
+            c.omega_dot,
+            k,
+            i,
+            0,
+            sensor.v,
+            self.measure(omega, k),
+            e_x,
+            e_y,
+            e_theta,
+        )
 
 
+#: `AgentRecord` from `step` (offset 8) to the end of `beacon` (offset 120): step, vehicle,
+#: phase, has_telemetry, control (step, vehicle, u, omega, omega_dot), beacon (step, vehicle,
+#: announce, v, omega, e_x, e_y, e_theta), native byte order, no implicit padding.
+_RECORD_STEP = struct.Struct("=QIBB2xQI4x3dQIB3x5d")
+assert _RECORD_STEP.size == 112
+for _name, _offset in (("step", 8), ("control", 24), ("beacon", 64)):
+    assert getattr(AgentRecord, _name).offset == _offset
 _TM_SIZE = ctypes.sizeof(ObserverTelemetry)
 
 
@@ -587,6 +616,7 @@ def run(
     step: Union[StepFunction, type, _Stepper],
     *,
     record: bool = True,
+    rear: bool = True,
     environment: Optional[Env] = None,
     yields: Optional[int] = None,
 ) -> int:
@@ -602,6 +632,8 @@ def run(
     proposed method, C1 or C2 couples them into its own law (8).
 
     `record=False` publishes no `AgentRecord` (today the run needs it: see section 6).
+    `rear=False` does not subscribe to the rear neighbour's beacons (`rear` is always `None`):
+    a step that never looks at them saves taking them in.
     `yields`: `sched_yield` calls before a wait blocks (default `PLATOON_YIELDS` or 20).
 
     Raises `Terminated` (exit status 1) on SIGTERM or when the parent process is gone.
@@ -632,8 +664,8 @@ def run(
         if os.getppid() != ppid:
             raise Terminated(f"platoon_agent: vehicle {i}: the parent process is gone")
 
-    ports = _Ports(e, record, check)
-    core = AgentCore(e, agent)
+    ports = _Ports(e, record, rear, check)
+    core = AgentCore(e, agent, rear=rear)
     faults = e.faults
     delays = e.mode == "realtime" and bool(faults.delays)
 
