@@ -48,6 +48,8 @@
 //! ```
 
 pub mod client;
+#[cfg(test)]
+mod golden;
 mod laws;
 mod neighbours;
 mod observer;
