@@ -16,7 +16,7 @@ steps, and the telemetry (the recording has no `/vehicle/<i>/observer` for this 
 
 from __future__ import annotations
 
-import math
+from math import cos, sin
 from typing import Optional
 
 import platoon_agent as pa
@@ -66,13 +66,13 @@ class C3(pa.Agent):
             return pa.Control(u=u, omega=omega), e
         # Kanayama on the target's error in the own frame; the target moves at v_pred with
         # heading rate omega_pred - alpha'
-        c, s = math.cos(e.e_theta), math.sin(e.e_theta)
+        c, s = cos(e.e_theta), sin(e.e_theta)
         x_e = -(e.e_x * c + e.e_y * s)
         y_e = e.e_x * s - e.e_y * c
         theta_e = -e.e_theta
         omega_r = w_pred - alpha_dot
-        v_cmd = v_pred * math.cos(theta_e) + self.k_x * x_e
-        omega = omega_r + v_pred * (self.k_y * y_e + self.k_theta * math.sin(theta_e))
+        v_cmd = v_pred * cos(theta_e) + self.k_x * x_e
+        omega = omega_r + v_pred * (self.k_y * y_e + self.k_theta * sin(theta_e))
         return pa.Control(u=self.servo * (v_cmd - v), omega=omega), e
 
 

@@ -18,7 +18,7 @@ steps, and the telemetry (the recording has no `/vehicle/<i>/observer` for this 
 
 from __future__ import annotations
 
-import math
+from math import atan2, cos, sin, tanh
 from typing import Optional
 
 import platoon_agent as pa
@@ -68,12 +68,12 @@ class Follow(pa.Agent):
         p = phi(v_pred, w_pred, 0.0, 0.0, self.l, e)
         a, a_bar, d, lam = self.a, self.a_bar, self.d, self.lam
         # (39), first line; (24)
-        x = -a * math.tanh(ebx / a) - a_bar * sat(ebx / d) - lam * p.x
-        y = -a * math.tanh(eby / a) - a_bar * sat(eby / d) - lam * p.y
-        v_pse = (x * math.cos(e.e_theta) + y * math.sin(e.e_theta)) / lam
-        ebt = wrap_angle(e.e_theta - math.atan2(y, x))
+        x = -a * tanh(ebx / a) - a_bar * sat(ebx / d) - lam * p.x
+        y = -a * tanh(eby / a) - a_bar * sat(eby / d) - lam * p.y
+        v_pse = (x * cos(e.e_theta) + y * sin(e.e_theta)) / lam
+        ebt = wrap_angle(e.e_theta - atan2(y, x))
         # (39), second line; the speed loop
-        omega = -p.theta - self.b * math.sin(ebt) - self.b_bar * sat(ebt / d)
+        omega = -p.theta - self.b * sin(ebt) - self.b_bar * sat(ebt / d)
         return pa.Control(u=self.servo * (v_pse - v), omega=omega), e
 
 
