@@ -265,3 +265,27 @@ fn a_killed_python_vehicle_is_restarted_and_drives_again() {
     assert_eq!(t["/vehicle/3/control"].len(), 2500);
     assert_eq!(t["/vehicle/3/v2v"].len(), 2500);
 }
+
+#[test]
+fn a_python_vehicle_without_a_record_drives_the_same_and_is_absent_from_the_recording() {
+    let dir = TempDir::new("python-no-record");
+    let scenario = dir.path("scenario.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"python-no-record\"\n[[vehicles]]\nid = 3\ncontroller = \"c3\"\n",
+    )
+    .unwrap();
+    let agent = format!(
+        "3='{}' -c 'import platoon_agent as pa, runpy; \
+         pa.run(runpy.run_path(\"{REPO}/examples/c3.py\")[\"C3\"], record=False)'",
+        python_with_agent().display()
+    );
+    let python = lockstep_run(&dir, "no-record", &scenario, "2", Some(&agent));
+    let built_in = lockstep_run(&dir, "built-in", &scenario, "2", None);
+    assert!(built_in["/plant/truth"] == python["/plant/truth"]);
+    for stream in ["control", "v2v", "observer"] {
+        let topic = format!("/vehicle/3/{stream}");
+        assert!(python.get(&topic).is_none_or(|m| m.is_empty()), "{topic}");
+        assert_eq!(python[&format!("/vehicle/4/{stream}")].len(), 2000);
+    }
+}

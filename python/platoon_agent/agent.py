@@ -631,7 +631,8 @@ def run(
     predecessor's low-passed path curvature (`geometry.Arc`). A neighbour ahead that runs the
     proposed method, C1 or C2 couples them into its own law (8).
 
-    `record=False` publishes no `AgentRecord` (today the run needs it: see section 6).
+    `record=False` publishes no `AgentRecord`: the vehicle's `/vehicle/<i>/control`, `v2v` and
+    `observer` streams are then absent from the recording (section 6).
     `rear=False` does not subscribe to the rear neighbour's beacons (`rear` is always `None`):
     a step that never looks at them saves taking them in.
     `yields`: `sched_yield` calls before a wait blocks (default `PLATOON_YIELDS` or 20).
