@@ -39,50 +39,12 @@
 //!
 //! [`PlatoonController`]: crate::PlatoonController
 
+pub use crate::process::Agent;
 use crate::process::{check_vehicle, run_loop};
-use crate::{AgentOutput, AgentProcessError, FollowerAgent, Side, VehicleAgent};
+use crate::AgentProcessError;
 use platoon_ipc::{RunEnvironment, RunEnvironmentError, RunNamespace};
-use platoon_model::{Beacon, Scenario, SensorSample};
+use platoon_model::Scenario;
 use std::process::ExitCode;
-
-/// A vehicle's brain, as the transport loop ([`run`]) drives it. Per step the loop hands it
-/// every neighbour beacon that arrived ([`Agent::receive`]), then asks for the step
-/// ([`Agent::step`]) and publishes the beacon, the record and the control it returns.
-pub trait Agent {
-    /// The beacon sent before step 0 (`step` 0, `announce` 1; it stands for step -1), from the
-    /// step-0 sample.
-    fn announce(&mut self, sensor: &SensorSample) -> Beacon;
-    /// A beacon of a neighbour arrived (in the order sent; repeats and beacons of the current
-    /// step or later are the agent's to ignore, `docs/AGENT-PROTOCOL.md` section 7).
-    fn receive(&mut self, side: Side, beacon: &Beacon);
-    /// Step `sensor.step`: the control, the beacon and (followers) the telemetry. Every
-    /// `vehicle` field must be the agent's own vehicle, and the leader has no telemetry.
-    fn step(&mut self, sensor: &SensorSample) -> AgentOutput;
-}
-
-impl Agent for VehicleAgent {
-    fn announce(&mut self, sensor: &SensorSample) -> Beacon {
-        VehicleAgent::announce(self, sensor)
-    }
-    fn receive(&mut self, side: Side, beacon: &Beacon) {
-        VehicleAgent::receive(self, side, beacon)
-    }
-    fn step(&mut self, sensor: &SensorSample) -> AgentOutput {
-        VehicleAgent::step(self, sensor)
-    }
-}
-
-impl Agent for FollowerAgent {
-    fn announce(&mut self, sensor: &SensorSample) -> Beacon {
-        FollowerAgent::announce(self, sensor)
-    }
-    fn receive(&mut self, side: Side, beacon: &Beacon) {
-        FollowerAgent::receive(self, side, beacon)
-    }
-    fn step(&mut self, sensor: &SensorSample) -> AgentOutput {
-        FollowerAgent::step(self, sensor)
-    }
-}
 
 /// Why a client agent stopped before the plant said stop.
 #[derive(Debug, thiserror::Error)]
@@ -214,7 +176,7 @@ mod tests {
 
     #[test]
     fn a_custom_law_computing_the_built_in_one_gives_the_built_in_outputs_bit_for_bit() {
-        use crate::{Command, FollowerStep, Law, PlatoonController};
+        use crate::{Command, FollowerStep, Law, PlatoonController, VehicleAgent};
         use platoon_model::ObserverTelemetry;
         // a law of the user's own that only passes through the built-in one
         #[derive(Clone)]

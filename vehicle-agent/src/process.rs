@@ -10,8 +10,7 @@
 //!
 //! [`Delivery::Latest`]: platoon_model::topics::Delivery::Latest
 
-use crate::client::Agent;
-use crate::{Side, VehicleAgent};
+use crate::{AgentOutput, FollowerAgent, Side, VehicleAgent};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -140,6 +139,45 @@ impl Ports {
     }
 }
 
+/// A vehicle's brain, as the transport loop ([`run_loop`]; `client::run`) drives it. Per step the loop hands it
+/// every neighbour beacon that arrived ([`Agent::receive`]), then asks for the step
+/// ([`Agent::step`]) and publishes the beacon, the record and the control it returns.
+pub trait Agent {
+    /// The beacon sent before step 0 (`step` 0, `announce` 1; it stands for step -1), from the
+    /// step-0 sample.
+    fn announce(&mut self, sensor: &SensorSample) -> Beacon;
+    /// A beacon of a neighbour arrived (in the order sent; repeats and beacons of the current
+    /// step or later are the agent's to ignore, `docs/AGENT-PROTOCOL.md` section 7).
+    fn receive(&mut self, side: Side, beacon: &Beacon);
+    /// Step `sensor.step`: the control, the beacon and (followers) the telemetry. Every
+    /// `vehicle` field must be the agent's own vehicle, and the leader has no telemetry.
+    fn step(&mut self, sensor: &SensorSample) -> AgentOutput;
+}
+
+impl Agent for VehicleAgent {
+    fn announce(&mut self, sensor: &SensorSample) -> Beacon {
+        VehicleAgent::announce(self, sensor)
+    }
+    fn receive(&mut self, side: Side, beacon: &Beacon) {
+        VehicleAgent::receive(self, side, beacon)
+    }
+    fn step(&mut self, sensor: &SensorSample) -> AgentOutput {
+        VehicleAgent::step(self, sensor)
+    }
+}
+
+impl Agent for FollowerAgent {
+    fn announce(&mut self, sensor: &SensorSample) -> Beacon {
+        FollowerAgent::announce(self, sensor)
+    }
+    fn receive(&mut self, side: Side, beacon: &Beacon) {
+        FollowerAgent::receive(self, side, beacon)
+    }
+    fn step(&mut self, sensor: &SensorSample) -> AgentOutput {
+        FollowerAgent::step(self, sensor)
+    }
+}
+
 /// Runs vehicle `vehicle` of `scenario` in namespace `ns` until the plant says stop. In
 /// `realtime`, a `delay` fault makes the agent really late (it sleeps before it publishes);
 /// in lockstep the plant applies the control late. With `floor`, the agent answers every step
@@ -166,7 +204,7 @@ pub(crate) fn check_vehicle(scenario: &Scenario, vehicle: usize) -> Result<(), A
 }
 
 /// The transport loop of an agent process (join, announcement, control steps, stop) around
-/// `agent`; [`run_agent_process`] and [`crate::client::run`].
+/// `agent`; [`run_agent_process`] and the client library's `run`.
 pub(crate) fn run_loop<A: Agent + ?Sized>(
     agent: &mut A,
     scenario: &Scenario,
