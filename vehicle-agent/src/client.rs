@@ -176,8 +176,11 @@ mod tests {
 
     #[test]
     fn a_custom_law_computing_the_built_in_one_gives_the_built_in_outputs_bit_for_bit() {
-        use crate::{Command, FollowerStep, Law, PlatoonController, VehicleAgent};
+        use crate::{
+            AgentOutput, Command, FollowerStep, Law, PlatoonController, Side, VehicleAgent,
+        };
         use platoon_model::ObserverTelemetry;
+        use platoon_model::{Beacon, SensorSample};
         // a law of the user's own that only passes through the built-in one
         #[derive(Clone)]
         struct Through(Law);
