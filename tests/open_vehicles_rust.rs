@@ -14,10 +14,10 @@ mod common;
 use common::*;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
-use std::process::Command;
 
 /// The example's binary, next to `platoon` in the same target directory. `cargo test
-/// --release --workspace` builds it; a test of the `platoon` package alone does not.
+/// --release --workspace` builds it (for the example's own test,
+/// `examples/rust-agent/tests/outside_a_run.rs`); a test of the `platoon` package alone does not.
 fn example_agent() -> PathBuf {
     let platoon = PathBuf::from(env!("CARGO_BIN_EXE_platoon"));
     let path = platoon.with_file_name("platoon-example-agent");
@@ -162,19 +162,4 @@ fn two_runs_with_the_example_agent_are_identical() {
     let diff = first_difference(&comparable(&a), &comparable(&b));
     assert!(diff.is_none(), "two runs differ: {}", diff.unwrap());
     assert_eq!(ma["details"], mb["details"]);
-}
-
-#[test]
-fn outside_a_run_the_example_agent_exits_2_naming_the_missing_variable() {
-    let mut cmd = Command::new(example_agent());
-    for (k, _) in std::env::vars() {
-        if k.starts_with("PLATOON_") {
-            cmd.env_remove(k);
-        }
-    }
-    let o = cmd.output().unwrap();
-    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    let err = stderr(&o);
-    assert!(err.contains("PLATOON_SCENARIO is not set"), "{err}");
-    assert!(err.contains("error:"), "{err}");
 }
