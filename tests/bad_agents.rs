@@ -146,6 +146,20 @@ fn an_agent_that_never_joins_is_detected_at_step_0_and_its_vehicle_held_then_bra
     let (code, err, _) = short_run(&dir, "strict", &[&args[..], &["--strict"]].concat(), None);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("its agent did not join within"), "{err}");
+    // the run's summary says which streams the recording lacks
+    let mcap = dir.path("summary.mcap");
+    let (o, _) = output_with_pid(
+        platoon()
+            .args(["run", "--followers", "3", "--duration", "0.2"])
+            .args(["--out", mcap.to_str().unwrap()])
+            .args(args),
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let summary = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        summary.contains("vehicle 2 published no records: its /vehicle/2/control, /v2v and /observer streams are absent from the recording"),
+        "{summary}"
+    );
 }
 
 #[test]
