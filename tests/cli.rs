@@ -987,3 +987,33 @@ fn regression_bench_says_when_the_platoon_diverged_and_over_which_steps_its_rate
     let b: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     assert_eq!(b["rows"][0]["steps_run"], 1000);
 }
+
+#[test]
+fn clean_removes_what_a_dead_supervisors_run_left_and_nothing_of_a_live_one() {
+    // a pid that is no longer alive: a child that has exited and been reaped
+    let mut dead = std::process::Command::new("true").spawn().unwrap();
+    let dead_pid = dead.id();
+    dead.wait().unwrap();
+    let stale = std::path::PathBuf::from(format!("/dev/shm/plt{dead_pid}x0badc0de_clean-test"));
+    let live = std::path::PathBuf::from(format!(
+        "/dev/shm/plt{}x0badc0de_clean-test",
+        std::process::id()
+    ));
+    std::fs::write(&stale, b"left by a SIGKILLed supervisor").unwrap();
+    std::fs::write(&live, b"a run that still runs").unwrap();
+    let o = platoon(&["clean"]);
+    let live_kept = live.exists();
+    let _ = std::fs::remove_file(&live);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(!stale.exists(), "the dead run's file is left");
+    assert!(
+        live_kept,
+        "the file of a run whose supervisor lives was removed"
+    );
+    // (a run of a test beside this one may have swept the stale file first: every run does)
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("platoon clean: removed") || out.contains("platoon clean: nothing"),
+        "{out}"
+    );
+}

@@ -8,6 +8,7 @@
 
 mod bench;
 mod child;
+mod clean;
 mod compare;
 mod info;
 mod inspect;
@@ -48,6 +49,8 @@ pub enum Command {
     Show(ScenarioArgs),
     /// Print the JSON Schema of a resolved scenario.
     Schema,
+    /// Remove what runs whose supervisor is gone (killed by SIGKILL) left in shared memory.
+    Clean,
     /// Measure steps/s per platoon size: fused, the process floor, lockstep, lockstep recorded.
     Bench(bench::BenchArgs),
     /// Run a grid of fused runs over scenario keys, controllers, seeds and faults in parallel;
@@ -98,6 +101,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Compare(args) => compare::run(args),
         Command::Show(args) => show::run(&args),
         Command::Schema => schema::run(),
+        Command::Clean => clean::run(),
         Command::Bench(args) => bench::run(args),
         Command::Sweep(args) => sweep::run(args),
         Command::Info(args) => info::run(&args),
