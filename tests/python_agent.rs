@@ -24,7 +24,6 @@ fn python_with_agent() -> PathBuf {
         .get_or_init(|| {
             let python_dir = Path::new(REPO).join("python");
             let requirements = python_dir.join("requirements.txt");
-            let pins = std::fs::read_to_string(&requirements).unwrap();
             let mut sources = std::fs::read_to_string(python_dir.join("pyproject.toml")).unwrap();
             let package = python_dir.join("platoon_agent");
             let mut files: Vec<PathBuf> = std::fs::read_dir(&package)
@@ -39,44 +38,12 @@ fn python_with_agent() -> PathBuf {
                 sources.push_str(&std::fs::read_to_string(f).unwrap());
             }
             let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
-            std::fs::create_dir_all(tmp).unwrap();
-            let venv = tmp.join("platoon-agent-venv");
-            let python = venv.join("bin").join("python");
-            let lock = std::fs::File::create(tmp.join("platoon-agent-venv.lock")).unwrap();
-            use std::os::fd::AsRawFd;
-            // SAFETY: flock on a descriptor owned here; released when `lock` drops.
-            assert_eq!(unsafe { libc::flock(lock.as_raw_fd(), libc::LOCK_EX) }, 0);
-            let run = |cmd: &mut Command| {
-                let o = cmd
-                    .output()
-                    .unwrap_or_else(|e| panic!("{cmd:?}: {e} (python3 is needed)"));
-                assert!(
-                    o.status.success(),
-                    "{cmd:?} failed:\n{}{}",
-                    String::from_utf8_lossy(&o.stdout),
-                    String::from_utf8_lossy(&o.stderr)
-                );
-            };
-            let pip = |args: &[&str]| {
-                let mut cmd = Command::new(&python);
-                cmd.args([
-                    "-m",
-                    "pip",
-                    "install",
-                    "--quiet",
-                    "--disable-pip-version-check",
-                ])
-                .arg("--no-input")
-                .args(args);
-                cmd
-            };
-            let deps_stamp = venv.join("platoon-requirements.txt");
-            if !std::fs::read_to_string(&deps_stamp).is_ok_and(|s| s == pins) {
-                let _ = std::fs::remove_dir_all(&venv);
-                run(Command::new("python3").args(["-m", "venv"]).arg(&venv));
-                run(&mut pip(&["-r", requirements.to_str().unwrap()]));
-                std::fs::write(&deps_stamp, &pins).unwrap();
-            }
+            let (python, _lock) = pinned_venv("platoon-agent-venv", &requirements, |_| true);
+            let venv = python
+                .parent()
+                .and_then(Path::parent)
+                .unwrap()
+                .to_path_buf();
             let package_stamp = venv.join("platoon-agent-sources.txt");
             if !std::fs::read_to_string(&package_stamp).is_ok_and(|s| s == sources) {
                 let copy = tmp.join("platoon-agent-src");
@@ -91,11 +58,11 @@ fn python_with_agent() -> PathBuf {
                     let to = copy.join("platoon_agent").join(f.file_name().unwrap());
                     std::fs::copy(f, to).unwrap();
                 }
-                run(&mut pip(&[
-                    "--no-deps",
-                    "--force-reinstall",
-                    copy.to_str().unwrap(),
-                ]));
+                run_checked(
+                    pip_install(&python)
+                        .args(["--no-deps", "--force-reinstall"])
+                        .arg(&copy),
+                );
                 std::fs::write(&package_stamp, &sources).unwrap();
             }
             python

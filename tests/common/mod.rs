@@ -280,8 +280,7 @@ pub fn wait_with_timeout(child: &mut Child, timeout: Duration) -> std::process::
 
 /// A Python that has the PyPI packages of `tests/validate_mcap.requirements.txt`: the system
 /// `python3` if it imports them, else a virtual environment under the target directory with
-/// exactly those versions, made once and reused (a `flock` keeps parallel test processes from
-/// making it twice; a stamp holding the requirements tells a finished one).
+/// exactly those versions ([`pinned_venv`]).
 pub fn python_with_reader() -> PathBuf {
     static PYTHON: OnceLock<PathBuf> = OnceLock::new();
     PYTHON
@@ -296,55 +295,77 @@ pub fn python_with_reader() -> PathBuf {
             if imports(Path::new("python3")) {
                 return PathBuf::from("python3");
             }
-            let requirements = concat!(
+            let requirements = Path::new(concat!(
                 env!("CARGO_MANIFEST_DIR"),
                 "/../tests/validate_mcap.requirements.txt"
-            );
-            let pins = std::fs::read_to_string(requirements).unwrap();
-            let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
-            std::fs::create_dir_all(tmp).unwrap();
-            let venv = tmp.join("validate-mcap-venv");
-            let python = venv.join("bin").join("python");
-            let stamp = venv.join("platoon-requirements.txt");
-            let lock = std::fs::File::create(tmp.join("validate-mcap-venv.lock")).unwrap();
-            use std::os::fd::AsRawFd;
-            // SAFETY: flock on a descriptor owned here; released when `lock` drops.
-            assert_eq!(unsafe { libc::flock(lock.as_raw_fd(), libc::LOCK_EX) }, 0);
-            let ready = std::fs::read_to_string(&stamp).is_ok_and(|s| s == pins);
-            if ready && imports(&python) {
-                return python;
-            }
-            let _ = std::fs::remove_dir_all(&venv);
-            let run = |cmd: &mut Command| {
-                let o = cmd
-                    .output()
-                    .unwrap_or_else(|e| panic!("{cmd:?}: {e} (python3 is needed)"));
-                assert!(
-                    o.status.success(),
-                    "{cmd:?} failed:\n{}{}",
-                    String::from_utf8_lossy(&o.stdout),
-                    String::from_utf8_lossy(&o.stderr)
-                );
-            };
-            run(Command::new("python3").args(["-m", "venv"]).arg(&venv));
-            run(Command::new(&python)
-                .args([
-                    "-m",
-                    "pip",
-                    "install",
-                    "--quiet",
-                    "--disable-pip-version-check",
-                ])
-                .args(["--no-input", "-r", requirements]));
-            std::fs::write(&stamp, &pins).unwrap();
+            ));
+            let (python, _lock) = pinned_venv("validate-mcap-venv", requirements, imports);
             assert!(
                 imports(&python),
-                "{} lacks the packages of {requirements}",
-                python.display()
+                "{} lacks the packages of {}",
+                python.display(),
+                requirements.display()
             );
             python
         })
         .clone()
+}
+
+/// The Python of the virtual environment `name` under the target directory, with exactly the
+/// PyPI packages of `requirements`: made once and reused while a stamp holding the
+/// requirements says it is finished and `ready` accepts it. A `flock` keeps parallel test
+/// processes from making it twice; it is held until the returned file drops, so the caller may
+/// install more into the environment first.
+pub fn pinned_venv(
+    name: &str,
+    requirements: &Path,
+    ready: impl Fn(&Path) -> bool,
+) -> (PathBuf, std::fs::File) {
+    let pins = std::fs::read_to_string(requirements).unwrap();
+    let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
+    std::fs::create_dir_all(tmp).unwrap();
+    let venv = tmp.join(name);
+    let python = venv.join("bin").join("python");
+    let stamp = venv.join("platoon-requirements.txt");
+    let lock = std::fs::File::create(tmp.join(format!("{name}.lock"))).unwrap();
+    use std::os::fd::AsRawFd;
+    // SAFETY: flock on a descriptor owned here; released when `lock` drops.
+    assert_eq!(unsafe { libc::flock(lock.as_raw_fd(), libc::LOCK_EX) }, 0);
+    let finished = std::fs::read_to_string(&stamp).is_ok_and(|s| s == pins);
+    if !(finished && ready(&python)) {
+        let _ = std::fs::remove_dir_all(&venv);
+        run_checked(Command::new("python3").args(["-m", "venv"]).arg(&venv));
+        run_checked(pip_install(&python).arg("-r").arg(requirements));
+        std::fs::write(&stamp, &pins).unwrap();
+    }
+    (python, lock)
+}
+
+/// `python -m pip install`, quietly and without questions; the caller adds what to install.
+pub fn pip_install(python: &Path) -> Command {
+    let mut cmd = Command::new(python);
+    cmd.args([
+        "-m",
+        "pip",
+        "install",
+        "--quiet",
+        "--disable-pip-version-check",
+    ])
+    .arg("--no-input");
+    cmd
+}
+
+/// Runs `cmd`, which must succeed (its output is in the panic otherwise).
+pub fn run_checked(cmd: &mut Command) {
+    let o = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("{cmd:?}: {e} (python3 is needed)"));
+    assert!(
+        o.status.success(),
+        "{cmd:?} failed:\n{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 /// A finished recording holds whole steps only: every per-step topic has as many messages as

@@ -344,10 +344,9 @@ fn run_test_hook(
 
 /// The test hook's broken control at step `k` (`r` as it is published).
 fn break_protocol(hook: Option<(TestHook, u64)>, k: u64, r: &mut AgentRecord) {
-    let Some((hook, at)) = hook.filter(|(_, at)| *at == k) else {
+    let Some((hook, _)) = hook.filter(|(_, at)| *at == k) else {
         return;
     };
-    let _ = at;
     match hook {
         TestHook::WrongStep => r.control.step = k + 5,
         TestHook::WrongVehicle => r.control.vehicle += 100,
