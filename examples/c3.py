@@ -35,7 +35,7 @@ class C3(pa.Agent):
     def __init__(self, env: pa.Env) -> None:
         super().__init__(env)
         s = env.scenario
-        c = s["controller"]
+        c = env.controller  # its own gains, else the platoon's
         self.k_x, self.k_y, self.k_theta = c["c3"]["k_x"], c["c3"]["k_y"], c["c3"]["k_theta"]
         self.servo = c["velocity_servo_gain"]
         self.l = env.look_ahead

@@ -34,7 +34,7 @@ class Follow(pa.Agent):
     def __init__(self, env: pa.Env) -> None:
         super().__init__(env)
         s = env.scenario
-        c = s["controller"]
+        c = env.controller  # its own gains, else the platoon's
         g = c["c2"]
         self.a, self.a_bar, self.b, self.b_bar, self.d = (
             g["a"], g["a_bar"], g["b"], g["b_bar"], g["d"]

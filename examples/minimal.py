@@ -10,7 +10,7 @@ import platoon_agent as pa
 from platoon_agent.geometry import Arc
 
 ENV = pa.env()
-arc = Arc(ENV.look_ahead, ENV.scenario["controller"]["curvature_tau"], ENV.dt)
+arc = Arc(ENV.look_ahead, ENV.controller["curvature_tau"], ENV.dt)
 
 
 def step(sensor, predecessor, rear):

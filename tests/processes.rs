@@ -809,37 +809,62 @@ fn regression_a_recorder_behind_the_plant_still_gets_every_record_of_a_short_run
 
 #[test]
 fn a_heterogeneous_platoon_in_lockstep_equals_fused_bit_for_bit_and_differs_from_the_uniform_one() {
-    // tests/fixtures/heterogeneous.toml: vehicle 3 on C3, vehicle 5 on C2, the rest proposed.
+    // tests/fixtures/heterogeneous.toml: vehicle 3 on C3, vehicle 5 on C2, the rest proposed;
+    // heterogeneous-gains.toml: vehicle 2 with its own gains, look-ahead and length, vehicle 4
+    // on C3 with its own gains.
     let dir = TempDir::new("heterogeneous");
-    let fixture = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../tests/fixtures/heterogeneous.toml"
-    );
-    let mut recorded = Vec::new();
-    for (name, mode, file) in [
-        ("lockstep", "lockstep", Some(fixture)),
-        ("fused", "fused", Some(fixture)),
-        ("uniform", "fused", None),
-    ] {
-        let mcap = dir.path(&format!("{name}.mcap"));
-        let mut args = vec!["run"];
-        args.extend(file);
-        args.extend(["--mode", mode, "--quiet", "--out", mcap.to_str().unwrap()]);
-        args.extend(["--duration", "2"]);
-        let o = run(&args);
-        assert_eq!(o.status.code(), Some(0), "{name}: {}", stderr(&o));
-        recorded.push(data_topics(&read_mcap(&mcap)));
-    }
-    assert_eq!(recorded[0], recorded[1], "lockstep differs from fused");
-    assert_eq!(recorded[0]["/plant/truth"].len(), 2000);
-    // the methods of vehicles 3 and 5 change the run
-    assert_ne!(recorded[0]["/plant/truth"], recorded[2]["/plant/truth"]);
-    // every follower's streams are whole, whatever its method
-    for i in 1..=6 {
-        assert_eq!(
-            recorded[0][&format!("/vehicle/{i}/control")].len(),
-            2000,
-            "{i}"
+    let uniform = dir.path("uniform.mcap");
+    let o = run(&[
+        "run",
+        "--mode",
+        "fused",
+        "--quiet",
+        "--duration",
+        "2",
+        "--out",
+        uniform.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "uniform: {}", stderr(&o));
+    let uniform = data_topics(&read_mcap(&uniform));
+    for fixture in ["heterogeneous", "heterogeneous-gains"] {
+        let file = format!(
+            "{}/../tests/fixtures/{fixture}.toml",
+            env!("CARGO_MANIFEST_DIR")
         );
+        let mut recorded = Vec::new();
+        for mode in ["lockstep", "fused"] {
+            let mcap = dir.path(&format!("{fixture}-{mode}.mcap"));
+            let o = run(&[
+                "run",
+                &file,
+                "--mode",
+                mode,
+                "--quiet",
+                "--duration",
+                "2",
+                "--out",
+                mcap.to_str().unwrap(),
+            ]);
+            assert_eq!(o.status.code(), Some(0), "{fixture} {mode}: {}", stderr(&o));
+            recorded.push(data_topics(&read_mcap(&mcap)));
+        }
+        assert_eq!(
+            recorded[0], recorded[1],
+            "{fixture}: lockstep differs from fused"
+        );
+        assert_eq!(recorded[0]["/plant/truth"].len(), 2000);
+        // the vehicles' own settings change the run
+        assert_ne!(
+            recorded[0]["/plant/truth"], uniform["/plant/truth"],
+            "{fixture}"
+        );
+        // every follower's streams are whole, whatever its method
+        for i in 1..=6 {
+            assert_eq!(
+                recorded[0][&format!("/vehicle/{i}/control")].len(),
+                2000,
+                "{fixture}: {i}"
+            );
+        }
     }
 }

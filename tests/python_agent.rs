@@ -142,14 +142,14 @@ fn truth_difference(a: &[Vec<u8>], b: &[Vec<u8>]) -> (f64, f64) {
 
 /// Vehicle 3 of the paper scenario on `controller`, built in and as `examples/<example>.py`:
 /// the same truth at every step (within 1e-6 m and rad, and in fact bit for bit), and the same
-/// controls and beacons of vehicle 3.
-fn python_vehicle_equals_built_in(controller: &str, example: &str, duration: &str) {
+/// controls and beacons of vehicle 3. `own` is more of vehicle 3's `[[vehicles]]` entry.
+fn python_vehicle_equals_built_in(controller: &str, example: &str, duration: &str, own: &str) {
     let dir = TempDir::new(&format!("python-{example}"));
     let scenario = dir.path("scenario.toml");
     std::fs::write(
         &scenario,
         format!(
-            "name = \"python-{example}\"\n[[vehicles]]\nid = 3\ncontroller = \"{controller}\"\n"
+            "name = \"python-{example}\"\n[[vehicles]]\nid = 3\ncontroller = \"{controller}\"\n{own}"
         ),
     )
     .unwrap();
@@ -177,14 +177,26 @@ fn python_vehicle_equals_built_in(controller: &str, example: &str, duration: &st
 
 #[test]
 fn a_python_c3_vehicle_equals_the_built_in_c3_bit_for_bit() {
-    python_vehicle_equals_built_in("c3", "c3", "4");
+    python_vehicle_equals_built_in("c3", "c3", "4", "");
+}
+
+#[test]
+fn a_python_c3_vehicle_with_its_own_gains_and_look_ahead_equals_the_built_in_one() {
+    // the example takes its gains and look-ahead from `pa.env()`: the vehicle's own
+    python_vehicle_equals_built_in(
+        "c3",
+        "c3",
+        "2",
+        "look_ahead = 0.6\n[vehicles.gains]\ncurvature_tau = 0.2\nvelocity_servo_gain = 40.0\n\
+         [vehicles.gains.c3]\nk_x = 2.0\nk_theta = 2.5\n",
+    );
 }
 
 #[test]
 fn a_python_follow_vehicle_equals_the_built_in_follow_bit_for_bit() {
     // the platoon diverges at 3.3 s with vehicle 3 on follow (README, "Mixed platoons"); vehicle
     // 3 is in the low-speed mode from 0.7 s on, again and again
-    python_vehicle_equals_built_in("follow", "follow", "3");
+    python_vehicle_equals_built_in("follow", "follow", "3", "");
 }
 
 #[test]

@@ -125,7 +125,8 @@ pub fn rk4_step(
 pub struct Plant {
     dt: f64,
     substeps: u32,
-    look_ahead: f64,
+    /// The look-ahead l of (2) of vehicles 0..=n (the leader's is not used) [m].
+    look_ahead: Vec<f64>,
     step: u64,
     states: Vec<VehicleState>,
     /// Control applied over the last interval (initially: omega(0), no acceleration).
@@ -171,7 +172,7 @@ impl Plant {
         Plant {
             dt: scenario.time.dt,
             substeps: scenario.plant.substeps,
-            look_ahead: scenario.platoon.look_ahead,
+            look_ahead: (0..n).map(|i| scenario.look_ahead_of(i)).collect(),
             step: 0,
             states,
             held,
@@ -310,11 +311,9 @@ impl Plant {
         }
         for i in 1..n {
             let pred = self.states[i - 1].posture();
-            let alpha = arc_angle(self.look_ahead, self.truth_curvature[i - 1].value());
-            let e = relative_errors(
-                &self.states[i].posture(),
-                &target_posture(&pred, self.look_ahead, alpha),
-            );
+            let l = self.look_ahead[i];
+            let alpha = arc_angle(l, self.truth_curvature[i - 1].value());
+            let e = relative_errors(&self.states[i].posture(), &target_posture(&pred, l, alpha));
             out.errors.push(ErrorTruth {
                 id: i as u32,
                 e_x: e.e_x,
@@ -481,6 +480,34 @@ mod tests {
             assert!(e.e_x.abs() < 1e-12 && e.e_y.abs() < 1e-12);
         }
         assert!((truth.vehicles[0].x - (10.0 + 3.0 * 0.1)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn truth_errors_of_a_heterogeneous_platoon_use_each_followers_own_look_ahead() {
+        let mut s = Scenario::resolve_text(
+            "test",
+            "[platoon]\nfollowers = 3\n[[vehicles]]\nid = 2\nlook_ahead = 0.8\n",
+        )
+        .unwrap();
+        s.noise.velocity_ratio = 0.0;
+        s.noise.omega_ratio = 0.0;
+        // on a straight line, vehicle 2 sits 0.8 m behind vehicle 1, the others 0.5 m
+        let x = [10.0, 9.5, 8.7, 8.2];
+        s.initial.postures = x.iter().map(|&x| [x, 2.0, 0.0]).collect();
+        let mut truth = TruthSample::default();
+        Plant::new(&s).truth(&mut truth);
+        for e in &truth.errors {
+            assert!(e.e_x.abs() < 1e-12 && e.e_y.abs() < 1e-12, "{e:?}");
+        }
+        // with the platoon's look-ahead, vehicle 2 would be 0.3 m behind its target
+        s.vehicles.clear();
+        Plant::new(&s).truth(&mut truth);
+        assert!(
+            (truth.errors[1].e_x.abs() - 0.3).abs() < 1e-12,
+            "{:?}",
+            truth.errors[1]
+        );
+        assert!(truth.errors[0].e_x.abs() < 1e-12 && truth.errors[2].e_x.abs() < 1e-12);
     }
 
     #[test]

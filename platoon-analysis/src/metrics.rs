@@ -163,7 +163,8 @@ pub struct ChannelEstimation {
 /// Accumulates ground truth (and optionally observer telemetry) of one run, step by step.
 pub struct MetricsAccumulator {
     dt: f64,
-    vehicle_length: f64,
+    /// Of vehicles 0..=n [m].
+    vehicle_lengths: Vec<f64>,
     windows: Windows,
     steps: u64,
     /// Truth samples from t = [`SETTLED_FROM_S`] on.
@@ -191,7 +192,7 @@ impl MetricsAccumulator {
             .min(MAX_RESERVE);
         Self {
             dt: scenario.time.dt,
-            vehicle_length: scenario.platoon.vehicle_length,
+            vehicle_lengths: scenario.vehicle_lengths(),
             mode_steps: vec![[0; Mode::ALL.len()]; n + 1],
             collisions: 0,
             deadline_misses: 0,
@@ -259,7 +260,7 @@ impl MetricsAccumulator {
 
         for (i, follower) in self.followers.iter_mut().enumerate() {
             if i + 1 < truth.vehicles.len() {
-                let gap = gap_of(truth, i + 1, self.vehicle_length);
+                let gap = gap_of(truth, i + 1, &self.vehicle_lengths);
                 if gap.is_finite() {
                     follower.min_gap = follower.min_gap.min(gap);
                 }

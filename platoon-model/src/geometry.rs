@@ -140,10 +140,10 @@ pub fn relative_errors_from_sensed(pred: &RelativePose, l: f64, alpha: f64) -> R
 }
 
 /// Bumper-to-bumper gap between a vehicle and its predecessor [m]: the distance of their
-/// centres minus the vehicle length (vehicles of equal length, centres on the platoon's path);
-/// below zero they collide.
-pub fn bumper_gap(vehicle: &Posture, predecessor: &Posture, length: f64) -> f64 {
-    (predecessor.position() - vehicle.position()).norm() - length
+/// centres minus half of each one's length (centres on the platoon's path); below zero they
+/// collide. Of two vehicles of length `l`, the centre distance minus `l` exactly.
+pub fn bumper_gap(vehicle: &Posture, predecessor: &Posture, length: f64, pred_length: f64) -> f64 {
+    (predecessor.position() - vehicle.position()).norm() - 0.5 * (length + pred_length)
 }
 
 /// Curvature `omega / v` of a path driven at speed `v` and yaw rate `omega`; 0 when the
@@ -339,9 +339,17 @@ mod tests {
     fn bumper_gap_is_centre_distance_minus_length_and_symmetric() {
         let a = Posture::new(1.0, 2.0, 0.3);
         let b = Posture::new(1.3, 2.4, -2.0);
-        assert!((bumper_gap(&a, &b, 0.3) - 0.2).abs() < 1e-12);
-        assert_eq!(bumper_gap(&a, &b, 0.3), bumper_gap(&b, &a, 0.3));
-        assert!(bumper_gap(&a, &b, 0.6) < 0.0);
+        assert!((bumper_gap(&a, &b, 0.3, 0.3) - 0.2).abs() < 1e-12);
+        assert_eq!(bumper_gap(&a, &b, 0.3, 0.3), bumper_gap(&b, &a, 0.3, 0.3));
+        assert!(bumper_gap(&a, &b, 0.6, 0.6) < 0.0);
+        // of equal lengths, exactly the centre distance minus the length
+        for l in [0.1, 0.3, 0.35, 1.7] {
+            let d = (b.position() - a.position()).norm();
+            assert_eq!(bumper_gap(&a, &b, l, l), d - l);
+        }
+        // of unequal lengths, half of each: a 0.2 m car 0.5 m behind a 0.6 m one
+        assert!((bumper_gap(&a, &b, 0.2, 0.6) - 0.1).abs() < 1e-12);
+        assert_eq!(bumper_gap(&a, &b, 0.2, 0.6), bumper_gap(&a, &b, 0.6, 0.2));
     }
 
     #[test]

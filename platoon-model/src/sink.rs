@@ -97,7 +97,8 @@ pub struct LogLine<'a> {
 /// Derives the events that follow from the data (module docs).
 #[derive(Debug, Clone)]
 pub struct EventDeriver {
-    length: f64,
+    /// Of vehicles 0..=n [m].
+    lengths: Vec<f64>,
     dt: f64,
     /// Per vehicle: the modes in force and since when each was entered.
     modes: Vec<(ModeSet, [u64; Mode::ALL.len()])>,
@@ -110,7 +111,7 @@ impl EventDeriver {
     pub fn new(scenario: &Scenario) -> Self {
         let n = scenario.platoon.followers + 1;
         EventDeriver {
-            length: scenario.platoon.vehicle_length,
+            lengths: scenario.vehicle_lengths(),
             dt: scenario.time.dt,
             modes: vec![(ModeSet::EMPTY, [0; Mode::ALL.len()]); n],
             collisions: vec![None; n],
@@ -176,7 +177,7 @@ impl EventDeriver {
                 }
             }
             if v > 0 && v < view.truth.vehicles.len() {
-                let gap = gap_of(view.truth, v, self.length);
+                let gap = gap_of(view.truth, v, &self.lengths);
                 match (&mut self.collisions[v], gap < 0.0) {
                     (None, true) => {
                         self.collisions[v] = Some((k, gap));
@@ -204,13 +205,14 @@ impl EventDeriver {
     }
 }
 
-/// The bumper-to-bumper gap of follower `v` to its predecessor in `truth` [m].
-pub fn gap_of(truth: &TruthSample, v: usize, length: f64) -> f64 {
+/// The bumper-to-bumper gap of follower `v` to its predecessor in `truth` [m], `lengths`
+/// those of vehicles 0..=n.
+pub fn gap_of(truth: &TruthSample, v: usize, lengths: &[f64]) -> f64 {
     let p = |i: usize| {
         let s = &truth.vehicles[i];
         Posture::new(s.x, s.y, s.theta)
     };
-    bumper_gap(&p(v), &p(v - 1), length)
+    bumper_gap(&p(v), &p(v - 1), lengths[v], lengths[v - 1])
 }
 
 /// The announcement of an agent as an event.

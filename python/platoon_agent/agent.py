@@ -76,7 +76,8 @@ class Env:
     followers: int
     #: `time.dt`, the control period [s].
     dt: float
-    #: `platoon.look_ahead`, l of (2) [m].
+    #: This vehicle's look-ahead l of (2) [m]: its `[[vehicles]]` entry's `look_ahead`, else
+    #: `platoon.look_ahead`.
     look_ahead: float
     #: `lockstep` or `realtime`.
     mode: str
@@ -94,6 +95,9 @@ class Env:
     window: int = 2
     #: The V2V and delay faults the agent carries out itself.
     faults: FaultSchedule = field(default=None, repr=False)  # type: ignore[assignment]
+    #: This vehicle's gains, a `[controller]` table: its `[[vehicles]]` entry's `gains` (the
+    #: resolved scenario holds the whole table), else the platoon's `[controller]`.
+    controller: Mapping[str, Any] = field(default_factory=dict, repr=False)
 
     @property
     def is_leader(self) -> bool:
@@ -125,14 +129,18 @@ def load_env(environ: Optional[Mapping[str, str]] = None) -> Env:
             ) from None
 
     scenario = _scenario_from(need("PLATOON_SCENARIO"))
+    vehicle = int(need("PLATOON_VEHICLE"))
+    own: Mapping[str, Any] = next(
+        (v for v in scenario.get("vehicles", []) if v.get("id") == vehicle), {}
+    )
     dt = float(scenario["time"]["dt"])
     faults = FaultSchedule(scenario)
     stale_steps = max(1, int(rust_round(float(scenario["degraded"]["stale_after"]) / dt)))
     return Env(
-        vehicle=int(need("PLATOON_VEHICLE")),
+        vehicle=vehicle,
         followers=int(scenario["platoon"]["followers"]),
         dt=dt,
-        look_ahead=float(scenario["platoon"]["look_ahead"]),
+        look_ahead=float(own.get("look_ahead", scenario["platoon"]["look_ahead"])),
         mode=e.get("PLATOON_MODE", "lockstep"),
         protocol=int(e.get("PLATOON_PROTOCOL", str(PROTOCOL_VERSION))),
         iox_prefix=need("PLATOON_IOX_PREFIX"),
@@ -142,6 +150,7 @@ def load_env(environ: Optional[Mapping[str, str]] = None) -> Env:
         stale_steps=stale_steps,
         window=max(stale_steps, faults.max_link_delay + 1) + 1,
         faults=faults,
+        controller=own.get("gains", scenario["controller"]),
     )
 
 
@@ -445,7 +454,7 @@ class AgentCore:
         self.measure = self.reported_omega.measure
         self.last_errors: Sequence[float] = (0.0, 0.0, 0.0)
         #: alpha of (2) for the default errors, while the step returns none of its own
-        tau = float(e.scenario.get("controller", {}).get("curvature_tau", 0.1))
+        tau = float(e.controller.get("curvature_tau", 0.1))
         self.arc: Optional[Arc] = Arc(e.look_ahead, tau, e.dt) if i > 0 else None
         self.last_pred: Optional[tuple[float, float]] = None
         self._tm_addr = _addressof(rec.telemetry)

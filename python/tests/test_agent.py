@@ -34,6 +34,22 @@ class Environment(unittest.TestCase):
         self.assertFalse(from_text.is_leader or from_text.is_tail)
         self.assertTrue(make_env(text, 6).is_tail and make_env(text, 0).is_leader)
 
+    def test_a_vehicle_of_its_own_has_its_look_ahead_and_gains_and_the_others_the_platoons(
+        self,
+    ) -> None:
+        text = golden()["scenario"]
+        self.assertEqual(make_env(text, 3).controller["c3"]["k_x"], 1.5)
+        # a resolved `[[vehicles]]` entry holds the whole `[controller]` table as its gains
+        table = text[text.index("[controller]") : text.index("[metrics]")]
+        table = table.replace("[controller", "[vehicles.gains").replace(
+            "[vehicles.gains.c3]\nk_x = 1.5", "[vehicles.gains.c3]\nk_x = 2.5"
+        )
+        mixed = f"{text}\n[[vehicles]]\nid = 3\nlook_ahead = 0.4\n\n{table}"
+        own, other = make_env(mixed, 3), make_env(mixed, 2)
+        self.assertEqual((own.look_ahead, own.controller["c3"]["k_x"]), (0.4, 2.5))
+        self.assertEqual(own.controller["proposed"], other.controller["proposed"])
+        self.assertEqual((other.look_ahead, other.controller["c3"]["k_x"]), (0.5, 1.5))
+
     def test_a_missing_variable_is_named(self) -> None:
         with self.assertRaisesRegex(RuntimeError, "PLATOON_VEHICLE"):
             pa.load_env({"PLATOON_SCENARIO": golden()["scenario"]})

@@ -123,6 +123,9 @@ fn follower(s: &Scenario, id: u32, kind: ControllerKind) -> String {
     s.vehicles = vec![VehicleSpec {
         id: id as usize,
         controller: Some(kind),
+        look_ahead: None,
+        vehicle_length: None,
+        gains: None,
     }];
     let mut f = FollowerAgent::new(&s, id);
     let (first, _, _) = drive(id, 0, s.time.dt);

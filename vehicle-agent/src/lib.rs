@@ -352,7 +352,7 @@ impl Law {
     /// The built-in law of follower `id` of `scenario`: its own method (`[[vehicles]]`) or the
     /// platoon's, with the scenario's gains.
     pub fn built_in(scenario: &Scenario, id: u32) -> Law {
-        let c = &scenario.controller;
+        let c = scenario.gains_of(id as usize);
         let h = scenario.time.dt;
         match scenario.controller_of(id as usize) {
             ControllerKind::Proposed => Law::Proposed(ProposedLaw::new(c, true, h)),
@@ -428,7 +428,7 @@ impl FollowerAgent {
 
     /// Follower `id` of `scenario` running `law` in the pipeline of its method.
     pub fn with_law(scenario: &Scenario, id: u32, law: Law) -> Self {
-        let c = &scenario.controller;
+        let c = scenario.gains_of(id as usize);
         let kind = scenario.controller_of(id as usize);
         let h = scenario.time.dt;
         let uncoupled = matches!(kind, ControllerKind::C3 | ControllerKind::Follow);
@@ -438,7 +438,7 @@ impl FollowerAgent {
         FollowerAgent {
             id,
             h,
-            look_ahead: scenario.platoon.look_ahead,
+            look_ahead: scenario.look_ahead_of(i),
             lambda: if uncoupled { 1.0 } else { c.lambda },
             is_tail: i == scenario.platoon.followers,
             use_arc: kind != ControllerKind::Follow,
@@ -463,10 +463,11 @@ impl FollowerAgent {
             low_speed: false,
             reported_omega: ReportedOmega::new(scenario, id),
             neighbours: c.neighbours,
+            // the rear neighbour's errors (3) are its own: its look-ahead, its curvature filter
             rear_predictor: RearPredictor::new(
                 h,
-                scenario.platoon.look_ahead,
-                c.curvature_tau,
+                scenario.look_ahead_of(i + 1),
+                scenario.gains_of(i + 1).curvature_tau,
                 limits.window,
             ),
         }
@@ -1050,6 +1051,9 @@ mod tests {
         mixed.vehicles = vec![platoon_model::VehicleSpec {
             id: 3,
             controller: Some(ControllerKind::C3),
+            look_ahead: None,
+            vehicle_length: None,
+            gains: None,
         }];
         let mut all_c3 = Scenario::paper_sim();
         all_c3.controller.kind = ControllerKind::C3;
@@ -1074,6 +1078,53 @@ mod tests {
                 outputs_of(&mixed, id),
                 outputs_of(&proposed, id),
                 "vehicle {id}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_follower_with_its_own_gains_and_look_ahead_computes_what_a_platoon_of_them_would() {
+        let resolve = |text: &str| Scenario::resolve_text("test", text).unwrap();
+        let own = "[platoon]\nlook_ahead = 0.4\n[controller]\nlambda = 0.9\nq = 0.5\n\
+                   [controller.proposed]\nk_x = 2.5\nk_theta = 4.0\n\
+                   [controller.observer]\nmu = 5.0\n";
+        let mixed = resolve(
+            "[[vehicles]]\nid = 3\nlook_ahead = 0.4\n[vehicles.gains]\nlambda = 0.9\nq = 0.5\n\
+             [vehicles.gains.proposed]\nk_x = 2.5\nk_theta = 4.0\n\
+             [vehicles.gains.observer]\nmu = 5.0\n",
+        );
+        let uniform_own = resolve(own);
+        let proposed = Scenario::paper_sim();
+        assert!(mixed.is_heterogeneous());
+        // vehicle 3 is the vehicle 3 of a platoon that has its gains and look-ahead throughout,
+        // bit for bit: the coupling (8) with its lambda and q, the observer (15)-(20) and the
+        // law (22), (28) with its gains, its errors (3) about its own target (2) ...
+        assert_eq!(outputs_of(&mixed, 3), outputs_of(&uniform_own, 3));
+        assert_ne!(
+            outputs_of(&mixed, 3).last().unwrap().control,
+            outputs_of(&proposed, 3).last().unwrap().control
+        );
+        // ... and the others keep the platoon's (their rear neighbour's beacons carry its
+        // errors as it computed them)
+        for id in [2, 4] {
+            assert_eq!(
+                outputs_of(&mixed, id),
+                outputs_of(&proposed, id),
+                "vehicle {id}"
+            );
+        }
+        // each part on its own changes vehicle 3's control
+        for part in [
+            "look_ahead = 0.4\n",
+            "[vehicles.gains]\nq = 0.5\n",
+            "[vehicles.gains.proposed]\nk_x = 2.5\n",
+            "[vehicles.gains.observer]\nmu = 5.0\n",
+        ] {
+            let one = resolve(&format!("[[vehicles]]\nid = 3\n{part}"));
+            assert_ne!(
+                outputs_of(&one, 3).last().unwrap().control,
+                outputs_of(&proposed, 3).last().unwrap().control,
+                "{part:?}"
             );
         }
     }

@@ -191,9 +191,47 @@ fn parse_table(label: &str, text: &str) -> Result<toml::Table, ScenarioError> {
         })
 }
 
-/// Deserializes a merged document; an error names the key in bracket form (empty for the top
-/// level).
-fn deserialize(doc: toml::Table) -> Result<Scenario, KeyProblem> {
+/// Puts each `[[vehicles]]` entry's `gains` (the keys of `[controller]` it changes) over the
+/// platoon's `[controller]`, so that the entry holds the whole table, and pins the entry's
+/// method: its `controller`, else a `kind` in its `gains`, else `controller.kind`. A resolved
+/// scenario comes out of this unchanged.
+fn resolve_vehicle_gains(doc: &mut toml::Table) {
+    let Some(controller) = doc
+        .get("controller")
+        .and_then(toml::Value::as_table)
+        .cloned()
+    else {
+        return;
+    };
+    let Some(toml::Value::Array(vehicles)) = doc.get_mut("vehicles") else {
+        return;
+    };
+    for vehicle in vehicles.iter_mut().filter_map(toml::Value::as_table_mut) {
+        let Some(toml::Value::Table(gains)) = vehicle.get("gains").cloned() else {
+            continue;
+        };
+        let own_kind = gains.get("kind").cloned();
+        let mut whole = controller.clone();
+        merge_tables(&mut whole, gains);
+        let kind = vehicle
+            .get("controller")
+            .cloned()
+            .or(own_kind.clone())
+            .or_else(|| controller.get("kind").cloned());
+        if let Some(kind) = kind {
+            if own_kind.is_none() {
+                whole.insert("kind".to_string(), kind.clone());
+            }
+            vehicle.entry("controller").or_insert(kind);
+        }
+        vehicle.insert("gains".to_string(), toml::Value::Table(whole));
+    }
+}
+
+/// Deserializes a merged document (with the vehicles' gains resolved); an error names the key
+/// in bracket form (empty for the top level).
+fn deserialize(mut doc: toml::Table) -> Result<Scenario, KeyProblem> {
+    resolve_vehicle_gains(&mut doc);
     serde_path_to_error::deserialize(toml::Value::Table(doc)).map_err(|e| {
         let key = e.path().to_string();
         let key = if key == "." { String::new() } else { key };

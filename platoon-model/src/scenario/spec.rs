@@ -63,15 +63,27 @@ pub struct AgentSpec {
     pub command: Vec<String>,
 }
 
-/// What one follower does differently from the rest of the platoon.
+/// What one follower does differently from the rest of the platoon (a heterogeneous
+/// platoon): its method, its gains, its look-ahead and its length. What it leaves out is the
+/// platoon's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct VehicleSpec {
     /// The follower (1..n).
     pub id: usize,
-    /// Its method, in place of `controller.kind` (the gains stay the platoon's `controller`
-    /// tables).
+    /// Its method, in place of `controller.kind`.
     pub controller: Option<ControllerKind>,
+    /// Its look-ahead distance l of (2) [m]: where its target sits behind its predecessor
+    /// (the ground truth of `/plant/truth` measures its errors (3) with it too).
+    pub look_ahead: Option<f64>,
+    /// Its bumper-to-bumper length [m]: the gap to its predecessor is the centre distance
+    /// minus half of each one's length.
+    pub vehicle_length: Option<f64>,
+    /// Its gains: a table of the keys of `[controller]` it changes (`lambda`, `q`,
+    /// `[vehicles.gains.c3] k_x = 2.0`, ...; `kind` is `controller` above), put over the
+    /// platoon's `[controller]` when the scenario is resolved. The resolved scenario holds the
+    /// whole table.
+    pub gains: Option<ControllerSpec>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
@@ -487,16 +499,54 @@ impl Scenario {
 
     /// The method follower `id` runs: its `[[vehicles]]` entry's, else `controller.kind`.
     pub fn controller_of(&self, id: usize) -> ControllerKind {
-        self.vehicles
-            .iter()
-            .find(|v| v.id == id)
+        self.vehicle(id)
             .and_then(|v| v.controller)
             .unwrap_or(self.controller.kind)
     }
 
-    /// True when some follower runs another method than `controller.kind`.
+    /// The gains of follower `id`: its `[[vehicles]]` entry's (resolved over `[controller]`),
+    /// else `[controller]`; the leader's and a vehicle beyond the tail's are `[controller]`.
+    pub fn gains_of(&self, id: usize) -> &ControllerSpec {
+        self.vehicle(id)
+            .and_then(|v| v.gains.as_ref())
+            .unwrap_or(&self.controller)
+    }
+
+    /// The look-ahead distance l of (2) of follower `id` [m]: its own, else
+    /// `platoon.look_ahead`.
+    pub fn look_ahead_of(&self, id: usize) -> f64 {
+        self.vehicle(id)
+            .and_then(|v| v.look_ahead)
+            .unwrap_or(self.platoon.look_ahead)
+    }
+
+    /// The length of vehicle `id` (0 = the leader, which has `platoon.vehicle_length`) [m].
+    pub fn vehicle_length_of(&self, id: usize) -> f64 {
+        self.vehicle(id)
+            .and_then(|v| v.vehicle_length)
+            .unwrap_or(self.platoon.vehicle_length)
+    }
+
+    /// The lengths of vehicles 0..=n [m].
+    pub fn vehicle_lengths(&self) -> Vec<f64> {
+        (0..=self.platoon.followers)
+            .map(|i| self.vehicle_length_of(i))
+            .collect()
+    }
+
+    fn vehicle(&self, id: usize) -> Option<&VehicleSpec> {
+        self.vehicles.iter().find(|v| v.id == id)
+    }
+
+    /// True when some follower differs from the platoon-wide settings: another method than
+    /// `controller.kind`, other gains, look-ahead or length.
     pub fn is_heterogeneous(&self) -> bool {
-        (1..=self.platoon.followers).any(|i| self.controller_of(i) != self.controller.kind)
+        (1..=self.platoon.followers).any(|i| {
+            self.controller_of(i) != self.controller.kind
+                || self.gains_of(i) != &self.controller
+                || self.look_ahead_of(i) != self.platoon.look_ahead
+                || self.vehicle_length_of(i) != self.platoon.vehicle_length
+        })
     }
 }
 

@@ -432,3 +432,86 @@ fn a_vehicles_entry_must_name_a_follower_once() {
         .to_string();
     assert!(e.contains("vehicles[0].controller"), "{e}");
 }
+
+#[test]
+fn a_vehicles_gains_are_the_platoons_controller_with_the_keys_it_changes() {
+    let s = resolve_text(
+        "[[vehicles]]\nid = 3\ncontroller = \"c3\"\nlook_ahead = 0.4\nvehicle_length = 0.35\n\
+         [vehicles.gains]\nlambda = 0.9\n[vehicles.gains.c3]\nk_x = 2.0\n",
+        &[],
+    )
+    .unwrap();
+    let platoon = &s.controller;
+    let own = s.gains_of(3);
+    assert_eq!(own.kind, ControllerKind::C3);
+    assert_eq!((own.lambda, own.c3.k_x), (0.9, 2.0));
+    // every key it leaves out is the platoon's
+    let mut expected = platoon.clone();
+    expected.kind = ControllerKind::C3;
+    expected.lambda = 0.9;
+    expected.c3.k_x = 2.0;
+    assert_eq!(own, &expected);
+    assert_eq!(s.gains_of(2), platoon);
+    assert_eq!((s.look_ahead_of(3), s.look_ahead_of(2)), (0.4, 0.5));
+    assert_eq!(s.vehicle_lengths(), [0.3, 0.3, 0.3, 0.35, 0.3, 0.3, 0.3]);
+    assert!(s.is_heterogeneous());
+    // the resolved scenario holds the whole table and resolves to itself
+    let again = Scenario::resolve_text("resolved", &s.to_toml()).unwrap();
+    assert_eq!(again, s);
+}
+
+#[test]
+fn a_vehicle_with_gains_and_no_method_of_its_own_pins_the_platoons() {
+    let s = resolve_text(
+        "[[vehicles]]\nid = 2\n[vehicles.gains.proposed]\nk_x = 3.0\n",
+        &[],
+    )
+    .unwrap();
+    assert_eq!(s.vehicles[0].controller, Some(ControllerKind::Proposed));
+    assert_eq!(s.gains_of(2).proposed.k_x, 3.0);
+    assert_eq!(s.gains_of(1).proposed.k_x, 1.5);
+    // only a look-ahead of its own: the method and gains stay the platoon's
+    let s = resolve_text("[[vehicles]]\nid = 2\nlook_ahead = 0.5\n", &[]).unwrap();
+    assert_eq!(s.gains_of(2), &s.controller);
+    assert!(
+        !s.is_heterogeneous(),
+        "the same look-ahead as the platoon's"
+    );
+}
+
+#[test]
+fn a_vehicles_bad_gains_look_ahead_or_length_is_refused_naming_its_key() {
+    for (text, expected) in [
+        (
+            "[[vehicles]]\nid = 3\n[vehicles.gains]\nlambda = -1\n",
+            "key `vehicles[0].gains.lambda`: expected a positive number, got -1",
+        ),
+        (
+            "[[vehicles]]\nid = 3\n[vehicles.gains.observer]\na = 0\n",
+            "key `vehicles[0].gains.observer.a`: expected a positive number, got 0",
+        ),
+        (
+            "[[vehicles]]\nid = 3\n[vehicles.gains.c3]\nk_q = 1\n",
+            "unknown field `k_q`",
+        ),
+        (
+            "[[vehicles]]\nid = 3\ncontroller = \"c3\"\n[vehicles.gains]\nkind = \"c2\"\n",
+            "key `vehicles[0].gains.kind`: expected the vehicle's method, `vehicles[0].controller` = \"c3\"",
+        ),
+        (
+            "[[vehicles]]\nid = 3\nlook_ahead = 0\n",
+            "key `vehicles[0].look_ahead`: expected a positive number, got 0",
+        ),
+        (
+            "[[vehicles]]\nid = 3\nvehicle_length = -0.1\n",
+            "key `vehicles[0].vehicle_length`: expected a length >= 0 m, got -0.1",
+        ),
+        (
+            "[[vehicles]]\nid = 3\ngains = 1\n",
+            "vehicles[0].gains",
+        ),
+    ] {
+        let e = resolve_text(text, &[]).unwrap_err().to_string();
+        assert!(e.contains(expected), "{text:?}: {e}");
+    }
+}

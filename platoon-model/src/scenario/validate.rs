@@ -52,6 +52,17 @@ impl Problem {
         }
     }
 
+    /// The same problem with every key that starts with `from` starting with `to` instead
+    /// (the checks of `[controller]` applied to a vehicle's `gains`).
+    fn rebased(mut self, from: &str, to: &str) -> Problem {
+        for a in &mut self.alternatives {
+            if let Some(rest) = a.key.strip_prefix(from) {
+                a.key = format!("{to}{rest}");
+            }
+        }
+        self
+    }
+
     /// The preferred alternative.
     pub(super) fn first(mut self) -> KeyProblem {
         self.alternatives.swap_remove(0)
@@ -718,7 +729,8 @@ impl AgentSpec {
 }
 
 impl VehicleSpec {
-    /// Entry `i` of `[[vehicles]]`: a follower of the platoon's `followers`.
+    /// Entry `i` of `[[vehicles]]`: a follower of the platoon's `followers`, a positive
+    /// look-ahead, a length >= 0, gains in range and of the vehicle's own method.
     fn validate(&self, i: usize, followers: usize) -> Result<(), Problem> {
         if self.id == 0 || self.id > followers {
             return Err(Problem::at(
@@ -728,6 +740,30 @@ impl VehicleSpec {
                     self.id
                 ),
             ));
+        }
+        if let Some(l) = self.look_ahead {
+            positive(&format!("vehicles[{i}].look_ahead"), l)?;
+        }
+        if let Some(l) = self.vehicle_length {
+            if !(l.is_finite() && l >= 0.0) {
+                return Err(Problem::at(
+                    format!("vehicles[{i}].vehicle_length"),
+                    format!("expected a length >= 0 m, got {l}"),
+                ));
+            }
+        }
+        if let Some(g) = &self.gains {
+            g.validate()
+                .map_err(|p| p.rebased("controller.", &format!("vehicles[{i}].gains.")))?;
+            if let Some(kind) = self.controller.filter(|k| *k != g.kind) {
+                return Err(Problem::at(
+                    format!("vehicles[{i}].gains.kind"),
+                    format!(
+                        "expected the vehicle's method, `vehicles[{i}].controller` = \"{kind}\" (or no `kind` in `gains`), got \"{}\"",
+                        g.kind
+                    ),
+                ));
+            }
         }
         Ok(())
     }
