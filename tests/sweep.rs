@@ -175,3 +175,173 @@ fn a_bad_sweep_spec_exits_2_names_the_part_and_runs_nothing() {
         assert!(!out.join("sweep.csv").exists(), "{args:?} wrote");
     }
 }
+
+/// `sweep.csv` without its last column, `wall_s`.
+fn without_wall_times(csv: &str) -> String {
+    csv.lines()
+        .map(|l| &l[..l.rfind(',').unwrap()])
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+/// `sweep.json` with every row's `wall_s` set to 0.
+fn json_without_wall_times(p: &Path) -> serde_json::Value {
+    let mut v = json(p);
+    for r in v["rows"].as_array_mut().unwrap() {
+        r["wall_s"] = serde_json::json!(0.0);
+    }
+    v
+}
+
+#[test]
+fn a_sweep_run_as_four_parts_and_merged_equals_the_whole_sweep_but_for_wall_times() {
+    let dir = TempDir::new("shards");
+    let out = |name: &str| dir.0.join(name).to_str().unwrap().to_string();
+    let grid = [
+        "sweep",
+        "--duration",
+        "0.5",
+        "--controllers",
+        "proposed,c2,c3",
+        "--seeds",
+        "1..8",
+        "--jobs",
+        "2",
+        "--quiet",
+    ];
+    let sweep = |extra: &[&str]| {
+        let mut args = grid.to_vec();
+        args.extend(extra);
+        platoon(&args)
+    };
+    // --list numbers the 24 runs in grid order: the controllers, then the seeds
+    let o = sweep(&["--list"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let list = String::from_utf8(o.stdout).unwrap();
+    let lines: Vec<&str> = list.lines().collect();
+    assert_eq!(lines.len(), 25, "{list}");
+    assert_eq!(lines[0], "run\tcontroller\tseed");
+    assert_eq!(lines[1], "0\tproposed\t1");
+    assert_eq!(lines[10], "9\tc2\t2");
+    assert_eq!(lines[24], "23\tc3\t8");
+    let o = sweep(&["--out", &out("whole")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut parts = Vec::new();
+    for (i, runs) in ["0..5", "6..11", "12..17", "18..23"].iter().enumerate() {
+        let part = out(&format!("part{i}"));
+        let o = sweep(&["--runs", runs, "--out", &part]);
+        assert!(o.status.success(), "{runs}: {}", stderr(&o));
+        assert_eq!(
+            json(&dir.0.join(format!("part{i}/sweep.json")))["rows"]
+                .as_array()
+                .unwrap()
+                .len(),
+            6
+        );
+        parts.push(part);
+    }
+    let mut merge = vec!["sweep", "merge"];
+    merge.extend(parts.iter().map(String::as_str).rev()); // in any order
+    let merged = out("merged");
+    merge.extend(["--out", &merged, "--quiet"]);
+    let o = platoon(&merge);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let file = |d: &str, f: &str| dir.0.join(d).join(f);
+    let whole_csv = std::fs::read_to_string(file("whole", "sweep.csv")).unwrap();
+    let merged_csv = std::fs::read_to_string(file("merged", "sweep.csv")).unwrap();
+    assert!(whole_csv.lines().next().unwrap().ends_with(",wall_s"));
+    assert_eq!(
+        without_wall_times(&merged_csv),
+        without_wall_times(&whole_csv)
+    );
+    assert_eq!(
+        json_without_wall_times(&file("merged", "sweep.json")),
+        json_without_wall_times(&file("whole", "sweep.json"))
+    );
+    // the summary and the plots have no wall time: the same bytes
+    for f in ["summary.md", "e_xy_mae_cm.png", "diverged.png"] {
+        assert!(
+            std::fs::read(file("merged", f)).unwrap() == std::fs::read(file("whole", f)).unwrap(),
+            "{f}"
+        );
+    }
+    // --shard I/N takes every N-th run: the 4 shards merge to the same sweep
+    let mut shards = Vec::new();
+    for i in 0..4 {
+        let shard = out(&format!("shard{i}"));
+        let o = sweep(&["--shard", &format!("{i}/4"), "--out", &shard]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        shards.push(shard);
+    }
+    let mut merge = vec!["sweep", "merge"];
+    merge.extend(shards.iter().map(String::as_str));
+    let from_shards = out("from-shards");
+    merge.extend(["--out", &from_shards, "--quiet"]);
+    let o = platoon(&merge);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        json_without_wall_times(&file("from-shards", "sweep.json")),
+        json_without_wall_times(&file("whole", "sweep.json"))
+    );
+
+    // parts of another grid, a missing part and a part given twice are refused, naming why,
+    // and write nothing
+    let o = platoon(&[
+        "sweep",
+        "--duration",
+        "0.5",
+        "--controllers",
+        "proposed,c2,c3",
+        "--seeds",
+        "1..9",
+        "--runs",
+        "6..11",
+        "--quiet",
+        "--out",
+        &out("other"),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let other = out("other");
+    for (given, expected) in [
+        (
+            vec![
+                parts[0].as_str(),
+                other.as_str(),
+                parts[2].as_str(),
+                parts[3].as_str(),
+            ],
+            "are parts of different grids: --seeds `1..8` against `1..9`",
+        ),
+        (
+            vec![parts[0].as_str(), parts[1].as_str(), parts[2].as_str()],
+            "the parts miss 6 of the grid's 24 runs: 18, 19, 20, 21, 22, 23",
+        ),
+        (
+            vec![
+                parts[0].as_str(),
+                parts[1].as_str(),
+                parts[1].as_str(),
+                parts[2].as_str(),
+            ],
+            "run 6 is in",
+        ),
+    ] {
+        let refused = out("refused");
+        let mut merge = vec!["sweep", "merge"];
+        merge.extend(&given);
+        merge.extend(["--out", &refused]);
+        let o = platoon(&merge);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains(expected), "{}", stderr(&o));
+        assert!(!dir.0.join("refused").exists());
+    }
+    // a part beyond the grid exits 2 before running anything
+    let o = sweep(&["--runs", "20..24", "--out", &out("beyond")]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--runs `20..24`: B: the grid has runs 0 to 23"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!dir.0.join("beyond").exists());
+}

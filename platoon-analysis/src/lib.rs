@@ -9,6 +9,7 @@
 mod metrics;
 mod plots;
 pub mod sweep_plot;
+mod sweep_read;
 pub mod sweep_table;
 
 pub use metrics::{
@@ -19,3 +20,4 @@ pub use plots::{
     plot_overlays, plot_run, write_png, Marker, MarkerKind, PlotError, RunSeries, FIGURE_SIZE,
     OVERLAY_FIGURES, PNG_SOFTWARE, RUN_FIGURES,
 };
+pub use sweep_read::SweepReadError;

@@ -404,6 +404,8 @@ mod tests {
             controllers: vec!["proposed".into(), "c2".into()],
             seeds: vec![1, 2],
             faults: vec![],
+            grid: None,
+            part: None,
             rows,
         }
     }

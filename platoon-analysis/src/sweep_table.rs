@@ -94,6 +94,38 @@ pub struct SweepRow {
     pub wall_s: f64,
 }
 
+/// What decides a sweep's grid, so that the parts of one grid run apart (`--runs`, `--shard`)
+/// can be told from parts of another before they are merged.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct GridIdentity {
+    /// The version of platoon that ran it.
+    pub version: String,
+    /// The `--vary` specs, as given.
+    pub vary: Vec<String>,
+    /// `--controllers` as given (empty: the scenario's method).
+    pub controllers: Vec<String>,
+    /// `--seeds` as given, if it was.
+    pub seeds: Option<String>,
+    /// The base scenario of every point, resolved (file, `--set`, options, `--fault`), as TOML.
+    pub scenario_toml: String,
+    /// The number of runs of the whole grid.
+    pub runs: usize,
+    /// FNV-1a (64 bits, hexadecimal) over every point's resolved scenario in grid order.
+    pub fingerprint: String,
+}
+
+/// FNV-1a, 64 bits, of `parts` in order (each followed by a 0 byte), in hexadecimal.
+pub fn fingerprint<'a>(parts: impl IntoIterator<Item = &'a str>) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for part in parts {
+        for b in part.bytes().chain(std::iter::once(0)) {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    format!("{h:016x}")
+}
+
 /// A whole sweep: what was varied and every run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sweep {
@@ -104,6 +136,10 @@ pub struct Sweep {
     pub seeds: Vec<u64>,
     /// The faults added to every run (`--fault`).
     pub faults: Vec<String>,
+    /// The grid the rows are of (none in a sweep made by hand).
+    pub grid: Option<GridIdentity>,
+    /// Which part of the grid this is (`--runs 0..5`, `--shard 1/4`); none for the whole.
+    pub part: Option<String>,
     pub rows: Vec<SweepRow>,
 }
 
@@ -232,17 +268,29 @@ impl Sweep {
                 Value::Object(o)
             })
             .collect();
-        let doc = json!({
-            "sweep": {
-                "scenario": self.scenario,
-                "keys": self.keys,
-                "controllers": self.controllers,
-                "seeds": self.seeds,
-                "faults": self.faults,
-                "runs": self.rows.len(),
-            },
-            "rows": rows,
+        let mut sweep = json!({
+            "scenario": self.scenario,
+            "keys": self.keys,
+            "controllers": self.controllers,
+            "seeds": self.seeds,
+            "faults": self.faults,
+            "runs": self.rows.len(),
         });
+        if let Some(g) = &self.grid {
+            sweep["grid"] = json!({
+                "version": g.version,
+                "vary": g.vary,
+                "controllers": g.controllers,
+                "seeds": g.seeds,
+                "runs": g.runs,
+                "fingerprint": g.fingerprint,
+                "scenario_toml": g.scenario_toml,
+            });
+        }
+        if let Some(part) = &self.part {
+            sweep["part"] = json!(part);
+        }
+        let doc = json!({ "sweep": sweep, "rows": rows });
         serde_json::to_string_pretty(&doc).expect("a sweep serializes") + "\n"
     }
 
@@ -365,6 +413,8 @@ mod tests {
             controllers: vec!["proposed".into(), "c2".into()],
             seeds: vec![1, 2, 3],
             faults: vec![],
+            grid: None,
+            part: None,
             rows: vec![
                 row(0, "proposed", 1, "0.001", 2.0, false),
                 row(1, "proposed", 2, "0.001", 4.0, false),

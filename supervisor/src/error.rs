@@ -71,6 +71,12 @@ pub enum CliError {
         #[source]
         source: vehicle_agent::AgentProcessError,
     },
+    /// `sweep --runs` or `--shard` that is not a part of the grid.
+    #[error(transparent)]
+    SweepSelection(#[from] SelectionError),
+    /// `sweep merge` of parts that do not make one grid, or that cannot be read.
+    #[error(transparent)]
+    SweepMerge(#[from] SweepMergeError),
     #[error(transparent)]
     Info(#[from] InfoError),
     #[error(transparent)]
@@ -88,7 +94,8 @@ impl CliError {
             CliError::Scenario(_)
             | CliError::Output(_)
             | CliError::Agent(_)
-            | CliError::Live(_) => 2,
+            | CliError::Live(_)
+            | CliError::SweepSelection(_) => 2,
             CliError::Write(_)
             | CliError::Stdout(_)
             | CliError::Record(_)
@@ -102,6 +109,7 @@ impl CliError {
             | CliError::Plant(_)
             | CliError::VehicleAgent { .. } => 1,
             CliError::Interrupted(sig) => 128 + sig,
+            CliError::SweepMerge(e) => e.exit_code(),
             CliError::Info(e) => e.exit_code(),
             CliError::Inspect(e) => e.exit_code(),
             CliError::Recover(e) => e.exit_code(),
@@ -314,4 +322,68 @@ mod tests {
             "{e}"
         );
     }
+}
+
+/// Why `--runs` or `--shard` was refused.
+#[derive(Debug, thiserror::Error)]
+#[error("{option} `{spec}`: {message}")]
+pub struct SelectionError {
+    pub(crate) option: &'static str,
+    pub(crate) spec: String,
+    pub(crate) message: String,
+}
+
+/// Why the parts of a sweep could not be merged.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepMergeError {
+    #[error("{}: {source}", path.display())]
+    Read {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: {source}", path.display())]
+    Parse {
+        path: PathBuf,
+        #[source]
+        source: platoon_analysis::SweepReadError,
+    },
+    #[error("{}: not written by `platoon sweep` of a version that merges (no `sweep.grid`)", path.display())]
+    NoGrid { path: PathBuf },
+    #[error("{} and {} are parts of different grids: {what}", first.display(), other.display())]
+    OtherGrid {
+        first: PathBuf,
+        other: PathBuf,
+        what: String,
+    },
+    #[error("run {run} is in {} and in {}", first.display(), other.display())]
+    Twice {
+        run: usize,
+        first: PathBuf,
+        other: PathBuf,
+    },
+    #[error("{}: run {run} is not a run of its grid (0 to {})", path.display(), runs.saturating_sub(1))]
+    NotInGrid {
+        path: PathBuf,
+        run: usize,
+        runs: usize,
+    },
+    #[error("the parts miss {} of the grid's {runs} runs: {}", missing.len(), first_few(missing))]
+    Missing { missing: Vec<usize>, runs: usize },
+}
+
+impl SweepMergeError {
+    /// A file that cannot be read is 1; parts that do not make one grid are bad input, 2.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            SweepMergeError::Read { .. } => 1,
+            _ => 2,
+        }
+    }
+}
+
+fn first_few(runs: &[usize]) -> String {
+    let shown: Vec<String> = runs.iter().take(10).map(usize::to_string).collect();
+    let more = if runs.len() > 10 { ", ..." } else { "" };
+    format!("{}{more}", shown.join(", "))
 }
