@@ -10,6 +10,7 @@ mod error;
 mod event_line;
 mod fused;
 mod live;
+mod live_client;
 mod look;
 mod measure;
 pub mod outputs;

@@ -11,7 +11,12 @@
 //!
 //! A [`LiveServer`] is bound before the run starts (a bad address or a port in use is bad input)
 //! and handed to the recorder as a [`Tap`]. Nothing about it can slow the run much or change the
-//! recording: a message is encoded only when a client subscribed to its channel, and each client
+//! recording: a display needs tens of frames a second, not the platoon's thousand steps, so each
+//! per-step channel goes out at the display rate ([`LiveRate`], `--live-rate`, default
+//! [`DEFAULT_RATE_HZ`] Hz of wall-clock time: the newest message of a channel once its period
+//! has passed; the events and the log go out whole); a message is encoded only when a client
+//! subscribed to its channel and the channel is due, once whatever the number of clients (the
+//! clients share its bytes; each client's own thread frames and sends them); and each client
 //! has a bounded queue that drops messages when the client falls behind (the count of dropped
 //! messages goes to the log when the client leaves).
 
@@ -22,7 +27,7 @@ use std::net::{SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Mutex, RwLock};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 use tungstenite::handshake::server::{ErrorResponse, Request, Response};
 use tungstenite::http::HeaderValue;
 use tungstenite::Message;
@@ -33,6 +38,42 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 const SUBPROTOCOLS: [&str; 2] = ["foxglove.sdk.v1", "foxglove.websocket.v1"];
 /// Messages queued per client before it drops the newest.
 const CLIENT_QUEUE: usize = 8192;
+/// The display rate of `--live` without `--live-rate` [Hz].
+pub const DEFAULT_RATE_HZ: f64 = 50.0;
+/// Channels that go out whole at any rate: they are sparse, and a missed event is lost.
+const WHOLE_TOPICS: [&str; 2] = ["/platoon/events", "/log"];
+
+/// How often each per-step channel goes to the clients.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LiveRate {
+    /// Every message.
+    Full,
+    /// At most this many messages per channel per second of wall-clock time.
+    Hz(f64),
+}
+
+impl LiveRate {
+    /// `--live-rate HZ|full`: a rate > 0 and at most 1e6 Hz, or `full`.
+    pub fn parse(s: &str) -> Result<LiveRate, String> {
+        if s == "full" {
+            return Ok(LiveRate::Full);
+        }
+        match s.parse::<f64>() {
+            Ok(hz) if hz.is_finite() && hz > 0.0 && hz <= 1e6 => Ok(LiveRate::Hz(hz)),
+            _ => Err(format!(
+                "expected a rate in Hz (> 0, at most 1e6) or `full`, got `{s}`"
+            )),
+        }
+    }
+
+    /// The least time between two messages of a channel [ns] (0: every message).
+    fn period_ns(self) -> u64 {
+        match self {
+            LiveRate::Full => 0,
+            LiveRate::Hz(hz) => (1e9 / hz).round() as u64,
+        }
+    }
+}
 /// How often a client's thread looks at its socket for messages from the client.
 const POLL: Duration = Duration::from_millis(5);
 
@@ -67,6 +108,12 @@ struct Shared {
     channels: RwLock<Vec<ChannelSpec>>,
     /// Subscriptions per channel, over every client.
     subscribed: RwLock<Vec<AtomicU32>>,
+    /// Per channel: when its next message is due [ns since `started`]; `u64::MAX` for a channel
+    /// that goes out whole.
+    due: RwLock<Vec<AtomicU64>>,
+    /// The least time between two messages of a per-step channel [ns].
+    period_ns: u64,
+    started: Instant,
     clients: Mutex<Vec<Client>>,
     next_client: AtomicU64,
     closing: AtomicBool,
@@ -77,8 +124,27 @@ struct Client {
     id: u64,
     /// channel -> subscription id
     subscriptions: Arc<Mutex<HashMap<usize, u32>>>,
-    queue: SyncSender<Vec<u8>>,
+    queue: SyncSender<Outgoing>,
     dropped: Arc<AtomicU64>,
+}
+
+/// A message on its way to one client: its subscription, log time and the shared bytes.
+struct Outgoing {
+    subscription: u32,
+    log_time_ns: u64,
+    data: Arc<[u8]>,
+}
+
+impl Outgoing {
+    /// The binary `messageData` frame: opcode 1, subscription id, log time, payload.
+    fn frame(&self) -> Vec<u8> {
+        let mut frame = Vec::with_capacity(13 + self.data.len());
+        frame.push(1u8);
+        frame.extend_from_slice(&self.subscription.to_le_bytes());
+        frame.extend_from_slice(&self.log_time_ns.to_le_bytes());
+        frame.extend_from_slice(&self.data);
+        frame
+    }
 }
 
 /// A bound live-view server (see the module docs).
@@ -88,8 +154,9 @@ pub struct LiveServer {
 }
 
 impl LiveServer {
-    /// Listens on `addr` (HOST:PORT; port 0 picks a free one) and accepts clients from now on.
-    pub fn bind(addr: &str) -> Result<LiveServer, LiveError> {
+    /// Listens on `addr` (HOST:PORT; port 0 picks a free one) and accepts clients from now on;
+    /// each per-step channel goes out at `rate`.
+    pub fn bind(addr: &str, rate: LiveRate) -> Result<LiveServer, LiveError> {
         let bad = |reason: AddressError| LiveError::Address {
             addr: addr.to_string(),
             reason,
@@ -110,6 +177,9 @@ impl LiveServer {
         let shared = Arc::new(Shared {
             channels: RwLock::new(Vec::new()),
             subscribed: RwLock::new(Vec::new()),
+            due: RwLock::new(Vec::new()),
+            period_ns: rate.period_ns(),
+            started: Instant::now(),
             clients: Mutex::new(Vec::new()),
             next_client: AtomicU64::new(1),
             closing: AtomicBool::new(false),
@@ -158,36 +228,70 @@ impl Tap for LiveTap {
     fn attach(&mut self, channels: &[ChannelSpec]) {
         *self.shared.subscribed.write().expect("not poisoned") =
             channels.iter().map(|_| AtomicU32::new(0)).collect();
+        *self.shared.due.write().expect("not poisoned") = channels
+            .iter()
+            .map(|c| {
+                let whole = self.shared.period_ns == 0 || WHOLE_TOPICS.contains(&c.topic.as_str());
+                AtomicU64::new(if whole { u64::MAX } else { 0 })
+            })
+            .collect();
         *self.shared.channels.write().expect("not poisoned") = channels.to_vec();
     }
 
     fn wants(&self, chan: usize) -> bool {
-        self.shared
+        let subscribed = self
+            .shared
             .subscribed
             .read()
             .expect("not poisoned")
             .get(chan)
-            .is_some_and(|n| n.load(Ordering::Relaxed) > 0)
+            .is_some_and(|n| n.load(Ordering::Relaxed) > 0);
+        subscribed && self.is_due(chan)
     }
 
     fn message(&mut self, chan: usize, log_time_ns: u64, data: &[u8]) {
+        if let Some(due) = self.shared.due.read().expect("not poisoned").get(chan) {
+            if due.load(Ordering::Relaxed) != u64::MAX {
+                due.store(self.now_ns() + self.shared.period_ns, Ordering::Relaxed);
+            }
+        }
+        // the bytes once, shared by every client
+        let data: Arc<[u8]> = Arc::from(data);
         let clients = self.shared.clients.lock().expect("not poisoned");
         for c in clients.iter() {
-            let Some(&sub) = c.subscriptions.lock().expect("not poisoned").get(&chan) else {
+            let Some(&subscription) = c.subscriptions.lock().expect("not poisoned").get(&chan)
+            else {
                 continue;
             };
-            let mut frame = Vec::with_capacity(13 + data.len());
-            frame.push(1u8);
-            frame.extend_from_slice(&sub.to_le_bytes());
-            frame.extend_from_slice(&log_time_ns.to_le_bytes());
-            frame.extend_from_slice(data);
-            match c.queue.try_send(frame) {
+            let message = Outgoing {
+                subscription,
+                log_time_ns,
+                data: data.clone(),
+            };
+            match c.queue.try_send(message) {
                 Ok(()) => {}
                 Err(TrySendError::Full(_)) => {
                     c.dropped.fetch_add(1, Ordering::Relaxed);
                 }
                 Err(TrySendError::Disconnected(_)) => {}
             }
+        }
+    }
+}
+
+impl LiveTap {
+    fn now_ns(&self) -> u64 {
+        self.shared.started.elapsed().as_nanos() as u64
+    }
+
+    /// True when channel `chan` goes out whole or its period has passed since its last message.
+    fn is_due(&self, chan: usize) -> bool {
+        match self.shared.due.read().expect("not poisoned").get(chan) {
+            Some(due) => match due.load(Ordering::Relaxed) {
+                u64::MAX => true,
+                at => self.now_ns() >= at,
+            },
+            None => false,
         }
     }
 }
@@ -271,7 +375,7 @@ fn serve(stream: TcpStream, shared: &Shared) -> Result<(), Box<dyn std::error::E
     };
     ws.send(Message::text(advertise.to_string()))?;
 
-    let (queue, outgoing): (SyncSender<Vec<u8>>, Receiver<Vec<u8>>) = sync_channel(CLIENT_QUEUE);
+    let (queue, outgoing): (SyncSender<Outgoing>, Receiver<Outgoing>) = sync_channel(CLIENT_QUEUE);
     let subscriptions = Arc::new(Mutex::new(HashMap::new()));
     let dropped = Arc::new(AtomicU64::new(0));
     shared.clients.lock().expect("not poisoned").push(Client {
@@ -305,7 +409,7 @@ fn session(
     ws: &mut tungstenite::WebSocket<TcpStream>,
     shared: &Shared,
     subscriptions: &Mutex<HashMap<usize, u32>>,
-    outgoing: &Receiver<Vec<u8>>,
+    outgoing: &Receiver<Outgoing>,
 ) -> Result<(), Box<dyn std::error::Error>> {
     loop {
         if shared.closing.load(Ordering::SeqCst) {
@@ -321,8 +425,8 @@ fn session(
             Err(e) => return Err(e.into()),
         }
         let mut sent = false;
-        while let Ok(frame) = outgoing.try_recv() {
-            ws.write(Message::binary(frame))?;
+        while let Ok(message) = outgoing.try_recv() {
+            ws.write(Message::binary(message.frame()))?;
             sent = true;
         }
         if sent {
@@ -374,11 +478,15 @@ mod tests {
 
     #[test]
     fn a_bad_address_and_a_port_in_use_are_named() {
-        let e = LiveServer::bind("nowhere").err().expect("not an address");
+        let e = LiveServer::bind("nowhere", LiveRate::Full)
+            .err()
+            .expect("not an address");
         assert!(e.to_string().contains("--live `nowhere`"), "{e}");
-        let first = LiveServer::bind("127.0.0.1:0").unwrap();
+        let first = LiveServer::bind("127.0.0.1:0", LiveRate::Full).unwrap();
         let taken = first.addr().to_string();
-        let e = LiveServer::bind(&taken).err().expect("in use");
+        let e = LiveServer::bind(&taken, LiveRate::Full)
+            .err()
+            .expect("in use");
         assert!(e.to_string().contains(&taken), "{e}");
         assert!(e.to_string().contains("cannot listen"), "{e}");
     }

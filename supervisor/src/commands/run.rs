@@ -5,7 +5,7 @@ use crate::args::{Mode, ScenarioArgs};
 use crate::console::note;
 use crate::error::CliError;
 use crate::event_line::event_line;
-use crate::live::LiveServer;
+use crate::live::{LiveRate, LiveServer, DEFAULT_RATE_HZ};
 use crate::measure::{process_report, run_fused_recorded, MetricsReport};
 use crate::outputs::{self, Kind, Output};
 use crate::runtime::{run_processes, Pacing, ProcessRun};
@@ -52,6 +52,11 @@ pub struct RunArgs {
     /// 127.0.0.1:8765]. Most useful with `--mode realtime`.
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = crate::live::DEFAULT_ADDR)]
     pub live: Option<String>,
+    /// How often each per-step channel goes to the live view's clients: HZ of wall-clock time
+    /// (the newest message once its period has passed; the events and the log go out whole),
+    /// or `full` for every message [default: 50].
+    #[arg(long, value_name = "HZ|full", value_parser = LiveRate::parse, requires = "live")]
+    pub live_rate: Option<LiveRate>,
 }
 
 /// `platoon run`.
@@ -65,7 +70,8 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         .find(|o| o.kind == Kind::Recording)
         .map(|o| o.path.clone());
     crate::signals::install_stop_handlers();
-    let live = start_live(args.live.as_deref())?;
+    let rate = args.live_rate.unwrap_or(LiveRate::Hz(DEFAULT_RATE_HZ));
+    let live = start_live(args.live.as_deref(), rate)?;
     if !args.quiet {
         announce(&args, &scenario, record.as_deref());
     }
@@ -118,9 +124,9 @@ fn run_outputs(args: &RunArgs, scenario: &Scenario) -> Result<Vec<Output>, CliEr
 }
 
 /// The live view of `--live ADDR`, bound before the run starts.
-fn start_live(addr: Option<&str>) -> Result<Option<Arc<LiveServer>>, CliError> {
+fn start_live(addr: Option<&str>, rate: LiveRate) -> Result<Option<Arc<LiveServer>>, CliError> {
     let Some(addr) = addr else { return Ok(None) };
-    let server = LiveServer::bind(addr)?;
+    let server = LiveServer::bind(addr, rate)?;
     note!("platoon: live view on ws://{}", server.addr());
     Ok(Some(Arc::new(server)))
 }

@@ -1,0 +1,148 @@
+//! A live-view client that subscribes to every channel and reads until the server closes: what
+//! `platoon bench` puts beside a real-time run to measure what a viewer costs the platoon.
+
+use std::net::{SocketAddr, TcpStream};
+use std::time::Duration;
+use tungstenite::Message;
+
+/// What the client saw.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct ClientCounts {
+    /// Channels advertised (and subscribed to).
+    pub channels: usize,
+    /// Binary `messageData` frames received.
+    pub messages: u64,
+}
+
+/// Why the client stopped before the server closed.
+#[derive(Debug, thiserror::Error)]
+pub enum LiveClientError {
+    #[error("cannot connect to ws://{addr}: {source}")]
+    Connect {
+        addr: SocketAddr,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("ws://{addr}: {source}")]
+    WebSocket {
+        addr: SocketAddr,
+        #[source]
+        source: Box<tungstenite::Error>,
+    },
+}
+
+/// Connects to the live view at `addr`, subscribes to every channel it advertises and reads
+/// until the server closes the connection.
+pub fn watch_everything(addr: SocketAddr) -> Result<ClientCounts, LiveClientError> {
+    let ws_error = |source: tungstenite::Error| LiveClientError::WebSocket {
+        addr,
+        source: Box::new(source),
+    };
+    let stream = TcpStream::connect_timeout(&addr, Duration::from_secs(5))
+        .map_err(|source| LiveClientError::Connect { addr, source })?;
+    let mut request = tungstenite::client::IntoClientRequest::into_client_request(format!(
+        "ws://{addr}/"
+    ))
+    .map_err(ws_error)?;
+    request.headers_mut().insert(
+        "Sec-WebSocket-Protocol",
+        tungstenite::http::HeaderValue::from_static("foxglove.sdk.v1"),
+    );
+    let (mut ws, _) = tungstenite::client(request, stream).map_err(|e| match e {
+        tungstenite::HandshakeError::Failure(e) => ws_error(e),
+        tungstenite::HandshakeError::Interrupted(_) => {
+            ws_error(tungstenite::Error::Io(std::io::ErrorKind::WouldBlock.into()))
+        }
+    })?;
+    let mut counts = ClientCounts::default();
+    loop {
+        match ws.read() {
+            Ok(Message::Text(text)) => {
+                let Ok(op) = serde_json::from_str::<serde_json::Value>(&text) else {
+                    continue;
+                };
+                if op["op"] == "advertise" {
+                    let subscriptions: Vec<serde_json::Value> = op["channels"]
+                        .as_array()
+                        .into_iter()
+                        .flatten()
+                        .filter_map(|c| c["id"].as_u64())
+                        .map(|id| serde_json::json!({ "id": id, "channelId": id }))
+                        .collect();
+                    counts.channels += subscriptions.len();
+                    let subscribe =
+                        serde_json::json!({ "op": "subscribe", "subscriptions": subscriptions });
+                    ws.send(Message::text(subscribe.to_string()))
+                        .map_err(ws_error)?;
+                }
+            }
+            Ok(Message::Binary(_)) => counts.messages += 1,
+            Ok(Message::Close(_)) => return Ok(counts),
+            Ok(_) => {}
+            Err(
+                tungstenite::Error::ConnectionClosed
+                | tungstenite::Error::AlreadyClosed
+                | tungstenite::Error::Protocol(
+                    tungstenite::error::ProtocolError::ResetWithoutClosingHandshake,
+                ),
+            ) => return Ok(counts),
+            Err(e) => return Err(ws_error(e)),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::live::{LiveRate, LiveServer};
+    use platoon_recording::ChannelSpec;
+
+    fn channel(topic: &str) -> ChannelSpec {
+        ChannelSpec {
+            topic: topic.into(),
+            encoding: "json",
+            schema_name: "t".into(),
+            schema_encoding: "jsonschema",
+            schema: "{}".into(),
+        }
+    }
+
+    #[test]
+    fn a_client_of_everything_gets_the_per_step_channels_at_the_display_rate_and_every_event() {
+        let server = LiveServer::bind("127.0.0.1:0", LiveRate::Hz(50.0)).unwrap();
+        let addr = server.addr();
+        let mut tap = server.tap();
+        tap.attach(&[channel("/plant/truth"), channel("/platoon/events")]);
+        let client = std::thread::spawn(move || watch_everything(addr));
+        // the client subscribed once the channels want messages
+        while !(tap.wants(0) && tap.wants(1)) {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        // 1,000 steps as fast as they come, each a truth message and an event
+        let started = std::time::Instant::now();
+        let (mut truth, mut events) = (0u64, 0u64);
+        for k in 0..1000u64 {
+            if tap.wants(0) {
+                tap.message(0, k, b"{}");
+                truth += 1;
+            }
+            if tap.wants(1) {
+                tap.message(1, k, b"{}");
+                events += 1;
+            }
+        }
+        let elapsed = started.elapsed().as_secs_f64();
+        // every event; truth at most once per 20 ms of the wall-clock time the steps took
+        assert_eq!(events, 1000);
+        assert!(truth >= 1, "the first truth message goes out");
+        assert!(
+            truth as f64 <= 1.0 + elapsed * 50.0,
+            "{truth} truth messages in {elapsed} s"
+        );
+        drop(tap);
+        drop(server);
+        let counts = client.join().unwrap().unwrap();
+        assert_eq!(counts.channels, 2);
+        assert!(counts.messages <= truth + events, "{counts:?}");
+    }
+}
