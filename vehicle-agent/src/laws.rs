@@ -347,6 +347,9 @@ pub fn stop_and_go(
 }
 
 #[cfg(test)]
+mod equation_tests;
+
+#[cfg(test)]
 mod tests {
     use super::*;
     use platoon_model::geometry::{relative_errors, target_posture, Posture};

@@ -194,6 +194,9 @@ impl Aismdob {
 }
 
 #[cfg(test)]
+mod equation_tests;
+
+#[cfg(test)]
 mod tests {
     use super::*;
 
