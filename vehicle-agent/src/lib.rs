@@ -49,6 +49,8 @@
 
 pub mod client;
 #[cfg(test)]
+mod equation_tests;
+#[cfg(test)]
 mod golden;
 mod laws;
 mod neighbours;

@@ -10,7 +10,6 @@
 //! otherwise.
 
 use super::*;
-use crate::observer::Aismdob;
 use platoon_model::Scenario;
 
 /// |got - want| <= 1e-12 (1 + |want|).
