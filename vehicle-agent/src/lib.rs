@@ -22,6 +22,36 @@
 //! | (40), (44) leader | [`LeaderReference`] |
 //! | ref. [24] C3 | [`LookAheadLaw`] |
 //!
+//! # Which test checks each equation
+//! One test per equation at a generic point (every input non-zero, asymmetric; Delta-hat,
+//! alpha, alpha-dot, q and the rear errors non-zero), against values written out by hand from
+//! the printed equation, tolerance 1e-12 relative (1e-9 for the finite-difference checks of the
+//! dynamics). `scripts/mutate-laws.py` flips the sign of each term of (13), (22), (27), (28),
+//! (24), (39) one at a time and checks that these tests fail (`docs/MUTATION-CHECK.md`).
+//!
+//! | paper | test (module `equation_tests` of the crate, of `laws` or of `observer`) |
+//! |---|---|
+//! | (2) | `eq_2_target_posture_and_arc_angle_have_each_term_of_the_printed_form`, `eq_2_3_7_8_the_follower_pipeline_feeds_the_law_the_printed_alpha_errors_phi_and_coupling` |
+//! | (3) | `eq_3_relative_errors_rotate_the_offset_from_the_target_by_theta_minus_alpha`, the pipeline test |
+//! | (4)-(6) | `eq_4_to_6_error_dynamics_with_disturbances_are_v_terms_plus_phi_plus_delta` (long and short forms, disturbances of (1) non-zero) |
+//! | (7) | `laws::eq_7_phi_has_each_term_of_the_printed_definition_at_a_generic_point`; delta of (7) in the (4)-(6) test; the pipeline test |
+//! | (8) | `laws::eq_8_coupled_error_is_lambda_own_minus_q_rear_at_a_generic_point`, the pipeline test |
+//! | (9) | `laws::eq_9_e_bar_theta_is_e_theta_minus_the_pseudo_heading_of_the_estimates` |
+//! | (10)-(12), (14) | `eq_10_to_14_coupled_error_dynamics_are_the_laws_gamma_plus_the_lumped_disturbance` |
+//! | (13) | `laws::eq_13_gamma_has_each_term_of_the_printed_definition_and_drives_the_prediction_15`, the (10)-(14) and pipeline tests |
+//! | (15)-(20) | `observer::eq_15_to_20_explicit_observer_sample_has_each_term_of_the_printed_observer`, `observer::eq_17_to_20_implicit_observer_sample_off_the_surface_has_each_term`, `observer::eq_17_to_20_implicit_observer_sample_reaching_the_surface_lands_on_s_bar_zero`, `observer::eq_17_frozen_for_c1_the_ismdob_keeps_gamma_hat`; (15) in the law also by the (13) test |
+//! | (21) | `laws::eq_21_the_closed_loop_x_y_rows_are_gamma_plus_delta_with_x_y_of_22` |
+//! | (22) | `laws::eq_22_and_24_x_y_lines_have_each_term_of_the_printed_law_at_a_generic_point` |
+//! | (23) | `laws::eq_23_the_rotated_residuals_vanish_on_the_pseudo_velocity_of_the_law` |
+//! | (24) | the (22) test; `laws::tests::pseudo_variables_of_eq_24_zero_the_residuals_xi_of_eq_26` |
+//! | (25) | `laws::eq_25_theta_equals_its_half_angle_form_on_the_laws_pseudo_heading` |
+//! | (26) | `laws::eq_26_xi_is_the_velocity_error_and_theta_terms_on_the_laws_pseudo_variables` |
+//! | (27), (28) u | `laws::eq_27_and_28_u_line_explicit_has_each_term_of_the_printed_law_at_a_generic_point`, `laws::eq_27_and_28_u_line_implicit_solves_backward_euler_of_the_printed_law_at_a_generic_point` |
+//! | (28) omega | `laws::eq_28_omega_line_has_each_term_of_the_printed_law_at_a_generic_point` |
+//! | (39) | `laws::eq_39_c2_law_has_each_term_of_the_printed_smc_law_at_a_generic_point` (both branches of sat) |
+//! | (40) | `eq_40_the_simulation_leader_integrates_the_printed_yaw_acceleration` |
+//! | (44) | `eq_44_the_experiment_leader_integrates_the_printed_yaw_acceleration` (`scenarios/paper-experiment.toml`) |
+//!
 //! # Degraded modes (ours)
 //! A follower keeps working when its neighbours or its sensor fail (the `[degraded]` keys):
 //! - the predecessor's beacon is missing or older than `stale_after`: its speed and yaw rate

@@ -309,8 +309,8 @@ fn gamma_by_hand(r: &Run) -> [f64; 3] {
 fn eq_13_gamma_has_each_term_of_the_printed_definition_and_drives_the_prediction_15() {
     let r = run(Discretisation::Implicit);
     let want = gamma_by_hand(&r);
-    for p in 0..3 {
-        close(r.tm.gamma[p], want[p], &format!("Gamma[{p}] (13)"));
+    for (p, (&got, &want)) in r.tm.gamma.iter().zip(&want).enumerate() {
+        close(got, want, &format!("Gamma[{p}] (13)"));
     }
     // (15), forward Euler: e-hat+ = e-hat + h (Gamma + Delta-hat). With eps = e-bar - e-hat,
     // the next sample's eps is e-bar+ - e-bar + eps - h (Gamma + Delta-hat).
