@@ -149,6 +149,9 @@ fn diverged_at(at: &Option<(u64, f64)>) -> String {
 pub enum BenchError {
     #[error("the real-time run reported no step latency")]
     NoStepLatency,
+    /// The live-view client beside a real-time run failed.
+    #[error("the live-view client: {0}")]
+    LiveClient(#[source] crate::live_client::LiveClientError),
     /// A fused recorded run of the scene-growth measurement, `seconds` long.
     #[error("scene growth, {seconds} s: {source}")]
     SceneGrowth {

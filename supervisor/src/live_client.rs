@@ -40,19 +40,18 @@ pub fn watch_everything(addr: SocketAddr) -> Result<ClientCounts, LiveClientErro
     };
     let stream = TcpStream::connect_timeout(&addr, Duration::from_secs(5))
         .map_err(|source| LiveClientError::Connect { addr, source })?;
-    let mut request = tungstenite::client::IntoClientRequest::into_client_request(format!(
-        "ws://{addr}/"
-    ))
-    .map_err(ws_error)?;
+    let mut request =
+        tungstenite::client::IntoClientRequest::into_client_request(format!("ws://{addr}/"))
+            .map_err(ws_error)?;
     request.headers_mut().insert(
         "Sec-WebSocket-Protocol",
         tungstenite::http::HeaderValue::from_static("foxglove.sdk.v1"),
     );
     let (mut ws, _) = tungstenite::client(request, stream).map_err(|e| match e {
         tungstenite::HandshakeError::Failure(e) => ws_error(e),
-        tungstenite::HandshakeError::Interrupted(_) => {
-            ws_error(tungstenite::Error::Io(std::io::ErrorKind::WouldBlock.into()))
-        }
+        tungstenite::HandshakeError::Interrupted(_) => ws_error(tungstenite::Error::Io(
+            std::io::ErrorKind::WouldBlock.into(),
+        )),
     })?;
     let mut counts = ClientCounts::default();
     loop {

@@ -7,6 +7,8 @@ use crate::args::{Mode, ScenarioArgs};
 use crate::console::note;
 use crate::error::{BenchError, CliError, SceneGrowthError};
 use crate::fused::run_fused;
+use crate::live::{LiveRate, LiveServer, DEFAULT_RATE_HZ};
+use crate::live_client::watch_everything;
 use crate::measure::run_and_measure;
 use crate::outputs::{self, write_atomically, Kind, Output};
 use crate::runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun};
@@ -139,6 +141,11 @@ pub struct RealtimeBench {
     pub repeats: usize,
     /// Missed deadlines over control slots (steps x vehicles).
     pub miss_rate: Stat,
+    /// The same with one live-view client subscribed to every channel (`--live`, the default
+    /// display rate).
+    pub miss_rate_one_live_client: Stat,
+    /// Messages that client received per run.
+    pub live_client_messages: Stat,
     pub step_latency_p50_us: Stat,
     pub step_latency_p99_us: Stat,
     pub step_latency_max_us: Stat,
@@ -175,6 +182,16 @@ fn process_run(
     record: Option<PathBuf>,
     floor: bool,
 ) -> Result<ProcessOutcome, CliError> {
+    process_run_live(s, pacing, record, floor, None)
+}
+
+fn process_run_live(
+    s: &Scenario,
+    pacing: Pacing,
+    record: Option<PathBuf>,
+    floor: bool,
+    live: Option<std::sync::Arc<LiveServer>>,
+) -> Result<ProcessOutcome, CliError> {
     let run = ProcessRun {
         pacing,
         record,
@@ -182,7 +199,7 @@ fn process_run(
         progress: false,
         echo_logs: false,
         floor,
-        live: None,
+        live,
     };
     let out = run_processes(s, &run)?;
     match out.interrupted {
@@ -420,7 +437,23 @@ fn realtime_bench(
     s.time.duration = (seconds / s.time.dt).round() * s.time.dt;
     let vehicles = (s.platoon.followers + 1) as f64;
     let (mut misses, mut p50, mut p99, mut max) = (vec![], vec![], vec![], vec![]);
+    let (mut misses_live, mut messages) = (vec![], vec![]);
     for _ in 0..repeats {
+        // one live client subscribed to everything, at the default display rate
+        let server = std::sync::Arc::new(
+            LiveServer::bind("127.0.0.1:0", LiveRate::Hz(DEFAULT_RATE_HZ))
+                .map_err(CliError::Live)?,
+        );
+        let addr = server.addr();
+        let client = std::thread::spawn(move || watch_everything(addr));
+        let o = process_run_live(&s, Pacing::Realtime, None, false, Some(server))?;
+        let counts = client
+            .join()
+            .expect("the live client does not panic")
+            .map_err(|e| CliError::Bench(BenchError::LiveClient(e)))?;
+        let slots = o.metrics.steps as f64 * vehicles;
+        misses_live.push(o.metrics.deadline_misses as f64 / slots.max(1.0));
+        messages.push(counts.messages as f64);
         let o = process_run(&s, Pacing::Realtime, None, false)?;
         let slots = o.metrics.steps as f64 * vehicles;
         misses.push(o.metrics.deadline_misses as f64 / slots.max(1.0));
@@ -438,16 +471,20 @@ fn realtime_bench(
         duration_s: s.time.duration,
         repeats,
         miss_rate: Stat::of(&misses),
+        miss_rate_one_live_client: Stat::of(&misses_live),
+        live_client_messages: Stat::of(&messages),
         step_latency_p50_us: Stat::of(&p50),
         step_latency_p99_us: Stat::of(&p99),
         step_latency_max_us: Stat::of(&max),
     };
     note!(
-        "real time, {} followers at {} s for {} s: {:.3}% deadlines missed, step latency p50 {:.0} us, p99 {:.0} us, max {:.0} us (medians of {repeats})",
+        "real time, {} followers at {} s for {} s: {:.3}% deadlines missed ({:.3}% with one live client of everything, {:.0} messages), step latency p50 {:.0} us, p99 {:.0} us, max {:.0} us (medians of {repeats})",
         r.followers,
         r.dt,
         r.duration_s,
         100.0 * r.miss_rate.median,
+        100.0 * r.miss_rate_one_live_client.median,
+        r.live_client_messages.median,
         r.step_latency_p50_us.median,
         r.step_latency_p99_us.median,
         r.step_latency_max_us.median
@@ -565,7 +602,7 @@ fn bench_markdown(b: &BenchReport) -> String {
     if let Some(rt) = &b.realtime {
         let _ = writeln!(
             s,
-            "\nReal time, {} followers at dt = {} s for {} s, {} repetitions: deadlines missed {:.3}% [{:.3}-{:.3}]; step latency p50 {:.0} us [{:.0}-{:.0}], p99 {:.0} us [{:.0}-{:.0}], max {:.0} us [{:.0}-{:.0}].",
+            "\nReal time, {} followers at dt = {} s for {} s, {} repetitions: deadlines missed {:.3}% [{:.3}-{:.3}], with one live-view client subscribed to every channel (default display rate, {:.0} messages) {:.3}% [{:.3}-{:.3}]; step latency p50 {:.0} us [{:.0}-{:.0}], p99 {:.0} us [{:.0}-{:.0}], max {:.0} us [{:.0}-{:.0}].",
             rt.followers,
             rt.dt,
             rt.duration_s,
@@ -573,6 +610,10 @@ fn bench_markdown(b: &BenchReport) -> String {
             100.0 * rt.miss_rate.median,
             100.0 * rt.miss_rate.min,
             100.0 * rt.miss_rate.max,
+            rt.live_client_messages.median,
+            100.0 * rt.miss_rate_one_live_client.median,
+            100.0 * rt.miss_rate_one_live_client.min,
+            100.0 * rt.miss_rate_one_live_client.max,
             rt.step_latency_p50_us.median,
             rt.step_latency_p50_us.min,
             rt.step_latency_p50_us.max,
