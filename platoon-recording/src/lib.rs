@@ -27,5 +27,6 @@ pub use reader::{
 pub use recover::{default_output, recover, RecoverError, Recovery};
 pub use replay::{identity, replay, DecodeError, DroppedStep, Identity, ReplayError, Replayed};
 pub use writer::{
-    temp_path, ChannelSpec, RecordError, RecordSummary, Recorder, Tap, SCENE_KEYFRAME,
+    glob_matches, parse_every, temp_path, ChannelSpec, RecordError, RecordSummary, Recorder,
+    SelectionError, Tap, TopicSelection, PROTECTED_TOPICS, SCENE_KEYFRAME,
 };

@@ -71,6 +71,9 @@ pub enum CliError {
         #[source]
         source: vehicle_agent::AgentProcessError,
     },
+    /// `run --topics`, `--exclude` or `--every` that takes no topic of the recording.
+    #[error(transparent)]
+    TopicSelection(#[from] platoon_recording::SelectionError),
     /// `sweep --runs` or `--shard` that is not a part of the grid.
     #[error(transparent)]
     SweepSelection(#[from] SelectionError),
@@ -95,7 +98,8 @@ impl CliError {
             | CliError::Output(_)
             | CliError::Agent(_)
             | CliError::Live(_)
-            | CliError::SweepSelection(_) => 2,
+            | CliError::SweepSelection(_)
+            | CliError::TopicSelection(_) => 2,
             CliError::Write(_)
             | CliError::Stdout(_)
             | CliError::Record(_)

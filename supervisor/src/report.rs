@@ -89,8 +89,52 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
             rec.bytes as f64 / 1e6,
             rec.path.display()
         );
+        if !rec.thinned.is_empty() {
+            let _ = writeln!(
+                s,
+                "left out of the recording: {}",
+                thinned_line(&rec.thinned)
+            );
+        }
     }
     s
+}
+
+/// What a recording's selection thins (its metadata record `recording`, key `thinned`):
+/// topic -> N, every N-th message kept (0: none); empty for a lossless recording.
+pub(crate) fn thinned_of(
+    info: &platoon_recording::FileInfo,
+) -> std::collections::BTreeMap<String, u32> {
+    info.metadata
+        .get("recording")
+        .and_then(|m| m.get("thinned"))
+        .and_then(|t| serde_json::from_str(t).ok())
+        .unwrap_or_default()
+}
+
+/// What a recording thins, in words: `/vehicle/1/observer (all), /plant/truth (all but every
+/// 10th)`.
+pub(crate) fn thinned_line(thinned: &std::collections::BTreeMap<String, u32>) -> String {
+    thinned
+        .iter()
+        .map(|(topic, n)| match n {
+            0 => format!("{topic} (all)"),
+            n => format!("{topic} (all but every {})", ordinal(*n)),
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// `1st`, `2nd`, `3rd`, `4th`, ..., `11th`, ..., `21st`.
+pub(crate) fn ordinal(n: u32) -> String {
+    let suffix = match (n % 10, n % 100) {
+        (_, 11..=13) => "th",
+        (1, _) => "st",
+        (2, _) => "nd",
+        (3, _) => "rd",
+        _ => "th",
+    };
+    format!("{n}{suffix}")
 }
 
 /// The whole-run errors of eq. (41): `[MAE, RMSE]` of e_xy [cm] and of e_theta [deg].

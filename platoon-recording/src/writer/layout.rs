@@ -115,6 +115,8 @@ impl Layout {
                 id,
                 sequence: 0,
                 bytes: 0,
+                written: 0,
+                keep_every: 1,
             });
             names.push(topic.to_string());
             specs.push(ChannelSpec {

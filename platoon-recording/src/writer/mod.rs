@@ -45,6 +45,7 @@
 mod layout;
 mod scene;
 mod schemas;
+mod selection;
 mod sink;
 #[cfg(test)]
 mod tests;
@@ -70,6 +71,7 @@ use sink::{mcap_error, Chan, Sink};
 
 pub use layout::ChannelSpec;
 pub use scene::SCENE_KEYFRAME;
+pub use selection::{glob_matches, parse_every, SelectionError, TopicSelection, PROTECTED_TOPICS};
 pub use sink::Tap;
 
 /// Target uncompressed chunk size.
@@ -113,6 +115,8 @@ pub struct Recorder {
     vehicles_sent: Option<f64>,
     /// `/scene` and `/tf` every this many steps (about 50 ms).
     scene_every: u64,
+    /// The topics the selection thins: topic -> N (0: left out).
+    thinned: BTreeMap<String, u32>,
 }
 
 /// What a finished recording holds.
@@ -125,6 +129,10 @@ pub struct RecordSummary {
     pub topics: BTreeMap<String, u64>,
     /// Message bytes per topic, before compression.
     pub topic_bytes: BTreeMap<String, u64>,
+    /// The topics the recording thins (`--topics`, `--exclude`, `--every`): topic -> N, the
+    /// file keeps every N-th message (0: none); the others are whole.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub thinned: BTreeMap<String, u32>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -321,7 +329,53 @@ impl Recorder {
             path_segments: 0,
             vehicles_sent: None,
             scene_every: ((0.05 / scenario.time.dt).round() as u64).max(1),
+            thinned: BTreeMap::new(),
         }
+    }
+
+    /// The topics of a recording of a platoon of `followers` followers, in channel order.
+    pub fn topics(followers: usize) -> Vec<String> {
+        Layout::register(None, followers)
+            .expect("no file, nothing to fail")
+            .names
+    }
+
+    /// Keeps only what `selection` keeps (checked against [`Recorder::topics`] beforehand),
+    /// and writes what it leaves out into the file: the metadata record `recording` (keys
+    /// `topics`, `exclude`, `every` as given, `thinned`: a JSON object topic -> N, every N-th
+    /// message kept, 0 none). Call it before the first message. Nothing is written for the
+    /// lossless default, so its bytes do not change.
+    pub fn select(&mut self, selection: &TopicSelection) -> Result<(), RecordError> {
+        for (chan, name) in self.chans.iter_mut().zip(&self.topic_names) {
+            chan.keep_every = selection.keep_every(name);
+        }
+        self.thinned = selection.thinned(&self.topic_names);
+        if selection.is_everything() {
+            return Ok(());
+        }
+        let Some(writer) = self.sink.writer.as_mut() else {
+            return Ok(());
+        };
+        let every: Vec<String> = selection
+            .every
+            .iter()
+            .map(|(p, n)| format!("{p}={n}"))
+            .collect();
+        let metadata = Metadata {
+            name: "recording".into(),
+            metadata: BTreeMap::from([
+                ("topics".to_string(), selection.topics.join(",")),
+                ("exclude".to_string(), selection.exclude.join(",")),
+                ("every".to_string(), every.join(",")),
+                (
+                    "thinned".to_string(),
+                    serde_json::to_string(&self.thinned).expect("a map of numbers serializes"),
+                ),
+            ]),
+        };
+        writer
+            .write_metadata(&metadata)
+            .map_err(|e| mcap_error(&self.sink.path, e))
     }
 
     /// The channels of the recording, in the order taps see them.
@@ -459,7 +513,12 @@ impl Recorder {
             .zip(&self.chans)
             .map(|(name, c)| (name.clone(), c.bytes))
             .collect();
-        let Recorder { sink, path, .. } = self;
+        let Recorder {
+            sink,
+            path,
+            thinned,
+            ..
+        } = self;
         let Sink {
             writer,
             path: partial,
@@ -492,15 +551,16 @@ impl Recorder {
             bytes,
             topics,
             topic_bytes,
+            thinned,
         }))
     }
 
-    /// Messages per topic so far (the channels' sequence counters).
+    /// Messages per topic written to the file so far.
     fn topic_counts(&self) -> BTreeMap<String, u64> {
         self.topic_names
             .iter()
             .zip(&self.chans)
-            .map(|(name, c)| (name.clone(), u64::from(c.sequence)))
+            .map(|(name, c)| (name.clone(), c.written))
             .collect()
     }
 

@@ -29,9 +29,25 @@ pub(super) struct Chan {
     pub(super) index: usize,
     /// Its MCAP channel id.
     pub(super) id: u16,
+    /// Messages offered to it (kept or not).
     pub(super) sequence: u32,
     /// Message bytes written to the file, before compression.
     pub(super) bytes: u64,
+    /// Messages written to the file.
+    pub(super) written: u64,
+    /// The file keeps every this many messages (1 every one, 0 none: [`super::TopicSelection`]).
+    pub(super) keep_every: u32,
+}
+
+impl Chan {
+    /// True when message `sequence` (counted from 1) goes into the file.
+    fn keeps(&self, sequence: u32) -> bool {
+        match self.keep_every {
+            0 => false,
+            1 => true,
+            n => (sequence - 1).is_multiple_of(n),
+        }
+    }
 }
 
 /// Somewhere else the messages of a recording go as they are made: the live view. A tap must
@@ -80,7 +96,7 @@ impl Sink {
         what: &'static str,
         msg: &T,
     ) -> Result<(), RecordError> {
-        let Some((sequence, tapped)) = self.next_message(chan) else {
+        let Some((kept, tapped)) = self.next_message(chan) else {
             return Ok(());
         };
         if let Err(source) = serde_json::to_writer(&mut self.buf, msg) {
@@ -90,7 +106,7 @@ impl Sink {
                 source,
             });
         }
-        self.emit(chan, sequence, ns, tapped)
+        self.emit(chan, ns, kept, tapped)
     }
 
     /// Encodes `msg` as CDR into the reused buffer and writes it like [`Sink::write`].
@@ -100,40 +116,43 @@ impl Sink {
         ns: u64,
         msg: &T,
     ) -> Result<(), RecordError> {
-        let Some((sequence, tapped)) = self.next_message(chan) else {
+        let Some((kept, tapped)) = self.next_message(chan) else {
             return Ok(());
         };
         msg.encode(&mut CdrWriter::new(&mut self.buf));
-        self.emit(chan, sequence, ns, tapped)
+        self.emit(chan, ns, kept, tapped)
     }
 
-    /// Counts a message of `chan` and gives its sequence number and whether a tap wants it,
-    /// with the buffer cleared for its encoding; `None` when neither a file nor a tap takes it.
-    fn next_message(&mut self, chan: &mut Chan) -> Option<(u32, bool)> {
-        let sequence = chan.sequence.wrapping_add(1);
-        chan.sequence = sequence;
-        self.messages += 1;
+    /// Counts a message of `chan` and says whether the file keeps it and whether a tap wants
+    /// it, with the buffer cleared for its encoding; `None` when neither takes it.
+    fn next_message(&mut self, chan: &mut Chan) -> Option<(bool, bool)> {
+        let offered = chan.sequence.wrapping_add(1);
+        chan.sequence = offered;
+        let kept = self.writer.is_some() && chan.keeps(offered);
         let tapped = self.taps.iter().any(|t| t.wants(chan.index));
-        if self.writer.is_none() && !tapped {
+        if !kept && !tapped {
             return None;
         }
         self.buf.clear();
-        Some((sequence, tapped))
+        Some((kept, tapped))
     }
 
     /// Writes the message in the buffer to the file and to the taps that want it.
     fn emit(
         &mut self,
         chan: &mut Chan,
-        sequence: u32,
         ns: u64,
+        kept: bool,
         tapped: bool,
     ) -> Result<(), RecordError> {
-        if let Some(w) = self.writer.as_mut() {
+        if let Some(w) = self.writer.as_mut().filter(|_| kept) {
             chan.bytes += self.buf.len() as u64;
+            chan.written += 1;
+            self.messages += 1;
             let header = MessageHeader {
                 channel_id: chan.id,
-                sequence,
+                // counts the messages in the file from 1, so a gap is a lost message
+                sequence: chan.written as u32,
                 log_time: ns,
                 publish_time: ns,
             };

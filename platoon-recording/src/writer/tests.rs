@@ -734,3 +734,98 @@ fn regression_a_full_disk_is_reported_as_no_space_left_on_device_with_the_path()
     assert!(msg.contains("/data/run.mcap.1-0.partial"), "{msg}");
     std::mem::forget(w); // its Drop would write again
 }
+
+#[test]
+fn a_topic_selection_leaves_out_and_thins_topics_and_says_so_in_the_file() {
+    let n = 2;
+    let tmp = TempPath::new("selected");
+    let sc = scenario(n);
+    let mut rec = Recorder::create(&tmp.0, &sc, "", "fused").unwrap();
+    let selection = TopicSelection {
+        topics: vec![],
+        exclude: vec!["/vehicle/*/observer".into(), "/vehicle/?/control".into()],
+        every: vec![("/vehicle/1/*".into(), 2), ("/plant/truth".into(), 3)],
+    };
+    selection.check(&Recorder::topics(n)).unwrap();
+    rec.select(&selection).unwrap();
+    for k in 0..10 {
+        write_step(&mut rec, k, n);
+    }
+    let summary = rec.finish().unwrap().expect("a file");
+    let buf = std::fs::read(&tmp.0).unwrap();
+    let mut counts: HashMap<String, Vec<u32>> = HashMap::new();
+    let mut truth_steps = Vec::new();
+    let mut sensor_1_steps = Vec::new();
+    for m in MessageStream::new(&buf).unwrap() {
+        let m = m.unwrap();
+        counts
+            .entry(m.channel.topic.clone())
+            .or_default()
+            .push(m.sequence);
+        if m.channel.topic == "/plant/truth" {
+            let v: Value = serde_json::from_slice(&m.data).unwrap();
+            truth_steps.push(v["step"].as_u64().unwrap());
+        }
+        if m.channel.topic == "/vehicle/1/sensor" {
+            sensor_1_steps.push(SensorRecord::decode(&m.data).unwrap().sample.step);
+        }
+    }
+    // every 3rd truth, every 2nd message of vehicle 1's kept streams, numbered in the file
+    // from 1 without a gap
+    assert_eq!(truth_steps, [0, 3, 6, 9]);
+    assert_eq!(counts["/plant/truth"], [1, 2, 3, 4]);
+    assert_eq!(sensor_1_steps, [0, 2, 4, 6, 8]);
+    assert_eq!(counts["/vehicle/1/sensor"], [1, 2, 3, 4, 5]);
+    assert_eq!(counts["/vehicle/2/sensor"].len(), 10);
+    for gone in [
+        "/vehicle/1/observer",
+        "/vehicle/2/observer",
+        "/vehicle/0/control",
+    ] {
+        assert!(!counts.contains_key(gone), "{gone}");
+    }
+    assert_eq!(summary.topics["/plant/truth"], 4);
+    assert_eq!(summary.topics["/vehicle/1/observer"], 0);
+    assert_eq!(
+        summary.messages,
+        counts.values().map(|v| v.len() as u64).sum::<u64>()
+    );
+    assert_eq!(summary.thinned["/plant/truth"], 3);
+    assert_eq!(summary.thinned["/vehicle/2/observer"], 0);
+    assert_eq!(summary.thinned["/vehicle/1/v2v"], 2);
+    assert!(!summary.thinned.contains_key("/vehicle/2/sensor"));
+    // the file says what it left out
+    let sum = mcap::Summary::read(&buf).unwrap().expect("a summary");
+    let recording = sum
+        .metadata_indexes
+        .iter()
+        .map(|i| mcap::read::metadata(&buf, i).unwrap())
+        .find(|m| m.name == "recording")
+        .expect("the metadata record `recording`");
+    assert_eq!(
+        recording.metadata["exclude"],
+        "/vehicle/*/observer,/vehicle/?/control"
+    );
+    assert_eq!(recording.metadata["every"], "/vehicle/1/*=2,/plant/truth=3");
+    let thinned: BTreeMap<String, u32> =
+        serde_json::from_str(&recording.metadata["thinned"]).unwrap();
+    assert_eq!(thinned, summary.thinned);
+}
+
+#[test]
+fn the_lossless_default_writes_no_selection_record_and_the_same_bytes() {
+    let write = |select: bool| {
+        let tmp = TempPath::new(&format!("default-{select}"));
+        let mut rec = Recorder::create(&tmp.0, &scenario(1), "", "fused").unwrap();
+        if select {
+            rec.select(&TopicSelection::default()).unwrap();
+        }
+        for k in 0..5 {
+            write_step(&mut rec, k, 1);
+        }
+        let summary = rec.finish().unwrap().unwrap();
+        assert!(summary.thinned.is_empty());
+        std::fs::read(&tmp.0).unwrap()
+    };
+    assert!(write(true) == write(false));
+}

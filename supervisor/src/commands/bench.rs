@@ -200,6 +200,7 @@ fn process_run_live(
         echo_logs: false,
         floor,
         live,
+        selection: platoon_recording::TopicSelection::default(),
     };
     let out = run_processes(s, &run)?;
     match out.interrupted {

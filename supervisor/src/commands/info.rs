@@ -83,6 +83,10 @@ fn info_text(file: &Path, info: &FileInfo, id: &Result<Identity, ReplayError>) -
         }
     }
     channel_lines(&mut s, info);
+    let thinned = crate::report::thinned_of(info);
+    if !thinned.is_empty() {
+        let _ = writeln!(s, "left out:     {}", crate::report::thinned_line(&thinned));
+    }
     metadata_lines(&mut s, info);
     s
 }

@@ -34,6 +34,11 @@ pub struct Inspection {
     pub events: Vec<Event>,
     pub notable: Vec<Event>,
     pub metrics: RunMetrics,
+    /// The topics the recording thins (topic -> every N-th kept, 0 none).
+    pub thinned: std::collections::BTreeMap<String, u32>,
+    /// The metrics the file cannot give back, each with why (the recording left out what
+    /// they need): they are not printed, and are null in `--json`.
+    pub not_recomputed: Vec<String>,
 }
 
 /// Keeps every event.
@@ -79,14 +84,64 @@ pub fn inspect_file(
     events.sort_by_key(|e| e.step);
     let mut notable = notable.0;
     notable.sort_by_key(|e| e.step);
+    let thinned = crate::report::thinned_of(&info);
+    let mut metrics = metrics.finish();
+    let mut not_recomputed = Vec::new();
+    let truth = platoon_model::topics::mcap::TRUTH;
+    if let Some(n) = thinned.get(truth) {
+        not_recomputed.push(format!(
+            "eq. (41), the per-vehicle errors, mesh ratios, path departures and gaps: they need every step of {truth}, which keeps {}",
+            keeps(*n)
+        ));
+        for x in [
+            &mut metrics.e_xy_mae_cm,
+            &mut metrics.e_theta_mae_deg,
+            &mut metrics.e_xy_rmse_cm,
+            &mut metrics.e_theta_rmse_deg,
+            &mut metrics.e_xy_mae_cm_from_5s,
+            &mut metrics.e_theta_mae_deg_from_5s,
+            &mut metrics.e_xy_rmse_cm_from_5s,
+            &mut metrics.e_theta_rmse_deg_from_5s,
+        ] {
+            *x = f64::NAN;
+        }
+        metrics.vehicles.clear();
+        metrics.min_gap_m = None;
+    }
+    let observers: Vec<String> = thinned
+        .iter()
+        .filter(|(t, _)| t.ends_with("/observer"))
+        .map(|(t, n)| format!("{t} keeps {}", keeps(*n)))
+        .collect();
+    if !observers.is_empty() {
+        not_recomputed.push(format!(
+            "eq. (42) (Table 3) and gamma-hat: they need every observer step, and {}",
+            observers.join(", ")
+        ));
+        metrics.observer = None;
+        for v in &mut metrics.vehicles {
+            v.max_gamma_hat = None;
+            v.final_gamma_hat = None;
+        }
+    }
     Ok(Inspection {
         info,
         identity,
         replayed,
         events,
         notable,
-        metrics: metrics.finish(),
+        metrics,
+        thinned,
+        not_recomputed,
     })
+}
+
+/// "none of its messages" or "every 10th message".
+fn keeps(n: u32) -> String {
+    match n {
+        0 => "none of its messages".to_string(),
+        n => format!("every {} message only", crate::report::ordinal(n)),
+    }
 }
 
 /// `inspect --json`.
@@ -123,6 +178,10 @@ struct InspectJson<'a> {
     event_lines: Vec<String>,
     /// The metrics as the run computes them (`details` of the run's metrics JSON).
     details: &'a RunMetrics,
+    /// The topics the recording thins: topic -> every N-th message kept (0: none).
+    thinned: &'a std::collections::BTreeMap<String, u32>,
+    /// The metrics the file cannot give back, and why (they are null above).
+    not_recomputed: &'a [String],
 }
 
 /// `platoon inspect FILE.mcap [--json]`.
@@ -158,6 +217,8 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
             events: &r.events,
             event_lines: r.notable.iter().map(event_line).collect(),
             details: m,
+            thinned: &r.thinned,
+            not_recomputed: &r.not_recomputed,
             identity: id.clone(),
         };
         let text = serde_json::to_string_pretty(&j).expect("inspect serializes") + "\n";
@@ -232,7 +293,20 @@ fn inspect_text(file: &Path, r: &Inspection, id: &RunIdentity) -> String {
             told.len() - SHOWN
         );
     }
-    let _ = write!(s, "{}", metrics_text(&r.identity.scenario, &r.metrics));
+    if !r.thinned.is_empty() {
+        let _ = writeln!(
+            s,
+            "left out:     {}",
+            crate::report::thinned_line(&r.thinned)
+        );
+    }
+    for why in &r.not_recomputed {
+        let _ = writeln!(s, "not recomputed: {why}");
+    }
+    let truth_whole = !r.thinned.contains_key(platoon_model::topics::mcap::TRUTH);
+    if truth_whole {
+        let _ = write!(s, "{}", metrics_text(&r.identity.scenario, &r.metrics));
+    }
     s
 }
 

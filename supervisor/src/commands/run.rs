@@ -11,7 +11,7 @@ use crate::outputs::{self, Kind, Output};
 use crate::runtime::{run_processes, Pacing, ProcessRun};
 use clap::Args;
 use platoon_model::{EventDetail, Scenario};
-use platoon_recording::Recorder;
+use platoon_recording::{Recorder, TopicSelection};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -34,6 +34,30 @@ pub struct RunArgs {
     /// Do not record.
     #[arg(long, conflicts_with = "out")]
     pub no_record: bool,
+    /// Record only the topics that match one of these patterns (comma-separated; `*` any
+    /// characters, `?` one): `/plant/truth` and `/platoon/events` stay unless named exactly
+    /// in `--exclude` or `--every`. Lossless (every topic, every message) is the default.
+    #[arg(
+        long,
+        value_name = "GLOB,...",
+        value_delimiter = ',',
+        conflicts_with = "no_record"
+    )]
+    pub topics: Vec<String>,
+    /// Leave the topics that match one of these patterns out of the recording (e.g.
+    /// `--exclude '/vehicle/*/observer'`).
+    #[arg(
+        long,
+        value_name = "GLOB,...",
+        value_delimiter = ',',
+        conflicts_with = "no_record"
+    )]
+    pub exclude: Vec<String>,
+    /// Record only every N-th message of the topics that match GLOB (repeatable; the last
+    /// that matches wins), e.g. `--every '/vehicle/*/sensor=10'`.
+    #[arg(long, value_name = "GLOB=N", value_parser = platoon_recording::parse_every,
+          conflicts_with = "no_record")]
+    pub every: Vec<(String, u32)>,
     /// Write the metrics JSON here (`-`: to stdout, instead of the table).
     #[arg(long, value_name = "FILE")]
     pub metrics_json: Option<PathBuf>,
@@ -63,6 +87,12 @@ pub struct RunArgs {
 pub fn run(args: RunArgs) -> Result<(), CliError> {
     let mut scenario = args.scenario.resolve()?;
     crate::agents::add_agent_args(&mut scenario, &args.agent, args.mode)?;
+    let selection = TopicSelection {
+        topics: args.topics.clone(),
+        exclude: args.exclude.clone(),
+        every: args.every.clone(),
+    };
+    selection.check(&Recorder::topics(scenario.platoon.followers))?;
     let outs = run_outputs(&args, &scenario)?;
     let _claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
     let record = outs
@@ -77,7 +107,13 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
     }
     let text = scenario_text(&args.scenario, &scenario);
     let (report, interrupted) = match args.mode {
-        Mode::Fused => run_fused_mode(&scenario, record.as_deref(), &text, live.as_ref())?,
+        Mode::Fused => run_fused_mode(
+            &scenario,
+            record.as_deref(),
+            &text,
+            live.as_ref(),
+            &selection,
+        )?,
         Mode::Lockstep | Mode::Realtime => {
             let run = ProcessRun {
                 pacing: if args.mode == Mode::Lockstep {
@@ -91,6 +127,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
                 echo_logs: false,
                 floor: false,
                 live,
+                selection,
             };
             let out = run_processes(&scenario, &run)?;
             let interrupted = out.interrupted;
@@ -162,11 +199,15 @@ fn run_fused_mode(
     record: Option<&Path>,
     text: &str,
     live: Option<&Arc<LiveServer>>,
+    selection: &TopicSelection,
 ) -> Result<(MetricsReport, Option<i32>), CliError> {
     let mut recorder = match record {
         Some(p) => Some(Recorder::create(p, scenario, text, Mode::Fused.name())?),
         None => live.map(|_| Recorder::without_file(scenario, Mode::Fused.name())),
     };
+    if let Some(r) = recorder.as_mut() {
+        r.select(selection)?;
+    }
     if let (Some(r), Some(l)) = (recorder.as_mut(), live) {
         r.add_tap(l.tap());
     }

@@ -317,6 +317,9 @@ fn open_recorder(scenario: &Scenario, run: &ProcessRun) -> Result<Option<Recorde
             .as_ref()
             .map(|_| Recorder::without_file(scenario, run.pacing.name())),
     };
+    if let Some(r) = recorder.as_mut() {
+        r.select(&run.selection)?;
+    }
     if let (Some(r), Some(live)) = (recorder.as_mut(), &run.live) {
         r.add_tap(live.tap());
     }

@@ -58,6 +58,8 @@ pub struct ProcessRun {
     pub floor: bool,
     /// Serve the run live (the recorder's steps go to it too).
     pub live: Option<std::sync::Arc<crate::live::LiveServer>>,
+    /// What the recording keeps (`--topics`, `--exclude`, `--every`; checked).
+    pub selection: platoon_recording::TopicSelection,
 }
 
 /// Published and recorded samples of one stream.
