@@ -13,6 +13,7 @@ mod cdr;
 mod reader;
 mod recover;
 mod replay;
+mod scan;
 mod writer;
 
 pub use cdr::{
@@ -22,7 +23,7 @@ pub use cdr::{
 };
 pub use reader::{
     check_magic, read_file, scan, AttachmentInfo, Break, ChannelInfo, FileInfo, Item, NotMcap,
-    ReadError, Scan,
+    ReadError, Scan, Skip,
 };
 pub use recover::{default_output, recover, RecoverError, Recovery};
 pub use replay::{identity, replay, DecodeError, DroppedStep, Identity, ReplayError, Replayed};

@@ -1,22 +1,13 @@
-//! Reading a recording from start to end, as far as it is intact.
-//!
-//! [`scan`] walks the records of an MCAP file in the order they were written and hands every
-//! schema, channel, message, metadata record and attachment to a callback. It does not need the
-//! summary section or the end magic: a `.partial` left by a killed writer, or a file cut short
-//! by a full disk or a copy, is read up to its last complete record, and the [`Scan`] says
-//! where and why the file breaks ([`Break`]). A chunk that is cut short is lost whole (the
-//! writer writes each chunk in one piece), so everything before it is kept.
+//! Reading a recording from start to end, as far as it is intact: the file, what a scan finds
+//! ([`Scan`], [`Break`], [`Skip`]) and what it hands on ([`Item`]); the scan itself is
+//! [`crate::scan`].
 
 use std::collections::BTreeMap;
 use std::fmt;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
-use mcap::read::ChunkReader;
-use mcap::records::{op, Record};
-
-/// Opcode, then the record length (u64, little-endian).
-const RECORD_HEADER: usize = 9;
+pub use crate::scan::scan;
 
 /// Why a file cannot be read at all.
 #[derive(Debug, thiserror::Error)]
@@ -142,6 +133,9 @@ pub enum Item<'a> {
         create_time: u64,
         data: &'a [u8],
     },
+    /// Damaged bytes from `offset` on were skipped ([`Scan::skipped`]): what follows does not
+    /// continue what came before.
+    Damaged { offset: u64 },
 }
 
 /// Where a file breaks and why.
@@ -154,6 +148,33 @@ pub struct Break {
     /// The data section is whole (its `DataEnd` record was read): only the summary is damaged,
     /// no message is lost.
     pub data_complete: bool,
+    /// The bytes there are damaged (an invalid record, a length beyond the file where the
+    /// file's end is intact, bytes after the end magic), as opposed to a file that simply ends
+    /// too early (truncated).
+    pub corrupt: bool,
+}
+
+/// A damaged place that the scan went past: a chunk that cannot be unpacked (its framing is
+/// intact, so the next record is where it ends), or damaged bytes up to the next readable
+/// chunk.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct Skip {
+    /// Byte offset of the damaged record.
+    pub offset: u64,
+    /// Where reading went on.
+    pub resumed_at: u64,
+    pub reason: String,
+    /// Chunks lost there (0 or 1).
+    pub chunks: u64,
+    /// Messages lost there, counted from the message indexes that follow a lost chunk (0 where
+    /// no readable index tells).
+    pub messages: u64,
+}
+
+impl fmt::Display for Skip {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "at byte {}: {}", self.offset, self.reason)
+    }
 }
 
 impl fmt::Display for Break {
@@ -180,266 +201,33 @@ pub struct Scan {
     pub chunk_indexes: u64,
     /// `None` for a finished file.
     pub broke: Option<Break>,
+    /// Damaged places the scan went past, in file order.
+    pub skipped: Vec<Skip>,
     /// The callback asked to stop early.
     pub stopped: bool,
 }
 
 impl Scan {
+    /// The file ends too early (and is not otherwise damaged where it ends).
     pub fn truncated(&self) -> bool {
-        self.broke.is_some()
-    }
-}
-
-fn opcode_name(op: u8) -> String {
-    let name = match op {
-        op::HEADER => "header",
-        op::FOOTER => "footer",
-        op::SCHEMA => "schema",
-        op::CHANNEL => "channel",
-        op::MESSAGE => "message",
-        op::CHUNK => "chunk",
-        op::MESSAGE_INDEX => "message index",
-        op::CHUNK_INDEX => "chunk index",
-        op::ATTACHMENT => "attachment",
-        op::ATTACHMENT_INDEX => "attachment index",
-        op::STATISTICS => "statistics",
-        op::METADATA => "metadata",
-        op::METADATA_INDEX => "metadata index",
-        op::SUMMARY_OFFSET => "summary offset",
-        op::DATA_END => "data end",
-        other => return format!("unknown record (opcode 0x{other:02x})"),
-    };
-    name.to_string()
-}
-
-/// Hands one record's content to `on`; `Break` when `on` says so.
-fn visit<'a>(
-    record: &'a Record<'a>,
-    on: &mut impl FnMut(Item<'_>) -> ControlFlow<()>,
-) -> ControlFlow<()> {
-    let item = match record {
-        Record::Schema { header, data } => Item::Schema {
-            id: header.id,
-            name: &header.name,
-            encoding: &header.encoding,
-            data,
-        },
-        Record::Channel(c) => Item::Channel {
-            id: c.id,
-            schema_id: c.schema_id,
-            topic: &c.topic,
-            message_encoding: &c.message_encoding,
-            metadata: &c.metadata,
-        },
-        Record::Message { header, data } => Item::Message {
-            channel: header.channel_id,
-            sequence: header.sequence,
-            log_time: header.log_time,
-            publish_time: header.publish_time,
-            data,
-        },
-        Record::Metadata(m) => Item::Metadata {
-            name: &m.name,
-            metadata: &m.metadata,
-        },
-        Record::Attachment { header, data, .. } => Item::Attachment {
-            name: &header.name,
-            media_type: &header.media_type,
-            log_time: header.log_time,
-            create_time: header.create_time,
-            data,
-        },
-        _ => return ControlFlow::Continue(()),
-    };
-    on(item)
-}
-
-/// Reads `bytes` (a whole MCAP file, or its first part) record by record and hands every
-/// schema, channel, message, metadata and attachment to `on`, in file order, chunks unpacked.
-/// Stops at the first record that is incomplete or cannot be read, and says where in
-/// [`Scan::broke`]. `bytes` must start with the magic ([`check_magic`]).
-pub fn scan(bytes: &[u8], mut on: impl FnMut(Item<'_>) -> ControlFlow<()>) -> Scan {
-    let magic = mcap::MAGIC.len();
-    let mut scanner = Scanner {
-        bytes,
-        s: Scan {
-            file_bytes: bytes.len() as u64,
-            intact_bytes: magic.min(bytes.len()) as u64,
-            ..Scan::default()
-        },
-        data_end: false,
-    };
-    let mut pos = magic;
-    while let Some(end) = scanner.record(pos, &mut on) {
-        pos = end;
-    }
-    scanner.s
-}
-
-/// The state of a [`scan`]: what it found so far and whether it is past the data section.
-struct Scanner<'b> {
-    bytes: &'b [u8],
-    s: Scan,
-    /// The `DataEnd` record was read: what follows is the summary section.
-    data_end: bool,
-}
-
-impl<'b> Scanner<'b> {
-    /// The file breaks at `offset`.
-    fn broke(&mut self, offset: usize, reason: String) {
-        self.s.broke = Some(Break {
-            offset: offset as u64,
-            reason,
-            data_complete: self.data_end,
-        });
+        self.broke.as_ref().is_some_and(|b| !b.corrupt)
     }
 
-    /// Reads the record at `pos` and hands on what it holds; the end of the record, or `None`
-    /// when the scan ends there (the file breaks, finishes, or `on` stops it).
-    fn record(
-        &mut self,
-        pos: usize,
-        on: &mut impl FnMut(Item<'_>) -> ControlFlow<()>,
-    ) -> Option<usize> {
-        let (opcode, body) = self.frame(pos)?;
-        let end = pos + RECORD_HEADER + body.len();
-        let record = match mcap::parse_record(opcode, body) {
-            Ok(r) => r,
-            Err(e) => {
-                let reason = format!("a {} record cannot be read: {e}", opcode_name(opcode));
-                self.broke(pos, reason);
-                return None;
-            }
-        };
-        match &record {
-            Record::Chunk { header, data } => self.chunk(pos, end, header, data, on)?,
-            Record::DataEnd(_) => self.data_end = true,
-            Record::ChunkIndex(_) => self.s.chunk_indexes += 1,
-            Record::Footer(_) => {
-                self.footer(end);
-                return None;
-            }
-            // In the summary, schemas and channels repeat those of the data section.
-            _ if self.data_end => {}
-            r => self.hand_on(r, end, on)?,
-        }
-        self.s.intact_bytes = end as u64;
-        Some(end)
+    /// Something is wrong with the file: it breaks, or damaged places were skipped.
+    pub fn damaged(&self) -> bool {
+        self.broke.is_some() || !self.skipped.is_empty()
     }
 
-    /// The opcode and the body of the record at `pos`, if the file holds it whole.
-    fn frame(&mut self, pos: usize) -> Option<(u8, &'b [u8])> {
-        let bytes = self.bytes;
-        let left = bytes.len().saturating_sub(pos);
-        if left == 0 {
-            let reason = if self.data_end {
-                "the file ends inside the summary section, before its footer (every message is there)"
-            } else {
-                "the file ends here, between two records: it has no data end record, summary or end magic (the writer did not finish it)"
-            };
-            self.broke(pos, reason.to_string());
-            return None;
-        }
-        if left < RECORD_HEADER {
-            let summary = if self.data_end {
-                " in the summary section"
-            } else {
-                ""
-            };
-            let reason = format!(
-                "the file ends inside a record header ({left} of {RECORD_HEADER} bytes){summary}"
-            );
-            self.broke(pos, reason);
-            return None;
-        }
-        let opcode = bytes[pos];
-        let mut len = [0u8; 8];
-        len.copy_from_slice(&bytes[pos + 1..pos + RECORD_HEADER]);
-        let len = u64::from_le_bytes(len);
-        let available = (left - RECORD_HEADER) as u64;
-        if len > available {
-            let reason = format!(
-                "the file ends inside a {} record: it is {len} bytes long, {available} are there",
-                opcode_name(opcode)
-            );
-            self.broke(pos, reason);
-            return None;
-        }
-        let body_start = pos + RECORD_HEADER;
-        Some((opcode, &bytes[body_start..body_start + len as usize]))
+    /// The file has corrupt bytes (skipped, or where it breaks).
+    pub fn corrupt(&self) -> bool {
+        !self.skipped.is_empty() || self.broke.as_ref().is_some_and(|b| b.corrupt)
     }
 
-    /// Unpacks the chunk at `pos` (ending at `end`) whole and hands on its records; `None` when
-    /// the scan ends here.
-    fn chunk(
-        &mut self,
-        pos: usize,
-        end: usize,
-        header: &mcap::records::ChunkHeader,
-        data: &[u8],
-        on: &mut impl FnMut(Item<'_>) -> ControlFlow<()>,
-    ) -> Option<()> {
-        let reader = match ChunkReader::new(header.clone(), data) {
-            Ok(r) => r,
-            Err(e) => {
-                self.broke(pos, format!("a chunk cannot be read: {e}"));
-                return None;
-            }
-        };
-        // A chunk is read whole before its records are handed on, so a damaged chunk gives
-        // nothing rather than half a chunk.
-        let mut inner = Vec::new();
-        for r in reader {
-            match r {
-                Ok(r) => inner.push(r),
-                Err(e) => {
-                    self.broke(pos, format!("a chunk cannot be unpacked: {e}"));
-                    return None;
-                }
-            }
-        }
-        let s = &mut self.s;
-        s.chunks += 1;
-        *s.compression.entry(header.compression.clone()).or_default() += 1;
-        s.chunk_bytes += header.compressed_size;
-        s.chunk_uncompressed_bytes += header.uncompressed_size;
-        for r in &inner {
-            self.hand_on(r, end, on)?;
-        }
-        Some(())
-    }
-
-    /// Hands `record` to `on`; `None` when `on` stops the scan (the record ending at `end`
-    /// counts as read).
-    fn hand_on(
-        &mut self,
-        record: &Record<'_>,
-        end: usize,
-        on: &mut impl FnMut(Item<'_>) -> ControlFlow<()>,
-    ) -> Option<()> {
-        if visit(record, on).is_break() {
-            self.s.intact_bytes = end as u64;
-            self.s.stopped = true;
-            return None;
-        }
-        Some(())
-    }
-
-    /// The footer ends at `end`: the end magic must follow, and nothing after it.
-    fn footer(&mut self, end: usize) {
-        let magic = mcap::MAGIC.len();
-        self.s.intact_bytes = end as u64;
-        let tail = &self.bytes[end..];
-        if tail.len() < magic || &tail[..magic] != mcap::MAGIC {
-            let reason = "the file ends after the footer without the end magic".to_string();
-            self.broke(end, reason);
-        } else if tail.len() > magic {
-            let reason = format!("{} bytes follow the end magic", tail.len() - magic);
-            self.broke(end + magic, reason);
-        } else {
-            self.s.intact_bytes = self.bytes.len() as u64;
-            self.s.finished = true;
-        }
+    /// Chunks and messages lost at the skipped places.
+    pub fn lost(&self) -> (u64, u64) {
+        self.skipped
+            .iter()
+            .fold((0, 0), |(c, m), s| (c + s.chunks, m + s.messages))
     }
 }
 
@@ -554,6 +342,7 @@ impl FileInfo {
                         bytes: data.len() as u64,
                     });
                 }
+                Item::Damaged { .. } => {}
             }
             ControlFlow::Continue(())
         });
@@ -582,6 +371,7 @@ impl FileInfo {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use mcap::records::op;
 
     fn scan_all(bytes: &[u8]) -> (Scan, usize) {
         let mut items = 0;

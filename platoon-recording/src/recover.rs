@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, McapError, WriteOptions};
 
-use crate::reader::{scan, Break, FileInfo, Item};
+use crate::reader::{scan, Break, FileInfo, Item, Skip};
 use crate::replay::{replay, DroppedStep, ReplayError};
 use crate::writer::temp_path;
 
@@ -49,6 +49,10 @@ pub struct Recovery {
     pub last_step: Option<u64>,
     /// The step the break cut in two, left out.
     pub dropped: Option<DroppedStep>,
+    /// Steps that damaged places cut, left out.
+    pub cut: Vec<DroppedStep>,
+    /// The damaged places that reading went past.
+    pub skipped: Vec<Skip>,
     /// Where the input breaks (`None`: it was a finished file).
     pub broke: Option<Break>,
     pub input_bytes: u64,
@@ -83,9 +87,17 @@ pub fn recover(bytes: &[u8], input: &Path, output: &Path) -> Result<Recovery, Re
     let keep = played
         .as_ref()
         .map_or(info.messages, |p| p.complete_messages);
+    // steps that a damaged place cut are left out too
+    let cut: Vec<(u64, u64)> = played.as_ref().map_or_else(Vec::new, |p| {
+        p.cut
+            .iter()
+            .map(|d| (d.first_message, d.first_message + d.messages))
+            .collect()
+    });
+    let cut_messages: u64 = cut.iter().map(|(a, b)| b - a).sum();
 
     let tmp = temp_path(output, "partial");
-    let result = write_copy(bytes, &tmp, keep);
+    let result = write_copy(bytes, &tmp, keep, &cut);
     let bytes_written = match result {
         Ok(b) => b,
         Err(e) => {
@@ -104,20 +116,22 @@ pub fn recover(bytes: &[u8], input: &Path, output: &Path) -> Result<Recovery, Re
         output: output.to_path_buf(),
         output_bytes: bytes_written,
         messages_read: info.messages,
-        messages_kept: keep,
+        messages_kept: keep - cut_messages,
         steps_kept: played.as_ref().map_or(0, |p| p.steps),
         first_step: played.as_ref().and_then(|p| p.first_step),
         last_step: played.as_ref().and_then(|p| p.last_step),
+        cut: played.as_ref().map_or_else(Vec::new, |p| p.cut.clone()),
         dropped: played.and_then(|p| p.dropped),
+        skipped: info.scan.skipped.clone(),
         broke: info.scan.broke.clone(),
         input_bytes: info.scan.file_bytes,
         intact_bytes: info.scan.intact_bytes,
     })
 }
 
-/// Writes the copy to `path` (a new file): the first `keep` messages and everything else that
-/// was read. Returns its size.
-fn write_copy(bytes: &[u8], path: &Path, keep: u64) -> Result<u64, RecoverError> {
+/// Writes the copy to `path` (a new file): the first `keep` messages but those in the index
+/// ranges `cut`, and everything else that was read. Returns its size.
+fn write_copy(bytes: &[u8], path: &Path, keep: u64, cut: &[(u64, u64)]) -> Result<u64, RecoverError> {
     let io_err = |source| RecoverError::Io {
         path: path.to_path_buf(),
         source,
@@ -169,8 +183,9 @@ fn write_copy(bytes: &[u8], path: &Path, keep: u64) -> Result<u64, RecoverError>
                 publish_time,
                 data,
             } => {
+                let i = index;
                 index += 1;
-                if index > keep {
+                if i >= keep || cut.iter().any(|&(a, b)| (a..b).contains(&i)) {
                     return ControlFlow::Continue(());
                 }
                 let header = MessageHeader {
@@ -198,6 +213,7 @@ fn write_copy(bytes: &[u8], path: &Path, keep: u64) -> Result<u64, RecoverError>
                 media_type: media_type.to_string(),
                 data: Cow::Borrowed(data),
             }),
+            Item::Damaged { .. } => Ok(()),
         };
         match r {
             Ok(()) => ControlFlow::Continue(()),

@@ -75,12 +75,15 @@ pub fn identity(info: &FileInfo) -> Result<Identity, ReplayError> {
     })
 }
 
-/// The open step that the break of a truncated file left incomplete.
+/// An open step that the break of a truncated file, or a damaged place skipped, left
+/// incomplete.
 #[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
 pub struct DroppedStep {
     pub step: u64,
     /// Its messages that were there.
     pub messages: u64,
+    /// The index (in file order) of its first message.
+    pub first_message: u64,
 }
 
 /// What a playback found.
@@ -99,6 +102,8 @@ pub struct Replayed {
     pub messages: u64,
     pub complete_messages: u64,
     pub dropped: Option<DroppedStep>,
+    /// Steps left out because a damaged place the reader skipped cut them.
+    pub cut: Vec<DroppedStep>,
 }
 
 /// Where a channel's messages go.
@@ -452,6 +457,21 @@ impl Player<'_, '_> {
         Ok(())
     }
 
+    /// A damaged place was skipped: the open step is played if it is whole, else left out.
+    fn gap(&mut self) -> Result<(), ReplayError> {
+        match self.open.take_if(|o| !o.whole(&self.actuation_seen)) {
+            Some(open) => {
+                self.out.cut.push(DroppedStep {
+                    step: open.step,
+                    messages: open.messages,
+                    first_message: open.first_index,
+                });
+                Ok(())
+            }
+            None => self.emit(),
+        }
+    }
+
     /// At the end of the readable data: the open step is played if the file is finished or
     /// the step is whole.
     fn end(&mut self, finished: bool) -> Result<(), ReplayError> {
@@ -468,6 +488,7 @@ impl Player<'_, '_> {
         self.out.dropped = Some(DroppedStep {
             step: open.step,
             messages: open.messages,
+            first_message: open.first_index,
         });
         Ok(())
     }
@@ -504,6 +525,7 @@ pub fn replay(
             messages: 0,
             complete_messages: 0,
             dropped: None,
+            cut: Vec::new(),
         },
         rows: Vec::with_capacity(n),
         agents: Vec::with_capacity(n),
@@ -511,14 +533,23 @@ pub fn replay(
     let mut failure = None;
     let mut index = 0u64;
     let scanned = scan(bytes, |item| {
-        let Item::Message {
-            channel,
-            log_time,
-            data,
-            ..
-        } = item
-        else {
-            return ControlFlow::Continue(());
+        let (channel, log_time, data) = match item {
+            Item::Message {
+                channel,
+                log_time,
+                data,
+                ..
+            } => (channel, log_time, data),
+            Item::Damaged { .. } => {
+                return match player.gap() {
+                    Ok(()) => ControlFlow::Continue(()),
+                    Err(e) => {
+                        failure = Some(e);
+                        ControlFlow::Break(())
+                    }
+                };
+            }
+            _ => return ControlFlow::Continue(()),
         };
         let (route, topic, cdr) =
             routes

@@ -11,7 +11,7 @@ use crate::runtime::RuntimeError;
 use platoon_analysis::PlotError;
 use platoon_model::sink::SinkError;
 use platoon_model::ScenarioError;
-use platoon_recording::{Break, ReadError, RecordError, RecoverError, ReplayError};
+use platoon_recording::{ReadError, RecordError, RecoverError, ReplayError, Scan};
 use std::path::{Path, PathBuf};
 
 /// How a command failed (see the module docs).
@@ -166,18 +166,18 @@ pub enum SceneGrowthError {
 pub enum InfoError {
     #[error(transparent)]
     Read(#[from] ReadError),
-    #[error("{}: {}", .file.display(), truncation_note(.file, .broke))]
-    Truncated { file: PathBuf, broke: Break },
+    #[error("{}: {}", .file.display(), damage_note(.file, .scan))]
+    Damaged { file: PathBuf, scan: Box<Scan> },
     #[error("cannot write to standard output: {0}")]
     Stdout(#[source] std::io::Error),
 }
 
 impl InfoError {
-    /// 2 for a file that cannot be read, 1 for a truncated file or a failed write.
+    /// 2 for a file that cannot be read, 1 for a truncated or corrupt file or a failed write.
     pub fn exit_code(&self) -> i32 {
         match self {
             InfoError::Read(_) => 2,
-            InfoError::Truncated { .. } | InfoError::Stdout(_) => 1,
+            InfoError::Damaged { .. } | InfoError::Stdout(_) => 1,
         }
     }
 }
@@ -191,8 +191,8 @@ pub enum InspectError {
     NotPlatoon { file: PathBuf, source: ReplayError },
     #[error("{}: {source}", .file.display())]
     Replay { file: PathBuf, source: ReplayError },
-    #[error("{}: {}", .file.display(), truncation_note(.file, .broke))]
-    Truncated { file: PathBuf, broke: Break },
+    #[error("{}: {}", .file.display(), damage_note(.file, .scan))]
+    Damaged { file: PathBuf, scan: Box<Scan> },
     #[error("cannot write to standard output: {0}")]
     Stdout(#[source] std::io::Error),
 }
@@ -244,8 +244,10 @@ pub enum PlotCommandError {
     Inspect(#[from] InspectError),
     #[error(transparent)]
     Output(#[from] OutputError),
-    #[error(transparent)]
-    Plot(#[from] PlotError),
+    /// The figures of the recording `file` (nothing to plot, a figure that cannot be drawn or
+    /// written).
+    #[error("{}: {source}", .file.display())]
+    Plot { file: PathBuf, source: PlotError },
     #[error("cannot write to standard output: {0}")]
     Stdout(#[source] std::io::Error),
 }
@@ -261,15 +263,39 @@ impl PlotCommandError {
     }
 }
 
-/// What a truncated `file` means for the reader, and how to get a finished copy.
-pub(crate) fn truncation_note(file: &Path, broke: &Break) -> String {
-    let what = if broke.data_complete {
-        "its summary is damaged, every message is there"
-    } else {
-        "what could be read is shown"
-    };
+/// What a truncated or corrupt `file` (its [`Scan`]) means for the reader, and how to get a
+/// finished copy: where it is damaged and what was wrong, how many chunks and messages the
+/// damaged places that were skipped took, where reading stopped.
+pub(crate) fn damage_note(file: &Path, scan: &Scan) -> String {
+    let mut parts = Vec::new();
+    if let Some(first) = scan.skipped.first() {
+        let (chunks, messages) = scan.lost();
+        let places = match scan.skipped.len() {
+            1 => String::new(),
+            n => format!(" in {n} places, first"),
+        };
+        parts.push(format!(
+            "the file is corrupt{places} {first}; reading went on at byte {}: {chunks} chunk{} lost ({messages} messages by their indexes)",
+            first.resumed_at,
+            if chunks == 1 { "" } else { "s" },
+        ));
+    }
+    if let Some(broke) = &scan.broke {
+        let what = if broke.data_complete {
+            "its summary is damaged, every message is there"
+        } else {
+            "what could be read is shown"
+        };
+        let state = if broke.corrupt {
+            "corrupt"
+        } else {
+            "truncated"
+        };
+        parts.push(format!("the file is {state} {broke} ({what})"));
+    }
     format!(
-        "the file is truncated {broke} ({what}); `platoon recover {}` writes a finished copy",
+        "{}; `platoon recover {}` writes a finished copy",
+        parts.join("; "),
         file.display()
     )
 }

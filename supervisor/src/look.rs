@@ -2,9 +2,9 @@
 //! the status line of a file, byte counts for people, the warning about a truncated file.
 
 use crate::console::note;
-use crate::error::truncation_note;
+use crate::error::damage_note;
 use platoon_model::{to_step, FaultSpec};
-use platoon_recording::{Break, FileInfo, Identity};
+use platoon_recording::{FileInfo, Identity, Scan};
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::Path;
@@ -92,25 +92,33 @@ impl RunIdentity {
     }
 }
 
-/// Finished and indexed, or truncated and where.
+/// Finished and indexed, or truncated or corrupt and where.
 pub(crate) fn status_line(info: &FileInfo) -> String {
-    match &info.scan.broke {
-        None => format!(
-            "finished and indexed ({} chunk indexes)",
-            info.scan.chunk_indexes
-        ),
+    let s = &info.scan;
+    let mut line = match &s.broke {
+        None if s.skipped.is_empty() => {
+            return format!("finished and indexed ({} chunk indexes)", s.chunk_indexes)
+        }
+        None => "finished".to_string(),
         Some(b) => format!(
-            "TRUNCATED {b}; read up to byte {} of {}",
-            info.scan.intact_bytes, info.scan.file_bytes
+            "{} {b}; read up to byte {} of {}",
+            if b.corrupt { "CORRUPT" } else { "TRUNCATED" },
+            s.intact_bytes,
+            s.file_bytes
         ),
+    };
+    if let Some(first) = s.skipped.first() {
+        let (chunks, messages) = s.lost();
+        let _ = write!(
+            line,
+            "; CORRUPT in {} places, first {first}: {chunks} chunks and {messages} messages lost",
+            s.skipped.len()
+        );
     }
+    line
 }
 
-/// Prints a warning on stderr that `file` is truncated (for commands that go on).
-pub fn warn_truncated(file: &Path, broke: &Break) {
-    note!(
-        "warning: {}: {}",
-        file.display(),
-        truncation_note(file, broke)
-    );
+/// Prints a warning on stderr that `file` is truncated or corrupt (for commands that go on).
+pub fn warn_damaged(file: &Path, scan: &Scan) {
+    note!("warning: {}: {}", file.display(), damage_note(file, scan));
 }

@@ -32,14 +32,14 @@ pub fn run(args: &InfoArgs) -> Result<(), CliError> {
         info_text(&args.file, &info, &id)
     };
     crate::console::out(&text).map_err(InfoError::Stdout)?;
-    match info.scan.broke {
-        Some(broke) => Err(InfoError::Truncated {
+    if info.scan.damaged() {
+        return Err(InfoError::Damaged {
             file: args.file.clone(),
-            broke,
+            scan: Box::new(info.scan),
         }
-        .into()),
-        None => Ok(()),
+        .into());
     }
+    Ok(())
 }
 
 /// Steps in the file: its `/plant/truth` messages.
@@ -53,6 +53,7 @@ fn info_json(file: &Path, info: &FileInfo, id: &Result<Identity, ReplayError>) -
     struct Json<'a> {
         file: String,
         truncated: bool,
+        corrupt: bool,
         steps: u64,
         duration_s: f64,
         identity: Option<RunIdentity>,
@@ -63,6 +64,7 @@ fn info_json(file: &Path, info: &FileInfo, id: &Result<Identity, ReplayError>) -
     let j = Json {
         file: file.display().to_string(),
         truncated: info.scan.truncated(),
+        corrupt: info.scan.corrupt(),
         steps: steps(info),
         duration_s: info.duration_s(),
         identity: id.as_ref().ok().map(RunIdentity::of),

@@ -11,7 +11,7 @@ use clap::Args;
 use platoon_analysis::{MetricsAccumulator, RunMetrics};
 use platoon_model::sink::{NotableEvents, SinkError, StepSink, StepView};
 use platoon_model::{Event, EventDetail, Scenario};
-use platoon_recording::{identity, read_file, replay, Break, FileInfo, Identity, Replayed};
+use platoon_recording::{identity, read_file, replay, Break, FileInfo, Identity, Replayed, Skip};
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -94,8 +94,13 @@ pub fn inspect_file(
 struct InspectJson<'a> {
     file: String,
     truncated: bool,
+    corrupt: bool,
     #[serde(rename = "break")]
     broke: Option<&'a Break>,
+    /// Damaged places reading went past.
+    skipped: &'a [Skip],
+    /// Steps those places cut, left out.
+    cut_steps: &'a [platoon_recording::DroppedStep],
     /// How to get a finished copy of a truncated file.
     recover: Option<String>,
     identity: RunIdentity,
@@ -130,13 +135,19 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
     let r = inspect_file(&args.file, None)?;
     let id = RunIdentity::of(&r.identity);
     let m = &r.metrics;
-    let broke = r.info.scan.broke.as_ref();
+    let scan = &r.info.scan;
+    let broke = scan.broke.as_ref();
     if args.json {
         let j = InspectJson {
             file: args.file.display().to_string(),
-            truncated: broke.is_some(),
+            truncated: scan.truncated(),
+            corrupt: scan.corrupt(),
             broke,
-            recover: broke.map(|_| format!("platoon recover {}", args.file.display())),
+            skipped: &scan.skipped,
+            cut_steps: &r.replayed.cut,
+            recover: scan
+                .damaged()
+                .then(|| format!("platoon recover {}", args.file.display())),
             steps: r.replayed.steps,
             first_step: r.replayed.first_step,
             last_step: r.replayed.last_step,
@@ -165,14 +176,14 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
     } else {
         crate::console::out(&inspect_text(&args.file, &r, &id)).map_err(InspectError::Stdout)?;
     }
-    match broke {
-        Some(b) => Err(InspectError::Truncated {
+    if scan.damaged() {
+        return Err(InspectError::Damaged {
             file: args.file.clone(),
-            broke: b.clone(),
+            scan: Box::new(scan.clone()),
         }
-        .into()),
-        None => Ok(()),
+        .into());
     }
+    Ok(())
 }
 
 fn opt(v: Option<f64>, digits: usize) -> String {
@@ -198,6 +209,13 @@ fn inspect_text(file: &Path, r: &Inspection, id: &RunIdentity) -> String {
         let _ = writeln!(
             s,
             "              step {} is cut by the break ({} of its messages are there) and left out",
+            d.step, d.messages
+        );
+    }
+    for d in &p.cut {
+        let _ = writeln!(
+            s,
+            "              step {} is cut by a damaged place ({} of its messages are there) and left out",
             d.step, d.messages
         );
     }

@@ -1,7 +1,7 @@
 //! `platoon plot FILE.mcap --out DIR`: the paper's figures of a recorded run, as PNG files.
 
 use crate::error::{CliError, InspectError, PlotCommandError};
-use crate::look::warn_truncated;
+use crate::look::warn_damaged;
 use crate::outputs::{self, Kind};
 use clap::Args;
 use platoon_analysis::{plot_run, RunSeries, RUN_FIGURES};
@@ -56,9 +56,12 @@ pub fn run(args: &PlotArgs) -> Result<(), CliError> {
             source,
         })
     })?;
-    let paths = plot_run(&series, &args.out).map_err(PlotCommandError::from)?;
-    if let Some(b) = &info.scan.broke {
-        warn_truncated(&args.file, b);
+    let paths = plot_run(&series, &args.out).map_err(|source| PlotCommandError::Plot {
+        file: args.file.clone(),
+        source,
+    })?;
+    if info.scan.damaged() {
+        warn_damaged(&args.file, &info.scan);
     }
     if !args.quiet {
         let mut text = String::new();

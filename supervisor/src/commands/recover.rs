@@ -64,16 +64,28 @@ fn same_file(a: &Path, b: &Path) -> bool {
 
 fn recovery_text(input: &Path, r: &Recovery) -> String {
     let mut s = String::new();
+    for k in &r.skipped {
+        let _ = writeln!(
+            s,
+            "{}: corrupt {k}; reading went on at byte {} ({} chunks, {} messages lost)",
+            input.display(),
+            k.resumed_at,
+            k.chunks,
+            k.messages
+        );
+    }
     match &r.broke {
         Some(b) => {
             let _ = writeln!(
                 s,
-                "{}: breaks {b}; intact up to byte {} of {}",
+                "{}: breaks {b}{}; intact up to byte {} of {}",
                 input.display(),
+                if b.corrupt { " (corrupt)" } else { " (truncated)" },
                 r.intact_bytes,
                 r.input_bytes
             );
         }
+        None if !r.skipped.is_empty() => {}
         None => {
             let _ = writeln!(
                 s,
@@ -91,6 +103,13 @@ fn recovery_text(input: &Path, r: &Recovery) -> String {
         "kept {} steps{steps} and {} of {} readable messages",
         r.steps_kept, r.messages_kept, r.messages_read
     );
+    for d in &r.cut {
+        let _ = writeln!(
+            s,
+            "left out step {}: a damaged place cuts it ({} of its messages were there)",
+            d.step, d.messages
+        );
+    }
     if let Some(d) = &r.dropped {
         let _ = writeln!(
             s,
