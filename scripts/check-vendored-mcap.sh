@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Checks that vendor/mcap differs from the registry's mcap 0.26.0 only by the change PATCH.md
-# describes: src/ identical but for src/write.rs, whose difference is exactly
-# vendor/mcap/write.rs.patch, the same README, and the same dependencies and features in
+# Checks that vendor/mcap differs from the registry's mcap 0.26.0 only by the changes PATCH.md
+# describes: src/ identical but for the patched files below, whose differences are exactly
+# vendor/mcap/<file name>.patch, the same README, and the same dependencies and features in
 # Cargo.toml. Fetches the registry's copy into cargo's cache (one small crate) if needed.
 # Exit 0 when the vendored copy is as described, 1 (with the differences) when it drifted.
 set -euo pipefail
@@ -21,21 +21,35 @@ TOML
 : >"$work/src/lib.rs"
 cargo fetch --quiet --manifest-path "$work/Cargo.toml"
 registry=$(ls -d "${CARGO_HOME:-$HOME/.cargo}"/registry/src/*/mcap-0.26.0 | head -n 1)
+# the patched files of PATCH.md, each with its diff vendor/mcap/<file name>.patch
+patched=(src/write.rs src/records.rs src/sans_io/linear_reader.rs)
 status=0
-if ! diff -r --exclude=write.rs "$registry/src" "$vendor/src"; then
-    echo "vendor/mcap/src differs from mcap 0.26.0 beyond src/write.rs" >&2
+excludes=()
+for f in "${patched[@]}"; do excludes+=("--exclude=$(basename "$f")"); done
+if ! diff -r "${excludes[@]}" "$registry/src" "$vendor/src"; then
+    echo "vendor/mcap/src differs from mcap 0.26.0 beyond ${patched[*]}" >&2
     status=1
 fi
+# an excluded name must not hide an unpatched file of the same name elsewhere
+for f in $(cd "$registry" && find src -type f); do
+    case " ${patched[*]} " in *" $f "*) continue ;; esac
+    if ! cmp -s "$registry/$f" "$vendor/$f"; then
+        echo "vendor/mcap/$f differs from mcap 0.26.0's" >&2
+        status=1
+    fi
+done
 if ! diff -q "$registry/README.md" "$vendor/README.md" >/dev/null; then
     echo "vendor/mcap/README.md differs from mcap 0.26.0's" >&2
     status=1
 fi
-diff -u --label a/src/write.rs --label b/src/write.rs "$registry/src/write.rs" \
-    "$vendor/src/write.rs" >"$work/write.rs.patch" || true
-if ! diff -u "$vendor/write.rs.patch" "$work/write.rs.patch"; then
-    echo "src/write.rs differs from mcap 0.26.0 by more or less than vendor/mcap/write.rs.patch" >&2
-    status=1
-fi
+for f in "${patched[@]}"; do
+    name=$(basename "$f")
+    diff -u --label "a/$f" --label "b/$f" "$registry/$f" "$vendor/$f" >"$work/$name.patch" || true
+    if ! diff -u "$vendor/$name.patch" "$work/$name.patch"; then
+        echo "$f differs from mcap 0.26.0 by more or less than vendor/mcap/$name.patch" >&2
+        status=1
+    fi
+done
 python3 - "$registry/Cargo.toml" "$vendor/Cargo.toml" <<'PY' || status=1
 import sys, tomllib
 def deps(path):
@@ -62,6 +76,6 @@ if bad:
     sys.exit(1)
 PY
 if [ "$status" = 0 ]; then
-    echo "vendor/mcap is mcap 0.26.0 with exactly the change of PATCH.md"
+    echo "vendor/mcap is mcap 0.26.0 with exactly the changes of PATCH.md"
 fi
 exit "$status"

@@ -49,7 +49,15 @@ fn seeds(dir: &TempDir) -> Vec<(String, Vec<u8>)> {
     assert!(seeds.len() >= 2, "the corpus has {} files", seeds.len());
     let fresh = dir.path("finished.mcap");
     let o = common::platoon()
-        .args(["run", "--mode", "fused", "--duration", "0.002", "--followers", "1"])
+        .args([
+            "run",
+            "--mode",
+            "fused",
+            "--duration",
+            "0.002",
+            "--followers",
+            "1",
+        ])
         .args(["--quiet", "--force", "--out"])
         .arg(&fresh)
         .output()
@@ -69,11 +77,24 @@ fn commands(file: &Path, scratch: &Path, plot: bool) -> Vec<Vec<String>> {
         vec!["info".into(), f.clone(), "--json".into()],
         vec!["inspect".into(), f.clone()],
         vec!["inspect".into(), f.clone(), "--json".into()],
-        vec!["recover".into(), f.clone(), "--out".into(), out, "--force".into()],
+        vec![
+            "recover".into(),
+            f.clone(),
+            "--out".into(),
+            out,
+            "--force".into(),
+        ],
     ];
     if plot {
         let dir = scratch.join("plots").display().to_string();
-        c.push(vec!["plot".into(), f, "--out".into(), dir, "--force".into(), "--quiet".into()]);
+        c.push(vec![
+            "plot".into(),
+            f,
+            "--out".into(),
+            dir,
+            "--force".into(),
+            "--quiet".into(),
+        ]);
     }
     c
 }
@@ -239,9 +260,14 @@ fn limit_own_memory() {
 
 /// Runs `platoon ARGS` in this process, stdout to /dev/null; the exit status and message.
 fn run_in_process(args: &[String]) -> Result<(i32, String), String> {
-    let cli = platoon::Cli::try_parse_from(std::iter::once("platoon".to_string()).chain(args.iter().cloned()))
-        .map_err(|e| format!("arguments: {e}"))?;
-    let null = std::fs::File::options().write(true).open("/dev/null").unwrap();
+    let cli = platoon::Cli::try_parse_from(
+        std::iter::once("platoon".to_string()).chain(args.iter().cloned()),
+    )
+    .map_err(|e| format!("arguments: {e}"))?;
+    let null = std::fs::File::options()
+        .write(true)
+        .open("/dev/null")
+        .unwrap();
     use std::os::fd::AsRawFd;
     // SAFETY: dup/dup2 of open descriptors; stdout is restored below.
     let saved = unsafe { libc::dup(1) };
@@ -267,7 +293,13 @@ fn run_in_process(args: &[String]) -> Result<(i32, String), String> {
 
 /// Makes `count` mutants from `rng` over `seeds` and runs every reading command on each,
 /// through the binary or in this process; plot on every `plot_every`-th.
-fn fuzz(seeds: &[(String, Vec<u8>)], rng: &mut Rng, count: u64, binary: bool, plot_every: u64) -> Findings {
+fn fuzz(
+    seeds: &[(String, Vec<u8>)],
+    rng: &mut Rng,
+    count: u64,
+    binary: bool,
+    plot_every: u64,
+) -> Findings {
     let dir = TempDir::new(if binary { "fuzz-bin" } else { "fuzz-lib" });
     let scratch = dir.path("out");
     std::fs::create_dir_all(&scratch).unwrap();

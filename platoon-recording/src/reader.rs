@@ -3,11 +3,10 @@
 //! [`crate::scan`].
 
 use std::collections::BTreeMap;
-use std::fmt;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
-pub use crate::scan::scan;
+pub use crate::scan::{scan, Break, Item, Scan, Skip};
 
 /// Why a file cannot be read at all.
 #[derive(Debug, thiserror::Error)]
@@ -96,138 +95,6 @@ pub fn check_magic(bytes: &[u8]) -> Result<(), NotMcap> {
         Err(NotMcap::NoMagic)
     } else {
         Ok(())
-    }
-}
-
-/// One thing of a recording, in file order.
-#[derive(Debug)]
-pub enum Item<'a> {
-    Schema {
-        id: u16,
-        name: &'a str,
-        encoding: &'a str,
-        data: &'a [u8],
-    },
-    Channel {
-        id: u16,
-        schema_id: u16,
-        topic: &'a str,
-        message_encoding: &'a str,
-        metadata: &'a BTreeMap<String, String>,
-    },
-    Message {
-        channel: u16,
-        sequence: u32,
-        log_time: u64,
-        publish_time: u64,
-        data: &'a [u8],
-    },
-    Metadata {
-        name: &'a str,
-        metadata: &'a BTreeMap<String, String>,
-    },
-    Attachment {
-        name: &'a str,
-        media_type: &'a str,
-        log_time: u64,
-        create_time: u64,
-        data: &'a [u8],
-    },
-    /// Damaged bytes from `offset` on were skipped ([`Scan::skipped`]): what follows does not
-    /// continue what came before.
-    Damaged { offset: u64 },
-}
-
-/// Where a file breaks and why.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
-pub struct Break {
-    /// Byte offset of the record that could not be read (or of the end of the file).
-    pub offset: u64,
-    /// What was found there, for people.
-    pub reason: String,
-    /// The data section is whole (its `DataEnd` record was read): only the summary is damaged,
-    /// no message is lost.
-    pub data_complete: bool,
-    /// The bytes there are damaged (an invalid record, a length beyond the file where the
-    /// file's end is intact, bytes after the end magic), as opposed to a file that simply ends
-    /// too early (truncated).
-    pub corrupt: bool,
-}
-
-/// A damaged place that the scan went past: a chunk that cannot be unpacked (its framing is
-/// intact, so the next record is where it ends), or damaged bytes up to the next readable
-/// chunk.
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
-pub struct Skip {
-    /// Byte offset of the damaged record.
-    pub offset: u64,
-    /// Where reading went on.
-    pub resumed_at: u64,
-    pub reason: String,
-    /// Chunks lost there (0 or 1).
-    pub chunks: u64,
-    /// Messages lost there, counted from the message indexes that follow a lost chunk (0 where
-    /// no readable index tells).
-    pub messages: u64,
-}
-
-impl fmt::Display for Skip {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "at byte {}: {}", self.offset, self.reason)
-    }
-}
-
-impl fmt::Display for Break {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "at byte {}: {}", self.offset, self.reason)
-    }
-}
-
-/// What a linear read of a file found.
-#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
-pub struct Scan {
-    pub file_bytes: u64,
-    /// Bytes from the start up to the end of the last record that was read whole.
-    pub intact_bytes: u64,
-    pub chunks: u64,
-    /// Chunks per compression (`zstd`, `lz4`, `""` for none).
-    pub compression: BTreeMap<String, u64>,
-    /// Compressed and uncompressed bytes of the chunks read.
-    pub chunk_bytes: u64,
-    pub chunk_uncompressed_bytes: u64,
-    /// The summary section and the end magic were read: the file is finished and indexed.
-    pub finished: bool,
-    /// Chunk indexes in the summary (0 for a file without summary).
-    pub chunk_indexes: u64,
-    /// `None` for a finished file.
-    pub broke: Option<Break>,
-    /// Damaged places the scan went past, in file order.
-    pub skipped: Vec<Skip>,
-    /// The callback asked to stop early.
-    pub stopped: bool,
-}
-
-impl Scan {
-    /// The file ends too early (and is not otherwise damaged where it ends).
-    pub fn truncated(&self) -> bool {
-        self.broke.as_ref().is_some_and(|b| !b.corrupt)
-    }
-
-    /// Something is wrong with the file: it breaks, or damaged places were skipped.
-    pub fn damaged(&self) -> bool {
-        self.broke.is_some() || !self.skipped.is_empty()
-    }
-
-    /// The file has corrupt bytes (skipped, or where it breaks).
-    pub fn corrupt(&self) -> bool {
-        !self.skipped.is_empty() || self.broke.as_ref().is_some_and(|b| b.corrupt)
-    }
-
-    /// Chunks and messages lost at the skipped places.
-    pub fn lost(&self) -> (u64, u64) {
-        self.skipped
-            .iter()
-            .fold((0, 0), |(c, m), s| (c + s.chunks, m + s.messages))
     }
 }
 

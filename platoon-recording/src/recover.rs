@@ -131,7 +131,12 @@ pub fn recover(bytes: &[u8], input: &Path, output: &Path) -> Result<Recovery, Re
 
 /// Writes the copy to `path` (a new file): the first `keep` messages but those in the index
 /// ranges `cut`, and everything else that was read. Returns its size.
-fn write_copy(bytes: &[u8], path: &Path, keep: u64, cut: &[(u64, u64)]) -> Result<u64, RecoverError> {
+fn write_copy(
+    bytes: &[u8],
+    path: &Path,
+    keep: u64,
+    cut: &[(u64, u64)],
+) -> Result<u64, RecoverError> {
     let io_err = |source| RecoverError::Io {
         path: path.to_path_buf(),
         source,

@@ -22,7 +22,140 @@ use std::ops::ControlFlow;
 use mcap::read::ChunkReader;
 use mcap::records::{op, ChunkHeader, Record};
 
-use crate::reader::{Break, Item, Scan, Skip};
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// One thing of a recording, in file order.
+#[derive(Debug)]
+pub enum Item<'a> {
+    Schema {
+        id: u16,
+        name: &'a str,
+        encoding: &'a str,
+        data: &'a [u8],
+    },
+    Channel {
+        id: u16,
+        schema_id: u16,
+        topic: &'a str,
+        message_encoding: &'a str,
+        metadata: &'a BTreeMap<String, String>,
+    },
+    Message {
+        channel: u16,
+        sequence: u32,
+        log_time: u64,
+        publish_time: u64,
+        data: &'a [u8],
+    },
+    Metadata {
+        name: &'a str,
+        metadata: &'a BTreeMap<String, String>,
+    },
+    Attachment {
+        name: &'a str,
+        media_type: &'a str,
+        log_time: u64,
+        create_time: u64,
+        data: &'a [u8],
+    },
+    /// Damaged bytes from `offset` on were skipped ([`Scan::skipped`]): what follows does not
+    /// continue what came before.
+    Damaged { offset: u64 },
+}
+
+/// Where a file breaks and why.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct Break {
+    /// Byte offset of the record that could not be read (or of the end of the file).
+    pub offset: u64,
+    /// What was found there, for people.
+    pub reason: String,
+    /// The data section is whole (its `DataEnd` record was read): only the summary is damaged,
+    /// no message is lost.
+    pub data_complete: bool,
+    /// The bytes there are damaged (an invalid record, a length beyond the file where the
+    /// file's end is intact, bytes after the end magic), as opposed to a file that simply ends
+    /// too early (truncated).
+    pub corrupt: bool,
+}
+
+/// A damaged place that the scan went past: a chunk that cannot be unpacked (its framing is
+/// intact, so the next record is where it ends), or damaged bytes up to the next readable
+/// chunk.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct Skip {
+    /// Byte offset of the damaged record.
+    pub offset: u64,
+    /// Where reading went on.
+    pub resumed_at: u64,
+    pub reason: String,
+    /// Chunks lost there (0 or 1).
+    pub chunks: u64,
+    /// Messages lost there, counted from the message indexes that follow a lost chunk (0 where
+    /// no readable index tells).
+    pub messages: u64,
+}
+
+impl fmt::Display for Skip {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "at byte {}: {}", self.offset, self.reason)
+    }
+}
+
+impl fmt::Display for Break {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "at byte {}: {}", self.offset, self.reason)
+    }
+}
+
+/// What a linear read of a file found.
+#[derive(Debug, Clone, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Scan {
+    pub file_bytes: u64,
+    /// Bytes from the start up to the end of the last record that was read whole.
+    pub intact_bytes: u64,
+    pub chunks: u64,
+    /// Chunks per compression (`zstd`, `lz4`, `""` for none).
+    pub compression: BTreeMap<String, u64>,
+    /// Compressed and uncompressed bytes of the chunks read.
+    pub chunk_bytes: u64,
+    pub chunk_uncompressed_bytes: u64,
+    /// The summary section and the end magic were read: the file is finished and indexed.
+    pub finished: bool,
+    /// Chunk indexes in the summary (0 for a file without summary).
+    pub chunk_indexes: u64,
+    /// `None` for a finished file.
+    pub broke: Option<Break>,
+    /// Damaged places the scan went past, in file order.
+    pub skipped: Vec<Skip>,
+    /// The callback asked to stop early.
+    pub stopped: bool,
+}
+
+impl Scan {
+    /// The file ends too early (and is not otherwise damaged where it ends).
+    pub fn truncated(&self) -> bool {
+        self.broke.as_ref().is_some_and(|b| !b.corrupt)
+    }
+
+    /// Something is wrong with the file: it breaks, or damaged places were skipped.
+    pub fn damaged(&self) -> bool {
+        self.broke.is_some() || !self.skipped.is_empty()
+    }
+
+    /// The file has corrupt bytes (skipped, or where it breaks).
+    pub fn corrupt(&self) -> bool {
+        !self.skipped.is_empty() || self.broke.as_ref().is_some_and(|b| b.corrupt)
+    }
+
+    /// Chunks and messages lost at the skipped places.
+    pub fn lost(&self) -> (u64, u64) {
+        self.skipped
+            .iter()
+            .fold((0, 0), |(c, m), s| (c + s.chunks, m + s.messages))
+    }
+}
 
 /// Opcode, then the record length (u64, little-endian).
 const RECORD_HEADER: usize = 9;
@@ -32,6 +165,8 @@ const FOOTER_RECORD: usize = RECORD_HEADER + 20;
 /// header and one RLE byte), so n compressed bytes hold at most 32768 n (plus one block).
 const ZSTD_MAX_RATIO: u64 = 32 * 1024;
 const ZSTD_BLOCK: u64 = 128 * 1024;
+/// A record longer than this (1 TiB) is damage, never a record the file was cut inside.
+const PLAUSIBLE_LENGTH: u64 = 1 << 40;
 
 fn opcode_name(op: u8) -> String {
     let name = match op {
@@ -108,7 +243,9 @@ fn implausible_sizes(header: &ChunkHeader, data: &[u8]) -> Option<String> {
     let (declared, held) = (header.uncompressed_size, data.len() as u64);
     let most = match header.compression.as_str() {
         "" => held,
-        "zstd" => held.saturating_mul(ZSTD_MAX_RATIO).saturating_add(ZSTD_BLOCK),
+        "zstd" => held
+            .saturating_mul(ZSTD_MAX_RATIO)
+            .saturating_add(ZSTD_BLOCK),
         _ => return None,
     };
     (declared > most).then(|| {
@@ -325,13 +462,13 @@ impl<'b> Scanner<'b> {
         if len > available {
             let name = opcode_name(opcode);
             let reason = format!("a {name} record is {len} bytes long, only {available} follow");
-            let cut = format!(
-                "the file ends inside a {name} record: it is {len} bytes long, {available} are there"
-            );
-            return Frame::Bad {
-                reason,
-                cut: Some(cut),
-            };
+            // a length no writer writes is damage even where the file may end inside it
+            let cut = (len < PLAUSIBLE_LENGTH).then(|| {
+                format!(
+                    "the file ends inside a {name} record: it is {len} bytes long, {available} are there"
+                )
+            });
+            return Frame::Bad { reason, cut };
         }
         let body_start = pos + RECORD_HEADER;
         Frame::Whole(opcode, &bytes[body_start..body_start + len as usize])
@@ -447,5 +584,145 @@ impl<'b> Scanner<'b> {
             self.s.intact_bytes = self.bytes.len() as u64;
             self.s.finished = true;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Arc;
+
+    /// A finished file of three messages, one chunk each (`compression`), and where each
+    /// chunk record starts: the first holds the channel, the others a message each.
+    fn three_chunks(compression: Option<mcap::Compression>) -> (Vec<u8>, Vec<usize>) {
+        let mut out = std::io::Cursor::new(Vec::new());
+        let mut w = mcap::WriteOptions::new()
+            .compression(compression)
+            .chunk_size(Some(1))
+            .create(&mut out)
+            .unwrap();
+        let channel = Arc::new(mcap::Channel {
+            id: 1,
+            topic: "/t".into(),
+            schema: None,
+            message_encoding: "json".into(),
+            metadata: Default::default(),
+        });
+        for n in 0..3u32 {
+            let data = format!("{{\"n\": {n}}}").repeat(8);
+            w.write(&mcap::Message {
+                channel: channel.clone(),
+                sequence: n,
+                log_time: u64::from(n),
+                publish_time: u64::from(n),
+                data: std::borrow::Cow::Owned(data.into_bytes()),
+            })
+            .unwrap();
+        }
+        w.finish().unwrap();
+        drop(w);
+        let bytes = out.into_inner();
+        let mut chunks = Vec::new();
+        let mut pos = 8;
+        while pos + 9 <= bytes.len() {
+            let len = u64::from_le_bytes(bytes[pos + 1..pos + 9].try_into().unwrap()) as usize;
+            if bytes[pos] == op::CHUNK {
+                chunks.push(pos);
+            }
+            pos += 9 + len;
+        }
+        (bytes, chunks)
+    }
+
+    fn messages(bytes: &[u8]) -> (Scan, Vec<u32>) {
+        let mut seen = Vec::new();
+        let s = scan(bytes, |item| {
+            if let Item::Message { sequence, .. } = item {
+                seen.push(sequence);
+            }
+            ControlFlow::Continue(())
+        });
+        (s, seen)
+    }
+
+    /// Offset of the records (after the header) of the chunk at `pos`.
+    fn records_of(bytes: &[u8], pos: usize) -> usize {
+        let body = pos + RECORD_HEADER;
+        let c = u32::from_le_bytes(bytes[body + 28..body + 32].try_into().unwrap()) as usize;
+        body + 40 + c
+    }
+
+    #[test]
+    fn a_record_length_beyond_the_file_is_corruption_not_an_allocation() {
+        // inside an uncompressed chunk: the first record's length (the channel) rewritten
+        for len in [u64::MAX - 3, 3_544_385_881_676_325_482, 1 << 40] {
+            let (mut bytes, chunks) = three_chunks(None);
+            let at = records_of(&bytes, chunks[0]) + 1;
+            bytes[at..at + 8].copy_from_slice(&len.to_le_bytes());
+            let (s, seen) = messages(&bytes);
+            assert_eq!(s.skipped.len(), 1, "{len}: {s:?}");
+            assert!(s.skipped[0].reason.contains("middle of a record"), "{s:?}");
+            // the channel was in the lost chunk: the messages have none, but are read
+            assert_eq!(seen, [0, 1, 2], "{len}");
+            assert!(s.finished && s.corrupt() && !s.truncated());
+        }
+        // a top-level record whose length runs past the end of a finished file
+        let (mut bytes, chunks) = three_chunks(None);
+        bytes[chunks[2] + 1..chunks[2] + 9].copy_from_slice(&(u64::MAX / 2).to_le_bytes());
+        let (s, seen) = messages(&bytes);
+        assert_eq!(seen, [0, 2], "{s:?}");
+        assert_eq!(s.skipped[0].offset, chunks[2] as u64);
+        assert_eq!(s.skipped[0].resumed_at, chunks[3] as u64);
+        assert!(s.corrupt() && !s.truncated());
+    }
+
+    #[test]
+    fn a_zstd_chunk_that_declares_more_than_it_holds_is_corruption_not_an_allocation() {
+        let (mut bytes, chunks) = three_chunks(Some(mcap::Compression::Zstd));
+        let size = chunks[2] + RECORD_HEADER + 16;
+        bytes[size..size + 8].copy_from_slice(&(1u64 << 62).to_le_bytes());
+        let (s, seen) = messages(&bytes);
+        assert_eq!(seen, [0, 2], "{s:?}");
+        assert!(s.skipped[0].reason.contains("hold at most"), "{s:?}");
+    }
+
+    #[test]
+    fn a_chunk_whose_crc_fails_is_skipped_and_reading_goes_on() {
+        let (mut bytes, chunks) = three_chunks(None);
+        // a byte of the message's data in the middle chunk
+        let at = chunks[3] - 60;
+        bytes[at] ^= 0x20;
+        let (s, seen) = messages(&bytes);
+        assert_eq!(seen, [0, 2], "{s:?}");
+        let k = &s.skipped[0];
+        assert!(k.reason.contains("CRC"), "{k:?}");
+        assert_eq!((k.chunks, k.messages), (1, 1), "{k:?}");
+        assert_eq!(s.lost(), (1, 1));
+        assert!(s.finished && s.broke.is_none() && s.corrupt() && !s.truncated());
+    }
+
+    #[test]
+    fn a_file_cut_inside_a_chunk_is_truncated_not_corrupt() {
+        let (bytes, chunks) = three_chunks(Some(mcap::Compression::Zstd));
+        let (s, seen) = messages(&bytes[..chunks[3] + 20]);
+        assert_eq!(seen, [0, 1]);
+        assert!(s.truncated() && !s.corrupt(), "{s:?}");
+        assert!(s
+            .broke
+            .unwrap()
+            .reason
+            .contains("ends inside a chunk record"));
+    }
+
+    #[test]
+    fn a_string_length_beyond_its_record_is_corruption_not_an_allocation() {
+        let (mut bytes, chunks) = three_chunks(None);
+        // the channel's topic length: channel id (2), schema id (2), then the topic's length
+        let at = records_of(&bytes, chunks[0]) + RECORD_HEADER + 4;
+        bytes[at..at + 4].copy_from_slice(&0xffff_fff0u32.to_le_bytes());
+        let (s, seen) = messages(&bytes);
+        assert_eq!(seen, [0, 1, 2], "{s:?}");
+        assert!(s.skipped[0].reason.contains("cannot be unpacked"), "{s:?}");
+        assert_eq!(s.lost(), (1, 0));
     }
 }

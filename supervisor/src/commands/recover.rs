@@ -80,7 +80,11 @@ fn recovery_text(input: &Path, r: &Recovery) -> String {
                 s,
                 "{}: breaks {b}{}; intact up to byte {} of {}",
                 input.display(),
-                if b.corrupt { " (corrupt)" } else { " (truncated)" },
+                if b.corrupt {
+                    " (corrupt)"
+                } else {
+                    " (truncated)"
+                },
                 r.intact_bytes,
                 r.input_bytes
             );
