@@ -1,4 +1,5 @@
-//! Recovering a truncated recording: what is intact, written again as a finished, indexed MCAP.
+//! Recovering a truncated or corrupt recording: what is intact, written again as a finished,
+//! indexed MCAP.
 //!
 //! The input is read with [`scan`] as far as it is intact. The copy has the same schemas and
 //! channels (same ids), every message up to the last whole step (a step the break cut in two
@@ -94,11 +95,10 @@ pub fn recover(bytes: &[u8], input: &Path, output: &Path) -> Result<Recovery, Re
             .map(|d| (d.first_message, d.first_message + d.messages))
             .collect()
     });
-    let cut_messages: u64 = cut.iter().map(|(a, b)| b - a).sum();
 
     let tmp = temp_path(output, "partial");
     let result = write_copy(bytes, &tmp, keep, &cut);
-    let bytes_written = match result {
+    let (bytes_written, written) = match result {
         Ok(b) => b,
         Err(e) => {
             let _ = std::fs::remove_file(&tmp);
@@ -116,7 +116,7 @@ pub fn recover(bytes: &[u8], input: &Path, output: &Path) -> Result<Recovery, Re
         output: output.to_path_buf(),
         output_bytes: bytes_written,
         messages_read: info.messages,
-        messages_kept: keep - cut_messages,
+        messages_kept: written,
         steps_kept: played.as_ref().map_or(0, |p| p.steps),
         first_step: played.as_ref().and_then(|p| p.first_step),
         last_step: played.as_ref().and_then(|p| p.last_step),
@@ -130,13 +130,14 @@ pub fn recover(bytes: &[u8], input: &Path, output: &Path) -> Result<Recovery, Re
 }
 
 /// Writes the copy to `path` (a new file): the first `keep` messages but those in the index
-/// ranges `cut`, and everything else that was read. Returns its size.
+/// ranges `cut` and those whose channel was lost, and everything else that was read. Returns
+/// its size and the messages written.
 fn write_copy(
     bytes: &[u8],
     path: &Path,
     keep: u64,
     cut: &[(u64, u64)],
-) -> Result<u64, RecoverError> {
+) -> Result<(u64, u64), RecoverError> {
     let io_err = |source| RecoverError::Io {
         path: path.to_path_buf(),
         source,
@@ -164,6 +165,8 @@ fn write_copy(
         .map_err(mcap_err)?;
     let mut failure = None;
     let mut index = 0u64;
+    let mut written = 0u64;
+    let mut channels = std::collections::BTreeSet::new();
     scan(bytes, |item| {
         let r = match item {
             Item::Schema {
@@ -178,9 +181,13 @@ fn write_copy(
                 topic,
                 message_encoding,
                 metadata,
-            } => w
-                .add_channel_with_id(id, schema_id, topic, message_encoding, metadata)
-                .map(drop),
+            } => {
+                let r = w.add_channel_with_id(id, schema_id, topic, message_encoding, metadata);
+                if r.is_ok() {
+                    channels.insert(id);
+                }
+                r.map(drop)
+            }
             Item::Message {
                 channel,
                 sequence,
@@ -190,9 +197,11 @@ fn write_copy(
             } => {
                 let i = index;
                 index += 1;
-                if i >= keep || cut.iter().any(|&(a, b)| (a..b).contains(&i)) {
+                let lost_channel = !channels.contains(&channel);
+                if i >= keep || lost_channel || cut.iter().any(|&(a, b)| (a..b).contains(&i)) {
                     return ControlFlow::Continue(());
                 }
+                written += 1;
                 let header = MessageHeader {
                     channel_id: channel,
                     sequence,
@@ -237,7 +246,7 @@ fn write_copy(
         .into_inner()
         .map_err(|e| io_err(e.into_error()))?;
     file.sync_all().map_err(io_err)?;
-    Ok(file.metadata().map_err(io_err)?.len())
+    Ok((file.metadata().map_err(io_err)?.len(), written))
 }
 
 /// The default output of `recover INPUT`: beside it, its name without the writer's
