@@ -1,4 +1,5 @@
-//! Recovering a truncated recording: what is intact, written again as a finished, indexed MCAP.
+//! Recovering a truncated or corrupt recording: what is intact, written again as a finished,
+//! indexed MCAP.
 //!
 //! The input is read with [`scan`] as far as it is intact. The copy has the same schemas and
 //! channels (same ids), every message up to the last whole step (a step the break cut in two
@@ -15,7 +16,7 @@ use std::path::{Path, PathBuf};
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, McapError, WriteOptions};
 
-use crate::reader::{scan, Break, FileInfo, Item};
+use crate::reader::{scan, Break, FileInfo, Item, Skip};
 use crate::replay::{replay, DroppedStep, ReplayError};
 use crate::writer::temp_path;
 
@@ -49,6 +50,10 @@ pub struct Recovery {
     pub last_step: Option<u64>,
     /// The step the break cut in two, left out.
     pub dropped: Option<DroppedStep>,
+    /// Steps that damaged places cut, left out.
+    pub cut: Vec<DroppedStep>,
+    /// The damaged places that reading went past.
+    pub skipped: Vec<Skip>,
     /// Where the input breaks (`None`: it was a finished file).
     pub broke: Option<Break>,
     pub input_bytes: u64,
@@ -83,10 +88,17 @@ pub fn recover(bytes: &[u8], input: &Path, output: &Path) -> Result<Recovery, Re
     let keep = played
         .as_ref()
         .map_or(info.messages, |p| p.complete_messages);
+    // steps that a damaged place cut are left out too
+    let cut: Vec<(u64, u64)> = played.as_ref().map_or_else(Vec::new, |p| {
+        p.cut
+            .iter()
+            .map(|d| (d.first_message, d.first_message + d.messages))
+            .collect()
+    });
 
     let tmp = temp_path(output, "partial");
-    let result = write_copy(bytes, &tmp, keep);
-    let bytes_written = match result {
+    let result = write_copy(bytes, &tmp, keep, &cut);
+    let (bytes_written, written) = match result {
         Ok(b) => b,
         Err(e) => {
             let _ = std::fs::remove_file(&tmp);
@@ -104,20 +116,28 @@ pub fn recover(bytes: &[u8], input: &Path, output: &Path) -> Result<Recovery, Re
         output: output.to_path_buf(),
         output_bytes: bytes_written,
         messages_read: info.messages,
-        messages_kept: keep,
+        messages_kept: written,
         steps_kept: played.as_ref().map_or(0, |p| p.steps),
         first_step: played.as_ref().and_then(|p| p.first_step),
         last_step: played.as_ref().and_then(|p| p.last_step),
+        cut: played.as_ref().map_or_else(Vec::new, |p| p.cut.clone()),
         dropped: played.and_then(|p| p.dropped),
+        skipped: info.scan.skipped.clone(),
         broke: info.scan.broke.clone(),
         input_bytes: info.scan.file_bytes,
         intact_bytes: info.scan.intact_bytes,
     })
 }
 
-/// Writes the copy to `path` (a new file): the first `keep` messages and everything else that
-/// was read. Returns its size.
-fn write_copy(bytes: &[u8], path: &Path, keep: u64) -> Result<u64, RecoverError> {
+/// Writes the copy to `path` (a new file): the first `keep` messages but those in the index
+/// ranges `cut` and those whose channel was lost, and everything else that was read. Returns
+/// its size and the messages written.
+fn write_copy(
+    bytes: &[u8],
+    path: &Path,
+    keep: u64,
+    cut: &[(u64, u64)],
+) -> Result<(u64, u64), RecoverError> {
     let io_err = |source| RecoverError::Io {
         path: path.to_path_buf(),
         source,
@@ -145,6 +165,8 @@ fn write_copy(bytes: &[u8], path: &Path, keep: u64) -> Result<u64, RecoverError>
         .map_err(mcap_err)?;
     let mut failure = None;
     let mut index = 0u64;
+    let mut written = 0u64;
+    let mut channels = std::collections::BTreeSet::new();
     scan(bytes, |item| {
         let r = match item {
             Item::Schema {
@@ -159,9 +181,13 @@ fn write_copy(bytes: &[u8], path: &Path, keep: u64) -> Result<u64, RecoverError>
                 topic,
                 message_encoding,
                 metadata,
-            } => w
-                .add_channel_with_id(id, schema_id, topic, message_encoding, metadata)
-                .map(drop),
+            } => {
+                let r = w.add_channel_with_id(id, schema_id, topic, message_encoding, metadata);
+                if r.is_ok() {
+                    channels.insert(id);
+                }
+                r.map(drop)
+            }
             Item::Message {
                 channel,
                 sequence,
@@ -169,10 +195,13 @@ fn write_copy(bytes: &[u8], path: &Path, keep: u64) -> Result<u64, RecoverError>
                 publish_time,
                 data,
             } => {
+                let i = index;
                 index += 1;
-                if index > keep {
+                let lost_channel = !channels.contains(&channel);
+                if i >= keep || lost_channel || cut.iter().any(|&(a, b)| (a..b).contains(&i)) {
                     return ControlFlow::Continue(());
                 }
+                written += 1;
                 let header = MessageHeader {
                     channel_id: channel,
                     sequence,
@@ -198,6 +227,7 @@ fn write_copy(bytes: &[u8], path: &Path, keep: u64) -> Result<u64, RecoverError>
                 media_type: media_type.to_string(),
                 data: Cow::Borrowed(data),
             }),
+            Item::Damaged { .. } => Ok(()),
         };
         match r {
             Ok(()) => ControlFlow::Continue(()),
@@ -216,7 +246,7 @@ fn write_copy(bytes: &[u8], path: &Path, keep: u64) -> Result<u64, RecoverError>
         .into_inner()
         .map_err(|e| io_err(e.into_error()))?;
     file.sync_all().map_err(io_err)?;
-    Ok(file.metadata().map_err(io_err)?.len())
+    Ok((file.metadata().map_err(io_err)?.len(), written))
 }
 
 /// The default output of `recover INPUT`: beside it, its name without the writer's
