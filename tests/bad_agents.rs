@@ -155,6 +155,7 @@ fn an_agent_that_never_joins_is_detected_at_step_0_and_its_vehicle_held_then_bra
             .args(args),
     );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_valid_recording(&mcap);
     let summary = String::from_utf8_lossy(&o.stdout);
     assert!(
         summary.contains("vehicle 2 published no records: its /vehicle/2/control, /v2v and /observer streams are absent from the recording"),

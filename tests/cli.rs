@@ -532,6 +532,7 @@ fn regression_a_second_run_on_the_same_out_exits_2_and_the_first_recording_is_un
     }
     let status = first.wait().unwrap();
     assert_eq!(status.code(), Some(130));
+    common::assert_valid_recording(&dir.path("x.mcap"));
     let bytes = std::fs::read(dir.path("x.mcap")).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
     let md = mcap::read::metadata(&bytes, &summary.metadata_indexes[0]).unwrap();
@@ -853,11 +854,12 @@ fn regression_a_closed_stderr_ends_with_exit_1_and_no_panic() {
         assert_eq!(o.status.code(), Some(code), "{all:?}");
     }
     assert!(std::fs::read(&out).unwrap().starts_with(b"\x89MCAP0\r\n"));
+    common::assert_valid_recording(&out);
 }
 
 /// Runs `platoon ARGS` in a mount namespace of its own with a 256 KiB tmpfs at `mnt` (filled
-/// up first if `fill`), or returns `None` where this machine cannot mount (no privileges).
-fn on_a_small_disk(mnt: &Path, fill: bool, args: &[&str]) -> Option<Output> {
+/// up first if `fill`); panics, saying why, where this machine cannot mount one.
+fn on_a_small_disk(mnt: &Path, fill: bool, args: &[&str]) -> Output {
     let script = format!(
         "mount -t tmpfs -o size=256k platoon-test '{m}' || exit 97; {fill} exec \"$0\" \"$@\"",
         m = mnt.display(),
@@ -880,19 +882,23 @@ fn on_a_small_disk(mnt: &Path, fill: bool, args: &[&str]) -> Option<Output> {
         ])
         .args(args)
         .output()
-        .ok()?;
-    if o.status.code() == Some(97)
-        || (o.status.code() == Some(1) && o.stdout.is_empty() && stderr(&o).contains("unshare"))
-    {
-        return None;
-    }
-    Some(o)
+        .unwrap_or_else(|e| panic!("this test needs `unshare` (util-linux): {e}"));
+    let cannot = o.status.code() == Some(97)
+        || (o.status.code() == Some(1) && o.stdout.is_empty() && stderr(&o).contains("unshare"));
+    assert!(
+        !cannot,
+        "this test needs root, to mount a tmpfs in a mount namespace of its own: {}",
+        stderr(&o)
+    );
+    o
 }
 
+/// Needs root (CI runs it: `.ci/run` runs the ignored tests of `cli` that need root). The
+/// recorder's side is also pinned without a mount by the unit test of the same name in
+/// `platoon-recording/src/writer/tests.rs` (the recording only, not the metrics JSON).
 #[test]
+#[ignore = "needs root: mounts a tmpfs in a mount namespace (CI runs it with --ignored)"]
 fn regression_a_full_disk_is_reported_as_no_space_left_on_device_with_the_path() {
-    // The recorder's side is also pinned without a mount by the unit test of the same name in
-    // platoon-recording/src/writer/tests.rs (the recording only, not the metrics JSON).
     let dir = TempDir::new("disk-full");
     let mnt = dir.path("mnt");
     std::fs::create_dir(&mnt).unwrap();
@@ -926,10 +932,7 @@ fn regression_a_full_disk_is_reported_as_no_space_left_on_device_with_the_path()
         ),
     ];
     for (fill, args, path) in cases {
-        let Some(o) = on_a_small_disk(&mnt, fill, &args) else {
-            eprintln!("skipped: this machine cannot mount a tmpfs in a mount namespace");
-            return;
-        };
+        let o = on_a_small_disk(&mnt, fill, &args);
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
         assert!(err.contains("No space left on device"), "{args:?}: {err}");

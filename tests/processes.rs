@@ -118,11 +118,32 @@ fn an_independent_reader_validates_every_message_against_its_embedded_schema() {
         ])
         .output()
         .expect("the Python of python_with_reader()");
+    let report = String::from_utf8_lossy(&v.stdout);
     assert!(
         v.status.success(),
-        "validator failed:\n{}\n{}",
-        String::from_utf8_lossy(&v.stdout),
+        "validator failed:\n{report}\n{}",
         String::from_utf8_lossy(&v.stderr)
+    );
+    // every message of the file's statistics read and validated
+    let bytes = std::fs::read(&mcap).unwrap();
+    let n = mcap::Summary::read(&bytes).unwrap().unwrap().stats.unwrap().message_count;
+    // 300 steps of truth, 3 x (sensor, actuation, control, v2v), 2 observers, and the rest
+    assert!(n > 300 * 15, "{n}");
+    assert_eq!(
+        report.lines().last().unwrap(),
+        format!("{n} messages, 19 topics, all valid ({n} validated)"),
+        "{report}"
+    );
+    // and it fails a count that is not the file's
+    let v = Command::new(python_with_reader())
+        .args([script, mcap.to_str().unwrap(), "--expect-steps", "301"])
+        .output()
+        .unwrap();
+    let report = String::from_utf8_lossy(&v.stdout);
+    assert_eq!(v.status.code(), Some(1), "{report}");
+    assert!(
+        report.contains("/plant/truth: 300 messages, expected 301"),
+        "{report}"
     );
 }
 
@@ -326,6 +347,7 @@ fn sigkill_of_the_supervisor_leaves_no_orphans() {
         n += 1;
     }
     assert!(n > 100, "only {n} messages readable");
+    validate_recording(&partials[0], Steps::Partial);
 }
 
 /// The pid of `vehicle-agent <v>` among `kids`.

@@ -2,21 +2,27 @@
 """Independent check of a platoon MCAP recording (for CI).
 
     python3 tests/validate_mcap.py FILE.mcap [--expect-steps N] [--expect-vehicles V]
-                                             [--expect-followers n] [--partial]
-                                             [--validate-every K] [-v]
+                                             [--expect-followers n] [--partial] [-v]
 
-Reads FILE with the PyPI `mcap` package (not the Rust crate that wrote it) and decodes every
-message from the schema embedded in the file alone:
+Reads FILE with the PyPI `mcap` package (not the Rust crate that wrote it) and decodes and
+validates every message, from the schema embedded in the file alone:
 - message encoding `json`, schema encoding `jsonschema`: parsed as JSON and validated with
-  `jsonschema` (the schema's own `$schema` draft, 2020-12 when it names none);
-- message encoding `cdr`, schema encoding `ros2msg` (the per-vehicle streams): decoded with
-  `mcap-ros2-support` from the schema text, then encoded again from the decoded fields with the
-  same package; the bytes must come out the same (no field missing, extra or misplaced).
+  `jsonschema-rs` (the schema's own `$schema` draft, 2020-12 when it names none), compiled once
+  per schema; the schema itself is checked by `jsonschema`, which validates the first message of
+  each channel too (the two must agree) and explains a failure;
+- message encoding `cdr`, schema encoding `ros2msg` (the per-vehicle streams): decoded by a codec
+  compiled from the schema text (tests/cdr_layout.py: `struct` layouts), which also checks that
+  the fields encode back to the same bytes (zero padding, bools 0/1, NUL-terminated UTF-8
+  strings, nothing left over); the first message of each channel is decoded by
+  `mcap-ros2-support` from the same text as well, and the two must agree.
 Any other pair is a failure. Also checks that sequences count 1, 2, ... per channel, that
 log_time == publish_time and never decreases on a channel, that the metadata record `scenario`
 and the attachment `scenario.toml` exist, and that the summary's message count matches what was
 read.
 
+Counts: without --expect-steps, N is the number of /plant/truth messages (a run that ended early
+ends after a whole step), and every /vehicle/<i>/sensor and /actuation has each step 0..N-1
+exactly once, every agent stream each step at most once.
 --expect-steps N: exactly N messages on /plant/truth, with steps 0..N-1 in order, and on every
   /vehicle/<i>/sensor and /actuation (i = 0..V-1), each step 0..N-1 exactly once; the same on
   /vehicle/<i>/control, /v2v and /vehicle/<i>/observer (i = 1..V-1) for a lockstep or fused run
@@ -26,35 +32,37 @@ read.
   --expect-followers n is the same as --expect-vehicles n+1. Without either, V is taken from the
   metadata key `followers` (+1). Given, it must agree with that key, and every /plant/truth
   message must list vehicles 0..V-1 and errors 1..V-1.
---validate-every K: validate (JSON) or decode and re-encode (CDR) only every K-th message per
-  topic (a long run has ~10^6 messages and jsonschema checks ~10^4 per second); of the other CDR
-  messages only the leading step and vehicle are read, every JSON message is still parsed, and
-  the other checks see every message.
 --partial: FILE was not finished (a killed writer): read linearly up to the first incomplete
   record instead of through the summary; the summary checks are skipped.
 
-Prints "N messages, M topics, all valid" and exits 0, or prints what failed and exits 1.
-Requires: pip install mcap mcap-ros2-support jsonschema (zstd support comes with `mcap`).
+Prints "N messages, M topics, all valid (K validated)" (K = N: every message was decoded and
+validated) and exits 0, or prints what failed and exits 1.
+Requires: pip install -r tests/validate_mcap.requirements.txt.
 """
+
+from __future__ import annotations
 
 import argparse
 import json
 import re
-import struct
 import sys
 import tomllib
 from collections import defaultdict
+from typing import Any, Callable
 
 try:
     import jsonschema
+    import jsonschema_rs
     from jsonschema.validators import validator_for
     from mcap.exceptions import McapError
     from mcap.reader import make_reader
     from mcap.records import Attachment, Channel, Message, Metadata, Schema
     from mcap.stream_reader import StreamReader
-    from mcap_ros2._dynamic import generate_dynamic, serialize_dynamic
+    from mcap_ros2._dynamic import generate_dynamic
+
+    from cdr_layout import CdrError, Codec
 except ImportError as e:  # pragma: no cover
-    print(f"validate_mcap: {e}; install with `pip install mcap mcap-ros2-support jsonschema`",
+    print(f"validate_mcap: {e}; install with `pip install -r tests/validate_mcap.requirements.txt`",
           file=sys.stderr)
     sys.exit(2)
 
@@ -68,12 +76,11 @@ class Checker:
     # Failures of these kinds explain the others: print them first.
     FIRST = ("file", "args", "metadata", "schema", "channel")
 
-    def __init__(self, validate_every=1):
-        self.failures = []  # (kind, message)
-        self.kind_counts = defaultdict(int)
-        self.validate_every = validate_every
+    def __init__(self) -> None:
+        self.failures: list[tuple[str, str]] = []  # (kind, message)
+        self.kind_counts: defaultdict[str, int] = defaultdict(int)
 
-    def fail(self, kind, message):
+    def fail(self, kind: str, message: str) -> None:
         self.kind_counts[kind] += 1
         n = self.kind_counts[kind]
         if n <= MAX_REPORTS:
@@ -81,7 +88,7 @@ class Checker:
         elif n == MAX_REPORTS + 1:
             self.failures.append((kind, f"... more failures of kind '{kind}' not shown"))
 
-    def sorted_failures(self):
+    def sorted_failures(self) -> list[str]:
         first = [m for k, m in self.failures if k in self.FIRST]
         return first + [m for k, m in self.failures if k not in self.FIRST]
 
@@ -89,23 +96,52 @@ class Checker:
 ENCODINGS = {"jsonschema": "json", "ros2msg": "cdr"}  # schema encoding -> message encoding
 
 
-STEP_VEHICLE = struct.Struct("<QI")  # CDR little endian: uint64 step, uint32 vehicle
-
-
 class Ros2Codec:
-    """Decoder and encoder of one `ros2msg` schema, both built from the schema text alone."""
+    """The codec of one `ros2msg` schema, compiled from the schema text alone
+    (tests/cdr_layout.py), and the decoder `mcap-ros2-support` builds from the same text: the
+    first message of each channel goes through both, which must agree."""
 
-    def __init__(self, name, text):
-        self.decode = generate_dynamic(name, text)[name]
-        self.encode = serialize_dynamic(name, text)[name]
-        # A schema that starts `uint64 step`, `uint32 vehicle` has them right after the 4-byte
-        # header: messages not sampled for a full decode are read that far only.
-        fields = [line.split("#")[0].split() for line in text.splitlines()]
-        fields = [f[:2] for f in fields if len(f) >= 2 and not f[0].startswith(("=", "MSG:"))]
-        self.step_vehicle_first = fields[:2] == [["uint64", "step"], ["uint32", "vehicle"]]
+    def __init__(self, name: str, text: str) -> None:
+        self.codec = Codec(name, text)
+        self.reference = generate_dynamic(name, text)[name]
 
 
-def compile_schema(schema, chk):
+def as_fields(value: Any) -> Any:
+    """A message decoded by `mcap-ros2-support` as dicts and lists."""
+    if hasattr(value, "__slots__"):
+        return {slot: as_fields(getattr(value, slot)) for slot in value.__slots__}
+    if isinstance(value, (list, tuple)):
+        return [as_fields(v) for v in value]
+    return value
+
+
+class JsonValidator:
+    """The validators of one JSON Schema: `jsonschema-rs`, compiled once, for every message, and
+    `jsonschema` (Python), which checked the schema itself, for the first message of each
+    channel (the two must agree) and to explain a failure."""
+
+    def __init__(self, doc: Any, reference: Any) -> None:
+        self.reference = reference
+        if "$schema" in doc:
+            self.fast = jsonschema_rs.validator_for(doc)
+        else:
+            self.fast = jsonschema_rs.Draft202012Validator(doc)
+
+    def error(self, value: Any, first: bool) -> str | None:
+        """Why `value` is invalid, or None."""
+        valid = self.fast.is_valid(value)
+        if first and self.reference.is_valid(value) != valid:
+            return f"jsonschema-rs says valid = {valid}, jsonschema the opposite"
+        if valid:
+            return None
+        err = jsonschema.exceptions.best_match(self.reference.iter_errors(value))
+        if err is None:
+            return "jsonschema-rs rejects it, jsonschema accepts it"
+        path = "/".join(str(p) for p in err.absolute_path) or "(root)"
+        return f"at {path}: {err.message}"
+
+
+def compile_schema(schema: Any, chk: Checker) -> Ros2Codec | JsonValidator | None:
     """A validator (JSON Schema) or codec (ros2msg) for the schema record `schema`, or None
     (after reporting) if unusable."""
     where = f"schema {schema.id} '{schema.name}'"
@@ -130,22 +166,33 @@ def compile_schema(schema, chk):
     except jsonschema.SchemaError as e:
         chk.fail("schema", f"{where}: not a valid {cls.__name__} schema: {e.message}")
         return None
-    return cls(doc)
-
-
-def decode_cdr(codec, data, where, chk, check_bytes):
-    """The decoded message as a dict of its top-level fields, or None after reporting."""
     try:
-        msg = codec.decode(data)
-    except Exception as e:
-        chk.fail("cdr", f"{where}: cannot decode: {e!r}")
+        return JsonValidator(doc, cls(doc))
+    except (ValueError, jsonschema_rs.ValidationError) as e:
+        chk.fail("schema", f"{where}: jsonschema-rs cannot compile it: {e}")
         return None
-    if check_bytes:
-        again = codec.encode(msg)
-        if bytes(again) != bytes(data):
-            chk.fail("cdr", f"{where}: {len(data)} bytes decode to fields that encode to "
-                            f"{len(again)} different bytes")
-    return {slot: getattr(msg, slot) for slot in msg.__slots__}
+
+
+def decode_cdr(codec: Ros2Codec, data: bytes, where: Callable[[], str], chk: Checker,
+               first: bool) -> dict[str, Any] | None:
+    """The decoded message as a dict of its fields, or None after reporting. Decoding checks
+    that the fields encode back to the same bytes (tests/cdr_layout.py); the first message of
+    a channel is decoded by `mcap-ros2-support` too."""
+    try:
+        value = codec.codec.decode(data)
+    except CdrError as e:
+        chk.fail("cdr", f"{where()}: {len(data)} bytes are not the CDR of the schema: {e}")
+        return None
+    if first:
+        try:
+            reference = as_fields(codec.reference(data))
+        except Exception as e:
+            chk.fail("cdr", f"{where()}: mcap-ros2-support cannot decode it: {e!r}")
+            return None
+        if reference != value:
+            chk.fail("cdr", f"{where()}: decoded as {value}, mcap-ros2-support says {reference}")
+            return None
+    return value
 
 
 class Reading:
@@ -160,52 +207,51 @@ class Reading:
         self.metadata = {}  # name -> dict
         self.attachments = {}  # name -> (media_type, bytes)
         self.summary_count = None
+        self.validated = 0  # messages decoded and valid against their schema
 
 
-def check_message(schema, channel, message, validators, state, rd, chk, expect_vehicles):
+def check_message(schema: Any, channel: Any, message: Any, validators: dict[int, Any],
+                  state: dict[int, tuple[int, int | None]], rd: Reading, chk: Checker,
+                  expect_vehicles: int | None) -> None:
     topic = channel.topic
     rd.messages += 1
     rd.per_topic[topic] += 1
-    where = f"{topic} #{rd.per_topic[topic]}"
+    n = rd.per_topic[topic]
+
+    def where() -> str:
+        return f"{topic} #{n}"
 
     last_seq, last_time = state.get(channel.id, (0, None))
     if message.sequence != last_seq + 1:
-        chk.fail("sequence", f"{where}: sequence {message.sequence}, expected {last_seq + 1}")
+        chk.fail("sequence", f"{where()}: sequence {message.sequence}, expected {last_seq + 1}")
     if message.log_time != message.publish_time:
-        chk.fail("time", f"{where}: log_time {message.log_time} != publish_time {message.publish_time}")
+        chk.fail("time", f"{where()}: log_time {message.log_time} != publish_time "
+                         f"{message.publish_time}")
     if last_time is not None and message.log_time < last_time:
-        chk.fail("time", f"{where}: log_time {message.log_time} goes back from {last_time}")
+        chk.fail("time", f"{where()}: log_time {message.log_time} goes back from {last_time}")
     state[channel.id] = (message.sequence, message.log_time)
 
     if schema is None:
-        chk.fail("schema", f"{where}: channel {channel.id} has no schema")
+        chk.fail("schema", f"{where()}: channel {channel.id} has no schema")
         return
     validator = validators.get(schema.id)  # None: an unusable schema, reported already
-    n = rd.per_topic[topic]
-    sampled = (n - 1) % chk.validate_every == 0
+    if validator is None:
+        return
     if channel.message_encoding == "cdr":
-        if validator is None:
-            return
-        data = message.data
-        if not sampled and validator.step_vehicle_first and len(data) >= 4 + STEP_VEHICLE.size:
-            step, vehicle = STEP_VEHICLE.unpack_from(data, 4)
-            value = {"step": step, "vehicle": vehicle}
-        else:
-            value = decode_cdr(validator, data, where, chk, sampled)
+        value = decode_cdr(validator, message.data, where, chk, n == 1)
         if value is None:
             return
     else:
         try:
-            value = json.loads(bytes(message.data))
+            value = json.loads(message.data)
         except ValueError as e:
-            chk.fail("json", f"{where}: not JSON: {e}")
+            chk.fail("json", f"{where()}: not JSON: {e}")
             return
-    if channel.message_encoding == "cdr":
-        pass
-    elif validator is not None and sampled and not validator.is_valid(value):
-        err = jsonschema.exceptions.best_match(validator.iter_errors(value))
-        path = "/".join(str(p) for p in err.absolute_path) or "(root)"
-        chk.fail("invalid", f"{where}: against '{schema.name}' at {path}: {err.message}")
+        error = validator.error(value, n == 1)
+        if error is not None:
+            chk.fail("invalid", f"{where()}: against '{schema.name}' {error}")
+            return
+    rd.validated += 1
     if not isinstance(value, dict):
         return
 
@@ -214,19 +260,19 @@ def check_message(schema, channel, message, validators, state, rd, chk, expect_v
         rd.truth_steps.append(step)
         t = value.get("t")
         if isinstance(t, (int, float)) and message.log_time != max(0, round(t * 1e9)):
-            chk.fail("time", f"{where}: log_time {message.log_time} is not t = {t} s")
+            chk.fail("time", f"{where()}: log_time {message.log_time} is not t = {t} s")
         if expect_vehicles is not None:
             ids = [v.get("id") for v in value.get("vehicles", [])]
             if ids != list(range(expect_vehicles)):
-                chk.fail("truth", f"{where}: vehicle ids {ids}, expected 0..{expect_vehicles - 1}")
+                chk.fail("truth", f"{where()}: vehicle ids {ids}, expected 0..{expect_vehicles - 1}")
             ids = [e.get("id") for e in value.get("errors", [])]
             if ids != list(range(1, expect_vehicles)):
-                chk.fail("truth", f"{where}: error ids {ids}, expected 1..{expect_vehicles - 1}")
+                chk.fail("truth", f"{where()}: error ids {ids}, expected 1..{expect_vehicles - 1}")
         return
     m = VEHICLE_TOPIC.match(topic)
     if m:
         if value.get("vehicle") != int(m.group(1)):
-            chk.fail("vehicle", f"{where}: field vehicle = {value.get('vehicle')}")
+            chk.fail("vehicle", f"{where()}: field vehicle = {value.get('vehicle')}")
         rd.vehicle_steps[topic].append(value.get("step"))
 
 
@@ -312,7 +358,8 @@ def read_partial(path, chk, expect_vehicles):
     return rd
 
 
-def check_expectations(rd, chk, steps, vehicles, complete_agents):
+def check_expectations(rd: Reading, chk: Checker, steps: int | None, vehicles: int | None,
+                       complete_agents: bool) -> None:
     if vehicles is not None:
         for topic in sorted(rd.topics):
             m = VEHICLE_TOPIC.match(topic)
@@ -321,8 +368,10 @@ def check_expectations(rd, chk, steps, vehicles, complete_agents):
         if "/vehicle/0/observer" in rd.topics:
             chk.fail("topics", "/vehicle/0/observer: the leader has no observer")
     if steps is None:
-        return
-    plant_topics, agent_topics = [], []
+        # what the file holds: whole steps 0..N-1, N = the truth messages
+        steps, complete_agents = len(rd.truth_steps), False
+    plant_topics: list[str] = []
+    agent_topics: list[str] = []
     if vehicles is not None:
         for i in range(vehicles):
             plant_topics += [f"/vehicle/{i}/{s}" for s in PLANT_STREAMS]
@@ -330,7 +379,7 @@ def check_expectations(rd, chk, steps, vehicles, complete_agents):
             if i > 0:
                 agent_topics.append(f"/vehicle/{i}/observer")
     else:
-        chk.fail("args", "--expect-steps needs --expect-vehicles (or the metadata key `followers`)")
+        chk.fail("args", "the counts need --expect-vehicles (or the metadata key `followers`)")
     exact = ["/plant/truth"] + plant_topics + (agent_topics if complete_agents else [])
     for topic in exact:
         n = rd.per_topic.get(topic, 0)
@@ -376,19 +425,13 @@ def main(argv=None):
                    help="followers (ids 1..n), same as --expect-vehicles n+1")
     ap.add_argument("--partial", action="store_true",
                     help="the file is unfinished: read linearly up to the first incomplete record")
-    ap.add_argument("--validate-every", type=int, default=1, metavar="K",
-                    help="validate only every K-th message of each topic against its schema "
-                         "(default 1: all; jsonschema does ~10k messages/s); every message is "
-                         "still decoded, counted and checked otherwise")
     ap.add_argument("-v", "--verbose", action="store_true", help="print messages per topic")
     args = ap.parse_args(argv)
 
     vehicles = args.expect_vehicles
     if args.expect_followers is not None:
         vehicles = args.expect_followers + 1
-    if args.validate_every < 1:
-        ap.error("--validate-every must be >= 1")
-    chk = Checker(args.validate_every)
+    chk = Checker()
     try:
         read = read_partial if args.partial else read_finished
         rd = read(args.file, chk, vehicles)
@@ -427,8 +470,7 @@ def main(argv=None):
         total = sum(chk.kind_counts.values())
         print(f"{rd.messages} messages, {len(rd.topics)} topics, {total} failures")
         return 1
-    sampled = "" if args.validate_every == 1 else f" (every {args.validate_every}th validated)"
-    print(f"{rd.messages} messages, {len(rd.topics)} topics, all valid{sampled}")
+    print(f"{rd.messages} messages, {len(rd.topics)} topics, all valid ({rd.validated} validated)")
     return 0
 
 

@@ -37,54 +37,135 @@ impl Drop for TempDir {
 /// hangs past two minutes. The recording it wrote (`--out`), if any, must pass the independent
 /// reader ([`assert_valid_recording`]): that of every `run` (a failed one too: it keeps what it
 /// recorded) and of any other command that succeeded (a refused `recover` wrote nothing there).
+/// A `run` that succeeded must hold every step of its scenario ([`Steps::OfTheScenario`]).
 pub fn run(args: &[&str]) -> Output {
     let output = run_unchecked(args);
-    if output.status.success() || args.first() == Some(&"run") {
-        check_recording_of(args);
-    }
+    check_recording_of(args, &output.status);
     output
 }
 
-/// The recording of a successful `platoon run ... --out FILE` goes through the independent reader.
-fn check_recording_of(args: &[&str]) {
+/// The recording of `platoon ARGS ... --out FILE` goes through the independent reader.
+fn check_recording_of(args: &[&str], status: &std::process::ExitStatus) {
+    let is_run = args.first() == Some(&"run");
+    if !(status.success() || is_run) {
+        return;
+    }
     let out = args.windows(2).find(|w| w[0] == "--out").map(|w| w[1]);
     if let Some(out) = out.map(Path::new).filter(|p| p.is_file()) {
-        assert_valid_recording(out);
+        let steps = match is_run && status.success() {
+            true => Steps::OfTheScenario,
+            false => Steps::Whole,
+        };
+        validate_recording(out, steps);
     }
 }
 
-/// Runs the independent reader (`tests/validate_mcap.py`: the PyPI `mcap` package, every message
-/// decoded from the schema in the file) on a finished recording, once per file and content; panics
-/// with its report when it fails. Big files get every k-th message validated (all are decoded).
+/// How many steps the independent reader expects in a recording.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Steps {
+    /// Whole steps 0..N-1, N = the `/plant/truth` messages: every plant stream once per step,
+    /// every agent stream at most once (a run that ended early).
+    Whole,
+    /// `time.duration / time.dt` of the recorded scenario (metadata `resolved_toml`): a run
+    /// that finished, every agent stream once per step too unless it had faults or ran in real
+    /// time.
+    OfTheScenario,
+    /// A `.partial` file (a killed writer), read up to its first incomplete record.
+    Partial,
+}
+
+/// The independent reader on a finished recording, with the counts of [`Steps::Whole`].
 pub fn assert_valid_recording(path: &Path) {
+    validate_recording(path, Steps::Whole);
+}
+
+/// Runs the independent reader (`tests/validate_mcap.py`: the PyPI `mcap` package, every message
+/// decoded and validated from the schema in the file) on a recording, once per file, content
+/// and `steps`; panics with its report when it fails. The reader must have validated every
+/// message, as many as the file's statistics count (for a `.partial` file, which has none, as
+/// many as the Rust reader streams up to the first incomplete record).
+pub fn validate_recording(path: &Path, steps: Steps) {
     use std::collections::BTreeSet;
     use std::sync::Mutex;
-    static SEEN: Mutex<BTreeSet<(PathBuf, u64, std::time::SystemTime)>> =
-        Mutex::new(BTreeSet::new());
+    type Key = (PathBuf, u64, std::time::SystemTime, Steps);
+    static SEEN: Mutex<BTreeSet<Key>> = Mutex::new(BTreeSet::new());
     let meta = std::fs::metadata(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let key = (
         path.to_path_buf(),
         meta.len(),
         meta.modified().expect("a modification time"),
+        steps,
     );
     if !SEEN.lock().unwrap().insert(key) {
         return;
     }
-    let every = (meta.len() / 2_000_000).max(1).to_string();
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/validate_mcap.py");
-    let o = Command::new(python_with_reader())
-        .arg(script)
-        .arg(path)
-        .args(["--validate-every", &every])
-        .output()
-        .expect("the Python of python_with_reader()");
+    let mut cmd = Command::new(python_with_reader());
+    cmd.arg(script).arg(path);
+    let expected = match steps {
+        Steps::Partial => {
+            cmd.arg("--partial");
+            streamed_messages(&bytes)
+        }
+        Steps::Whole | Steps::OfTheScenario => {
+            let summary = mcap::Summary::read(&bytes)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+                .unwrap_or_else(|| panic!("{}: no summary", path.display()));
+            if steps == Steps::OfTheScenario {
+                cmd.args(["--expect-steps", &scenario_steps(&bytes, &summary).to_string()]);
+            }
+            summary
+                .stats
+                .unwrap_or_else(|| panic!("{}: no statistics", path.display()))
+                .message_count
+        }
+    };
+    let o = cmd.output().expect("the Python of python_with_reader()");
+    let report = String::from_utf8_lossy(&o.stdout);
     assert!(
         o.status.success(),
-        "the independent reader rejects {}:\n{}{}",
+        "the independent reader rejects {} ({steps:?}):\n{report}{}",
         path.display(),
-        String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     );
+    // "N messages, M topics, all valid (K validated)"
+    let last = report.lines().last().unwrap_or_default();
+    let number = |s: &str| s.trim().parse::<u64>().ok();
+    let read = last.split(" messages,").next().and_then(number);
+    let validated = last
+        .rsplit_once('(')
+        .and_then(|(_, r)| r.strip_suffix(" validated)"))
+        .and_then(number);
+    assert_eq!(
+        (read, validated),
+        (Some(expected), Some(expected)),
+        "{}: the reader read and validated other than the file's {expected} messages: {last}",
+        path.display()
+    );
+}
+
+/// The steps of the scenario recorded in the metadata `scenario` of a finished file.
+fn scenario_steps(bytes: &[u8], summary: &mcap::Summary) -> u64 {
+    let index = summary
+        .metadata_indexes
+        .iter()
+        .find(|m| m.name == "scenario")
+        .expect("a metadata record `scenario`");
+    let md = mcap::read::metadata(bytes, index).expect("the metadata `scenario`");
+    let toml = &md.metadata["resolved_toml"];
+    let scenario = platoon_model::Scenario::resolve_text("the recorded scenario", toml)
+        .expect("the recorded scenario resolves");
+    scenario.time.steps()
+}
+
+/// The messages the Rust reader streams from a `.partial` file up to its first incomplete
+/// record.
+fn streamed_messages(bytes: &[u8]) -> u64 {
+    let stream =
+        mcap::MessageStream::new_with_options(bytes, mcap::read::Options::IgnoreEndMagic.into())
+            .expect("an MCAP file");
+    stream.take_while(|m| m.is_ok()).count() as u64
 }
 
 fn run_unchecked(args: &[&str]) -> Output {
@@ -287,7 +368,7 @@ pub fn python_with_reader() -> PathBuf {
         .get_or_init(|| {
             let imports = |python: &Path| {
                 Command::new(python)
-                    .args(["-c", "import mcap, mcap_ros2, jsonschema, websockets"])
+                    .args(["-c", "import mcap, mcap_ros2, jsonschema, jsonschema_rs, websockets"])
                     .stderr(Stdio::null())
                     .status()
                     .is_ok_and(|s| s.success())
@@ -425,7 +506,7 @@ pub fn run_with_pid(args: &[&str]) -> (Output, u32) {
         stdout: out_reader.join().unwrap(),
         stderr: err_reader.join().unwrap(),
     };
-    check_recording_of(args);
+    check_recording_of(args, &output.status);
     (output, pid)
 }
 
