@@ -141,53 +141,146 @@ fn metrics_json_into_a_missing_directory_is_bad_input_and_nothing_runs() {
     assert!(o.stdout.is_empty());
 }
 
+/// The metrics JSON contract: every key README.md lists in "Metrics", with its type, of a fused
+/// run and of a process run with a fault (which fills `faults`, `fault_events`, `streams`,
+/// `step_latency` and `supervisor_cpu_s`).
 #[test]
-fn a_short_fused_run_writes_the_metrics_json_contract() {
+fn the_metrics_json_has_every_key_the_readme_lists_with_its_type() {
+    use serde_json::Value;
     let dir = TempDir::new("run");
-    let out = dir.path("m.json");
-    let o = platoon(&[
-        "run",
-        "--mode",
-        "fused",
-        "--duration",
-        "2",
-        "--followers",
-        "3",
-        "--seed",
-        "7",
-        "--metrics-json",
-        out.to_str().unwrap(),
-        "--no-record",
-        "--quiet",
-    ]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    assert!(o.stdout.is_empty(), "--quiet printed");
-    let m: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
-    for key in [
-        "controller",
-        "mode",
-        "followers",
-        "steps",
-        "dt",
-        "look_ahead",
-        "e_xy_mae_cm",
-        "e_theta_mae_deg",
-        "e_xy_rmse_cm",
-        "e_theta_rmse_deg",
-        "wall_s",
-        "steps_per_s",
-        "deadline_misses",
-        "events",
-    ] {
-        assert!(m.get(key).is_some(), "metrics JSON lacks `{key}`");
+    let metrics_of = |mode: &str, more: &[&str]| {
+        let out = dir.path(&format!("{mode}.json"));
+        let common = ["--duration", "2", "--followers", "3", "--seed", "7"];
+        let o = platoon(
+            &[
+                &["run", "--mode", mode][..],
+                &common,
+                more,
+                &[
+                    "--metrics-json",
+                    out.to_str().unwrap(),
+                    "--no-record",
+                    "--quiet",
+                ],
+            ]
+            .concat(),
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert!(o.stdout.is_empty(), "--quiet printed");
+        serde_json::from_str::<Value>(&std::fs::read_to_string(&out).unwrap()).unwrap()
+    };
+    let fused = metrics_of("fused", &[]);
+    let lockstep = metrics_of("lockstep", &["--fault", "stall:2@0.5+0.2"]);
+    let is_str = |v: &Value| v.is_string();
+    let is_u64 = |v: &Value| v.is_u64();
+    let is_f64 = |v: &Value| v.is_f64();
+    let is_list = |v: &Value| v.is_array();
+    type Check<'a> = (&'a str, &'a dyn Fn(&Value) -> bool);
+    let keys: [Check; 26] = [
+        ("controller", &is_str),
+        ("mode", &is_str),
+        ("followers", &is_u64),
+        ("seed", &is_u64),
+        ("steps", &is_u64),
+        ("dt", &is_f64),
+        ("look_ahead", &is_f64),
+        ("e_xy_mae_cm", &is_f64),
+        ("e_theta_mae_deg", &is_f64),
+        ("e_xy_rmse_cm", &is_f64),
+        ("e_theta_rmse_deg", &is_f64),
+        ("e_xy_mae_cm_from_5s", &is_f64),
+        ("e_theta_mae_deg_from_5s", &is_f64),
+        ("e_xy_rmse_cm_from_5s", &is_f64),
+        ("e_theta_rmse_deg_from_5s", &is_f64),
+        ("wall_s", &is_f64),
+        ("steps_per_s", &is_f64),
+        ("deadline_misses", &is_u64),
+        ("events", &|v| {
+            v.as_array().is_some_and(|a| a.iter().all(Value::is_string))
+        }),
+        ("end", &|v| {
+            ["completed", "diverged", "stopped"].contains(&v.as_str().unwrap_or(""))
+        }),
+        ("faults", &is_list),
+        ("min_gap_m", &is_f64),
+        ("collisions", &is_u64),
+        ("unscheduled", &is_list),
+        ("fault_events", &is_list),
+        ("streams", &is_list),
+    ];
+    for (name, m) in [("fused", &fused), ("lockstep", &lockstep)] {
+        for (key, ok) in &keys {
+            assert!(ok(&m[key]), "{name}: `{key}` is {:?}", m.get(key));
+        }
+        let details = &m["details"];
+        let vehicles = details["vehicles"].as_array().expect("details.vehicles");
+        assert_eq!(vehicles.len(), 3, "{name}");
+        for v in vehicles {
+            for key in [
+                "e_xy_mae_cm",
+                "e_theta_mae_deg",
+                "peak_e_x_cm",
+                "peak_e_y_cm",
+            ] {
+                assert!(v[key].is_f64(), "{name}: details.vehicles[].{key}: {v}");
+            }
+            for key in [
+                "peak_e_theta_deg",
+                "path_departure_cm",
+                "path_departure_all_cm",
+            ] {
+                assert!(v[key].is_f64(), "{name}: details.vehicles[].{key}: {v}");
+            }
+            assert!(v["min_gap_m"].is_f64(), "{name}: {v}");
+            for key in ["mesh_ratio_x", "mesh_ratio_y"] {
+                assert!(v[key].is_f64() || v[key].is_null(), "{name}: {key}: {v}");
+            }
+            for key in ["final_gamma_hat", "max_gamma_hat"] {
+                let g = v[key].as_array().expect(key);
+                assert!(
+                    g.len() == 3 && g.iter().all(Value::is_f64),
+                    "{name}: {key}: {v}"
+                );
+            }
+        }
+        assert!(
+            details["modes"].is_array() && details["detections"].is_array(),
+            "{name}"
+        );
+        assert!(details["observer"].is_object(), "{name}");
+        assert_eq!(m["controller"], "proposed");
+        assert_eq!(m["mode"], name);
+        assert_eq!(
+            (&m["followers"], &m["steps"], &m["seed"]),
+            (&3.into(), &2000.into(), &7.into())
+        );
+        assert_eq!(m["end"], "completed");
+        assert!(m["e_xy_mae_cm"].as_f64().unwrap() > 0.0);
     }
-    assert_eq!(m["controller"], "proposed");
-    assert_eq!(m["mode"], "fused");
-    assert_eq!(m["followers"], 3);
-    assert_eq!(m["steps"], 2000);
-    assert_eq!(m["seed"], 7);
-    assert!(m["e_xy_mae_cm"].as_f64().unwrap() > 0.0);
+    // the process run's own keys; null in a fused run
+    for key in ["step_latency", "supervisor_cpu_s"] {
+        assert!(fused[key].is_null(), "fused: `{key}` = {}", fused[key]);
+    }
+    let latency = &lockstep["step_latency"];
+    assert_eq!(latency["steps"], 2000, "{latency}");
+    for key in ["p50_us", "p99_us", "max_us"] {
+        assert!(latency[key].is_f64(), "step_latency.{key}: {latency}");
+    }
+    assert!(lockstep["supervisor_cpu_s"].as_f64().unwrap() > 0.0);
+    let fault = &lockstep["faults"][0];
+    assert_eq!(
+        (&fault["kind"], &fault["step"], &fault["applied"]),
+        (&"stall".into(), &500.into(), &true.into())
+    );
+    assert!(fault["description"].is_string(), "{fault}");
+    assert!(!lockstep["fault_events"].as_array().unwrap().is_empty());
+    for s in lockstep["streams"].as_array().unwrap() {
+        assert!(
+            s["stream"].is_string() && s["published"].is_u64() && s["recorded"].is_u64(),
+            "{s}"
+        );
+    }
+    assert!(!lockstep["streams"].as_array().unwrap().is_empty());
 }
 
 #[test]

@@ -204,7 +204,7 @@ fn a_control_delay_applies_each_control_ms_late() {
         assert_eq!(applied[k]["modes"], serde_json::json!([]));
     }
     // in the window every control takes effect 20 steps (20 ms) late
-    for k in (2000usize..3000).step_by(37) {
+    for k in 2000usize..3000 {
         assert_eq!(applied[k]["u"], control[k - 20]["u"], "step {k}");
         assert_eq!(applied[k]["omega"], control[k - 20]["omega"], "step {k}");
         assert_eq!(applied[k]["modes"], serde_json::json!(["delayed"]));

@@ -145,8 +145,15 @@ fn proposed_errors_converge_after_the_disturbance() {
 #[test]
 fn mesh_ratio_is_at_most_one_for_every_vehicle_in_the_disturbance_window() {
     let r = measure(ControllerKind::Proposed);
-    for v in &r.details.vehicles {
-        for ratio in [v.mesh_ratio_x, v.mesh_ratio_y].into_iter().flatten() {
+    let vehicles = &r.details.vehicles;
+    assert_eq!(vehicles.len(), 6);
+    // the ratio of vehicle i is vehicle i+1's peak over its own: every follower but the tail has
+    // one, in x and in y
+    let (tail, rest) = vehicles.split_last().unwrap();
+    assert_eq!((tail.mesh_ratio_x, tail.mesh_ratio_y), (None, None));
+    for v in rest {
+        for ratio in [v.mesh_ratio_x, v.mesh_ratio_y] {
+            let ratio = ratio.unwrap_or_else(|| panic!("vehicle {}: no mesh ratio", v.id));
             assert!(ratio <= 1.0, "vehicle {}: mesh ratio {ratio}", v.id);
         }
     }

@@ -126,7 +126,12 @@ fn an_independent_reader_validates_every_message_against_its_embedded_schema() {
     );
     // every message of the file's statistics read and validated
     let bytes = std::fs::read(&mcap).unwrap();
-    let n = mcap::Summary::read(&bytes).unwrap().unwrap().stats.unwrap().message_count;
+    let n = mcap::Summary::read(&bytes)
+        .unwrap()
+        .unwrap()
+        .stats
+        .unwrap()
+        .message_count;
     // 300 steps of truth, 3 x (sensor, actuation, control, v2v), 2 observers, and the rest
     assert!(n > 300 * 15, "{n}");
     assert_eq!(
@@ -148,7 +153,7 @@ fn an_independent_reader_validates_every_message_against_its_embedded_schema() {
 }
 
 #[test]
-fn the_live_view_serves_the_running_platoon_to_a_foxglove_websocket_client() {
+fn the_live_view_serves_plant_truth_valid_against_its_schema_to_a_foxglove_websocket_client() {
     use std::io::BufRead;
     let python = python_with_reader();
     let mut child = Group::spawn(
@@ -668,7 +673,7 @@ fn sixty_four_followers_run_and_are_recorded_completely() {
 }
 
 #[test]
-fn realtime_mode_paces_on_the_wall_clock() {
+fn realtime_mode_is_not_faster_than_the_wall_clock() {
     let dir = TempDir::new("realtime");
     let json = dir.path("m.json");
     let started = Instant::now();
@@ -724,7 +729,7 @@ fn bad_input_starts_no_process_and_leaves_nothing_behind() {
 }
 
 #[test]
-fn the_default_run_is_the_paper_scenario_in_lockstep_and_equals_fused_exactly() {
+fn the_default_run_is_the_paper_scenario_in_lockstep_and_its_metrics_equal_fused() {
     let dir = TempDir::new("default");
     let lockstep = dir.path("lockstep.json");
     let fused = dir.path("fused.json");

@@ -113,7 +113,10 @@ pub fn validate_recording(path: &Path, steps: Steps) {
                 .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
                 .unwrap_or_else(|| panic!("{}: no summary", path.display()));
             if steps == Steps::OfTheScenario {
-                cmd.args(["--expect-steps", &scenario_steps(&bytes, &summary).to_string()]);
+                cmd.args([
+                    "--expect-steps",
+                    &scenario_steps(&bytes, &summary).to_string(),
+                ]);
             }
             summary
                 .stats
@@ -368,7 +371,10 @@ pub fn python_with_reader() -> PathBuf {
         .get_or_init(|| {
             let imports = |python: &Path| {
                 Command::new(python)
-                    .args(["-c", "import mcap, mcap_ros2, jsonschema, jsonschema_rs, websockets"])
+                    .args([
+                        "-c",
+                        "import mcap, mcap_ros2, jsonschema, jsonschema_rs, websockets",
+                    ])
                     .stderr(Stdio::null())
                     .status()
                     .is_ok_and(|s| s.success())

@@ -61,19 +61,80 @@ fn committed_json_schema_is_up_to_date() {
     );
 }
 
+/// Every value of Section V-A and Table 1 that the built-in scenario takes from the paper (the
+/// keys `scenarios/paper-sim.toml` does not mark [ours]).
 #[test]
 fn built_in_scenario_is_table_1() {
+    use serde_json::json;
     let s = Scenario::paper_sim();
+    let v = serde_json::to_value(&s).unwrap();
     assert_eq!(s.platoon.followers, 6);
     assert_eq!(s.platoon.look_ahead, 0.5);
-    assert_eq!(s.controller.lambda, 0.99);
-    assert_eq!(s.controller.observer.mu, 8.0);
-    assert_eq!(s.controller.proposed.kbar_v, 20.0);
-    assert_eq!(s.controller.proposed.varsigma, 0.1);
-    // [ours] reached at t = ln(10) / 0.1 = 23 s, after the paper's 20 s
-    assert_eq!(s.controller.proposed.decay_floor, 0.1);
-    assert_eq!(s.initial_postures()[6], [2.6, 1.9, 0.0]);
+    assert_eq!(s.time.duration, 20.0);
     assert_eq!(s.time.steps(), 20_000);
+    assert_eq!(
+        v["leader"],
+        json!({
+            "speed": 3.0,
+            "yaw_acceleration": [
+                { "start": 3.0, "end": 4.0, "deg_per_s2": 40.0 },
+                { "start": 9.0, "end": 11.0, "deg_per_s2": -40.0 },
+                { "start": 16.0, "end": 17.0, "deg_per_s2": 40.0 },
+            ],
+            "acceleration": [],
+        })
+    );
+    assert_eq!(
+        s.initial.postures,
+        vec![
+            [7.7, 4.0, 0.0],
+            [6.6, 3.4, 0.0],
+            [5.6, 2.9, 0.0],
+            [4.7, 2.5, 0.0],
+            [3.9, 2.2, 0.0],
+            [3.2, 2.0, 0.0],
+            [2.6, 1.9, 0.0],
+        ]
+    );
+    assert_eq!(s.initial_postures()[6], [2.6, 1.9, 0.0]);
+    assert_eq!((s.initial.speed, s.initial.omega_deg), (3.0, 0.0));
+    // delta_v = delta_omega = delta_a + f = 0.5 sin(t) exp(-(t - 10 + 0.1 i)^2) on every follower
+    let profile = json!({
+        "kind": "windowed_sine", "amplitude": 0.5, "frequency": 1.0, "phase": 0.0,
+        "center": 10.0, "center_shift_per_vehicle": -0.1, "width": 1.0,
+    });
+    let channels: Vec<_> = v["disturbances"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| {
+            assert_eq!(d["profile"], profile, "{d}");
+            assert_eq!(d["vehicles"], json!([]), "{d}");
+            d["channel"].clone()
+        })
+        .collect();
+    assert_eq!(
+        channels,
+        [json!("delta_v"), json!("delta_omega"), json!("delta_a")]
+    );
+    assert_eq!((s.noise.velocity_ratio, s.noise.omega_ratio), (0.02, 0.02));
+    assert_eq!((s.controller.lambda, s.controller.q), (0.99, 1.0));
+    assert_eq!(
+        v["controller"]["observer"],
+        json!({
+            "a": 2.5, "b": 0.001, "gamma0": 0.01, "mu": 8.0, "eta": 10.0, "eta_bar": 10.0,
+            "discretisation": v["controller"]["observer"]["discretisation"],
+        })
+    );
+    let p = &s.controller.proposed;
+    assert_eq!([p.k_x, p.k_y, p.k_theta, p.k_v], [1.5, 1.5, 5.0, 50.0]);
+    assert_eq!(
+        [p.kbar_x, p.kbar_y, p.kbar_theta, p.kbar_v],
+        [0.5, 0.5, 0.5, 20.0]
+    );
+    assert_eq!(p.varsigma, 0.1);
+    // [ours] reached at t = ln(10) / 0.1 = 23 s, after the paper's 20 s
+    assert_eq!(p.decay_floor, 0.1);
 }
 
 #[test]
