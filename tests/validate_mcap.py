@@ -359,7 +359,7 @@ def read_partial(path, chk, expect_vehicles):
 
 
 def check_expectations(rd: Reading, chk: Checker, steps: int | None, vehicles: int | None,
-                       complete_agents: bool) -> None:
+                       complete_agents: bool, partial: bool) -> None:
     if vehicles is not None:
         for topic in sorted(rd.topics):
             m = VEHICLE_TOPIC.match(topic)
@@ -370,6 +370,8 @@ def check_expectations(rd: Reading, chk: Checker, steps: int | None, vehicles: i
     if steps is None:
         # what the file holds: whole steps 0..N-1, N = the truth messages
         steps, complete_agents = len(rd.truth_steps), False
+    # a killed writer's file may end inside its last step: that step may lack messages
+    whole = max(0, steps - 1) if partial else steps
     plant_topics: list[str] = []
     agent_topics: list[str] = []
     if vehicles is not None:
@@ -380,7 +382,8 @@ def check_expectations(rd: Reading, chk: Checker, steps: int | None, vehicles: i
                 agent_topics.append(f"/vehicle/{i}/observer")
     else:
         chk.fail("args", "the counts need --expect-vehicles (or the metadata key `followers`)")
-    exact = ["/plant/truth"] + plant_topics + (agent_topics if complete_agents else [])
+    exact = ["/plant/truth"] + ([] if partial else plant_topics)
+    exact += agent_topics if complete_agents and not partial else []
     for topic in exact:
         n = rd.per_topic.get(topic, 0)
         if n != steps:
@@ -396,6 +399,9 @@ def check_expectations(rd: Reading, chk: Checker, steps: int | None, vehicles: i
             missing = sorted(set(range(steps)) - set(got))[:5]
             chk.fail("steps", f"{topic}: not one message per step 0..{steps - 1} "
                               f"(missing e.g. {missing})")
+        if topic in plant_topics and not set(range(whole)) <= set(got):
+            missing = sorted(set(range(whole)) - set(got))[:5]
+            chk.fail("steps", f"{topic}: lacks steps of 0..{whole - 1} (e.g. {missing})")
         if topic not in exact:
             if len(set(got)) != len(got) or any(not 0 <= s < steps for s in got):
                 chk.fail("steps", f"{topic}: a step twice or outside 0..{steps - 1}")
@@ -459,7 +465,8 @@ def main(argv=None):
         chk.fail("attachment", "no attachment named 'scenario.toml'")
     if rd.summary_count is not None and rd.summary_count != rd.messages:
         chk.fail("count", f"summary counts {rd.summary_count} messages, read {rd.messages}")
-    check_expectations(rd, chk, args.expect_steps, vehicles, not faulted_or_realtime(meta))
+    check_expectations(rd, chk, args.expect_steps, vehicles, not faulted_or_realtime(meta),
+                       args.partial)
 
     if args.verbose:
         for topic in sorted(rd.topics):
