@@ -208,6 +208,10 @@ class Reading:
         self.attachments = {}  # name -> (media_type, bytes)
         self.summary_count = None
         self.validated = 0  # messages decoded and valid against their schema
+        # records the plant refused for what they said (events `fault_detected` by
+        # `wrong_step` / `wrong_vehicle`): (vehicle, by, what the record said)
+        self.refused: set[tuple[int, str, int]] = set()
+        self.wrong_vehicle: list[tuple[int, Any, str]] = []  # topic's vehicle, field, where
 
 
 def check_message(schema: Any, channel: Any, message: Any, validators: dict[int, Any],
@@ -269,10 +273,14 @@ def check_message(schema: Any, channel: Any, message: Any, validators: dict[int,
             if ids != list(range(1, expect_vehicles)):
                 chk.fail("truth", f"{where()}: error ids {ids}, expected 1..{expect_vehicles - 1}")
         return
+    if topic == "/platoon/events" and value.get("kind") == "fault_detected":
+        detection = (value.get("detail") or {}).get("detection") or {}
+        if detection.get("by") in ("wrong_step", "wrong_vehicle"):
+            rd.refused.add((value.get("vehicle"), detection["by"], detection.get("got")))
     m = VEHICLE_TOPIC.match(topic)
     if m:
         if value.get("vehicle") != int(m.group(1)):
-            chk.fail("vehicle", f"{where()}: field vehicle = {value.get('vehicle')}")
+            rd.wrong_vehicle.append((int(m.group(1)), value.get("vehicle"), where()))
         rd.vehicle_steps[topic].append(value.get("step"))
 
 
@@ -395,6 +403,12 @@ def check_expectations(rd: Reading, chk: Checker, steps: int | None, vehicles: i
                           f"(message {bad + 1} has step {got})")
     for topic in plant_topics + agent_topics:
         got = rd.vehicle_steps.get(topic, [])
+        v = int(VEHICLE_TOPIC.match(topic).group(1))
+        for by_v, by, said in rd.refused:
+            if topic in agent_topics and (by_v, by) == (v, "wrong_step") and said in got:
+                # a refused record is filed under its stream with the step it said
+                got = list(got)
+                got.remove(said)
         if topic in exact and len(got) == steps and sorted(got) != list(range(steps)):
             missing = sorted(set(range(steps)) - set(got))[:5]
             chk.fail("steps", f"{topic}: not one message per step 0..{steps - 1} "
@@ -405,6 +419,14 @@ def check_expectations(rd: Reading, chk: Checker, steps: int | None, vehicles: i
         if topic not in exact:
             if len(set(got)) != len(got) or any(not 0 <= s < steps for s in got):
                 chk.fail("steps", f"{topic}: a step twice or outside 0..{steps - 1}")
+
+
+def check_vehicle_fields(rd: Reading, chk: Checker) -> None:
+    """Every per-vehicle message names its topic's vehicle, but a record the plant refused for
+    naming another."""
+    for v, field, where in rd.wrong_vehicle:
+        if (v, "wrong_vehicle", field) not in rd.refused:
+            chk.fail("vehicle", f"{where}: field vehicle = {field}")
 
 
 def faulted_or_realtime(meta):
@@ -465,6 +487,7 @@ def main(argv=None):
         chk.fail("attachment", "no attachment named 'scenario.toml'")
     if rd.summary_count is not None and rd.summary_count != rd.messages:
         chk.fail("count", f"summary counts {rd.summary_count} messages, read {rd.messages}")
+    check_vehicle_fields(rd, chk)
     check_expectations(rd, chk, args.expect_steps, vehicles, not faulted_or_realtime(meta),
                        args.partial)
 
