@@ -27,7 +27,8 @@ exactly once, every agent stream each step at most once.
   /vehicle/<i>/sensor and /actuation (i = 0..V-1), each step 0..N-1 exactly once; the same on
   /vehicle/<i>/control, /v2v and /vehicle/<i>/observer (i = 1..V-1) for a lockstep or fused run
   without faults (metadata `resolved_toml`); with faults, or in real time, at most once per step
-  (what a faulted agent did not publish is missing); no /vehicle/<i>/... topic outside those.
+  (what a faulted agent did not publish is missing), and for a vehicle of an agent program
+  (`[[agents]]`); no /vehicle/<i>/... topic outside those.
 --expect-vehicles V: V vehicles in all, the leader included (ids 0..V-1, followers 1..V-1);
   --expect-followers n is the same as --expect-vehicles n+1. Without either, V is taken from the
   metadata key `followers` (+1). Given, it must agree with that key, and every /plant/truth
@@ -367,7 +368,7 @@ def read_partial(path, chk, expect_vehicles):
 
 
 def check_expectations(rd: Reading, chk: Checker, steps: int | None, vehicles: int | None,
-                       complete_agents: bool, partial: bool) -> None:
+                       complete_agents: bool, partial: bool, external: set[int]) -> None:
     if vehicles is not None:
         for topic in sorted(rd.topics):
             m = VEHICLE_TOPIC.match(topic)
@@ -382,16 +383,20 @@ def check_expectations(rd: Reading, chk: Checker, steps: int | None, vehicles: i
     whole = max(0, steps - 1) if partial else steps
     plant_topics: list[str] = []
     agent_topics: list[str] = []
+    built_in_topics: list[str] = []  # of the built-in agents
     if vehicles is not None:
         for i in range(vehicles):
             plant_topics += [f"/vehicle/{i}/{s}" for s in PLANT_STREAMS]
-            agent_topics += [f"/vehicle/{i}/{s}" for s in AGENT_STREAMS]
+            mine = [f"/vehicle/{i}/{s}" for s in AGENT_STREAMS]
             if i > 0:
-                agent_topics.append(f"/vehicle/{i}/observer")
+                mine.append(f"/vehicle/{i}/observer")
+            agent_topics += mine
+            if i not in external:
+                built_in_topics += mine
     else:
         chk.fail("args", "the counts need --expect-vehicles (or the metadata key `followers`)")
     exact = ["/plant/truth"] + ([] if partial else plant_topics)
-    exact += agent_topics if complete_agents and not partial else []
+    exact += built_in_topics if complete_agents and not partial else []
     for topic in exact:
         n = rd.per_topic.get(topic, 0)
         if n != steps:
@@ -427,6 +432,16 @@ def check_vehicle_fields(rd: Reading, chk: Checker) -> None:
     for v, field, where in rd.wrong_vehicle:
         if (v, "wrong_vehicle", field) not in rd.refused:
             chk.fail("vehicle", f"{where}: field vehicle = {field}")
+
+
+def external_agents(meta: dict[str, str] | None) -> set[int]:
+    """The vehicles an agent program of the scenario's `[[agents]]` drives: what it publishes
+    is up to it (the protocol asks for the control only)."""
+    try:
+        resolved = tomllib.loads((meta or {}).get("resolved_toml", ""))
+    except tomllib.TOMLDecodeError:
+        return set()
+    return {a.get("vehicle") for a in resolved.get("agents", []) if isinstance(a, dict)}
 
 
 def faulted_or_realtime(meta):
@@ -489,7 +504,7 @@ def main(argv=None):
         chk.fail("count", f"summary counts {rd.summary_count} messages, read {rd.messages}")
     check_vehicle_fields(rd, chk)
     check_expectations(rd, chk, args.expect_steps, vehicles, not faulted_or_realtime(meta),
-                       args.partial)
+                       args.partial, external_agents(meta))
 
     if args.verbose:
         for topic in sorted(rd.topics):
