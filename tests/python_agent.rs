@@ -144,7 +144,9 @@ fn truth_difference(a: &[Vec<u8>], b: &[Vec<u8>]) -> (f64, f64) {
 /// the same truth at every step (within 1e-6 m and rad, and in fact bit for bit), and the same
 /// controls and beacons of vehicle 3. `own` is more of vehicle 3's `[[vehicles]]` entry.
 fn python_vehicle_equals_built_in(controller: &str, example: &str, duration: &str, own: &str) {
-    let dir = TempDir::new(&format!("python-{example}"));
+    // a directory of its own per call: two tests run c3.py, at once
+    let own_gains = if own.is_empty() { "" } else { "-own" };
+    let dir = TempDir::new(&format!("python-{example}{own_gains}"));
     let scenario = dir.path("scenario.toml");
     std::fs::write(
         &scenario,
