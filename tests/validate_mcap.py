@@ -35,6 +35,9 @@ exactly once, every agent stream each step at most once.
   message must list vehicles 0..V-1 and errors 1..V-1.
 --partial: FILE was not finished (a killed writer): read linearly up to the first incomplete
   record instead of through the summary; the summary checks are skipped.
+A recording that thins topics (`platoon run --exclude/--topics/--every`: its metadata record
+`recording`, key `thinned`, topic -> N) holds no message of a topic with N = 0 and at most one
+in N steps of the others; a thinned /plant/truth holds steps 0, N, 2N, ... in order.
 
 Prints "N messages, M topics, all valid (K validated)" (K = N: every message was decoded and
 validated) and exits 0, or prints what failed and exits 1.
@@ -368,7 +371,9 @@ def read_partial(path, chk, expect_vehicles):
 
 
 def check_expectations(rd: Reading, chk: Checker, steps: int | None, vehicles: int | None,
-                       complete_agents: bool, partial: bool, external: set[int]) -> None:
+                       complete_agents: bool, partial: bool, external: set[int],
+                       thinned: dict[str, int] | None = None) -> None:
+    thinned = thinned or {}
     if vehicles is not None:
         for topic in sorted(rd.topics):
             m = VEHICLE_TOPIC.match(topic)
@@ -377,8 +382,14 @@ def check_expectations(rd: Reading, chk: Checker, steps: int | None, vehicles: i
         if "/vehicle/0/observer" in rd.topics:
             chk.fail("topics", "/vehicle/0/observer: the leader has no observer")
     if steps is None:
-        # what the file holds: whole steps 0..N-1, N = the truth messages
+        # what the file holds: whole steps 0..N-1, N = the truth messages (of a thinned truth,
+        # the steps up to the last one the file has)
         steps, complete_agents = len(rd.truth_steps), False
+        if "/plant/truth" in thinned:
+            # the last step any whole per-step stream (or the truth) has
+            last = [rd.truth_steps[-1]] if rd.truth_steps else []
+            last += [max(got) for t, got in rd.vehicle_steps.items() if t not in thinned and got]
+            steps = max(last) + 1 if last else 0
     # a killed writer's file may end inside its last step: that step may lack messages
     whole = max(0, steps - 1) if partial else steps
     plant_topics: list[str] = []
@@ -397,11 +408,28 @@ def check_expectations(rd: Reading, chk: Checker, steps: int | None, vehicles: i
         chk.fail("args", "the counts need --expect-vehicles (or the metadata key `followers`)")
     exact = ["/plant/truth"] + ([] if partial else plant_topics)
     exact += built_in_topics if complete_agents and not partial else []
+    # a topic the recording thins (metadata `recording`, `thinned`: every N-th message kept,
+    # 0 none) has its own counts
+    for topic, n in sorted(thinned.items()):
+        got = rd.per_topic.get(topic, 0)
+        if n == 0 and got != 0:
+            chk.fail("thinned", f"{topic}: left out, yet {got} messages")
+        if n > 0 and got > -(-steps // n):
+            chk.fail("thinned", f"{topic}: {got} messages, more than 1 in {n} of {steps} steps")
+    exact = [t for t in exact if t not in thinned]
+    plant_topics = [t for t in plant_topics if t not in thinned]
+    truth_every = thinned.get("/plant/truth", 1)
+    if truth_every > 1:
+        if rd.truth_steps != list(range(0, steps, truth_every))[: len(rd.truth_steps)]:
+            chk.fail("steps", f"/plant/truth: not every {truth_every}-th step from 0")
+        if not partial and len(rd.truth_steps) != -(-steps // truth_every):
+            chk.fail("count", f"/plant/truth: {len(rd.truth_steps)} messages, expected "
+                              f"{-(-steps // truth_every)} (every {truth_every}-th of {steps})")
     for topic in exact:
         n = rd.per_topic.get(topic, 0)
         if n != steps:
             chk.fail("count", f"{topic}: {n} messages, expected {steps}")
-    if rd.truth_steps != list(range(steps)):
+    if "/plant/truth" not in thinned and rd.truth_steps != list(range(steps)):
         bad = next((k for k, s in enumerate(rd.truth_steps) if s != k), len(rd.truth_steps))
         got = rd.truth_steps[bad] if bad < len(rd.truth_steps) else "end"
         chk.fail("steps", f"/plant/truth: steps are not 0..{steps - 1} in order "
@@ -503,8 +531,13 @@ def main(argv=None):
     if rd.summary_count is not None and rd.summary_count != rd.messages:
         chk.fail("count", f"summary counts {rd.summary_count} messages, read {rd.messages}")
     check_vehicle_fields(rd, chk)
+    try:
+        thinned = json.loads(rd.metadata.get("recording", {}).get("thinned", "{}"))
+    except json.JSONDecodeError:
+        chk.fail("metadata", "metadata 'recording' key 'thinned' is not JSON")
+        thinned = {}
     check_expectations(rd, chk, args.expect_steps, vehicles, not faulted_or_realtime(meta),
-                       args.partial, external_agents(meta))
+                       args.partial, external_agents(meta), thinned)
 
     if args.verbose:
         for topic in sorted(rd.topics):
