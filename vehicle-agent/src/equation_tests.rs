@@ -11,8 +11,10 @@ use super::*;
 use platoon_model::geometry::{relative_errors, relative_pose, target_posture, Posture};
 use platoon_model::ScenarioSource;
 
+/// |got - want| <= 1e-12 (1 + |want|): the tolerance of every equation test of the crate (the
+/// modules `equation_tests` of `laws` and `observer` use it too).
 #[track_caller]
-fn close(got: f64, want: f64, what: &str) {
+pub(crate) fn close(got: f64, want: f64, what: &str) {
     assert!(
         (got - want).abs() <= 1e-12 * (1.0 + want.abs()),
         "{what}: got {got}, want {want} (diff {:e})",

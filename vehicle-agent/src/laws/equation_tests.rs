@@ -10,17 +10,8 @@
 //! otherwise.
 
 use super::*;
+use crate::equation_tests::close;
 use platoon_model::Scenario;
-
-/// |got - want| <= 1e-12 (1 + |want|).
-#[track_caller]
-fn close(got: f64, want: f64, what: &str) {
-    assert!(
-        (got - want).abs() <= 1e-12 * (1.0 + want.abs()),
-        "{what}: got {got}, want {want} (diff {:e})",
-        got - want
-    );
-}
 
 const LAMBDA: f64 = 0.93;
 const Q: f64 = 1.07;

@@ -8,15 +8,7 @@
 //! counts). Tolerance 1e-12 relative (`close`).
 
 use super::*;
-
-#[track_caller]
-fn close(got: f64, want: f64, what: &str) {
-    assert!(
-        (got - want).abs() <= 1e-12 * (1.0 + want.abs()),
-        "{what}: got {got}, want {want} (diff {:e})",
-        got - want
-    );
-}
+use crate::equation_tests::close;
 
 const A: f64 = 2.3;
 const B: f64 = 0.37;
