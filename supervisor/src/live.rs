@@ -38,6 +38,8 @@ pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 const SUBPROTOCOLS: [&str; 2] = ["foxglove.sdk.v1", "foxglove.websocket.v1"];
 /// Messages queued per client before it drops the newest.
 const CLIENT_QUEUE: usize = 8192;
+/// The largest message a client may send [bytes]: its ops are small JSON texts.
+const MAX_CLIENT_MESSAGE: usize = 1 << 20;
 /// The display rate of `--live` without `--live-rate` [Hz].
 pub const DEFAULT_RATE_HZ: f64 = 50.0;
 /// Channels that go out whole at any rate: they are sparse, and a missed event is lost.
@@ -307,7 +309,7 @@ fn accept_loop(listener: TcpListener, shared: Arc<Shared>) {
             .name("live-client".into())
             .spawn(move || {
                 if let Err(e) = serve(stream, &shared) {
-                    tracing::debug!("live view: a client ended: {e}");
+                    tracing::warn!("live view: dropped a client: {e}");
                 }
             });
     }
@@ -337,7 +339,11 @@ fn negotiate(request: &Request, mut response: Response) -> Result<Response, Erro
 /// queue of messages until it leaves or the run ends.
 fn serve(stream: TcpStream, shared: &Shared) -> Result<(), Box<dyn std::error::Error>> {
     stream.set_nodelay(true)?;
-    let mut ws = tungstenite::accept_hdr(stream, negotiate)?;
+    // a client sends small JSON ops: a frame or message beyond MAX_CLIENT_MESSAGE drops it
+    let config = tungstenite::protocol::WebSocketConfig::default()
+        .max_message_size(Some(MAX_CLIENT_MESSAGE))
+        .max_frame_size(Some(MAX_CLIENT_MESSAGE));
+    let mut ws = tungstenite::accept_hdr_with_config(stream, negotiate, Some(config))?;
     let id = shared.next_client.fetch_add(1, Ordering::Relaxed);
     let info = serde_json::json!({
         "op": "serverInfo",
@@ -413,12 +419,19 @@ fn session(
 ) -> Result<(), Box<dyn std::error::Error>> {
     loop {
         if shared.closing.load(Ordering::SeqCst) {
+            // what was queued before the run ended goes out, then the close
+            while let Ok(message) = outgoing.try_recv() {
+                ws.write(Message::binary(message.frame()))?;
+            }
             let _ = ws.close(None);
+            let _ = ws.flush();
             return Ok(());
         }
         match ws.read() {
-            Ok(Message::Text(text)) => handle_op(&text, shared, subscriptions),
+            Ok(Message::Text(text)) => handle_op(&text, shared, subscriptions)?,
             Ok(Message::Close(_)) => return Ok(()),
+            // the server offers no client capabilities: a client's binary frame is a breach
+            Ok(Message::Binary(_)) => return Err("it sent a binary frame".into()),
             Ok(_) => {}
             Err(tungstenite::Error::Io(e))
                 if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {}
@@ -435,28 +448,42 @@ fn session(
     }
 }
 
-/// `subscribe` and `unsubscribe` of a client.
-fn handle_op(text: &str, shared: &Shared, subscriptions: &Mutex<HashMap<usize, u32>>) {
-    let Ok(op) = serde_json::from_str::<serde_json::Value>(text) else {
-        return;
-    };
+/// `subscribe` and `unsubscribe` of a client; anything else (not JSON, another op, a channel
+/// that does not exist, a subscription without ids) is a breach that drops the client.
+fn handle_op(
+    text: &str,
+    shared: &Shared,
+    subscriptions: &Mutex<HashMap<usize, u32>>,
+) -> Result<(), String> {
+    let op = serde_json::from_str::<serde_json::Value>(text)
+        .map_err(|e| format!("it sent text that is not JSON ({e})"))?;
     let counters = shared.subscribed.read().expect("not poisoned");
     let mut subs = subscriptions.lock().expect("not poisoned");
     match op["op"].as_str() {
         Some("subscribe") => {
             for s in op["subscriptions"].as_array().into_iter().flatten() {
                 let (Some(sub), Some(channel)) = (s["id"].as_u64(), s["channelId"].as_u64()) else {
-                    continue;
+                    return Err(format!("a subscription without `id` and `channelId`: {s}"));
                 };
                 let chan = (channel as usize).wrapping_sub(1);
-                if chan < counters.len() && subs.insert(chan, sub as u32).is_none() {
+                if chan >= counters.len() {
+                    return Err(format!(
+                        "it subscribed to channel {channel}, which does not exist"
+                    ));
+                }
+                let sub = u32::try_from(sub)
+                    .map_err(|_| format!("subscription id {sub} is not a u32"))?;
+                if subs.insert(chan, sub).is_none() {
                     counters[chan].fetch_add(1, Ordering::Relaxed);
                 }
             }
+            Ok(())
         }
         Some("unsubscribe") => {
             for sub in op["subscriptionIds"].as_array().into_iter().flatten() {
-                let Some(sub) = sub.as_u64() else { continue };
+                let Some(sub) = sub.as_u64() else {
+                    return Err(format!("a subscription id that is not a number: {sub}"));
+                };
                 let chans: Vec<usize> = subs
                     .iter()
                     .filter(|(_, s)| u64::from(**s) == sub)
@@ -467,8 +494,9 @@ fn handle_op(text: &str, shared: &Shared, subscriptions: &Mutex<HashMap<usize, u
                     counters[chan].fetch_sub(1, Ordering::Relaxed);
                 }
             }
+            Ok(())
         }
-        _ => {}
+        other => Err(format!("unknown op {other:?}")),
     }
 }
 

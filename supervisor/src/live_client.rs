@@ -144,4 +144,94 @@ mod tests {
         assert_eq!(counts.channels, 2);
         assert!(counts.messages <= truth + events, "{counts:?}");
     }
+
+    /// A raw client: connected, past `advertise`, then it sends `hostile`.
+    fn hostile_client(addr: SocketAddr, hostile: Message) -> Result<(), tungstenite::Error> {
+        let stream = TcpStream::connect(addr).unwrap();
+        stream
+            .set_read_timeout(Some(Duration::from_secs(30)))
+            .unwrap();
+        let mut request =
+            tungstenite::client::IntoClientRequest::into_client_request(format!("ws://{addr}/"))
+                .unwrap();
+        request.headers_mut().insert(
+            "Sec-WebSocket-Protocol",
+            tungstenite::http::HeaderValue::from_static("foxglove.sdk.v1"),
+        );
+        let (mut ws, _) = tungstenite::client(request, stream).unwrap();
+        loop {
+            if let Message::Text(t) = ws.read()? {
+                if t.contains("\"advertise\"") {
+                    break;
+                }
+            }
+        }
+        ws.send(hostile)?;
+        // the server drops it: the connection ends (a close or a reset), nothing else comes
+        loop {
+            match ws.read() {
+                Ok(Message::Close(_)) => return Ok(()),
+                Ok(Message::Binary(_)) => panic!("a dropped client got a message"),
+                Ok(_) => {}
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    #[test]
+    fn hostile_clients_are_dropped_and_a_good_one_is_served_beside_them() {
+        let server = LiveServer::bind("127.0.0.1:0", LiveRate::Full).unwrap();
+        let addr = server.addr();
+        let mut tap = server.tap();
+        tap.attach(&[channel("/plant/truth"), channel("/platoon/events")]);
+        let hostile = [
+            Message::text("garbage"),
+            Message::text(r#"{"op": "launchMissiles"}"#),
+            Message::text(r#"{"op": "subscribe", "subscriptions": [{"id": 1, "channelId": 99}]}"#),
+            Message::text(r#"{"op": "subscribe", "subscriptions": [{"id": 1}]}"#),
+            Message::binary(vec![1u8, 2, 3]),
+            Message::text("x".repeat(16 << 20)),
+        ];
+        let hostile: Vec<_> = hostile
+            .into_iter()
+            .map(|m| std::thread::spawn(move || hostile_client(addr, m)))
+            .collect();
+        for h in hostile {
+            // dropped: closed or reset, never served (a panic in the client fails the join)
+            let ended = h.join().expect("the hostile client saw no message");
+            if let Err(e) = ended {
+                assert!(
+                    matches!(
+                        e,
+                        tungstenite::Error::ConnectionClosed
+                            | tungstenite::Error::AlreadyClosed
+                            | tungstenite::Error::Protocol(_)
+                            | tungstenite::Error::Io(_)
+                    ),
+                    "{e}"
+                );
+            }
+        }
+        // none of them holds a subscription; a good client is served
+        assert!(!tap.wants(0) && !tap.wants(1));
+        let good = std::thread::spawn(move || watch_everything(addr));
+        while !(tap.wants(0) && tap.wants(1)) {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+        for k in 0..100u64 {
+            tap.message(0, k, b"{}");
+            tap.message(1, k, b"{}");
+        }
+        // queued before the server closes, they all go out before the close
+        drop(tap);
+        drop(server);
+        let counts = good.join().unwrap().unwrap();
+        assert_eq!(
+            counts,
+            ClientCounts {
+                channels: 2,
+                messages: 200
+            }
+        );
+    }
 }
