@@ -43,6 +43,15 @@ class Ending(unittest.TestCase):
 
     def tearDown(self) -> None:
         shutil.rmtree(self.root, ignore_errors=True)
+        # an agent ended by a signal leaves its node's management file in /dev/shm, outside
+        # the run's root: nothing of the test may stay behind
+        prefix = self.env["PLATOON_IOX_PREFIX"]
+        for name in os.listdir("/dev/shm"):
+            if name.startswith(prefix):
+                try:
+                    os.unlink(os.path.join("/dev/shm", name))
+                except FileNotFoundError:
+                    pass
 
     def test_sigterm_ends_the_agent_with_status_1(self) -> None:
         p = subprocess.Popen(
