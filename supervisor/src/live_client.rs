@@ -38,21 +38,7 @@ pub fn watch_everything(addr: SocketAddr) -> Result<ClientCounts, LiveClientErro
         addr,
         source: Box::new(source),
     };
-    let stream = TcpStream::connect_timeout(&addr, Duration::from_secs(5))
-        .map_err(|source| LiveClientError::Connect { addr, source })?;
-    let mut request =
-        tungstenite::client::IntoClientRequest::into_client_request(format!("ws://{addr}/"))
-            .map_err(ws_error)?;
-    request.headers_mut().insert(
-        "Sec-WebSocket-Protocol",
-        tungstenite::http::HeaderValue::from_static("foxglove.sdk.v1"),
-    );
-    let (mut ws, _) = tungstenite::client(request, stream).map_err(|e| match e {
-        tungstenite::HandshakeError::Failure(e) => ws_error(e),
-        tungstenite::HandshakeError::Interrupted(_) => ws_error(tungstenite::Error::Io(
-            std::io::ErrorKind::WouldBlock.into(),
-        )),
-    })?;
+    let mut ws = connect(addr)?;
     let mut counts = ClientCounts::default();
     loop {
         match ws.read() {
@@ -88,6 +74,30 @@ pub fn watch_everything(addr: SocketAddr) -> Result<ClientCounts, LiveClientErro
             Err(e) => return Err(ws_error(e)),
         }
     }
+}
+
+/// A WebSocket connection to the live view at `addr`, offering the Foxglove subprotocol.
+fn connect(addr: SocketAddr) -> Result<tungstenite::WebSocket<TcpStream>, LiveClientError> {
+    let ws_error = |source: tungstenite::Error| LiveClientError::WebSocket {
+        addr,
+        source: Box::new(source),
+    };
+    let stream = TcpStream::connect_timeout(&addr, Duration::from_secs(5))
+        .map_err(|source| LiveClientError::Connect { addr, source })?;
+    let mut request =
+        tungstenite::client::IntoClientRequest::into_client_request(format!("ws://{addr}/"))
+            .map_err(ws_error)?;
+    request.headers_mut().insert(
+        "Sec-WebSocket-Protocol",
+        tungstenite::http::HeaderValue::from_static("foxglove.sdk.v1"),
+    );
+    let (ws, _) = tungstenite::client(request, stream).map_err(|e| match e {
+        tungstenite::HandshakeError::Failure(e) => ws_error(e),
+        tungstenite::HandshakeError::Interrupted(_) => ws_error(tungstenite::Error::Io(
+            std::io::ErrorKind::WouldBlock.into(),
+        )),
+    })?;
+    Ok(ws)
 }
 
 #[cfg(test)]
@@ -147,18 +157,10 @@ mod tests {
 
     /// A raw client: connected, past `advertise`, then it sends `hostile`.
     fn hostile_client(addr: SocketAddr, hostile: Message) -> Result<(), tungstenite::Error> {
-        let stream = TcpStream::connect(addr).unwrap();
-        stream
+        let mut ws = connect(addr).unwrap();
+        ws.get_ref()
             .set_read_timeout(Some(Duration::from_secs(30)))
             .unwrap();
-        let mut request =
-            tungstenite::client::IntoClientRequest::into_client_request(format!("ws://{addr}/"))
-                .unwrap();
-        request.headers_mut().insert(
-            "Sec-WebSocket-Protocol",
-            tungstenite::http::HeaderValue::from_static("foxglove.sdk.v1"),
-        );
-        let (mut ws, _) = tungstenite::client(request, stream).unwrap();
         loop {
             if let Message::Text(t) = ws.read()? {
                 if t.contains("\"advertise\"") {
