@@ -35,6 +35,8 @@ exactly once, every agent stream each step at most once.
   message must list vehicles 0..V-1 and errors 1..V-1.
 --partial: FILE was not finished (a killed writer): read linearly up to the first incomplete
   record instead of through the summary; the summary checks are skipped.
+A part of a split recording (metadata record `split`) is checked from its `first_step`, as if
+its steps were counted from 0 there.
 A recording that thins topics (`platoon run --exclude/--topics/--every`: its metadata record
 `recording`, key `thinned`, topic -> N) holds no message of a topic with N = 0 and at most one
 in N steps of the others; a thinned /plant/truth holds steps 0, N, 2N, ... in order.
@@ -207,6 +209,7 @@ class Reading:
         self.per_topic = defaultdict(int)
         self.topics = set()  # every channel's topic, with or without messages
         self.truth_steps = []
+        self.first_sequence: dict[str, int] = {}  # topic -> sequence of its first message
         self.vehicle_steps = defaultdict(list)  # topic -> steps
         self.metadata = {}  # name -> dict
         self.attachments = {}  # name -> (media_type, bytes)
@@ -229,8 +232,11 @@ def check_message(schema: Any, channel: Any, message: Any, validators: dict[int,
     def where() -> str:
         return f"{topic} #{n}"
 
-    last_seq, last_time = state.get(channel.id, (0, None))
-    if message.sequence != last_seq + 1:
+    last_seq, last_time = state.get(channel.id, (None, None))
+    if last_seq is None:
+        # 1 unless the file is a later part of a split recording (checked once it is read)
+        rd.first_sequence[topic] = message.sequence
+    elif message.sequence != last_seq + 1:
         chk.fail("sequence", f"{where()}: sequence {message.sequence}, expected {last_seq + 1}")
     if message.log_time != message.publish_time:
         chk.fail("time", f"{where()}: log_time {message.log_time} != publish_time "
@@ -536,6 +542,21 @@ def main(argv=None):
     except json.JSONDecodeError:
         chk.fail("metadata", "metadata 'recording' key 'thinned' is not JSON")
         thinned = {}
+    # a part of a split recording (`run --split-duration/--split-size`, metadata record
+    # `split`) holds the steps from its `first_step` on: counted from there
+    split = rd.metadata.get("split")
+    for topic, seq in sorted(rd.first_sequence.items()):
+        if seq != 1 and (split is None or split.get("part") == "0"):
+            chk.fail("sequence", f"{topic} #1: sequence {seq}, expected 1")
+    if split is not None:
+        try:
+            first = int(split.get("first_step", ""))
+        except ValueError:
+            chk.fail("metadata", f"metadata 'split' key 'first_step' is not a number: {split}")
+            first = 0
+        rd.truth_steps = [s - first if isinstance(s, int) else s for s in rd.truth_steps]
+        for topic, got in rd.vehicle_steps.items():
+            rd.vehicle_steps[topic] = [s - first if isinstance(s, int) else s for s in got]
     check_expectations(rd, chk, args.expect_steps, vehicles, not faulted_or_realtime(meta),
                        args.partial, external_agents(meta), thinned)
 

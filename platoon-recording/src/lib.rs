@@ -22,12 +22,15 @@ pub use cdr::{
     SCHEMA_ENCODING as CDR_SCHEMA_ENCODING,
 };
 pub use reader::{
-    check_magic, read_file, scan, AttachmentInfo, Break, ChannelInfo, FileInfo, Item, NotMcap,
-    ReadError, Scan, Skip,
+    check_magic, read_file, read_recording, scan, AttachmentInfo, Break, ChannelInfo, FileInfo,
+    Item, NotMcap, ReadError, Recording, Scan, Skip,
 };
 pub use recover::{default_output, recover, RecoverError, Recovery};
-pub use replay::{identity, replay, DecodeError, DroppedStep, Identity, ReplayError, Replayed};
+pub use replay::{
+    identity, replay, replay_parts, DecodeError, DroppedStep, Identity, ReplayError, Replayed,
+};
 pub use writer::{
-    glob_matches, parse_every, temp_path, ChannelSpec, RecordError, RecordSummary, Recorder,
-    SelectionError, Tap, TopicSelection, PROTECTED_TOPICS, SCENE_KEYFRAME,
+    glob_matches, parse_every, part_path, split_parts_of, temp_path, ChannelSpec, RecordError,
+    RecordSummary, Recorder, SelectionError, Split, Tap, TopicSelection, PROTECTED_TOPICS,
+    SCENE_KEYFRAME,
 };

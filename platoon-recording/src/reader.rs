@@ -8,6 +8,38 @@ use std::path::{Path, PathBuf};
 
 pub use crate::scan::{scan, Break, Item, Scan, Skip};
 
+/// A recording read whole: one file, or the parts of a split recording in order.
+#[derive(Debug, Clone, Default)]
+pub struct Recording {
+    /// The files (one, or `NAME_0.mcap`, `NAME_1.mcap`, ...).
+    pub parts: Vec<PathBuf>,
+    /// Each file's bytes.
+    pub data: Vec<Vec<u8>>,
+}
+
+impl Recording {
+    /// A split recording: more than one file.
+    pub fn is_split(&self) -> bool {
+        self.parts.len() > 1
+    }
+
+    /// Each file's bytes, in order.
+    pub fn bytes(&self) -> Vec<&[u8]> {
+        self.data.iter().map(Vec::as_slice).collect()
+    }
+}
+
+/// Reads the recording `path`: the file, or every part of the split recording it names
+/// ([`crate::split_parts_of`]: `NAME.mcap` when only its parts exist, or any part).
+pub fn read_recording(path: &Path) -> Result<Recording, ReadError> {
+    let parts = crate::split_parts_of(path).unwrap_or_else(|| vec![path.to_path_buf()]);
+    let data = parts
+        .iter()
+        .map(|p| read_file(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Recording { parts, data })
+}
+
 /// Why a file cannot be read at all.
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
@@ -217,6 +249,52 @@ impl FileInfo {
         info
     }
 
+    /// Sums up a recording in one file or in parts: the parts' messages, channels (by id;
+    /// every part registers the same ones) and scans added up, the metadata, attachments and
+    /// scenario of the first part (each part repeats them), without the record `split`.
+    pub fn of_recording(recording: &Recording) -> FileInfo {
+        let mut infos = recording.data.iter().map(|d| FileInfo::of(d));
+        let Some(mut all) = infos.next() else {
+            return FileInfo::default();
+        };
+        if !recording.is_split() {
+            return all;
+        }
+        all.metadata.remove("split");
+        for info in infos {
+            all.messages += info.messages;
+            all.first_ns = min_some(all.first_ns, info.first_ns);
+            all.last_ns = all.last_ns.max(info.last_ns);
+            for c in info.channels {
+                match all.channels.iter_mut().find(|a| a.id == c.id) {
+                    Some(a) => {
+                        a.messages += c.messages;
+                        a.first_ns = min_some(a.first_ns, c.first_ns);
+                        a.last_ns = a.last_ns.max(c.last_ns);
+                    }
+                    None => all.channels.push(c),
+                }
+            }
+            let (a, b) = (&mut all.scan, info.scan);
+            a.file_bytes += b.file_bytes;
+            a.intact_bytes += b.intact_bytes;
+            a.chunks += b.chunks;
+            for (k, v) in b.compression {
+                *a.compression.entry(k).or_default() += v;
+            }
+            a.chunk_bytes += b.chunk_bytes;
+            a.chunk_uncompressed_bytes += b.chunk_uncompressed_bytes;
+            a.finished &= b.finished;
+            a.chunk_indexes += b.chunk_indexes;
+            if a.broke.is_none() {
+                a.broke = b.broke;
+            }
+            a.skipped.extend(b.skipped);
+            a.stopped |= b.stopped;
+        }
+        all
+    }
+
     /// The messages of `topic`.
     pub fn count(&self, topic: &str) -> u64 {
         self.channels
@@ -232,6 +310,14 @@ impl FileInfo {
             (Some(a), Some(b)) => (b - a) as f64 * 1e-9,
             _ => 0.0,
         }
+    }
+}
+
+/// The earlier of two optional times.
+fn min_some(a: Option<u64>, b: Option<u64>) -> Option<u64> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
     }
 }
 

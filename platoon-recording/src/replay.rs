@@ -501,6 +501,17 @@ pub fn replay(
     info: &FileInfo,
     sinks: &mut [&mut dyn StepSink],
 ) -> Result<Replayed, ReplayError> {
+    replay_parts(&[bytes], info, sinks)
+}
+
+/// Plays a recording in parts (a split recording's files, in order) back to `sinks` as one
+/// run: a part ends at a step boundary, so the steps go on from one to the next. `info` is
+/// [`FileInfo::of_recording`] of the parts.
+pub fn replay_parts(
+    parts: &[&[u8]],
+    info: &FileInfo,
+    sinks: &mut [&mut dyn StepSink],
+) -> Result<Replayed, ReplayError> {
     let id = identity(info)?;
     let n = id.scenario.platoon.followers + 1;
     let routes: BTreeMap<u16, (Route, &str, bool)> = info
@@ -532,43 +543,47 @@ pub fn replay(
     };
     let mut failure = None;
     let mut index = 0u64;
-    let scanned = scan(bytes, |item| {
-        let (channel, log_time, data) = match item {
-            Item::Message {
-                channel,
-                log_time,
-                data,
-                ..
-            } => (channel, log_time, data),
-            Item::Damaged { .. } => {
-                return match player.gap() {
-                    Ok(()) => ControlFlow::Continue(()),
-                    Err(e) => {
-                        failure = Some(e);
-                        ControlFlow::Break(())
-                    }
-                };
+    let mut ends_whole = true;
+    for bytes in parts {
+        let scanned = scan(bytes, |item| {
+            let (channel, log_time, data) = match item {
+                Item::Message {
+                    channel,
+                    log_time,
+                    data,
+                    ..
+                } => (channel, log_time, data),
+                Item::Damaged { .. } => {
+                    return match player.gap() {
+                        Ok(()) => ControlFlow::Continue(()),
+                        Err(e) => {
+                            failure = Some(e);
+                            ControlFlow::Break(())
+                        }
+                    };
+                }
+                _ => return ControlFlow::Continue(()),
+            };
+            let (route, topic, cdr) =
+                routes
+                    .get(&channel)
+                    .copied()
+                    .unwrap_or((Route::Other, "", false));
+            let r = player.message(route, topic, cdr, index, log_time, data);
+            index += 1;
+            match r {
+                Ok(()) => ControlFlow::Continue(()),
+                Err(e) => {
+                    failure = Some(e);
+                    ControlFlow::Break(())
+                }
             }
-            _ => return ControlFlow::Continue(()),
-        };
-        let (route, topic, cdr) =
-            routes
-                .get(&channel)
-                .copied()
-                .unwrap_or((Route::Other, "", false));
-        let r = player.message(route, topic, cdr, index, log_time, data);
-        index += 1;
-        match r {
-            Ok(()) => ControlFlow::Continue(()),
-            Err(e) => {
-                failure = Some(e);
-                ControlFlow::Break(())
-            }
+        });
+        if let Some(e) = failure {
+            return Err(e);
         }
-    });
-    if let Some(e) = failure {
-        return Err(e);
+        ends_whole = scanned.finished || scanned.broke.as_ref().is_some_and(|b| b.data_complete);
     }
-    player.end(scanned.finished || scanned.broke.as_ref().is_some_and(|b| b.data_complete))?;
+    player.end(ends_whole)?;
     Ok(player.out)
 }

@@ -87,7 +87,15 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
             "recorded {} messages ({:.1} MB) to {}",
             rec.messages,
             rec.bytes as f64 / 1e6,
-            rec.path.display()
+            match rec.parts.as_slice() {
+                [] | [_] => rec.path.display().to_string(),
+                parts => format!(
+                    "{} files, {} to {}",
+                    parts.len(),
+                    parts[0].display(),
+                    parts[parts.len() - 1].display()
+                ),
+            }
         );
         if !rec.thinned.is_empty() {
             let _ = writeln!(

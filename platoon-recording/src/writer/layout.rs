@@ -3,8 +3,6 @@
 //! events, the log, the scene and the transforms).
 
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::BufWriter;
 
 use mcap::{McapError, Writer};
 use platoon_model::topics::mcap as topic;
@@ -15,6 +13,7 @@ use super::schemas::{
     event_schema, truth_schema, FRAME_TRANSFORM_SCHEMA, LOG_SCHEMA, SCENE_UPDATE_SCHEMA,
 };
 use super::sink::Chan;
+use super::split::PartFile;
 use crate::cdr::{
     ActuationRecord, CdrMessage, SensorRecord, MESSAGE_ENCODING as CDR_MESSAGE_ENCODING,
     SCHEMA_ENCODING as CDR_SCHEMA_ENCODING,
@@ -60,7 +59,7 @@ impl Layout {
     /// Registers the schemas and the channels of a platoon of `n` followers (in the MCAP
     /// file, if there is one).
     pub(super) fn register(
-        mut w: Option<&mut Writer<BufWriter<File>>>,
+        mut w: Option<&mut Writer<PartFile>>,
         n: usize,
     ) -> Result<Layout, McapError> {
         let own = |v: Value| serde_json::to_string(&v).expect("a JSON value serializes");

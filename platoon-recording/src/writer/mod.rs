@@ -38,26 +38,30 @@
 //! A `Recorder` dropped without `finish()` (an error path, a panic) still completes the MCAP
 //! summary (the crate's `Drop`), but leaves the file under its `.partial` name.
 //!
-//! The modules: [`layout`] registers every schema and channel, [`sink`] writes a message to the
-//! file and the taps, [`scene`] makes the Foxglove messages (`/scene`, `/tf`, `/log`) and
+//! A recording may be split into parts, each a complete file ([`split`]: `run --split-size`,
+//! `--split-duration`).
+//!
+//! The modules: [`file`] creates, opens and finishes a file (or part), [`layout`] registers
+//! every schema and channel, [`sink`] writes a message to the file and the taps, [`scene`] makes the Foxglove messages (`/scene`, `/tf`, `/log`) and
 //! [`schemas`] the JSON Schemas.
 
+mod file;
 mod layout;
 mod scene;
 mod schemas;
 mod selection;
 mod sink;
+mod split;
 #[cfg(test)]
 mod tests;
 
-use std::borrow::Cow;
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
 
 use mcap::records::Metadata;
-use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
+use mcap::McapError;
 use platoon_model::sink::{LogLine, SinkError, StepSink, StepView};
 use platoon_model::{
     AgentRecord, Beacon, Control, Event, ModeSet, ObserverTelemetry, PlantRow, Scenario,
@@ -65,6 +69,7 @@ use platoon_model::{
 };
 
 use crate::cdr::{ActuationRecord, SensorRecord};
+use file::{create_file, finish_file, scenario_metadata, write_identity, PartIdentity};
 use layout::{Layout, VehicleChans};
 use scene::{LogMsg, Time};
 use sink::{mcap_error, Chan, Sink};
@@ -73,6 +78,7 @@ pub use layout::ChannelSpec;
 pub use scene::SCENE_KEYFRAME;
 pub use selection::{glob_matches, parse_every, SelectionError, TopicSelection, PROTECTED_TOPICS};
 pub use sink::Tap;
+pub use split::{part_path, split_parts_of, Split};
 
 /// Target uncompressed chunk size.
 const CHUNK_SIZE: u64 = 1024 * 1024;
@@ -117,6 +123,21 @@ pub struct Recorder {
     scene_every: u64,
     /// The topics the selection thins: topic -> N (0: left out).
     thinned: BTreeMap<String, u32>,
+    /// What every part of the file repeats: the run's metadata and scenario, the selection.
+    identity: PartIdentity,
+    /// When a new part starts ([`Recorder::split`]); none by default.
+    split: Split,
+    /// The part being written (0 for a recording in one file), and its first step.
+    part: usize,
+    part_first_step: Option<u64>,
+    /// Steps per part of a duration split.
+    steps_per_part: Option<u64>,
+    /// The size of the part's file so far (bytes handed to it).
+    position: Arc<AtomicU64>,
+    /// The parts finished so far: (path, bytes).
+    finished_parts: Vec<(PathBuf, u64)>,
+    followers: usize,
+    dt: f64,
 }
 
 /// What a finished recording holds.
@@ -133,6 +154,10 @@ pub struct RecordSummary {
     /// file keeps every N-th message (0: none); the others are whole.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub thinned: BTreeMap<String, u32>,
+    /// The files of a split recording (`--split-size`, `--split-duration`), in order (`path` is
+    /// the first); empty for a recording in one file. `bytes` is their sum.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub parts: Vec<PathBuf>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -186,42 +211,6 @@ pub fn temp_path(path: &Path, suffix: &str) -> PathBuf {
     path.with_file_name(format!("{name}.{}-{n}.{suffix}", std::process::id()))
 }
 
-/// The run's identity: the metadata record `scenario` and the attachment `scenario.toml`.
-fn write_scenario(
-    writer: &mut Writer<BufWriter<File>>,
-    scenario: &Scenario,
-    scenario_text: &str,
-    mode: &str,
-) -> Result<(), McapError> {
-    let metadata = Metadata {
-        name: "scenario".into(),
-        metadata: BTreeMap::from([
-            ("name".to_string(), scenario.name.clone()),
-            ("seed".to_string(), scenario.seed.to_string()),
-            (
-                "followers".to_string(),
-                scenario.platoon.followers.to_string(),
-            ),
-            (
-                "look_ahead".to_string(),
-                scenario.platoon.look_ahead.to_string(),
-            ),
-            ("mode".to_string(), mode.to_string()),
-            ("resolved_toml".to_string(), scenario.to_toml()),
-        ]),
-    };
-    // Writing the metadata closes the chunk that holds the schemas and channels.
-    writer.write_metadata(&metadata)?;
-    writer.attach(&Attachment {
-        // Fixed times keep the file reproducible: same run, same bytes.
-        log_time: 0,
-        create_time: 0,
-        name: "scenario.toml".into(),
-        media_type: "application/toml".into(),
-        data: Cow::Borrowed(scenario_text.as_bytes()),
-    })
-}
-
 /// Simulation time [s] -> MCAP time [ns] (0 for negative or non-finite times).
 fn time_ns(t: f64) -> u64 {
     if t.is_finite() && t > 0.0 {
@@ -270,30 +259,20 @@ impl Recorder {
             ));
         };
         let partial = temp_path(path, "partial");
-        let file = File::options()
-            .write(true)
-            .create_new(true)
-            .open(&partial)
-            .map_err(|source| RecordError::Create {
-                path: partial.clone(),
-                source,
-            })?;
+        let (mut writer, layout, position) = create_file(&partial, n)?;
+        let identity = PartIdentity {
+            scenario: scenario_metadata(scenario, mode),
+            scenario_text: scenario_text.to_string(),
+            selection: None,
+        };
         let mk_err = |source| mcap_error(&partial, source);
-        let mut writer = WriteOptions::new()
-            .compression(Some(Compression::Zstd))
-            .chunk_size(Some(CHUNK_SIZE))
-            .compression_level(ZSTD_LEVEL)
-            .compression_threads(COMPRESSION_THREADS)
-            // Assemble each chunk in memory and write it whole, instead of streaming it behind a
-            // placeholder header: an open chunk never sits half-written in the file (module docs).
-            .disable_seeking(true)
-            .create(BufWriter::with_capacity(256 * 1024, file))
-            .map_err(mk_err)?;
-        let layout = Layout::register(Some(&mut writer), n).map_err(mk_err)?;
-        write_scenario(&mut writer, scenario, scenario_text, mode).map_err(mk_err)?;
+        write_identity(&mut writer, &identity).map_err(mk_err)?;
         writer.flush().map_err(mk_err)?;
         let sink = Sink::new(Some(writer), partial.clone());
-        Ok(Recorder::new(sink, layout, path.to_path_buf(), scenario))
+        let mut r = Recorder::new(sink, layout, path.to_path_buf(), scenario);
+        r.identity = identity;
+        r.position = position;
+        Ok(r)
     }
 
     /// A recorder of `scenario` writing to `sink` the channels of `layout`; `path` is the final
@@ -330,6 +309,19 @@ impl Recorder {
             vehicles_sent: None,
             scene_every: ((0.05 / scenario.time.dt).round() as u64).max(1),
             thinned: BTreeMap::new(),
+            identity: PartIdentity {
+                scenario: scenario_metadata(scenario, ""),
+                scenario_text: String::new(),
+                selection: None,
+            },
+            split: Split::default(),
+            part: 0,
+            part_first_step: None,
+            steps_per_part: None,
+            position: Arc::new(AtomicU64::new(0)),
+            finished_parts: Vec::new(),
+            followers: n,
+            dt: scenario.time.dt,
         }
     }
 
@@ -375,7 +367,93 @@ impl Recorder {
         };
         writer
             .write_metadata(&metadata)
-            .map_err(|e| mcap_error(&self.sink.path, e))
+            .map_err(|e| mcap_error(&self.sink.path, e))?;
+        self.identity.selection = Some(metadata);
+        Ok(())
+    }
+
+    /// Splits the recording into parts as `split` says ([`split`](self::split) module docs):
+    /// `NAME_0.mcap`, `NAME_1.mcap`, ... instead of `NAME.mcap`. Call it before the first
+    /// message, after [`Recorder::select`]. Nothing changes for `Split::default()`.
+    pub fn split(&mut self, split: Split) -> Result<(), RecordError> {
+        if split.is_none() || self.sink.writer.is_none() {
+            return Ok(());
+        }
+        self.split = split;
+        self.steps_per_part = split
+            .max_duration_s
+            .map(|d| ((d / self.dt).round() as u64).max(1));
+        // the part being written is part 0: its file is named after it from now on
+        let partial = temp_path(&part_path(&self.path, 0), "partial");
+        std::fs::rename(&self.sink.path, &partial).map_err(|source| RecordError::Rename {
+            from: self.sink.path.clone(),
+            to: partial.clone(),
+            source,
+        })?;
+        self.sink.path = partial;
+        self.write_split_record(0)
+    }
+
+    /// The metadata record `split` of the part being written, which starts at step `first`.
+    fn write_split_record(&mut self, first: u64) -> Result<(), RecordError> {
+        let text = |v: Option<String>| v.unwrap_or_default();
+        let metadata = Metadata {
+            name: "split".into(),
+            metadata: BTreeMap::from([
+                ("part".to_string(), self.part.to_string()),
+                ("first_step".to_string(), first.to_string()),
+                (
+                    "max_bytes".to_string(),
+                    text(self.split.max_bytes.map(|b| b.to_string())),
+                ),
+                (
+                    "max_duration_s".to_string(),
+                    text(self.split.max_duration_s.map(|d| d.to_string())),
+                ),
+            ]),
+        };
+        let path = &self.sink.path;
+        let writer = self.sink.writer.as_mut().expect("split() checked the file");
+        writer
+            .write_metadata(&metadata)
+            .map_err(|e| mcap_error(path, e))
+    }
+
+    /// Whether step `step` starts a new part.
+    fn part_ends_before(&mut self, step: u64) -> bool {
+        let first = *self.part_first_step.get_or_insert(step);
+        let by_time = self
+            .steps_per_part
+            .is_some_and(|n| step.saturating_sub(first) >= n);
+        let by_size = self
+            .split
+            .max_bytes
+            .is_some_and(|b| self.position.load(Ordering::Relaxed) >= b);
+        by_time || by_size
+    }
+
+    /// Finishes the part being written and starts the next one at step `step`: every schema
+    /// and channel, the run's identity and the record `split` again, so each part is a
+    /// complete recording.
+    fn next_part(&mut self, step: u64) -> Result<(), RecordError> {
+        let writer = self.sink.writer.take().expect("only a file is split");
+        let done = part_path(&self.path, self.part);
+        let bytes = finish_file(writer, &self.sink.path, &done)?;
+        self.finished_parts.push((done, bytes));
+        self.part += 1;
+        let partial = temp_path(&part_path(&self.path, self.part), "partial");
+        let (mut writer, layout, position) = create_file(&partial, self.followers)?;
+        for (chan, fresh) in self.chans.iter_mut().zip(&layout.chans) {
+            chan.id = fresh.id;
+        }
+        write_identity(&mut writer, &self.identity).map_err(|e| mcap_error(&partial, e))?;
+        self.sink.writer = Some(writer);
+        self.sink.path = partial;
+        self.position = position;
+        self.part_first_step = Some(step);
+        // the next `/scene` sends the vehicles again, so a part shows them on its own
+        self.vehicles_sent = None;
+        self.write_split_record(step)
     }
 
     /// The channels of the recording, in the order taps see them.
@@ -517,6 +595,9 @@ impl Recorder {
             sink,
             path,
             thinned,
+            split,
+            part,
+            mut finished_parts,
             ..
         } = self;
         let Sink {
@@ -525,33 +606,35 @@ impl Recorder {
             messages,
             ..
         } = sink;
-        let Some(mut writer) = writer else {
+        let Some(writer) = writer else {
             return Ok(None);
         };
-        writer.finish().map_err(|e| mcap_error(&partial, e))?;
-        let io_err = |source| RecordError::Io {
-            path: partial.clone(),
-            source,
+        let target = if split.is_none() {
+            path.clone()
+        } else {
+            part_path(&path, part)
         };
-        let file = writer
-            .into_inner()
-            .into_inner()
-            .map_err(|e| io_err(e.into_error()))?;
-        file.sync_all().map_err(io_err)?;
-        let bytes = file.metadata().map_err(io_err)?.len();
-        drop(file);
-        std::fs::rename(&partial, &path).map_err(|source| RecordError::Rename {
-            from: partial.clone(),
-            to: path.clone(),
-            source,
-        })?;
+        let bytes = finish_file(writer, &partial, &target)?;
+        if split.is_none() {
+            return Ok(Some(RecordSummary {
+                path,
+                messages,
+                bytes,
+                topics,
+                topic_bytes,
+                thinned,
+                parts: Vec::new(),
+            }));
+        }
+        finished_parts.push((target, bytes));
         Ok(Some(RecordSummary {
-            path,
+            path: finished_parts[0].0.clone(),
             messages,
-            bytes,
+            bytes: finished_parts.iter().map(|(_, b)| b).sum(),
             topics,
             topic_bytes,
             thinned,
+            parts: finished_parts.into_iter().map(|(p, _)| p).collect(),
         }))
     }
 
@@ -572,6 +655,9 @@ impl Recorder {
 
 impl StepSink for Recorder {
     fn step(&mut self, view: &StepView<'_>) -> Result<(), SinkError> {
+        if !self.split.is_none() && self.part_ends_before(view.step) {
+            self.next_part(view.step)?;
+        }
         let t = view.t;
         self.truth(view.truth)?;
         if view.step.is_multiple_of(self.scene_every) {

@@ -1,21 +1,20 @@
 //! Where a message goes once it is made: the MCAP file (if the run records to one) and the taps
 //! that want it, each message serialized once into a reused buffer.
 
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use mcap::records::MessageHeader;
 use mcap::{McapError, Writer};
 use serde::Serialize;
 
+use super::split::PartFile;
 use super::{ChannelSpec, RecordError};
 use crate::cdr::{CdrMessage, CdrWriter};
 
 /// The MCAP writer (if the run records to a file), the taps, and what every message write
 /// shares.
 pub(super) struct Sink {
-    pub(super) writer: Option<Writer<BufWriter<File>>>,
+    pub(super) writer: Option<Writer<PartFile>>,
     /// The file being written (`FILE.partial`).
     pub(super) path: PathBuf,
     /// Reused JSON buffer.
@@ -77,7 +76,7 @@ pub(super) fn mcap_error(path: &Path, source: McapError) -> RecordError {
 
 impl Sink {
     /// Writes to `writer` (if any), whose file is `path`; no tap yet.
-    pub(super) fn new(writer: Option<Writer<BufWriter<File>>>, path: PathBuf) -> Sink {
+    pub(super) fn new(writer: Option<Writer<PartFile>>, path: PathBuf) -> Sink {
         Sink {
             writer,
             path,

@@ -9,7 +9,7 @@ use crate::cdr::CdrMessage;
 use mcap::read::{LinearReader, Options};
 use mcap::records::MessageHeader;
 use mcap::records::Record;
-use mcap::MessageStream;
+use mcap::{MessageStream, WriteOptions};
 use platoon_model::{ErrorTruth, EventDetail, Mode, VehicleTruth};
 use serde_json::{json, Value};
 use std::collections::HashMap;

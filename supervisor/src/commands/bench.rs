@@ -201,6 +201,7 @@ fn process_run_live(
         floor,
         live,
         selection: platoon_recording::TopicSelection::default(),
+        split: platoon_recording::Split::default(),
     };
     let out = run_processes(s, &run)?;
     match out.interrupted {

@@ -5,7 +5,7 @@
 use crate::error::{CliError, InfoError};
 use crate::look::{bytes, status_line, RunIdentity};
 use clap::Args;
-use platoon_recording::{identity, read_file, FileInfo, Identity, ReplayError};
+use platoon_recording::{identity, read_recording, FileInfo, Identity, ReplayError};
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -22,14 +22,19 @@ pub struct InfoArgs {
 
 /// `platoon info FILE.mcap`.
 pub fn run(args: &InfoArgs) -> Result<(), CliError> {
-    let data = read_file(&args.file).map_err(InfoError::from)?;
-    let info = FileInfo::of(&data);
-    drop(data);
+    let recording = read_recording(&args.file).map_err(InfoError::from)?;
+    let info = FileInfo::of_recording(&recording);
+    let parts = if recording.is_split() {
+        recording.parts.clone()
+    } else {
+        Vec::new()
+    };
+    drop(recording);
     let id = identity(&info);
     let text = if args.json {
-        info_json(&args.file, &info, &id)
+        info_json(&args.file, &parts, &info, &id)
     } else {
-        info_text(&args.file, &info, &id)
+        info_text(&args.file, &parts, &info, &id)
     };
     crate::console::out(&text).map_err(InfoError::Stdout)?;
     if info.scan.damaged() {
@@ -48,10 +53,18 @@ fn steps(info: &FileInfo) -> u64 {
 }
 
 /// `info --json`.
-fn info_json(file: &Path, info: &FileInfo, id: &Result<Identity, ReplayError>) -> String {
+fn info_json(
+    file: &Path,
+    parts: &[PathBuf],
+    info: &FileInfo,
+    id: &Result<Identity, ReplayError>,
+) -> String {
     #[derive(Serialize)]
     struct Json<'a> {
         file: String,
+        /// The files of a split recording, in order (absent for one file).
+        #[serde(skip_serializing_if = "Vec::is_empty")]
+        parts: Vec<String>,
         truncated: bool,
         corrupt: bool,
         steps: u64,
@@ -63,6 +76,7 @@ fn info_json(file: &Path, info: &FileInfo, id: &Result<Identity, ReplayError>) -
     }
     let j = Json {
         file: file.display().to_string(),
+        parts: parts.iter().map(|p| p.display().to_string()).collect(),
         truncated: info.scan.truncated(),
         corrupt: info.scan.corrupt(),
         steps: steps(info),
@@ -75,9 +89,23 @@ fn info_json(file: &Path, info: &FileInfo, id: &Result<Identity, ReplayError>) -
 }
 
 /// `info` as text: the file, the run's identity, the channels, metadata and attachments.
-fn info_text(file: &Path, info: &FileInfo, id: &Result<Identity, ReplayError>) -> String {
+fn info_text(
+    file: &Path,
+    parts: &[PathBuf],
+    info: &FileInfo,
+    id: &Result<Identity, ReplayError>,
+) -> String {
     let mut s = String::new();
     file_lines(&mut s, file, info);
+    if !parts.is_empty() {
+        let names: Vec<String> = parts.iter().map(|p| p.display().to_string()).collect();
+        let _ = writeln!(
+            s,
+            "parts:        {} files: {}",
+            parts.len(),
+            names.join(", ")
+        );
+    }
     match id {
         Ok(id) => RunIdentity::of(id).lines(&mut s),
         Err(e) => {

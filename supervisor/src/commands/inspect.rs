@@ -11,7 +11,9 @@ use clap::Args;
 use platoon_analysis::{MetricsAccumulator, RunMetrics};
 use platoon_model::sink::{NotableEvents, SinkError, StepSink, StepView};
 use platoon_model::{Event, EventDetail, Scenario};
-use platoon_recording::{identity, read_file, replay, Break, FileInfo, Identity, Replayed, Skip};
+use platoon_recording::{
+    identity, read_recording, replay_parts, Break, FileInfo, Identity, Replayed, Skip,
+};
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -61,8 +63,8 @@ pub fn inspect_file(
     file: &Path,
     extra: Option<&mut dyn StepSink>,
 ) -> Result<Inspection, InspectError> {
-    let data = read_file(file)?;
-    let info = FileInfo::of(&data);
+    let recording = read_recording(file)?;
+    let info = FileInfo::of_recording(&recording);
     let identity = identity(&info).map_err(|source| InspectError::NotPlatoon {
         file: file.to_path_buf(),
         source,
@@ -75,9 +77,11 @@ pub fn inspect_file(
         if let Some(e) = extra {
             sinks.push(e);
         }
-        replay(&data, &info, &mut sinks).map_err(|source| InspectError::Replay {
-            file: file.to_path_buf(),
-            source,
+        replay_parts(&recording.bytes(), &info, &mut sinks).map_err(|source| {
+            InspectError::Replay {
+                file: file.to_path_buf(),
+                source,
+            }
         })?
     };
     let mut events = all.0;

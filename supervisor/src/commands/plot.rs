@@ -5,7 +5,7 @@ use crate::look::warn_damaged;
 use crate::outputs::{self, Kind};
 use clap::Args;
 use platoon_analysis::{plot_run, RunSeries, RUN_FIGURES};
-use platoon_recording::{identity, read_file, replay, FileInfo};
+use platoon_recording::{identity, read_recording, replay_parts, FileInfo};
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
@@ -31,8 +31,9 @@ fn run_figure_files() -> Vec<(&'static str, Kind)> {
 /// `platoon plot`.
 pub fn run(args: &PlotArgs) -> Result<(), CliError> {
     // bad input first: the file, then the outputs (nothing is created for a bad file)
-    let data = read_file(&args.file).map_err(|r| PlotCommandError::from(InspectError::Read(r)))?;
-    let info = FileInfo::of(&data);
+    let recording =
+        read_recording(&args.file).map_err(|r| PlotCommandError::from(InspectError::Read(r)))?;
+    let info = FileInfo::of_recording(&recording);
     let id = identity(&info).map_err(|source| {
         PlotCommandError::from(InspectError::NotPlatoon {
             file: args.file.clone(),
@@ -50,7 +51,7 @@ pub fn run(args: &PlotArgs) -> Result<(), CliError> {
     .map_err(PlotCommandError::from)?;
     let label = format!("{} ({})", label_of(&args.file), id.scenario.controller.kind);
     let mut series = RunSeries::new(&id.scenario, &label);
-    replay(&data, &info, &mut [&mut series]).map_err(|source| {
+    replay_parts(&recording.bytes(), &info, &mut [&mut series]).map_err(|source| {
         PlotCommandError::from(InspectError::Replay {
             file: args.file.clone(),
             source,

@@ -11,7 +11,7 @@ use crate::outputs::{self, Kind, Output};
 use crate::runtime::{run_processes, Pacing, ProcessRun};
 use clap::Args;
 use platoon_model::{EventDetail, Scenario};
-use platoon_recording::{Recorder, TopicSelection};
+use platoon_recording::{Recorder, Split, TopicSelection};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -58,6 +58,15 @@ pub struct RunArgs {
     #[arg(long, value_name = "GLOB=N", value_parser = platoon_recording::parse_every,
           conflicts_with = "no_record")]
     pub every: Vec<(String, u32)>,
+    /// Split the recording into files of about this size [MB]: `NAME_0.mcap`, `NAME_1.mcap`,
+    /// ..., each a complete recording that ends at a step boundary (as rosbag2's
+    /// `--max-bag-size`). `info`, `inspect` and `plot` read them as one run.
+    #[arg(long, value_name = "MB", value_parser = parse_split_size, conflicts_with = "no_record")]
+    pub split_size: Option<u64>,
+    /// Split the recording into files of this much simulation time each [s] (as rosbag2's
+    /// `--max-bag-duration`): a 200 s run with `--split-duration 50` writes 4 files.
+    #[arg(long, value_name = "S", value_parser = parse_split_duration, conflicts_with = "no_record")]
+    pub split_duration: Option<f64>,
     /// Write the metrics JSON here (`-`: to stdout, instead of the table).
     #[arg(long, value_name = "FILE")]
     pub metrics_json: Option<PathBuf>,
@@ -83,6 +92,26 @@ pub struct RunArgs {
     pub live_rate: Option<LiveRate>,
 }
 
+/// `--split-size MB`: a whole number of megabytes (10^6 bytes), at least 1.
+fn parse_split_size(v: &str) -> Result<u64, String> {
+    match v.trim().parse::<u64>() {
+        Ok(mb) if (1..=u64::MAX / 1_000_000).contains(&mb) => Ok(mb * 1_000_000),
+        _ => Err(format!(
+            "expected a whole number of megabytes, at least 1 (e.g. 500), got `{v}`"
+        )),
+    }
+}
+
+/// `--split-duration S`: a positive, finite number of seconds.
+fn parse_split_duration(v: &str) -> Result<f64, String> {
+    match v.trim().parse::<f64>() {
+        Ok(s) if s.is_finite() && s > 0.0 => Ok(s),
+        _ => Err(format!(
+            "expected a positive number of seconds of simulation time (e.g. 50), got `{v}`"
+        )),
+    }
+}
+
 /// `platoon run`.
 pub fn run(args: RunArgs) -> Result<(), CliError> {
     let mut scenario = args.scenario.resolve()?;
@@ -93,6 +122,10 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         every: args.every.clone(),
     };
     selection.check(&Recorder::topics(scenario.platoon.followers))?;
+    let split = Split {
+        max_bytes: args.split_size,
+        max_duration_s: args.split_duration,
+    };
     let outs = run_outputs(&args, &scenario)?;
     let _claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
     let record = outs
@@ -113,6 +146,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
             &text,
             live.as_ref(),
             &selection,
+            split,
         )?,
         Mode::Lockstep | Mode::Realtime => {
             let run = ProcessRun {
@@ -128,6 +162,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
                 floor: false,
                 live,
                 selection,
+                split,
             };
             let out = run_processes(&scenario, &run)?;
             let interrupted = out.interrupted;
@@ -200,6 +235,7 @@ fn run_fused_mode(
     text: &str,
     live: Option<&Arc<LiveServer>>,
     selection: &TopicSelection,
+    split: Split,
 ) -> Result<(MetricsReport, Option<i32>), CliError> {
     let mut recorder = match record {
         Some(p) => Some(Recorder::create(p, scenario, text, Mode::Fused.name())?),
@@ -207,6 +243,7 @@ fn run_fused_mode(
     };
     if let Some(r) = recorder.as_mut() {
         r.select(selection)?;
+        r.split(split)?;
     }
     if let (Some(r), Some(l)) = (recorder.as_mut(), live) {
         r.add_tap(l.tap());

@@ -20,8 +20,8 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use platoon_analysis::MetricsAccumulator;
 use platoon_ipc::{
-    create_node, ipc, open_slice_stream, open_stream, slice_subscriber, subscriber,
-    Ipc, IpcError, RunNamespace,
+    create_node, ipc, open_slice_stream, open_stream, slice_subscriber, subscriber, Ipc, IpcError,
+    RunNamespace,
 };
 use platoon_model::sink::{Fanout, LogLine, NotableEvents, SinkError, StepSink, StepView};
 use platoon_model::topics::{self, wake};
@@ -320,6 +320,7 @@ fn open_recorder(scenario: &Scenario, run: &ProcessRun) -> Result<Option<Recorde
     };
     if let Some(r) = recorder.as_mut() {
         r.select(&run.selection)?;
+        r.split(run.split)?;
     }
     if let (Some(r), Some(live)) = (recorder.as_mut(), &run.live) {
         r.add_tap(live.tap());

@@ -60,6 +60,8 @@ pub struct ProcessRun {
     pub live: Option<std::sync::Arc<crate::live::LiveServer>>,
     /// What the recording keeps (`--topics`, `--exclude`, `--every`; checked).
     pub selection: platoon_recording::TopicSelection,
+    /// When the recording starts a new file (`--split-size`, `--split-duration`).
+    pub split: platoon_recording::Split,
 }
 
 /// Published and recorded samples of one stream.
