@@ -385,3 +385,37 @@ fn long_platoons_of_the_proposed_method_diverge_where_c3_and_follow_hold() {
         assert!(!r.diverged && r.details.finite, "{kind} diverged at 24");
     }
 }
+
+#[test]
+fn the_leader_speed_variant_holds_64_followers_at_q_0_5_but_is_not_mesh_stable() {
+    // README "Long platoons", the candidates' table: `controller.variant = "leader_speed"`
+    // with q = 0.5 holds 64 followers for the 20 s where the paper's method diverges at 4.5 s,
+    // but its errors settle to e-bar = 0, e_i+1 = (lambda / q) e_i: the worst mesh ratio is
+    // lambda / q = 1.98 (2.01 measured), not <= 1. With the paper's q = 1 it diverges at 6.
+    let mut s = paper_sim(ControllerKind::Proposed);
+    s.controller.variant = platoon_model::ControllerVariant::LeaderSpeed;
+    s.controller.q = 0.5;
+    s.platoon.followers = 64;
+    let r = run_and_measure(&s);
+    assert!(
+        !r.diverged && r.details.finite,
+        "diverged at step {}",
+        r.steps
+    );
+    let worst = r
+        .details
+        .vehicles
+        .iter()
+        .filter_map(|v| Some(v.mesh_ratio_x?.max(v.mesh_ratio_y?)))
+        .fold(0.0, f64::max);
+    assert!((1.9..2.1).contains(&worst), "worst mesh ratio {worst}");
+    let mut s = paper_sim(ControllerKind::Proposed);
+    s.controller.variant = platoon_model::ControllerVariant::LeaderSpeed;
+    let r = run_and_measure(&s);
+    assert!(r.diverged, "6 followers at q = 1 held");
+    assert!(
+        (3500..4500).contains(&r.steps),
+        "diverged at step {}",
+        r.steps
+    );
+}

@@ -234,6 +234,7 @@ fn eq_10_to_14_coupled_error_dynamics_are_the_laws_gamma_plus_the_lumped_disturb
             e_bar_x: LAMBDA * e.e_x - Q * er.e_x,
             e_bar_y: LAMBDA * e.e_y - Q * er.e_y,
             phi,
+            phi_feedforward: phi,
             v_pred: PRED.v,
             omega_pred: PRED.w,
             alpha_dot: ad,
@@ -266,6 +267,84 @@ fn eq_10_to_14_coupled_error_dynamics_are_the_laws_gamma_plus_the_lumped_disturb
 }
 
 /// A 3-follower scenario with generic lambda and q, neighbours' beacons as sent, no noise.
+/// A law that keeps every step it is given.
+#[derive(Clone, Default)]
+struct Spy(std::sync::Arc<std::sync::Mutex<Vec<FollowerStep>>>);
+
+impl PlatoonController for Spy {
+    fn control(&mut self, step: &FollowerStep, _tm: &mut ObserverTelemetry) -> Command {
+        self.0.lock().unwrap().push(*step);
+        Command::default()
+    }
+}
+
+#[test]
+fn variant_leader_speed_the_pipeline_feeds_forward_eq_7_phi_with_the_leaders_speed_of_eq_40() {
+    // the paper's variant: the feed-forward is Phi itself; `leader_speed`: Phi of (7) with
+    // v_0(t) of (40) (here with an acceleration, so v_0 changes) in place of v_i-1, which
+    // changes Phi_x by -(v_0 - v_i-1) cos alpha and Phi_y by -(v_0 - v_i-1) sin alpha only
+    for variant in [ControllerVariant::Paper, ControllerVariant::LeaderSpeed] {
+        let mut s = Scenario::paper_sim();
+        s.controller.variant = variant;
+        s.noise.velocity_ratio = 0.0;
+        s.noise.omega_ratio = 0.0;
+        s.leader.acceleration = vec![platoon_model::AccelSegment {
+            start: 0.0,
+            end: 1.0,
+            m_per_s2: 0.8,
+        }];
+        let spy = Spy::default();
+        let mut f = FollowerAgent::with_controller(&s, 2, spy.clone());
+        let reference = LeaderReference::new(&s);
+        let mut alphas = Vec::new();
+        for k in 0..60u64 {
+            let beacon = |vehicle: u32| Beacon {
+                step: k.saturating_sub(1),
+                vehicle,
+                announce: u8::from(k == 0),
+                v: 3.1,
+                omega: 0.35,
+                e_x: 0.01,
+                e_y: -0.02,
+                ..Beacon::default()
+            };
+            f.receive(Side::Predecessor, &beacon(1));
+            f.receive(Side::Rear, &beacon(3));
+            let sensor = SensorSample {
+                step: k,
+                vehicle: 2,
+                has_predecessor: 1,
+                predecessor: platoon_model::geometry::RelativePose {
+                    x: 0.53,
+                    y: 0.04,
+                    theta: 0.02,
+                },
+                v: 2.95,
+                omega: 0.3,
+                ..SensorSample::default()
+            };
+            alphas.push(f.step(&sensor).telemetry.expect("a follower's").alpha);
+        }
+        let steps = spy.0.lock().unwrap().clone();
+        assert_eq!(steps.len(), 60);
+        for (k, st) in steps.iter().enumerate().skip(1) {
+            let (ff, phi) = (st.phi_feedforward, st.phi);
+            match variant {
+                ControllerVariant::Paper => assert_eq!(ff, phi, "step {k}"),
+                ControllerVariant::LeaderSpeed => {
+                    let dv = reference.speed(st.t) - st.v_pred;
+                    assert!(dv.abs() > 0.05, "step {k}: not generic, {dv}");
+                    let a = alphas[k];
+                    assert!(a.abs() > 1e-3, "step {k}: alpha {a}");
+                    close(ff.x - phi.x, -dv * a.cos(), "Phi_x(v_0) - Phi_x(v_i-1)");
+                    close(ff.y - phi.y, -dv * a.sin(), "Phi_y(v_0) - Phi_y(v_i-1)");
+                    assert_eq!(ff.theta, phi.theta);
+                }
+            }
+        }
+    }
+}
+
 fn pipeline_scenario() -> Scenario {
     let mut s = Scenario::paper_sim();
     s.platoon.followers = 3;

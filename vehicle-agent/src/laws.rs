@@ -121,6 +121,10 @@ pub struct FollowerStep {
     pub e_bar_x: f64,
     pub e_bar_y: f64,
     pub phi: Phi,
+    /// Phi of (7) as the X, Y lines of (22) feed it forward: `phi` in the paper's method;
+    /// with `controller.variant = "leader_speed"`, Phi of (7) with the virtual leader's speed
+    /// v_0(t) in place of v_i-1 ([`phi`] of v_0, omega_i-1, alpha, alpha-dot).
+    pub phi_feedforward: Phi,
     pub v_pred: f64,
     pub omega_pred: f64,
     pub alpha_dot: f64,
@@ -170,9 +174,10 @@ impl PlatoonController for ProposedLaw {
         // e-bar-theta -> theta observer -> omega.
         let dx = self.observers[0].estimate(k.e_bar_x, k.t);
         let dy = self.observers[1].estimate(k.e_bar_y, k.t);
-        // (22)
-        let x = -robust_term(g.k_x, g.kbar_x, k.e_bar_x, decay) - lambda * k.phi.x - dx;
-        let y = -robust_term(g.k_y, g.kbar_y, k.e_bar_y, decay) - lambda * k.phi.y - dy;
+        // (22), feeding forward Phi of the variant (the paper's: `phi_feedforward = phi`)
+        let ff = &k.phi_feedforward;
+        let x = -robust_term(g.k_x, g.kbar_x, k.e_bar_x, decay) - lambda * ff.x - dx;
+        let y = -robust_term(g.k_y, g.kbar_y, k.e_bar_y, decay) - lambda * ff.y - dy;
         // (24), (9)
         let (v_pse, theta_pse) = pseudo_variables(x, y, k.e.e_theta, lambda);
         let e_bar_theta = wrap_angle(k.e.e_theta - theta_pse);
@@ -576,6 +581,7 @@ mod tests {
             e_bar_x: 0.99 * e.e_x - 0.001,
             e_bar_y: 0.99 * e.e_y + 0.002,
             phi: phi(3.0, 0.1, 0.02, 0.0, 0.5, &e),
+            phi_feedforward: phi(3.0, 0.1, 0.02, 0.0, 0.5, &e),
             v_pred: 3.0,
             omega_pred: 0.1,
             alpha_dot: 0.0,

@@ -101,8 +101,8 @@ use platoon_model::geometry::{
     RelativeErrors, RelativePose,
 };
 use platoon_model::{
-    Beacon, Control, ControllerKind, FaultSchedule, Mode, ModeSet, NeighbourInfo,
-    ObserverTelemetry, Scenario, SensorSample,
+    Beacon, Control, ControllerKind, ControllerVariant, FaultSchedule, Mode, ModeSet,
+    NeighbourInfo, ObserverTelemetry, Scenario, SensorSample,
 };
 
 /// Stream id of the noise on the angular velocity a vehicle reports in its beacon.
@@ -286,6 +286,9 @@ pub struct FollowerAgent {
     neighbours: NeighbourInfo,
     /// The rear neighbour's errors extrapolated over their age (`predicted`).
     rear_predictor: RearPredictor,
+    /// The virtual leader's reference, whose speed the X, Y lines of (22) feed forward in
+    /// the `leader_speed` variant (`controller.variant`); `None` in the paper's method.
+    leader_speed: Option<LeaderReference>,
 }
 
 /// The rear neighbour's errors (3) carried from its newest beacon to the current step with the
@@ -502,6 +505,8 @@ impl FollowerAgent {
                 scenario.gains_of(i + 1).curvature_tau,
                 limits.window,
             ),
+            leader_speed: (c.variant == ControllerVariant::LeaderSpeed)
+                .then(|| LeaderReference::new(scenario)),
         }
     }
 
@@ -579,13 +584,27 @@ impl FollowerAgent {
             .with(Mode::Decoupled, coupling.decoupled)
             .with(Mode::Recoupling, coupling.recoupling);
         let q = coupling.q;
+        let phi_now = phi(v_pred, omega_pred, alpha, alpha_dot, self.look_ahead, &e);
+        // the variant's feed-forward: Phi of (7) with v_0(t) in place of v_i-1
+        let phi_feedforward = match &self.leader_speed {
+            Some(r) => phi(
+                r.speed(t),
+                omega_pred,
+                alpha,
+                alpha_dot,
+                self.look_ahead,
+                &e,
+            ),
+            None => phi_now,
+        };
         let step = FollowerStep {
             t,
             v: sensor.v,
             e,
             e_bar_x: coupled_error(self.lambda, q, e.e_x, coupling.rear_errors.0),
             e_bar_y: coupled_error(self.lambda, q, e.e_y, coupling.rear_errors.1),
-            phi: phi(v_pred, omega_pred, alpha, alpha_dot, self.look_ahead, &e),
+            phi: phi_now,
+            phi_feedforward,
             v_pred,
             omega_pred,
             alpha_dot,

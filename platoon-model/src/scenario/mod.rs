@@ -36,9 +36,10 @@ pub use overrides::Override;
 pub use resolve::{ScenarioSource, PAPER_SIM_TOML};
 pub use seed::parse_seed;
 pub use spec::{
-    AccelSegment, AgentSpec, Channel, ControllerKind, ControllerSpec, DegradedSpec, Discretisation,
-    DisturbanceSpec, InitialSpec, LeaderSpec, LookAheadGains, MetricsSpec, NeighbourInfo,
-    NoiseSpec, ObserverSpec, PlantSpec, PlatoonSpec, Profile, ProposedGains, ReferenceResult,
-    Scenario, SmcGains, TimeSpec, TruthAlpha, V2vSpec, VehicleSpec, YawSegment,
+    AccelSegment, AgentSpec, Channel, ControllerKind, ControllerSpec, ControllerVariant,
+    DegradedSpec, Discretisation, DisturbanceSpec, InitialSpec, LeaderSpec, LookAheadGains,
+    MetricsSpec, NeighbourInfo, NoiseSpec, ObserverSpec, PlantSpec, PlatoonSpec, Profile,
+    ProposedGains, ReferenceResult, Scenario, SmcGains, TimeSpec, TruthAlpha, V2vSpec, VehicleSpec,
+    YawSegment,
 };
 pub use validate::{validate_agents, MAX_FOLLOWERS, MAX_STEPS, MAX_SUBSTEPS};

@@ -346,10 +346,32 @@ pub struct ControllerSpec {
     /// Where a follower takes its neighbours' information from [ours]: `beacons` (the paper's
     /// method over V2V) or `predicted` (latency-compensated; README, "Beyond the paper").
     pub neighbours: NeighbourInfo,
+    /// A variant of the proposed method and C1 for long platoons [ours]: `paper` (the printed
+    /// law) or `leader_speed` (the virtual leader's speed fed forward in place of the
+    /// predecessor's; README, "Long platoons").
+    pub variant: ControllerVariant,
     pub observer: ObserverSpec,
     pub proposed: ProposedGains,
     pub c2: SmcGains,
     pub c3: LookAheadGains,
+}
+
+/// A variant of the proposed method (and of C1, the same law) [ours; README, "Long
+/// platoons"]. The other methods ignore it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerVariant {
+    /// The law as printed: the X, Y lines of (22) feed forward Phi of (7) with the
+    /// predecessor's speed v_i-1.
+    Paper,
+    /// The X, Y lines of (22) feed forward Phi of (7) with the virtual leader's reference speed
+    /// v_0(t) of (40)/(44) in place of v_i-1 (a predecessor-leader topology for the speed: every
+    /// follower knows the leader's reference). The observers' Gamma of (13) keeps the
+    /// predecessor's Phi, so Delta-hat estimates the same lumped disturbance as in the paper and
+    /// does not cancel the difference. A follower's speed then follows v_0 plus its own
+    /// correction instead of v_i-1 plus its own, and a speed change does not pass down the
+    /// string undamped.
+    LeaderSpeed,
 }
 
 /// Where a follower takes its neighbours' information from.

@@ -576,3 +576,22 @@ fn a_vehicles_bad_gains_look_ahead_or_length_is_refused_naming_its_key() {
         assert!(e.contains(expected), "{text:?}: {e}");
     }
 }
+
+#[test]
+fn the_controller_variant_is_the_papers_by_default_and_a_bad_one_is_refused_naming_its_key() {
+    assert_eq!(
+        Scenario::paper_sim().controller.variant,
+        ControllerVariant::Paper
+    );
+    let s = Scenario::resolve(
+        ScenarioSource::BuiltIn,
+        &["controller.variant=leader_speed".into()],
+    )
+    .unwrap();
+    assert_eq!(s.controller.variant, ControllerVariant::LeaderSpeed);
+    let e = Scenario::resolve(ScenarioSource::BuiltIn, &["controller.variant=cth".into()])
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("key `controller.variant`"), "{e}");
+    assert!(e.contains("`paper` or `leader_speed`"), "{e}");
+}

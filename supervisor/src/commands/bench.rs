@@ -15,7 +15,7 @@ use crate::runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun};
 use clap::Args;
 use platoon_model::sink::Fanout;
 use platoon_model::topics::mcap as topic;
-use platoon_model::{Scenario, ScenarioError};
+use platoon_model::{ControllerKind, Scenario, ScenarioError};
 use platoon_recording::Recorder;
 use serde::Serialize;
 use std::fmt::Write;
@@ -100,6 +100,9 @@ impl Stat {
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchRow {
     pub followers: usize,
+    /// The method the row ran ([`bench_controller`]: C3 in place of proposed and C1 beyond
+    /// [`LONGEST_PAPER_PLATOON`] followers).
+    pub controller: ControllerKind,
     /// Steps of the scenario.
     pub steps: u64,
     /// Steps the runs made: fewer than `steps` when the platoon diverged (every mode stops at
@@ -213,10 +216,29 @@ fn rate(o: &ProcessOutcome) -> f64 {
     o.metrics.steps as f64 / o.wall_s
 }
 
-/// `base` with `n` followers, validated.
+/// The longest platoon the paper's proposed method and C1 hold on the paper scenario (README,
+/// "Long platoons": 16 followers diverge at 15.9 s, 64 at 4.5 s).
+pub const LONGEST_PAPER_PLATOON: usize = 14;
+
+/// The method a bench row of `n` followers runs: the scenario's, except that beyond
+/// [`LONGEST_PAPER_PLATOON`] followers the paper's proposed method and C1 (which diverge there)
+/// give way to C3, which holds 64 followers for the whole run; so every row measures a
+/// platoon that lives.
+pub fn bench_controller(base: &Scenario, n: usize) -> ControllerKind {
+    let kind = base.controller.kind;
+    let diverges = matches!(kind, ControllerKind::Proposed | ControllerKind::C1);
+    if diverges && n > LONGEST_PAPER_PLATOON && base.vehicles.is_empty() {
+        ControllerKind::C3
+    } else {
+        kind
+    }
+}
+
+/// `base` with `n` followers and the method of [`bench_controller`], validated.
 fn sized(base: &Scenario, n: usize) -> Result<Scenario, CliError> {
     let mut s = base.clone();
     s.platoon.followers = n;
+    s.controller.kind = bench_controller(base, n);
     s.validate()
         .map(|()| s)
         .map_err(|platoon_model::KeyProblem { key, message }| {
@@ -395,6 +417,7 @@ fn size_row(s: &Scenario, repeats: usize, tmp: &Path) -> Result<BenchRow, CliErr
     };
     let row = BenchRow {
         followers: n,
+        controller: s.controller.kind,
         steps: s.time.steps(),
         steps_run,
         repeats,
@@ -410,7 +433,8 @@ fn size_row(s: &Scenario, repeats: usize, tmp: &Path) -> Result<BenchRow, CliErr
         spread,
     };
     note!(
-        "{n:>4} followers: fused {:>9.0}  floor {:>7.0}  lockstep {:>7.0}  recorded {:>7.0} steps/s ({:.0}% of lockstep, {:.2} s end to end), medians of {repeats}",
+        "{n:>4} followers ({}): fused {:>9.0}  floor {:>7.0}  lockstep {:>7.0}  recorded {:>7.0} steps/s ({:.0}% of lockstep, {:.2} s end to end), medians of {repeats}",
+        row.controller,
         row.fused_steps_per_s,
         row.floor_steps_per_s,
         row.lockstep_steps_per_s,
@@ -551,15 +575,16 @@ fn bench_markdown(b: &BenchReport) -> String {
     );
     let _ = writeln!(
         s,
-        "| followers | fused [steps/s] | floor [steps/s] | lockstep [steps/s] | lockstep recorded [steps/s] | recorded / lockstep | recorded, launch to finished MCAP [s] | MCAP [MB] | /scene + /tf [MB] |"
+        "| followers | method | fused [steps/s] | floor [steps/s] | lockstep [steps/s] | lockstep recorded [steps/s] | recorded / lockstep | recorded, launch to finished MCAP [s] | MCAP [MB] | /scene + /tf [MB] |"
     );
-    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in &b.rows {
         let range = |st: &Stat| format!("{:.0} [{:.0}-{:.0}]", st.median, st.min, st.max);
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {:.0}% [{:.0}-{:.0}] | {:.2} [{:.2}-{:.2}] | {:.1} | {:.2} |",
+            "| {} | {} | {} | {} | {} | {} | {:.0}% [{:.0}-{:.0}] | {:.2} [{:.2}-{:.2}] | {:.1} | {:.2} |",
             r.followers,
+            r.controller,
             range(&r.spread.fused_steps_per_s),
             range(&r.spread.floor_steps_per_s),
             range(&r.spread.lockstep_steps_per_s),

@@ -77,6 +77,7 @@ fn follower_step(p: &Point) -> FollowerStep {
         e_bar_x,
         e_bar_y,
         phi: phi_by_hand(p),
+        phi_feedforward: phi_by_hand(p),
         v_pred: p.v_pred,
         omega_pred: p.omega_pred,
         alpha_dot: p.alpha_dot,
@@ -456,4 +457,67 @@ fn eq_39_c2_law_has_each_term_of_the_printed_smc_law_at_a_generic_point() {
         close(cmd.omega, omega, "omega (39)");
         close(cmd.u, 6.5 * (v_pse - p.v), "u");
     }
+}
+
+/// The virtual leader's speed of the `leader_speed` variant's test, != `point().v_pred`.
+const V_LEADER: f64 = 2.71;
+
+#[test]
+fn variant_leader_speed_eq_22_x_y_lines_feed_forward_eq_7_phi_of_v0_while_eq_13_gamma_keeps_v_pred()
+{
+    // `controller.variant = "leader_speed"`: X = -k e-bar - kbar^2 e-bar / (|e-bar| kbar +
+    // decay) - lambda Phi_x(v_0) - Delta-hat_x (and Y likewise) with Phi of (7) evaluated at the
+    // virtual leader's speed v_0 in place of v_i-1; Gamma of (13), which drives the observers,
+    // keeps the predecessor's Phi. Then (24) on those X, Y.
+    let (mut law, t) = primed_law(Discretisation::Implicit);
+    let p = point(t);
+    let lead = Point {
+        v_pred: V_LEADER,
+        ..p
+    };
+    let mut step = follower_step(&p);
+    step.phi_feedforward = phi_by_hand(&lead);
+    let mut tm = ObserverTelemetry::default();
+    law.control(&step, &mut tm);
+    let g = spec(Discretisation::Implicit).proposed;
+    let decay = (-g.varsigma * t).exp();
+    let (ebx, eby) = e_bar_by_hand(&p);
+    // Phi_x(v_0) = (omega - alpha') e_y - v_0 cos alpha - l (omega - alpha'/2) sin(alpha/2)
+    let (w, ad, a) = (p.omega_pred, p.alpha_dot, p.alpha);
+    let ff_x = (w - ad) * p.e.e_y - V_LEADER * a.cos() - L * (w - ad / 2.0) * (a / 2.0).sin();
+    let ff_y = (ad - w) * p.e.e_x - V_LEADER * a.sin() + L * (w - ad / 2.0) * (a / 2.0).cos();
+    let x = -g.k_x * ebx
+        - g.kbar_x * g.kbar_x * ebx / (ebx.abs() * g.kbar_x + decay)
+        - LAMBDA * ff_x
+        - tm.delta_hat[0];
+    let y = -g.k_y * eby
+        - g.kbar_y * g.kbar_y * eby / (eby.abs() * g.kbar_y + decay)
+        - LAMBDA * ff_y
+        - tm.delta_hat[1];
+    let et = p.e.e_theta;
+    close(
+        tm.v_pse,
+        (x * et.cos() + y * et.sin()) / LAMBDA,
+        "v_pse (24) of (22) with Phi(v_0)",
+    );
+    close(
+        tm.theta_pse,
+        y.atan2(x),
+        "theta_pse (24) of (22) with Phi(v_0)",
+    );
+    // (13): Gamma with the predecessor's speed, as in the paper
+    let ph = phi_by_hand(&p);
+    close(
+        tm.gamma[0],
+        LAMBDA * p.v * et.cos() + LAMBDA * ph.x,
+        "Gamma_x (13)",
+    );
+    close(
+        tm.gamma[1],
+        LAMBDA * p.v * et.sin() + LAMBDA * ph.y,
+        "Gamma_y (13)",
+    );
+    // and the command is not the paper's at this point
+    let paper = run(Discretisation::Implicit);
+    assert!((paper.tm.v_pse - tm.v_pse).abs() > 0.1, "v_pse unchanged");
 }
