@@ -55,6 +55,17 @@ pub fn coupling_matrix(n: usize, lambda: f64, q: f64) -> nalgebra::DMatrix<f64> 
     })
 }
 
+/// The gain from the coupled errors to the errors of a platoon of n followers, the infinity
+/// norm of Q^-1 of (37): `||Q^-1||_inf = (1 / lambda) sum_{j=0}^{n-1} (q / lambda)^j` (its
+/// first row; Q^-1 has `(1 / lambda) (q / lambda)^(j-i)` above the diagonal). With Theorem 2's
+/// 0 < lambda <= q it grows with n (linearly at q = lambda, geometrically beyond: 6.22 at 6
+/// followers, 90.3 at 64 with lambda = 0.99, q = 1), so residual coupled errors at the rear
+/// reach the front summed over the string; with q < lambda it stays at most 1 / (lambda - q)
+/// whatever n (README, "Long platoons").
+pub fn coupling_gain(n: usize, lambda: f64, q: f64) -> f64 {
+    (0..n).map(|j| (q / lambda).powi(j as i32)).sum::<f64>() / lambda
+}
+
 /// The time-varying term `exp(-varsigma t)` of the robust terms of (22) and (28), held at or
 /// above `floor` (`controller.proposed.decay_floor`; 0 = as printed). The small-signal gain of
 /// each robust term, `k + kbar^2 / decay` ([`robust_term`] at e -> 0), grows like
@@ -445,6 +456,33 @@ mod tests {
         let e = inv * e_bar;
         for i in 0..n - 1 {
             assert!((e[i + 1] / e[i] - lambda / q).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn coupling_gain_is_the_infinity_norm_of_q_inverse_of_eq_37_and_grows_with_n_iff_q_ge_lambda() {
+        for (lambda, q) in [(0.99, 1.0), (0.99, 0.5), (0.7, 0.7), (0.93, 1.07)] {
+            for n in [1, 2, 6, 16, 64] {
+                let inv = coupling_matrix(n, lambda, q)
+                    .try_inverse()
+                    .expect("invertible");
+                let norm = (0..n)
+                    .map(|i| (0..n).map(|j| inv[(i, j)].abs()).sum::<f64>())
+                    .fold(0.0, f64::max);
+                let g = coupling_gain(n, lambda, q);
+                assert!(
+                    (g - norm).abs() <= 1e-9 * norm,
+                    "{lambda} {q} {n}: {g} vs {norm}"
+                );
+            }
+        }
+        // the paper's lambda = 0.99, q = 1: 6.22 at 6 followers, 90.3 at 64
+        assert!((coupling_gain(6, 0.99, 1.0) - 6.2157).abs() < 1e-3);
+        assert!((coupling_gain(64, 0.99, 1.0) - 90.26).abs() < 0.01);
+        // q = lambda: n / lambda; q < lambda: at most 1 / (lambda - q) for every n
+        assert!((coupling_gain(64, 0.7, 0.7) - 64.0 / 0.7).abs() < 1e-9);
+        for n in [6, 64, 1000] {
+            assert!(coupling_gain(n, 0.99, 0.5) <= (1.0 + 1e-12) / (0.99 - 0.5));
         }
     }
 

@@ -88,9 +88,9 @@ mod observer;
 mod process;
 
 pub use laws::{
-    coupled_error, coupling_matrix, phi, pseudo_variables, robust_decay, robust_term,
-    velocity_input, Command, FollowerStep, LookAheadLaw, Phi, PlatoonController, ProposedLaw,
-    SmcLaw,
+    coupled_error, coupling_gain, coupling_matrix, phi, pseudo_variables, robust_decay,
+    robust_term, velocity_input, Command, FollowerStep, LookAheadLaw, Phi, PlatoonController,
+    ProposedLaw, SmcLaw,
 };
 pub use neighbours::{dead_reckon, BeaconLink, Coupling, CouplingNow, PredecessorEstimator};
 pub use observer::{Aismdob, ObserverState};
