@@ -602,6 +602,7 @@ fn every_figure_is_a_png_of_the_expected_size_not_blank_and_different_between_tw
         "errors_theta.png",
         "velocity_control.png",
         "observer.png",
+        "string_stability.png",
     ] {
         assert!(names.contains(&want), "{want} in {names:?}");
     }

@@ -17,7 +17,7 @@ pub use metrics::{
     StepLatencyMetrics, VehicleMetrics, VehicleModes, SETTLED_FROM_S,
 };
 pub use plots::{
-    plot_overlays, plot_run, write_png, Marker, MarkerKind, PlotError, RunSeries, FIGURE_SIZE,
-    OVERLAY_FIGURES, PNG_SOFTWARE, RUN_FIGURES,
+    plot_overlays, plot_run, string_peaks, write_png, Marker, MarkerKind, PlotError, RunSeries,
+    FIGURE_SIZE, OVERLAY_FIGURES, PNG_SOFTWARE, RUN_FIGURES,
 };
 pub use sweep_read::SweepReadError;

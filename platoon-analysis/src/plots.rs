@@ -22,13 +22,14 @@ use crate::metrics::{estimation_error, CM_PER_M};
 /// Size of every figure [px].
 pub const FIGURE_SIZE: (u32, u32) = (1600, 1000);
 /// The figures of [`plot_run`], in order.
-pub const RUN_FIGURES: [&str; 6] = [
+pub const RUN_FIGURES: [&str; 7] = [
     "trajectories.png",
     "errors_x.png",
     "errors_y.png",
     "errors_theta.png",
     "velocity_control.png",
     "observer.png",
+    "string_stability.png",
 ];
 /// The figures of [`plot_overlays`], in order.
 pub const OVERLAY_FIGURES: [&str; 4] = [
@@ -855,7 +856,97 @@ pub fn plot_run(series: &RunSeries, dir: &Path) -> Result<Vec<PathBuf>, PlotErro
             &series.markers,
         )
     })?;
+    string_figure(&paths[6], series)?;
     Ok(paths)
+}
+
+/// Per follower (index i - 1), the peak |e_x|, |e_y| [cm] and |e_theta| [deg] of (3) over the
+/// run's samples (the finite ones): the string-stability picture, peaks against the vehicle
+/// index.
+pub fn string_peaks(series: &RunSeries) -> [Vec<f64>; 3] {
+    let peak = |d: &[Vec<f64>]| -> Vec<f64> {
+        d.iter()
+            .map(|v| {
+                v.iter()
+                    .filter(|x| x.is_finite())
+                    .fold(0.0f64, |m, x| m.max(x.abs()))
+            })
+            .collect()
+    };
+    [peak(&series.e_x), peak(&series.e_y), peak(&series.e_theta)]
+}
+
+/// `string_stability.png`: [`string_peaks`] against the follower's index, log scale.
+fn string_figure(path: &Path, series: &RunSeries) -> Result<(), PlotError> {
+    let name = path.display().to_string();
+    let peaks = string_peaks(series);
+    figure(path, |root| {
+        let err = draw_err(&name);
+        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
+        let n = series.followers.max(1) as f64;
+        let positive = || peaks.iter().flatten().copied().filter(|p| *p > 0.0);
+        let hi = positive().fold(0.0f64, f64::max);
+        let lo = positive().fold(f64::INFINITY, f64::min);
+        let (lo, hi) = if hi > 0.0 {
+            (lo.max(hi * 1e-9) / 2.0, hi * 2.0)
+        } else {
+            (1e-3, 1.0)
+        };
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                format!("{}: peak errors along the string (whole run)", series.label),
+                (FONT, 26),
+            )
+            .margin(12)
+            .x_label_area_size(52)
+            .y_label_area_size(96)
+            .build_cartesian_2d(0.5..n + 0.5, (lo..hi).log_scale())
+            .map_err(|e| err(e.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc("follower i")
+            .y_desc("peak |e_x|, |e_y| [cm], |e_θ| [deg]")
+            .label_style((FONT, 18))
+            .axis_desc_style((FONT, 20))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        for (p, label) in ["peak |e_x| [cm]", "peak |e_y| [cm]", "peak |e_θ| [deg]"]
+            .iter()
+            .enumerate()
+        {
+            let points: Vec<(f64, f64)> = peaks[p]
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| **v > 0.0)
+                .map(|(i, v)| ((i + 1) as f64, *v))
+                .collect();
+            let c = color(p);
+            chart
+                .draw_series(LineSeries::new(points.clone(), c.stroke_width(2)))
+                .map_err(|e| err(e.to_string()))?
+                .label(*label)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3))
+                });
+            chart
+                .draw_series(
+                    points
+                        .iter()
+                        .map(|&(x, y)| Circle::new((x, y), 3, c.filled())),
+                )
+                .map_err(|e| err(e.to_string()))?;
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(160, 160, 160))
+            .label_font((FONT, 17))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(|e| err(e.to_string()))?;
+        Ok(())
+    })
 }
 
 /// Picks one per-follower series of a run.
@@ -997,4 +1088,42 @@ pub fn plot_overlays(runs: &[RunSeries], dir: &Path) -> Result<Vec<PathBuf>, Plo
         Ok(())
     })?;
     Ok(paths)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn string_peaks_are_the_largest_finite_absolute_errors_per_follower_and_draw_on_a_log_axis() {
+        let mut s = Scenario::paper_sim();
+        s.platoon.followers = 3;
+        let mut r = RunSeries::new(&s, "three");
+        r.t = vec![0.0, 1.0, 2.0];
+        r.e_x = vec![
+            vec![1.0, -3.0, 2.0],
+            vec![0.5, f64::NAN, -0.25],
+            vec![0.0, 0.0, 0.0],
+        ];
+        r.e_y = vec![
+            vec![-0.1, 0.0, 0.0],
+            vec![0.0, 0.2, 0.0],
+            vec![0.0, 0.0, -0.4],
+        ];
+        r.e_theta = vec![
+            vec![0.0; 3],
+            vec![0.0, -7.0, 1.0],
+            vec![f64::INFINITY, 1e-3, 0.0],
+        ];
+        let p = string_peaks(&r);
+        assert_eq!(p[0], vec![3.0, 0.5, 0.0]);
+        assert_eq!(p[1], vec![0.1, 0.2, 0.4]);
+        assert_eq!(p[2], vec![0.0, 7.0, 1e-3]);
+        let dir = std::env::temp_dir().join(format!("platoon-string-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join("string_stability.png");
+        string_figure(&file, &r).unwrap();
+        assert!(std::fs::metadata(&file).unwrap().len() > 1000);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }
