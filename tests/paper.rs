@@ -391,7 +391,8 @@ fn the_leader_speed_variant_holds_64_followers_at_q_0_5_but_is_not_mesh_stable()
     // README "Long platoons", the candidates' table: `controller.variant = "leader_speed"`
     // with q = 0.5 holds 64 followers for the 20 s where the paper's method diverges at 4.5 s,
     // but its errors settle to e-bar = 0, e_i+1 = (lambda / q) e_i: the worst mesh ratio is
-    // lambda / q = 1.98 (2.01 measured), not <= 1. With the paper's q = 1 it diverges at 6.
+    // lambda / q = 1.98 (2.01 measured), not <= 1; over 60 s it diverges at 21.9 s. With the
+    // paper's q = 1 it diverges at 6 followers.
     let mut s = paper_sim(ControllerKind::Proposed);
     s.controller.variant = platoon_model::ControllerVariant::LeaderSpeed;
     s.controller.q = 0.5;

@@ -11,7 +11,7 @@
 //! | (2) target posture, alpha | [`platoon_model::geometry::target_posture`], [`platoon_model::geometry::arc_angle`] |
 //! | (3) relative posture errors | [`platoon_model::geometry::relative_errors_from_sensed`] |
 //! | (7) Phi | [`phi`] |
-//! | (8), (37) coupled errors, Q | [`coupled_error`], [`coupling_matrix`] |
+//! | (8), (37) coupled errors, Q, the norm of Q^-1 against n | [`coupled_error`], [`coupling_matrix`], [`coupling_gain`] |
 //! | (9) e-bar-theta | in [`ProposedLaw`] and [`SmcLaw`] (`e_theta - theta_pse`) |
 //! | (13)-(14) Gamma | in [`ProposedLaw`] |
 //! | (15)-(20) AISMDOB | [`Aismdob::estimate`], [`Aismdob::advance`] |
@@ -41,7 +41,8 @@
 //! | (13) | `laws::eq_13_gamma_has_each_term_of_the_printed_definition_and_drives_the_prediction_15`, the (10)-(14) and pipeline tests |
 //! | (15)-(20) | `observer::eq_15_to_20_explicit_observer_sample_has_each_term_of_the_printed_observer`, `observer::eq_17_to_20_implicit_observer_sample_off_the_surface_has_each_term`, `observer::eq_17_to_20_implicit_observer_sample_reaching_the_surface_lands_on_s_bar_zero`, `observer::eq_17_frozen_for_c1_the_ismdob_keeps_gamma_hat`; (15) in the law also by the (13) test |
 //! | (21) | `laws::eq_21_the_closed_loop_x_y_rows_are_gamma_plus_delta_with_x_y_of_22` |
-//! | (22) | `laws::eq_22_and_24_x_y_lines_have_each_term_of_the_printed_law_at_a_generic_point` |
+//! | (22) | `laws::eq_22_and_24_x_y_lines_have_each_term_of_the_printed_law_at_a_generic_point`; the `leader_speed` variant (Phi of (7) with v_0): `laws::variant_leader_speed_eq_22_x_y_lines_feed_forward_eq_7_phi_of_v0_while_eq_13_gamma_keeps_v_pred`, `variant_leader_speed_the_pipeline_feeds_forward_eq_7_phi_with_the_leaders_speed_of_eq_40` |
+//! | (37) Q^-1 norm | `laws::tests::coupling_gain_is_the_infinity_norm_of_q_inverse_of_eq_37_and_grows_with_n_iff_q_ge_lambda` |
 //! | (23) | `laws::eq_23_the_rotated_residuals_vanish_on_the_pseudo_velocity_of_the_law` |
 //! | (24) | the (22) test; `laws::tests::pseudo_variables_of_eq_24_zero_the_residuals_xi_of_eq_26` |
 //! | (25) | `laws::eq_25_theta_equals_its_half_angle_form_on_the_laws_pseudo_heading` |

@@ -100,9 +100,9 @@ impl Stat {
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchRow {
     pub followers: usize,
-    /// The method the row ran ([`bench_controller`]: C3 in place of proposed and C1 beyond
-    /// [`LONGEST_PAPER_PLATOON`] followers).
-    pub controller: ControllerKind,
+    /// The method the row ran ([`bench_scenario`]: beyond [`LONGEST_PAPER_PLATOON`]
+    /// followers, proposed and C1 with the long-platoon tuning).
+    pub controller: String,
     /// Steps of the scenario.
     pub steps: u64,
     /// Steps the runs made: fewer than `steps` when the platoon diverged (every mode stops at
@@ -220,27 +220,42 @@ fn rate(o: &ProcessOutcome) -> f64 {
 /// "Long platoons": 16 followers diverge at 15.9 s, 64 at 4.5 s).
 pub const LONGEST_PAPER_PLATOON: usize = 14;
 
-/// The method a bench row of `n` followers runs: the scenario's, except that beyond
-/// [`LONGEST_PAPER_PLATOON`] followers the paper's proposed method and C1 (which diverge there)
-/// give way to C3, which holds 64 followers for the whole run; so every row measures a
-/// platoon that lives.
-pub fn bench_controller(base: &Scenario, n: usize) -> ControllerKind {
-    let kind = base.controller.kind;
-    let diverges = matches!(kind, ControllerKind::Proposed | ControllerKind::C1);
-    if diverges && n > LONGEST_PAPER_PLATOON && base.vehicles.is_empty() {
-        ControllerKind::C3
-    } else {
-        kind
-    }
-}
+/// `scenarios/long-platoon.toml`, whose q of (8) and AISMDOB eta, eta-bar hold 64 followers.
+const LONG_PLATOON_TOML: &str = include_str!("../../../scenarios/long-platoon.toml");
 
-/// `base` with `n` followers and the method of [`bench_controller`], validated.
-fn sized(base: &Scenario, n: usize) -> Result<Scenario, CliError> {
+/// The scenario a bench row of `n` followers runs, and the name of its method: the
+/// scenario's, except that beyond [`LONGEST_PAPER_PLATOON`] followers the paper's proposed
+/// method and C1 (which diverge there) take q and the observer's eta, eta-bar of
+/// `scenarios/long-platoon.toml`, which hold 64 followers for the whole run (C3 also lives
+/// there, but some of its commands are refused by the plant at 64); so every row measures a
+/// platoon that lives, with the same law and the same work per step.
+pub fn bench_scenario(base: &Scenario, n: usize) -> (Scenario, String) {
     let mut s = base.clone();
     s.platoon.followers = n;
-    s.controller.kind = bench_controller(base, n);
+    let kind = base.controller.kind;
+    let diverges = matches!(kind, ControllerKind::Proposed | ControllerKind::C1);
+    if !(diverges && n > LONGEST_PAPER_PLATOON && base.vehicles.is_empty()) {
+        return (s, kind.to_string());
+    }
+    let tuned = Scenario::resolve_text("scenarios/long-platoon.toml", LONG_PLATOON_TOML)
+        .expect("the shipped long-platoon scenario is valid")
+        .controller;
+    let c = &mut s.controller;
+    c.q = tuned.q;
+    c.observer.eta = tuned.observer.eta;
+    c.observer.eta_bar = tuned.observer.eta_bar;
+    let method = format!(
+        "{kind}, long-platoon tuning (q = {}, eta = {}, eta_bar = {})",
+        c.q, c.observer.eta, c.observer.eta_bar
+    );
+    (s, method)
+}
+
+/// `base` with `n` followers and the method of [`bench_scenario`], validated.
+fn sized(base: &Scenario, n: usize) -> Result<(Scenario, String), CliError> {
+    let (s, method) = bench_scenario(base, n);
     s.validate()
-        .map(|()| s)
+        .map(|()| (s, method))
         .map_err(|platoon_model::KeyProblem { key, message }| {
             CliError::Scenario(ScenarioError::Invalid {
                 origin: format!("--sizes {n}"),
@@ -298,7 +313,8 @@ fn measure(
     let repeats = args.repeat.max(1);
     let mut rows = Vec::new();
     for &n in &args.sizes {
-        rows.push(size_row(&sized(base, n)?, repeats, tmp)?);
+        let (s, method) = sized(base, n)?;
+        rows.push(size_row(&s, method, repeats, tmp)?);
     }
     let realtime = if args.realtime > 0.0 {
         Some(realtime_bench(base, args.realtime, repeats)?)
@@ -378,7 +394,12 @@ fn agent_list(agents: &[platoon_model::AgentSpec]) -> String {
 }
 
 /// The row of one platoon size: every way to run `s`, `repeats` times.
-fn size_row(s: &Scenario, repeats: usize, tmp: &Path) -> Result<BenchRow, CliError> {
+fn size_row(
+    s: &Scenario,
+    controller: String,
+    repeats: usize,
+    tmp: &Path,
+) -> Result<BenchRow, CliError> {
     let n = s.platoon.followers;
     let (mut fused, mut floor, mut lockstep, mut recorded, mut recorded_wall) =
         (vec![], vec![], vec![], vec![], vec![]);
@@ -417,7 +438,7 @@ fn size_row(s: &Scenario, repeats: usize, tmp: &Path) -> Result<BenchRow, CliErr
     };
     let row = BenchRow {
         followers: n,
-        controller: s.controller.kind,
+        controller,
         steps: s.time.steps(),
         steps_run,
         repeats,
@@ -670,6 +691,46 @@ fn bench_markdown(b: &BenchReport) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rows_beyond_14_followers_of_proposed_and_c1_take_the_long_platoon_tuning_and_say_so() {
+        let base = Scenario::paper_sim();
+        let (s, method) = bench_scenario(&base, 6);
+        assert_eq!(
+            (s.controller.clone(), method.as_str()),
+            (base.controller.clone(), "proposed")
+        );
+        for kind in [ControllerKind::Proposed, ControllerKind::C1] {
+            let mut b = base.clone();
+            b.controller.kind = kind;
+            let (s, method) = bench_scenario(&b, 64);
+            assert_eq!(s.platoon.followers, 64);
+            assert_eq!(s.controller.kind, kind);
+            assert_eq!(
+                (
+                    s.controller.q,
+                    s.controller.observer.eta,
+                    s.controller.observer.eta_bar
+                ),
+                (0.5, 3.0, 3.0)
+            );
+            assert_eq!(
+                method,
+                format!("{kind}, long-platoon tuning (q = 0.5, eta = 3, eta_bar = 3)")
+            );
+            // everything else is the scenario's
+            let mut back = s.controller.clone();
+            back.q = 1.0;
+            back.observer.eta = 10.0;
+            back.observer.eta_bar = 10.0;
+            assert_eq!(back, b.controller);
+        }
+        let (_, at_14) = bench_scenario(&base, 14);
+        assert_eq!(at_14, "proposed");
+        let mut c3 = base.clone();
+        c3.controller.kind = ControllerKind::C3;
+        assert_eq!(bench_scenario(&c3, 64).1, "c3");
+    }
 
     #[test]
     fn a_stat_is_the_median_and_the_range() {
