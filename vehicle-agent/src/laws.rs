@@ -55,6 +55,17 @@ pub fn coupling_matrix(n: usize, lambda: f64, q: f64) -> nalgebra::DMatrix<f64> 
     })
 }
 
+/// The gain from the coupled errors to the errors of a platoon of n followers, the infinity
+/// norm of Q^-1 of (37): `||Q^-1||_inf = (1 / lambda) sum_{j=0}^{n-1} (q / lambda)^j` (its
+/// first row; Q^-1 has `(1 / lambda) (q / lambda)^(j-i)` above the diagonal). With Theorem 2's
+/// 0 < lambda <= q it grows with n (linearly at q = lambda, geometrically beyond: 6.22 at 6
+/// followers, 90.3 at 64 with lambda = 0.99, q = 1), so residual coupled errors at the rear
+/// reach the front summed over the string; with q < lambda it stays at most 1 / (lambda - q)
+/// whatever n (README, "Long platoons").
+pub fn coupling_gain(n: usize, lambda: f64, q: f64) -> f64 {
+    (0..n).map(|j| (q / lambda).powi(j as i32)).sum::<f64>() / lambda
+}
+
 /// The time-varying term `exp(-varsigma t)` of the robust terms of (22) and (28), held at or
 /// above `floor` (`controller.proposed.decay_floor`; 0 = as printed). The small-signal gain of
 /// each robust term, `k + kbar^2 / decay` ([`robust_term`] at e -> 0), grows like
@@ -121,6 +132,10 @@ pub struct FollowerStep {
     pub e_bar_x: f64,
     pub e_bar_y: f64,
     pub phi: Phi,
+    /// Phi of (7) as the X, Y lines of (22) feed it forward: `phi` in the paper's method;
+    /// with `controller.variant = "leader_speed"`, Phi of (7) with the virtual leader's speed
+    /// v_0(t) in place of v_i-1 ([`phi`] of v_0, omega_i-1, alpha, alpha-dot).
+    pub phi_feedforward: Phi,
     pub v_pred: f64,
     pub omega_pred: f64,
     pub alpha_dot: f64,
@@ -170,9 +185,10 @@ impl PlatoonController for ProposedLaw {
         // e-bar-theta -> theta observer -> omega.
         let dx = self.observers[0].estimate(k.e_bar_x, k.t);
         let dy = self.observers[1].estimate(k.e_bar_y, k.t);
-        // (22)
-        let x = -robust_term(g.k_x, g.kbar_x, k.e_bar_x, decay) - lambda * k.phi.x - dx;
-        let y = -robust_term(g.k_y, g.kbar_y, k.e_bar_y, decay) - lambda * k.phi.y - dy;
+        // (22), feeding forward Phi of the variant (the paper's: `phi_feedforward = phi`)
+        let ff = &k.phi_feedforward;
+        let x = -robust_term(g.k_x, g.kbar_x, k.e_bar_x, decay) - lambda * ff.x - dx;
+        let y = -robust_term(g.k_y, g.kbar_y, k.e_bar_y, decay) - lambda * ff.y - dy;
         // (24), (9)
         let (v_pse, theta_pse) = pseudo_variables(x, y, k.e.e_theta, lambda);
         let e_bar_theta = wrap_angle(k.e.e_theta - theta_pse);
@@ -444,6 +460,33 @@ mod tests {
     }
 
     #[test]
+    fn coupling_gain_is_the_infinity_norm_of_q_inverse_of_eq_37_and_grows_with_n_iff_q_ge_lambda() {
+        for (lambda, q) in [(0.99, 1.0), (0.99, 0.5), (0.7, 0.7), (0.93, 1.07)] {
+            for n in [1, 2, 6, 16, 64] {
+                let inv = coupling_matrix(n, lambda, q)
+                    .try_inverse()
+                    .expect("invertible");
+                let norm = (0..n)
+                    .map(|i| (0..n).map(|j| inv[(i, j)].abs()).sum::<f64>())
+                    .fold(0.0, f64::max);
+                let g = coupling_gain(n, lambda, q);
+                assert!(
+                    (g - norm).abs() <= 1e-9 * norm,
+                    "{lambda} {q} {n}: {g} vs {norm}"
+                );
+            }
+        }
+        // the paper's lambda = 0.99, q = 1: 6.22 at 6 followers, 90.3 at 64
+        assert!((coupling_gain(6, 0.99, 1.0) - 6.2157).abs() < 1e-3);
+        assert!((coupling_gain(64, 0.99, 1.0) - 90.26).abs() < 0.01);
+        // q = lambda: n / lambda; q < lambda: at most 1 / (lambda - q) for every n
+        assert!((coupling_gain(64, 0.7, 0.7) - 64.0 / 0.7).abs() < 1e-9);
+        for n in [6, 64, 1000] {
+            assert!(coupling_gain(n, 0.99, 0.5) <= (1.0 + 1e-12) / (0.99 - 0.5));
+        }
+    }
+
+    #[test]
     fn pseudo_variables_of_eq_24_zero_the_residuals_xi_of_eq_26() {
         for (x, y) in [(2.9, 0.1), (-0.5, 1.2), (3.0, -0.7)] {
             let lambda = 0.99;
@@ -576,6 +619,7 @@ mod tests {
             e_bar_x: 0.99 * e.e_x - 0.001,
             e_bar_y: 0.99 * e.e_y + 0.002,
             phi: phi(3.0, 0.1, 0.02, 0.0, 0.5, &e),
+            phi_feedforward: phi(3.0, 0.1, 0.02, 0.0, 0.5, &e),
             v_pred: 3.0,
             omega_pred: 0.1,
             alpha_dot: 0.0,

@@ -11,7 +11,7 @@
 //! | (2) target posture, alpha | [`platoon_model::geometry::target_posture`], [`platoon_model::geometry::arc_angle`] |
 //! | (3) relative posture errors | [`platoon_model::geometry::relative_errors_from_sensed`] |
 //! | (7) Phi | [`phi`] |
-//! | (8), (37) coupled errors, Q | [`coupled_error`], [`coupling_matrix`] |
+//! | (8), (37) coupled errors, Q, the norm of Q^-1 against n | [`coupled_error`], [`coupling_matrix`], [`coupling_gain`] |
 //! | (9) e-bar-theta | in [`ProposedLaw`] and [`SmcLaw`] (`e_theta - theta_pse`) |
 //! | (13)-(14) Gamma | in [`ProposedLaw`] |
 //! | (15)-(20) AISMDOB | [`Aismdob::estimate`], [`Aismdob::advance`] |
@@ -41,7 +41,8 @@
 //! | (13) | `laws::eq_13_gamma_has_each_term_of_the_printed_definition_and_drives_the_prediction_15`, the (10)-(14) and pipeline tests |
 //! | (15)-(20) | `observer::eq_15_to_20_explicit_observer_sample_has_each_term_of_the_printed_observer`, `observer::eq_17_to_20_implicit_observer_sample_off_the_surface_has_each_term`, `observer::eq_17_to_20_implicit_observer_sample_reaching_the_surface_lands_on_s_bar_zero`, `observer::eq_17_frozen_for_c1_the_ismdob_keeps_gamma_hat`; (15) in the law also by the (13) test |
 //! | (21) | `laws::eq_21_the_closed_loop_x_y_rows_are_gamma_plus_delta_with_x_y_of_22` |
-//! | (22) | `laws::eq_22_and_24_x_y_lines_have_each_term_of_the_printed_law_at_a_generic_point` |
+//! | (22) | `laws::eq_22_and_24_x_y_lines_have_each_term_of_the_printed_law_at_a_generic_point`; the `leader_speed` variant (Phi of (7) with v_0): `laws::variant_leader_speed_eq_22_x_y_lines_feed_forward_eq_7_phi_of_v0_while_eq_13_gamma_keeps_v_pred`, `variant_leader_speed_the_pipeline_feeds_forward_eq_7_phi_with_the_leaders_speed_of_eq_40` |
+//! | (37) Q^-1 norm | `laws::tests::coupling_gain_is_the_infinity_norm_of_q_inverse_of_eq_37_and_grows_with_n_iff_q_ge_lambda` |
 //! | (23) | `laws::eq_23_the_rotated_residuals_vanish_on_the_pseudo_velocity_of_the_law` |
 //! | (24) | the (22) test; `laws::tests::pseudo_variables_of_eq_24_zero_the_residuals_xi_of_eq_26` |
 //! | (25) | `laws::eq_25_theta_equals_its_half_angle_form_on_the_laws_pseudo_heading` |
@@ -88,9 +89,9 @@ mod observer;
 mod process;
 
 pub use laws::{
-    coupled_error, coupling_matrix, phi, pseudo_variables, robust_decay, robust_term,
-    velocity_input, Command, FollowerStep, LookAheadLaw, Phi, PlatoonController, ProposedLaw,
-    SmcLaw,
+    coupled_error, coupling_gain, coupling_matrix, phi, pseudo_variables, robust_decay,
+    robust_term, velocity_input, Command, FollowerStep, LookAheadLaw, Phi, PlatoonController,
+    ProposedLaw, SmcLaw,
 };
 pub use neighbours::{dead_reckon, BeaconLink, Coupling, CouplingNow, PredecessorEstimator};
 pub use observer::{Aismdob, ObserverState};
@@ -101,8 +102,8 @@ use platoon_model::geometry::{
     RelativeErrors, RelativePose,
 };
 use platoon_model::{
-    Beacon, Control, ControllerKind, FaultSchedule, Mode, ModeSet, NeighbourInfo,
-    ObserverTelemetry, Scenario, SensorSample,
+    Beacon, Control, ControllerKind, ControllerVariant, FaultSchedule, Mode, ModeSet,
+    NeighbourInfo, ObserverTelemetry, Scenario, SensorSample,
 };
 
 /// Stream id of the noise on the angular velocity a vehicle reports in its beacon.
@@ -286,6 +287,9 @@ pub struct FollowerAgent {
     neighbours: NeighbourInfo,
     /// The rear neighbour's errors extrapolated over their age (`predicted`).
     rear_predictor: RearPredictor,
+    /// The virtual leader's reference, whose speed the X, Y lines of (22) feed forward in
+    /// the `leader_speed` variant (`controller.variant`); `None` in the paper's method.
+    leader_speed: Option<LeaderReference>,
 }
 
 /// The rear neighbour's errors (3) carried from its newest beacon to the current step with the
@@ -502,6 +506,8 @@ impl FollowerAgent {
                 scenario.gains_of(i + 1).curvature_tau,
                 limits.window,
             ),
+            leader_speed: (c.variant == ControllerVariant::LeaderSpeed)
+                .then(|| LeaderReference::new(scenario)),
         }
     }
 
@@ -579,13 +585,27 @@ impl FollowerAgent {
             .with(Mode::Decoupled, coupling.decoupled)
             .with(Mode::Recoupling, coupling.recoupling);
         let q = coupling.q;
+        let phi_now = phi(v_pred, omega_pred, alpha, alpha_dot, self.look_ahead, &e);
+        // the variant's feed-forward: Phi of (7) with v_0(t) in place of v_i-1
+        let phi_feedforward = match &self.leader_speed {
+            Some(r) => phi(
+                r.speed(t),
+                omega_pred,
+                alpha,
+                alpha_dot,
+                self.look_ahead,
+                &e,
+            ),
+            None => phi_now,
+        };
         let step = FollowerStep {
             t,
             v: sensor.v,
             e,
             e_bar_x: coupled_error(self.lambda, q, e.e_x, coupling.rear_errors.0),
             e_bar_y: coupled_error(self.lambda, q, e.e_y, coupling.rear_errors.1),
-            phi: phi(v_pred, omega_pred, alpha, alpha_dot, self.look_ahead, &e),
+            phi: phi_now,
+            phi_feedforward,
             v_pred,
             omega_pred,
             alpha_dot,

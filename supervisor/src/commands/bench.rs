@@ -15,7 +15,7 @@ use crate::runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun};
 use clap::Args;
 use platoon_model::sink::Fanout;
 use platoon_model::topics::mcap as topic;
-use platoon_model::{Scenario, ScenarioError};
+use platoon_model::{ControllerKind, Scenario, ScenarioError};
 use platoon_recording::Recorder;
 use serde::Serialize;
 use std::fmt::Write;
@@ -100,6 +100,9 @@ impl Stat {
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchRow {
     pub followers: usize,
+    /// The method the row ran ([`bench_scenario`]: beyond [`LONGEST_PAPER_PLATOON`]
+    /// followers, proposed and C1 with the long-platoon tuning).
+    pub controller: String,
     /// Steps of the scenario.
     pub steps: u64,
     /// Steps the runs made: fewer than `steps` when the platoon diverged (every mode stops at
@@ -214,12 +217,46 @@ fn rate(o: &ProcessOutcome) -> f64 {
     o.metrics.steps as f64 / o.wall_s
 }
 
-/// `base` with `n` followers, validated.
-fn sized(base: &Scenario, n: usize) -> Result<Scenario, CliError> {
+/// The longest platoon the paper's proposed method and C1 hold on the paper scenario (README,
+/// "Long platoons": 16 followers diverge at 15.9 s, 64 at 4.5 s).
+pub const LONGEST_PAPER_PLATOON: usize = 14;
+
+/// `scenarios/long-platoon.toml`, whose q of (8) and AISMDOB eta, eta-bar hold 64 followers.
+const LONG_PLATOON_TOML: &str = include_str!("../../../scenarios/long-platoon.toml");
+
+/// The scenario a bench row of `n` followers runs, and the name of its method: the
+/// scenario's, except that beyond [`LONGEST_PAPER_PLATOON`] followers the paper's proposed
+/// method and C1 (which diverge there) take q and the observer's eta, eta-bar of
+/// `scenarios/long-platoon.toml`, which hold 64 followers for the whole run (C3 also lives
+/// there, but some of its commands are refused by the plant at 64); so every row measures a
+/// platoon that lives, with the same law and the same work per step.
+pub fn bench_scenario(base: &Scenario, n: usize) -> (Scenario, String) {
     let mut s = base.clone();
     s.platoon.followers = n;
+    let kind = base.controller.kind;
+    let diverges = matches!(kind, ControllerKind::Proposed | ControllerKind::C1);
+    if !(diverges && n > LONGEST_PAPER_PLATOON && base.vehicles.is_empty()) {
+        return (s, kind.to_string());
+    }
+    let tuned = Scenario::resolve_text("scenarios/long-platoon.toml", LONG_PLATOON_TOML)
+        .expect("the shipped long-platoon scenario is valid")
+        .controller;
+    let c = &mut s.controller;
+    c.q = tuned.q;
+    c.observer.eta = tuned.observer.eta;
+    c.observer.eta_bar = tuned.observer.eta_bar;
+    let method = format!(
+        "{kind}, long-platoon tuning (q = {}, eta = {}, eta_bar = {})",
+        c.q, c.observer.eta, c.observer.eta_bar
+    );
+    (s, method)
+}
+
+/// `base` with `n` followers and the method of [`bench_scenario`], validated.
+fn sized(base: &Scenario, n: usize) -> Result<(Scenario, String), CliError> {
+    let (s, method) = bench_scenario(base, n);
     s.validate()
-        .map(|()| s)
+        .map(|()| (s, method))
         .map_err(|platoon_model::KeyProblem { key, message }| {
             CliError::Scenario(ScenarioError::Invalid {
                 origin: format!("--sizes {n}"),
@@ -277,7 +314,8 @@ fn measure(
     let repeats = args.repeat.max(1);
     let mut rows = Vec::new();
     for &n in &args.sizes {
-        rows.push(size_row(&sized(base, n)?, repeats, tmp)?);
+        let (s, method) = sized(base, n)?;
+        rows.push(size_row(&s, method, repeats, tmp)?);
     }
     let realtime = if args.realtime > 0.0 {
         Some(realtime_bench(base, args.realtime, repeats)?)
@@ -357,7 +395,12 @@ fn agent_list(agents: &[platoon_model::AgentSpec]) -> String {
 }
 
 /// The row of one platoon size: every way to run `s`, `repeats` times.
-fn size_row(s: &Scenario, repeats: usize, tmp: &Path) -> Result<BenchRow, CliError> {
+fn size_row(
+    s: &Scenario,
+    controller: String,
+    repeats: usize,
+    tmp: &Path,
+) -> Result<BenchRow, CliError> {
     let n = s.platoon.followers;
     let (mut fused, mut floor, mut lockstep, mut recorded, mut recorded_wall) =
         (vec![], vec![], vec![], vec![], vec![]);
@@ -396,6 +439,7 @@ fn size_row(s: &Scenario, repeats: usize, tmp: &Path) -> Result<BenchRow, CliErr
     };
     let row = BenchRow {
         followers: n,
+        controller,
         steps: s.time.steps(),
         steps_run,
         repeats,
@@ -411,7 +455,8 @@ fn size_row(s: &Scenario, repeats: usize, tmp: &Path) -> Result<BenchRow, CliErr
         spread,
     };
     note!(
-        "{n:>4} followers: fused {:>9.0}  floor {:>7.0}  lockstep {:>7.0}  recorded {:>7.0} steps/s ({:.0}% of lockstep, {:.2} s end to end), medians of {repeats}",
+        "{n:>4} followers ({}): fused {:>9.0}  floor {:>7.0}  lockstep {:>7.0}  recorded {:>7.0} steps/s ({:.0}% of lockstep, {:.2} s end to end), medians of {repeats}",
+        row.controller,
         row.fused_steps_per_s,
         row.floor_steps_per_s,
         row.lockstep_steps_per_s,
@@ -552,15 +597,16 @@ fn bench_markdown(b: &BenchReport) -> String {
     );
     let _ = writeln!(
         s,
-        "| followers | fused [steps/s] | floor [steps/s] | lockstep [steps/s] | lockstep recorded [steps/s] | recorded / lockstep | recorded, launch to finished MCAP [s] | MCAP [MB] | /scene + /tf [MB] |"
+        "| followers | method | fused [steps/s] | floor [steps/s] | lockstep [steps/s] | lockstep recorded [steps/s] | recorded / lockstep | recorded, launch to finished MCAP [s] | MCAP [MB] | /scene + /tf [MB] |"
     );
-    let _ = writeln!(s, "|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(s, "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     for r in &b.rows {
         let range = |st: &Stat| format!("{:.0} [{:.0}-{:.0}]", st.median, st.min, st.max);
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {:.0}% [{:.0}-{:.0}] | {:.2} [{:.2}-{:.2}] | {:.1} | {:.2} |",
+            "| {} | {} | {} | {} | {} | {} | {:.0}% [{:.0}-{:.0}] | {:.2} [{:.2}-{:.2}] | {:.1} | {:.2} |",
             r.followers,
+            r.controller,
             range(&r.spread.fused_steps_per_s),
             range(&r.spread.floor_steps_per_s),
             range(&r.spread.lockstep_steps_per_s),
@@ -646,6 +692,46 @@ fn bench_markdown(b: &BenchReport) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn rows_beyond_14_followers_of_proposed_and_c1_take_the_long_platoon_tuning_and_say_so() {
+        let base = Scenario::paper_sim();
+        let (s, method) = bench_scenario(&base, 6);
+        assert_eq!(
+            (s.controller.clone(), method.as_str()),
+            (base.controller.clone(), "proposed")
+        );
+        for kind in [ControllerKind::Proposed, ControllerKind::C1] {
+            let mut b = base.clone();
+            b.controller.kind = kind;
+            let (s, method) = bench_scenario(&b, 64);
+            assert_eq!(s.platoon.followers, 64);
+            assert_eq!(s.controller.kind, kind);
+            assert_eq!(
+                (
+                    s.controller.q,
+                    s.controller.observer.eta,
+                    s.controller.observer.eta_bar
+                ),
+                (0.5, 3.0, 3.0)
+            );
+            assert_eq!(
+                method,
+                format!("{kind}, long-platoon tuning (q = 0.5, eta = 3, eta_bar = 3)")
+            );
+            // everything else is the scenario's
+            let mut back = s.controller.clone();
+            back.q = 1.0;
+            back.observer.eta = 10.0;
+            back.observer.eta_bar = 10.0;
+            assert_eq!(back, b.controller);
+        }
+        let (_, at_14) = bench_scenario(&base, 14);
+        assert_eq!(at_14, "proposed");
+        let mut c3 = base.clone();
+        c3.controller.kind = ControllerKind::C3;
+        assert_eq!(bench_scenario(&c3, 64).1, "c3");
+    }
 
     #[test]
     fn a_stat_is_the_median_and_the_range() {
