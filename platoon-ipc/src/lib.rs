@@ -32,6 +32,8 @@ use platoon_model::Scenario;
 use std::fmt;
 
 pub mod environment;
+#[cfg(feature = "zenoh")]
+pub mod remote;
 
 pub use environment::{RunEnvironment, RunEnvironmentError};
 

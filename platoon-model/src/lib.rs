@@ -26,10 +26,11 @@ pub use messages::{
 };
 pub use problem::KeyProblem;
 pub use scenario::{
-    file_kind, parse_seed, read_scenario_file, validate_agents, AccelSegment, AgentSpec, Channel,
-    ControllerKind, ControllerSpec, DegradedSpec, Discretisation, DisturbanceSpec, InitialSpec,
-    LeaderSpec, LookAheadGains, MetricsSpec, NeighbourInfo, NoiseSpec, ObserverSpec, Override,
-    PlantSpec, PlatoonSpec, Profile, ProposedGains, ReferenceResult, Scenario, ScenarioError,
-    ScenarioSource, SmcGains, TimeSpec, TruthAlpha, V2vSpec, VehicleSpec, YawSegment,
-    MAX_FOLLOWERS, MAX_SCENARIO_FILE_BYTES, MAX_STEPS, MAX_SUBSTEPS, PAPER_SIM_TOML,
+    file_kind, parse_seed, read_scenario_file, split_endpoint, validate_agents, AccelSegment,
+    AgentSpec, Channel, ControllerKind, ControllerSpec, DegradedSpec, Discretisation,
+    DisturbanceSpec, InitialSpec, LeaderSpec, LookAheadGains, MetricsSpec, NeighbourInfo,
+    NoiseSpec, ObserverSpec, Override, PlantSpec, PlatoonSpec, Profile, ProposedGains,
+    ReferenceResult, RemoteSpec, Scenario, ScenarioError, ScenarioSource, SmcGains, TimeSpec,
+    TruthAlpha, V2vSpec, VehicleSpec, YawSegment, DEFAULT_ZENOH_LISTEN, MAX_FOLLOWERS,
+    MAX_SCENARIO_FILE_BYTES, MAX_STEPS, MAX_SUBSTEPS, PAPER_SIM_TOML,
 };

@@ -186,9 +186,83 @@ pub fn add_agent_args(
     Ok(())
 }
 
+/// Applies `--remote VEHICLE,...` and `--zenoh-listen ENDPOINT` to the scenario's `[remote]`
+/// and checks the result: vehicles of the platoon, each once, none with a program of its own,
+/// a `tcp/HOST:PORT` endpoint, a run of processes, and a `platoon` built with Zenoh.
+pub fn add_remote_args(
+    scenario: &mut Scenario,
+    remote: &[usize],
+    listen: Option<&str>,
+    mode: Mode,
+) -> Result<(), crate::error::CliError> {
+    use crate::error::RemoteCliError;
+    let scenario_error = |origin: &str, p: KeyProblem| platoon_model::ScenarioError::Invalid {
+        origin: origin.to_string(),
+        key: p.key,
+        message: p.message,
+    };
+    let mut spec = scenario.remote.clone();
+    if !remote.is_empty() {
+        spec.vehicles = remote.to_vec();
+        spec.validate(scenario.platoon.followers)
+            .map_err(|p| scenario_error("--remote", p))?;
+    }
+    if let Some(listen) = listen {
+        spec.listen = listen.to_string();
+        spec.validate(scenario.platoon.followers)
+            .map_err(|p| scenario_error("--zenoh-listen", p))?;
+    }
+    let origin = if remote.is_empty() {
+        "scenario `remote.vehicles`"
+    } else {
+        "--remote"
+    };
+    if let Some(&v) = spec
+        .vehicles
+        .iter()
+        .find(|&&v| scenario.agent_command(v).is_some())
+    {
+        return Err(RemoteCliError::Flag {
+            flag: "--remote",
+            message: format!("vehicle {v} has an agent program of its own (--agent or [[agents]]); a remote vehicle's agent is the one that joins over Zenoh"),
+        }
+        .into());
+    }
+    if let Some(&v) = spec.vehicles.first() {
+        if mode == Mode::Fused {
+            return Err(AgentSpecError::NeedsProcesses {
+                origin: origin.to_string(),
+                vehicle: v,
+                mode: mode.name(),
+            }
+            .into());
+        }
+        if !cfg!(feature = "zenoh") {
+            return Err(RemoteCliError::NotBuilt {
+                what: origin.to_string(),
+            }
+            .into());
+        }
+    }
+    scenario.remote = spec;
+    Ok(())
+}
+
 /// Refuses a scenario with agent programs in a command that runs its scenarios fused
 /// (`compare`, `sweep`).
 pub fn refuse_agents(scenario: &Scenario, command: &str) -> Result<(), AgentSpecError> {
+    let remote = scenario
+        .remote
+        .vehicles
+        .first()
+        .map(|&vehicle| AgentSpecError::NeedsProcesses {
+            origin: format!("platoon {command}: scenario `remote.vehicles`"),
+            vehicle,
+            mode: Mode::Fused.name(),
+        });
+    if let Some(e) = remote {
+        return Err(e);
+    }
     match scenario.agents.first() {
         Some(a) => Err(AgentSpecError::NeedsProcesses {
             origin: format!("platoon {command}: scenario `agents[0]`"),

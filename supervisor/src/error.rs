@@ -88,6 +88,53 @@ pub enum CliError {
     Recover(#[from] RecoverCommandError),
     #[error(transparent)]
     Plot(#[from] PlotCommandError),
+    /// A vehicle on another host: a bad flag, a build without Zenoh, a failed link.
+    #[error(transparent)]
+    Remote(#[from] RemoteCliError),
+}
+
+/// Why a vehicle on another host (`--remote`, `platoon agent`, the bridge) failed.
+#[derive(Debug, thiserror::Error)]
+pub enum RemoteCliError {
+    /// A flag's value is not one the remote link takes.
+    #[error("{flag}: {message}")]
+    Flag { flag: &'static str, message: String },
+    /// This `platoon` was built without the `zenoh` feature.
+    #[error("{what}: this platoon was built without Zenoh; build it with `cargo build --release --features zenoh`")]
+    NotBuilt { what: String },
+    /// The agent on another host failed.
+    #[cfg(feature = "zenoh")]
+    #[error("remote agent {vehicle}: {source}")]
+    Agent {
+        vehicle: usize,
+        #[source]
+        source: vehicle_agent::remote::RemoteAgentError,
+    },
+    /// The bridge of a remote vehicle failed (its link was lost, for one).
+    #[cfg(feature = "zenoh")]
+    #[error("zenoh-bridge {vehicle}: {source}")]
+    Bridge {
+        vehicle: usize,
+        #[source]
+        source: crate::bridge::BridgeError,
+    },
+}
+
+impl RemoteCliError {
+    fn exit_code(&self) -> i32 {
+        match self {
+            RemoteCliError::Flag { .. } | RemoteCliError::NotBuilt { .. } => 2,
+            #[cfg(feature = "zenoh")]
+            RemoteCliError::Agent { source, .. } => match source {
+                vehicle_agent::remote::RemoteAgentError::Agent(
+                    vehicle_agent::AgentProcessError::NoSuchVehicle { .. },
+                ) => 2,
+                _ => 1,
+            },
+            #[cfg(feature = "zenoh")]
+            RemoteCliError::Bridge { .. } => 1,
+        }
+    }
 }
 
 impl CliError {
@@ -118,6 +165,7 @@ impl CliError {
             CliError::Inspect(e) => e.exit_code(),
             CliError::Recover(e) => e.exit_code(),
             CliError::Plot(e) => e.exit_code(),
+            CliError::Remote(e) => e.exit_code(),
         }
     }
 }

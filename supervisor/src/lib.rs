@@ -4,6 +4,8 @@
 
 pub mod agents;
 mod args;
+#[cfg(feature = "zenoh")]
+mod bridge;
 mod commands;
 mod console;
 mod error;
@@ -22,7 +24,7 @@ pub use args::Mode;
 pub use commands::{command_line, execute, plant_main, sweep, vehicle_agent_main, Cli, Command};
 pub use error::{
     BenchError, CliError, InfoError, InspectError, PlotCommandError, RecoverCommandError,
-    SceneGrowthError,
+    RemoteCliError, SceneGrowthError,
 };
 pub use fused::{diverged, run_fused, run_fused_with, FusedEnd, DIVERGENCE_LIMIT_M};
 pub use live::{AddressError, LiveError, LiveServer};

@@ -86,6 +86,8 @@ mod laws;
 mod neighbours;
 mod observer;
 mod process;
+#[cfg(feature = "zenoh")]
+pub mod remote;
 
 pub use laws::{
     coupled_error, coupling_matrix, phi, pseudo_variables, robust_decay, robust_term,
@@ -94,7 +96,7 @@ pub use laws::{
 };
 pub use neighbours::{dead_reckon, BeaconLink, Coupling, CouplingNow, PredecessorEstimator};
 pub use observer::{Aismdob, ObserverState};
-pub use process::{run_agent_process, AgentProcessError, ENV_TEST_HOOK};
+pub use process::{run_agent_process, run_loop_on, AgentLink, AgentProcessError, ENV_TEST_HOOK};
 
 use platoon_model::geometry::{
     arc_angle, arc_angle_rate, path_curvature, relative_errors_from_sensed, CurvatureFilter,

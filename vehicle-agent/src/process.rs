@@ -39,6 +39,10 @@ pub enum AgentProcessError {
     PlantTimeout(Duration),
     #[error("terminated by a signal or by the end of the supervisor")]
     Terminated,
+    /// The Zenoh link of an agent on another host failed.
+    #[cfg(feature = "zenoh")]
+    #[error(transparent)]
+    Remote(#[from] platoon_ipc::remote::RemoteError),
 }
 
 const WAIT_SLICE: Duration = Duration::from_millis(200);
@@ -78,8 +82,6 @@ struct Ports {
     done: Notifier<Ipc>,
     control_service:
         iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, ControlMsg, ()>,
-    /// The protocol version the agent's messages say it speaks.
-    protocol: u16,
 }
 
 impl Ports {
@@ -115,11 +117,10 @@ impl Ports {
             tick: ipc("listener tick", tick.listener_builder().create())?,
             done: ipc("notifier done", done.notifier_builder().create())?,
             control_service: control,
-            protocol: PROTOCOL_VERSION,
         })
     }
 
-    fn publish(&self, step: &AgentRecord) -> Result<(), IpcError> {
+    fn publish(&self, step: &AgentRecord, protocol: u16) -> Result<(), IpcError> {
         if step.phase != Phase::Join.code() {
             let b = ipc("loan beacon", self.v2v.loan_uninit())?;
             ipc("send beacon", b.write_payload(step.beacon).send())?;
@@ -129,12 +130,60 @@ impl Ports {
         let c = ipc("loan control", self.control.loan_uninit())?;
         let msg = ControlMsg {
             phase: step.phase,
-            protocol: self.protocol,
+            protocol,
             control: step.control,
             ..ControlMsg::default()
         };
         ipc("send control", c.write_payload(msg).send())?;
         ipc("notify done", self.done.notify())?;
+        Ok(())
+    }
+}
+
+/// What the agent loop needs of its transport: the run's iceoryx2 services on the platoon's
+/// host ([`IceoryxLink`]), or a Zenoh link from another host (`remote`).
+pub trait AgentLink {
+    /// Returns once the plant listens (a message sent before would be lost).
+    fn wait_for_plant(&mut self) -> Result<(), AgentProcessError>;
+    /// Publishes `r`: its beacon, then the record, then the control message (phase `r.phase`,
+    /// speaking `protocol`), and wakes the plant. A join is the control message only.
+    fn publish(&mut self, r: &AgentRecord, protocol: u16) -> Result<(), AgentProcessError>;
+    /// The newest sensor sample that is not older than the last step computed (`last`).
+    fn newest_sample(&mut self, last: Option<u64>) -> Result<SensorSample, AgentProcessError>;
+    /// Hands every neighbour beacon that arrived to `take`, in the order sent.
+    fn drain_beacons(
+        &mut self,
+        take: &mut dyn FnMut(Side, &Beacon),
+    ) -> Result<(), AgentProcessError>;
+}
+
+/// The agent's link on the platoon's host: the iceoryx2 ports of docs/AGENT-PROTOCOL.md.
+struct IceoryxLink<'a> {
+    ports: &'a Ports,
+    waitset: &'a WaitSet<Ipc>,
+    ppid: libc::pid_t,
+    max_yields: usize,
+}
+
+impl AgentLink for IceoryxLink<'_> {
+    fn wait_for_plant(&mut self) -> Result<(), AgentProcessError> {
+        join_plant(self.ports, self.ppid)
+    }
+    fn publish(&mut self, r: &AgentRecord, protocol: u16) -> Result<(), AgentProcessError> {
+        Ok(self.ports.publish(r, protocol)?)
+    }
+    fn newest_sample(&mut self, last: Option<u64>) -> Result<SensorSample, AgentProcessError> {
+        newest_sensor_sample(self.ports, self.waitset, self.ppid, self.max_yields, last)
+    }
+    fn drain_beacons(
+        &mut self,
+        take: &mut dyn FnMut(Side, &Beacon),
+    ) -> Result<(), AgentProcessError> {
+        for (side, sub) in &self.ports.neighbours {
+            while let Some(b) = ipc("receive beacon", sub.receive())? {
+                take(*side, &b);
+            }
+        }
         Ok(())
     }
 }
@@ -216,7 +265,6 @@ pub(crate) fn run_loop<A: Agent + ?Sized>(
     check_vehicle(scenario, vehicle)?;
     let followers = scenario.platoon.followers;
     install_child_signal_handling();
-    let max_yields = yields_before_blocking();
     // SAFETY: getppid has no preconditions.
     let ppid = unsafe { libc::getppid() };
     let node = create_node(
@@ -224,16 +272,37 @@ pub(crate) fn run_loop<A: Agent + ?Sized>(
         &format!("vehicle-agent-{vehicle}"),
         SignalHandlingMode::Disabled,
     )?;
-    let mut ports = Ports::open(&node, ns, vehicle, followers)?;
+    let ports = Ports::open(&node, ns, vehicle, followers)?;
     let waitset = platoon_ipc::waitset()?;
     let _guard = ipc("waitset attach", waitset.attach_notification(&ports.tick))?;
+    let mut link = IceoryxLink {
+        ports: &ports,
+        waitset: &waitset,
+        ppid,
+        max_yields: yields_before_blocking(),
+    };
+    run_loop_on(&mut link, agent, scenario, vehicle, realtime, floor)
+}
+
+/// The agent loop (join, announcement, control steps, stop) of `agent` over `link`: the
+/// same for an agent on the platoon's host and one on another host.
+pub fn run_loop_on<L: AgentLink + ?Sized, A: Agent + ?Sized>(
+    link: &mut L,
+    agent: &mut A,
+    scenario: &Scenario,
+    vehicle: usize,
+    realtime: bool,
+    floor: bool,
+) -> Result<u64, AgentProcessError> {
+    check_vehicle(scenario, vehicle)?;
     let hook = test_hook(vehicle);
-    if let Some((TestHook::Protocol, version)) = hook {
-        ports.protocol = version.min(u64::from(u16::MAX)) as u16;
-    }
+    let protocol = match hook {
+        Some((TestHook::Protocol, version)) => version.min(u64::from(u16::MAX)) as u16,
+        _ => PROTOCOL_VERSION,
+    };
     let faults = scenario.fault_schedule();
 
-    join_plant(&ports, ppid)?;
+    link.wait_for_plant()?;
     let mut seq = 0;
     let mut record = |phase: Phase, step: u64| {
         seq += 1;
@@ -246,17 +315,20 @@ pub(crate) fn run_loop<A: Agent + ?Sized>(
         }
     };
     // the join is a control message only: it is not counted as a record
-    ports.publish(&AgentRecord {
-        vehicle: vehicle as u32,
-        phase: Phase::Join.code(),
-        ..AgentRecord::default()
-    })?;
+    link.publish(
+        &AgentRecord {
+            vehicle: vehicle as u32,
+            phase: Phase::Join.code(),
+            ..AgentRecord::default()
+        },
+        protocol,
+    )?;
     tracing::info!(vehicle, "vehicle-agent: joined");
 
     let mut steps = 0;
     let mut last: Option<u64> = None;
     loop {
-        let s = newest_sensor_sample(&ports, &waitset, ppid, max_yields, last)?;
+        let s = link.newest_sample(last)?;
         match s.phase() {
             Some(Phase::Stop) => break,
             Some(Phase::Announce) => {
@@ -266,7 +338,7 @@ pub(crate) fn run_loop<A: Agent + ?Sized>(
                     vehicle: vehicle as u32,
                     ..Control::default()
                 };
-                ports.publish(&r)?;
+                link.publish(&r, protocol)?;
                 continue;
             }
             Some(Phase::Control) => {}
@@ -274,11 +346,7 @@ pub(crate) fn run_loop<A: Agent + ?Sized>(
         }
         let k = s.step;
         last = Some(k);
-        for (side, sub) in &ports.neighbours {
-            while let Some(b) = ipc("receive beacon", sub.receive())? {
-                agent.receive(*side, &b);
-            }
-        }
+        link.drain_beacons(&mut |side, b| agent.receive(side, b))?;
         if run_test_hook(hook, vehicle, k)? {
             break;
         }
@@ -291,7 +359,7 @@ pub(crate) fn run_loop<A: Agent + ?Sized>(
                 std::thread::sleep(Duration::from_secs_f64(f64::from(delay) * scenario.time.dt));
             }
         }
-        ports.publish(&r)?;
+        link.publish(&r, protocol)?;
         steps += 1;
     }
     tracing::info!(vehicle, steps, published = seq, "vehicle-agent: done");

@@ -22,6 +22,7 @@ mod error;
 mod io;
 mod keys;
 mod overrides;
+mod remote;
 mod resolve;
 mod seed;
 mod spec;
@@ -33,6 +34,7 @@ mod tests;
 pub use error::ScenarioError;
 pub use io::{file_kind, read_scenario_file, MAX_SCENARIO_FILE_BYTES};
 pub use overrides::Override;
+pub use remote::{split_endpoint, RemoteSpec, DEFAULT_ZENOH_LISTEN};
 pub use resolve::{ScenarioSource, PAPER_SIM_TOML};
 pub use seed::parse_seed;
 pub use spec::{

@@ -1,6 +1,7 @@
 //! The schema of a resolved scenario: one type per table of the TOML file, with the quantities
 //! derived from them (steps, initial postures, the fault schedule, beacon ages).
 
+use super::remote::RemoteSpec;
 use crate::faults::{FaultSchedule, FaultSpec};
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
@@ -48,6 +49,9 @@ pub struct Scenario {
     /// (`--agent VEHICLE=COMMAND` adds to them), at most one entry per vehicle.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub agents: Vec<AgentSpec>,
+    /// Vehicles whose agent runs on another host, over Zenoh (`--remote`, `--zenoh-listen`).
+    #[serde(default, skip_serializing_if = "RemoteSpec::is_default")]
+    pub remote: RemoteSpec,
 }
 
 /// A program of the user's own as a vehicle's agent (`docs/AGENT-PROTOCOL.md`): started for

@@ -172,6 +172,7 @@ impl Scenario {
             }
         }
         validate_agents(&self.agents, self.platoon.followers)?;
+        self.remote.validate(self.platoon.followers)?;
         Ok(())
     }
 }

@@ -48,6 +48,11 @@ pub struct BenchArgs {
     /// `run --agent`; repeatable), lockstep and recorded, against the all-built-in run.
     #[arg(long = "agent", value_name = "VEHICLE=COMMAND")]
     pub agent: Vec<String>,
+    /// Also time the scenario with vehicle VEHICLE's agent over Zenoh on loopback TCP (as
+    /// `run --remote`, the agent a `platoon agent` process), lockstep and for `--realtime`
+    /// seconds in real time, against the all-local run. Needs `--features zenoh`.
+    #[arg(long, value_name = "VEHICLE")]
+    pub remote: Option<usize>,
 }
 
 /// `--agent`: the scenario with programs of the user's own as agents, lockstep and recorded,
@@ -67,32 +72,7 @@ pub struct AgentBench {
     pub built_in_recorded_wall_s: Stat,
 }
 
-/// The median and the spread of a measurement over the repetitions.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct Stat {
-    pub median: f64,
-    pub min: f64,
-    pub max: f64,
-}
-
-impl Stat {
-    /// Of `values` (not empty).
-    pub fn of(values: &[f64]) -> Stat {
-        let mut v = values.to_vec();
-        v.sort_by(f64::total_cmp);
-        let n = v.len();
-        let median = if n % 2 == 1 {
-            v[n / 2]
-        } else {
-            0.5 * (v[n / 2 - 1] + v[n / 2])
-        };
-        Stat {
-            median,
-            min: v[0],
-            max: v[n - 1],
-        }
-    }
-}
+pub use crate::measure::Stat;
 
 /// One row of `platoon bench` (the bench JSON contract: `followers`, `fused_steps_per_s`,
 /// `floor_steps_per_s`, `lockstep_steps_per_s`, `lockstep_recorded_steps_per_s`, as medians),
@@ -161,6 +141,8 @@ pub struct BenchReport {
     pub scene_growth: Option<SceneGrowth>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub agents: Option<AgentBench>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub remote: Option<super::bench_remote::RemoteBench>,
 }
 
 /// How `/scene` and `/tf` grow with the length of a run: two recorded runs of the scenario that
@@ -240,6 +222,10 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
             Some(s)
         }
     };
+    if let Some(v) = args.remote {
+        let mut s = base.clone();
+        crate::agents::add_remote_args(&mut s, &[v], None, Mode::Lockstep)?;
+    }
     // every size is checked before the first runs
     args.sizes
         .iter()
@@ -292,6 +278,15 @@ fn measure(
         Some(s) => Some(agent_bench(base, s, repeats, tmp)?),
         None => None,
     };
+    let remote = match args.remote {
+        Some(v) => Some(super::bench_remote::remote_bench(
+            base,
+            v,
+            repeats,
+            args.realtime,
+        )?),
+        None => None,
+    };
     Ok(BenchReport {
         scenario: base.name.clone(),
         dt: base.time.dt,
@@ -300,6 +295,7 @@ fn measure(
         realtime,
         scene_growth,
         agents,
+        remote,
     })
 }
 
@@ -600,6 +596,9 @@ fn bench_markdown(b: &BenchReport) -> String {
             range(&a.built_in_recorded_wall_s, 2),
         );
     }
+    if let Some(r) = &b.remote {
+        s += &super::bench_remote::markdown(r);
+    }
     if let Some(rt) = &b.realtime {
         let _ = writeln!(
             s,
@@ -640,23 +639,4 @@ fn bench_markdown(b: &BenchReport) -> String {
         );
     }
     s
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_stat_is_the_median_and_the_range() {
-        assert_eq!(
-            Stat::of(&[3.0, 1.0, 2.0]),
-            Stat {
-                median: 2.0,
-                min: 1.0,
-                max: 3.0
-            }
-        );
-        assert_eq!(Stat::of(&[4.0, 1.0]).median, 2.5);
-        assert_eq!(Stat::of(&[7.0]).min, 7.0);
-    }
 }

@@ -6,7 +6,9 @@
 //! running and measuring a run, the outputs, the tables); none imports another, and `plant`
 //! and `vehicle-agent` share [`child`].
 
+mod agent;
 mod bench;
+mod bench_remote;
 mod child;
 mod clean;
 mod compare;
@@ -64,6 +66,12 @@ pub enum Command {
     Recover(recover::RecoverArgs),
     /// Draw the paper's figures of a recorded run as PNG files.
     Plot(plot::PlotArgs),
+    /// Drive a vehicle of a run on another host, over Zenoh: `--vehicle I --zenoh-connect
+    /// tcp/HOST:PORT` (the run made the vehicle remote with `--remote`).
+    Agent(agent::AgentArgs),
+    /// (internal) Run the Zenoh bridge of a remote vehicle of a supervised run.
+    #[command(name = "__zenoh-bridge", hide = true)]
+    ZenohBridge(agent::BridgeRoleArgs),
     /// (internal) Run the plant of a supervised run.
     #[command(name = "__plant", hide = true)]
     Plant(plant::PlantRoleArgs),
@@ -108,6 +116,8 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Inspect(args) => inspect::run(&args),
         Command::Recover(args) => recover::run(&args),
         Command::Plot(args) => plot::run(&args),
+        Command::Agent(args) => agent::run(&args),
+        Command::ZenohBridge(args) => agent::bridge(&args),
         Command::Plant(args) => plant::run(&args),
         Command::VehicleAgent(args) => vehicle_agent::run(&args),
     }

@@ -25,6 +25,16 @@ pub struct RunArgs {
     /// scenario's `[[agents]]`. See docs/AGENT-PROTOCOL.md.
     #[arg(long = "agent", value_name = "VEHICLE=COMMAND")]
     pub agent: Vec<String>,
+    /// Put these vehicles' agents on another host, over Zenoh (comma-separated; 0 = the
+    /// leader): a bridge listens for each (`--zenoh-listen`) and the agent joins with
+    /// `platoon agent --vehicle I --zenoh-connect tcp/HOST:PORT`. Replaces the scenario's
+    /// `remote.vehicles`. Needs a platoon built with `--features zenoh`.
+    #[arg(long, value_name = "VEHICLE,...", value_delimiter = ',')]
+    pub remote: Vec<usize>,
+    /// Where the first remote vehicle's bridge listens, `tcp/HOST:PORT` (the n-th: PORT + n)
+    /// [default: tcp/127.0.0.1:7447, loopback only; `remote.listen`].
+    #[arg(long, value_name = "tcp/HOST:PORT")]
+    pub zenoh_listen: Option<String>,
     /// How the platoon is run.
     #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
     pub mode: Mode,
@@ -87,6 +97,12 @@ pub struct RunArgs {
 pub fn run(args: RunArgs) -> Result<(), CliError> {
     let mut scenario = args.scenario.resolve()?;
     crate::agents::add_agent_args(&mut scenario, &args.agent, args.mode)?;
+    crate::agents::add_remote_args(
+        &mut scenario,
+        &args.remote,
+        args.zenoh_listen.as_deref(),
+        args.mode,
+    )?;
     let selection = TopicSelection {
         topics: args.topics.clone(),
         exclude: args.exclude.clone(),

@@ -69,6 +69,9 @@ pub(crate) fn spawn(
             let mut cmd = Command::new(exe);
             cmd.arg0(match role {
                 Role::Plant => "plant",
+                Role::Agent { .. } if args.first().is_some_and(|a| a == BRIDGE_ROLE) => {
+                    "zenoh-bridge"
+                }
                 Role::Agent { .. } => "vehicle-agent",
             })
             .args(args)
@@ -155,6 +158,20 @@ pub(crate) fn agent_args(vehicle: usize, realtime: bool, floor: bool) -> Vec<Str
         a.push("--floor".into());
     }
     a
+}
+
+/// The hidden role of a remote vehicle's Zenoh bridge.
+const BRIDGE_ROLE: &str = "__zenoh-bridge";
+
+/// The arguments of a remote vehicle's bridge, listening on `listen`.
+pub(crate) fn bridge_args(vehicle: usize, listen: &str) -> Vec<String> {
+    vec![
+        BRIDGE_ROLE.into(),
+        "--vehicle".into(),
+        vehicle.to_string(),
+        "--listen".into(),
+        listen.into(),
+    ]
 }
 
 /// What changed about a child since the last look.

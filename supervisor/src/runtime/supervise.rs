@@ -5,7 +5,7 @@
 //! and at the end stops and reaps every child before the collector finishes the recording.
 
 use super::collect::{collect, CollectorFlags};
-use super::spawn::{agent_args, spawn, ChildChange, ChildProc, Program, Role};
+use super::spawn::{agent_args, bridge_args, spawn, ChildChange, ChildProc, Program, Role};
 use super::stop::stop_children;
 use super::{Collected, Note, ProcessOutcome, ProcessRun, RuntimeError, Unscheduled};
 use crate::signals;
@@ -175,19 +175,24 @@ impl Supervisor<'_> {
     fn start_agent(&mut self, vehicle: usize) -> Result<(), RuntimeError> {
         let scenario = self.scenario;
         let command = scenario.agent_command(vehicle);
-        let what = if command.is_some() {
-            "external-agent"
-        } else {
-            "vehicle-agent"
+        let listen = scenario.remote.listen_of(vehicle);
+        let what = match (&listen, command) {
+            (Some(_), _) => "zenoh-bridge",
+            (None, Some(_)) => "external-agent",
+            (None, None) => "vehicle-agent",
         };
         let name = match self.restarts[vehicle] {
             0 => format!("{what} {vehicle}"),
             r => format!("{what} {vehicle} (restart {r})"),
         };
         let role = Role::Agent { vehicle };
-        match command {
-            Some(command) => self.start(role, name, Program::External(command)),
-            None => {
+        match (listen, command) {
+            (Some(listen), _) => {
+                let args = bridge_args(vehicle, &listen);
+                self.start(role, name, Program::BuiltIn(&args))
+            }
+            (None, Some(command)) => self.start(role, name, Program::External(command)),
+            (None, None) => {
                 let args = agent_args(
                     vehicle,
                     self.run.pacing == super::Pacing::Realtime,

@@ -1,0 +1,387 @@
+//! The Zenoh bridge of a remote vehicle (`[remote]`, `--remote`): on the platoon's host it
+//! stands in for vehicle i's agent, a child of the supervisor like any agent, and relays that
+//! vehicle's streams between the run's iceoryx2 services and Zenoh key expressions named after
+//! the run (`platoon_ipc::remote`):
+//!
+//! - down (a thread of its own, with a node of its own): at every `tick`, the neighbours'
+//!   beacons (`v2v/{i-1}`, `v2v/{i+1}`) first, then the vehicle's sensor samples, so the remote
+//!   agent has every beacon of step k-1 when it computes step k, as on iceoryx2;
+//! - up (the main thread): the remote agent's beacon, record and control, published on
+//!   iceoryx2 in the order they came (beacon, record, control), then `done`; its join only once
+//!   the plant listens and the agent's subscribers are connected.
+//!
+//! The remote agent's liveliness token is the link: when its session ends (the process killed,
+//! the connection dropped, keep-alives missing for [`platoon_ipc::remote::LEASE`]) the bridge
+//! exits with status 1, and the supervisor and the plant handle the vehicle as one whose agent
+//! was killed (a `fault_detected` event, held and braked, the run goes on).
+
+use iceoryx2::prelude::*;
+use platoon_ipc::remote::{self, RemoteError, RemoteKeys, RunInfo};
+use platoon_ipc::{
+    create_node, install_child_signal_handling, ipc, open_stream, open_wake, publisher, subscriber,
+    termination_requested, yields_before_blocking, IpcError, RunEnvironment,
+};
+use platoon_model::topics::{self, wake};
+use platoon_model::{AgentRecord, Beacon, ControlMsg, Phase, SensorSample};
+use std::sync::{mpsc, Arc};
+use std::time::{Duration, Instant};
+use zenoh::pubsub::Publisher;
+use zenoh::qos::CongestionControl;
+use zenoh::sample::SampleKind;
+use zenoh::{Session, Wait};
+
+/// Why a bridge stopped before the plant said stop.
+#[derive(Debug, thiserror::Error)]
+pub enum BridgeError {
+    #[error(transparent)]
+    Ipc(#[from] IpcError),
+    #[error(transparent)]
+    Remote(#[from] RemoteError),
+    /// The remote agent's session ended before the plant's stop.
+    #[error("vehicle {vehicle}: the remote agent's Zenoh link is lost (its session ended or the connection dropped)")]
+    LinkLost { vehicle: usize },
+    #[error("vehicle {vehicle}: the plant did not connect within {waited:?}")]
+    PlantTimeout { vehicle: usize, waited: Duration },
+    #[error("terminated by a signal or by the end of the supervisor")]
+    Terminated,
+}
+
+const WAIT_SLICE: Duration = Duration::from_millis(200);
+const JOIN_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// What the main thread hears, in the order it happened.
+enum Up {
+    Beacon(Beacon),
+    Record(AgentRecord),
+    Control(ControlMsg),
+    Bad(RemoteError),
+    /// The remote agent's session appeared.
+    Arrived,
+    Lost,
+    /// The down thread passed the plant's Stop on.
+    Stopped,
+    DownFailed(BridgeError),
+}
+
+fn zerr<'a>(what: &'static str, endpoint: &'a str) -> impl Fn(zenoh::Error) -> RemoteError + 'a {
+    move |e| RemoteError::Zenoh {
+        what,
+        endpoint: endpoint.to_string(),
+        message: e.to_string(),
+    }
+}
+
+fn publisher_on(
+    session: &Session,
+    key: String,
+    endpoint: &str,
+) -> Result<Publisher<'static>, RemoteError> {
+    session
+        .declare_publisher(key)
+        .congestion_control(CongestionControl::Block)
+        .express(true)
+        .wait()
+        .map_err(zerr("publish", endpoint))
+}
+
+/// Runs the bridge of `vehicle` in the run of `env`, listening on `endpoint`, until the plant's
+/// stop (Ok) or the link's loss.
+pub fn run_bridge(env: &RunEnvironment, vehicle: usize, endpoint: &str) -> Result<(), BridgeError> {
+    install_child_signal_handling();
+    // SAFETY: getppid has no preconditions.
+    let ppid = unsafe { libc::getppid() };
+    let ns = &env.ns;
+    let followers = env.scenario.platoon.followers;
+    let keys = RemoteKeys::for_prefix(&ns.prefix);
+    let node = create_node(
+        ns,
+        &format!("zenoh-bridge-{vehicle}"),
+        SignalHandlingMode::Disabled,
+    )?;
+    let v2v = open_stream::<Beacon>(&node, ns, &topics::V2V, vehicle)?;
+    let record = open_stream::<AgentRecord>(&node, ns, &topics::RECORD, vehicle)?;
+    let control_service = open_stream::<ControlMsg>(&node, ns, &topics::CONTROL, vehicle)?;
+    let v2v = publisher(&v2v, "own beacons")?;
+    let record = publisher(&record, "own record")?;
+    let control = publisher(&control_service, "own control")?;
+    let done = ipc(
+        "notifier done",
+        open_wake(&node, ns, wake::DONE)?
+            .notifier_builder()
+            .create(),
+    )?;
+
+    let session = remote::listen(endpoint)?;
+    tracing::info!(
+        vehicle,
+        endpoint,
+        run = keys.run(),
+        "zenoh-bridge: listening"
+    );
+    let (tx, rx) = mpsc::channel::<Up>();
+    let mut keep = Vec::new();
+    for key in [
+        keys.v2v(vehicle),
+        keys.record(vehicle),
+        keys.control(vehicle),
+    ] {
+        let tx = tx.clone();
+        let k = key.clone();
+        let sub = session
+            .declare_subscriber(key)
+            .callback(move |sample| {
+                let bytes = sample.payload().to_bytes();
+                let up = if k.contains("/v2v/") {
+                    remote::decode(&k, &bytes).map(Up::Beacon)
+                } else if k.contains("/record/") {
+                    remote::decode(&k, &bytes).map(Up::Record)
+                } else {
+                    remote::decode(&k, &bytes).map(Up::Control)
+                };
+                let _ = tx.send(up.unwrap_or_else(Up::Bad));
+            })
+            .wait()
+            .map_err(zerr("subscribe", endpoint))?;
+        keep.push(sub);
+    }
+    let watch_tx = tx.clone();
+    let watch = session
+        .liveliness()
+        .declare_subscriber(keys.agent_alive(vehicle))
+        .callback(move |sample| {
+            let _ = watch_tx.send(match sample.kind() {
+                SampleKind::Put => Up::Arrived,
+                SampleKind::Delete => Up::Lost,
+            });
+        })
+        .wait()
+        .map_err(zerr("watch the agent", endpoint))?;
+    let _token = session
+        .liveliness()
+        .declare_token(keys.bridge_alive(vehicle))
+        .wait()
+        .map_err(zerr("declare the bridge alive", endpoint))?;
+    let info = RunInfo {
+        run: keys.run().to_string(),
+        vehicle,
+        realtime: env.realtime,
+        scenario_toml: std::fs::read_to_string(&env.scenario_path)
+            .unwrap_or_else(|_| env.scenario.to_toml()),
+    }
+    .encode();
+    let info_key = keys.run_info(vehicle);
+    let _queryable = session
+        .declare_queryable(info_key.clone())
+        .callback(move |query| {
+            let _ = query.reply(info_key.clone(), info.clone()).wait();
+        })
+        .wait()
+        .map_err(zerr("offer the run", endpoint))?;
+
+    let sensor_pub = Arc::new(publisher_on(&session, keys.sensor(vehicle), endpoint)?);
+    let mut neighbour_pubs = Vec::new();
+    for j in [
+        vehicle.checked_sub(1),
+        (vehicle < followers).then_some(vehicle + 1),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        neighbour_pubs.push((j, publisher_on(&session, keys.v2v(j), endpoint)?));
+    }
+    let down = {
+        let env = env.clone();
+        let sensor_pub = Arc::clone(&sensor_pub);
+        let tx = tx.clone();
+        std::thread::spawn(move || {
+            if let Err(e) = run_down(&env, vehicle, ppid, &sensor_pub, &neighbour_pubs, &tx) {
+                let _ = tx.send(Up::DownFailed(e));
+            }
+        })
+    };
+    drop(tx);
+    let result = (|| {
+        loop {
+            let up = match rx.recv_timeout(WAIT_SLICE) {
+                Ok(up) => up,
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    // SAFETY: getppid has no preconditions.
+                    if termination_requested() || unsafe { libc::getppid() } != ppid {
+                        return Err(BridgeError::Terminated);
+                    }
+                    continue;
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => return Err(BridgeError::Terminated),
+            };
+            match up {
+                Up::Arrived => tracing::info!(vehicle, "zenoh-bridge: the remote agent connected"),
+                Up::Lost => return Err(BridgeError::LinkLost { vehicle }),
+                Up::Stopped => {
+                    // let the agent take the Stop and end its session first
+                    let give_up = Instant::now() + Duration::from_secs(2);
+                    while let Some(left) = give_up.checked_duration_since(Instant::now()) {
+                        if let Ok(Up::Lost) | Err(mpsc::RecvTimeoutError::Disconnected) =
+                            rx.recv_timeout(left)
+                        {
+                            break;
+                        }
+                    }
+                    return Ok(());
+                }
+                Up::DownFailed(e) => return Err(e),
+                Up::Bad(e) => return Err(e.into()),
+                Up::Beacon(b) => ipc(
+                    "send beacon",
+                    ipc("loan beacon", v2v.loan_uninit())?
+                        .write_payload(b)
+                        .send(),
+                )
+                .map(|_| ())?,
+                Up::Record(r) => ipc(
+                    "send record",
+                    ipc("loan record", record.loan_uninit())?
+                        .write_payload(r)
+                        .send(),
+                )
+                .map(|_| ())?,
+                Up::Control(c) => {
+                    if c.phase == Phase::Join.code() {
+                        wait_for_join(vehicle, ppid, &control_service, &sensor_pub)?;
+                        tracing::info!(vehicle, "zenoh-bridge: the remote agent joined");
+                    }
+                    ipc(
+                        "send control",
+                        ipc("loan control", control.loan_uninit())?
+                            .write_payload(c)
+                            .send(),
+                    )?;
+                    ipc("notify done", done.notify())?;
+                }
+            }
+        }
+    })();
+    drop(watch);
+    drop(keep);
+    let _ = session.close().wait();
+    drop(down);
+    result
+}
+
+/// Before the join goes on: the plant listens on `control/{i}` and the remote agent's
+/// subscribers are connected (a sample sent before would be lost).
+fn wait_for_join(
+    vehicle: usize,
+    ppid: libc::pid_t,
+    control: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<
+        platoon_ipc::Ipc,
+        ControlMsg,
+        (),
+    >,
+    sensor: &Publisher<'static>,
+) -> Result<(), BridgeError> {
+    let give_up = Instant::now() + JOIN_TIMEOUT;
+    loop {
+        let plant = control.dynamic_config().number_of_subscribers() > 0;
+        let agent = sensor.matching_status().wait().is_ok_and(|m| m.matching());
+        if plant && agent {
+            return Ok(());
+        }
+        if Instant::now() > give_up {
+            return Err(BridgeError::PlantTimeout {
+                vehicle,
+                waited: JOIN_TIMEOUT,
+            });
+        }
+        // SAFETY: getppid has no preconditions.
+        if termination_requested() || unsafe { libc::getppid() } != ppid {
+            return Err(BridgeError::Terminated);
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+/// The down thread: at every tick, the neighbours' beacons, then the vehicle's samples, to
+/// Zenoh; ends after passing the Stop on.
+fn run_down(
+    env: &RunEnvironment,
+    vehicle: usize,
+    ppid: libc::pid_t,
+    sensor_pub: &Publisher<'static>,
+    neighbour_pubs: &[(usize, Publisher<'static>)],
+    tx: &mpsc::Sender<Up>,
+) -> Result<(), BridgeError> {
+    let ns = &env.ns;
+    let node = create_node(
+        ns,
+        &format!("zenoh-bridge-{vehicle}-down"),
+        SignalHandlingMode::Disabled,
+    )?;
+    let sensor = open_stream::<SensorSample>(&node, ns, &topics::SENSOR, vehicle)?;
+    let sensor = subscriber(&sensor, ns, &topics::SENSOR, "own sensor")?;
+    let mut neighbours = Vec::new();
+    for (j, p) in neighbour_pubs {
+        let f = open_stream::<Beacon>(&node, ns, &topics::V2V, *j)?;
+        neighbours.push((subscriber(&f, ns, &topics::V2V, "neighbour beacons")?, p));
+    }
+    let tick = ipc(
+        "listener tick",
+        open_wake(&node, ns, wake::TICK)?
+            .listener_builder()
+            .create(),
+    )?;
+    let waitset = platoon_ipc::waitset()?;
+    let _guard = ipc("waitset attach", waitset.attach_notification(&tick))?;
+    let max_yields = yields_before_blocking();
+    let put = |p: &Publisher<'static>, bytes: Vec<u8>| {
+        p.put(bytes).wait().map_err(|e| RemoteError::Zenoh {
+            what: "send",
+            endpoint: p.key_expr().to_string(),
+            message: e.to_string(),
+        })
+    };
+    let mut yields = 0;
+    loop {
+        // the samples first, then the beacons: every beacon of the steps before a sample is in
+        // the rings by the time the sample is (the plant sends it after every control)
+        let mut samples = Vec::new();
+        while let Some(s) = ipc("receive sensor", sensor.receive())? {
+            samples.push(*s);
+        }
+        for (sub, p) in &neighbours {
+            while let Some(b) = ipc("receive beacon", sub.receive())? {
+                put(p, remote::encode(&*b))?;
+            }
+        }
+        let any = !samples.is_empty();
+        for s in samples {
+            put(sensor_pub, remote::encode(&s))?;
+            if s.phase() == Some(Phase::Stop) {
+                let _ = tx.send(Up::Stopped);
+                return Ok(());
+            }
+        }
+        if any {
+            yields = 0;
+            continue;
+        }
+        if yields < max_yields {
+            yields += 1;
+            std::thread::yield_now();
+            continue;
+        }
+        let r = waitset.wait_and_process_once_with_timeout(
+            |_| {
+                tick.try_wait(|_| {}).ok();
+                CallbackProgression::Continue
+            },
+            WAIT_SLICE,
+        );
+        // SAFETY: getppid has no preconditions.
+        if termination_requested() || unsafe { libc::getppid() } != ppid {
+            return Err(BridgeError::Terminated);
+        }
+        if let Ok(iceoryx2::waitset::WaitSetRunResult::TerminationRequest) = r {
+            return Err(BridgeError::Terminated);
+        }
+    }
+}

@@ -1,0 +1,183 @@
+//! `platoon bench --remote VEHICLE`: the scenario with one vehicle's agent over Zenoh on
+//! loopback TCP (a bridge in the run, `platoon agent` as a separate process), lockstep and in
+//! real time, side by side with the all-local run.
+
+use crate::error::CliError;
+use crate::measure::Stat;
+use crate::runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun};
+use platoon_model::Scenario;
+use serde::Serialize;
+
+/// The remote row of the bench.
+#[derive(Debug, Clone, Serialize)]
+pub struct RemoteBench {
+    pub followers: usize,
+    /// The vehicle whose agent is remote.
+    pub vehicle: usize,
+    pub repeats: usize,
+    pub steps: u64,
+    /// Lockstep, unrecorded, vehicle `vehicle` over Zenoh.
+    pub lockstep_steps_per_s: Stat,
+    /// The same run with every agent local, alternating with the remote one.
+    pub local_lockstep_steps_per_s: Stat,
+    /// Real time (the bench's `--realtime` seconds), unrecorded.
+    pub realtime: Option<RemoteRealtime>,
+}
+
+/// Real-time runs with the vehicle remote and all local.
+#[derive(Debug, Clone, Serialize)]
+pub struct RemoteRealtime {
+    pub duration_s: f64,
+    /// Missed deadlines over control slots (steps x vehicles).
+    pub miss_rate: Stat,
+    /// Missed deadlines per run.
+    pub misses: Stat,
+    pub local_miss_rate: Stat,
+    pub local_misses: Stat,
+}
+
+fn process_run(s: &Scenario, pacing: Pacing) -> Result<ProcessOutcome, CliError> {
+    let run = ProcessRun {
+        pacing,
+        record: None,
+        scenario_text: s.to_toml(),
+        progress: false,
+        echo_logs: false,
+        floor: false,
+        live: None,
+        selection: platoon_recording::TopicSelection::default(),
+    };
+    let out = run_processes(s, &run)?;
+    match out.interrupted {
+        Some(sig) => Err(CliError::Interrupted(sig)),
+        None => Ok(out),
+    }
+}
+
+/// A loopback port nobody listens on now.
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map_or(7447, |a| a.port())
+}
+
+/// `s` with `vehicle` remote on a free loopback port, and its `platoon agent` process.
+fn with_remote_agent(
+    s: &Scenario,
+    vehicle: usize,
+    pacing: Pacing,
+) -> Result<ProcessOutcome, CliError> {
+    let mut remote = s.clone();
+    remote.remote.vehicles = vec![vehicle];
+    remote.remote.listen = format!("tcp/127.0.0.1:{}", free_port());
+    let exe = std::env::current_exe().map_err(|source| {
+        CliError::Runtime(crate::runtime::RuntimeError::Spawn {
+            what: "platoon agent".into(),
+            source,
+        })
+    })?;
+    let mut cmd = std::process::Command::new(exe);
+    cmd.args([
+        "agent",
+        "--vehicle",
+        &vehicle.to_string(),
+        "--zenoh-connect",
+        &remote.remote.listen,
+    ])
+    .stdin(std::process::Stdio::null())
+    .stdout(std::process::Stdio::null())
+    .stderr(std::process::Stdio::null());
+    // SAFETY: prctl is async-signal-safe; the agent dies with the bench.
+    unsafe {
+        std::os::unix::process::CommandExt::pre_exec(&mut cmd, || {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+            Ok(())
+        });
+    }
+    let mut agent = cmd.spawn().map_err(|source| {
+        CliError::Runtime(crate::runtime::RuntimeError::Spawn {
+            what: "platoon agent".into(),
+            source,
+        })
+    })?;
+    let out = process_run(&remote, pacing);
+    let _ = agent.kill();
+    let _ = agent.wait();
+    out
+}
+
+/// The remote row: `base` with `vehicle` remote and all local, `repeats` times each,
+/// alternating; real time for `realtime_s` seconds (0: not).
+pub fn remote_bench(
+    base: &Scenario,
+    vehicle: usize,
+    repeats: usize,
+    realtime_s: f64,
+) -> Result<RemoteBench, CliError> {
+    let rate = |o: &ProcessOutcome| o.metrics.steps as f64 / o.wall_s;
+    let (mut remote, mut local) = (vec![], vec![]);
+    for _ in 0..repeats {
+        remote.push(rate(&with_remote_agent(base, vehicle, Pacing::Lockstep)?));
+        local.push(rate(&process_run(base, Pacing::Lockstep)?));
+    }
+    let realtime = if realtime_s > 0.0 {
+        let mut s = base.clone();
+        s.time.duration = (realtime_s / s.time.dt).round() * s.time.dt;
+        let slots = (s.time.steps() * (s.platoon.followers as u64 + 1)) as f64;
+        let (mut r, mut l) = (vec![], vec![]);
+        for _ in 0..repeats {
+            r.push(
+                with_remote_agent(&s, vehicle, Pacing::Realtime)?
+                    .metrics
+                    .deadline_misses as f64,
+            );
+            l.push(process_run(&s, Pacing::Realtime)?.metrics.deadline_misses as f64);
+        }
+        let rate_of = |v: &[f64]| Stat::of(&v.iter().map(|m| m / slots).collect::<Vec<_>>());
+        Some(RemoteRealtime {
+            duration_s: s.time.duration,
+            miss_rate: rate_of(&r),
+            misses: Stat::of(&r),
+            local_miss_rate: rate_of(&l),
+            local_misses: Stat::of(&l),
+        })
+    } else {
+        None
+    };
+    let b = RemoteBench {
+        followers: base.platoon.followers,
+        vehicle,
+        repeats,
+        steps: base.time.steps(),
+        lockstep_steps_per_s: Stat::of(&remote),
+        local_lockstep_steps_per_s: Stat::of(&local),
+        realtime,
+    };
+    crate::console::note!("{}", markdown(&b).trim());
+    Ok(b)
+}
+
+/// The remote row as a sentence of the bench's report.
+pub fn markdown(b: &RemoteBench) -> String {
+    let range =
+        |st: &Stat, d: usize| format!("{:.d$} [{:.d$}-{:.d$}]", st.median, st.min, st.max, d = d);
+    let mut s = format!(
+        "\nVehicle {} over Zenoh (loopback TCP, `platoon agent` as its own process), {} followers, lockstep unrecorded, {} repetitions: {} steps/s; all local: {} steps/s.",
+        b.vehicle,
+        b.followers,
+        b.repeats,
+        range(&b.lockstep_steps_per_s, 0),
+        range(&b.local_lockstep_steps_per_s, 0),
+    );
+    if let Some(rt) = &b.realtime {
+        s += &format!(
+            " Real time for {} s: deadlines missed {} per run ({:.3}% of the slots), all local {} ({:.3}%).",
+            rt.duration_s,
+            range(&rt.misses, 0),
+            100.0 * rt.miss_rate.median,
+            range(&rt.local_misses, 0),
+            100.0 * rt.local_miss_rate.median,
+        );
+    }
+    s + "\n"
+}

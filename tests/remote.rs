@@ -1,0 +1,356 @@
+//! A vehicle on another host over Zenoh (`run --remote`, `platoon agent --zenoh-connect`), on
+//! loopback TCP: the agent is a separate `platoon agent` process that reaches the run only
+//! through the bridge's Zenoh endpoint. Each run has its own iceoryx2 namespace and its own
+//! TCP port.
+
+mod common;
+
+use common::*;
+use std::io::Read;
+use std::net::{Shutdown, TcpListener, TcpStream};
+use std::process::{Child, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// A TCP port nobody listens on now.
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn endpoint(port: u16) -> String {
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// `platoon run ARGS` in a process group of its own, its output piped.
+fn start_run(args: &[&str]) -> Group {
+    Group::spawn(
+        platoon()
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped()),
+    )
+}
+
+/// `platoon agent --vehicle V --zenoh-connect ENDPOINT`, its stderr piped.
+fn start_agent(vehicle: usize, endpoint: &str) -> Group {
+    Group::spawn(
+        platoon()
+            .args([
+                "agent",
+                "--vehicle",
+                &vehicle.to_string(),
+                "--zenoh-connect",
+                endpoint,
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped()),
+    )
+}
+
+/// Waits for `child` (at most `timeout`) and gives its status and stderr.
+fn finish(child: &mut Child, timeout: Duration) -> (Option<i32>, String) {
+    let mut err_pipe = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = err_pipe.read_to_string(&mut s);
+        s
+    });
+    if let Some(mut out) = child.stdout.take() {
+        std::thread::spawn(move || {
+            let mut b = Vec::new();
+            let _ = out.read_to_end(&mut b);
+        });
+    }
+    let status = wait_with_timeout(child, timeout);
+    (status.code(), reader.join().unwrap())
+}
+
+#[test]
+fn vehicle_3_over_zenoh_in_lockstep_equals_the_all_local_run_bit_for_bit() {
+    let dir = TempDir::new("zenoh-equal");
+    let local = dir.path("local.mcap");
+    let o = run(&[
+        "run",
+        "--duration",
+        "2",
+        "--quiet",
+        "--out",
+        local.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+
+    let remote = dir.path("remote.mcap");
+    let json = dir.path("remote.json");
+    let ep = endpoint(free_port());
+    let mut supervisor = start_run(&[
+        "run",
+        "--duration",
+        "2",
+        "--quiet",
+        "--remote",
+        "3",
+        "--zenoh-listen",
+        &ep,
+        "--out",
+        remote.to_str().unwrap(),
+        "--metrics-json",
+        json.to_str().unwrap(),
+    ]);
+    let mut agent = start_agent(3, &ep);
+    let (code, err) = finish(&mut supervisor.0, Duration::from_secs(120));
+    assert_eq!(code, Some(0), "{err}");
+    let (agent_code, agent_err) = finish(&mut agent.0, Duration::from_secs(10));
+    assert_eq!(agent_code, Some(0), "the remote agent: {agent_err}");
+    validate_recording(&remote, Steps::OfTheScenario);
+
+    let a = read_mcap(&local);
+    let b = read_mcap(&remote);
+    assert_eq!(a["/plant/truth"].len(), 2000);
+    assert!(
+        a["/plant/truth"] == b["/plant/truth"],
+        "/plant/truth differs with vehicle 3 remote"
+    );
+    assert_eq!(data_topics(&a), data_topics(&b), "a data topic differs");
+    for topic in [
+        "/vehicle/3/control",
+        "/vehicle/3/v2v",
+        "/vehicle/3/observer",
+    ] {
+        assert_eq!(b[topic].len(), 2000, "{topic}");
+    }
+    // every stream recorded as published, the remote vehicle's records included
+    let m = metrics(&json);
+    for s in m["streams"].as_array().unwrap() {
+        assert_eq!(s["published"], s["recorded"], "{s}");
+    }
+    let record3 = m["streams"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["stream"] == "platoon/record/3")
+        .expect("vehicle 3's records");
+    assert!(record3["recorded"].as_u64().unwrap() >= 2001, "{record3}");
+    // the bridge is vehicle 3's process
+    let events = json_of(&b, "/platoon/events");
+    let start = events_of(&events, "process_start", Some(3));
+    assert_eq!(start[0]["detail"]["process"], "zenoh-bridge 3");
+    assert!(events_of(&events, "fault_detected", None).is_empty());
+}
+
+/// A lockstep run of the paper scenario (`extra` added) with vehicle 3 remote behind `ep`;
+/// the agent is killed by SIGKILL `after` its start. The run's status and stderr, its
+/// events and metrics, and the supervisor's pid.
+fn run_killing_the_agent(
+    dir: &TempDir,
+    name: &str,
+    extra: &[&str],
+    after: Duration,
+) -> (
+    Option<i32>,
+    String,
+    Vec<serde_json::Value>,
+    serde_json::Value,
+    u32,
+) {
+    let out = dir.path(&format!("{name}.mcap"));
+    let json = dir.path(&format!("{name}.json"));
+    let ep = endpoint(free_port());
+    let mut args = vec![
+        "run",
+        "--duration",
+        "20",
+        "--quiet",
+        "--remote",
+        "3",
+        "--zenoh-listen",
+        &ep,
+        "--out",
+        out.to_str().unwrap(),
+        "--metrics-json",
+        json.to_str().unwrap(),
+    ];
+    args.extend(extra);
+    let mut supervisor = start_run(&args);
+    let pid = supervisor.pid();
+    let agent = start_agent(3, &ep);
+    std::thread::sleep(after);
+    drop(agent); // SIGKILL of the agent's process group
+    let (code, err) = finish(&mut supervisor.0, Duration::from_secs(150));
+    validate_recording(&out, Steps::Whole);
+    let topics = read_mcap(&out);
+    (
+        code,
+        err,
+        json_of(&topics, "/platoon/events"),
+        metrics(&json),
+        pid,
+    )
+}
+
+#[test]
+fn a_killed_remote_agent_is_detected_the_run_goes_on_degraded_and_strict_fails() {
+    let dir = TempDir::new("zenoh-kill");
+    let (code, err, events, m, pid) =
+        run_killing_the_agent(&dir, "kill", &[], Duration::from_millis(2500));
+    assert_eq!(code, Some(0), "{err}");
+    let detected = events_of(&events, "fault_detected", Some(3));
+    assert_eq!(detected.len(), 1, "{detected:?}");
+    let step = detected[0]["step"].as_u64().unwrap();
+    assert!(step > 0 && step < 20_000, "detected at step {step}");
+    for mode in ["hold", "brake"] {
+        let entered = events_of(&events, "mode_entered", Some(3));
+        assert!(
+            entered.iter().any(|e| e["detail"]["mode"] == mode),
+            "vehicle 3 never entered {mode}"
+        );
+    }
+    assert_eq!(m["end"], "completed");
+    assert_eq!(m["steps"], 20_000);
+    assert!(
+        m["unscheduled"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|u| u["vehicle"] == 3),
+        "{}",
+        m["unscheduled"]
+    );
+    // nothing left behind: no process of the run, no file of its namespace
+    assert!(children_of(pid).is_empty(), "{:?}", children_of(pid));
+    assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
+
+    let (code, err, events, _, pid) =
+        run_killing_the_agent(&dir, "strict", &["--strict"], Duration::from_millis(2500));
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("--strict"), "{err}");
+    assert_eq!(events_of(&events, "fault_detected", Some(3)).len(), 1);
+    assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
+}
+
+/// A TCP relay from `listen` to `to` whose connections the test can cut.
+struct Relay {
+    port: u16,
+    cut: Arc<Mutex<Vec<TcpStream>>>,
+}
+
+impl Relay {
+    fn start(to: u16) -> Relay {
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let port = listener.local_addr().unwrap().port();
+        let cut = Arc::new(Mutex::new(Vec::new()));
+        let streams = Arc::clone(&cut);
+        std::thread::spawn(move || {
+            for inbound in listener.incoming().flatten() {
+                let Ok(outbound) = TcpStream::connect(("127.0.0.1", to)) else {
+                    continue;
+                };
+                inbound.set_nodelay(true).ok();
+                outbound.set_nodelay(true).ok();
+                let mut s = streams.lock().unwrap();
+                s.push(inbound.try_clone().unwrap());
+                s.push(outbound.try_clone().unwrap());
+                for (mut r, mut w) in [
+                    (inbound.try_clone().unwrap(), outbound.try_clone().unwrap()),
+                    (outbound, inbound),
+                ] {
+                    std::thread::spawn(move || {
+                        let _ = std::io::copy(&mut r, &mut w);
+                        let _ = w.shutdown(Shutdown::Both);
+                    });
+                }
+            }
+        });
+        Relay { port, cut }
+    }
+
+    /// Drops every connection, as a network that goes away would.
+    fn cut(&self) {
+        for s in self.cut.lock().unwrap().drain(..) {
+            let _ = s.shutdown(Shutdown::Both);
+        }
+    }
+}
+
+#[test]
+fn a_dropped_link_in_real_time_is_detected_like_a_killed_agent_and_deadline_misses_are_reported() {
+    let dir = TempDir::new("zenoh-drop");
+    let out = dir.path("drop.mcap");
+    let json = dir.path("drop.json");
+    let port = free_port();
+    let relay = Relay::start(port);
+    let ep = endpoint(port);
+    let mut supervisor = start_run(&[
+        "run",
+        "--mode",
+        "realtime",
+        "--duration",
+        "6",
+        "--quiet",
+        "--remote",
+        "3",
+        "--zenoh-listen",
+        &ep,
+        "--out",
+        out.to_str().unwrap(),
+        "--metrics-json",
+        json.to_str().unwrap(),
+    ]);
+    let pid = supervisor.pid();
+    let mut agent = start_agent(3, &endpoint(relay.port));
+    // the real-time run paces itself: cut the link in its middle
+    std::thread::sleep(Duration::from_secs(4));
+    let cut_at = Instant::now();
+    relay.cut();
+    let (code, err) = finish(&mut supervisor.0, Duration::from_secs(60));
+    assert_eq!(code, Some(0), "{err}");
+    // the remote agent notices the lost link too and exits with a failure
+    let (agent_code, agent_err) = finish(&mut agent.0, Duration::from_secs(10));
+    assert_eq!(agent_code, Some(1), "{agent_err}");
+    assert!(agent_err.contains("link"), "{agent_err}");
+    assert!(cut_at.elapsed() < Duration::from_secs(30));
+    let topics = read_mcap(&out);
+    let events = json_of(&topics, "/platoon/events");
+    let detected = events_of(&events, "fault_detected", Some(3));
+    assert_eq!(detected.len(), 1, "{detected:?}");
+    assert!(
+        events_of(&events, "mode_entered", Some(3))
+            .iter()
+            .any(|e| e["detail"]["mode"] == "hold"),
+        "vehicle 3 was never held"
+    );
+    let m = metrics(&json);
+    assert_eq!(m["end"], "completed");
+    // the silent link's steps are deadline misses of vehicle 3
+    let misses = events_of(&events, "deadline_miss", Some(3));
+    assert!(!misses.is_empty(), "no deadline miss of vehicle 3");
+    assert!(m["deadline_misses"].as_u64().unwrap() >= misses.len() as u64);
+    assert!(children_of(pid).is_empty(), "{:?}", children_of(pid));
+    assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
+}
+
+#[test]
+fn bad_remote_flags_exit_2_naming_the_flag() {
+    for (args, says) in [
+        (vec!["--remote", "9"], "--remote"),
+        (vec!["--remote", "3,3"], "once"),
+        (
+            vec!["--remote", "3", "--zenoh-listen", "udp/1.2.3.4:5"],
+            "--zenoh-listen",
+        ),
+        (vec!["--remote", "3", "--mode", "fused"], "--remote"),
+        (vec!["--remote", "3", "--agent", "3=sh"], "--remote"),
+    ] {
+        let mut a = vec!["run", "--no-record", "--duration", "0.01"];
+        a.extend(&args);
+        let o = run(&a);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{args:?}: {}", stderr(&o));
+    }
+    let o = run(&["agent", "--vehicle", "3", "--zenoh-connect", "3.4.5.6:7447"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--zenoh-connect"), "{}", stderr(&o));
+}
