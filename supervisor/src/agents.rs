@@ -28,12 +28,22 @@ pub enum AgentSpecError {
         program: String,
         why: String,
     },
+    /// A remote vehicle (`--remote`, `[remote]`) in a `platoon` built without Zenoh.
+    #[error("{origin}: remote vehicles need a platoon built with Zenoh: `cargo build --release --features zenoh`")]
+    NotBuilt { origin: String },
     /// Programs of the user's own run as processes: a fused run has none.
     #[error("{origin}: vehicle {vehicle} has an agent program of its own, which needs a run of processes (--mode lockstep or realtime); --mode {mode} runs the built-in agents in one process")]
     NeedsProcesses {
         origin: String,
         vehicle: usize,
         mode: &'static str,
+    },
+    /// A remote vehicle's bridge is a process: a fused run has none.
+    #[error("{origin}: vehicle {vehicle} is remote (over Zenoh), which needs a run of processes (--mode lockstep or realtime); {what} runs the platoon in one process")]
+    RemoteNeedsProcesses {
+        origin: String,
+        vehicle: usize,
+        what: String,
     },
 }
 
@@ -194,9 +204,8 @@ pub fn add_remote_args(
     remote: &[usize],
     listen: Option<&str>,
     mode: Mode,
-) -> Result<(), crate::error::CliError> {
-    use crate::error::RemoteCliError;
-    let scenario_error = |origin: &str, p: KeyProblem| platoon_model::ScenarioError::Invalid {
+) -> Result<(), AgentSpecError> {
+    let invalid = |origin: &str, p: KeyProblem| AgentSpecError::Invalid {
         origin: origin.to_string(),
         key: p.key,
         message: p.message,
@@ -205,43 +214,40 @@ pub fn add_remote_args(
     if !remote.is_empty() {
         spec.vehicles = remote.to_vec();
         spec.validate(scenario.platoon.followers)
-            .map_err(|p| scenario_error("--remote", p))?;
+            .map_err(|p| invalid("--remote", p))?;
     }
     if let Some(listen) = listen {
         spec.listen = listen.to_string();
         spec.validate(scenario.platoon.followers)
-            .map_err(|p| scenario_error("--zenoh-listen", p))?;
+            .map_err(|p| invalid("--zenoh-listen", p))?;
     }
-    let origin = if remote.is_empty() {
-        "scenario `remote.vehicles`"
-    } else {
-        "--remote"
+    let origin = match remote.is_empty() {
+        true => "scenario",
+        false => "--remote",
     };
     if let Some(&v) = spec
         .vehicles
         .iter()
         .find(|&&v| scenario.agent_command(v).is_some())
     {
-        return Err(RemoteCliError::Flag {
-            flag: "--remote",
+        return Err(AgentSpecError::Invalid {
+            origin: origin.to_string(),
+            key: "remote.vehicles".into(),
             message: format!("vehicle {v} has an agent program of its own (--agent or [[agents]]); a remote vehicle's agent is the one that joins over Zenoh"),
-        }
-        .into());
+        });
     }
     if let Some(&v) = spec.vehicles.first() {
         if mode == Mode::Fused {
-            return Err(AgentSpecError::NeedsProcesses {
+            return Err(AgentSpecError::RemoteNeedsProcesses {
                 origin: origin.to_string(),
                 vehicle: v,
-                mode: mode.name(),
-            }
-            .into());
+                what: "--mode fused".into(),
+            });
         }
         if !cfg!(feature = "zenoh") {
-            return Err(RemoteCliError::NotBuilt {
-                what: origin.to_string(),
-            }
-            .into());
+            return Err(AgentSpecError::NotBuilt {
+                origin: origin.to_string(),
+            });
         }
     }
     scenario.remote = spec;

@@ -19,7 +19,7 @@ use iceoryx2::prelude::*;
 use platoon_ipc::remote::{self, RemoteError, RemoteKeys, RunInfo};
 use platoon_ipc::{
     create_node, install_child_signal_handling, ipc, open_stream, open_wake, publisher, subscriber,
-    termination_requested, yields_before_blocking, IpcError, RunEnvironment,
+    termination_requested, yields_before_blocking, Ipc, IpcError, RunEnvironment, RunNamespace,
 };
 use platoon_model::topics::{self, wake};
 use platoon_model::{AgentRecord, Beacon, ControlMsg, Phase, SensorSample};
@@ -52,7 +52,7 @@ const JOIN_TIMEOUT: Duration = Duration::from_secs(30);
 /// What the main thread hears, in the order it happened.
 enum Up {
     Beacon(Beacon),
-    Record(AgentRecord),
+    Record(Box<AgentRecord>),
     Control(ControlMsg),
     Bad(RemoteError),
     /// The remote agent's session appeared.
@@ -84,41 +84,54 @@ fn publisher_on(
         .map_err(zerr("publish", endpoint))
 }
 
-/// Runs the bridge of `vehicle` in the run of `env`, listening on `endpoint`, until the plant's
-/// stop (Ok) or the link's loss.
-pub fn run_bridge(env: &RunEnvironment, vehicle: usize, endpoint: &str) -> Result<(), BridgeError> {
-    install_child_signal_handling();
-    // SAFETY: getppid has no preconditions.
-    let ppid = unsafe { libc::getppid() };
-    let ns = &env.ns;
-    let followers = env.scenario.platoon.followers;
-    let keys = RemoteKeys::for_prefix(&ns.prefix);
-    let node = create_node(
-        ns,
-        &format!("zenoh-bridge-{vehicle}"),
-        SignalHandlingMode::Disabled,
-    )?;
-    let v2v = open_stream::<Beacon>(&node, ns, &topics::V2V, vehicle)?;
-    let record = open_stream::<AgentRecord>(&node, ns, &topics::RECORD, vehicle)?;
-    let control_service = open_stream::<ControlMsg>(&node, ns, &topics::CONTROL, vehicle)?;
-    let v2v = publisher(&v2v, "own beacons")?;
-    let record = publisher(&record, "own record")?;
-    let control = publisher(&control_service, "own control")?;
-    let done = ipc(
-        "notifier done",
-        open_wake(&node, ns, wake::DONE)?
-            .notifier_builder()
-            .create(),
-    )?;
+/// The bridge's iceoryx2 ports towards the plant and the recorder: what the remote agent
+/// sends goes out on them.
+struct UpPorts {
+    v2v: IoxPublisher<Beacon>,
+    record: IoxPublisher<AgentRecord>,
+    control: IoxPublisher<ControlMsg>,
+    control_service: ControlService,
+    done: iceoryx2::port::notifier::Notifier<Ipc>,
+}
 
-    let session = remote::listen(endpoint)?;
-    tracing::info!(
-        vehicle,
-        endpoint,
-        run = keys.run(),
-        "zenoh-bridge: listening"
-    );
-    let (tx, rx) = mpsc::channel::<Up>();
+type IoxPublisher<T> = iceoryx2::port::publisher::Publisher<Ipc, T, ()>;
+type ControlService =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, ControlMsg, ()>;
+
+impl UpPorts {
+    fn open(node: &Node<Ipc>, ns: &RunNamespace, vehicle: usize) -> Result<UpPorts, IpcError> {
+        let v2v = open_stream::<Beacon>(node, ns, &topics::V2V, vehicle)?;
+        let record = open_stream::<AgentRecord>(node, ns, &topics::RECORD, vehicle)?;
+        let control_service = open_stream::<ControlMsg>(node, ns, &topics::CONTROL, vehicle)?;
+        let done = open_wake(node, ns, wake::DONE)?;
+        Ok(UpPorts {
+            v2v: publisher(&v2v, "own beacons")?,
+            record: publisher(&record, "own record")?,
+            control: publisher(&control_service, "own control")?,
+            control_service,
+            done: ipc("notifier done", done.notifier_builder().create())?,
+        })
+    }
+
+    fn send<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+        p: &IoxPublisher<T>,
+        value: T,
+        what: &str,
+    ) -> Result<(), IpcError> {
+        let sample = ipc(what, p.loan_uninit())?;
+        ipc(what, sample.write_payload(value).send()).map(|_| ())
+    }
+}
+
+/// The subscribers of what the remote agent sends, and the watch on its liveliness, all
+/// into `tx` in the order they came.
+fn declare_uplink(
+    session: &Session,
+    keys: &RemoteKeys,
+    vehicle: usize,
+    endpoint: &str,
+    tx: &mpsc::Sender<Up>,
+) -> Result<Vec<zenoh::pubsub::Subscriber<()>>, RemoteError> {
     let mut keep = Vec::new();
     for key in [
         keys.v2v(vehicle),
@@ -134,7 +147,7 @@ pub fn run_bridge(env: &RunEnvironment, vehicle: usize, endpoint: &str) -> Resul
                 let up = if k.contains("/v2v/") {
                     remote::decode(&k, &bytes).map(Up::Beacon)
                 } else if k.contains("/record/") {
-                    remote::decode(&k, &bytes).map(Up::Record)
+                    remote::decode(&k, &bytes).map(|r| Up::Record(Box::new(r)))
                 } else {
                     remote::decode(&k, &bytes).map(Up::Control)
                 };
@@ -156,7 +169,25 @@ pub fn run_bridge(env: &RunEnvironment, vehicle: usize, endpoint: &str) -> Resul
         })
         .wait()
         .map_err(zerr("watch the agent", endpoint))?;
-    let _token = session
+    keep.push(watch);
+    Ok(keep)
+}
+
+/// The bridge's liveliness token and the queryable that tells a remote agent its run.
+fn offer_run(
+    session: &Session,
+    keys: &RemoteKeys,
+    env: &RunEnvironment,
+    vehicle: usize,
+    endpoint: &str,
+) -> Result<
+    (
+        zenoh::liveliness::LivelinessToken,
+        zenoh::query::Queryable<()>,
+    ),
+    RemoteError,
+> {
+    let token = session
         .liveliness()
         .declare_token(keys.bridge_alive(vehicle))
         .wait()
@@ -170,23 +201,48 @@ pub fn run_bridge(env: &RunEnvironment, vehicle: usize, endpoint: &str) -> Resul
     }
     .encode();
     let info_key = keys.run_info(vehicle);
-    let _queryable = session
+    let queryable = session
         .declare_queryable(info_key.clone())
         .callback(move |query| {
             let _ = query.reply(info_key.clone(), info.clone()).wait();
         })
         .wait()
         .map_err(zerr("offer the run", endpoint))?;
+    Ok((token, queryable))
+}
 
+/// Runs the bridge of `vehicle` in the run of `env`, listening on `endpoint`, until the plant's
+/// stop (Ok) or the link's loss.
+pub fn run_bridge(env: &RunEnvironment, vehicle: usize, endpoint: &str) -> Result<(), BridgeError> {
+    install_child_signal_handling();
+    // SAFETY: getppid has no preconditions.
+    let ppid = unsafe { libc::getppid() };
+    let ns = &env.ns;
+    let followers = env.scenario.platoon.followers;
+    let keys = RemoteKeys::for_prefix(&ns.prefix);
+    let node = create_node(
+        ns,
+        &format!("zenoh-bridge-{vehicle}"),
+        SignalHandlingMode::Disabled,
+    )?;
+    let up = UpPorts::open(&node, ns, vehicle)?;
+    let session = remote::listen(endpoint)?;
+    tracing::info!(
+        vehicle,
+        endpoint,
+        run = keys.run(),
+        "zenoh-bridge: listening"
+    );
+    let (tx, rx) = mpsc::channel::<Up>();
+    let uplink = declare_uplink(&session, &keys, vehicle, endpoint, &tx)?;
+    let offer = offer_run(&session, &keys, env, vehicle, endpoint)?;
     let sensor_pub = Arc::new(publisher_on(&session, keys.sensor(vehicle), endpoint)?);
     let mut neighbour_pubs = Vec::new();
-    for j in [
+    let neighbours = [
         vehicle.checked_sub(1),
         (vehicle < followers).then_some(vehicle + 1),
-    ]
-    .into_iter()
-    .flatten()
-    {
+    ];
+    for j in neighbours.into_iter().flatten() {
         neighbour_pubs.push((j, publisher_on(&session, keys.v2v(j), endpoint)?));
     }
     let down = {
@@ -200,71 +256,64 @@ pub fn run_bridge(env: &RunEnvironment, vehicle: usize, endpoint: &str) -> Resul
         })
     };
     drop(tx);
-    let result = (|| {
-        loop {
-            let up = match rx.recv_timeout(WAIT_SLICE) {
-                Ok(up) => up,
-                Err(mpsc::RecvTimeoutError::Timeout) => {
-                    // SAFETY: getppid has no preconditions.
-                    if termination_requested() || unsafe { libc::getppid() } != ppid {
-                        return Err(BridgeError::Terminated);
-                    }
-                    continue;
-                }
-                Err(mpsc::RecvTimeoutError::Disconnected) => return Err(BridgeError::Terminated),
-            };
-            match up {
-                Up::Arrived => tracing::info!(vehicle, "zenoh-bridge: the remote agent connected"),
-                Up::Lost => return Err(BridgeError::LinkLost { vehicle }),
-                Up::Stopped => {
-                    // let the agent take the Stop and end its session first
-                    let give_up = Instant::now() + Duration::from_secs(2);
-                    while let Some(left) = give_up.checked_duration_since(Instant::now()) {
-                        if let Ok(Up::Lost) | Err(mpsc::RecvTimeoutError::Disconnected) =
-                            rx.recv_timeout(left)
-                        {
-                            break;
-                        }
-                    }
-                    return Ok(());
-                }
-                Up::DownFailed(e) => return Err(e),
-                Up::Bad(e) => return Err(e.into()),
-                Up::Beacon(b) => ipc(
-                    "send beacon",
-                    ipc("loan beacon", v2v.loan_uninit())?
-                        .write_payload(b)
-                        .send(),
-                )
-                .map(|_| ())?,
-                Up::Record(r) => ipc(
-                    "send record",
-                    ipc("loan record", record.loan_uninit())?
-                        .write_payload(r)
-                        .send(),
-                )
-                .map(|_| ())?,
-                Up::Control(c) => {
-                    if c.phase == Phase::Join.code() {
-                        wait_for_join(vehicle, ppid, &control_service, &sensor_pub)?;
-                        tracing::info!(vehicle, "zenoh-bridge: the remote agent joined");
-                    }
-                    ipc(
-                        "send control",
-                        ipc("loan control", control.loan_uninit())?
-                            .write_payload(c)
-                            .send(),
-                    )?;
-                    ipc("notify done", done.notify())?;
-                }
-            }
-        }
-    })();
-    drop(watch);
-    drop(keep);
+    let result = relay_up(&rx, &up, vehicle, ppid, &sensor_pub);
+    drop(uplink);
+    drop(offer);
     let _ = session.close().wait();
     drop(down);
     result
+}
+
+/// The main thread: what the remote agent sends, to iceoryx2 in the order it came, until the
+/// plant's stop or the link's loss.
+fn relay_up(
+    rx: &mpsc::Receiver<Up>,
+    up: &UpPorts,
+    vehicle: usize,
+    ppid: libc::pid_t,
+    sensor_pub: &Publisher<'static>,
+) -> Result<(), BridgeError> {
+    loop {
+        let next = match rx.recv_timeout(WAIT_SLICE) {
+            Ok(next) => next,
+            Err(mpsc::RecvTimeoutError::Timeout) => {
+                // SAFETY: getppid has no preconditions.
+                if termination_requested() || unsafe { libc::getppid() } != ppid {
+                    return Err(BridgeError::Terminated);
+                }
+                continue;
+            }
+            Err(mpsc::RecvTimeoutError::Disconnected) => return Err(BridgeError::Terminated),
+        };
+        match next {
+            Up::Arrived => tracing::info!(vehicle, "zenoh-bridge: the remote agent connected"),
+            Up::Lost => return Err(BridgeError::LinkLost { vehicle }),
+            Up::Stopped => {
+                // let the agent take the Stop and end its session first
+                let give_up = Instant::now() + Duration::from_secs(2);
+                while let Some(left) = give_up.checked_duration_since(Instant::now()) {
+                    if let Ok(Up::Lost) | Err(mpsc::RecvTimeoutError::Disconnected) =
+                        rx.recv_timeout(left)
+                    {
+                        break;
+                    }
+                }
+                return Ok(());
+            }
+            Up::DownFailed(e) => return Err(e),
+            Up::Bad(e) => return Err(e.into()),
+            Up::Beacon(b) => UpPorts::send(&up.v2v, b, "send beacon")?,
+            Up::Record(r) => UpPorts::send(&up.record, *r, "send record")?,
+            Up::Control(c) => {
+                if c.phase == Phase::Join.code() {
+                    wait_for_join(vehicle, ppid, &up.control_service, sensor_pub)?;
+                    tracing::info!(vehicle, "zenoh-bridge: the remote agent joined");
+                }
+                UpPorts::send(&up.control, c, "send control")?;
+                ipc("notify done", up.done.notify())?;
+            }
+        }
+    }
 }
 
 /// Before the join goes on: the plant listens on `control/{i}` and the remote agent's
@@ -272,11 +321,7 @@ pub fn run_bridge(env: &RunEnvironment, vehicle: usize, endpoint: &str) -> Resul
 fn wait_for_join(
     vehicle: usize,
     ppid: libc::pid_t,
-    control: &iceoryx2::service::port_factory::publish_subscribe::PortFactory<
-        platoon_ipc::Ipc,
-        ControlMsg,
-        (),
-    >,
+    control: &ControlService,
     sensor: &Publisher<'static>,
 ) -> Result<(), BridgeError> {
     let give_up = Instant::now() + JOIN_TIMEOUT;

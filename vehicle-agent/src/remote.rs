@@ -12,11 +12,11 @@ use platoon_model::{
     AgentRecord, Beacon, ControlMsg, Phase, Scenario, ScenarioError, SensorSample,
 };
 use std::collections::VecDeque;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
-use zenoh::sample::SampleKind;
 use zenoh::{Session, Wait};
 
 /// Why a remote agent stopped before the plant said stop.
@@ -54,6 +54,7 @@ pub struct ZenohLink {
     record: Publisher<'static>,
     control: Publisher<'static>,
     _subscribers: Vec<Subscriber<()>>,
+    _link_watch: zenoh::matching::MatchingListener<()>,
     _token: zenoh::liveliness::LivelinessToken,
 }
 
@@ -135,18 +136,6 @@ impl ZenohLink {
                 .map_err(zerr("subscribe", &keys))?;
             subscribers.push(sub);
         }
-        let lost = tx;
-        let watch = session
-            .liveliness()
-            .declare_subscriber(keys.bridge_alive(vehicle))
-            .callback(move |sample| {
-                if sample.kind() == SampleKind::Delete {
-                    let _ = lost.send(Down::Lost);
-                }
-            })
-            .wait()
-            .map_err(zerr("watch the bridge", &keys))?;
-        subscribers.push(watch);
         let publisher = |key: String| {
             session
                 .declare_publisher(key)
@@ -158,6 +147,21 @@ impl ZenohLink {
         let v2v = publisher(keys.v2v(vehicle))?;
         let record = publisher(keys.record(vehicle))?;
         let control = publisher(keys.control(vehicle))?;
+        // the link: the bridge's control subscriber, once seen, going away (its process
+        // ended, or the connection dropped and the session gave it up)
+        let seen = AtomicBool::new(false);
+        let lost = tx;
+        let link_watch = control
+            .matching_listener()
+            .callback(move |status| {
+                if status.matching() {
+                    seen.store(true, Ordering::Relaxed);
+                } else if seen.load(Ordering::Relaxed) {
+                    let _ = lost.send(Down::Lost);
+                }
+            })
+            .wait()
+            .map_err(zerr("watch the bridge", &keys))?;
         let token = session
             .liveliness()
             .declare_token(keys.agent_alive(vehicle))
@@ -173,6 +177,7 @@ impl ZenohLink {
             record,
             control,
             _subscribers: subscribers,
+            _link_watch: link_watch,
             _token: token,
         })
     }
