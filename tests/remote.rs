@@ -51,13 +51,36 @@ fn start_agent(vehicle: usize, endpoint: &str) -> Group {
     )
 }
 
+/// Reads the agent's stderr from now on; returns once it says it joined the run (at most
+/// `timeout`), with the reader of the rest.
+fn await_join(agent: &mut Group, timeout: Duration) -> std::thread::JoinHandle<String> {
+    use std::io::BufRead;
+    let pipe = agent.0.stderr.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        for line in std::io::BufReader::new(pipe).lines().map_while(Result::ok) {
+            if line.contains("vehicle-agent: joined") {
+                let _ = tx.send(());
+            }
+            text += &line;
+            text.push('\n');
+        }
+        text
+    });
+    rx.recv_timeout(timeout)
+        .expect("the remote agent joins the run");
+    reader
+}
+
 /// Waits for `child` (at most `timeout`) and gives its status and stderr.
 fn finish(child: &mut Child, timeout: Duration) -> (Option<i32>, String) {
-    let mut err_pipe = child.stderr.take().unwrap();
-    let reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = err_pipe.read_to_string(&mut s);
-        s
+    let reader = child.stderr.take().map(|mut err_pipe| {
+        std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = err_pipe.read_to_string(&mut s);
+            s
+        })
     });
     if let Some(mut out) = child.stdout.take() {
         std::thread::spawn(move || {
@@ -66,7 +89,10 @@ fn finish(child: &mut Child, timeout: Duration) -> (Option<i32>, String) {
         });
     }
     let status = wait_with_timeout(child, timeout);
-    (status.code(), reader.join().unwrap())
+    (
+        status.code(),
+        reader.map(|r| r.join().unwrap()).unwrap_or_default(),
+    )
 }
 
 #[test]
@@ -142,7 +168,7 @@ fn vehicle_3_over_zenoh_in_lockstep_equals_the_all_local_run_bit_for_bit() {
 }
 
 /// A lockstep run of the paper scenario (`extra` added) with vehicle 3 remote behind `ep`;
-/// the agent is killed by SIGKILL `after` its start. The run's status and stderr, its
+/// the agent is killed by SIGKILL `after` it joined. The run's status and stderr, its
 /// events and metrics, and the supervisor's pid.
 fn run_killing_the_agent(
     dir: &TempDir,
@@ -176,7 +202,8 @@ fn run_killing_the_agent(
     args.extend(extra);
     let mut supervisor = start_run(&args);
     let pid = supervisor.pid();
-    let agent = start_agent(3, &ep);
+    let mut agent = start_agent(3, &ep);
+    let _rest = await_join(&mut agent, Duration::from_secs(60));
     std::thread::sleep(after);
     drop(agent); // SIGKILL of the agent's process group
     let (code, err) = finish(&mut supervisor.0, Duration::from_secs(150));
@@ -195,7 +222,7 @@ fn run_killing_the_agent(
 fn a_killed_remote_agent_is_detected_the_run_goes_on_degraded_and_strict_fails() {
     let dir = TempDir::new("zenoh-kill");
     let (code, err, events, m, pid) =
-        run_killing_the_agent(&dir, "kill", &[], Duration::from_millis(2500));
+        run_killing_the_agent(&dir, "kill", &[], Duration::from_millis(1000));
     assert_eq!(code, Some(0), "{err}");
     let detected = events_of(&events, "fault_detected", Some(3));
     assert_eq!(detected.len(), 1, "{detected:?}");
@@ -224,7 +251,7 @@ fn a_killed_remote_agent_is_detected_the_run_goes_on_degraded_and_strict_fails()
     assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
 
     let (code, err, events, _, pid) =
-        run_killing_the_agent(&dir, "strict", &["--strict"], Duration::from_millis(2500));
+        run_killing_the_agent(&dir, "strict", &["--strict"], Duration::from_millis(1000));
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("--strict"), "{err}");
     assert_eq!(events_of(&events, "fault_detected", Some(3)).len(), 1);
@@ -301,14 +328,16 @@ fn a_dropped_link_in_real_time_is_detected_like_a_killed_agent_and_deadline_miss
     ]);
     let pid = supervisor.pid();
     let mut agent = start_agent(3, &endpoint(relay.port));
+    let rest = await_join(&mut agent, Duration::from_secs(60));
     // the real-time run paces itself: cut the link in its middle
-    std::thread::sleep(Duration::from_secs(4));
+    std::thread::sleep(Duration::from_secs(2));
     let cut_at = Instant::now();
     relay.cut();
     let (code, err) = finish(&mut supervisor.0, Duration::from_secs(60));
     assert_eq!(code, Some(0), "{err}");
     // the remote agent notices the lost link too and exits with a failure
-    let (agent_code, agent_err) = finish(&mut agent.0, Duration::from_secs(10));
+    let (agent_code, _) = finish(&mut agent.0, Duration::from_secs(10));
+    let agent_err = rest.join().unwrap();
     assert_eq!(agent_code, Some(1), "{agent_err}");
     assert!(agent_err.contains("link"), "{agent_err}");
     assert!(cut_at.elapsed() < Duration::from_secs(30));
