@@ -28,12 +28,22 @@ pub enum AgentSpecError {
         program: String,
         why: String,
     },
+    /// A remote vehicle (`--remote`, `[remote]`) in a `platoon` built without Zenoh.
+    #[error("{origin}: remote vehicles need a platoon built with Zenoh: `cargo build --release --features zenoh`")]
+    NotBuilt { origin: String },
     /// Programs of the user's own run as processes: a fused run has none.
     #[error("{origin}: vehicle {vehicle} has an agent program of its own, which needs a run of processes (--mode lockstep or realtime); --mode {mode} runs the built-in agents in one process")]
     NeedsProcesses {
         origin: String,
         vehicle: usize,
         mode: &'static str,
+    },
+    /// A remote vehicle's bridge is a process: a fused run has none.
+    #[error("{origin}: vehicle {vehicle} is remote (over Zenoh), which needs a run of processes (--mode lockstep or realtime); {what} runs the platoon in one process")]
+    RemoteNeedsProcesses {
+        origin: String,
+        vehicle: usize,
+        what: String,
     },
 }
 
@@ -186,9 +196,79 @@ pub fn add_agent_args(
     Ok(())
 }
 
+/// Applies `--remote VEHICLE,...` and `--zenoh-listen ENDPOINT` to the scenario's `[remote]`
+/// and checks the result: vehicles of the platoon, each once, none with a program of its own,
+/// a `tcp/HOST:PORT` endpoint, a run of processes, and a `platoon` built with Zenoh.
+pub fn add_remote_args(
+    scenario: &mut Scenario,
+    remote: &[usize],
+    listen: Option<&str>,
+    mode: Mode,
+) -> Result<(), AgentSpecError> {
+    let invalid = |origin: &str, p: KeyProblem| AgentSpecError::Invalid {
+        origin: origin.to_string(),
+        key: p.key,
+        message: p.message,
+    };
+    let mut spec = scenario.remote.clone();
+    if !remote.is_empty() {
+        spec.vehicles = remote.to_vec();
+        spec.validate(scenario.platoon.followers)
+            .map_err(|p| invalid("--remote", p))?;
+    }
+    if let Some(listen) = listen {
+        spec.listen = listen.to_string();
+        spec.validate(scenario.platoon.followers)
+            .map_err(|p| invalid("--zenoh-listen", p))?;
+    }
+    let origin = match remote.is_empty() {
+        true => "scenario",
+        false => "--remote",
+    };
+    if let Some(&v) = spec
+        .vehicles
+        .iter()
+        .find(|&&v| scenario.agent_command(v).is_some())
+    {
+        return Err(AgentSpecError::Invalid {
+            origin: origin.to_string(),
+            key: "remote.vehicles".into(),
+            message: format!("vehicle {v} has an agent program of its own (--agent or [[agents]]); a remote vehicle's agent is the one that joins over Zenoh"),
+        });
+    }
+    if let Some(&v) = spec.vehicles.first() {
+        if mode == Mode::Fused {
+            return Err(AgentSpecError::RemoteNeedsProcesses {
+                origin: origin.to_string(),
+                vehicle: v,
+                what: "--mode fused".into(),
+            });
+        }
+        if !cfg!(feature = "zenoh") {
+            return Err(AgentSpecError::NotBuilt {
+                origin: origin.to_string(),
+            });
+        }
+    }
+    scenario.remote = spec;
+    Ok(())
+}
+
 /// Refuses a scenario with agent programs in a command that runs its scenarios fused
 /// (`compare`, `sweep`).
 pub fn refuse_agents(scenario: &Scenario, command: &str) -> Result<(), AgentSpecError> {
+    let remote = scenario
+        .remote
+        .vehicles
+        .first()
+        .map(|&vehicle| AgentSpecError::NeedsProcesses {
+            origin: format!("platoon {command}: scenario `remote.vehicles`"),
+            vehicle,
+            mode: Mode::Fused.name(),
+        });
+    if let Some(e) = remote {
+        return Err(e);
+    }
     match scenario.agents.first() {
         Some(a) => Err(AgentSpecError::NeedsProcesses {
             origin: format!("platoon {command}: scenario `agents[0]`"),

@@ -87,6 +87,8 @@ mod laws;
 mod neighbours;
 mod observer;
 mod process;
+#[cfg(feature = "zenoh")]
+pub mod remote;
 
 pub use laws::{
     coupled_error, coupling_gain, coupling_matrix, phi, pseudo_variables, robust_decay,
@@ -95,7 +97,7 @@ pub use laws::{
 };
 pub use neighbours::{dead_reckon, BeaconLink, Coupling, CouplingNow, PredecessorEstimator};
 pub use observer::{Aismdob, ObserverState};
-pub use process::{run_agent_process, AgentProcessError, ENV_TEST_HOOK};
+pub use process::{run_agent_process, run_loop_on, AgentLink, AgentProcessError, ENV_TEST_HOOK};
 
 use platoon_model::geometry::{
     arc_angle, arc_angle_rate, path_curvature, relative_errors_from_sensed, CurvatureFilter,
