@@ -202,11 +202,17 @@ mod tests {
             evaluate(&p, 3.21, 0.0, 2, 7, 0),
             evaluate(&p, 3.21, 0.0, 3, 7, 0)
         );
-        // continuous across a knot
+        // continuous across a knot: the linear interpolation's slope is at most
+        // sigma |n_j+1 - n_j| / 0.5 s (about 3.6 1/s for 3-sigma knots), so 2e-9 s apart the two
+        // differ by at most ~7e-9 (measured 1.1e-9); a jump would be of the order of sigma = 0.3.
+        // The bound (was 1e-6) is that slope bound, rounded up.
         let a = evaluate(&p, 1.0 - 1e-9, 0.0, 1, 7, 0);
         let b = evaluate(&p, 1.0 + 1e-9, 0.0, 1, 7, 0);
-        assert!((a - b).abs() < 1e-6);
-        // knots are N(0, sigma^2): sample standard deviation within 5% over 20000 knots
+        assert!((a - b).abs() < 1e-8);
+        // knots are N(0, sigma^2): sample standard deviation within 2.5% over 20000 knots.
+        // Measured (seed 7): mean 0.00165, sd 0.30053. Standard errors over 20 000 knots: of the
+        // mean sigma / sqrt(n) = 0.0021 (the bound 0.01 is 4.7 of them), of sd sigma /
+        // sqrt(2n) = 0.0015 (the bound, was 0.015 = 10 of them, is now 5: 0.0075)
         let n = 20_000;
         let vals: Vec<f64> = (0..n)
             .map(|k| evaluate(&p, k as f64 * 0.5, 0.0, 1, 7, 0))
@@ -214,7 +220,7 @@ mod tests {
         let mean = vals.iter().sum::<f64>() / n as f64;
         let sd = (vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
         assert!(mean.abs() < 0.01, "mean {mean}");
-        assert!((sd - 0.3).abs() < 0.015, "sd {sd}");
+        assert!((sd - 0.3).abs() < 0.0075, "sd {sd}");
     }
 
     #[test]

@@ -405,6 +405,9 @@ mod tests {
         let e1 = (run(8).x - exact.x).abs();
         let e2 = (run(16).x - exact.x).abs();
         let ratio = e1 / e2;
+        // fourth order: halving h divides the error by 2^4 = 16 (measured 16.011). The band
+        // 12..20 is +-25% of 16, and excludes the neighbouring orders (8 for third order, 32 for
+        // fifth).
         assert!(ratio > 12.0 && ratio < 20.0, "ratio {ratio}");
         // the heading is a quadratic in t: exact
         assert!((run(8).theta - (0.2 + 0.35)).abs() < 1e-14);
@@ -566,14 +569,19 @@ mod tests {
                 (e.e_y, want.e_y),
                 (e.e_theta, want.e_theta),
             ] {
-                assert!((a - b).abs() < 1e-9, "{choice:?}: {a} vs {b}");
+                // measured up to 6.4e-15: what is left of the low-pass after 30 time constants
+                // (e^-30 = 9e-14 of a curvature step of 0.17 1/m, times l = 0.5 m) and rounding.
+                // The bound (was 1e-9) is 1e-12: 150 times that, far below the 0.3 - 0.5
+                // 1/m difference of the two definitions it tells apart.
+                assert!((a - b).abs() < 1e-12, "{choice:?}: {a} vs {b}");
             }
         }
         // and the two definitions differ by the disturbance's share of alpha
         let (a, _, _, _) = run(TruthAlpha::AngularVelocity);
         let (b, _, _, _) = run(TruthAlpha::YawRate);
         let d_alpha = arc_angle(0.5, 0.5 / 3.0) - arc_angle(0.5, 0.1);
-        assert!(((b.e_theta - a.e_theta) - d_alpha).abs() < 1e-9);
+        // measured 1e-16; the bound (was 1e-9) as above
+        assert!(((b.e_theta - a.e_theta) - d_alpha).abs() < 1e-12);
     }
 
     #[test]
@@ -588,6 +596,8 @@ mod tests {
                 max_ratio = max_ratio.max((o.v / 3.0 - 1.0).abs());
             }
         }
+        // measured 0.02 + 2e-17 (the clamp reached: 3500 draws, some beyond 3 sigma); 1e-12 is
+        // the rounding of v / 3 - 1; 0.005 (0.75 sigma) is passed by a quarter of all draws
         assert!(
             max_ratio <= 0.02 + 1e-12 && max_ratio > 0.005,
             "{max_ratio}"

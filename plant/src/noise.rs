@@ -130,6 +130,10 @@ mod tests {
         let xs: Vec<f64> = (0..k).map(|_| n.standard_normal()).collect();
         let mean = xs.iter().sum::<f64>() / k as f64;
         let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / k as f64;
+        // seed 42 measures mean 0.00086 and variance 0.99831. Over 200 000 draws the standard
+        // error of the mean is 1/sqrt(k) = 0.0022 and of the variance sqrt(2/k) = 0.0032: the
+        // bounds are 4.5 and 3.2 standard errors, so another seed passes too, while a draw off
+        // by 1% in scale (variance 0.98) fails.
         assert!(mean.abs() < 0.01, "mean {mean}");
         assert!((var - 1.0).abs() < 0.01, "var {var}");
     }
@@ -151,8 +155,13 @@ mod tests {
             sum2 += (v - 1.0) * (v - 1.0);
         }
         let sd = (sum2 / k as f64).sqrt();
-        // clipping at 3 sigma removes 0.27% of the mass: sd just below 0.02/3
-        assert!((sd - 0.02 / 3.0).abs() < 0.0002, "sd {sd}");
+        // clipping at 3 sigma removes 0.27% of the mass: sd just below 0.02/3. Clamped (not
+        // resampled) at 3 sigma, sd = 0.02/3 sqrt(E[min(|Z|, 3)^2]) = 0.02/3 * 0.99750 =
+        // 0.0066500; seed 3 measures 0.0066367 (3.0e-5 below 0.02/3). The standard error of sd
+        // over 100 000 draws is sd / sqrt(2k) = 1.5e-5: the bound (was 2e-4, 13 of them) is the
+        // clamp's 1.7e-5 plus 5 standard errors, rounded up; clipping at 2 sigma (sd 0.0059) or
+        // sigma = ratio / 2.9 fail it.
+        assert!((sd - 0.02 / 3.0).abs() < 1e-4, "sd {sd}");
     }
 
     #[test]
@@ -177,14 +186,21 @@ mod tests {
             assert_eq!(v, v1);
             assert_eq!(w1, 0.5);
             assert_eq!(v2, 3.0);
+            // the clamp is exact; 1e-15 is the rounding of w / 0.5 - 1 (a few ulps of 1)
             assert!((w / 0.5 - 1.0).abs() <= 0.02 + 1e-15);
             // omega_ratio = 0.05 scales the same draw as 0.02 by 2.5 (when neither clips)
             let (n, n2) = (w / 0.5 - 1.0, w2 / 0.5 - 1.0);
+            // (below 0.019 neither clips: 2.5 * 0.019 < 0.05). n and n2 are each z r / 3
+            // rounded through 1 + x and back (an ulp of 1, 2.2e-16, each): 1e-12 is far
+            // above that and far below the smallest n that matters.
             if n.abs() < 0.019 {
                 assert!((n2 - 2.5 * n).abs() < 1e-12, "{n} {n2}");
             }
             worst_w = worst_w.max(n2.abs());
         }
+        // seed 9 measures 0.05 + 4e-17 (clipped: some |z| > 3 among 20 000 draws). The lower
+        // bound 0.04 needs one |z| > 2.4 (probability 0.016 per draw): it fails only if the
+        // scale or the clamp is wrong.
         assert!(worst_w <= 0.05 + 1e-15 && worst_w > 0.04, "{worst_w}");
     }
 
@@ -217,6 +233,10 @@ mod tests {
             assert_eq!(s, again);
         }
         let sd = (sum2 / k as f64).sqrt();
+        // measured: sd 0.049646, worst 0.09 + 8e-17 (clipped at 3 sigma). The clamp puts sd at
+        // 0.05 * 0.9975 = 0.049875; its standard error over 20 000 draws is 0.05 / sqrt(2k) =
+        // 2.5e-4, and 0.002 is 8 of them (a sigma off by 4% fails). worst > 0.06 needs one
+        // |n| > 2 among 20 000 (probability 0.046 each).
         assert!((sd - 0.05).abs() < 0.002, "sd {sd}");
         assert!(worst <= 0.09 + 1e-12 && worst > 0.06, "{worst}");
     }

@@ -398,8 +398,10 @@ mod tests {
                 -0.2 + p.theta,
             ];
             for j in 0..3 {
+                // central difference at h = 1e-6: truncation h^2 / 6 |e^(3)| ~ 1e-12, rounding
+                // eps |e| / h ~ 2e-10; measured up to 5.2e-10. The bound (was 1e-6) is 1e-8.
                 assert!(
-                    (fd[j] - model[j]).abs() < 1e-6,
+                    (fd[j] - model[j]).abs() < 1e-8,
                     "t {t} row {j}: {} vs {}",
                     fd[j],
                     model[j]
@@ -472,6 +474,8 @@ mod tests {
             }
             let u_fine = velocity_input(k, kbar, e, decay, 1e-9, Discretisation::Implicit);
             let u_explicit = velocity_input(k, kbar, e, decay, 1e-9, Discretisation::Explicit);
+            // measured up to 6.7e-7 relative (h = 1e-9 against gains up to kbar^2 / eps =
+            // 4e5 1/s); the bound is 15 times that
             assert!((u_fine - u_explicit).abs() <= 1e-5 * (1.0 + u_explicit.abs()));
         }
     }
@@ -525,17 +529,21 @@ mod tests {
             let t = i as f64;
             let g = gain_at_origin(k, kbar, robust_decay(varsigma, t, floor));
             let expected = k + kbar * kbar / (-varsigma * t).exp().max(floor);
+            // gain_at_origin is a difference quotient at e = 1e-12: measured up to 3.1e-12
+            // relative (at the floor's gain). The bound (was 1e-9) is 1e-10, 30 times that.
             assert!(
-                (g - expected).abs() <= 1e-9 * expected,
+                (g - expected).abs() <= 1e-10 * expected,
                 "t {t}: {g} vs {expected}"
             );
             assert!(g >= last && g <= k + kbar * kbar / floor * (1.0 + 1e-12));
             last = g;
         }
+        // measured 1.25e-11 (the difference quotient as above); the bound is 80 times that
         assert!((last - (k + kbar * kbar / floor)).abs() < 1e-9);
         // as printed it does not stop: 0.25 e^5 + 1.5 = 38.6 1/s at t = 50 s
         let literal = gain_at_origin(k, kbar, robust_decay(varsigma, 50.0, 0.0));
-        assert!((literal - (1.5 + 0.25 * 5f64.exp())).abs() < 1e-6);
+        // measured 2.8e-9 of 38.6 (the difference quotient); the bound (was 1e-6) is 1e-7
+        assert!((literal - (1.5 + 0.25 * 5f64.exp())).abs() < 1e-7);
     }
 
     #[test]
@@ -612,7 +620,9 @@ mod tests {
             "{} vs {omega}",
             floored.omega
         );
-        assert!((floored.u - u).abs() < 1e-9, "{} vs {u}", floored.u);
+        // measured: both equal to the last bit (the hand computation repeats the law's
+        // operations in order); 1e-12 (u's was 1e-9) leaves room for a reordering only
+        assert!((floored.u - u).abs() < 1e-12, "{} vs {u}", floored.u);
         // as printed (floor 0) both u and omega keep changing with t
         let (a, b) = (first_command(0.0, 30.0), first_command(0.0, 100.0));
         assert!((a.u - b.u).abs() > 1e-3 && (a.omega - b.omega).abs() > 1e-3);
@@ -643,7 +653,8 @@ mod tests {
             xp += vp * h;
             closest = closest.min(xp - x);
         }
-        assert!(v.abs() < 1e-6, "still moving at {v}");
+        // measured exactly 0 (the law brakes to v = 0 and holds); the bound (was 1e-6) is 1e-12
+        assert!(v.abs() < 1e-12, "still moving at {v}");
         // the spacing loop (5 rad/s) lags a braking of a by about a / 25 s^-2 = 0.12 m; it
         // ends there, since it never reverses
         let stopped = xp - x;

@@ -892,7 +892,10 @@ mod tests {
             sum2 += (w / 0.5 - 1.0).powi(2);
         }
         let sd = (sum2 / k as f64).sqrt();
-        assert!((sd - 0.02 / 3.0).abs() < 0.0003, "sd {sd}");
+        // measured 0.0066752. Clamped at 3 sigma, sd = 0.02/3 * 0.99750 = 0.0066500; its
+        // standard error over 50 000 draws is sd / sqrt(2k) = 2.1e-5. The bound (was 3e-4, 14
+        // of them) is the clamp's 1.7e-5 plus 4 standard errors, rounded up: 1e-4.
+        assert!((sd - 0.02 / 3.0).abs() < 1e-4, "sd {sd}");
         // another vehicle draws other numbers; no noise without the ratio
         assert_ne!(ReportedOmega::new(&s, 4).measure(0.5, 7), r.measure(0.5, 7));
         s.noise.omega_ratio = 0.0;
@@ -958,6 +961,8 @@ mod tests {
         let now = sent + 20;
         let (px, py) = p.predict(&b, now);
         let truth = errors(now as f64 * h);
+        // measured: 2.3e-6 (x) and 4.6e-7 (y) off; the bound is 9 times the x error, and the
+        // motion it must tell from holding is 0.018 m (below)
         assert!((px - truth.e_x).abs() < 2e-5, "{px} vs {}", truth.e_x);
         assert!((py - truth.e_y).abs() < 2e-5, "{py} vs {}", truth.e_y);
         // and it moved: holding the beacon would be off by the 20 ms of motion
@@ -1031,9 +1036,11 @@ mod tests {
                 };
                 f.receive(Side::Predecessor, &pred);
                 let out = f.step(&SensorSample { step: k, ..sensor });
-                assert!(out.control.u.abs() < 1e-9, "{kind}: u {}", out.control.u);
+                // measured: |u| up to 1.4e-13 (rounding of errors of a platoon at rest on its
+                // targets), omega 0. The bounds (were 1e-9) are 1e-11, 70 times that.
+                assert!(out.control.u.abs() < 1e-11, "{kind}: u {}", out.control.u);
                 assert!(
-                    out.control.omega.abs() < 1e-9,
+                    out.control.omega.abs() < 1e-11,
                     "{kind}: omega {}",
                     out.control.omega
                 );

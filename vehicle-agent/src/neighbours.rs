@@ -361,8 +361,11 @@ mod tests {
             est.update(k, &relative_pose(&me, &pred), 2.8, -0.3);
         }
         let (v, w) = est.value().unwrap();
-        assert!((v - 3.0).abs() < 1e-4, "v {v}");
-        assert!((w - 0.5).abs() < 1e-4, "omega {w}");
+        // measured: v off by 1.5e-8, omega by 1e-15 (the low-pass of tau 0.05 s has had 20
+        // time constants, e^-20 = 2e-9 of the start). The bounds (were 1e-4) are 1e-6: 60 times
+        // the measured v error; an estimate that lags one period (v h / tau = 0.06) fails.
+        assert!((v - 3.0).abs() < 1e-6, "v {v}");
+        assert!((w - 0.5).abs() < 1e-6, "omega {w}");
         // a gap in the samples restarts the estimate
         est.update(5000, &RelativePose::default(), 0.0, 0.0);
         assert!(est.value().is_none());
@@ -378,9 +381,13 @@ mod tests {
         }
         let (pred, me) = pair(1.0);
         let truth = relative_pose(&me, &pred);
-        assert!((p.x - truth.x).abs() < 1e-5, "{} vs {}", p.x, truth.x);
-        assert!((p.y - truth.y).abs() < 1e-5, "{} vs {}", p.y, truth.y);
-        assert!((p.theta - truth.theta).abs() < 1e-9);
+        // measured after 1000 steps: x 1.9e-7, y 8.2e-8, theta 8e-15 off. The position bounds
+        // (were 1e-5) are 2e-6, 10 times the measured x error (a first-order update would be
+        // off by about v omega h t / 2 = 7e-4); theta integrates constant rates, so only the
+        // rounding of 1000 additions (1e-13) is left: 1e-12 (was 1e-9).
+        assert!((p.x - truth.x).abs() < 2e-6, "{} vs {}", p.x, truth.x);
+        assert!((p.y - truth.y).abs() < 2e-6, "{} vs {}", p.y, truth.y);
+        assert!((p.theta - truth.theta).abs() < 1e-12);
     }
 
     #[test]
@@ -400,6 +407,7 @@ mod tests {
         // inside the band: ramp over 100 steps
         let r = c.update(10, Some(&near));
         assert!(r.recoupling && r.q == 0.0);
+        // 50 of 100 steps: 0.5 up to the rounding of one division (1e-16)
         assert!((c.update(60, Some(&near)).q - 0.5).abs() < 1e-12);
         let done = c.update(110, Some(&near));
         assert!(!done.recoupling && !done.decoupled && done.q == 1.0);

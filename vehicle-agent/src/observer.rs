@@ -250,6 +250,9 @@ mod tests {
         // equivalent control needs gamma-hat >= |Delta|), and gamma-hat grows toward it.
         for h in [0.001, 0.002, 0.005] {
             let (err_1s, g) = track(Discretisation::Implicit, true, h, |t| 0.4 * t, 1.0, 20.0);
+            // measured at 1, 2 and 5 ms: 0.004404 after 1 s (the three agree to 1e-6),
+            // 5.39e-5 after 15 s, gamma-hat 0.3870. The bounds are 1.36x and 1.85x the
+            // measured errors; gamma-hat's is |Delta| = 0.4, which it approaches from below.
             assert!(err_1s < 0.006, "h {h}: error after 1 s {err_1s}");
             let (err_15s, _) = track(Discretisation::Implicit, true, h, |t| 0.4 * t, 15.0, 20.0);
             assert!(err_15s < 1e-4, "h {h}: error after 15 s {err_15s}");
@@ -268,8 +271,11 @@ mod tests {
             2.0,
             12.0,
         );
+        // measured: error 0.0390 (under the bound 0.05 of the comment above), gamma-hat
+        // 0.1993. gamma-hat's bound (was 1.0) is max |Delta| = 0.5, as much as the
+        // equivalent control ever needs.
         assert!(err < 0.05, "error {err}");
-        assert!(g < 1.0, "gamma-hat {g}");
+        assert!(g < 0.5, "gamma-hat {g}");
     }
 
     #[test]
@@ -292,6 +298,7 @@ mod tests {
             15.0,
             20.0,
         );
+        // measured: 5.7e-4 frozen (from 2 s), 3.1e-4 adaptive (from 15 s); the bound is 1.75x
         assert!(err < 1e-3, "error {err}");
         assert!(err_adaptive < err, "{err_adaptive} vs {err}");
         assert_eq!(g, 0.01);
@@ -307,7 +314,8 @@ mod tests {
             2.0,
             4.0,
         );
-        assert!(err < 0.05, "error {err}");
+        // measured 0.0083; the bound (was 0.05, 6x) is 0.02, twice that rounded up
+        assert!(err < 0.02, "error {err}");
     }
 
     #[test]
@@ -327,6 +335,9 @@ mod tests {
             }
             gamma_hat
         };
+        // measured: explicit 10.09 at step 2000 and 45.8 at 3999 (still growing: the bounds
+        // 10 and +5 leave 4.6x and 7x), implicit 0.0287 (bound 3.5x) and not changed by one
+        // bit after step 1000 (the check was within 1e-9; it is now equality).
         let explicit = run(Discretisation::Explicit);
         let implicit = run(Discretisation::Implicit);
         assert!(
@@ -340,7 +351,7 @@ mod tests {
             "implicit gamma-hat {}",
             implicit[3999]
         );
-        assert!((implicit[3999] - implicit[1000]).abs() < 1e-9);
+        assert_eq!(implicit[3999], implicit[1000]);
     }
 
     #[test]
