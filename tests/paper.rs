@@ -14,15 +14,19 @@ fn measure(kind: ControllerKind) -> MetricsReport {
 }
 
 #[test]
-fn proposed_reproduces_table_2_within_15_percent_and_beats_c2_and_c3() {
+fn proposed_reproduces_table_2_within_5_percent_and_beats_c2_and_c3() {
     let proposed = measure(ControllerKind::Proposed);
     let paper = 2.7423;
+    // measured 2.8629 (seed 1), +4.40% over the paper's; +4.27% to +4.45% over seeds 1-8 (the
+    // offset is the model's, the noise moves it by 0.2 points). The band (was 15%) is 5%: the
+    // largest measured offset plus three times the spread over the seeds.
     assert!(
-        (proposed.e_xy_mae_cm - paper).abs() <= 0.15 * paper,
+        (proposed.e_xy_mae_cm - paper).abs() <= 0.05 * paper,
         "e_xy MAE {} cm vs the paper's {paper}",
         proposed.e_xy_mae_cm
     );
     assert!(!proposed.diverged && proposed.details.finite);
+    // measured: proposed / C2 = 0.613, proposed / C3 = 0.872 (seeds 1-8 within 0.002)
     for other in [ControllerKind::C2, ControllerKind::C3] {
         let r = measure(other);
         assert!(
@@ -44,12 +48,15 @@ fn table_2_measured_the_papers_way_is_within_5_percent_of_the_paper_for_the_prop
         platoon_model::TruthAlpha::AngularVelocity
     );
     let r = run_and_measure(&s);
-    for (name, ours, paper) in [
-        ("e_xy MAE", r.e_xy_mae_cm, 2.7423),
-        ("e_theta MAE", r.e_theta_mae_deg, 0.4849),
+    // measured over seeds 1-8: e_xy +4.27% to +4.45% (2.8629 cm on seed 1), e_theta +0.77% to
+    // +0.91% (0.4889 deg) over the paper's. e_xy's band is 5% (the largest offset plus three
+    // times the seeds' spread); e_theta's (was 5%) is 2%, twice its largest offset.
+    for (name, ours, paper, band) in [
+        ("e_xy MAE", r.e_xy_mae_cm, 2.7423, 0.05),
+        ("e_theta MAE", r.e_theta_mae_deg, 0.4849, 0.02),
     ] {
         assert!(
-            (ours - paper).abs() <= 0.05 * paper,
+            (ours - paper).abs() <= band * paper,
             "{name}: {ours} vs the paper's {paper}"
         );
     }
@@ -57,9 +64,12 @@ fn table_2_measured_the_papers_way_is_within_5_percent_of_the_paper_for_the_prop
     let mut yaw = s.clone();
     yaw.plant.truth_alpha = platoon_model::TruthAlpha::YawRate;
     let y = run_and_measure(&yaw);
+    // measured over seeds 1-8: e_theta 0.7362-0.7372 times, e_xy 0.045%-0.061% apart. The
+    // e_xy bound (was 1%) is 0.2%, three times the largest measured.
     assert!(y.e_theta_mae_deg < 0.8 * r.e_theta_mae_deg);
-    assert!((y.e_xy_mae_cm - r.e_xy_mae_cm).abs() < 0.01 * r.e_xy_mae_cm);
+    assert!((y.e_xy_mae_cm - r.e_xy_mae_cm).abs() < 0.002 * r.e_xy_mae_cm);
     // most of (41) is the start-up transient: from 5 s on the error is a fraction of it
+    // (measured 0.147-0.148 of it over seeds 1-8; the bound is 1.7 times that)
     assert!(r.e_xy_mae_cm_from_5s < 0.25 * r.e_xy_mae_cm);
 }
 
@@ -101,6 +111,7 @@ fn the_latency_compensated_variant_holds_20_ms_of_v2v_delay_where_the_papers_met
     s.controller.neighbours = platoon_model::NeighbourInfo::Predicted;
     let r = run_and_measure(&s);
     assert!(!r.diverged);
+    // measured 2.760-2.767 cm over seeds 1-8; 3.0 cm is the nominal 2.86 cm plus 5%
     assert!(r.e_xy_mae_cm < 3.0, "{} cm", r.e_xy_mae_cm);
     // it stays coupled: no follower decoupled from its rear neighbour
     assert!(r
@@ -108,13 +119,14 @@ fn the_latency_compensated_variant_holds_20_ms_of_v2v_delay_where_the_papers_met
         .modes
         .iter()
         .all(|m| !m.time_s.contains_key(&platoon_model::Mode::Decoupled)));
-    // and without delay it is the paper's method to within 1%
+    // and without delay it is the paper's method to within 0.5% (measured 0.254%-0.263% over
+    // seeds 1-8; the bound, was 1%, is twice that rounded)
     let mut nominal = paper_sim(ControllerKind::Proposed);
     let base = run_and_measure(&nominal).e_xy_mae_cm;
     nominal.controller.neighbours = platoon_model::NeighbourInfo::Predicted;
     let predicted = run_and_measure(&nominal).e_xy_mae_cm;
     assert!(
-        (predicted - base).abs() < 0.01 * base,
+        (predicted - base).abs() < 0.005 * base,
         "{predicted} vs {base}"
     );
 }
@@ -134,9 +146,11 @@ fn proposed_errors_converge_after_the_disturbance() {
         last = truth.clone();
     });
     assert!(matches!(end, FusedEnd::Completed { steps: 20_000 }));
-    // starting errors are ~1 m; after the curves and the disturbance all are below 5 mm
+    // starting errors are ~1 m; after the curves and the disturbance all are below 3 mm:
+    // measured 0.75 mm (seed 1), 0.75-1.46 mm over seeds 1-8; the bound (was 5 mm) is twice
+    // the largest, rounded up
     assert!(
-        peak_late < 0.005,
+        peak_late < 0.003,
         "largest |e| over the last 2 s: {peak_late} m"
     );
     assert_eq!(last.errors.len(), 6);
@@ -149,6 +163,8 @@ fn mesh_ratio_is_at_most_one_for_every_vehicle_in_the_disturbance_window() {
     assert_eq!(vehicles.len(), 6);
     // the ratio of vehicle i is vehicle i+1's peak over its own: every follower but the tail has
     // one, in x and in y
+    // 1 is the paper's criterion (a disturbance is not amplified down the platoon); measured
+    // largest ratio 0.771-0.799 over seeds 1-8
     let (tail, rest) = vehicles.split_last().unwrap();
     assert_eq!((tail.mesh_ratio_x, tail.mesh_ratio_y), (None, None));
     for v in rest {
@@ -170,6 +186,9 @@ fn previous_vehicle_following_departs_from_the_path_in_curves_where_proposed_doe
             .map(|v| v.path_departure_cm)
             .fold(0.0, f64::max)
     };
+    // measured over seeds 1-8: proposed 1.514-1.524 cm, follow 18.41-18.43 cm, and follow's
+    // tail departs 6.25-6.27 times as far as its first follower. The bounds sit between the
+    // two methods, 1.3x above proposed and 1.8x below follow; the growth 3x is half the measured
     assert!(
         worst(&proposed) < 2.0,
         "proposed departs {} cm",
@@ -195,13 +214,19 @@ fn proposed_stays_bounded_at_1_2_and_5_ms() {
         assert!(!r.diverged && r.details.finite, "dt {dt}: diverged");
         let mae = r.e_xy_mae_cm;
         let base = *base.get_or_insert(mae);
+        // measured over seeds 1-8: 1.0095-1.0114 times the 1 ms error at 2 ms, 1.0491-1.0522 at
+        // 5 ms (README, "Control period"). The bound (was 1.5x) is twice the largest measured
+        // excess, 1 + 2 * 0.052, rounded to 1.1x: a discretisation that loses accuracy at 5 ms
+        // (as the explicit observer does) fails it.
         assert!(
-            mae <= 1.5 * base,
+            mae <= 1.1 * base,
             "dt {dt}: e_xy MAE {mae} cm vs {base} cm at 1 ms"
         );
+        // the largest gamma-hat of any vehicle, seeds 1-8, at 1, 2 and 5 ms: 0.0491-0.0515. The
+        // bound (was 1.0, 19 times that) is twice the largest measured, 0.1.
         for v in &r.details.vehicles {
             let g = v.max_gamma_hat.expect("telemetry");
-            assert!(g.iter().all(|g| *g < 1.0), "dt {dt}: gamma-hat {g:?}");
+            assert!(g.iter().all(|g| *g < 0.1), "dt {dt}: gamma-hat {g:?}");
         }
     }
 }
@@ -223,9 +248,15 @@ fn regression_explicit_observer_discretisation_degrades_where_the_implicit_one_h
             .flatten()
             .fold(0.0, f64::max)
     };
+    // measured over seeds 1-8: the explicit port diverges every time (gamma-hat 197-1323 when
+    // it does), the implicit one holds at 0.050-0.051: 3900-26000 times less. The check was
+    // "diverges, or 10 times the gamma-hat"; it is now both: diverges, and 1000 times (a
+    // quarter of the smallest measured ratio, for other seeds)
+    assert!(!implicit.diverged, "the implicit observer diverged at 5 ms");
     assert!(
-        explicit.diverged || max_gamma(&explicit) > 10.0 * max_gamma(&implicit),
-        "explicit gamma-hat {} vs implicit {}",
+        explicit.diverged && max_gamma(&explicit) > 1000.0 * max_gamma(&implicit),
+        "explicit (diverged {}) gamma-hat {} vs implicit {}",
+        explicit.diverged,
         max_gamma(&explicit),
         max_gamma(&implicit)
     );
@@ -257,10 +288,15 @@ fn paper_experiment_runs_for_every_method_and_the_papers_gains_destabilise_the_c
         match kind {
             // Documented in the README: with the experiment's gains (eta = 3, l = 0.2 m,
             // v = 0.15 m/s) the observer is fast against (lambda + q) v / l = 1.5 1/s and the
-            // coupled loop is unstable; C1 does not blow up within 80 s but is far off.
+            // coupled loop is unstable; C1 is far off. Measured, seeds 1-4: proposed diverges
+            // at 4.1-5.9 s; C1 at 71.3 s with the file's seed 1 (34.5 and 50.7 s with seeds 4
+            // and 3; seed 2 holds the 80 s), e_xy MAE 4339-9355 cm either way: the bound 100
+            // cm is 20 times what a controller that holds measures, and 40 times below C1's.
             ControllerKind::Proposed => assert!(r.diverged, "proposed: {}", r.e_xy_mae_cm),
             ControllerKind::C1 => assert!(r.e_xy_mae_cm > 100.0, "c1: {}", r.e_xy_mae_cm),
             _ => {
+                // measured, seeds 1-4: c2 4.651-4.680, c3 2.854-2.860, follow 2.1406-2.1411 cm;
+                // the bound is twice the largest (c2's 4.68), rounded up to 10 cm
                 assert!(!r.diverged, "{kind} diverged");
                 assert!(r.e_xy_mae_cm < 10.0, "{kind}: {} cm", r.e_xy_mae_cm);
             }
@@ -295,15 +331,21 @@ fn every_method_stays_bounded_and_converged_over_a_600_s_run() {
             matches!(end, FusedEnd::Completed { steps: 600_000 }),
             "{kind}: {end:?}"
         );
+        // measured, seeds 1 and 2: proposed 1.12/1.15, c1 1.12/1.15, c2 1.38/1.24, c3 2.46/1.70,
+        // follow 1.71/1.21 mm (README, "Long runs"). The bound (was 10 mm) is twice the largest,
+        // c3's 2.46 mm, rounded to 5 mm.
         assert!(
-            peak < 0.01,
+            peak < 0.005,
             "{kind}: largest |e| over the last 10 s: {peak} m"
         );
     }
 }
 
 #[test]
-fn the_decay_floor_leaves_the_papers_20_s_runs_unchanged_within_0_1_percent() {
+fn the_decay_floor_leaves_the_papers_20_s_runs_unchanged_bit_for_bit() {
+    // The floor acts from t = 23 s on (README, "Long runs"), after the 20 s: measured, the four
+    // numbers are equal to the last bit for proposed and C1 on seeds 1-8. The check was "within
+    // 0.1%"; it is now equality (any change before 23 s is a regression of the floor).
     for kind in [ControllerKind::Proposed, ControllerKind::C1] {
         let floored = paper_sim(kind);
         assert!(floored.controller.proposed.decay_floor > 0.0);
@@ -316,12 +358,10 @@ fn the_decay_floor_leaves_the_papers_20_s_runs_unchanged_within_0_1_percent() {
             ("e_xy RMSE", a.e_xy_rmse_cm, b.e_xy_rmse_cm),
             ("e_theta RMSE", a.e_theta_rmse_deg, b.e_theta_rmse_deg),
         ] {
-            assert!(
-                (x - y).abs() <= 1e-3 * y,
-                "{kind} {name}: {x} with the floor, {y} as printed"
-            );
+            assert_eq!(x, y, "{kind} {name}: {x} with the floor, {y} as printed");
         }
-        // and Table 2's proposed e_xy MAE stays within 5% of the paper's 2.7423 cm
+        // and Table 2's proposed e_xy MAE stays within 5% of the paper's 2.7423 cm (measured
+        // 2.8629, +4.4%: see `table_2_measured_the_papers_way_...`)
         if kind == ControllerKind::Proposed {
             assert!((a.e_xy_mae_cm - 2.7423).abs() <= 0.05 * 2.7423);
         }
@@ -342,12 +382,19 @@ fn regression_as_printed_the_growing_gain_of_eq_22_and_28_destabilises_the_plato
         let FusedEnd::Diverged { t, .. } = run_fused_with(&s, |_| {}) else {
             panic!("dt {dt}: the literal law ran 70 s");
         };
-        assert!((38.0..60.0).contains(&t), "dt {dt}: diverged at {t} s");
+        // measured over seeds 1-4: 48.6-49.8 s at 1 ms, 48.6-50.1 s at 0.5 ms (seed 1: 48.67
+        // and 49.96 s). The range (was 38-60 s) is 45-55 s: the measured ones with 3.5 s of
+        // room, the spread over the seeds twice over.
+        assert!((45.0..55.0).contains(&t), "dt {dt}: diverged at {t} s");
         at.push(t);
     }
-    assert!((at[0] - at[1]).abs() < 5.0, "diverged at {at:?} s");
+    // measured: the two steps diverge 0.9-1.5 s apart (seeds 1-4); the bound (was 5 s) is 3 s
+    assert!((at[0] - at[1]).abs() < 3.0, "diverged at {at:?} s");
     // C1 (gamma-hat frozen) is destabilised too, later: with the noise on the beacons' angular
-    // velocity it diverges after 60 s; without it, it is left oscillating at the centimetre level
+    // velocity it diverges after 60 s; without it, it is left oscillating at the centimetre level.
+    // Both are seed 1's (measured: diverges at 93.79 s; without the noise the last 10 s peak at
+    // 0.239 m, 24 times the bound). They depend on the seed: seeds 2-4 hold the 100 s with the
+    // noise, and seed 3 diverges at 96.3 s without it.
     let mut s = paper_sim(ControllerKind::C1);
     s.controller.proposed.decay_floor = 0.0;
     s.time.duration = 100.0;
@@ -365,14 +412,18 @@ fn regression_as_printed_the_growing_gain_of_eq_22_and_28_destabilises_the_plato
 #[test]
 fn long_platoons_of_the_proposed_method_diverge_where_c3_and_follow_hold() {
     // The open finding of README "Long platoons": pinned, so that a change that removes it (or
-    // moves it) is seen. 24 followers of the paper scenario: proposed diverges at 5.71 s.
+    // moves it) is seen. 24 followers of the paper scenario: proposed diverges at 6.151 s
+    // (measured, seed 1; README's table still says 5.71 s, from an earlier build). Over seeds
+    // 1-4 it diverges at steps 5339-6624: the range (was 5000..6500, which seed 3 fails) is
+    // that, widened by 5% either side, so that a change acting like another draw of the noise
+    // passes and one that removes the divergence, or moves it by more than the noise does, fails.
     let mut s = paper_sim(ControllerKind::Proposed);
     s.platoon.followers = 24;
     let r = run_and_measure(&s);
     assert!(r.diverged, "24 followers of proposed held the 20 s");
     assert!(
-        (5000..6500).contains(&r.steps),
-        "diverged at step {} (5710 when pinned)",
+        (5000..7000).contains(&r.steps),
+        "diverged at step {} (6151 when pinned)",
         r.steps
     );
     // 14 followers hold, and so do C3 and previous-vehicle following at 24
