@@ -1058,6 +1058,10 @@ fn regression_bench_says_when_the_platoon_diverged_and_over_which_steps_its_rate
         json.to_str().unwrap(),
     ];
     let mut args = common.to_vec();
+    // "step 504" is copied from a run of these arguments (2 followers, seed 1, dt 1 ms, mu =
+    // 1e6): the first step whose truth passes plant::DIVERGENCE_LIMIT_M. Runs are deterministic
+    // (lockstep equals fused bit for bit), so it is pinned exactly; it moves with the observer
+    // (15)-(20) or its gains, the divergence limit, the integrator or the paper scenario.
     // the actuator bounds raised: the unstable observer's commands grow past 1e4 rad/s before
     // the platoon diverges, and the plant would refuse them (docs/AGENT-PROTOCOL.md)
     args.extend(["--set", "controller.observer.mu=1000000"]);

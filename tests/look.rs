@@ -238,6 +238,8 @@ fn info_sums_up_a_recording_like_mcap_info() {
         .sum();
     assert_eq!(info["messages"].as_u64(), Some(total));
     assert_eq!(info["identity"]["followers"], 6);
+    // steps 0 to 19 999 of 1 ms: log times are whole nanoseconds, so 19.999 s to the
+    // rounding of ns to s (1e-15); 1e-9 is one nanosecond
     assert!((info["duration_s"].as_f64().unwrap() - 19.999).abs() < 1e-9);
 }
 

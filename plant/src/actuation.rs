@@ -170,6 +170,9 @@ impl Actuator {
     }
 }
 
+// Tolerances of 1e-15 to 1e-10 below are float error bounds (an ulp of 1 is 2.2e-16) of the
+// few operations between the code's value and the hand-computed one, with room; where a bound
+// is a statistic or copied from a run, its reason is written next to it.
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -253,7 +256,8 @@ mod tests {
             step += 1;
             assert!(braked < 10_000, "never stopped");
         }
-        // v_brake / decel = 1 s of braking
+        // v_brake / decel = 1 s of braking: the count of whole steps is within one step of it
+        // (the last step may stop short), and 2 dt is that step with a step of room
         assert!(
             (braked as f64 * dt - v_brake / decel).abs() < 2.0 * dt,
             "{braked}"

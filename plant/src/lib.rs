@@ -345,6 +345,9 @@ impl Plant {
     }
 }
 
+// Tolerances of 1e-15 to 1e-10 below are float error bounds (an ulp of 1 is 2.2e-16) of the
+// few operations between the code's value and the hand-computed one, with room; where a bound
+// is a statistic or copied from a run, its reason is written next to it.
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -422,6 +422,7 @@ mod tests {
         // mean of 1.1 and 1.2; sample std of the two
         let (x, y, sd) = c[0].points[0];
         assert_eq!(x, 0.001);
+        // the mean and spread of two numbers: a few roundings of values of order 1
         assert!((y - 1.15).abs() < 1e-12 && (sd - 0.05f64.hypot(0.05)).abs() < 1e-12);
         // c2 diverged on both seeds at the last point: no mean there
         assert!(c[1].points[2].1.is_nan());

@@ -195,6 +195,9 @@ impl CurvatureFilter {
     }
 }
 
+// Tolerances: the 1e-12 to 1e-15 bounds are float error bounds of a few operations on values
+// of order 1 (an ulp of 1 is 2.2e-16; sin, cos, atan2 and hypot are within an ulp or two), with
+// 5 to 5000 ulps of room; none is copied from a run.
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -317,6 +320,8 @@ mod tests {
         let l = 0.5;
         let (k, kd, h) = (0.6, 0.8, 1e-6);
         let fd = (arc_angle(l, k + kd * h) - arc_angle(l, k - kd * h)) / (2.0 * h);
+        // central difference: truncation h^2 ~ 1e-12, rounding eps / h = 2e-10; 1e-8 is 50
+        // times the larger
         assert!((arc_angle_rate(l, k, kd) - fd).abs() < 1e-8);
     }
 
@@ -332,6 +337,8 @@ mod tests {
         // after t = tau: 1 - e^-1 exactly (exact discretisation of a held input)
         assert!((out.0 - (1.0 - (-1.0f64).exp())).abs() < 1e-12);
         // the rate is (input - output) / tau
+        // the rate is 3.7 1/s, a quotient by tau = 0.1 of 100 steps' rounded products: 1e-9
+        // is rounding with room (an error of one step, dt / tau = 1%, is 0.037)
         assert!((out.1 - (-1.0f64).exp() / tau).abs() < 1e-9);
     }
 

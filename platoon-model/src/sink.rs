@@ -343,6 +343,8 @@ mod tests {
                 kinds.push((e.step, e.vehicle, e.detail.clone()));
             }
         }
+        // a gap of -0.1 m from differences of positions of order 1 m, and 3 steps of 1 ms:
+        // rounding of a few operations (1e-16), far below a step's 1e-3
         let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
         assert_eq!(kinds.len(), 4, "{kinds:?}");
         assert_eq!(

@@ -141,7 +141,9 @@ mod tests {
             }
         }
         let elapsed = started.elapsed().as_secs_f64();
-        // every event; truth at most once per 20 ms of the wall-clock time the steps took
+        // every event; truth at most once per 20 ms of the wall-clock time the steps took (a
+        // rate limit, so the bound is the wall clock's: 1 + elapsed / 20 ms; a slow machine only
+        // loosens it)
         assert_eq!(events, 1000);
         assert!(truth >= 1, "the first truth message goes out");
         assert!(

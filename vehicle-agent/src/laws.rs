@@ -349,6 +349,9 @@ pub fn stop_and_go(
 #[cfg(test)]
 mod equation_tests;
 
+// Tolerances of 1e-15 to 1e-10 below are float error bounds (an ulp of 1 is 2.2e-16) of the
+// few operations between the code's value and the hand-computed one, with room; where a bound
+// is a statistic or copied from a run, its reason is written next to it.
 #[cfg(test)]
 mod tests {
     use super::*;
