@@ -70,13 +70,18 @@ fn a_middle_vehicle_killed_at_8_s_leaves_the_front_converged_and_the_rear_stoppe
     );
     let truth = json_of(&topics, "/plant/truth");
     assert_eq!(truth.len(), 20_000);
+    // measured (fused, which equals lockstep bit for bit), seeds 1-5: vehicle 1 3.55-3.64 mm,
+    // vehicle 2 1.16-1.20 mm after 12 s (README: "within 0.4 cm"). The bound (was 5 cm) is 8
+    // mm, twice the largest rounded up.
     for v in [1, 2] {
         let worst = worst_error_after(&truth, v, 12.0);
-        assert!(worst < 0.05, "vehicle {v}: {worst} m after 12 s");
+        assert!(worst < 0.008, "vehicle {v}: {worst} m after 12 s");
     }
+    // measured 0.410-0.413 m centre to centre, seeds 1-5 (README: 0.41 m). The bound (was 0.1
+    // m, which two 0.3 m vehicles only reach overlapping) is the vehicle length 0.3 m plus 5 cm.
     let closest = closest_to_predecessor(&truth, 4);
     assert!(
-        closest > 0.1,
+        closest > 0.35,
         "vehicle 4 came within {closest} m of vehicle 3"
     );
     assert_eq!(m["collisions"], 0);
@@ -130,9 +135,11 @@ fn a_stall_is_recorded_alike_twice_equals_fused_and_the_platoon_closes_up_again(
     let steps = steps_of(&a, "/vehicle/2/control");
     assert!(!steps.contains(&9000) && !steps.contains(&9499) && steps.contains(&9500));
     let truth = json_of(&a, "/plant/truth");
+    // measured (fused), seeds 1-5: 0.55-1.23 mm after 15 s, every vehicle (the studies' table
+    // in the README: 0.07-0.09 cm). The bound (was 10 cm) is 3 mm, 2.4 times the largest.
     for v in 1..=6 {
         let worst = worst_error_after(&truth, v, 15.0);
-        assert!(worst < 0.10, "vehicle {v}: {worst} m after 15 s");
+        assert!(worst < 0.003, "vehicle {v}: {worst} m after 15 s");
     }
 }
 
@@ -142,9 +149,11 @@ fn a_20_ms_v2v_delay_switches_the_neighbours_to_latency_safe_modes_and_back() {
     let file = scenario_file("faults/v2v-delay-20ms.toml");
     let (topics, _) = recorded_run(&dir, "delay", &[&file]);
     let truth = json_of(&topics, "/plant/truth");
+    // measured (fused), seeds 1-5: 0.62-3.54 mm after 12 s (vehicles 1 and 2 the largest, 2 s
+    // after the delay ends). The bound (was 10 cm) is 8 mm, 2.3 times the largest.
     for v in 1..=6 {
         let worst = worst_error_after(&truth, v, 12.0);
-        assert!(worst < 0.10, "vehicle {v}: {worst} m after 12 s");
+        assert!(worst < 0.008, "vehicle {v}: {worst} m after 12 s");
     }
     let events = json_of(&topics, "/platoon/events");
     for (v, mode) in [(1, "decoupled"), (3, "predecessor_from_sensor")] {
@@ -184,8 +193,11 @@ fn a_killed_and_restarted_agent_rejoins_within_5_s_and_lockstep_equals_fused() {
     let expected: Vec<u64> = (0..8000).chain(10_000..20_000).collect();
     assert_eq!(steps, expected);
     let truth = json_of(&topics, "/plant/truth");
+    // measured (fused), seeds 1-5: 0.59-0.99 mm after 15 s, and 0.492-0.497 m centre to centre
+    // at the closest. The error bound (was 10 cm) is 2 mm, twice the largest; the distance's is
+    // the vehicle length 0.3 m plus 5 cm.
     let worst = worst_error_after(&truth, 4, 15.0);
-    assert!(worst < 0.10, "vehicle 4: {worst} m after 15 s");
+    assert!(worst < 0.002, "vehicle 4: {worst} m after 15 s");
     assert!(closest_to_predecessor(&truth, 4) > 0.35);
 }
 
@@ -241,11 +253,20 @@ fn a_sensor_dropout_is_dead_reckoned_and_a_noise_burst_is_seen_on_the_sensor_top
             - sensor2[k - 1]["predecessor"]["x"].as_f64().unwrap())
         .abs()
     };
+    // measured (fused), seeds 1-4: quiet 3.0e-5 to 4.2e-5 m (the relative motion in 1 ms),
+    // noisy 0.211-0.250 m (the largest of 500 differences of two N(0, 0.05^2) draws). quiet's
+    // bound (was 0.01) is 1 mm, 24 times the largest measured and 50 times below the burst's
+    // sigma; noisy's is that sigma, 4 times below the smallest measured.
     let quiet = (2900..3000).map(jump).fold(0.0, f64::max);
     let noisy = (3001..3500).map(jump).fold(0.0, f64::max);
-    assert!(quiet < 0.01 && noisy > 0.05, "quiet {quiet}, noisy {noisy}");
+    assert!(
+        quiet < 0.001 && noisy > 0.05,
+        "quiet {quiet}, noisy {noisy}"
+    );
     let truth = json_of(&topics, "/plant/truth");
-    assert!(worst_error_after(&truth, 4, 4.5) < 0.02);
+    // measured (fused), seeds 1-5: 2.8-4.8 mm after 4.5 s; the bound (was 2 cm) is 1 cm, twice
+    // the largest rounded up
+    assert!(worst_error_after(&truth, 4, 4.5) < 0.01);
 }
 
 #[test]

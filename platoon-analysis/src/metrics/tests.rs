@@ -46,6 +46,11 @@ fn truth(
     }
 }
 
+/// The tolerances below are float error bounds, not copied from runs: the metrics of these
+/// hand-built truths are sums of at most a few hundred values of at most 100 cm (rounding at
+/// most a few hundred ulps of 100, 3e-12), so 1e-9 leaves 300 times that; a single ratio or
+/// division gets 1e-12; exact zeros get 0. The circular path's 0.02 cm is the chords' sag
+/// (written there).
 #[track_caller]
 fn assert_close(actual: f64, expected: f64, tolerance: f64) {
     assert!(
