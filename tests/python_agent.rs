@@ -217,8 +217,16 @@ fn the_minimal_example_drives_vehicle_3_of_the_paper_run_as_c3_does() {
     let built_in = lockstep_run(&dir, "built-in", &scenario, "2", None);
     assert_eq!(python["/plant/truth"].len(), 2000);
     let (dp, dth) = truth_difference(&built_in["/plant/truth"], &python["/plant/truth"]);
+    // measured: 0 m and 0 rad, bit for bit (minimal.py does C3's operations in C3's order, on
+    // the same libm); the 1e-6 check names the size of a difference before the exact one
     assert!(dp <= 1e-6 && dth <= 1e-6, "{dp} m, {dth} rad");
-    // vehicle 3 keeps its place: within 0.2 m of its target from 1 s on
+    assert!(
+        built_in["/plant/truth"] == python["/plant/truth"],
+        "not bit for bit: {dp} m, {dth} rad"
+    );
+    // vehicle 3 keeps its place: within 0.2 m of its target from 1 s on (measured, built-in
+    // C3 fused, seeds 1-3: at most 0.117-0.118 m, the end of the start-up transient from ~1 m
+    // errors; the bound is 1.7 times that)
     for row in &python["/plant/truth"][1000..] {
         let s: TruthSample = serde_json::from_slice(row).unwrap();
         let e = s.errors.iter().find(|e| e.id == 3).unwrap();
