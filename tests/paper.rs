@@ -93,8 +93,16 @@ fn every_noise_channel_changes_the_result() {
         let mut s = base.clone();
         change(&mut s);
         let m = run_and_measure(&s).details;
-        assert_ne!(m.e_xy_mae_cm, reference.e_xy_mae_cm, "{name}");
-        assert_ne!(m.e_theta_mae_deg, reference.e_theta_mae_deg, "{name}");
+        // measured relative changes of e_xy / e_theta MAE: velocity 6.0e-3 / 4.9e-3, omega
+        // 9.1e-5 / 4.6e-5, position 1.9e-2 / 1.9e-2, heading 1.5e-2 / 2.5e-2. The check was
+        // `assert_ne` (a change in the last bit passed); it is now 1e-5, a quarter of the
+        // smallest measured change and ten orders above rounding.
+        let change = |a: f64, b: f64| (a / b - 1.0).abs();
+        let (dxy, dth) = (
+            change(m.e_xy_mae_cm, reference.e_xy_mae_cm),
+            change(m.e_theta_mae_deg, reference.e_theta_mae_deg),
+        );
+        assert!(dxy > 1e-5 && dth > 1e-5, "{name}: {dxy}, {dth}");
     }
 }
 
