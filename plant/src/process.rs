@@ -60,13 +60,6 @@ const WAIT_SLICE: Duration = Duration::from_millis(200);
 const JOIN_POLL: Duration = Duration::from_millis(2);
 /// How long the plant waits, after the last join, for the recorder to be connected (its
 /// publishers exist by then: this takes milliseconds).
-/// In lockstep the plant wakes the recorder once every this many steps (and at the end): it
-/// takes the steps waiting in its buffer in one go, instead of being woken at every step or
-/// yielding while it waits. On 2 cores the recorder's wake-ups and yields took as much CPU as
-/// its work (README, "How recording got here"). The recorder's buffer holds far more steps
-/// (`platoon_ipc::collector_buffer`, at least 512), so the plant never waits for it. In real
-/// time it is woken at every step, for the live view.
-pub const RECORDER_BATCH: u64 = 32;
 const RECORDER_TIMEOUT: Duration = Duration::from_secs(10);
 
 fn supervisor_alive(ppid: libc::pid_t) -> bool {
@@ -82,8 +75,6 @@ struct Ports {
     requests: Publisher<Ipc, ProcessRequest, ()>,
     notices: Subscriber<Ipc, SupervisorNotice, ()>,
     tick: Notifier<Ipc>,
-    /// Wakes the recorder: every [`RECORDER_BATCH`] steps in lockstep, every step in real time.
-    recorder: Notifier<Ipc>,
     done: Listener<Ipc>,
     supervise: Notifier<Ipc>,
 }
@@ -112,7 +103,6 @@ impl Ports {
         let requests = open_stream::<ProcessRequest>(node, ns, &topics::REQUESTS, 0)?;
         let notices = open_stream::<SupervisorNotice>(node, ns, &topics::NOTICES, 0)?;
         let tick = open_wake(node, ns, wake::TICK)?;
-        let recorder = open_wake(node, ns, wake::RECORDER)?;
         let supervise = open_wake(node, ns, wake::SUPERVISE)?;
         Ok(Ports {
             sensors,
@@ -122,7 +112,6 @@ impl Ports {
             requests: publisher(&requests, "requests")?,
             notices: subscriber(&notices, ns, &topics::NOTICES, "notices")?,
             tick: ipc("notifier tick", tick.notifier_builder().create())?,
-            recorder: ipc("notifier recorder", recorder.notifier_builder().create())?,
             done,
             supervise: ipc("notifier supervise", supervise.notifier_builder().create())?,
         })
@@ -134,14 +123,11 @@ impl Ports {
         Ok(())
     }
 
-    /// Sends a step's rows to the recorder, and wakes it if `wake` (see [`RECORDER_BATCH`]).
-    fn send_rows(&self, rows: &[PlantRow], wake: bool) -> Result<(), IpcError> {
+    fn send_rows(&self, rows: &[PlantRow]) -> Result<(), IpcError> {
         let sample = ipc("loan rows", self.rows.loan_slice_uninit(rows.len()))?;
         let sample = sample.write_from_fn(|i| rows[i]);
         ipc("send rows", sample.send())?;
-        if wake {
-            ipc("notify recorder", self.recorder.notify())?;
-        }
+        ipc("notify tick", self.tick.notify())?;
         Ok(())
     }
 
@@ -654,8 +640,7 @@ impl PlantRun<'_> {
             let s = ipc("loan event", ports.events.loan_uninit())?;
             ipc("send event", s.write_payload(*w).send())?;
         }
-        let wake = self.pacing == Pacing::Realtime || (k + 1).is_multiple_of(RECORDER_BATCH);
-        ports.send_rows(end_of_step.rows, wake)?;
+        ports.send_rows(end_of_step.rows)?;
         for r in self.plant.received.iter_mut() {
             if self.pacing == Pacing::Lockstep {
                 *r = None;
@@ -684,7 +669,7 @@ impl PlantRun<'_> {
                 ipc("send event", s.write_payload(w).send())?;
             }
         }
-        ports.send_rows(&[self.sched.end_marker(end)], true)?;
+        ports.send_rows(&[self.sched.end_marker(end)])?;
         // before the stop, so that the supervisor takes the agents' exits as the end
         ports.tell(self.sched.step(), 0, RequestKind::Stopping, 0)?;
         let stop = SensorSample {

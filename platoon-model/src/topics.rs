@@ -143,10 +143,9 @@ pub const STREAMS: [Stream; 8] = [
 
 /// Wake-up events (iceoryx2 event services).
 pub mod wake {
-    /// The plant published a step's sensor samples (the agents wake).
+    /// The plant published a step's sensor samples (agents wake) or its record (the recorder
+    /// wakes).
     pub const TICK: &str = "platoon/tick";
-    /// The plant published rows for the recorder (in lockstep every few steps).
-    pub const RECORDER: &str = "platoon/recorder";
     /// An agent published its control, or the supervisor a notice (the plant wakes).
     pub const DONE: &str = "platoon/done";
     /// The plant published a process request (the supervisor wakes).
@@ -204,8 +203,7 @@ pub fn markdown_table() -> String {
         ));
     }
     for (name, what) in [
-        (wake::TICK, "event: plant -> agents"),
-        (wake::RECORDER, "event: plant -> recorder"),
+        (wake::TICK, "event: plant -> agents, recorder"),
         (wake::DONE, "event: agents, supervisor -> plant"),
         (wake::SUPERVISE, "event: plant -> supervisor"),
     ] {

@@ -20,8 +20,8 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use platoon_analysis::MetricsAccumulator;
 use platoon_ipc::{
-    create_node, ipc, open_slice_stream, open_stream, slice_subscriber, subscriber, Ipc, IpcError,
-    RunNamespace,
+    create_node, ipc, open_slice_stream, open_stream, slice_subscriber, subscriber,
+    yields_before_blocking, Ipc, IpcError, RunNamespace,
 };
 use platoon_model::sink::{Fanout, LogLine, NotableEvents, SinkError, StepSink, StepView};
 use platoon_model::topics::{self, wake};
@@ -80,8 +80,7 @@ struct Ports {
     rows_service: Service<[PlantRow]>,
     events_service: Service<EventWire>,
     record_services: Vec<Service<AgentRecord>>,
-    /// The plant's wake-up of the recorder (`wake::RECORDER`).
-    wake: iceoryx2::port::listener::Listener<Ipc>,
+    tick: iceoryx2::port::listener::Listener<Ipc>,
 }
 
 impl Ports {
@@ -232,7 +231,7 @@ pub(crate) fn collect(
     let mut recorder = open_recorder(scenario, run)?;
     let _ = ready.send(());
     let waitset = platoon_ipc::waitset()?;
-    let _guard = ipc("attach wake", waitset.attach_notification(&ports.wake))?;
+    let _guard = ipc("attach tick", waitset.attach_notification(&ports.tick))?;
     let mut metrics = MetricsAccumulator::new(scenario);
     let mut notable = NotableEvents::default();
     let mut c = Collector::new(run.echo_logs, &ports, &waitset, flags, scenario);
@@ -277,7 +276,7 @@ pub(crate) fn collect(
 }
 
 /// The collector's node and its subscribers: the plant's rows and events, every agent's
-/// records, the plant's wake-up of the recorder.
+/// records, the plant's tick.
 fn open_ports(scenario: &Scenario, ns: &RunNamespace) -> Result<(Node<Ipc>, Ports), IpcError> {
     let n = scenario.platoon.followers + 1;
     let node = create_node(ns, "recorder", SignalHandlingMode::Disabled)?;
@@ -290,7 +289,7 @@ fn open_ports(scenario: &Scenario, ns: &RunNamespace) -> Result<(Node<Ipc>, Port
         records.push(subscriber(&f, ns, &topics::RECORD, "recorder records")?);
         record_services.push(f);
     }
-    let wake = platoon_ipc::open_wake(&node, ns, wake::RECORDER)?;
+    let tick = platoon_ipc::open_wake(&node, ns, wake::TICK)?;
     let ports = Ports {
         rows: slice_subscriber(&rows, ns, &topics::PLANT, "recorder rows")?,
         events: subscriber(&events, ns, &topics::EVENTS, "recorder events")?,
@@ -298,7 +297,7 @@ fn open_ports(scenario: &Scenario, ns: &RunNamespace) -> Result<(Node<Ipc>, Port
         rows_service: rows,
         events_service: events,
         record_services,
-        wake: ipc("recorder wake", wake.listener_builder().create())?,
+        tick: ipc("recorder tick", tick.listener_builder().create())?,
     };
     Ok((node, ports))
 }
@@ -340,6 +339,7 @@ struct Collector<'a> {
     /// The vehicles whose records are waited for: their agents joined with a record publisher
     /// (or a record of theirs came since). An agent may leave its records out.
     records_expected: Vec<bool>,
+    max_yields: usize,
     rows: Vec<PlantRow>,
     truth: TruthSample,
     agents: Vec<Option<AgentRecord>>,
@@ -368,6 +368,7 @@ impl<'a> Collector<'a> {
             connected: &flags.connected,
             flags,
             records_expected: vec![false; n],
+            max_yields: yields_before_blocking(),
             rows: Vec::with_capacity(n),
             truth: TruthSample::default(),
             agents: vec![None; n],
@@ -405,12 +406,9 @@ impl<'a> Collector<'a> {
         streams
     }
 
-    /// Blocks (event driven) until the next rows of the plant are here; copies them. It does
-    /// not yield while it waits: the plant wakes it every `plant::process::RECORDER_BATCH`
-    /// steps in lockstep, and it then takes every step that waits in its buffer before it
-    /// blocks again, off the platoon's critical path (its yields cost the chain a third of a
-    /// core on 2 cores).
+    /// Blocks (event driven) until the next rows of the plant are here; copies them.
     fn next_rows(&mut self) -> Result<(), Stop> {
+        let mut yields = 0;
         loop {
             if let Some(s) = ipc("receive rows", self.ports.rows.receive())? {
                 self.rows.clear();
@@ -420,11 +418,16 @@ impl<'a> Collector<'a> {
             if self.abort.load(Ordering::Relaxed) {
                 return Err(Stop::Aborted);
             }
+            if yields < self.max_yields {
+                yields += 1;
+                std::thread::yield_now();
+                continue;
+            }
             ipc(
                 "recorder wait",
                 self.waitset.wait_and_process_once_with_timeout(
                     |_| {
-                        self.ports.wake.try_wait(|_| {}).ok();
+                        self.ports.tick.try_wait(|_| {}).ok();
                         CallbackProgression::Continue
                     },
                     Duration::from_millis(50),
