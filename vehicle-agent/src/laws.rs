@@ -502,7 +502,9 @@ mod tests {
             let (v2, _) = pseudo_variables(x, y, th, lambda);
             assert!((lambda * v2 * th.cos() - x).abs() < 1e-12);
             assert!((lambda * v2 * th.sin() - y).abs() < 1e-12);
-            let _ = v_pse;
+            // at e_theta = 0 the pseudo speed is the projection of (X, Y) / lambda on the
+            // vehicle's axis: X / lambda
+            assert!((v_pse - x / lambda).abs() < 1e-12);
         }
     }
 
