@@ -6,12 +6,14 @@ use crate::args::Mode;
 use crate::error::CliError;
 use crate::event_line::event_line;
 use crate::fused::{diverged_event, run_fused, FusedEnd};
-use crate::runtime::{ProcessOutcome, StreamCount, Unscheduled};
+use crate::live::LiveServer;
+use crate::runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun, StreamCount, Unscheduled};
 use platoon_analysis::{MetricsAccumulator, RunMetrics};
 use platoon_model::sink::{Fanout, NotableEvents, StepSink};
 use platoon_model::{to_step, ControllerKind, EndReason, Event, EventDetail, FaultSpec, Scenario};
 use platoon_recording::{RecordSummary, Recorder};
 use serde::Serialize;
+use std::path::PathBuf;
 use std::time::Instant;
 
 /// A scheduled fault as the metrics JSON reports it.
@@ -267,6 +269,48 @@ impl Stat {
             max: v[n - 1],
         }
     }
+}
+
+/// A process run of `s` for the benches: recorded to `record` (if any), the floor's agents
+/// (`floor`: they answer at once), quiet; an interrupt is an error.
+pub(crate) fn process_run(
+    s: &Scenario,
+    pacing: Pacing,
+    record: Option<PathBuf>,
+    floor: bool,
+) -> Result<ProcessOutcome, CliError> {
+    process_run_live(s, pacing, record, floor, None)
+}
+
+/// [`process_run`], served to `live` as well.
+pub(crate) fn process_run_live(
+    s: &Scenario,
+    pacing: Pacing,
+    record: Option<PathBuf>,
+    floor: bool,
+    live: Option<std::sync::Arc<LiveServer>>,
+) -> Result<ProcessOutcome, CliError> {
+    let run = ProcessRun {
+        pacing,
+        record,
+        scenario_text: s.to_toml(),
+        progress: false,
+        echo_logs: false,
+        floor,
+        live,
+        selection: platoon_recording::TopicSelection::default(),
+        split: platoon_recording::Split::default(),
+    };
+    let out = run_processes(s, &run)?;
+    match out.interrupted {
+        Some(sig) => Err(CliError::Interrupted(sig)),
+        None => Ok(out),
+    }
+}
+
+/// Steps per second of wall-clock time of a process run.
+pub(crate) fn rate(o: &ProcessOutcome) -> f64 {
+    o.metrics.steps as f64 / o.wall_s
 }
 
 #[cfg(test)]

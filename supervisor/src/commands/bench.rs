@@ -9,9 +9,9 @@ use crate::error::{BenchError, CliError, SceneGrowthError};
 use crate::fused::run_fused;
 use crate::live::{LiveRate, LiveServer, DEFAULT_RATE_HZ};
 use crate::live_client::watch_everything;
-use crate::measure::run_and_measure;
+use crate::measure::{process_run, process_run_live, rate, run_and_measure};
 use crate::outputs::{self, write_atomically, Kind, Output};
-use crate::runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun};
+use crate::runtime::Pacing;
 use clap::Args;
 use platoon_model::sink::Fanout;
 use platoon_model::topics::mcap as topic;
@@ -159,44 +159,6 @@ pub struct SceneGrowth {
     pub long_bytes: u64,
     /// `long_bytes / short_bytes`; linear growth gives `long_s / short_s`.
     pub ratio: f64,
-}
-
-fn process_run(
-    s: &Scenario,
-    pacing: Pacing,
-    record: Option<PathBuf>,
-    floor: bool,
-) -> Result<ProcessOutcome, CliError> {
-    process_run_live(s, pacing, record, floor, None)
-}
-
-fn process_run_live(
-    s: &Scenario,
-    pacing: Pacing,
-    record: Option<PathBuf>,
-    floor: bool,
-    live: Option<std::sync::Arc<LiveServer>>,
-) -> Result<ProcessOutcome, CliError> {
-    let run = ProcessRun {
-        pacing,
-        record,
-        scenario_text: s.to_toml(),
-        progress: false,
-        echo_logs: false,
-        floor,
-        live,
-        selection: platoon_recording::TopicSelection::default(),
-        split: platoon_recording::Split::default(),
-    };
-    let out = run_processes(s, &run)?;
-    match out.interrupted {
-        Some(sig) => Err(CliError::Interrupted(sig)),
-        None => Ok(out),
-    }
-}
-
-fn rate(o: &ProcessOutcome) -> f64 {
-    o.metrics.steps as f64 / o.wall_s
 }
 
 /// The longest platoon the paper's proposed method and C1 hold on the paper scenario (README,

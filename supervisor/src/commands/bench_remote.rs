@@ -3,8 +3,8 @@
 //! real time, side by side with the all-local run.
 
 use crate::error::CliError;
-use crate::measure::Stat;
-use crate::runtime::{run_processes, Pacing, ProcessOutcome, ProcessRun};
+use crate::measure::{process_run, rate, Stat};
+use crate::runtime::{Pacing, ProcessOutcome};
 use platoon_model::Scenario;
 use serde::Serialize;
 
@@ -34,25 +34,6 @@ pub struct RemoteRealtime {
     pub misses: Stat,
     pub local_miss_rate: Stat,
     pub local_misses: Stat,
-}
-
-fn process_run(s: &Scenario, pacing: Pacing) -> Result<ProcessOutcome, CliError> {
-    let run = ProcessRun {
-        pacing,
-        record: None,
-        scenario_text: s.to_toml(),
-        progress: false,
-        echo_logs: false,
-        floor: false,
-        live: None,
-        selection: platoon_recording::TopicSelection::default(),
-        split: platoon_recording::Split::default(),
-    };
-    let out = run_processes(s, &run)?;
-    match out.interrupted {
-        Some(sig) => Err(CliError::Interrupted(sig)),
-        None => Ok(out),
-    }
 }
 
 /// A loopback port nobody listens on now.
@@ -101,7 +82,7 @@ fn with_remote_agent(
             source,
         })
     })?;
-    let out = process_run(&remote, pacing);
+    let out = process_run(&remote, pacing, None, false);
     let _ = agent.kill();
     let _ = agent.wait();
     out
@@ -115,11 +96,10 @@ pub fn remote_bench(
     repeats: usize,
     realtime_s: f64,
 ) -> Result<RemoteBench, CliError> {
-    let rate = |o: &ProcessOutcome| o.metrics.steps as f64 / o.wall_s;
     let (mut remote, mut local) = (vec![], vec![]);
     for _ in 0..repeats {
         remote.push(rate(&with_remote_agent(base, vehicle, Pacing::Lockstep)?));
-        local.push(rate(&process_run(base, Pacing::Lockstep)?));
+        local.push(rate(&process_run(base, Pacing::Lockstep, None, false)?));
     }
     let realtime = if realtime_s > 0.0 {
         let mut s = base.clone();
@@ -132,7 +112,11 @@ pub fn remote_bench(
                     .metrics
                     .deadline_misses as f64,
             );
-            l.push(process_run(&s, Pacing::Realtime)?.metrics.deadline_misses as f64);
+            l.push(
+                process_run(&s, Pacing::Realtime, None, false)?
+                    .metrics
+                    .deadline_misses as f64,
+            );
         }
         let rate_of = |v: &[f64]| Stat::of(&v.iter().map(|m| m / slots).collect::<Vec<_>>());
         Some(RemoteRealtime {
