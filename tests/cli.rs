@@ -382,22 +382,32 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, (String, Vec<u8>)> {
     out
 }
 
-/// Runs `platoon ARGS` in `cwd`; expects exit 2 within a few seconds (before any run), every
-/// needle in stderr, no panic, and `cwd` exactly as it was.
+/// Runs `platoon ARGS` in `cwd`; expects exit 2 before any run, every needle in stderr, no
+/// panic, and `cwd` exactly as it was.
+///
+/// "Before any run" is checked by what a run prints, not by the wall clock (a loaded host makes
+/// any time bound flaky): a run announces itself on stderr with `platoon: <scenario> (...)`
+/// before its first step and prints its summary on stdout; a refusal prints neither. That no
+/// process is started is `processes.rs`'s `bad_input_starts_no_process_and_leaves_nothing_behind`.
 fn refused_in(cwd: &Path, args: &[&str], needles: &[&str]) {
     let before = snapshot(cwd);
-    let started = Instant::now();
-    let o = Command::new(env!("CARGO_BIN_EXE_platoon"))
+    let mut child = Command::new(env!("CARGO_BIN_EXE_platoon"))
         .args(args)
         .current_dir(cwd)
-        .output()
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
         .expect("run platoon");
+    // a hang guard only: a refusal takes milliseconds, a loaded host can make it seconds
+    common::wait_with_timeout(&mut child, Duration::from_secs(120));
+    let o = child.wait_with_output().expect("the refusal's output");
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert!(o.stdout.is_empty(), "{args:?} printed a run's output");
     assert!(
-        started.elapsed() < Duration::from_secs(5),
-        "{args:?} was refused only after {:?}",
-        started.elapsed()
+        !err.lines()
+            .any(|l| l.starts_with("platoon: ") && l.contains(", mode ")),
+        "{args:?} started a run before it was refused: {err}"
     );
     for n in needles {
         assert!(err.contains(n), "{args:?}: `{n}` not in: {err}");

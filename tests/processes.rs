@@ -328,11 +328,14 @@ fn sigkill_of_the_supervisor_leaves_no_orphans() {
     let (mut child, kids) = start_long_run(&out, 3);
     child.0.kill().unwrap();
     child.0.wait().unwrap();
-    let deadline = Instant::now() + Duration::from_millis(1500);
+    // The children learn of the death from the kernel (the parent-death signal) and exit within
+    // milliseconds on an idle host; the bound is a hang guard that a loaded host cannot break,
+    // not a claim about how fast (an orphan would live on forever).
+    let deadline = Instant::now() + Duration::from_secs(60);
     while kids.iter().any(|k| alive(*k)) {
         assert!(
             Instant::now() < deadline,
-            "children still alive 1.5 s after the supervisor died: {:?}",
+            "children still alive 60 s after the supervisor died: {:?}",
             kids.iter().filter(|k| alive(**k)).collect::<Vec<_>>()
         );
         std::thread::sleep(Duration::from_millis(20));
@@ -601,9 +604,11 @@ fn in_real_time_a_stopped_agent_misses_alone_while_the_others_keep_their_pace() 
             misses(v)
         );
     }
-    // and the clock did not stop with it
+    // and the clock did not stop with it: a real-time run is never faster than its steps (3 s);
+    // a clock held by the stopped agent would never reach step 3000 (checked above). No upper
+    // bound on the wall time: a loaded host stretches the start and the end.
     let wall = m["wall_s"].as_f64().unwrap();
-    assert!((3.0..8.0).contains(&wall), "{wall} s");
+    assert!(wall >= 3.0, "{wall} s");
 }
 
 #[test]
