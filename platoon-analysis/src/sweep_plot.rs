@@ -1,8 +1,11 @@
 //! The plots of a parameter sweep: each metric against the first varied key, one curve per
 //! controller (and per value of the other varied keys), the mean over the seeds with a bar of
-//! +- one standard deviation; diverged runs are left out of the means and get a plot of
-//! their own (the fraction of the seeds that diverged). Without a varied key the x axis is
-//! the seed. PNG, drawn with plotters and the bundled DejaVu Sans font.
+//! +- one standard deviation; diverged runs are left out of the means and get two plots of
+//! their own: the fraction of the seeds that diverged, and when they diverged (the mean
+//! simulated time over the seeds that did; a point where every seed held is left out). With
+//! `--vary platoon.followers=...` the second is the divergence time against platoon length, one
+//! curve per method. Without a varied key the x axis is the seed. PNG, drawn with plotters and
+//! the bundled DejaVu Sans font.
 
 use crate::sweep_table::{Group, Sweep, PLOTTED_METRICS, SWEEP_METRICS};
 use plotters::coord::types::RangedCoordf64;
@@ -65,9 +68,33 @@ fn curve_label(sweep: &Sweep, g: &Group) -> String {
     s
 }
 
-/// The curves of metric `m` (an index into [`SWEEP_METRICS`]), or of the fraction of diverged
-/// runs with `m = None`.
-pub fn curves(sweep: &Sweep, m: Option<usize>) -> (XAxis, Vec<Curve>) {
+/// What a sweep plot's curves show per point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quantity {
+    /// Metric `m` (an index into [`SWEEP_METRICS`]) over the runs that did not diverge.
+    Metric(usize),
+    /// The fraction of the runs that diverged.
+    DivergedFraction,
+    /// The simulated time at which the runs that diverged did [s] (NaN where none did).
+    DivergedAt,
+}
+
+/// The mean and the sample standard deviation of `values` (NaN, 0 for none; 0 spread for one).
+fn mean_std(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    if values.is_empty() {
+        return (f64::NAN, 0.0);
+    }
+    let mean = values.iter().sum::<f64>() / n;
+    if values.len() < 2 {
+        return (mean, 0.0);
+    }
+    let var = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, var.sqrt())
+}
+
+/// The curves of `q` against the first varied key.
+pub fn curves(sweep: &Sweep, q: Quantity) -> (XAxis, Vec<Curve>) {
     let axis = x_axis(sweep);
     let mut out: Vec<Curve> = Vec::new();
     let mut push =
@@ -80,19 +107,29 @@ pub fn curves(sweep: &Sweep, m: Option<usize>) -> (XAxis, Vec<Curve>) {
         };
     if sweep.keys.is_empty() {
         for r in &sweep.rows {
-            let y = match m {
-                Some(m) if !r.diverged => r.metrics[m],
-                Some(_) => f64::NAN,
-                None => f64::from(u8::from(r.diverged)),
+            let y = match q {
+                Quantity::Metric(m) if !r.diverged => r.metrics[m],
+                Quantity::Metric(_) => f64::NAN,
+                Quantity::DivergedFraction => f64::from(u8::from(r.diverged)),
+                Quantity::DivergedAt => r.diverged_at_s.unwrap_or(f64::NAN),
             };
             push(r.controller.clone(), (r.seed as f64, y, 0.0));
         }
     } else {
         for g in sweep.groups() {
             let x = x_of(&axis, &g.params[0]);
-            let (y, sd) = match m {
-                Some(m) => (g.stats[m].mean, g.stats[m].std),
-                None => (g.diverged as f64 / g.runs.max(1) as f64, 0.0),
+            let (y, sd) = match q {
+                Quantity::Metric(m) => (g.stats[m].mean, g.stats[m].std),
+                Quantity::DivergedFraction => (g.diverged as f64 / g.runs.max(1) as f64, 0.0),
+                Quantity::DivergedAt => {
+                    let times: Vec<f64> = sweep
+                        .rows
+                        .iter()
+                        .filter(|r| r.params == g.params && r.controller == g.controller)
+                        .filter_map(|r| r.diverged_at_s)
+                        .collect();
+                    mean_std(&times)
+                }
             };
             push(curve_label(sweep, &g), (x, y, sd));
         }
@@ -349,27 +386,36 @@ pub fn plot_files() -> Vec<String> {
     SWEEP_METRICS[..PLOTTED_METRICS]
         .iter()
         .map(|m| format!("{}.png", m.key))
-        .chain(std::iter::once("diverged.png".to_string()))
+        .chain(["diverged.png".to_string(), "diverged_at.png".to_string()])
         .collect()
 }
 
-/// Every plot of a sweep: `(file name, PNG bytes)`, one per plotted metric and one of the
-/// fraction of diverged runs.
+/// Every plot of a sweep: `(file name, PNG bytes)`, one per plotted metric, one of the
+/// fraction of diverged runs and one of when they diverged.
 pub fn sweep_plots(sweep: &Sweep) -> Result<Vec<(String, Vec<u8>)>, SweepPlotError> {
     let mut out = Vec::new();
     for (m, metric) in SWEEP_METRICS[..PLOTTED_METRICS].iter().enumerate() {
-        let (axis, c) = curves(sweep, Some(m));
+        let (axis, c) = curves(sweep, Quantity::Metric(m));
         let title = format!("{}: {}", sweep.scenario, metric.label);
         out.push((
             format!("{}.png", metric.key),
             line_plot_png(&title, &axis, metric.label, &c)?,
         ));
     }
-    let (axis, c) = curves(sweep, None);
+    let (axis, c) = curves(sweep, Quantity::DivergedFraction);
     let title = format!("{}: runs that diverged", sweep.scenario);
     out.push((
         "diverged.png".into(),
         line_plot_png(&title, &axis, "fraction of the seeds diverged", &c)?,
+    ));
+    let (axis, c) = curves(sweep, Quantity::DivergedAt);
+    let title = format!(
+        "{}: when the runs diverged (a point where all held is left out)",
+        sweep.scenario
+    );
+    out.push((
+        "diverged_at.png".into(),
+        line_plot_png(&title, &axis, "diverged at [s] (simulated)", &c)?,
     ));
     Ok(out)
 }
@@ -391,7 +437,7 @@ mod tests {
                         seed,
                         params: keys.iter().map(|_| v.to_string()).collect(),
                         diverged: i == 2 && j == 1,
-                        diverged_at_s: None,
+                        diverged_at_s: (i == 2 && j == 1).then_some(seed as f64 + 3.0),
                         metrics: vec![e; SWEEP_METRICS.len()],
                         wall_s: 0.0,
                     });
@@ -413,7 +459,7 @@ mod tests {
     #[test]
     fn one_curve_per_controller_of_the_seed_means_against_the_varied_key() {
         let s = sweep(&["time.dt"], &["0.001", "0.002", "0.005"]);
-        let (axis, c) = curves(&s, Some(0));
+        let (axis, c) = curves(&s, Quantity::Metric(0));
         assert_eq!(axis.label, "time.dt");
         assert_eq!(axis.categories, None);
         assert_eq!(c.len(), 2);
@@ -426,9 +472,16 @@ mod tests {
         assert!((y - 1.15).abs() < 1e-12 && (sd - 0.05f64.hypot(0.05)).abs() < 1e-12);
         // c2 diverged on both seeds at the last point: no mean there
         assert!(c[1].points[2].1.is_nan());
-        let (_, d) = curves(&s, None);
+        let (_, d) = curves(&s, Quantity::DivergedFraction);
         assert_eq!(d[1].points[2].1, 1.0);
         assert_eq!(d[0].points[2].1, 0.0);
+        // c2 diverged at 4 s (seed 1) and 5 s (seed 2) at the last point; nothing else did
+        let (_, t) = curves(&s, Quantity::DivergedAt);
+        let (x, y, sd) = t[1].points[2];
+        assert_eq!((x, y), (0.005, 4.5));
+        assert!((sd - 0.5f64.sqrt()).abs() < 1e-12, "{sd}");
+        assert!(t[0].points.iter().all(|p| p.1.is_nan()));
+        assert!(t[1].points[..2].iter().all(|p| p.1.is_nan()));
     }
 
     #[test]
@@ -437,14 +490,14 @@ mod tests {
             &["controller.observer.discretisation"],
             &["implicit", "explicit"],
         );
-        let (axis, c) = curves(&s, Some(1));
+        let (axis, c) = curves(&s, Quantity::Metric(1));
         assert_eq!(
             axis.categories,
             Some(vec!["implicit".to_string(), "explicit".to_string()])
         );
         assert_eq!(c[0].points[1].0, 1.0);
         let s = sweep(&[], &["x"]);
-        let (axis, c) = curves(&s, Some(0));
+        let (axis, c) = curves(&s, Quantity::Metric(0));
         assert_eq!(axis.label, "seed");
         assert_eq!(
             c[0].points.iter().map(|p| p.0).collect::<Vec<_>>(),

@@ -33,7 +33,7 @@ impl Mode {
 }
 
 /// Options that shape the scenario.
-#[derive(Debug, Clone, Args)]
+#[derive(Debug, Clone, Default, Args)]
 pub struct ScenarioArgs {
     /// Scenario TOML file, read on top of the built-in paper-sim scenario.
     pub scenario: Option<PathBuf>,

@@ -11,6 +11,26 @@ pub const MAX_RUNS: usize = 100_000;
 const MAX_VALUES: usize = 10_000;
 /// The pseudo-key of `--vary` that varies a fault added to the run.
 pub const FAULT_KEY: &str = "fault";
+/// The pseudo-keys of `--vary` that switch a part of the scenario off (`off`) or leave it as
+/// the scenario has it (`on`): `noise=on,off` (off: every ratio and sigma of `[noise]` 0),
+/// `disturbances=on,off` (off: `disturbances = []`). With the key, what `off` overrides.
+pub const SWITCH_KEYS: [(&str, &[&str]); 2] = [
+    (
+        "noise",
+        &[
+            "noise.velocity_ratio=0.0",
+            "noise.omega_ratio=0.0",
+            "noise.relative_position_sigma=0.0",
+            "noise.relative_heading_sigma=0.0",
+        ],
+    ),
+    ("disturbances", &["disturbances=[]"]),
+];
+
+/// What `off` of a switch key overrides; `None` for any other key.
+fn switch_of(key: &str) -> Option<&'static [&'static str]> {
+    SWITCH_KEYS.iter().find(|(k, _)| *k == key).map(|(_, o)| *o)
+}
 
 /// One `--vary`: a key and its values (TOML text).
 #[derive(Debug, Clone, PartialEq)]
@@ -136,6 +156,14 @@ pub fn parse_vary(spec: &str) -> Result<Vary, CliError> {
     if let Some(i) = values.iter().position(String::is_empty) {
         return Err(bad(spec, format!("VALUES: value {} is empty", i + 1)));
     }
+    if switch_of(key).is_some() {
+        if let Some(v) = values.iter().find(|v| !matches!(v.as_str(), "on" | "off")) {
+            return Err(bad(
+                spec,
+                format!("VALUES: `{key}` is switched `on` or `off`, got `{v}`"),
+            ));
+        }
+    }
     Ok(Vary {
         spec: spec.to_string(),
         key: key.to_string(),
@@ -210,15 +238,22 @@ pub fn build_grid(
             .zip(&index)
             .map(|(v, &i)| v.values[i].clone())
             .collect();
-        let overrides: Vec<Override> = varies
-            .iter()
-            .zip(&params)
-            .filter(|(v, _)| v.key != FAULT_KEY)
-            .map(|(v, value)| Override {
-                origin: format!("--vary `{}` (value {value})", v.spec),
-                spec: format!("{}={value}", v.key),
-            })
-            .collect();
+        let mut overrides: Vec<Override> = Vec::new();
+        for (v, value) in varies.iter().zip(&params) {
+            let origin = format!("--vary `{}` (value {value})", v.spec);
+            match switch_of(&v.key) {
+                _ if v.key == FAULT_KEY => {}
+                Some(off) if value == "off" => overrides.extend(off.iter().map(|spec| Override {
+                    origin: origin.clone(),
+                    spec: (*spec).to_string(),
+                })),
+                Some(_) => {}
+                None => overrides.push(Override {
+                    origin,
+                    spec: format!("{}={value}", v.key),
+                }),
+            }
+        }
         let mut scenario = base.resolve_with(&overrides)?;
         for (v, value) in varies.iter().zip(&params) {
             if v.key != FAULT_KEY || value == "none" {
@@ -285,6 +320,49 @@ mod tests {
         assert_eq!(values("controller.kind=c2"), ["c2"]);
         let f = parse_vary("fault=none;v2v:3@5+2,loss=0.3").unwrap();
         assert_eq!((f.key.as_str(), f.values.len()), ("fault", 2));
+    }
+
+    #[test]
+    fn noise_and_disturbances_switched_off_zero_every_noise_and_leave_no_disturbance() {
+        let base = ScenarioArgs::default();
+        let varies = [
+            parse_vary("noise=on,off").unwrap(),
+            parse_vary("disturbances=off,on").unwrap(),
+        ];
+        let jobs = build_grid(&base, &varies, &[], None).unwrap();
+        let paper = base.resolve_with(&[]).unwrap();
+        assert!(paper.noise.velocity_ratio > 0.0 && !paper.disturbances.is_empty());
+        let params: Vec<_> = jobs.iter().map(|j| j.params.join(" ")).collect();
+        assert_eq!(params, ["on off", "on on", "off off", "off on"]);
+        for j in &jobs {
+            let n = &j.scenario.noise;
+            let noise = [
+                n.velocity_ratio,
+                n.omega_ratio,
+                n.relative_position_sigma,
+                n.relative_heading_sigma,
+            ];
+            if j.params[0] == "on" {
+                assert_eq!(*n, paper.noise);
+            } else {
+                assert_eq!(noise, [0.0; 4]);
+            }
+            if j.params[1] == "on" {
+                assert_eq!(j.scenario.disturbances, paper.disturbances);
+            } else {
+                assert!(j.scenario.disturbances.is_empty());
+            }
+            // nothing else moves
+            let mut same = j.scenario.clone();
+            same.noise = paper.noise.clone();
+            same.disturbances = paper.disturbances.clone();
+            assert_eq!(same, paper);
+        }
+        let e = parse_vary("noise=on,0").unwrap_err().to_string();
+        assert!(
+            e.contains("`noise` is switched `on` or `off`, got `0`"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -45,7 +45,8 @@ pub struct SweepArgs {
     pub scenario: ScenarioArgs,
     /// A key and its values: `KEY=V1,V2,...` (TOML values, as `--set` takes them) or
     /// `KEY=START:STOP:STEP` (STOP included). Repeatable: the grid is the product, the first
-    /// key is the x axis of the plots. `fault=SPEC;SPEC;...` varies a fault (`none`: no fault).
+    /// key is the x axis of the plots. `fault=SPEC;SPEC;...` varies a fault (`none`: no fault);
+    /// `noise=on,off` and `disturbances=on,off` switch every noise / disturbance off or leave it.
     #[arg(long = "vary", value_name = "KEY=VALUES")]
     pub vary: Vec<String>,
     /// Comma-separated methods [default: the scenario's].
