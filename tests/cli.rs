@@ -399,7 +399,7 @@ fn refused_in(cwd: &Path, args: &[&str], needles: &[&str]) {
         .spawn()
         .expect("run platoon");
     // a hang guard only: a refusal takes milliseconds, a loaded host can make it seconds
-    common::wait_with_timeout(&mut child, Duration::from_secs(120));
+    common::wait_with_timeout(&mut child, common::HANG_GUARD);
     let o = child.wait_with_output().expect("the refusal's output");
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
@@ -609,7 +609,7 @@ fn regression_a_second_run_on_the_same_out_exits_2_and_the_first_recording_is_un
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(20);
+    let deadline = Instant::now() + common::HANG_GUARD;
     while !dir.path(".x.mcap.lock").exists() {
         assert!(Instant::now() < deadline, "the first run took no lock");
         std::thread::sleep(Duration::from_millis(20));

@@ -202,7 +202,7 @@ fn the_live_view_serves_plant_truth_valid_against_its_schema_to_a_foxglove_webso
         said.contains("200 messages on /plant/truth, all valid"),
         "{said}"
     );
-    let status = wait_with_timeout(&mut child.0, Duration::from_secs(60));
+    let status = wait_with_timeout(&mut child.0, HANG_GUARD);
     assert_eq!(status.code(), Some(0));
 }
 
@@ -233,7 +233,7 @@ fn sigint_to_the_process_group_mid_run_finishes_a_readable_recording_and_leaves_
     unsafe {
         libc::kill(-(pid as libc::pid_t), libc::SIGINT);
     }
-    let status = wait_with_timeout(&mut child.0, Duration::from_secs(15));
+    let status = wait_with_timeout(&mut child.0, HANG_GUARD);
     assert_eq!(status.code(), Some(130), "exit status {status:?}");
     for k in &kids {
         assert!(!alive(*k), "child {k} survived");
@@ -260,7 +260,7 @@ fn regression_sighup_of_a_lockstep_run_finishes_the_recording_and_leaves_nothing
     unsafe {
         libc::kill(-(pid as libc::pid_t), libc::SIGHUP);
     }
-    let status = wait_with_timeout(&mut child.0, Duration::from_secs(15));
+    let status = wait_with_timeout(&mut child.0, HANG_GUARD);
     assert_eq!(
         status.code(),
         Some(128 + libc::SIGHUP),
@@ -291,7 +291,7 @@ fn regression_fused_mode_finishes_its_recording_on_sigint_sigterm_and_sighup() {
                 .stderr(Stdio::piped()),
         );
         // the run is under way once its partial recording grew past its first chunk
-        let deadline = Instant::now() + Duration::from_secs(20);
+        let deadline = Instant::now() + HANG_GUARD;
         loop {
             let size = partials_of(&out)
                 .first()
@@ -307,7 +307,7 @@ fn regression_fused_mode_finishes_its_recording_on_sigint_sigterm_and_sighup() {
         unsafe {
             libc::kill(child.pid() as libc::pid_t, sig);
         }
-        let status = wait_with_timeout(&mut child.0, Duration::from_secs(15));
+        let status = wait_with_timeout(&mut child.0, HANG_GUARD);
         assert_eq!(status.code(), Some(128 + sig), "signal {sig}: {status:?}");
         let bytes = std::fs::read(&out).expect("the recording under its final name");
         let summary = mcap::Summary::read(&bytes)
@@ -384,7 +384,7 @@ fn run_and_act(
             .stderr(Stdio::piped()),
     );
     let pid = child.pid();
-    let deadline = Instant::now() + Duration::from_secs(20);
+    let deadline = Instant::now() + HANG_GUARD;
     let kids = loop {
         let kids = children_of(pid);
         if kids.len() == followers + 2 {
@@ -407,7 +407,7 @@ fn run_and_act(
         out
     });
     let _ = se.read_to_end(&mut err);
-    let status = wait_with_timeout(&mut child.0, Duration::from_secs(120));
+    let status = wait_with_timeout(&mut child.0, HANG_GUARD);
     let output = std::process::Output {
         status,
         stdout: reader.join().unwrap(),
@@ -723,7 +723,7 @@ fn bad_input_starts_no_process_and_leaves_nothing_behind() {
         .spawn()
         .unwrap();
     let pid = child.id();
-    let status = wait_with_timeout(&mut child, Duration::from_secs(10));
+    let status = wait_with_timeout(&mut child, HANG_GUARD);
     assert_eq!(status.code(), Some(2));
     assert!(children_of(pid).is_empty());
     assert!(leftovers_of(pid).is_empty());

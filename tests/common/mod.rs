@@ -178,7 +178,7 @@ fn run_unchecked(args: &[&str]) -> Output {
             .stdout(Stdio::piped())
             .stderr(Stdio::piped()),
     );
-    let status = wait_with_timeout(&mut child.0, Duration::from_secs(120));
+    let status = wait_with_timeout(&mut child.0, HANG_GUARD);
     let mut out = Vec::new();
     let mut err = Vec::new();
     use std::io::Read;
@@ -332,7 +332,7 @@ pub fn start_long_run(out: &Path, followers: usize) -> (Group, Vec<u32>) {
             .stderr(Stdio::piped()),
     );
     let pid = child.pid();
-    let deadline = Instant::now() + Duration::from_secs(20);
+    let deadline = Instant::now() + HANG_GUARD;
     loop {
         let kids = children_of(pid);
         if kids.len() == followers + 2 {
@@ -347,6 +347,12 @@ pub fn start_long_run(out: &Path, followers: usize) -> (Group, Vec<u32>) {
         std::thread::sleep(Duration::from_millis(20));
     }
 }
+
+/// How long a test waits for a run (or its start) before it calls it a hang. A hang guard, not
+/// a speed claim: on an idle host the longest of these runs takes a few seconds, but beside two
+/// busy loops and a build (`scripts/loaded-suite.sh`) a recorded 20 s lockstep run took over
+/// 180 s, every step a chain of wake-ups that each wait for a core. Speed is `platoon bench`'s.
+pub const HANG_GUARD: Duration = Duration::from_secs(900);
 
 pub fn wait_with_timeout(child: &mut Child, timeout: Duration) -> std::process::ExitStatus {
     let deadline = Instant::now() + timeout;
@@ -506,7 +512,7 @@ pub fn run_with_pid(args: &[&str]) -> (Output, u32) {
         let _ = err_pipe.read_to_end(&mut b);
         b
     });
-    let status = wait_with_timeout(&mut child.0, Duration::from_secs(180));
+    let status = wait_with_timeout(&mut child.0, HANG_GUARD);
     let output = Output {
         status,
         stdout: out_reader.join().unwrap(),
