@@ -225,6 +225,11 @@ impl Plant {
         &self.states
     }
 
+    /// The states of (1), to be changed in place (the linear analysis perturbs them).
+    pub fn states_mut(&mut self) -> &mut [VehicleState] {
+        &mut self.states
+    }
+
     /// The angular velocity omega_i of (1) of vehicle `i` at t_k: the input of the last
     /// interval at the interval's end (omega(0) before the first), without the disturbance
     /// delta_omega; 0 for a vehicle held at a standstill.

@@ -88,7 +88,7 @@ pub struct StepEnd<'a> {
 }
 
 /// The platoon's step schedule (see the module docs).
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct StepSchedule {
     plant: Plant,
     faults: FaultSchedule,
@@ -181,6 +181,12 @@ impl StepSchedule {
 
     pub fn plant(&self) -> &Plant {
         &self.plant
+    }
+
+    /// The plant, to be changed in place between two steps (the linear analysis perturbs its
+    /// states).
+    pub fn plant_mut(&mut self) -> &mut Plant {
+        &mut self.plant
     }
 
     /// The sensor samples of step 0 for the announcement round before it (phase `Announce`).

@@ -193,6 +193,11 @@ impl CurvatureFilter {
     pub fn value(&self) -> f64 {
         self.value
     }
+
+    /// Sets the filtered curvature (the linear analysis perturbs it).
+    pub fn set_value(&mut self, value: f64) {
+        self.value = value;
+    }
 }
 
 // Tolerances: the 1e-12 to 1e-15 bounds are float error bounds of a few operations on values

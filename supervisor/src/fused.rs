@@ -181,7 +181,11 @@ impl<F: FnMut(&StepView<'_>)> StepSink for Observe<F> {
 
 /// Every beacon that was `sent` reaches the agents of the neighbours (a dead agent receives
 /// nothing; a stalled one holds them, like its V2V ring).
-fn deliver(agents: &mut [Option<VehicleAgent>], beacons: &[platoon_model::Beacon], sent: &[bool]) {
+pub(crate) fn deliver(
+    agents: &mut [Option<VehicleAgent>],
+    beacons: &[platoon_model::Beacon],
+    sent: &[bool],
+) {
     let n = agents.len();
     for v in 0..n {
         if !sent[v] {

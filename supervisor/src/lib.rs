@@ -11,6 +11,7 @@ mod console;
 mod error;
 mod event_line;
 mod fused;
+pub mod linear;
 mod live;
 mod live_client;
 mod look;

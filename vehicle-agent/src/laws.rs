@@ -175,6 +175,17 @@ impl ProposedLaw {
     }
 }
 
+impl ProposedLaw {
+    /// The three channels' observers (x, y, theta) of (15)-(20).
+    pub fn observers(&self) -> &[Aismdob; 3] {
+        &self.observers
+    }
+
+    pub fn observers_mut(&mut self) -> &mut [Aismdob; 3] {
+        &mut self.observers
+    }
+}
+
 impl PlatoonController for ProposedLaw {
     fn control(&mut self, k: &FollowerStep, tm: &mut ObserverTelemetry) -> Command {
         let g = &self.gains;

@@ -84,6 +84,7 @@ mod equation_tests;
 #[cfg(test)]
 mod golden;
 mod laws;
+mod linear_state;
 mod neighbours;
 mod observer;
 mod process;
@@ -95,6 +96,7 @@ pub use laws::{
     robust_term, velocity_input, Command, FollowerStep, LookAheadLaw, Phi, PlatoonController,
     ProposedLaw, SmcLaw,
 };
+pub use linear_state::FOLLOWER_STATE;
 pub use neighbours::{dead_reckon, BeaconLink, Coupling, CouplingNow, PredecessorEstimator};
 pub use observer::{Aismdob, ObserverState};
 pub use process::{run_agent_process, run_loop_on, AgentLink, AgentProcessError, ENV_TEST_HOOK};

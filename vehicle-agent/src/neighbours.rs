@@ -51,6 +51,16 @@ impl BeaconLink {
         self.history.push_back(*b);
     }
 
+    /// The newest beacon received.
+    pub fn newest(&self) -> Option<&Beacon> {
+        self.history.back()
+    }
+
+    /// The newest beacon received, to be changed in place (the linear analysis perturbs it).
+    pub fn newest_mut(&mut self) -> Option<&mut Beacon> {
+        self.history.back_mut()
+    }
+
     /// Forgets everything (a restarted or re-initialised receiver).
     pub fn clear(&mut self) {
         self.history.clear();

@@ -182,6 +182,20 @@ impl Aismdob {
         self.c_prev = c;
     }
 
+    /// The observer's memory between two samples that the next samples depend on, for the
+    /// linear analysis of the sampled loop (`platoon::linear`): e-hat of (15), the integral of
+    /// (16), nu of (19) and the smooth part of its next update (implicit form). gamma-hat of
+    /// (17) is left out: at a sliding equilibrium (s = s-bar = 0) its update has zero
+    /// derivative, so it is a parameter of the linearisation, not a state of it.
+    pub fn linear_state(&self) -> [f64; 4] {
+        [self.e_hat, self.integral, self.nu, self.nu_smooth_next]
+    }
+
+    /// Sets what [`Aismdob::linear_state`] returns.
+    pub fn set_linear_state(&mut self, x: [f64; 4]) {
+        [self.e_hat, self.integral, self.nu, self.nu_smooth_next] = x;
+    }
+
     pub fn state(&self) -> ObserverState {
         ObserverState {
             delta_hat: self.delta_hat,
