@@ -12,7 +12,7 @@
 //! Options: `--followers N,N,..` (default 6,8,10,12,14,16,24,32,48,64), `--at T` the time of
 //! the linearisation [s] (default 3), `--yaw-rate W` the steady turn [deg/s] (default 40, the
 //! curves of (40); 0 = straight), `--eigen-max N` eigenvalues only up to N followers (default
-//! 24: the QR iteration's cost grows as n^3), `--horizon H` [s] of the growth and transfers
+//! 16: the QR iteration's cost grows as n^3; `-` where it does not converge), `--horizon H` [s] of the growth and transfers
 //! (default 20). Every other argument is a scenario override `key.path=value` on the built-in
 //! paper-sim scenario (as `platoon run --set`).
 
@@ -32,7 +32,7 @@ fn value<T: std::str::FromStr>(flag: &str, v: Option<String>) -> T {
 
 fn main() {
     let mut followers = vec![6, 8, 10, 12, 14, 16, 24, 32, 48, 64];
-    let (mut at, mut yaw, mut eigen_max, mut horizon) = (3.0, 40.0, 24usize, 20.0);
+    let (mut at, mut yaw, mut eigen_max, mut horizon) = (3.0, 40.0, 16usize, 20.0);
     let mut sets = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
