@@ -215,6 +215,15 @@ impl StringMap {
 
     /// Central differences of `f` at the current state, one column per state number.
     fn differences(&self, rows: usize, f: impl Fn(&mut StringMap) -> Vec<f64>) -> DMatrix<f64> {
+        self.differences_with(FD_STEP, rows, f)
+    }
+
+    fn differences_with(
+        &self,
+        step: f64,
+        rows: usize,
+        f: impl Fn(&mut StringMap) -> Vec<f64>,
+    ) -> DMatrix<f64> {
         let x0 = self.state();
         let mut jac = DMatrix::zeros(rows, x0.len());
         let mut x = x0.clone();
@@ -226,9 +235,9 @@ impl StringMap {
                 x[j] = x0[j];
                 f(&mut m)
             };
-            let (plus, minus) = (side(FD_STEP), side(-FD_STEP));
+            let (plus, minus) = (side(step), side(-step));
             for i in 0..rows {
-                jac[(i, j)] = (plus[i] - minus[i]) / (2.0 * FD_STEP);
+                jac[(i, j)] = (plus[i] - minus[i]) / (2.0 * step);
             }
         }
         jac
@@ -236,8 +245,13 @@ impl StringMap {
 
     /// The Jacobian of the one-step map at the current state, `dx_k+1 / dx_k`.
     pub fn jacobian(&self) -> DMatrix<f64> {
+        self.jacobian_with_step(FD_STEP)
+    }
+
+    /// [`StringMap::jacobian`] with another finite-difference step (a check of linearity).
+    pub fn jacobian_with_step(&self, step: f64) -> DMatrix<f64> {
         let rows = self.followers() * PER_FOLLOWER;
-        self.differences(rows, |m| {
+        self.differences_with(step, rows, |m| {
             assert!(m.step(), "the perturbed string diverged in one step");
             m.state()
         })

@@ -197,3 +197,24 @@ fn the_predicted_stability_on_the_turn_agrees_with_fused_runs_of_it() {
         assert_eq!(fused_diverges(&s, 40.0, 8.0), unstable, "{n} followers");
     }
 }
+
+#[test]
+fn the_jacobian_does_not_depend_on_the_difference_step_the_loop_is_linear_there() {
+    // the paper's tuning on the turn at 6 followers: steps 1e-8 and 1e-6 (the robust terms'
+    // |e| kbar and the implicit sgn's linear zone h G ~ 1e-2 are far) give the same matrix
+    // up to rounding (1e-14 / 1e-8 ~ 1e-6; measured: largest entry difference 4.6e-6,
+    // spectral radii 1.5e-10 apart; the bounds are 20x and 6700x that)
+    let s = steady_turn(&scenario(&["platoon.followers=6"]), 40.0);
+    let mut m = StringMap::new(&s);
+    for _ in 0..1000 {
+        assert!(m.step());
+    }
+    let (a, b) = (m.jacobian_with_step(1e-8), m.jacobian_with_step(1e-6));
+    let worst = (&a - &b).abs().max();
+    assert!(worst < 1e-4, "largest entry difference {worst}");
+    let (ra, rb) = (
+        eigen::spectral_radius(&a).expect("converges").radius,
+        eigen::spectral_radius(&b).expect("converges").radius,
+    );
+    assert!((ra - rb).abs() < 1e-6, "{ra} vs {rb}");
+}
