@@ -1,7 +1,9 @@
 //! The linear analysis of the sampled closed loop against the platoon's length (README, "Long
 //! platoons"; `platoon::linear`): per length, the spectral radius of the Jacobian of the whole
 //! string's one-step map (finite differences of the real code), the growth rate of its power
-//! iteration, and the transfer of a displacement from the tail to the front and back.
+//! iteration, the transfer of a displacement from the tail to the front and back, and where
+//! the dominant mode lives (the follower with its largest share, the share behind the middle,
+//! the lateral share in the followers' body frames).
 //!
 //! ```text
 //! cargo run --release --example string_eigen -- --followers 6,16,64 --yaw-rate 40 --at 3
@@ -53,7 +55,7 @@ fn main() {
         }
     }
     println!("linearised at t = {at} s on the steady turn at {yaw} deg/s; growth and transfers over {horizon} s");
-    println!("followers  rho(eig)  rho(growth)  growth[1/s]  transient  rear->front x,y  front->rear x,y");
+    println!("followers  rho(eig)  rho(growth)  growth[1/s]  transient  rear->front x,y  front->rear x,y  mode: follower rear-half lateral");
     for n in followers {
         let mut all = sets.clone();
         all.push(format!("platoon.followers={n}"));
@@ -68,7 +70,7 @@ fn main() {
             .spectrum
             .map_or("-".to_string(), |s| format!("{:.6}", s.radius));
         println!(
-            "{n:>9}  {eig:>8}  {:>11.6}  {:>11.4}  {:>9.3e}  {:.3e},{:.3e}  {:.3e},{:.3e}",
+            "{n:>9}  {eig:>8}  {:>11.6}  {:>11.4}  {:>9.3e}  {:.3e},{:.3e}  {:.3e},{:.3e}  {:>3} {:.2} {:.2}",
             r.growth_radius(s.time.dt),
             r.growth.rate,
             r.growth.peak,
@@ -76,6 +78,9 @@ fn main() {
             r.rear_to_front.1,
             r.front_to_rear.0,
             r.front_to_rear.1,
+            r.growth.mode.follower,
+            r.growth.mode.rear_half,
+            r.growth.mode.lateral,
         );
     }
 }

@@ -273,6 +273,8 @@ pub struct Linearisation {
     pub a: DMatrix<f64>,
     /// e_k = c x_k (the errors (3), e_x, e_y, e_theta per follower).
     pub c: DMatrix<f64>,
+    /// Every follower's heading at the linearisation [rad].
+    pub headings: Vec<f64>,
 }
 
 /// The response of the linearised loop to one vehicle's displacement: the peak error of each
@@ -311,6 +313,10 @@ impl Linearisation {
             dt: s.time.dt,
             a: m.jacobian(),
             c: m.error_jacobian(),
+            headings: m.sched.plant().states()[1..]
+                .iter()
+                .map(|v| v.theta)
+                .collect(),
         })
     }
 
@@ -366,6 +372,52 @@ pub struct Growth {
     pub rate: f64,
     /// max_k ||x_k|| / ||x_0||: the largest transient amplification over the horizon.
     pub peak: f64,
+    /// Where the state is at the end (the dominant mode, once it dominates), from its plant
+    /// numbers (x, y, theta, v in each follower's body frame) over the last second.
+    pub mode: ModeShape,
+}
+
+/// Where a mode of the string lives, from the plant numbers of its vector.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ModeShape {
+    /// The follower (1-based) with the largest share.
+    pub follower: usize,
+    /// The share of the followers behind the middle of the platoon.
+    pub rear_half: f64,
+    /// The share of the across-track position and theta in each follower's body frame (the
+    /// rest: along-track position and v).
+    pub lateral: f64,
+}
+
+/// Adds the squares of each follower's plant numbers of `x` in its body frame (heading
+/// `headings[i]`): along, across, theta, v.
+fn add_body_squares(x: &DVector<f64>, headings: &[f64], sq: &mut [[f64; 4]]) {
+    for (i, (q, th)) in sq.iter_mut().zip(headings).enumerate() {
+        let b = i * PER_FOLLOWER;
+        let (c, s) = (th.cos(), th.sin());
+        let along = c * x[b] + s * x[b + 1];
+        let across = -s * x[b] + c * x[b + 1];
+        for (acc, v) in q.iter_mut().zip([along, across, x[b + 2], x[b + 3]]) {
+            *acc += v * v;
+        }
+    }
+}
+
+/// [`ModeShape`] of accumulated body-frame squares ([`add_body_squares`]).
+fn mode_shape(sq: &[[f64; 4]]) -> ModeShape {
+    let followers = sq.len();
+    let per: Vec<f64> = sq.iter().map(|q| q.iter().sum()).collect();
+    let total: f64 = per.iter().sum();
+    if total <= 0.0 {
+        return ModeShape::default();
+    }
+    let lateral: f64 = sq.iter().map(|q| q[1] + q[2]).sum();
+    let follower = (0..followers).fold(0, |b, i| if per[i] > per[b] { i } else { b }) + 1;
+    ModeShape {
+        follower,
+        rear_half: per[followers / 2..].iter().sum::<f64>() / total,
+        lateral: lateral / total,
+    }
 }
 
 impl Linearisation {
@@ -378,6 +430,8 @@ impl Linearisation {
         let mut next = DVector::zeros(dim);
         let steps = ((horizon / self.dt).round() as usize).max(2);
         let (mut log_norm, mut half, mut peak) = (0.0f64, 0.0f64, 0.0f64);
+        let mut sq = vec![[0.0; 4]; self.followers];
+        let last = steps.saturating_sub((1.0 / self.dt).round() as usize);
         let n0 = x.norm();
         x /= n0;
         for k in 1..=steps {
@@ -388,6 +442,7 @@ impl Linearisation {
                 return Growth {
                     rate: f64::NEG_INFINITY,
                     peak,
+                    mode: ModeShape::default(),
                 };
             }
             log_norm += nrm.ln();
@@ -396,10 +451,14 @@ impl Linearisation {
             if k == steps / 2 {
                 half = log_norm;
             }
+            if k > last {
+                add_body_squares(&x, &self.headings, &mut sq);
+            }
         }
         Growth {
             rate: (log_norm - half) / ((steps - steps / 2) as f64 * self.dt),
             peak: peak.exp(),
+            mode: mode_shape(&sq),
         }
     }
 }

@@ -218,3 +218,19 @@ fn the_jacobian_does_not_depend_on_the_difference_step_the_loop_is_linear_there(
     );
     assert!((ra - rb).abs() < 1e-6, "{ra} vs {rb}");
 }
+
+#[test]
+fn the_mode_shape_is_taken_in_each_followers_body_frame() {
+    // follower 3 of 4 heading north (theta = pi/2) moved along y: along-track, not lateral;
+    // follower 1 heading east moved along y a little: lateral
+    let mut x = DVector::zeros(4 * PER_FOLLOWER);
+    x[2 * PER_FOLLOWER + 1] = 2.0;
+    x[1] = 0.5;
+    let headings = [0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0];
+    let mut sq = vec![[0.0; 4]; 4];
+    add_body_squares(&x, &headings, &mut sq);
+    let m = mode_shape(&sq);
+    assert_eq!(m.follower, 3);
+    assert!((m.rear_half - 4.0 / 4.25).abs() < 1e-12, "{m:?}");
+    assert!((m.lateral - 0.25 / 4.25).abs() < 1e-12, "{m:?}");
+}
