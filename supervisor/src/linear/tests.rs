@@ -234,3 +234,18 @@ fn the_mode_shape_is_taken_in_each_followers_body_frame() {
     assert!((m.rear_half - 4.0 / 4.25).abs() < 1e-12, "{m:?}");
     assert!((m.lateral - 0.25 / 4.25).abs() < 1e-12, "{m:?}");
 }
+
+#[test]
+fn one_proposed_follower_is_led_by_the_slow_integral_mode_of_the_observer() {
+    // the integral of (16), gamma-hat int tanh(c eps), moves by h gamma-hat c per sample per
+    // unit of eps: the one-follower loop's slowest mode is 1 - h gamma0 c(t), c = a + b t
+    let s = scenario(&["platoon.followers=1"]);
+    let o = &s.controller.observer;
+    for t in [5.0, 20.0] {
+        let lin = Linearisation::at(&s, t);
+        let rho = lin.spectrum().expect("converges").radius;
+        let want = 1.0 - s.time.dt * o.gamma0 * (o.a + o.b * lin.t);
+        // measured 6.0e-12 (5 s) and 1.3e-12 (20 s) apart; the bound is 16x the larger
+        assert!((rho - want).abs() < 1e-10, "t {t}: {rho} vs {want}");
+    }
+}
