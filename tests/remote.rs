@@ -165,6 +165,24 @@ fn vehicle_3_over_zenoh_in_lockstep_equals_the_all_local_run_bit_for_bit() {
     let start = events_of(&events, "process_start", Some(3));
     assert_eq!(start[0]["detail"]["process"], "zenoh-bridge 3");
     assert!(events_of(&events, "fault_detected", None).is_empty());
+    // the link's round trip: every step's control came back over it and was timed
+    let link = &m["link_round_trip"].as_array().unwrap()[..];
+    assert_eq!(link.len(), 1, "{link:?}");
+    assert_eq!(link[0]["vehicle"], 3);
+    assert_eq!(link[0]["samples"], 2000, "{link:?}");
+    let (p50, p99, max) = (
+        link[0]["p50_us"].as_f64().unwrap(),
+        link[0]["p99_us"].as_f64().unwrap(),
+        link[0]["max_us"].as_f64().unwrap(),
+    );
+    assert!(p50 > 0.0 && p50 <= p99 && p99 <= max, "{link:?}");
+    let recorded = events_of(&events, "link_latency", Some(3));
+    assert_eq!(recorded.len(), 1);
+    assert_eq!(recorded[0]["detail"]["p99_us"], link[0]["p99_us"]);
+    assert_eq!(
+        m["details"]["deadline_misses_by_vehicle"],
+        serde_json::json!([0, 0, 0, 0, 0, 0, 0])
+    );
 }
 
 /// A lockstep run of the paper scenario (`extra` added) with vehicle 3 remote behind `ep`;
@@ -357,6 +375,111 @@ fn a_dropped_link_in_real_time_is_detected_like_a_killed_agent_and_deadline_miss
     let misses = events_of(&events, "deadline_miss", Some(3));
     assert!(!misses.is_empty(), "no deadline miss of vehicle 3");
     assert!(m["deadline_misses"].as_u64().unwrap() >= misses.len() as u64);
+    // per vehicle in the metrics, and the link's round trip until it was cut
+    let by_vehicle = m["details"]["deadline_misses_by_vehicle"].as_array().unwrap();
+    assert_eq!(by_vehicle.len(), 7);
+    assert_eq!(by_vehicle[3], misses.len() as u64);
+    let all: u64 = by_vehicle.iter().map(|n| n.as_u64().unwrap()).sum();
+    assert_eq!(all, m["deadline_misses"].as_u64().unwrap());
+    let link = m["link_round_trip"].as_array().unwrap();
+    assert!(
+        link.iter()
+            .any(|l| l["vehicle"] == 3 && l["samples"].as_u64().unwrap() > 500),
+        "{link:?}"
+    );
+    assert!(children_of(pid).is_empty(), "{:?}", children_of(pid));
+    assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
+}
+
+#[test]
+fn a_remote_agent_killed_and_started_again_rejoins_as_a_restart_in_real_time() {
+    let dir = TempDir::new("zenoh-rejoin");
+    let out = dir.path("rejoin.mcap");
+    let json = dir.path("rejoin.json");
+    let ep = endpoint(free_port());
+    let mut supervisor = start_run(&[
+        "run",
+        "--mode",
+        "realtime",
+        "--duration",
+        "8",
+        "--quiet",
+        "--remote",
+        "3",
+        "--zenoh-listen",
+        &ep,
+        "--out",
+        out.to_str().unwrap(),
+        "--metrics-json",
+        json.to_str().unwrap(),
+    ]);
+    let pid = supervisor.pid();
+    let mut first = start_agent(3, &ep);
+    let _rest = await_join(&mut first, Duration::from_secs(60));
+    std::thread::sleep(Duration::from_millis(1500));
+    drop(first); // SIGKILL of the agent's process group
+    std::thread::sleep(Duration::from_millis(500));
+    // the same command on the remote host again: it finds the run's new bridge
+    let mut second = start_agent(3, &ep);
+    let second_rest = await_join(&mut second, Duration::from_secs(30));
+    let (code, err) = finish(&mut supervisor.0, Duration::from_secs(60));
+    assert_eq!(code, Some(0), "{err}");
+    let (agent_code, _) = finish(&mut second.0, Duration::from_secs(10));
+    assert_eq!(agent_code, Some(0), "{}", second_rest.join().unwrap());
+    validate_recording(&out, Steps::Whole);
+    let topics = read_mcap(&out);
+    let events = json_of(&topics, "/platoon/events");
+    let detected = events_of(&events, "fault_detected", Some(3));
+    assert_eq!(detected.len(), 1, "{detected:?}");
+    let lost_at = detected[0]["step"].as_u64().unwrap();
+    // the restart: a new bridge in vehicle 3's place, then the new agent answers again
+    let starts = events_of(&events, "process_start", Some(3));
+    assert_eq!(starts.len(), 2, "{starts:?}");
+    assert_eq!(starts[1]["detail"]["process"], "zenoh-bridge 3 (restart 1)");
+    let back = events_of(&events, "recovered", Some(3));
+    assert_eq!(back.len(), 1, "{back:?}");
+    let back_at = back[0]["step"].as_u64().unwrap();
+    assert!(back_at > lost_at, "recovered at {back_at}, lost at {lost_at}");
+    assert_eq!(
+        back[0]["detail"]["silent_steps"].as_u64().unwrap(),
+        back_at - lost_at
+    );
+    // degraded while the link was gone, and out of it once the new agent drives
+    let entered = events_of(&events, "mode_entered", Some(3));
+    assert!(entered.iter().any(|e| e["detail"]["mode"] == "hold"));
+    let degraded = ["hold", "brake", "standstill"];
+    let left = events_of(&events, "mode_left", Some(3));
+    assert!(
+        left.iter().any(|e| e["step"].as_u64().unwrap() >= back_at
+            && degraded.iter().any(|m| e["detail"]["mode"] == *m)),
+        "{left:?}"
+    );
+    let control: Vec<u64> = json_of(&topics, "/vehicle/3/control")
+        .iter()
+        .map(|c| c["step"].as_u64().unwrap())
+        .collect();
+    assert!(control.iter().any(|&k| k < lost_at), "the first agent drove");
+    let after = control.iter().filter(|&&k| k >= back_at).count();
+    assert!(after > 1000, "the new agent drove {after} steps");
+    let m = metrics(&json);
+    assert_eq!(m["end"], "completed");
+    assert!(m["unscheduled"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|u| u["vehicle"] == 3));
+    // one link_latency per bridge: the lost link's and the one that came back
+    let links: Vec<_> = m["link_round_trip"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|l| l["vehicle"] == 3)
+        .collect();
+    assert_eq!(links.len(), 2, "{links:?}");
+    assert_eq!(
+        m["details"]["deadline_misses_by_vehicle"][3].as_u64().unwrap(),
+        events_of(&events, "deadline_miss", Some(3)).len() as u64
+    );
     assert!(children_of(pid).is_empty(), "{:?}", children_of(pid));
     assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
 }

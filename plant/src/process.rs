@@ -232,7 +232,9 @@ impl PlantLoop<'_> {
     }
 
     /// Takes the controls that arrived for `step` (phase `Control`), and the joins and
-    /// announcements. Controls of agents found silent before mean they are back. A control
+    /// announcements. Controls of agents found silent before mean they are back; so does the
+    /// join of a new agent after its vehicle's process was found gone
+    /// ([`StepSchedule::rejoined`]). A control
     /// that breaks the protocol (another vehicle, a step not asked or answered before, values
     /// beyond the actuator limits) is not applied, and silences its agent as a detection.
     fn take_controls(
@@ -264,7 +266,15 @@ impl PlantLoop<'_> {
                         );
                     }
                     Some(Phase::Join) if m.protocol != PROTOCOL_VERSION => {}
-                    Some(Phase::Join) => *joined = true,
+                    Some(Phase::Join) => {
+                        // during the steps, the join of a new agent whose predecessor's
+                        // process was found gone (a remote vehicle's link that came back)
+                        if phase != Phase::Join && sched.is_detected(v) == Some(true) {
+                            tracing::info!(vehicle = v, step, "plant: a new agent joined");
+                            sched.rejoined(v);
+                        }
+                        *joined = true;
+                    }
                     Some(Phase::Announce) if phase == Phase::Announce => {
                         self.received[v] = Some(m.control);
                     }

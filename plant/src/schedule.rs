@@ -113,6 +113,9 @@ pub struct StepSchedule {
     max_omega: f64,
     /// Since when each agent's controls are refused ([`StepSchedule::refuse`]).
     refusing_since: Vec<Option<u64>>,
+    /// Per vehicle: a new agent joined after its process was found gone, silent since this
+    /// step; its first accepted control is a `recovered` event ([`StepSchedule::rejoined`]).
+    rejoined_since: Vec<Option<u64>>,
 }
 
 impl StepSchedule {
@@ -150,6 +153,7 @@ impl StepSchedule {
             max_u: scenario.plant.max_u,
             max_omega: scenario.plant.max_omega,
             refusing_since: vec![None; n],
+            rejoined_since: vec![None; n],
             step0_sensed: false,
             sensors: vec![SensorSample::default(); n],
             truth: TruthSample::default(),
@@ -337,6 +341,24 @@ impl StepSchedule {
             let silent_steps = self.plant.step() - since;
             self.push_event(EventDetail::Recovered { silent_steps }, Some(v as u32));
         }
+        if let Some(since) = self.rejoined_since[v].take() {
+            let silent_steps = self.plant.step() - since;
+            self.push_event(EventDetail::Recovered { silent_steps }, Some(v as u32));
+        }
+    }
+
+    /// A new agent of vehicle `v` joined while its old process was found gone (a remote
+    /// vehicle's Zenoh link that came back, with a new bridge): as after a scheduled restart,
+    /// whatever was detected is over, and from the next step on it gets its samples and is
+    /// waited for; its first accepted control is a `recovered` event. When that step comes
+    /// depends on the wall clock (the link's loss was not scheduled), so a lockstep run with a
+    /// comeback is a pure function of (scenario, seed, the step of the loss, the step of the
+    /// join). Does nothing unless `v`'s process was found gone.
+    pub fn rejoined(&mut self, v: usize) {
+        if let Some(d) = self.detected[v].filter(|d| d.gone) {
+            self.detected[v] = None;
+            self.rejoined_since[v] = Some(d.since);
+        }
     }
 
     /// Whether agent `v` is silenced by a detection (and whether its process is gone).
@@ -430,7 +452,7 @@ impl StepSchedule {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use platoon_model::{FaultSpec, Mode, ModeSet};
+    use platoon_model::{ExitCause, FaultSpec, Mode, ModeSet};
 
     fn scenario(faults: &[&str]) -> Scenario {
         let mut s = Scenario::paper_sim();
@@ -588,6 +610,42 @@ mod tests {
             EventDetail::Recovered { silent_steps: 1 }
         );
         assert!(sched.begin().ask[5]);
+    }
+
+    #[test]
+    fn an_agent_that_joins_after_its_process_was_found_gone_is_asked_again_and_recovers() {
+        let s = scenario(&[]);
+        let mut sched = StepSchedule::new(&s, ActuationModel::Plant);
+        sched.announce();
+        let none = vec![None; sched.vehicles()];
+        sched.begin();
+        // a stopped agent is not gone: a join does not change it
+        sched.detected(2, Detection::Stopped { signal: 19 });
+        sched.rejoined(2);
+        assert_eq!(sched.is_detected(2), Some(false));
+        sched.detected(
+            3,
+            Detection::Exited {
+                cause: ExitCause::Failed { status: 3 },
+            },
+        );
+        sched.end(&none);
+        let start = sched.begin();
+        assert!(!start.ask[3] && !start.deliver[3]);
+        sched.rejoined(3);
+        assert_eq!(sched.is_detected(3), None);
+        assert!(sched.end(&none).events.is_empty(), "no event before it answers");
+        let start = sched.begin();
+        assert!(start.ask[3] && start.deliver[3], "asked from the next step");
+        sched.accept(3);
+        let end = sched.end(&none);
+        assert_eq!(
+            end.events[0].detail,
+            EventDetail::Recovered { silent_steps: 2 }
+        );
+        sched.begin();
+        sched.accept(3);
+        assert!(sched.end(&none).events.is_empty(), "recovered once");
     }
 
     #[test]

@@ -14,7 +14,7 @@ pub mod sweep_table;
 
 pub use metrics::{
     ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
-    StepLatencyMetrics, VehicleMetrics, VehicleModes, SETTLED_FROM_S,
+    LinkRoundTrip, StepLatencyMetrics, VehicleMetrics, VehicleModes, SETTLED_FROM_S,
 };
 pub use plots::{
     plot_overlays, plot_run, string_peaks, write_png, Marker, MarkerKind, PlotError, RunSeries,

@@ -65,6 +65,8 @@ pub struct RunMetrics {
     pub collisions: u64,
     /// Real-time controls that missed their deadline.
     pub deadline_misses: u64,
+    /// The same per vehicle 0..=n (a remote vehicle's link latency shows here).
+    pub deadline_misses_by_vehicle: Vec<u64>,
     /// Faults nobody scheduled, as detected.
     pub detections: Vec<DetectionRecord>,
     /// Per vehicle 0..=n: time in each degraded mode.
@@ -74,6 +76,22 @@ pub struct RunMetrics {
     /// it: the metrics JSON has it as `step_latency`).
     #[serde(skip)]
     pub step_latency: Option<StepLatencyMetrics>,
+    /// The remote vehicles' Zenoh links, one per bridge (a link that came back is a new one), in
+    /// the order they ended: the round trip from a step's sample to its control [us]. Wall
+    /// clock, like `step_latency` (the metrics JSON has it as `link_round_trip`).
+    #[serde(skip)]
+    pub link_round_trip: Vec<LinkRoundTrip>,
+}
+
+/// One remote vehicle's Zenoh link over one bridge's life ([`EventDetail::LinkLatency`]).
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct LinkRoundTrip {
+    pub vehicle: u32,
+    /// Steps whose control came back over the link.
+    pub samples: u64,
+    pub p50_us: f64,
+    pub p99_us: f64,
+    pub max_us: f64,
 }
 
 /// The plant's step latency over a run [us].
@@ -177,8 +195,10 @@ pub struct MetricsAccumulator {
     mode_steps: Vec<[u64; Mode::ALL.len()]>,
     collisions: u64,
     deadline_misses: u64,
+    deadline_misses_by_vehicle: Vec<u64>,
     detections: Vec<DetectionRecord>,
     step_latency: Option<StepLatencyMetrics>,
+    link_round_trip: Vec<LinkRoundTrip>,
 }
 
 impl MetricsAccumulator {
@@ -196,8 +216,10 @@ impl MetricsAccumulator {
             mode_steps: vec![[0; Mode::ALL.len()]; n + 1],
             collisions: 0,
             deadline_misses: 0,
+            deadline_misses_by_vehicle: vec![0; n + 1],
             detections: Vec::new(),
             step_latency: None,
+            link_round_trip: Vec::new(),
             windows: Windows {
                 tolerance: TIME_TOLERANCE * scenario.time.dt.abs(),
                 disturbance: m.disturbance_window,
@@ -416,9 +438,11 @@ impl MetricsAccumulator {
             min_gap_m,
             collisions: self.collisions,
             deadline_misses: self.deadline_misses,
+            deadline_misses_by_vehicle: self.deadline_misses_by_vehicle,
             detections: self.detections,
             modes,
             step_latency: self.step_latency,
+            link_round_trip: self.link_round_trip,
             steps: self.steps,
             e_xy_mae_cm: e_xy_mae * CM_PER_M,
             e_theta_mae_deg: e_theta_mae.to_degrees(),
@@ -455,7 +479,25 @@ impl StepSink for MetricsAccumulator {
 
     fn event(&mut self, e: &Event) -> Result<(), SinkError> {
         match e.detail {
-            EventDetail::DeadlineMiss {} => self.deadline_misses += 1,
+            EventDetail::DeadlineMiss {} => {
+                self.deadline_misses += 1;
+                let v = e.vehicle.and_then(|v| usize::try_from(v).ok());
+                if let Some(n) = v.and_then(|v| self.deadline_misses_by_vehicle.get_mut(v)) {
+                    *n += 1;
+                }
+            }
+            EventDetail::LinkLatency {
+                samples,
+                p50_us,
+                p99_us,
+                max_us,
+            } => self.link_round_trip.push(LinkRoundTrip {
+                vehicle: e.vehicle.unwrap_or(u32::MAX),
+                samples,
+                p50_us,
+                p99_us,
+                max_us,
+            }),
             EventDetail::Collision { .. } => self.collisions += 1,
             EventDetail::FaultDetected { detection } => self.detections.push(DetectionRecord {
                 vehicle: e.vehicle.unwrap_or(u32::MAX),

@@ -28,7 +28,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::event::PortFactory as EventFactory;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use platoon_model::topics::{self, Delivery, Stream};
-use platoon_model::Scenario;
+use platoon_model::{Scenario, MAX_LINK_RESTARTS};
 use std::fmt;
 
 pub mod environment;
@@ -64,8 +64,13 @@ pub fn collector_buffer(vehicles: usize) -> usize {
 pub struct Capacities {
     /// Vehicles, leader included (n + 1).
     pub vehicles: usize,
-    /// Agent processes started after the first ones (scheduled restarts).
+    /// Agent processes started after the first ones: scheduled restarts, and the bridges a
+    /// remote vehicle's lost links may start again
+    /// ([`MAX_LINK_RESTARTS`] each).
     pub restarts: usize,
+    /// Bridge processes that may run (a remote vehicle's first and its restarts): each has a
+    /// second node (its thread towards Zenoh).
+    pub bridges: usize,
     /// Beacons an agent's V2V ring holds per neighbour.
     pub v2v_ring: usize,
 }
@@ -74,14 +79,16 @@ impl Capacities {
     pub fn for_scenario(s: &Scenario) -> Capacities {
         Capacities {
             vehicles: s.platoon.followers + 1,
-            restarts: s.fault_schedule().total_restarts() as usize,
+            restarts: s.fault_schedule().total_restarts() as usize
+                + s.remote.vehicles.len() * MAX_LINK_RESTARTS,
+            bridges: s.remote.vehicles.len() * (1 + MAX_LINK_RESTARTS),
             v2v_ring: s.link_window_steps() as usize + 2,
         }
     }
 
     /// Processes that can be alive or registered at once: supervisor, plant, agents.
     fn nodes(&self) -> usize {
-        self.vehicles + self.restarts + 8
+        self.vehicles + self.restarts + self.bridges + 8
     }
 
     /// Incarnations of one agent's ports.

@@ -402,6 +402,17 @@ pub enum EventDetail {
         p99_us: f64,
         max_us: f64,
     },
+    /// A remote vehicle's Zenoh link over the life of one bridge (README, "A vehicle on
+    /// another host"): the wall-clock time from the bridge putting a step's sensor sample on
+    /// the link to the remote agent's control of that step arriving back at the bridge (two
+    /// link hops plus the agent's own step), per step the agent answered [us]. A link that
+    /// comes back is a new bridge and a new event.
+    LinkLatency {
+        samples: u64,
+        p50_us: f64,
+        p99_us: f64,
+        max_us: f64,
+    },
     /// A state became non-finite or an error exceeded the divergence limit: the run stops.
     Diverged {},
     /// The run stopped before its last step (a signal).
@@ -426,6 +437,7 @@ impl EventDetail {
             EventDetail::Collision { .. } => "collision",
             EventDetail::CollisionEnded { .. } => "collision_ended",
             EventDetail::DeadlineMiss {} => "deadline_miss",
+            EventDetail::LinkLatency { .. } => "link_latency",
             EventDetail::StepLatency { .. } => "step_latency",
             EventDetail::Diverged {} => "diverged",
             EventDetail::Stopped { .. } => "stopped",

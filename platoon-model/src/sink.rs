@@ -56,6 +56,7 @@ pub fn notable(e: &Event) -> bool {
     match &e.detail {
         EventDetail::DeadlineMiss {}
         | EventDetail::StepLatency { .. }
+        | EventDetail::LinkLatency { .. }
         | EventDetail::ProcessStart { .. }
         | EventDetail::Announce { .. } => false,
         EventDetail::ProcessExit {

@@ -12,8 +12,15 @@
 //!
 //! The remote agent's liveliness token is the link: when its session ends (the process killed,
 //! the connection dropped, keep-alives missing for [`platoon_ipc::remote::LEASE`]) the bridge
-//! exits with status 1, and the supervisor and the plant handle the vehicle as one whose agent
-//! was killed (a `fault_detected` event, held and braked, the run goes on).
+//! exits with [`crate::runtime::LINK_LOST_STATUS`], and the supervisor and the plant handle the vehicle as one
+//! whose agent was killed (a `fault_detected` event, held and braked, the run goes on); the
+//! supervisor then starts a new bridge on the same endpoint, so that a new remote agent's join
+//! is a restart.
+//!
+//! The link's round trip: the down thread notes when each step's sample goes out
+//! ([`SentAt`]), the main thread, when the agent's control of that step arrived; at its end the
+//! bridge writes their p50/p99/max on its stdout ([`LINK_LINE`]), which the supervisor records as
+//! a `link_latency` event of the vehicle. Nothing per step is allocated or locked for it.
 
 use iceoryx2::prelude::*;
 use platoon_ipc::remote::{self, RemoteError, RemoteKeys, RunInfo};
@@ -23,6 +30,9 @@ use platoon_ipc::{
 };
 use platoon_model::topics::{self, wake};
 use platoon_model::{AgentRecord, Beacon, ControlMsg, Phase, SensorSample};
+use crate::runtime::LINK_LINE;
+use platoon_model::EventDetail;
+use std::sync::atomic::{fence, AtomicU64, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 use zenoh::pubsub::Publisher;
@@ -53,7 +63,8 @@ const JOIN_TIMEOUT: Duration = Duration::from_secs(30);
 enum Up {
     Beacon(Beacon),
     Record(Box<AgentRecord>),
-    Control(ControlMsg),
+    /// The control and when it arrived.
+    Control(ControlMsg, Instant),
     Bad(RemoteError),
     /// The remote agent's session appeared.
     Arrived,
@@ -143,13 +154,14 @@ fn declare_uplink(
         let sub = session
             .declare_subscriber(key)
             .callback(move |sample| {
+                let arrived = Instant::now();
                 let bytes = sample.payload().to_bytes();
                 let up = if k.contains("/v2v/") {
                     remote::decode(&k, &bytes).map(Up::Beacon)
                 } else if k.contains("/record/") {
                     remote::decode(&k, &bytes).map(|r| Up::Record(Box::new(r)))
                 } else {
-                    remote::decode(&k, &bytes).map(Up::Control)
+                    remote::decode(&k, &bytes).map(|c| Up::Control(c, arrived))
                 };
                 let _ = tx.send(up.unwrap_or_else(Up::Bad));
             })
@@ -245,23 +257,121 @@ pub fn run_bridge(env: &RunEnvironment, vehicle: usize, endpoint: &str) -> Resul
     for j in neighbours.into_iter().flatten() {
         neighbour_pubs.push((j, publisher_on(&session, keys.v2v(j), endpoint)?));
     }
+    let sent_at = Arc::new(SentAt::new());
     let down = {
         let env = env.clone();
         let sensor_pub = Arc::clone(&sensor_pub);
         let tx = tx.clone();
+        let sent_at = Arc::clone(&sent_at);
         std::thread::spawn(move || {
-            if let Err(e) = run_down(&env, vehicle, ppid, &sensor_pub, &neighbour_pubs, &tx) {
+            let pubs = (&*sensor_pub, &neighbour_pubs[..]);
+            if let Err(e) = run_down(&env, vehicle, ppid, pubs, &sent_at, &tx) {
                 let _ = tx.send(Up::DownFailed(e));
             }
         })
     };
     drop(tx);
-    let result = relay_up(&rx, &up, vehicle, ppid, &sensor_pub);
+    let mut trips = RoundTrips::with_capacity(env.scenario.time.steps() as usize + 1);
+    let link = Link {
+        sent_at: &sent_at,
+        trips: &mut trips,
+    };
+    let result = relay_up(&rx, &up, vehicle, ppid, &sensor_pub, link);
+    if let Some(detail) = trips.summary() {
+        // the supervisor records it as an event of the vehicle (runtime::spawn)
+        if let Ok(json) = serde_json::to_string(&detail) {
+            println!("{LINK_LINE}{json}");
+        }
+    }
     drop(uplink);
     drop(offer);
     let _ = session.close().wait();
     drop(down);
     result
+}
+
+/// When the last [`SENT_SLOTS`] steps' samples went out on the link: written by the down
+/// thread, read by the main thread, lock-free (a sequence lock per slot).
+struct SentAt {
+    base: Instant,
+    /// Per slot: the step + 1 whose time it holds (0: being written), and that time [ns since
+    /// `base`].
+    slots: Vec<(AtomicU64, AtomicU64)>,
+}
+
+/// Steps a control may come back late and still be timed.
+const SENT_SLOTS: usize = 1024;
+
+impl SentAt {
+    fn new() -> SentAt {
+        SentAt {
+            base: Instant::now(),
+            slots: (0..SENT_SLOTS)
+                .map(|_| (AtomicU64::new(0), AtomicU64::new(0)))
+                .collect(),
+        }
+    }
+
+    fn slot(&self, step: u64) -> &(AtomicU64, AtomicU64) {
+        &self.slots[(step % SENT_SLOTS as u64) as usize]
+    }
+
+    /// Step `step`'s sample goes out now.
+    fn mark(&self, step: u64, at: Instant) {
+        let (tag, ns) = self.slot(step);
+        tag.store(0, Ordering::Relaxed);
+        fence(Ordering::Release);
+        let t = at.saturating_duration_since(self.base).as_nanos() as u64;
+        ns.store(t, Ordering::Relaxed);
+        tag.store(step + 1, Ordering::Release);
+    }
+
+    /// When step `step`'s sample went out, unless its slot was taken by a later step.
+    fn when(&self, step: u64) -> Option<Instant> {
+        let (tag, ns) = self.slot(step);
+        if tag.load(Ordering::Acquire) != step + 1 {
+            return None;
+        }
+        let t = ns.load(Ordering::Relaxed);
+        fence(Ordering::Acquire);
+        (tag.load(Ordering::Relaxed) == step + 1).then(|| self.base + Duration::from_nanos(t))
+    }
+}
+
+/// The link's round trips of one bridge's life [us], in room reserved before the steps.
+struct RoundTrips(Vec<u32>);
+
+impl RoundTrips {
+    fn with_capacity(steps: usize) -> RoundTrips {
+        RoundTrips(Vec::with_capacity(steps.min(1 << 24)))
+    }
+
+    fn push(&mut self, d: Duration) {
+        if self.0.len() < self.0.capacity() {
+            self.0.push(d.as_micros().min(u32::MAX as u128) as u32);
+        }
+    }
+
+    /// p50, p99 and max, as the vehicle's `link_latency` event (none without a sample).
+    fn summary(&mut self) -> Option<EventDetail> {
+        if self.0.is_empty() {
+            return None;
+        }
+        self.0.sort_unstable();
+        let at = |q: f64| f64::from(self.0[((self.0.len() - 1) as f64 * q).round() as usize]);
+        Some(EventDetail::LinkLatency {
+            samples: self.0.len() as u64,
+            p50_us: at(0.5),
+            p99_us: at(0.99),
+            max_us: at(1.0),
+        })
+    }
+}
+
+/// What the main thread needs to time the link.
+struct Link<'a> {
+    sent_at: &'a SentAt,
+    trips: &'a mut RoundTrips,
 }
 
 /// The main thread: what the remote agent sends, to iceoryx2 in the order it came, until the
@@ -272,7 +382,10 @@ fn relay_up(
     vehicle: usize,
     ppid: libc::pid_t,
     sensor_pub: &Publisher<'static>,
+    link: Link<'_>,
 ) -> Result<(), BridgeError> {
+    // a remote agent is connected (a bridge started again after a lost link may have none)
+    let mut present = false;
     loop {
         let next = match rx.recv_timeout(WAIT_SLICE) {
             Ok(next) => next,
@@ -286,8 +399,12 @@ fn relay_up(
             Err(mpsc::RecvTimeoutError::Disconnected) => return Err(BridgeError::Terminated),
         };
         match next {
-            Up::Arrived => tracing::info!(vehicle, "zenoh-bridge: the remote agent connected"),
+            Up::Arrived => {
+                present = true;
+                tracing::info!(vehicle, "zenoh-bridge: the remote agent connected")
+            }
             Up::Lost => return Err(BridgeError::LinkLost { vehicle }),
+            Up::Stopped if !present => return Ok(()),
             Up::Stopped => {
                 // let the agent take the Stop and end its session first
                 let give_up = Instant::now() + Duration::from_secs(2);
@@ -304,7 +421,12 @@ fn relay_up(
             Up::Bad(e) => return Err(e.into()),
             Up::Beacon(b) => UpPorts::send(&up.v2v, b, "send beacon")?,
             Up::Record(r) => UpPorts::send(&up.record, *r, "send record")?,
-            Up::Control(c) => {
+            Up::Control(c, arrived) => {
+                if c.phase == Phase::Control.code() {
+                    if let Some(sent) = link.sent_at.when(c.control.step) {
+                        link.trips.push(arrived.saturating_duration_since(sent));
+                    }
+                }
                 if c.phase == Phase::Join.code() {
                     wait_for_join(vehicle, ppid, &up.control_service, sensor_pub)?;
                     tracing::info!(vehicle, "zenoh-bridge: the remote agent joined");
@@ -351,8 +473,8 @@ fn run_down(
     env: &RunEnvironment,
     vehicle: usize,
     ppid: libc::pid_t,
-    sensor_pub: &Publisher<'static>,
-    neighbour_pubs: &[(usize, Publisher<'static>)],
+    (sensor_pub, neighbour_pubs): (&Publisher<'static>, &[(usize, Publisher<'static>)]),
+    sent_at: &SentAt,
     tx: &mpsc::Sender<Up>,
 ) -> Result<(), BridgeError> {
     let ns = &env.ns;
@@ -385,10 +507,11 @@ fn run_down(
         })
     };
     let mut yields = 0;
+    let mut samples = Vec::with_capacity(platoon_ipc::SENSOR_RING);
     loop {
         // the samples first, then the beacons: every beacon of the steps before a sample is in
         // the rings by the time the sample is (the plant sends it after every control)
-        let mut samples = Vec::new();
+        samples.clear();
         while let Some(s) = ipc("receive sensor", sensor.receive())? {
             samples.push(*s);
         }
@@ -398,8 +521,11 @@ fn run_down(
             }
         }
         let any = !samples.is_empty();
-        for s in samples {
-            put(sensor_pub, remote::encode(&s))?;
+        for s in &samples {
+            if s.phase() == Some(Phase::Control) {
+                sent_at.mark(s.step, Instant::now());
+            }
+            put(sensor_pub, remote::encode(s))?;
             if s.phase() == Some(Phase::Stop) {
                 let _ = tx.send(Up::Stopped);
                 return Ok(());
@@ -428,5 +554,48 @@ fn run_down(
         if let Ok(iceoryx2::waitset::WaitSetRunResult::TerminationRequest) = r {
             return Err(BridgeError::Terminated);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_step_is_timed_from_its_sample_out_to_its_control_back_and_a_reused_slot_is_not() {
+        let sent = SentAt::new();
+        let t0 = Instant::now();
+        sent.mark(7, t0);
+        assert_eq!(sent.when(7), Some(t0));
+        assert_eq!(sent.when(8), None, "never sent");
+        // the slot of step 7 taken by a step SENT_SLOTS later: step 7 is not timed any more
+        sent.mark(7 + SENT_SLOTS as u64, t0 + Duration::from_millis(1));
+        assert_eq!(sent.when(7), None);
+
+        let mut trips = RoundTrips::with_capacity(200);
+        assert!(trips.summary().is_none());
+        for us in (1..=100).rev() {
+            trips.push(Duration::from_micros(us));
+        }
+        let Some(EventDetail::LinkLatency {
+            samples,
+            p50_us,
+            p99_us,
+            max_us,
+        }) = trips.summary()
+        else {
+            panic!("a link_latency event");
+        };
+        // 1..=100 us: the nearest ranks of 0.5 and 0.99 over 100 samples
+        assert_eq!((samples, p50_us, p99_us, max_us), (100, 51.0, 99.0, 100.0));
+        // no more than the room reserved
+        let mut full = RoundTrips::with_capacity(2);
+        for _ in 0..5 {
+            full.push(Duration::from_micros(3));
+        }
+        assert!(matches!(
+            full.summary(),
+            Some(EventDetail::LinkLatency { samples: 2, .. })
+        ));
     }
 }

@@ -132,6 +132,11 @@ impl RemoteCliError {
                 _ => 1,
             },
             #[cfg(feature = "zenoh")]
+            RemoteCliError::Bridge {
+                source: crate::bridge::BridgeError::LinkLost { .. },
+                ..
+            } => crate::runtime::LINK_LOST_STATUS,
+            #[cfg(feature = "zenoh")]
             RemoteCliError::Bridge { .. } => 1,
         }
     }

@@ -58,6 +58,14 @@ pub fn event_line(e: &Event) -> String {
             max_us,
             ..
         } => format!("step latency p50 {p50_us} us, p99 {p99_us} us, max {max_us} us"),
+        EventDetail::LinkLatency {
+            samples,
+            p50_us,
+            p99_us,
+            max_us,
+        } => format!(
+            "Zenoh link round trip p50 {p50_us} us, p99 {p99_us} us, max {max_us} us over {samples} steps"
+        ),
         EventDetail::Diverged {} => "diverged".to_string(),
         EventDetail::Stopped { signal } => format!("stopped by signal {signal}"),
     };

@@ -72,6 +72,10 @@ pub struct MetricsReport {
     pub deadline_misses: u64,
     /// The plant's step latency (process runs), wall clock [us].
     pub step_latency: Option<platoon_analysis::StepLatencyMetrics>,
+    /// The remote vehicles' Zenoh links (process runs with `--remote`), one per bridge: the
+    /// round trip from a step's sample leaving the bridge to its control coming back,
+    /// p50/p99/max, wall clock [us].
+    pub link_round_trip: Vec<platoon_analysis::LinkRoundTrip>,
     /// CPU time of the supervisor process of a process run: collecting, recording (with its
     /// compression worker), supervising [s].
     pub supervisor_cpu_s: Option<f64>,
@@ -132,6 +136,7 @@ impl MetricsReport {
             steps_per_s: details.steps as f64 / wall_s.max(1e-9),
             deadline_misses: details.deadline_misses,
             step_latency: details.step_latency,
+            link_round_trip: details.link_round_trip.clone(),
             supervisor_cpu_s: None,
             events,
             diverged: end == EndReason::Diverged || !details.finite,

@@ -189,6 +189,7 @@ fn faults_summary(s: &mut String, r: &MetricsReport) {
     for u in &r.unscheduled {
         let _ = writeln!(s, "unscheduled: {} {}", u.process, u.what);
     }
+    link_lines(s, r);
     for v in &r.details.modes {
         if v.time_s.is_empty() {
             continue;
@@ -231,6 +232,34 @@ fn faults_summary(s: &mut String, r: &MetricsReport) {
                 "vehicle {v} published no records: its /vehicle/{v}/control, /v2v and /observer streams are absent from the recording"
             );
         }
+    }
+}
+
+/// The deadline misses per vehicle (when any), and each remote vehicle's Zenoh link round trip.
+fn link_lines(s: &mut String, r: &MetricsReport) {
+    if r.deadline_misses > 0 {
+        let per: Vec<String> = r
+            .details
+            .deadline_misses_by_vehicle
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| **n > 0)
+            .map(|(v, n)| format!("vehicle {v} {n}"))
+            .collect();
+        let _ = writeln!(s, "deadline misses by vehicle: {}", per.join(", "));
+    }
+    for l in &r.link_round_trip {
+        let misses = r
+            .details
+            .deadline_misses_by_vehicle
+            .get(l.vehicle as usize)
+            .copied()
+            .unwrap_or(0);
+        let _ = writeln!(
+            s,
+            "vehicle {} over Zenoh: round trip p50 {:.0} us, p99 {:.0} us, max {:.0} us over {} steps; {} deadline misses",
+            l.vehicle, l.p50_us, l.p99_us, l.max_us, l.samples, misses
+        );
     }
 }
 

@@ -34,7 +34,7 @@ mod tests;
 pub use error::ScenarioError;
 pub use io::{file_kind, read_scenario_file, MAX_SCENARIO_FILE_BYTES};
 pub use overrides::Override;
-pub use remote::{split_endpoint, RemoteSpec, DEFAULT_ZENOH_LISTEN};
+pub use remote::{split_endpoint, RemoteSpec, DEFAULT_ZENOH_LISTEN, MAX_LINK_RESTARTS};
 pub use resolve::{ScenarioSource, PAPER_SIM_TOML};
 pub use seed::parse_seed;
 pub use spec::{

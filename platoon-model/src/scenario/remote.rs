@@ -10,6 +10,10 @@ use serde::{Deserialize, Serialize};
 /// Where the Zenoh bridges listen unless told otherwise: loopback only.
 pub const DEFAULT_ZENOH_LISTEN: &str = "tcp/127.0.0.1:7447";
 
+/// How many times a remote vehicle's bridge is started again after its link was lost (a
+/// link that comes back is a restart; every bridge holds ports until the run ends).
+pub const MAX_LINK_RESTARTS: usize = 8;
+
 /// Vehicles whose agent is remote, over Zenoh.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]

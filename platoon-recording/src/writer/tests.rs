@@ -283,6 +283,12 @@ fn every_event() -> Vec<Event> {
             p99_us: 2.0,
             max_us: 3.0,
         },
+        EventDetail::LinkLatency {
+            samples: 10,
+            p50_us: 100.0,
+            p99_us: 200.0,
+            max_us: 300.0,
+        },
         EventDetail::Diverged {},
         EventDetail::Stopped { signal: 15 },
     ];

@@ -20,6 +20,10 @@ pub struct RemoteBench {
     pub lockstep_steps_per_s: Stat,
     /// The same run with every agent local, alternating with the remote one.
     pub local_lockstep_steps_per_s: Stat,
+    /// The link's round trip in the lockstep runs (a step's sample out of the bridge to its
+    /// control back), p50 and p99 per run [us].
+    pub lockstep_round_trip_p50_us: Stat,
+    pub lockstep_round_trip_p99_us: Stat,
     /// Real time (the bench's `--realtime` seconds), unrecorded.
     pub realtime: Option<RemoteRealtime>,
 }
@@ -34,6 +38,30 @@ pub struct RemoteRealtime {
     pub misses: Stat,
     pub local_miss_rate: Stat,
     pub local_misses: Stat,
+    /// Missed deadlines of the remote vehicle alone per run, and of the same vehicle all local.
+    pub vehicle_misses: Stat,
+    pub local_vehicle_misses: Stat,
+    /// The link's round trip in the real-time runs, p50 and p99 per run [us].
+    pub round_trip_p50_us: Stat,
+    pub round_trip_p99_us: Stat,
+}
+
+/// The round trip of `vehicle`'s link in `o` (its first link; p50, p99) [us].
+fn round_trip(o: &ProcessOutcome, vehicle: usize) -> (f64, f64) {
+    o.metrics
+        .link_round_trip
+        .iter()
+        .find(|l| l.vehicle as usize == vehicle)
+        .map_or((f64::NAN, f64::NAN), |l| (l.p50_us, l.p99_us))
+}
+
+/// The missed deadlines of `vehicle` in `o`.
+fn misses_of(o: &ProcessOutcome, vehicle: usize) -> f64 {
+    o.metrics
+        .deadline_misses_by_vehicle
+        .get(vehicle)
+        .copied()
+        .unwrap_or(0) as f64
 }
 
 /// A loopback port nobody listens on now.
@@ -96,27 +124,28 @@ pub fn remote_bench(
     repeats: usize,
     realtime_s: f64,
 ) -> Result<RemoteBench, CliError> {
-    let (mut remote, mut local) = (vec![], vec![]);
+    let (mut remote, mut local, mut trips) = (vec![], vec![], vec![]);
     for _ in 0..repeats {
-        remote.push(rate(&with_remote_agent(base, vehicle, Pacing::Lockstep)?));
+        let o = with_remote_agent(base, vehicle, Pacing::Lockstep)?;
+        remote.push(rate(&o));
+        trips.push(round_trip(&o, vehicle));
         local.push(rate(&process_run(base, Pacing::Lockstep, None, false)?));
     }
+    let p50s = |t: &[(f64, f64)]| Stat::of(&t.iter().map(|t| t.0).collect::<Vec<_>>());
+    let p99s = |t: &[(f64, f64)]| Stat::of(&t.iter().map(|t| t.1).collect::<Vec<_>>());
     let realtime = if realtime_s > 0.0 {
         let mut s = base.clone();
         s.time.duration = (realtime_s / s.time.dt).round() * s.time.dt;
         let slots = (s.time.steps() * (s.platoon.followers as u64 + 1)) as f64;
-        let (mut r, mut l) = (vec![], vec![]);
+        let (mut r, mut l, mut rv, mut lv, mut rt_trips) = (vec![], vec![], vec![], vec![], vec![]);
         for _ in 0..repeats {
-            r.push(
-                with_remote_agent(&s, vehicle, Pacing::Realtime)?
-                    .metrics
-                    .deadline_misses as f64,
-            );
-            l.push(
-                process_run(&s, Pacing::Realtime, None, false)?
-                    .metrics
-                    .deadline_misses as f64,
-            );
+            let o = with_remote_agent(&s, vehicle, Pacing::Realtime)?;
+            r.push(o.metrics.deadline_misses as f64);
+            rv.push(misses_of(&o, vehicle));
+            rt_trips.push(round_trip(&o, vehicle));
+            let o = process_run(&s, Pacing::Realtime, None, false)?;
+            l.push(o.metrics.deadline_misses as f64);
+            lv.push(misses_of(&o, vehicle));
         }
         let rate_of = |v: &[f64]| Stat::of(&v.iter().map(|m| m / slots).collect::<Vec<_>>());
         Some(RemoteRealtime {
@@ -125,6 +154,10 @@ pub fn remote_bench(
             misses: Stat::of(&r),
             local_miss_rate: rate_of(&l),
             local_misses: Stat::of(&l),
+            vehicle_misses: Stat::of(&rv),
+            local_vehicle_misses: Stat::of(&lv),
+            round_trip_p50_us: p50s(&rt_trips),
+            round_trip_p99_us: p99s(&rt_trips),
         })
     } else {
         None
@@ -136,6 +169,8 @@ pub fn remote_bench(
         steps: base.time.steps(),
         lockstep_steps_per_s: Stat::of(&remote),
         local_lockstep_steps_per_s: Stat::of(&local),
+        lockstep_round_trip_p50_us: p50s(&trips),
+        lockstep_round_trip_p99_us: p99s(&trips),
         realtime,
     };
     crate::console::note!("{}", markdown(&b).trim());
@@ -147,21 +182,28 @@ pub fn markdown(b: &RemoteBench) -> String {
     let range =
         |st: &Stat, d: usize| format!("{:.d$} [{:.d$}-{:.d$}]", st.median, st.min, st.max, d = d);
     let mut s = format!(
-        "\nVehicle {} over Zenoh (loopback TCP, `platoon agent` as its own process), {} followers, lockstep unrecorded, {} repetitions: {} steps/s; all local: {} steps/s.",
+        "\nVehicle {} over Zenoh (loopback TCP, `platoon agent` as its own process), {} followers, lockstep unrecorded, {} repetitions: {} steps/s; all local: {} steps/s; the link's round trip (sample out to control back) p50 {} us, p99 {} us.",
         b.vehicle,
         b.followers,
         b.repeats,
         range(&b.lockstep_steps_per_s, 0),
         range(&b.local_lockstep_steps_per_s, 0),
+        range(&b.lockstep_round_trip_p50_us, 0),
+        range(&b.lockstep_round_trip_p99_us, 0),
     );
     if let Some(rt) = &b.realtime {
         s += &format!(
-            " Real time for {} s: deadlines missed {} per run ({:.3}% of the slots), all local {} ({:.3}%).",
+            " Real time for {} s: deadlines missed {} per run ({:.3}% of the slots), all local {} ({:.3}%); of vehicle {} alone {} over Zenoh, {} local; the link's round trip p50 {} us, p99 {} us.",
             rt.duration_s,
             range(&rt.misses, 0),
             100.0 * rt.miss_rate.median,
             range(&rt.local_misses, 0),
             100.0 * rt.local_miss_rate.median,
+            b.vehicle,
+            range(&rt.vehicle_misses, 0),
+            range(&rt.local_vehicle_misses, 0),
+            range(&rt.round_trip_p50_us, 0),
+            range(&rt.round_trip_p99_us, 0),
         );
     }
     s + "\n"

@@ -20,6 +20,15 @@ mod supervise;
 
 pub use supervise::run_processes;
 
+/// The exit status of a remote vehicle's bridge whose Zenoh link was lost: the supervisor
+/// starts a new bridge for the vehicle, so that a link that comes back is a restart.
+pub const LINK_LOST_STATUS: i32 = 3;
+
+/// How a remote vehicle's bridge tells the supervisor its link's round trip at its end: one
+/// line on its stdout, this prefix and a `link_latency` event's kind and detail as JSON; the
+/// supervisor records it as an event of the vehicle.
+pub const LINK_LINE: &str = "platoon-link-latency ";
+
 use platoon_analysis::RunMetrics;
 use platoon_ipc::IpcError;
 use platoon_model::sink::SinkError;

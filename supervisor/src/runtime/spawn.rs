@@ -4,8 +4,8 @@
 //! (`PR_SET_PDEATHSIG`), its stderr (and a user's program's stdout) read line by line into the
 //! recording's log.
 
-use super::{Note, RuntimeError};
-use platoon_model::ExitCause;
+use super::{Note, RuntimeError, LINK_LINE};
+use platoon_model::{Event, EventDetail, ExitCause};
 use std::io::{BufRead, BufReader, Read};
 use std::os::unix::process::CommandExt;
 use std::process::{Child, Command, Stdio};
@@ -63,19 +63,23 @@ pub(crate) fn spawn(
     };
     // SAFETY: getpid has no preconditions.
     let supervisor = unsafe { libc::getpid() };
+    let is_bridge = matches!(program, Program::BuiltIn(args) if args.first().is_some_and(|a| a == BRIDGE_ROLE));
     let mut cmd = match program {
         Program::BuiltIn(args) => {
             let exe = std::env::current_exe().map_err(spawn_error)?;
             let mut cmd = Command::new(exe);
             cmd.arg0(match role {
                 Role::Plant => "plant",
-                Role::Agent { .. } if args.first().is_some_and(|a| a == BRIDGE_ROLE) => {
-                    "zenoh-bridge"
-                }
+                Role::Agent { .. } if is_bridge => "zenoh-bridge",
                 Role::Agent { .. } => "vehicle-agent",
             })
             .args(args)
-            .stdout(Stdio::null());
+            // a bridge's stdout has its link's round trip (LINK_LINE)
+            .stdout(if is_bridge {
+                Stdio::piped()
+            } else {
+                Stdio::null()
+            });
             cmd
         }
         Program::External(command) => {
@@ -103,10 +107,14 @@ pub(crate) fn spawn(
     let mut child = cmd.spawn().map_err(spawn_error)?;
     let mut log_readers = Vec::new();
     if let Some(stderr) = child.stderr.take() {
-        log_readers.push(log_reader(stderr, name.clone(), notes.clone()));
+        log_readers.push(log_reader(stderr, name.clone(), None, notes.clone()));
     }
     if let Some(stdout) = child.stdout.take() {
-        log_readers.push(log_reader(stdout, name.clone(), notes.clone()));
+        let link_of = match role {
+            Role::Agent { vehicle } if is_bridge => Some(vehicle as u32),
+            _ => None,
+        };
+        log_readers.push(log_reader(stdout, name.clone(), link_of, notes.clone()));
     }
     let pid = child.id() as libc::pid_t;
     Ok(ChildProc {
@@ -126,23 +134,37 @@ pub(crate) fn spawn(
     })
 }
 
-/// A thread that sends every line of `pipe` to the log as `process`'s.
+/// A thread that sends every line of `pipe` to the log as `process`'s; with `link_of`, a
+/// bridge's [`LINK_LINE`] becomes a `link_latency` event of that vehicle.
 fn log_reader(
     pipe: impl Read + Send + 'static,
     process: String,
+    link_of: Option<u32>,
     tx: mpsc::Sender<Note>,
 ) -> JoinHandle<()> {
     std::thread::spawn(move || {
         for line in BufReader::new(pipe).lines().map_while(Result::ok) {
-            let note = Note::Log {
-                process: process.clone(),
-                line,
+            let link = link_of.and_then(|v| Some((v, link_latency(&line)?)));
+            let note = match link {
+                Some((v, detail)) => Note::Event(Event::new(0, 0.0, Some(v), detail)),
+                None => Note::Log {
+                    process: process.clone(),
+                    line,
+                },
             };
             if tx.send(note).is_err() {
                 break;
             }
         }
     })
+}
+
+/// The `link_latency` event of a bridge's [`LINK_LINE`], if `line` is one.
+fn link_latency(line: &str) -> Option<EventDetail> {
+    let json = line.strip_prefix(LINK_LINE)?;
+    serde_json::from_str::<EventDetail>(json)
+        .ok()
+        .filter(|d| matches!(d, EventDetail::LinkLatency { .. }))
 }
 
 /// The arguments of an agent process.
@@ -241,5 +263,29 @@ impl ChildProc {
             Role::Agent { vehicle } => Some(vehicle),
             Role::Plant => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_bridges_link_line_is_its_link_latency_event_and_nothing_else_is() {
+        let detail = EventDetail::LinkLatency {
+            samples: 2000,
+            p50_us: 180.0,
+            p99_us: 410.0,
+            max_us: 2100.0,
+        };
+        let line = format!("{LINK_LINE}{}", serde_json::to_string(&detail).unwrap());
+        assert_eq!(link_latency(&line), Some(detail));
+        assert_eq!(link_latency("platoon-link-latency {oops"), None);
+        assert_eq!(
+            link_latency(&format!("{LINK_LINE}{{\"kind\":\"deadline_miss\",\"detail\":{{}}}}")),
+            None,
+            "only a link_latency event"
+        );
+        assert_eq!(link_latency("INFO zenoh-bridge: listening"), None);
     }
 }

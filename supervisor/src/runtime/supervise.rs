@@ -21,7 +21,7 @@ use platoon_ipc::{
 use platoon_model::topics::{self, wake};
 use platoon_model::{
     signal_name, Beacon, ControlMsg, Event, EventDetail, ExitCause, NoticeKind, ProcessAction,
-    ProcessRequest, RequestKind, Scenario, SensorSample, SupervisorNotice,
+    ProcessRequest, RequestKind, Scenario, SensorSample, SupervisorNotice, MAX_LINK_RESTARTS,
 };
 use std::sync::atomic::Ordering;
 use std::sync::{mpsc, Arc};
@@ -130,6 +130,8 @@ struct Supervisor<'a> {
     notes: mpsc::Sender<Note>,
     children: Vec<ChildProc>,
     restarts: Vec<u32>,
+    /// Per vehicle: bridges started again after a lost link ([`MAX_LINK_RESTARTS`] at most).
+    link_restarts: Vec<usize>,
     unscheduled: Vec<Unscheduled>,
     /// The run is ending (a signal, or the plant is done): exits are no longer faults.
     ending: bool,
@@ -289,10 +291,12 @@ impl Supervisor<'_> {
         }
     }
 
-    /// Looks at every child; queues notices to the plant about faults nobody scheduled.
+    /// Looks at every child; queues notices to the plant about faults nobody scheduled, and
+    /// starts a new bridge for a remote vehicle whose link was lost.
     fn poll_children(&mut self) {
         let notices = &mut self.notices;
         let ending = self.ending;
+        let mut links_lost = Vec::new();
         for c in self.children.iter_mut() {
             let Some(change) = c.poll() else { continue };
             match (change, c.role) {
@@ -314,6 +318,12 @@ impl Supervisor<'_> {
                                 what: cause.to_string(),
                             });
                             notices.push((vehicle, NoticeKind::Exited, Some(cause), 0));
+                            let link_lost = ExitCause::Failed {
+                                status: super::LINK_LOST_STATUS,
+                            };
+                            if cause == link_lost && self.scenario.remote.is_remote(vehicle) {
+                                links_lost.push(vehicle);
+                            }
                         }
                         Role::Agent { .. } => {}
                     }
@@ -343,6 +353,27 @@ impl Supervisor<'_> {
                 }
             }
         }
+        for v in links_lost {
+            self.restart_bridge(v);
+        }
+    }
+
+    /// A link that comes back is a restart: a new bridge for remote vehicle `v` listens on
+    /// the same endpoint for a new remote agent, whose join the plant takes as a restarted
+    /// agent's ([`MAX_LINK_RESTARTS`] times per vehicle).
+    fn restart_bridge(&mut self, v: usize) {
+        if self.link_restarts[v] >= MAX_LINK_RESTARTS {
+            eprintln!(
+                "platoon: vehicle {v}'s Zenoh link was lost {} times: no new bridge, the vehicle stays degraded",
+                self.link_restarts[v] + 1
+            );
+            return;
+        }
+        self.link_restarts[v] += 1;
+        self.restarts[v] += 1;
+        if let Err(e) = self.start_agent(v) {
+            self.failure = Some(e);
+        }
     }
 }
 
@@ -363,6 +394,7 @@ impl<'a> Supervisor<'a> {
             notes,
             children: Vec::with_capacity(n + 1),
             restarts: vec![0; n],
+            link_restarts: vec![0; n],
             unscheduled: Vec::new(),
             ending: false,
             plant_exit: None,
