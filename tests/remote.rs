@@ -376,7 +376,9 @@ fn a_dropped_link_in_real_time_is_detected_like_a_killed_agent_and_deadline_miss
     assert!(!misses.is_empty(), "no deadline miss of vehicle 3");
     assert!(m["deadline_misses"].as_u64().unwrap() >= misses.len() as u64);
     // per vehicle in the metrics, and the link's round trip until it was cut
-    let by_vehicle = m["details"]["deadline_misses_by_vehicle"].as_array().unwrap();
+    let by_vehicle = m["details"]["deadline_misses_by_vehicle"]
+        .as_array()
+        .unwrap();
     assert_eq!(by_vehicle.len(), 7);
     assert_eq!(by_vehicle[3], misses.len() as u64);
     let all: u64 = by_vehicle.iter().map(|n| n.as_u64().unwrap()).sum();
@@ -439,7 +441,10 @@ fn a_remote_agent_killed_and_started_again_rejoins_as_a_restart_in_real_time() {
     let back = events_of(&events, "recovered", Some(3));
     assert_eq!(back.len(), 1, "{back:?}");
     let back_at = back[0]["step"].as_u64().unwrap();
-    assert!(back_at > lost_at, "recovered at {back_at}, lost at {lost_at}");
+    assert!(
+        back_at > lost_at,
+        "recovered at {back_at}, lost at {lost_at}"
+    );
     assert_eq!(
         back[0]["detail"]["silent_steps"].as_u64().unwrap(),
         back_at - lost_at
@@ -458,7 +463,10 @@ fn a_remote_agent_killed_and_started_again_rejoins_as_a_restart_in_real_time() {
         .iter()
         .map(|c| c["step"].as_u64().unwrap())
         .collect();
-    assert!(control.iter().any(|&k| k < lost_at), "the first agent drove");
+    assert!(
+        control.iter().any(|&k| k < lost_at),
+        "the first agent drove"
+    );
     let after = control.iter().filter(|&&k| k >= back_at).count();
     assert!(after > 1000, "the new agent drove {after} steps");
     let m = metrics(&json);
@@ -477,7 +485,9 @@ fn a_remote_agent_killed_and_started_again_rejoins_as_a_restart_in_real_time() {
         .collect();
     assert_eq!(links.len(), 2, "{links:?}");
     assert_eq!(
-        m["details"]["deadline_misses_by_vehicle"][3].as_u64().unwrap(),
+        m["details"]["deadline_misses_by_vehicle"][3]
+            .as_u64()
+            .unwrap(),
         events_of(&events, "deadline_miss", Some(3)).len() as u64
     );
     assert!(children_of(pid).is_empty(), "{:?}", children_of(pid));

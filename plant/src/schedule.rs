@@ -634,7 +634,10 @@ mod tests {
         assert!(!start.ask[3] && !start.deliver[3]);
         sched.rejoined(3);
         assert_eq!(sched.is_detected(3), None);
-        assert!(sched.end(&none).events.is_empty(), "no event before it answers");
+        assert!(
+            sched.end(&none).events.is_empty(),
+            "no event before it answers"
+        );
         let start = sched.begin();
         assert!(start.ask[3] && start.deliver[3], "asked from the next step");
         sched.accept(3);

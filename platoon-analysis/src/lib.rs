@@ -13,8 +13,8 @@ mod sweep_read;
 pub mod sweep_table;
 
 pub use metrics::{
-    ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
-    LinkRoundTrip, StepLatencyMetrics, VehicleMetrics, VehicleModes, SETTLED_FROM_S,
+    ChannelEstimation, DetectionRecord, LinkRoundTrip, MetricsAccumulator, ObserverMetrics,
+    RunMetrics, StepLatencyMetrics, VehicleMetrics, VehicleModes, SETTLED_FROM_S,
 };
 pub use plots::{
     plot_overlays, plot_run, string_peaks, write_png, Marker, MarkerKind, PlotError, RunSeries,

@@ -32,6 +32,5 @@ pub use scenario::{
     NeighbourInfo, NoiseSpec, ObserverSpec, Override, PlantSpec, PlatoonSpec, Profile,
     ProposedGains, ReferenceResult, RemoteSpec, Scenario, ScenarioError, ScenarioSource, SmcGains,
     TimeSpec, TruthAlpha, V2vSpec, VehicleSpec, YawSegment, DEFAULT_ZENOH_LISTEN, MAX_FOLLOWERS,
-    MAX_LINK_RESTARTS,
-    MAX_SCENARIO_FILE_BYTES, MAX_STEPS, MAX_SUBSTEPS, PAPER_SIM_TOML,
+    MAX_LINK_RESTARTS, MAX_SCENARIO_FILE_BYTES, MAX_STEPS, MAX_SUBSTEPS, PAPER_SIM_TOML,
 };

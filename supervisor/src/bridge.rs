@@ -22,6 +22,7 @@
 //! bridge writes their p50/p99/max on its stdout ([`LINK_LINE`]), which the supervisor records as
 //! a `link_latency` event of the vehicle. Nothing per step is allocated or locked for it.
 
+use crate::runtime::LINK_LINE;
 use iceoryx2::prelude::*;
 use platoon_ipc::remote::{self, RemoteError, RemoteKeys, RunInfo};
 use platoon_ipc::{
@@ -29,9 +30,8 @@ use platoon_ipc::{
     termination_requested, yields_before_blocking, Ipc, IpcError, RunEnvironment, RunNamespace,
 };
 use platoon_model::topics::{self, wake};
-use platoon_model::{AgentRecord, Beacon, ControlMsg, Phase, SensorSample};
-use crate::runtime::LINK_LINE;
 use platoon_model::EventDetail;
+use platoon_model::{AgentRecord, Beacon, ControlMsg, Phase, SensorSample};
 use std::sync::atomic::{fence, AtomicU64, Ordering};
 use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};

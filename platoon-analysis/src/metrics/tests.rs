@@ -463,13 +463,19 @@ fn deadline_misses_are_counted_per_vehicle_and_each_link_keeps_its_round_trip() 
         p99_us: 2.0 * p50_us,
         max_us: 3.0 * p50_us,
     };
-    acc.event(&Event::new(5, 0.5, Some(3), link(100.0))).unwrap();
-    acc.event(&Event::new(9, 0.9, Some(3), link(150.0))).unwrap();
+    acc.event(&Event::new(5, 0.5, Some(3), link(100.0)))
+        .unwrap();
+    acc.event(&Event::new(9, 0.9, Some(3), link(150.0)))
+        .unwrap();
     let m = acc.finish();
     // a miss without a vehicle, or of one beyond the platoon, counts in the total only
     assert_eq!(m.deadline_misses, 5);
     assert_eq!(m.deadline_misses_by_vehicle, vec![0, 1, 0, 2]);
-    assert_eq!(m.link_round_trip.len(), 2, "a link that came back is its own entry");
+    assert_eq!(
+        m.link_round_trip.len(),
+        2,
+        "a link that came back is its own entry"
+    );
     assert_eq!(m.link_round_trip[1].vehicle, 3);
     assert_close(m.link_round_trip[1].p99_us, 300.0, 0.0);
     assert_eq!(m.link_round_trip[0].samples, 7);

@@ -63,7 +63,8 @@ pub(crate) fn spawn(
     };
     // SAFETY: getpid has no preconditions.
     let supervisor = unsafe { libc::getpid() };
-    let is_bridge = matches!(program, Program::BuiltIn(args) if args.first().is_some_and(|a| a == BRIDGE_ROLE));
+    let is_bridge =
+        matches!(program, Program::BuiltIn(args) if args.first().is_some_and(|a| a == BRIDGE_ROLE));
     let mut cmd = match program {
         Program::BuiltIn(args) => {
             let exe = std::env::current_exe().map_err(spawn_error)?;
@@ -282,7 +283,9 @@ mod tests {
         assert_eq!(link_latency(&line), Some(detail));
         assert_eq!(link_latency("platoon-link-latency {oops"), None);
         assert_eq!(
-            link_latency(&format!("{LINK_LINE}{{\"kind\":\"deadline_miss\",\"detail\":{{}}}}")),
+            link_latency(&format!(
+                "{LINK_LINE}{{\"kind\":\"deadline_miss\",\"detail\":{{}}}}"
+            )),
             None,
             "only a link_latency event"
         );
