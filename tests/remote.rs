@@ -393,13 +393,23 @@ fn a_dropped_link_in_real_time_is_detected_like_a_killed_agent_and_deadline_miss
     assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
 }
 
-#[test]
-fn a_remote_agent_killed_and_started_again_rejoins_as_a_restart_in_real_time() {
-    let dir = TempDir::new("zenoh-rejoin");
-    let out = dir.path("rejoin.mcap");
-    let json = dir.path("rejoin.json");
+/// A run's status and stderr, its recorded topics, its metrics and the supervisor's pid.
+type Rejoined = (
+    Option<i32>,
+    String,
+    std::collections::BTreeMap<String, Vec<Vec<u8>>>,
+    serde_json::Value,
+    u32,
+);
+
+/// A real-time run of the paper scenario (`extra` added) with vehicle 3 remote; its agent
+/// is killed 1.5 s after it joined and the same `platoon agent` command started again 0.5 s
+/// later, which exits 0 at the run's end.
+fn run_rejoining(dir: &TempDir, name: &str, extra: &[&str]) -> Rejoined {
+    let out = dir.path(&format!("{name}.mcap"));
+    let json = dir.path(&format!("{name}.json"));
     let ep = endpoint(free_port());
-    let mut supervisor = start_run(&[
+    let mut args = vec![
         "run",
         "--mode",
         "realtime",
@@ -414,7 +424,9 @@ fn a_remote_agent_killed_and_started_again_rejoins_as_a_restart_in_real_time() {
         out.to_str().unwrap(),
         "--metrics-json",
         json.to_str().unwrap(),
-    ]);
+    ];
+    args.extend(extra);
+    let mut supervisor = start_run(&args);
     let pid = supervisor.pid();
     let mut first = start_agent(3, &ep);
     let _rest = await_join(&mut first, Duration::from_secs(60));
@@ -425,11 +437,17 @@ fn a_remote_agent_killed_and_started_again_rejoins_as_a_restart_in_real_time() {
     let mut second = start_agent(3, &ep);
     let second_rest = await_join(&mut second, Duration::from_secs(30));
     let (code, err) = finish(&mut supervisor.0, Duration::from_secs(60));
-    assert_eq!(code, Some(0), "{err}");
     let (agent_code, _) = finish(&mut second.0, Duration::from_secs(10));
     assert_eq!(agent_code, Some(0), "{}", second_rest.join().unwrap());
     validate_recording(&out, Steps::Whole);
-    let topics = read_mcap(&out);
+    (code, err, read_mcap(&out), metrics(&json), pid)
+}
+
+#[test]
+fn a_remote_agent_killed_and_started_again_rejoins_as_a_restart_in_real_time() {
+    let dir = TempDir::new("zenoh-rejoin");
+    let (code, err, topics, m, pid) = run_rejoining(&dir, "rejoin", &[]);
+    assert_eq!(code, Some(0), "{err}");
     let events = json_of(&topics, "/platoon/events");
     let detected = events_of(&events, "fault_detected", Some(3));
     assert_eq!(detected.len(), 1, "{detected:?}");
@@ -469,7 +487,6 @@ fn a_remote_agent_killed_and_started_again_rejoins_as_a_restart_in_real_time() {
     );
     let after = control.iter().filter(|&&k| k >= back_at).count();
     assert!(after > 1000, "the new agent drove {after} steps");
-    let m = metrics(&json);
     assert_eq!(m["end"], "completed");
     assert!(m["unscheduled"]
         .as_array()
@@ -491,6 +508,15 @@ fn a_remote_agent_killed_and_started_again_rejoins_as_a_restart_in_real_time() {
         events_of(&events, "deadline_miss", Some(3)).len() as u64
     );
     assert!(children_of(pid).is_empty(), "{:?}", children_of(pid));
+    assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
+
+    // the link came back, but it was lost: a fault nobody scheduled, as for a local agent
+    let (code, err, topics, _, pid) = run_rejoining(&dir, "strict", &["--strict"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("--strict"), "{err}");
+    let events = json_of(&topics, "/platoon/events");
+    assert_eq!(events_of(&events, "fault_detected", Some(3)).len(), 1);
+    assert_eq!(events_of(&events, "recovered", Some(3)).len(), 1);
     assert!(leftovers_of(pid).is_empty(), "{:?}", leftovers_of(pid));
 }
 
