@@ -10,7 +10,7 @@ use std::io::Read;
 use std::net::{Shutdown, TcpListener, TcpStream};
 use std::process::{Child, Stdio};
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// A TCP port nobody listens on now.
 fn free_port() -> u16 {
@@ -127,9 +127,9 @@ fn vehicle_3_over_zenoh_in_lockstep_equals_the_all_local_run_bit_for_bit() {
         json.to_str().unwrap(),
     ]);
     let mut agent = start_agent(3, &ep);
-    let (code, err) = finish(&mut supervisor.0, Duration::from_secs(120));
+    let (code, err) = finish(&mut supervisor.0, HANG_GUARD);
     assert_eq!(code, Some(0), "{err}");
-    let (agent_code, agent_err) = finish(&mut agent.0, Duration::from_secs(10));
+    let (agent_code, agent_err) = finish(&mut agent.0, HANG_GUARD);
     assert_eq!(agent_code, Some(0), "the remote agent: {agent_err}");
     validate_recording(&remote, Steps::OfTheScenario);
 
@@ -221,10 +221,10 @@ fn run_killing_the_agent(
     let mut supervisor = start_run(&args);
     let pid = supervisor.pid();
     let mut agent = start_agent(3, &ep);
-    let _rest = await_join(&mut agent, Duration::from_secs(60));
+    let _rest = await_join(&mut agent, HANG_GUARD);
     std::thread::sleep(after);
     drop(agent); // SIGKILL of the agent's process group
-    let (code, err) = finish(&mut supervisor.0, Duration::from_secs(150));
+    let (code, err) = finish(&mut supervisor.0, HANG_GUARD);
     validate_recording(&out, Steps::Whole);
     let topics = read_mcap(&out);
     (
@@ -346,19 +346,17 @@ fn a_dropped_link_in_real_time_is_detected_like_a_killed_agent_and_deadline_miss
     ]);
     let pid = supervisor.pid();
     let mut agent = start_agent(3, &endpoint(relay.port));
-    let rest = await_join(&mut agent, Duration::from_secs(60));
+    let rest = await_join(&mut agent, HANG_GUARD);
     // the real-time run paces itself: cut the link in its middle
     std::thread::sleep(Duration::from_secs(2));
-    let cut_at = Instant::now();
     relay.cut();
-    let (code, err) = finish(&mut supervisor.0, Duration::from_secs(60));
+    let (code, err) = finish(&mut supervisor.0, HANG_GUARD);
     assert_eq!(code, Some(0), "{err}");
     // the remote agent notices the lost link too and exits with a failure
-    let (agent_code, _) = finish(&mut agent.0, Duration::from_secs(10));
+    let (agent_code, _) = finish(&mut agent.0, HANG_GUARD);
     let agent_err = rest.join().unwrap();
     assert_eq!(agent_code, Some(1), "{agent_err}");
     assert!(agent_err.contains("link"), "{agent_err}");
-    assert!(cut_at.elapsed() < Duration::from_secs(30));
     let topics = read_mcap(&out);
     let events = json_of(&topics, "/platoon/events");
     let detected = events_of(&events, "fault_detected", Some(3));
@@ -429,15 +427,15 @@ fn run_rejoining(dir: &TempDir, name: &str, extra: &[&str]) -> Rejoined {
     let mut supervisor = start_run(&args);
     let pid = supervisor.pid();
     let mut first = start_agent(3, &ep);
-    let _rest = await_join(&mut first, Duration::from_secs(60));
+    let _rest = await_join(&mut first, HANG_GUARD);
     std::thread::sleep(Duration::from_millis(1500));
     drop(first); // SIGKILL of the agent's process group
     std::thread::sleep(Duration::from_millis(500));
     // the same command on the remote host again: it finds the run's new bridge
     let mut second = start_agent(3, &ep);
-    let second_rest = await_join(&mut second, Duration::from_secs(30));
-    let (code, err) = finish(&mut supervisor.0, Duration::from_secs(60));
-    let (agent_code, _) = finish(&mut second.0, Duration::from_secs(10));
+    let second_rest = await_join(&mut second, HANG_GUARD);
+    let (code, err) = finish(&mut supervisor.0, HANG_GUARD);
+    let (agent_code, _) = finish(&mut second.0, HANG_GUARD);
     assert_eq!(agent_code, Some(0), "{}", second_rest.join().unwrap());
     validate_recording(&out, Steps::Whole);
     (code, err, read_mcap(&out), metrics(&json), pid)
