@@ -26,6 +26,7 @@ fn recorded_run(
         json.to_str().unwrap(),
         "--quiet",
     ];
+    all.extend(NO_STEP_TIMEOUT);
     all.extend_from_slice(args);
     let (o, pid) = run_with_pid(&all);
     assert_eq!(o.status.code(), Some(0), "{args:?}: {}", stderr(&o));
@@ -115,16 +116,8 @@ fn a_stall_is_recorded_alike_twice_equals_fused_and_the_platoon_closes_up_again(
     let (a, _) = recorded_run(&dir, "a", &args);
     let (b, _) = recorded_run(&dir, "b", &args);
     let (f, _) = recorded_run(&dir, "f", &["--fault", "stall:2@9+0.5", "--mode", "fused"]);
-    assert_eq!(
-        a["/plant/truth"], b["/plant/truth"],
-        "two lockstep runs differ"
-    );
-    assert_eq!(data_topics(&a), data_topics(&b));
-    assert_eq!(
-        data_topics(&a),
-        data_topics(&f),
-        "lockstep differs from fused"
-    );
+    assert_same_data(&a, &b, "two lockstep runs differ");
+    assert_same_data(&a, &f, "lockstep differs from fused");
     let events = json_of(&a, "/platoon/events");
     assert_eq!(fault_event_step(&events, "fault_applied", 2), 9000);
     assert_eq!(fault_event_step(&events, "fault_ended", 2), 9500);
@@ -181,7 +174,7 @@ fn a_killed_and_restarted_agent_rejoins_within_5_s_and_lockstep_equals_fused() {
     let file = scenario_file("faults/kill-and-restart.toml");
     let (topics, _) = recorded_run(&dir, "restart", &[&file]);
     let (fused, _) = recorded_run(&dir, "fused", &[&file, "--mode", "fused"]);
-    assert_eq!(data_topics(&topics), data_topics(&fused));
+    assert_same_data(&topics, &fused, "lockstep differs from fused");
     let events = json_of(&topics, "/platoon/events");
     let starts = events_of(&events, "process_start", Some(4));
     assert_eq!(starts.len(), 2, "a new process for vehicle 4");
@@ -277,12 +270,8 @@ fn every_fault_kind_twice_in_lockstep_and_once_fused_gives_the_same_data() {
     let (a, ma) = recorded_run(&dir, "a", &[fixture]);
     let (b, _) = recorded_run(&dir, "b", &[fixture]);
     let (f, mf) = recorded_run(&dir, "f", &[fixture, "--mode", "fused"]);
-    assert_eq!(data_topics(&a), data_topics(&b), "two lockstep runs differ");
-    assert_eq!(
-        data_topics(&a),
-        data_topics(&f),
-        "lockstep differs from fused"
-    );
+    assert_same_data(&a, &b, "two lockstep runs differ");
+    assert_same_data(&a, &f, "lockstep differs from fused");
     assert_eq!(ma["details"], mf["details"]);
     // every fault of the fixture acted
     let kinds: Vec<&str> = ma["faults"]

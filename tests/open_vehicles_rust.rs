@@ -57,6 +57,7 @@ fn paper_run(
     for a in agents {
         args.extend(["--agent", a.as_str()]);
     }
+    args.extend(NO_STEP_TIMEOUT);
     let o = run(&args);
     assert_eq!(o.status.code(), Some(0), "{name}: {}", stderr(&o));
     (read_mcap(&mcap), metrics(&json))

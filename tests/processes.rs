@@ -26,6 +26,7 @@ fn lockstep_is_deterministic_and_equals_fused_bit_for_bit() {
         let json = dir.path(&format!("{name}.json"));
         let mut all = vec!["run", "--mode", mode, "--out", mcap.to_str().unwrap()];
         all.extend(["--metrics-json", json.to_str().unwrap()]);
+        all.extend(NO_STEP_TIMEOUT);
         all.extend(args);
         let o = run(&all);
         assert_eq!(o.status.code(), Some(0), "{mode}: {}", stderr(&o));
@@ -34,12 +35,8 @@ fn lockstep_is_deterministic_and_equals_fused_bit_for_bit() {
     let (a, ma) = &recorded[0];
     let (b, mb) = &recorded[1];
     let (f, mf) = &recorded[2];
-    assert_eq!(data_topics(a), data_topics(b), "two lockstep runs differ");
-    assert_eq!(
-        data_topics(a),
-        data_topics(f),
-        "lockstep differs from fused"
-    );
+    assert_same_data(a, b, "two lockstep runs differ");
+    assert_same_data(a, f, "lockstep differs from fused");
     assert_eq!(ma["details"], mb["details"]);
     assert_eq!(ma["details"], mf["details"]);
     assert_eq!(ma["e_xy_mae_cm"], mf["e_xy_mae_cm"]);

@@ -119,6 +119,7 @@ fn lockstep_run(
     if let Some(a) = agent {
         args.extend(["--agent", a]);
     }
+    args.extend(NO_STEP_TIMEOUT);
     let o = run(&args);
     assert_eq!(o.status.code(), Some(0), "{name}: {}", stderr(&o));
     read_mcap(&mcap)

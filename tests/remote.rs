@@ -106,6 +106,8 @@ fn vehicle_3_over_zenoh_in_lockstep_equals_the_all_local_run_bit_for_bit() {
         "--quiet",
         "--out",
         local.to_str().unwrap(),
+        NO_STEP_TIMEOUT[0],
+        NO_STEP_TIMEOUT[1],
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 
@@ -117,6 +119,8 @@ fn vehicle_3_over_zenoh_in_lockstep_equals_the_all_local_run_bit_for_bit() {
         "--duration",
         "2",
         "--quiet",
+        NO_STEP_TIMEOUT[0],
+        NO_STEP_TIMEOUT[1],
         "--remote",
         "3",
         "--zenoh-listen",
@@ -140,7 +144,7 @@ fn vehicle_3_over_zenoh_in_lockstep_equals_the_all_local_run_bit_for_bit() {
         a["/plant/truth"] == b["/plant/truth"],
         "/plant/truth differs with vehicle 3 remote"
     );
-    assert_eq!(data_topics(&a), data_topics(&b), "a data topic differs");
+    assert_same_data(&a, &b, "a data topic differs");
     for topic in [
         "/vehicle/3/control",
         "/vehicle/3/v2v",

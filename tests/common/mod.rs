@@ -256,6 +256,56 @@ pub fn data_topics(t: &BTreeMap<String, Vec<Vec<u8>>>) -> BTreeMap<String, Vec<V
         .collect()
 }
 
+/// Added to a run whose recording a test compares with another's, bit for bit: a lockstep run
+/// is a pure function of (scenario, seed) only while no agent is declared silent by the wall
+/// clock (`degraded.step_timeout`, 2 s). On a host loaded beyond its cores (two busy loops and
+/// a build beside the suite, `scripts/loaded-suite.sh`) an agent once took longer than that for
+/// one step, and the two runs of `a_stall_is_recorded_alike_twice...` parted at step 18,262.
+/// Detection by the timeout has its own test
+/// (`an_agent_that_stops_answering_is_declared_silent_after_the_step_timeout`).
+pub const NO_STEP_TIMEOUT: [&str; 2] = ["--set", "degraded.step_timeout=600"];
+
+/// The `fault_detected` events of a recording: what a run noticed that nobody scheduled.
+pub fn detections(topics: &BTreeMap<String, Vec<Vec<u8>>>) -> Vec<serde_json::Value> {
+    json_of(topics, "/platoon/events")
+        .into_iter()
+        .filter(|e| e["kind"] == "fault_detected")
+        .collect()
+}
+
+/// Asserts that two recordings' data topics (`/plant/truth`, `/vehicle/*`) are equal; when not,
+/// says which topic and message part first, and what each run detected (a step timeout on an
+/// overloaded host shows there), instead of printing both recordings.
+pub fn assert_same_data(
+    a: &BTreeMap<String, Vec<Vec<u8>>>,
+    b: &BTreeMap<String, Vec<Vec<u8>>>,
+    what: &str,
+) {
+    let (da, db) = (data_topics(a), data_topics(b));
+    if da == db {
+        return;
+    }
+    let topics: Vec<&String> = da.keys().chain(db.keys()).collect();
+    let first = topics.iter().find_map(|t| {
+        let (x, y) = (da.get(*t), db.get(*t));
+        match (x, y) {
+            (Some(x), Some(y)) => x
+                .iter()
+                .zip(y)
+                .position(|(m, n)| m != n)
+                .or((x.len() != y.len()).then_some(x.len().min(y.len())))
+                .map(|i| format!("{t}: message {i} differs (of {} and {})", x.len(), y.len())),
+            _ => Some(format!("{t} is in only one of them")),
+        }
+    });
+    panic!(
+        "{what}: {}; detected in the first: {:?}; in the second: {:?}",
+        first.unwrap_or_default(),
+        detections(a),
+        detections(b)
+    );
+}
+
 pub fn metrics(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
