@@ -542,3 +542,59 @@ fn the_long_platoon_tuning_stays_within_10_percent_of_table_2_at_6_followers() {
         .fold(0.0, f64::max);
     assert!(worst <= 1.0, "worst mesh ratio {worst} (0.95 when pinned)");
 }
+
+#[test]
+fn table_3_against_the_true_disturbance_settles_on_one_constant_disturbance_without_noise() {
+    // One constant disturbance, delta_v = 5 cm/s on vehicle 3, no noise, the paper's path and
+    // gains. The true lumped disturbance of (10)-(12) then holds lambda delta_x = 4.95 cm/s on
+    // vehicle 3 and lambda delta_x,4 = -4.95 cm/s on vehicle 4 (delta_x,4 = -delta_v,3 cos alpha)
+    // for the whole run: an observer that had not found it would leave 2 x 4.95 / 6 = 1.65
+    // cm/s on the mean error Delta-tilde_x of Table 3.
+    let mut s = paper_sim(ControllerKind::Proposed);
+    s.noise.velocity_ratio = 0.0;
+    s.noise.omega_ratio = 0.0;
+    s.disturbances = vec![toml::from_str(
+        r#"channel = "delta_v"
+vehicles = [3]
+profile = { kind = "constant", value = 0.05 }"#,
+    )
+    .unwrap()];
+    let r = run_and_measure(&s);
+    let o = r
+        .details
+        .observer
+        .as_ref()
+        .expect("the proposed method has an observer");
+    let t = o
+        .true_disturbance
+        .as_ref()
+        .expect("a fused run carries the true disturbances");
+    assert_eq!(
+        (o.form, t.form),
+        ("residual_of_14", "true_delta_of_10_to_12")
+    );
+    // From t = 5 s the observer has found it: measured MAE 0.006 cm/s (x), 0.019 cm/s (y),
+    // 0.073 deg/s (theta). The bound on x, 0.05 cm/s, is 8 times the measured and 1/33 of the
+    // 1.65 cm/s of an observer that had not found the disturbance (1% of it); y and theta, which
+    // the disturbance hardly moves, within 0.1 cm/s and 0.5 deg/s (the paper's own Table 3 is
+    // 0.365 and 0.489 with its disturbances and noise).
+    assert!(t.x.mae < 0.05, "x {:?}", t.x);
+    assert!(t.y.mae < 0.1, "y {:?}", t.y);
+    assert!(t.theta.mae < 0.5, "theta {:?}", t.theta);
+    // Without noise the residual of (14) is the true Delta up to a sample: the two agree on x
+    // and theta to 0.01 (measured 0.0003 cm/s and 0.001 deg/s apart).
+    assert!(
+        (t.x.mae - o.x.mae).abs() < 0.01,
+        "{} vs {}",
+        t.x.mae,
+        o.x.mae
+    );
+    assert!(
+        (t.theta.mae - o.theta.mae).abs() < 0.01,
+        "{} vs {}",
+        t.theta.mae,
+        o.theta.mae
+    );
+    // and the transient is there: the peak over [0, 5) s is far above the settled error
+    assert!(t.x.peak > 10.0 * t.x.mae, "{:?}", t.x);
+}

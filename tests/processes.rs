@@ -87,6 +87,19 @@ fn one_truth_per_step_and_one_message_per_vehicle_per_step_on_every_topic() {
             assert!(v["errors"][0].get(key).is_some(), "{key}");
         }
     }
+    // the followers' true disturbances, one message per step
+    assert_eq!(topics["/plant/disturbance"].len(), steps);
+    for (k, m) in topics["/plant/disturbance"].iter().enumerate() {
+        let v: serde_json::Value = serde_json::from_slice(m).unwrap();
+        assert_eq!(v["step"], k as u64);
+        let ids: Vec<u64> = v["followers"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f["id"].as_u64().unwrap())
+            .collect();
+        assert_eq!(ids, [1, 2, 3, 4]);
+    }
     assert!(topics.contains_key("/scene") && topics.contains_key("/tf"));
     assert!(topics.contains_key("/log") && topics.contains_key("/platoon/events"));
 }

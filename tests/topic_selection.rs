@@ -106,7 +106,8 @@ fn a_recording_without_the_observers_and_with_every_10th_sensor_sample_says_what
 fn a_thinned_truth_gets_no_recomputed_errors_and_a_pattern_that_takes_nothing_is_bad_input() {
     let dir = TempDir::new("thin-truth");
     let thin = dir.path("thin.mcap");
-    // a wildcard does not take the truth: it is thinned only when named
+    // a wildcard does not take the truth: it is thinned only when named (`/plant/*` would take
+    // `/plant/disturbance`)
     let o = run(&[
         "run",
         "--mode",
@@ -114,13 +115,13 @@ fn a_thinned_truth_gets_no_recomputed_errors_and_a_pattern_that_takes_nothing_is
         "--duration",
         "0.5",
         "--every",
-        "/plant/*=10",
+        "/plant/t*=10",
         "--out",
         thin.to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        stderr(&o).contains("--every `/plant/*`: it matches no topic of this recording (/plant/truth and /platoon/events is thinned only when named exactly)"),
+        stderr(&o).contains("--every `/plant/t*`: it matches no topic of this recording (/plant/truth and /platoon/events is thinned only when named exactly)"),
         "{}",
         stderr(&o)
     );

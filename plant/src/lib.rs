@@ -20,6 +20,8 @@
 
 mod actuation;
 mod disturbance;
+#[cfg(test)]
+mod disturbance_truth_tests;
 mod noise;
 mod process;
 mod schedule;
@@ -31,12 +33,13 @@ pub use process::{run_plant_process, Pacing, PlantProcessError};
 pub use schedule::{ActuationModel, StepEnd, StepSchedule, StepStart};
 
 use platoon_model::geometry::{
-    arc_angle, path_curvature, relative_errors, relative_pose, target_posture, CurvatureFilter,
-    Posture,
+    arc_angle, arc_angle_rate, path_curvature, relative_errors, relative_pose, target_posture,
+    CurvatureFilter, Posture, RelativeErrors,
 };
+use platoon_model::lumped::{deltas, error_rates, phi, SpeedDisturbance};
 use platoon_model::{
-    Control, ErrorTruth, FaultSchedule, Scenario, SensorSample, TruthAlpha, TruthSample,
-    VehicleTruth,
+    Control, ErrorTruth, FaultSchedule, Scenario, SensorSample, TrueDisturbance, TruthAlpha,
+    TruthSample, VehicleTruth,
 };
 
 /// Largest |error| [m] before a run is declared diverged.
@@ -135,6 +138,8 @@ pub struct Plant {
     noise: SensorNoise,
     /// Low-pass on each vehicle's curvature, for the ground-truth alpha of its follower.
     truth_curvature: Vec<CurvatureFilter>,
+    /// The rate of each low-passed curvature at t_k (for alpha-dot), as of the last `truth`.
+    truth_curvature_rate: Vec<f64>,
     /// Which rate that curvature is taken from.
     truth_alpha: TruthAlpha,
     /// Vehicles at a standstill held by their brakes: (1) is not integrated for them.
@@ -183,6 +188,7 @@ impl Plant {
             truth_curvature: (0..n)
                 .map(|_| CurvatureFilter::new(scenario.plant.truth_curvature_tau, scenario.time.dt))
                 .collect(),
+            truth_curvature_rate: vec![0.0; n],
             truth_alpha: scenario.plant.truth_alpha,
             parked: vec![false; n],
             seed: scenario.seed,
@@ -307,7 +313,8 @@ impl Plant {
                 TruthAlpha::AngularVelocity => self.angular_velocity(i),
                 TruthAlpha::YawRate => omega,
             };
-            self.truth_curvature[i].update(path_curvature(s.v, rate));
+            self.truth_curvature_rate[i] =
+                self.truth_curvature[i].update(path_curvature(s.v, rate)).1;
         }
         for i in 1..n {
             let pred = self.states[i - 1].posture();
@@ -320,6 +327,65 @@ impl Plant {
                 e_y: e.e_y,
                 e_theta: e.e_theta,
             });
+        }
+    }
+
+    /// The true kinematic disturbances of every follower at t_k into `out[i]` (row 0, the
+    /// leader's, is zeroed): delta of (7) from the injected delta_v, delta_omega of (1) and the
+    /// true errors of `truth` (this step's [`Plant::truth`]), and the error rates (4)-(6) with
+    /// the angular velocities of `controls` (this step's, as applied from t_k on: the rates over
+    /// the coming sample). alpha and alpha-dot are the ground truth's: the arc of (2) from the
+    /// low-passed curvature and the low-pass's rate. A vehicle held at a standstill moves at
+    /// speed 0 with no disturbance.
+    pub fn true_disturbances(
+        &self,
+        truth: &TruthSample,
+        controls: &[Control],
+        out: &mut [TrueDisturbance],
+    ) {
+        let t = self.time();
+        let speed_disturbance = |i: usize| {
+            if self.parked[i] {
+                return SpeedDisturbance::default();
+            }
+            let w = self.disturbances[i].at(t, self.states[i].v);
+            SpeedDisturbance {
+                delta_v: w.delta_v,
+                delta_omega: w.delta_omega,
+            }
+        };
+        let omega = |i: usize| {
+            if self.parked[i] {
+                0.0
+            } else {
+                controls.get(i).map_or(0.0, |c| c.omega)
+            }
+        };
+        if let Some(leader) = out.first_mut() {
+            *leader = TrueDisturbance::default();
+        }
+        for i in 1..self.states.len().min(out.len()) {
+            let Some(e) = truth.errors.get(i - 1) else {
+                continue;
+            };
+            let e = RelativeErrors {
+                e_x: e.e_x,
+                e_y: e.e_y,
+                e_theta: e.e_theta,
+            };
+            let l = self.look_ahead[i];
+            let kappa = self.truth_curvature[i - 1].value();
+            let alpha = arc_angle(l, kappa);
+            let alpha_dot = arc_angle_rate(l, kappa, self.truth_curvature_rate[i - 1]);
+            let pred = self.states[i - 1];
+            let phi = phi(pred.v, omega(i - 1), alpha, alpha_dot, l, &e);
+            let delta = deltas(l, alpha, &e, speed_disturbance(i), speed_disturbance(i - 1));
+            out[i] = TrueDisturbance {
+                id: i as u32,
+                known: 1,
+                delta,
+                e_dot: error_rates(self.states[i].v, omega(i), &e, &phi, &delta),
+            };
         }
     }
 

@@ -39,7 +39,8 @@ use crate::actuation::Actuator;
 use crate::{truth_diverged, Plant};
 use platoon_model::{
     Control, ControlInput, Detection, EndReason, Event, EventDetail, FaultSchedule, Phase,
-    PlantRow, Presence, ProcessAction, Scenario, ScheduledAction, SensorSample, TruthSample,
+    PlantRow, Presence, ProcessAction, Scenario, ScheduledAction, SensorSample, TrueDisturbance,
+    TruthSample,
 };
 
 /// Who makes a `delay` fault late.
@@ -101,6 +102,8 @@ pub struct StepSchedule {
     sensors: Vec<SensorSample>,
     truth: TruthSample,
     rows: Vec<PlantRow>,
+    /// This step's true kinematic disturbances, per vehicle (row 0 zero).
+    disturbance: Vec<TrueDisturbance>,
     events: Vec<Event>,
     /// How many of `events` the last [`StepSchedule::end`] handed out: the next `begin` drops
     /// those and keeps what came after (a detection between two steps).
@@ -154,6 +157,7 @@ impl StepSchedule {
             sensors: vec![SensorSample::default(); n],
             truth: TruthSample::default(),
             rows: vec![PlantRow::default(); n],
+            disturbance: vec![TrueDisturbance::default(); n],
             events: Vec::with_capacity(16),
             handed_out: 0,
             ask: vec![false; n],
@@ -398,7 +402,13 @@ impl StepSchedule {
                 error,
                 sensor: self.sensors[v],
                 applied: a.control,
+                disturbance: TrueDisturbance::default(),
             };
+        }
+        self.plant
+            .true_disturbances(&self.truth, &self.applied, &mut self.disturbance);
+        for (row, d) in self.rows.iter_mut().zip(&self.disturbance) {
+            row.disturbance = *d;
         }
         self.plant.apply(&self.applied);
         self.handed_out = self.events.len();

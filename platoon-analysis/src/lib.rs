@@ -13,8 +13,9 @@ mod sweep_read;
 pub mod sweep_table;
 
 pub use metrics::{
-    ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverMetrics, RunMetrics,
-    StepLatencyMetrics, VehicleMetrics, VehicleModes, SETTLED_FROM_S,
+    ChannelEstimation, DetectionRecord, MetricsAccumulator, ObserverChannels, ObserverMetrics,
+    RunMetrics, StepLatencyMetrics, VehicleMetrics, VehicleModes, RESIDUAL_FORM, SETTLED_FROM_S,
+    TRUE_FORM,
 };
 pub use plots::{
     plot_overlays, plot_run, string_peaks, write_png, Marker, MarkerKind, PlotError, RunSeries,

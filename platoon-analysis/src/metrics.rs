@@ -12,8 +12,11 @@
 
 use platoon_model::sink::{gap_of, EventDeriver, SinkError, StepSink, StepView};
 use platoon_model::{
-    Detection, Event, EventDetail, Mode, ObserverTelemetry, Scenario, TruthSample,
+    Detection, Event, EventDetail, Mode, ObserverTelemetry, PlantRow, Scenario, TruthSample,
 };
+
+use estimation::EstimationAccumulator;
+pub(crate) use estimation::{estimation_error, true_estimation_error, TrueAt};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
@@ -133,9 +136,35 @@ pub struct VehicleMetrics {
     pub min_gap_m: Option<f64>,
 }
 
+/// [`ObserverMetrics::form`]: `x`, `y`, `theta` are against the residual of (14) from the
+/// agents' telemetry, (e-bar(k+1) - e-bar(k)) / dt - Gamma(k).
+pub const RESIDUAL_FORM: &str = "residual_of_14";
+/// [`ObserverChannels::form`] of [`ObserverMetrics::true_disturbance`]: against the true Delta
+/// of (10)-(12) from the plant's true disturbances (`/plant/disturbance`).
+pub const TRUE_FORM: &str = "true_delta_of_10_to_12";
+
 /// Estimation errors of the disturbance observer per channel, eq. (42) and Table 3.
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct ObserverMetrics {
+    /// Delta-tilde_x [cm/s].
+    pub x: ChannelEstimation,
+    /// Delta-tilde_y [cm/s].
+    pub y: ChannelEstimation,
+    /// Delta-tilde_theta [deg/s].
+    pub theta: ChannelEstimation,
+    /// Which lumped disturbance `x`, `y`, `theta` are against: [`RESIDUAL_FORM`].
+    pub form: &'static str,
+    /// The same figures against the true lumped disturbance ([`TRUE_FORM`]); None when the
+    /// run's rows do not carry the true disturbances (a recording without
+    /// `/plant/disturbance`).
+    pub true_disturbance: Option<ObserverChannels>,
+}
+
+/// The Table 3 figures of the three channels against one form of the lumped disturbance.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct ObserverChannels {
+    /// [`RESIDUAL_FORM`] or [`TRUE_FORM`].
+    pub form: &'static str,
     /// Delta-tilde_x [cm/s].
     pub x: ChannelEstimation,
     /// Delta-tilde_y [cm/s].
@@ -172,7 +201,10 @@ pub struct MetricsAccumulator {
     finite: bool,
     followers: Vec<FollowerAccumulator>,
     leader_path: LeaderPath,
+    /// Against the residual of (14).
     estimation: EstimationAccumulator,
+    /// Against the true Delta of (10)-(12).
+    true_estimation: EstimationAccumulator,
     /// Per vehicle 0..=n, per mode: steps spent in it.
     mode_steps: Vec<[u64; Mode::ALL.len()]>,
     collisions: u64,
@@ -208,16 +240,15 @@ impl MetricsAccumulator {
             steps: 0,
             settled_steps: 0,
             finite: true,
-            followers: (1..=n).map(FollowerAccumulator::new).collect(),
+            followers: (1..=n)
+                .map(|i| FollowerAccumulator::new(i, scenario.gains_of(i).lambda))
+                .collect(),
             leader_path: LeaderPath {
                 points: Vec::with_capacity(reserve),
                 backward: [-1.0, 0.0],
             },
-            estimation: EstimationAccumulator {
-                received: false,
-                pending: None,
-                series: Vec::with_capacity(reserve),
-            },
+            estimation: EstimationAccumulator::new(reserve),
+            true_estimation: EstimationAccumulator::new(reserve),
         }
     }
 
@@ -307,6 +338,10 @@ impl MetricsAccumulator {
             if previous.step.checked_add(1) == Some(t.step) {
                 self.estimation
                     .add(previous.step, estimation_error(&previous, t, self.dt));
+                if let Some(truth) = follower.truth_at.filter(|a| a.step == previous.step) {
+                    let e = true_estimation_error(&previous, t, &truth, follower.lambda, self.dt);
+                    self.true_estimation.add(previous.step, e);
+                }
             }
         }
         follower.max_gamma_hat = Some(match follower.max_gamma_hat {
@@ -320,9 +355,16 @@ impl MetricsAccumulator {
         follower.last_telemetry = Some(*t);
     }
 
+    /// Adds the plant's true disturbances of a step (its rows, vehicles 0..=n), after that
+    /// step's telemetry: the true Delta of step k is taken when the telemetry of k+1 arrives.
+    pub fn push_disturbance(&mut self, rows: &[PlantRow]) {
+        for (i, follower) in self.followers.iter_mut().enumerate() {
+            follower.truth_at = TrueAt::of_rows(rows, i + 1);
+        }
+    }
+
     /// The metrics of the run.
     pub fn finish(mut self) -> RunMetrics {
-        self.estimation.flush();
         let n = self.followers.len() as f64;
         let samples = self.steps as f64;
         // Eq. (41); 0 when there is nothing to average.
@@ -383,15 +425,19 @@ impl MetricsAccumulator {
             })
             .collect();
 
-        let observer = self.estimation.received.then(|| {
-            let series = &self.estimation.series;
-            let channel = |p| channel_estimation(series, p, self.dt, &self.windows);
-            ObserverMetrics {
-                x: channel(0),
-                y: channel(1),
-                theta: channel(2),
-            }
-        });
+        let true_disturbance = self
+            .true_estimation
+            .finish(TRUE_FORM, self.dt, &self.windows);
+        let observer = self
+            .estimation
+            .finish(RESIDUAL_FORM, self.dt, &self.windows)
+            .map(|r| ObserverMetrics {
+                x: r.x,
+                y: r.y,
+                theta: r.theta,
+                form: r.form,
+                true_disturbance,
+            });
 
         let min_gap_m = self
             .followers
@@ -450,6 +496,7 @@ impl StepSink for MetricsAccumulator {
                 self.push_observer(&r.telemetry);
             }
         }
+        self.push_disturbance(view.rows);
         Ok(())
     }
 
@@ -582,14 +629,20 @@ struct FollowerAccumulator {
     path_departure_all: f64,
     /// The telemetry of the latest step, for the one-sample residual of (14).
     last_telemetry: Option<ObserverTelemetry>,
+    /// lambda of (8) of this vehicle.
+    lambda: f64,
+    /// The plant's true disturbances of the latest step, for the true Delta of (10)-(12).
+    truth_at: Option<TrueAt>,
     max_gamma_hat: Option<[f64; 3]>,
     /// [m]
     min_gap: f64,
 }
 
 impl FollowerAccumulator {
-    fn new(id: usize) -> Self {
+    fn new(id: usize, lambda: f64) -> Self {
         Self {
+            lambda,
+            truth_at: None,
             id: u32::try_from(id).unwrap_or(u32::MAX),
             sum_abs_e_xy: 0.0,
             sum_abs_e_theta: 0.0,
@@ -702,133 +755,6 @@ fn ray_distance(q: [f64; 2], origin: [f64; 2], direction: [f64; 2]) -> f64 {
     }
 }
 
-/// |Delta-tilde_pi(k)| for p = x, y, theta [m/s, m/s, rad/s] from the telemetry of steps k and
-/// k+1: the true lumped disturbance over the sample is the residual of eq. (14),
-/// Delta_p(k) = (e-bar_p(k+1) - e-bar_p(k)) / dt - Gamma_p(k), and
-/// Delta-tilde_pi(k) = Delta_p(k) - Delta-hat_p(k).
-pub(crate) fn estimation_error(
-    now: &ObserverTelemetry,
-    next: &ObserverTelemetry,
-    dt: f64,
-) -> [f64; 3] {
-    std::array::from_fn(|p| {
-        let disturbance = (next.e_bar[p] - now.e_bar[p]) / dt - now.gamma[p];
-        (disturbance - now.delta_hat[p]).abs()
-    })
-}
-
-/// Builds the vehicle-averaged estimation error series Delta-tilde_p(k).
-struct EstimationAccumulator {
-    received: bool,
-    /// The step whose per-vehicle errors are still arriving.
-    pending: Option<PendingStep>,
-    series: Vec<EstimationSample>,
-}
-
-#[derive(Debug, Clone, Copy)]
-struct PendingStep {
-    step: u64,
-    /// sum_i |Delta-tilde_pi(k)| [m/s, m/s, rad/s].
-    sum_abs: [f64; 3],
-    vehicles: u32,
-}
-
-/// Delta-tilde_p(k) = sum_i |Delta-tilde_pi(k)| / n [cm/s, cm/s, deg/s].
-#[derive(Debug, Clone, Copy)]
-struct EstimationSample {
-    step: u64,
-    value: [f64; 3],
-}
-
-impl EstimationAccumulator {
-    fn add(&mut self, step: u64, abs_error: [f64; 3]) {
-        if let Some(pending) = self.pending.as_mut().filter(|p| p.step == step) {
-            for (sum, e) in pending.sum_abs.iter_mut().zip(abs_error) {
-                *sum += e;
-            }
-            pending.vehicles += 1;
-            return;
-        }
-        self.flush();
-        self.pending = Some(PendingStep {
-            step,
-            sum_abs: abs_error,
-            vehicles: 1,
-        });
-    }
-
-    /// Closes the pending step. The average is over the followers that reported both k and
-    /// k+1: n when every follower reports every step.
-    fn flush(&mut self) {
-        if let Some(pending) = self.pending.take() {
-            let vehicles = f64::from(pending.vehicles);
-            let [x, y, theta] = pending.sum_abs.map(|sum| sum / vehicles);
-            self.series.push(EstimationSample {
-                step: pending.step,
-                value: [x * CM_PER_M, y * CM_PER_M, theta.to_degrees()],
-            });
-        }
-    }
-}
-
-/// Eq. (42) and the transient figures of Table 3 for channel `p` of the series.
-fn channel_estimation(
-    series: &[EstimationSample],
-    p: usize,
-    dt: f64,
-    windows: &Windows,
-) -> ChannelEstimation {
-    let samples = move || series.iter().map(move |s| (s.step as f64 * dt, s.value[p]));
-
-    // sigma_p over the steady interval: the settling band is 3 sigma_p.
-    let steady = move || {
-        samples()
-            .filter(move |&(t, _)| windows.within(t, windows.observer_steady))
-            .map(|(_, value)| value)
-    };
-    let steady_count = steady().count();
-    let band = (steady_count > 0).then(|| {
-        let count = steady_count as f64;
-        let mean = steady().sum::<f64>() / count;
-        let variance = steady().map(|v| (v - mean) * (v - mean)).sum::<f64>() / count;
-        3.0 * variance.sqrt()
-    });
-
-    let mut sum_abs = 0.0;
-    let mut sum_sq = 0.0;
-    let mut count = 0_u64;
-    let mut peak = 0.0_f64;
-    let mut settled_since = None;
-    for (t, value) in samples() {
-        let magnitude = value.abs();
-        if windows.in_observer_steady_state(t) {
-            sum_abs += magnitude;
-            sum_sq += magnitude * magnitude;
-            count += 1;
-        } else {
-            peak = peak.max(magnitude);
-            if let Some(band) = band {
-                if magnitude <= band {
-                    settled_since.get_or_insert(t);
-                } else {
-                    settled_since = None;
-                }
-            }
-        }
-    }
-    let (mae, rmse) = if count > 0 {
-        let count = count as f64;
-        (sum_abs / count, (sum_sq / count).sqrt())
-    } else {
-        (0.0, 0.0)
-    };
-    ChannelEstimation {
-        mae,
-        rmse,
-        peak,
-        settling_time_s: settled_since,
-    }
-}
-
+mod estimation;
 #[cfg(test)]
 mod tests;

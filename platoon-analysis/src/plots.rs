@@ -17,7 +17,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
 
-use crate::metrics::{estimation_error, CM_PER_M};
+use crate::metrics::{estimation_error, true_estimation_error, TrueAt, CM_PER_M};
 
 /// Size of every figure [px].
 pub const FIGURE_SIZE: (u32, u32) = (1600, 1000);
@@ -119,10 +119,17 @@ pub struct RunSeries {
     pub omega: Vec<Vec<f64>>,
     /// Vehicle-averaged estimation errors Delta-tilde_p of Fig. 10 (x, y [cm/s], theta
     /// [deg/s]) and adaptive gains gamma-hat_p.
+    /// Against the true Delta of (10)-(12) where the rows carry the plant's true disturbances,
+    /// else against the residual of (14).
     pub estimation: [Vec<f64>; 3],
+    /// True once a sample of `estimation` was against the true Delta.
+    pub estimation_true: bool,
     pub gamma_hat: [Vec<f64>; 3],
     pub markers: Vec<Marker>,
     last_telemetry: Vec<Option<ObserverTelemetry>>,
+    /// Per vehicle 0..=n: the plant's true disturbances of the latest step, and lambda of (8).
+    last_truth: Vec<Option<TrueAt>>,
+    lambda: Vec<f64>,
     /// The sample whose estimation error waits for the next step's telemetry.
     estimation_slot: Option<(u64, usize)>,
 }
@@ -149,9 +156,12 @@ impl RunSeries {
             u: per(n),
             omega: per(n),
             estimation: Default::default(),
+            estimation_true: false,
             gamma_hat: Default::default(),
             markers: Vec::new(),
             last_telemetry: vec![None; n + 1],
+            last_truth: vec![None; n + 1],
+            lambda: (0..=n).map(|i| scenario.gains_of(i).lambda).collect(),
             estimation_slot: None,
         }
     }
@@ -175,7 +185,12 @@ impl RunSeries {
                 .map(|r| r.telemetry);
             if let (Some(prev), Some(now)) = (self.last_telemetry[v], now) {
                 if prev.step + 1 == now.step {
-                    let e = estimation_error(&prev, &now, self.dt);
+                    let truth = self.last_truth[v].filter(|a| a.step == prev.step);
+                    self.estimation_true |= truth.is_some();
+                    let e = match truth {
+                        Some(a) => true_estimation_error(&prev, &now, &a, self.lambda[v], self.dt),
+                        None => estimation_error(&prev, &now, self.dt),
+                    };
                     for p in 0..3 {
                         sum[p] += e[p];
                     }
@@ -183,6 +198,7 @@ impl RunSeries {
                 }
             }
             self.last_telemetry[v] = now;
+            self.last_truth[v] = TrueAt::of_rows(view.rows, v);
         }
         if let Some((step, slot)) = self.estimation_slot.take() {
             if step + 1 == view.step && count > 0 {
@@ -810,17 +826,23 @@ pub fn plot_run(series: &RunSeries, dir: &Path) -> Result<Vec<PathBuf>, PlotErro
             y: &series.estimation[p],
             width: 2,
         };
+        // against the true Delta of (10)-(12), or (older recordings) the residual of (14)
+        let against = if series.estimation_true {
+            "true Δ"
+        } else {
+            "Δ = residual of (14)"
+        };
         let titles = [
             (
-                "estimation error of Δ_x (Fig. 10a)",
+                format!("estimation error of Δ_x (Fig. 10a), {against}"),
                 "|Δx - Δx est.| [cm/s]",
             ),
             (
-                "estimation error of Δ_y (Fig. 10b)",
+                format!("estimation error of Δ_y (Fig. 10b), {against}"),
                 "|Δy - Δy est.| [cm/s]",
             ),
             (
-                "estimation error of Δ_θ (Fig. 10c)",
+                format!("estimation error of Δ_θ (Fig. 10c), {against}"),
                 "|Δθ - Δθ est.| [deg/s]",
             ),
         ];

@@ -5,6 +5,7 @@ mod events;
 mod faults;
 pub mod geometry;
 pub mod layout;
+pub mod lumped;
 mod messages;
 mod problem;
 mod scenario;
@@ -20,9 +21,9 @@ pub use faults::{
     SensorFault, MAX_DELAY_STEPS,
 };
 pub use messages::{
-    AgentRecord, Beacon, Control, ControlMsg, EndReason, ErrorTruth, NoticeKind, ObserverTelemetry,
-    Phase, PlantRow, ProcessRequest, RequestKind, SensorSample, SupervisorNotice, TruthSample,
-    VehicleTruth, PROTOCOL_VERSION,
+    AgentRecord, Beacon, Control, ControlMsg, DisturbanceTruth, EndReason, ErrorTruth, NoticeKind,
+    ObserverTelemetry, Phase, PlantRow, ProcessRequest, RequestKind, SensorSample,
+    SupervisorNotice, TrueDisturbance, TruthSample, VehicleTruth, PROTOCOL_VERSION,
 };
 pub use problem::KeyProblem;
 pub use scenario::{

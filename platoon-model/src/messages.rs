@@ -246,6 +246,41 @@ pub struct ErrorTruth {
     pub e_theta: f64,
 }
 
+/// The true kinematic disturbances of follower `id` at one step, from the true states and the
+/// injected disturbances of (1) (`crate::lumped`): what the lumped disturbance Delta of
+/// (10)-(12) is made of, but for the controller's own terms (lambda, q and theta_pse of (8),
+/// (9)).
+#[derive(schemars::JsonSchema)]
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("platoon.TrueDisturbance.v1")
+)]
+#[schemars(deny_unknown_fields)]
+pub struct TrueDisturbance {
+    pub id: u32,
+    /// 1 when the plant filled it in (0: unknown, e.g. a row replayed from a recording without
+    /// `/plant/disturbance`); not recorded.
+    #[serde(skip)]
+    pub known: u32,
+    /// delta_x, delta_y, delta_theta of (7) [m/s, m/s, rad/s].
+    pub delta: [f64; 3],
+    /// The true error rates e-dot_x, e-dot_y, e-dot_theta of (4)-(6) [m/s, m/s, rad/s].
+    pub e_dot: [f64; 3],
+}
+
+/// The true kinematic disturbances of the followers at one step (`/plant/disturbance`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[schemars(deny_unknown_fields)]
+pub struct DisturbanceTruth {
+    pub step: u64,
+    pub t: f64,
+    /// Followers 1..=n.
+    pub followers: Vec<TrueDisturbance>,
+}
+
 /// Ground truth at one step: the `/plant/truth` contract.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[schemars(deny_unknown_fields)]
@@ -289,7 +324,7 @@ pub struct AgentRecord {
 #[cfg_attr(
     feature = "ipc",
     derive(ZeroCopySend),
-    type_name("platoon.PlantRow.v1")
+    type_name("platoon.PlantRow.v2")
 )]
 pub struct PlantRow {
     pub step: u64,
@@ -309,6 +344,8 @@ pub struct PlantRow {
     pub sensor: SensorSample,
     /// The control applied over `[t_step, t_step+1)`.
     pub applied: Control,
+    /// The follower's true kinematic disturbances at `t` (the leader's row: zeros).
+    pub disturbance: TrueDisturbance,
 }
 
 impl TruthSample {

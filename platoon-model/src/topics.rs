@@ -101,6 +101,7 @@ pub const PLANT: Stream = Stream {
     delivery: Delivery::Lossless,
     recorded_as: &[
         "/plant/truth",
+        "/plant/disturbance",
         "/vehicle/{i}/sensor",
         "/vehicle/{i}/actuation",
     ],
@@ -156,6 +157,8 @@ pub mod wake {
 pub mod mcap {
     /// Ground truth, one message per step (the contract).
     pub const TRUTH: &str = "/plant/truth";
+    /// The followers' true kinematic disturbances, one message per step.
+    pub const DISTURBANCE: &str = "/plant/disturbance";
     pub const EVENTS: &str = "/platoon/events";
     pub const LOG: &str = "/log";
     pub const SCENE: &str = "/scene";

@@ -2,8 +2,9 @@
 //!
 //! [`replay`] reads a recording with [`scan`](crate::reader::scan) and rebuilds, for every step,
 //! the [`StepView`] the run handed its sinks: the truth from `/plant/truth`, each vehicle's
-//! row from `/vehicle/<i>/sensor` (with `delivered`) and `/vehicle/<i>/actuation` (the applied
-//! control, `received`, the plant-side modes), and each agent's record from
+//! row from `/vehicle/<i>/sensor` (with `delivered`), `/vehicle/<i>/actuation` (the applied
+//! control, `received`, the plant-side modes) and `/plant/disturbance` (the true disturbances;
+//! a recording without it leaves them unknown), and each agent's record from
 //! `/vehicle/<i>/control`, `/vehicle/<i>/v2v` and `/vehicle/<i>/observer` (the agent-side
 //! modes), each in the encoding its channel names: CDR (the per-vehicle streams of current
 //! recordings) or JSON (`/plant/truth`, `/platoon/events`, and every topic of older
@@ -12,8 +13,8 @@
 //! computed, bit for bit: CDR carries the f64 bits, and JSON the shortest round-trip form of
 //! every number, parsed back to the same `f64`.
 //!
-//! The recorder writes a step's messages together, all at the step's time: truth, scene,
-//! then per vehicle its sensor and actuation, then the agents' records. Anything else (an
+//! The recorder writes a step's messages together, all at the step's time: truth, true
+//! disturbances, scene, then per vehicle its sensor and actuation, then the agents' records. Anything else (an
 //! event, a log line, a record that came late) closes the step. A step still open where a
 //! truncated file breaks is played only if it is whole (every row, and the record of every
 //! agent whose control the plant received); otherwise it is dropped and [`Replayed`] says so.
@@ -24,8 +25,8 @@ use std::ops::ControlFlow;
 use platoon_model::sink::{SinkError, StepSink, StepView};
 use platoon_model::topics::mcap as topic;
 use platoon_model::{
-    AgentRecord, Beacon, Control, ErrorTruth, Event, ModeSet, ObserverTelemetry, Phase, PlantRow,
-    Scenario, SensorSample, TruthSample,
+    AgentRecord, Beacon, Control, DisturbanceTruth, ErrorTruth, Event, ModeSet, ObserverTelemetry,
+    Phase, PlantRow, Scenario, SensorSample, TrueDisturbance, TruthSample,
 };
 use serde::Deserialize;
 
@@ -110,6 +111,7 @@ pub struct Replayed {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Route {
     Truth,
+    Disturbance,
     Sensor(usize),
     Actuation(usize),
     Control(usize),
@@ -123,6 +125,7 @@ enum Route {
 fn route(t: &str, vehicles: usize) -> Route {
     match t {
         topic::TRUTH => return Route::Truth,
+        topic::DISTURBANCE => return Route::Disturbance,
         topic::EVENTS => return Route::Events,
         topic::SCENE | topic::TF => return Route::Scene,
         _ => {}
@@ -227,6 +230,7 @@ impl ActuationIn {
 
 /// A message, decoded by its route.
 enum Decoded {
+    Disturbance(DisturbanceTruth),
     Sensor(usize, SensorRecord),
     Actuation(usize, ActuationRecord),
     Control(usize, Control),
@@ -246,6 +250,7 @@ struct OpenStep {
     messages: u64,
     rows: Vec<Option<PlantRow>>,
     sensor_seen: Vec<bool>,
+    disturbance_seen: bool,
     control: Vec<Option<Control>>,
     beacon: Vec<Option<Beacon>>,
     telemetry: Vec<Option<ObserverTelemetry>>,
@@ -280,10 +285,26 @@ impl OpenStep {
             messages: 1,
             rows,
             sensor_seen: vec![false; n],
+            disturbance_seen: false,
             control: vec![None; n],
             beacon: vec![None; n],
             telemetry: vec![None; n],
         }
+    }
+
+    /// The followers' true disturbances into their rows (known from now on).
+    fn take_disturbance(&mut self, d: DisturbanceTruth) {
+        for f in d.followers {
+            let row = usize::try_from(f.id)
+                .ok()
+                .filter(|&i| i > 0)
+                .and_then(|i| self.rows.get_mut(i))
+                .and_then(Option::as_mut);
+            if let Some(row) = row {
+                row.disturbance = TrueDisturbance { known: 1, ..f };
+            }
+        }
+        self.disturbance_seen = true;
     }
 
     /// Every row is there, and every record the rows say the plant received.
@@ -376,6 +397,9 @@ impl Player<'_, '_> {
                 self.open = Some(OpenStep::new(truth, log_time, index, self.n));
                 return Ok(());
             }
+            Route::Disturbance => {
+                Decoded::Disturbance(serde_json::from_slice(data).map_err(decode_err)?)
+            }
             Route::Sensor(v) => {
                 Decoded::Sensor(v, per_vehicle(cdr, data, SensorIn::record).map_err(failed)?)
             }
@@ -402,6 +426,7 @@ impl Player<'_, '_> {
             open.log_time == log_time
                 && match &decoded {
                     Decoded::Scene => true,
+                    Decoded::Disturbance(d) => d.step == open.step && !open.disturbance_seen,
                     Decoded::Sensor(v, s) => s.sample.step == open.step && !open.sensor_seen[*v],
                     Decoded::Actuation(v, a) => a.step == open.step && !self.actuation_seen[*v],
                     Decoded::Control(v, c) => c.step == open.step && open.control[*v].is_none(),
@@ -427,6 +452,7 @@ impl Player<'_, '_> {
         let open = self.open.as_mut().expect("in_step checked it");
         open.messages += 1;
         match decoded {
+            Decoded::Disturbance(d) => open.take_disturbance(d),
             Decoded::Sensor(v, s) => {
                 if let Some(row) = open.rows[v].as_mut() {
                     row.delivered = u8::from(s.delivered);

@@ -75,7 +75,7 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
         );
     }
     if let Some(o) = &r.details.observer {
-        observer_table(&mut s, scenario, o);
+        observer_table(&mut s, scenario, r.controller, o);
     }
     faults_summary(&mut s, r);
     for e in &r.events {
@@ -156,27 +156,78 @@ pub(crate) fn eq41_table(s: &mut String, e_xy_cm: [f64; 2], e_theta_deg: [f64; 2
     );
 }
 
-/// The observer's estimation errors of eq. (42), per channel.
+/// The paper's Table 3 for the observer of `controller` (AISMDOB: the proposed method; ISMDOB:
+/// C1), per channel x, y, theta: MAE, RMSE, peak, settling time [cm/s, deg/s, s].
+fn paper_table3(controller: ControllerKind) -> Option<(&'static str, [[f64; 4]; 3])> {
+    match controller {
+        ControllerKind::Proposed => Some((
+            "AISMDOB",
+            [
+                [0.474, 1.251, 11.003, 1.09],
+                [0.365, 0.839, 4.374, 2.67],
+                [0.489, 0.820, 22.061, 1.43],
+            ],
+        )),
+        ControllerKind::C1 => Some((
+            "ISMDOB",
+            [
+                [0.750, 1.515, 13.155, 1.68],
+                [0.655, 1.257, 4.819, 3.49],
+                [0.518, 0.865, 14.922, 1.47],
+            ],
+        )),
+        _ => None,
+    }
+}
+
+/// The observer's estimation errors of eq. (42), per channel: against the true lumped
+/// disturbance of (10)-(12) (when the run carries it), against the residual of (14), and the
+/// paper's Table 3 (for the proposed method and C1 of a scenario with the paper's reference
+/// results).
 pub(crate) fn observer_table(
     s: &mut String,
     scenario: &Scenario,
+    controller: ControllerKind,
     o: &platoon_analysis::ObserverMetrics,
 ) {
     let _ = writeln!(
         s,
-        "eq. (42) from t = {} s   MAE    RMSE   peak [0,{}] s   settling [s]   (x, y: cm/s; theta: deg/s)",
+        "eq. (42) from t = {} s, against        MAE    RMSE   peak [0,{}) s   settling [s]   (x, y: cm/s; theta: deg/s)",
         scenario.metrics.observer_from, scenario.metrics.observer_from
     );
-    for (name, c) in [("x", &o.x), ("y", &o.y), ("theta", &o.theta)] {
-        let _ = writeln!(
-            s,
-            "  {:<5}  {:>13.3} {:>7.3} {:>14.3} {:>14}",
-            name,
-            c.mae,
-            c.rmse,
-            c.peak,
-            opt(c.settling_time_s, 2)
-        );
+    let paper = paper_table3(controller).filter(|_| scenario.reference(controller).is_some());
+    let residual = [&o.x, &o.y, &o.theta];
+    let truth = o.true_disturbance.as_ref().map(|t| [&t.x, &t.y, &t.theta]);
+    for (p, name) in ["x", "y", "theta"].into_iter().enumerate() {
+        let mut row = |against: &str, c: &platoon_analysis::ChannelEstimation| {
+            let _ = writeln!(
+                s,
+                "  {:<5}  {:<24} {:>7.3} {:>7.3} {:>15.3} {:>14}",
+                name,
+                against,
+                c.mae,
+                c.rmse,
+                c.peak,
+                opt(c.settling_time_s, 2)
+            );
+        };
+        if let Some(t) = truth {
+            row("true Delta (10)-(12)", t[p]);
+        }
+        row("residual of (14)", residual[p]);
+        if let Some((observer, table)) = paper {
+            let [mae, rmse, peak, settle] = table[p];
+            let _ = writeln!(
+                s,
+                "  {:<5}  {:<24} {:>7.3} {:>7.3} {:>15.3} {:>14.2}",
+                name,
+                format!("paper, Table 3 {observer}"),
+                mae,
+                rmse,
+                peak,
+                settle
+            );
+        }
     }
 }
 
@@ -373,26 +424,38 @@ fn observer_rows(s: &mut String, scenario: &Scenario, rows: &[MetricsReport]) {
                 .fold([0.0f64; 3], |a, g| {
                     [a[0].max(g[0]), a[1].max(g[1]), a[2].max(g[2])]
                 });
-            let _ = writeln!(
-                s,
-                "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {:.3}, {:.3}, {:.3} |",
-                r.controller,
-                o.x.mae,
-                o.y.mae,
-                o.theta.mae,
-                o.x.rmse,
-                o.y.rmse,
-                o.theta.rmse,
-                o.x.peak,
-                o.y.peak,
-                o.theta.peak,
-                opt(o.x.settling_time_s, 2),
-                opt(o.y.settling_time_s, 2),
-                opt(o.theta.settling_time_s, 2),
-                g[0],
-                g[1],
-                g[2]
-            );
+            // against the residual of (14) (the method's row), then against the true Delta of
+            // (10)-(12)
+            let truth = o.true_disturbance.as_ref().map(|t| {
+                (
+                    format!("{}, true Delta", r.controller),
+                    [&t.x, &t.y, &t.theta],
+                )
+            });
+            let rows =
+                std::iter::once((r.controller.to_string(), [&o.x, &o.y, &o.theta])).chain(truth);
+            for (label, [x, y, th]) in rows {
+                let _ = writeln!(
+                    s,
+                    "| {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {} | {} | {} | {:.3}, {:.3}, {:.3} |",
+                    label,
+                    x.mae,
+                    y.mae,
+                    th.mae,
+                    x.rmse,
+                    y.rmse,
+                    th.rmse,
+                    x.peak,
+                    y.peak,
+                    th.peak,
+                    opt(x.settling_time_s, 2),
+                    opt(y.settling_time_s, 2),
+                    opt(th.settling_time_s, 2),
+                    g[0],
+                    g[1],
+                    g[2]
+                );
+            }
         }
     }
 }

@@ -9,6 +9,7 @@
 
 use super::*;
 use platoon_model::geometry::{relative_errors, relative_pose, target_posture, Posture};
+use platoon_model::lumped;
 use platoon_model::ScenarioSource;
 
 /// |got - want| <= 1e-12 (1 + |want|): the tolerance of every equation test of the crate (the
@@ -205,6 +206,17 @@ fn eq_4_to_6_error_dynamics_with_disturbances_are_v_terms_plus_phi_plus_delta() 
         // the last lines: v cos e_theta + Phi (the code's, from the commands) + delta (7)
         let phi = phi(PRED.v, PRED.w, a, ad, L, &e);
         let d = deltas_7(t);
+        // the shared functions the plant's true disturbances are computed with
+        let sd = |delta_v, delta_omega| lumped::SpeedDisturbance {
+            delta_v,
+            delta_omega,
+        };
+        let shared = lumped::deltas(L, a, &e, sd(OWN.dv, OWN.dw), sd(PRED.dv, PRED.dw));
+        let rates = lumped::error_rates(OWN.v, OWN.w, &e, &phi, &shared);
+        for p in 0..3 {
+            close(shared[p], d[p], "lumped::deltas, (7)");
+            close_fd(fd[p], rates[p], "lumped::error_rates, (4)-(6)");
+        }
         close_fd(fd[0], OWN.v * e.e_theta.cos() + phi.x + d[0], "(4)");
         close_fd(fd[1], OWN.v * e.e_theta.sin() + phi.y + d[1], "(5)");
         close_fd(fd[2], OWN.w + phi.theta + d[2], "(6)");
@@ -249,6 +261,18 @@ fn eq_10_to_14_coupled_error_dynamics_are_the_laws_gamma_plus_the_lumped_disturb
         let delta_x = LAMBDA * d[0] - Q * derivative(&|t| rear_errors(t).e_x, t);
         let delta_y = LAMBDA * d[1] - Q * derivative(&|t| rear_errors(t).e_y, t);
         let delta_theta = d[2] - theta_pse_dot(t);
+        let rear_rates = [
+            derivative(&|t| rear_errors(t).e_x, t),
+            derivative(&|t| rear_errors(t).e_y, t),
+        ];
+        let shared = lumped::lumped_disturbance(LAMBDA, Q, &d, rear_rates, theta_pse_dot(t));
+        close(shared[0], delta_x, "lumped::lumped_disturbance, Delta_x");
+        close(shared[1], delta_y, "lumped::lumped_disturbance, Delta_y");
+        close(
+            shared[2],
+            delta_theta,
+            "lumped::lumped_disturbance, Delta_theta",
+        );
         // (10), (11) written out, and as Gamma + Delta with the law's Gamma
         close_fd(
             fd_bar_x,

@@ -8,34 +8,7 @@ use platoon_model::{
     ControllerSpec, Discretisation, LookAheadGains, ObserverTelemetry, ProposedGains, SmcGains,
 };
 
-/// The known terms Phi_x, Phi_y, Phi_theta of (7).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct Phi {
-    pub x: f64,
-    pub y: f64,
-    pub theta: f64,
-}
-
-/// Phi of (7) from the predecessor's speed and angular velocity, alpha, alpha-dot and the
-/// relative errors:
-/// - Phi_x = (omega - alpha') e_y - v cos(alpha) - l (omega - alpha'/2) sin(alpha/2)
-/// - Phi_y = (alpha' - omega) e_x - v sin(alpha) + l (omega - alpha'/2) cos(alpha/2)
-/// - Phi_theta = -omega + alpha'
-pub fn phi(
-    v_pred: f64,
-    omega_pred: f64,
-    alpha: f64,
-    alpha_dot: f64,
-    l: f64,
-    e: &RelativeErrors,
-) -> Phi {
-    let w = omega_pred - 0.5 * alpha_dot;
-    Phi {
-        x: (omega_pred - alpha_dot) * e.e_y - v_pred * alpha.cos() - l * w * (0.5 * alpha).sin(),
-        y: (alpha_dot - omega_pred) * e.e_x - v_pred * alpha.sin() + l * w * (0.5 * alpha).cos(),
-        theta: -omega_pred + alpha_dot,
-    }
-}
+pub use platoon_model::lumped::{phi, Phi};
 
 /// Coupled relative spacing error (8): `lambda e_i - q e_i+1` (q = 0 at the tail).
 pub fn coupled_error(lambda: f64, q: f64, own: f64, rear: f64) -> f64 {

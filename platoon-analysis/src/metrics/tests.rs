@@ -449,3 +449,79 @@ fn an_empty_run_gives_zeros() {
     assert_eq!(m.vehicles.len(), 3);
     assert_eq!(m.observer, None);
 }
+
+/// The plant rows of one step with the true disturbances of followers 1 and 2 (`known`).
+fn disturbance_rows(step: u64, known: bool) -> Vec<PlantRow> {
+    let d = |id: u32, delta: [f64; 3], e_dot: [f64; 3]| platoon_model::TrueDisturbance {
+        id,
+        known: u32::from(known),
+        delta,
+        e_dot,
+    };
+    let row = |disturbance| PlantRow {
+        step,
+        disturbance,
+        ..PlantRow::default()
+    };
+    vec![
+        row(Default::default()),
+        row(d(1, [0.1, 0.2, 0.3], [9.0, 9.0, 9.0])),
+        row(d(2, [0.2, 0.0, 0.1], [0.05, -0.1, 7.0])),
+    ]
+}
+
+#[test]
+fn true_estimation_error_is_delta_of_10_to_12_from_the_plant_minus_the_estimate() {
+    // lambda = 0.9. Vehicle 1 (q in effect 1, theta_pse = 0.02 k, so theta_pse-dot = 0.2):
+    // Delta = (0.9 * 0.1 - 0.05, 0.9 * 0.2 + 0.1, 0.3 - 0.2) = (0.04, 0.28, 0.1) with the rear's
+    // e-dot (0.05, -0.1); its own e-dot (9.0) does not enter. Delta-hat = (0.1, 0.25, 0.05):
+    // Delta-tilde = (0.06, 0.03, 0.05).
+    // Vehicle 2, the tail (q = 0, theta_pse = 3.1 + 0.02 k wrapped to (-pi, pi], rate 0.2):
+    // Delta = (0.18, 0, -0.1), Delta-hat = (0.18, 0.02, 0): Delta-tilde = (0, 0.02, 0.1).
+    // The mean over the two: 3 cm/s, 2.5 cm/s, 0.075 rad/s.
+    let dt = 0.1;
+    let mut s = scenario(2, dt);
+    s.controller.lambda = 0.9;
+    s.metrics.observer_from = 0.5;
+    s.metrics.observer_steady = [0.5, 0.9];
+    let run = |known: bool, rows: bool| {
+        let mut acc = MetricsAccumulator::new(&s);
+        for k in 0..=10_u64 {
+            for (vehicle, q, theta_pse, delta_hat) in [
+                (1_u32, 1.0, 0.02 * k as f64, [0.1, 0.25, 0.05]),
+                (2, 0.0, wrap_pi(3.1 + 0.02 * k as f64), [0.18, 0.02, 0.0]),
+            ] {
+                acc.push_observer(&ObserverTelemetry {
+                    step: k,
+                    vehicle,
+                    q_coupling: q,
+                    theta_pse,
+                    delta_hat,
+                    ..Default::default()
+                });
+            }
+            if rows {
+                acc.push_disturbance(&disturbance_rows(k, known));
+            }
+        }
+        acc.finish().observer.expect("telemetry was pushed")
+    };
+    let o = run(true, true);
+    assert_eq!(o.form, RESIDUAL_FORM);
+    let t = o
+        .true_disturbance
+        .expect("the rows carry the true disturbances");
+    assert_eq!(t.form, TRUE_FORM);
+    for (channel, expected) in [(&t.x, 3.0), (&t.y, 2.5), (&t.theta, 0.075_f64.to_degrees())] {
+        assert_close(channel.mae, expected, 1e-9);
+        assert_close(channel.rmse, expected, 1e-9);
+        assert_close(channel.peak, expected, 1e-9);
+    }
+    // rows without the true disturbances (an older recording), or none: no true form
+    assert_eq!(run(false, true).true_disturbance, None);
+    assert_eq!(run(true, false).true_disturbance, None);
+}
+
+fn wrap_pi(a: f64) -> f64 {
+    platoon_model::geometry::wrap_angle(a)
+}

@@ -1,5 +1,5 @@
 //! The channels of a recording: every schema and channel, registered up front in a fixed
-//! order (the truth, then per vehicle sensor, actuation, control, v2v and observer, then the
+//! order (the truth, the true disturbances, then per vehicle sensor, actuation, control, v2v and observer, then the
 //! events, the log, the scene and the transforms).
 
 use std::collections::BTreeMap;
@@ -10,7 +10,8 @@ use platoon_model::{Beacon, Control, ObserverTelemetry};
 use serde_json::Value;
 
 use super::schemas::{
-    event_schema, truth_schema, FRAME_TRANSFORM_SCHEMA, LOG_SCHEMA, SCENE_UPDATE_SCHEMA,
+    disturbance_schema, event_schema, truth_schema, FRAME_TRANSFORM_SCHEMA, LOG_SCHEMA,
+    SCENE_UPDATE_SCHEMA,
 };
 use super::sink::Chan;
 use super::split::PartFile;
@@ -48,6 +49,7 @@ pub(super) struct Layout {
     pub(super) names: Vec<String>,
     pub(super) specs: Vec<ChannelSpec>,
     pub(super) truth_ch: usize,
+    pub(super) disturbance_ch: usize,
     pub(super) events_ch: usize,
     pub(super) log_ch: usize,
     pub(super) scene_ch: usize,
@@ -87,6 +89,7 @@ impl Layout {
                 "foxglove.FrameTransform",
                 FRAME_TRANSFORM_SCHEMA.to_string(),
             ),
+            json("platoon.DisturbanceTruth", own(disturbance_schema())),
         ];
         let mut ids = Vec::with_capacity(schemas.len());
         for (name, _, schema_encoding, data) in &schemas {
@@ -95,8 +98,8 @@ impl Layout {
                 None => 0,
             });
         }
-        let [truth_s, sensor_s, actuation_s, control_s, beacon_s, observer_s, event_s, log_s, scene_s, tf_s] =
-            [0usize, 1, 2, 3, 4, 5, 6, 7, 8, 9];
+        let [truth_s, sensor_s, actuation_s, control_s, beacon_s, observer_s, event_s, log_s, scene_s, tf_s, disturbance_s] =
+            [0usize, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10];
 
         let mut chans = Vec::new();
         let mut names = Vec::new();
@@ -128,6 +131,7 @@ impl Layout {
             Ok(index)
         };
         let truth_ch = channel(truth_s, topic::TRUTH)?;
+        let disturbance_ch = channel(disturbance_s, topic::DISTURBANCE)?;
         let mut vehicles = Vec::with_capacity(n + 1);
         for i in 0..=n {
             let sensor = channel(sensor_s, &topic::sensor(i))?;
@@ -155,6 +159,7 @@ impl Layout {
             names,
             specs,
             truth_ch,
+            disturbance_ch,
             events_ch,
             log_ch,
             scene_ch,

@@ -7,6 +7,7 @@
 //! | topic                   | schema                                  | encoding | one message per            |
 //! |-------------------------|-----------------------------------------|----------|----------------------------|
 //! | `/plant/truth`          | `platoon.TruthSample`                   | json     | step (the truth contract)  |
+//! | `/plant/disturbance`    | `platoon.DisturbanceTruth`              | json     | step, followers 1..=n      |
 //! | `/vehicle/<i>/sensor`   | `platoon_msgs/msg/SensorSample`         | cdr      | step, vehicles 0..=n       |
 //! | `/vehicle/<i>/actuation`| `platoon_msgs/msg/Actuation`            | cdr      | step, vehicles 0..=n       |
 //! | `/vehicle/<i>/control`  | `platoon_msgs/msg/Control`              | cdr      | step the agent computed    |
@@ -64,8 +65,8 @@ use mcap::records::Metadata;
 use mcap::McapError;
 use platoon_model::sink::{LogLine, SinkError, StepSink, StepView};
 use platoon_model::{
-    AgentRecord, Beacon, Control, Event, ModeSet, ObserverTelemetry, PlantRow, Scenario,
-    SensorSample, TruthSample,
+    AgentRecord, Beacon, Control, DisturbanceTruth, Event, ModeSet, ObserverTelemetry, PlantRow,
+    Scenario, SensorSample, TruthSample,
 };
 
 use crate::cdr::{ActuationRecord, SensorRecord};
@@ -103,6 +104,9 @@ pub struct Recorder {
     topic_names: Vec<String>,
     specs: Vec<ChannelSpec>,
     truth_ch: usize,
+    disturbance_ch: usize,
+    /// The message of `/plant/disturbance`, refilled every step (its buffer kept).
+    disturbance: DisturbanceTruth,
     events_ch: usize,
     log_ch: usize,
     scene_ch: usize,
@@ -284,6 +288,7 @@ impl Recorder {
             names,
             specs,
             truth_ch,
+            disturbance_ch,
             events_ch,
             log_ch,
             scene_ch,
@@ -297,6 +302,11 @@ impl Recorder {
             topic_names: names,
             specs,
             truth_ch,
+            disturbance_ch,
+            disturbance: DisturbanceTruth {
+                followers: Vec::with_capacity(n),
+                ..DisturbanceTruth::default()
+            },
             events_ch,
             log_ch,
             scene_ch,
@@ -492,6 +502,23 @@ impl Recorder {
         self.sink.write(chan, time_ns(truth.t), "truth", truth)
     }
 
+    /// `/plant/disturbance`: the followers' true kinematic disturbances of the step of `rows`
+    /// (the rows the plant filled in).
+    pub fn disturbance(&mut self, step: u64, t: f64, rows: &[PlantRow]) -> Result<(), RecordError> {
+        self.disturbance.step = step;
+        self.disturbance.t = t;
+        self.disturbance.followers.clear();
+        self.disturbance.followers.extend(
+            rows.iter()
+                .skip(1)
+                .map(|r| r.disturbance)
+                .filter(|d| d.known != 0),
+        );
+        let chan = &mut self.chans[self.disturbance_ch];
+        self.sink
+            .write(chan, time_ns(t), "disturbance", &self.disturbance)
+    }
+
     /// `/vehicle/<s.vehicle>/sensor`; `delivered` when the sample reached the agent.
     pub fn sensor(&mut self, t: f64, s: &SensorSample, delivered: bool) -> Result<(), RecordError> {
         let i = self.vehicle("sensor", s.vehicle)?.sensor;
@@ -660,6 +687,7 @@ impl StepSink for Recorder {
         }
         let t = view.t;
         self.truth(view.truth)?;
+        self.disturbance(view.step, t, view.rows)?;
         if view.step.is_multiple_of(self.scene_every) {
             self.scene(view.truth)?;
         }

@@ -1,8 +1,8 @@
 //! The JSON Schemas of a recording's JSON topics: our own (`platoon.TruthSample`,
-//! `platoon.Event`), derived from the types with `schemars`, and Foxglove's, vendored from npm
-//! `@foxglove/schemas`.
+//! `platoon.DisturbanceTruth`, `platoon.Event`), derived from the types with `schemars`, and
+//! Foxglove's, vendored from npm `@foxglove/schemas`.
 
-use platoon_model::{Event, TruthSample};
+use platoon_model::{DisturbanceTruth, Event, TruthSample};
 use schemars::generate::{Contract, SchemaSettings};
 use schemars::JsonSchema;
 use serde_json::{json, Value};
@@ -30,6 +30,11 @@ fn schema_of<T: JsonSchema>(title: &str) -> Value {
 /// `platoon.TruthSample`, of [`TruthSample`]: a closed object, every field required.
 pub(super) fn truth_schema() -> Value {
     schema_of::<TruthSample>("platoon.TruthSample")
+}
+
+/// `platoon.DisturbanceTruth`, of [`DisturbanceTruth`] (`/plant/disturbance`).
+pub(super) fn disturbance_schema() -> Value {
+    schema_of::<DisturbanceTruth>("platoon.DisturbanceTruth")
 }
 
 /// `platoon.Event`, of [`Event`]: `step`, `t`, `vehicle` (-1 for none), and one of the kinds,

@@ -523,7 +523,9 @@ fn records_reads_back() {
     let sum = mcap::Summary::read(&buf).unwrap().expect("a summary");
     let stats = sum.stats.as_ref().unwrap();
     assert_eq!(stats.message_count, expected);
-    assert_eq!(stats.channel_count as usize, 1 + 4 * (n + 1) + n + 4);
+    // truth, disturbance; 4 streams of every vehicle, the followers' observers; events, log,
+    // scene, tf
+    assert_eq!(stats.channel_count as usize, 2 + 4 * (n + 1) + n + 4);
     assert_eq!(stats.attachment_count, 1);
     assert_eq!(stats.metadata_count, 1);
     let md = mcap::read::metadata(&buf, &sum.metadata_indexes[0]).unwrap();

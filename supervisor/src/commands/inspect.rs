@@ -112,6 +112,16 @@ pub fn inspect_file(
         metrics.vehicles.clear();
         metrics.min_gap_m = None;
     }
+    let disturbance = platoon_model::topics::mcap::DISTURBANCE;
+    if let Some(n) = thinned.get(disturbance) {
+        not_recomputed.push(format!(
+            "eq. (42) (Table 3) against the true lumped disturbance: it needs every step of {disturbance}, which keeps {}",
+            keeps(*n)
+        ));
+        if let Some(o) = metrics.observer.as_mut() {
+            o.true_disturbance = None;
+        }
+    }
     let observers: Vec<String> = thinned
         .iter()
         .filter(|(t, _)| t.ends_with("/observer"))
@@ -369,7 +379,7 @@ fn metrics_text(scenario: &Scenario, m: &RunMetrics) -> String {
         );
     }
     if let Some(o) = &m.observer {
-        observer_table(&mut s, scenario, o);
+        observer_table(&mut s, scenario, scenario.controller.kind, o);
     }
     let _ = writeln!(
         s,
