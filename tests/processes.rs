@@ -145,11 +145,12 @@ fn an_independent_reader_validates_every_message_against_its_embedded_schema() {
         .stats
         .unwrap()
         .message_count;
-    // 300 steps of truth, 3 x (sensor, actuation, control, v2v), 2 observers, and the rest
-    assert!(n > 300 * 15, "{n}");
+    // 300 steps of truth and disturbances, 3 x (sensor, actuation, control, v2v), 2
+    // observers, and the rest
+    assert!(n > 300 * 16, "{n}");
     assert_eq!(
         report.lines().last().unwrap(),
-        format!("{n} messages, 19 topics, all valid ({n} validated)"),
+        format!("{n} messages, 20 topics, all valid ({n} validated)"),
         "{report}"
     );
     // and it fails a count that is not the file's
