@@ -21,6 +21,7 @@ use platoon_ipc::{
     publisher, slice_publisher, subscriber, termination_requested, yields_before_blocking, Ipc,
     IpcError, RunNamespace,
 };
+use platoon_model::latency::LatencySamples;
 use platoon_model::topics::{self, wake};
 use platoon_model::{
     Control, ControlMsg, Detection, EndReason, Event, EventDetail, EventWire, ExitCause,
@@ -356,7 +357,7 @@ pub fn run_plant_process(
         Pacing::Realtime => ActuationModel::Agent,
     };
     let sched = StepSchedule::new(scenario, model);
-    let latency = StepLatency::with_capacity(sched.steps() as usize);
+    let latency = LatencySamples::with_capacity(sched.steps() as usize);
     let mut run = PlantRun {
         sched,
         plant: PlantLoop {
@@ -401,7 +402,8 @@ struct PlantRun<'a> {
     /// The events of the step being sent.
     wire: Vec<EventWire>,
     events_sent: u64,
-    latency: StepLatency,
+    /// The step latencies (sending the samples to having the controls) [us].
+    latency: LatencySamples,
 }
 
 impl PlantRun<'_> {
@@ -666,7 +668,13 @@ impl PlantRun<'_> {
     /// The end: the step latencies as an event, the `End` record, and the stop to every agent.
     fn finish(mut self, end: EndReason) -> Result<u64, PlantProcessError> {
         let ports = self.plant.ports;
-        if let Some(detail) = self.latency.summary() {
+        if let Some(p) = self.latency.percentiles() {
+            let detail = EventDetail::StepLatency {
+                steps: p.samples,
+                p50_us: p.p50_us,
+                p99_us: p.p99_us,
+                max_us: p.max_us,
+            };
             // Stamped at the last step that ran, so that no event of the run lies after it.
             let last = self.sched.step().saturating_sub(1);
             let e = Event::new(last, last as f64 * self.sched.dt(), None, detail);
@@ -699,36 +707,6 @@ impl PlantRun<'_> {
         ipc("notify tick", ports.tick.notify())?;
         tracing::info!(steps = self.sched.step(), ?end, "plant: done");
         Ok(self.sched.step())
-    }
-}
-
-/// The plant's step latencies (sending the samples to having the controls) [us].
-struct StepLatency(Vec<u32>);
-
-impl StepLatency {
-    fn with_capacity(steps: usize) -> Self {
-        StepLatency(Vec::with_capacity(steps.min(1 << 24)))
-    }
-
-    fn push(&mut self, d: Duration) {
-        if self.0.len() < self.0.capacity() {
-            self.0.push(d.as_micros().min(u32::MAX as u128) as u32);
-        }
-    }
-
-    /// p50, p99 and max, as an event.
-    fn summary(&mut self) -> Option<EventDetail> {
-        if self.0.is_empty() {
-            return None;
-        }
-        self.0.sort_unstable();
-        let at = |q: f64| f64::from(self.0[((self.0.len() - 1) as f64 * q).round() as usize]);
-        Some(EventDetail::StepLatency {
-            steps: self.0.len() as u64,
-            p50_us: at(0.5),
-            p99_us: at(0.99),
-            max_us: at(1.0),
-        })
     }
 }
 

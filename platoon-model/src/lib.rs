@@ -4,6 +4,7 @@
 mod events;
 mod faults;
 pub mod geometry;
+pub mod latency;
 pub mod layout;
 pub mod lumped;
 mod messages;

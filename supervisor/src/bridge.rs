@@ -29,6 +29,7 @@ use platoon_ipc::{
     create_node, install_child_signal_handling, ipc, open_stream, open_wake, publisher, subscriber,
     termination_requested, yields_before_blocking, Ipc, IpcError, RunEnvironment, RunNamespace,
 };
+use platoon_model::latency::LatencySamples;
 use platoon_model::topics::{self, wake};
 use platoon_model::EventDetail;
 use platoon_model::{AgentRecord, Beacon, ControlMsg, Phase, SensorSample};
@@ -339,31 +340,24 @@ impl SentAt {
 }
 
 /// The link's round trips of one bridge's life [us], in room reserved before the steps.
-struct RoundTrips(Vec<u32>);
+struct RoundTrips(LatencySamples);
 
 impl RoundTrips {
     fn with_capacity(steps: usize) -> RoundTrips {
-        RoundTrips(Vec::with_capacity(steps.min(1 << 24)))
+        RoundTrips(LatencySamples::with_capacity(steps))
     }
 
     fn push(&mut self, d: Duration) {
-        if self.0.len() < self.0.capacity() {
-            self.0.push(d.as_micros().min(u32::MAX as u128) as u32);
-        }
+        self.0.push(d);
     }
 
     /// p50, p99 and max, as the vehicle's `link_latency` event (none without a sample).
     fn summary(&mut self) -> Option<EventDetail> {
-        if self.0.is_empty() {
-            return None;
-        }
-        self.0.sort_unstable();
-        let at = |q: f64| f64::from(self.0[((self.0.len() - 1) as f64 * q).round() as usize]);
-        Some(EventDetail::LinkLatency {
-            samples: self.0.len() as u64,
-            p50_us: at(0.5),
-            p99_us: at(0.99),
-            max_us: at(1.0),
+        self.0.percentiles().map(|p| EventDetail::LinkLatency {
+            samples: p.samples,
+            p50_us: p.p50_us,
+            p99_us: p.p99_us,
+            max_us: p.max_us,
         })
     }
 }
