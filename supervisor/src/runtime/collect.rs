@@ -348,6 +348,11 @@ struct Collector<'a> {
     events_counted: Counted,
     records_counted: Vec<Counted>,
     t_now: f64,
+    /// The step the supervisor's own notes are stamped with: the step being recorded, and
+    /// after the plant's `End` the End's step (a run that `--strict` ends at a detection has
+    /// the detection's events at that step, which did not run; a note after them, such as a
+    /// bridge's `link_latency`, must not go back in time).
+    note_step: u64,
     log_buf: String,
 }
 
@@ -377,6 +382,7 @@ impl<'a> Collector<'a> {
             events_counted: Counted::default(),
             records_counted: (0..n).map(|_| Counted::default()).collect(),
             t_now: 0.0,
+            note_step: 0,
             log_buf: String::new(),
         }
     }
@@ -451,6 +457,8 @@ impl<'a> Collector<'a> {
             let first = self.rows[0];
             if first.phase == Phase::End.code() {
                 let reason = EndReason::from_code(first.end_reason).unwrap_or(EndReason::Completed);
+                self.t_now = self.t_now.max(first.t);
+                self.note_step = self.note_step.max(first.step);
                 self.take_events(fanout, u64::MAX)?;
                 if reason == EndReason::Diverged {
                     let e = crate::fused::diverged_event(first.step, first.t);
@@ -460,6 +468,7 @@ impl<'a> Collector<'a> {
             }
             let k = first.step;
             self.t_now = first.t;
+            self.note_step = k;
             self.take_events(fanout, k)?;
             self.take_records(fanout, k)?;
             self.truth.from_rows(&self.rows);
@@ -613,7 +622,7 @@ impl<'a> Collector<'a> {
             }
             Note::Event(mut e) => {
                 e.t = self.t_now;
-                e.step = self.truth.step;
+                e.step = self.note_step;
                 fanout.event(&e)
             }
         }
