@@ -348,10 +348,11 @@ struct Collector<'a> {
     events_counted: Counted,
     records_counted: Vec<Counted>,
     t_now: f64,
-    /// The step the supervisor's own notes are stamped with: the step being recorded, and
-    /// after the plant's `End` the End's step (a run that `--strict` ends at a detection has
-    /// the detection's events at that step, which did not run; a note after them, such as a
-    /// bridge's `link_latency`, must not go back in time).
+    /// The step the supervisor's own notes are stamped with: the step being recorded, or the
+    /// plant's latest event if that is later. A run that `--strict` ends at a detection has
+    /// the detection's events at the End's step, which did not run; a note after them, such as
+    /// a bridge's `link_latency`, must not go back in time. A run that ends normally keeps its
+    /// notes at its last step.
     note_step: u64,
     log_buf: String,
 }
@@ -457,8 +458,6 @@ impl<'a> Collector<'a> {
             let first = self.rows[0];
             if first.phase == Phase::End.code() {
                 let reason = EndReason::from_code(first.end_reason).unwrap_or(EndReason::Completed);
-                self.t_now = self.t_now.max(first.t);
-                self.note_step = self.note_step.max(first.step);
                 self.take_events(fanout, u64::MAX)?;
                 if reason == EndReason::Diverged {
                     let e = crate::fused::diverged_event(first.step, first.t);
@@ -552,6 +551,9 @@ impl<'a> Collector<'a> {
             self.events_counted.saw(w.seq);
             if let Some(e) = Event::from_wire(&w) {
                 fanout.event(&e).map_err(Stop::sink)?;
+                // after the End, a plant event may lie past the last recorded step
+                self.note_step = self.note_step.max(e.step);
+                self.t_now = self.t_now.max(e.t);
             }
         }
     }
