@@ -8,6 +8,7 @@ mod common;
 use common::*;
 use std::io::Read;
 use std::net::{Shutdown, TcpListener, TcpStream};
+use std::path::Path;
 use std::process::{Child, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -192,6 +193,18 @@ fn vehicle_3_over_zenoh_in_lockstep_equals_the_all_local_run_bit_for_bit() {
 /// A lockstep run of the paper scenario (`extra` added) with vehicle 3 remote behind `ep`;
 /// the agent is killed by SIGKILL `after` it joined. The run's status and stderr, its
 /// events and metrics, and the supervisor's pid.
+/// Starts `platoon run` of the paper scenario with `head` (mode, duration), vehicle 3 remote
+/// behind `ep`, the recording in `out`, the metrics in `json`, and `extra` last.
+fn start_remote_run(head: &[&str], ep: &str, out: &Path, json: &Path, extra: &[&str]) -> Group {
+    let mut args = vec!["run"];
+    args.extend(head);
+    args.extend(["--quiet", "--remote", "3", "--zenoh-listen", ep]);
+    args.extend(["--out", out.to_str().unwrap()]);
+    args.extend(["--metrics-json", json.to_str().unwrap()]);
+    args.extend(extra);
+    start_run(&args)
+}
+
 fn run_killing_the_agent(
     dir: &TempDir,
     name: &str,
@@ -207,22 +220,7 @@ fn run_killing_the_agent(
     let out = dir.path(&format!("{name}.mcap"));
     let json = dir.path(&format!("{name}.json"));
     let ep = endpoint(free_port());
-    let mut args = vec![
-        "run",
-        "--duration",
-        "20",
-        "--quiet",
-        "--remote",
-        "3",
-        "--zenoh-listen",
-        &ep,
-        "--out",
-        out.to_str().unwrap(),
-        "--metrics-json",
-        json.to_str().unwrap(),
-    ];
-    args.extend(extra);
-    let mut supervisor = start_run(&args);
+    let mut supervisor = start_remote_run(&["--duration", "20"], &ep, &out, &json, extra);
     let pid = supervisor.pid();
     let mut agent = start_agent(3, &ep);
     let _rest = await_join(&mut agent, HANG_GUARD);
@@ -332,22 +330,8 @@ fn a_dropped_link_in_real_time_is_detected_like_a_killed_agent_and_deadline_miss
     let port = free_port();
     let relay = Relay::start(port);
     let ep = endpoint(port);
-    let mut supervisor = start_run(&[
-        "run",
-        "--mode",
-        "realtime",
-        "--duration",
-        "6",
-        "--quiet",
-        "--remote",
-        "3",
-        "--zenoh-listen",
-        &ep,
-        "--out",
-        out.to_str().unwrap(),
-        "--metrics-json",
-        json.to_str().unwrap(),
-    ]);
+    let head = ["--mode", "realtime", "--duration", "6"];
+    let mut supervisor = start_remote_run(&head, &ep, &out, &json, &[]);
     let pid = supervisor.pid();
     let mut agent = start_agent(3, &endpoint(relay.port));
     let rest = await_join(&mut agent, HANG_GUARD);
@@ -411,24 +395,8 @@ fn run_rejoining(dir: &TempDir, name: &str, extra: &[&str]) -> Rejoined {
     let out = dir.path(&format!("{name}.mcap"));
     let json = dir.path(&format!("{name}.json"));
     let ep = endpoint(free_port());
-    let mut args = vec![
-        "run",
-        "--mode",
-        "realtime",
-        "--duration",
-        "8",
-        "--quiet",
-        "--remote",
-        "3",
-        "--zenoh-listen",
-        &ep,
-        "--out",
-        out.to_str().unwrap(),
-        "--metrics-json",
-        json.to_str().unwrap(),
-    ];
-    args.extend(extra);
-    let mut supervisor = start_run(&args);
+    let head = ["--mode", "realtime", "--duration", "8"];
+    let mut supervisor = start_remote_run(&head, &ep, &out, &json, extra);
     let pid = supervisor.pid();
     let mut first = start_agent(3, &ep);
     let _rest = await_join(&mut first, HANG_GUARD);
