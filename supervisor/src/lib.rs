@@ -16,6 +16,7 @@ mod live;
 mod live_client;
 mod look;
 mod measure;
+pub mod mesh;
 pub mod outputs;
 mod report;
 mod runtime;
