@@ -42,6 +42,24 @@ CANDIDATES = [
         ],
     ),
     ("scenarios/long-platoon.toml (q = 0.5, eta = eta_bar = 3)", ["scenarios/long-platoon.toml"]),
+    (
+        "long-platoon.toml, k_theta = 2.5",
+        ["scenarios/long-platoon.toml", "--set", "controller.proposed.k_theta=2.5"],
+    ),
+    (
+        "long-platoon.toml, k_theta = 3, k_x = 3",
+        [
+            "scenarios/long-platoon.toml",
+            "--set",
+            "controller.proposed.k_theta=3.0",
+            "--set",
+            "controller.proposed.k_x=3.0",
+        ],
+    ),
+    (
+        "scenarios/mesh-stable.toml (long-platoon, k_theta = 3, k_y = 2)",
+        ["scenarios/mesh-stable.toml"],
+    ),
     ("C3 (reference)", ["--controller", "c3"]),
 ]
 

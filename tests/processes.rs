@@ -354,17 +354,7 @@ fn sigkill_of_the_supervisor_leaves_no_orphans() {
     // the recording keeps its closed chunks (readable up to the last flush)
     let partials = partials_of(&out);
     assert_eq!(partials.len(), 1, "{partials:?}");
-    let bytes = std::fs::read(&partials[0]).expect("the partial recording");
-    let mut n = 0;
-    let stream =
-        mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
-            .unwrap();
-    for m in stream {
-        if m.is_err() {
-            break;
-        }
-        n += 1;
-    }
+    let n = readable_messages(&partials[0]);
     assert!(n > 100, "only {n} messages readable");
     validate_recording(&partials[0], Steps::Partial);
 }

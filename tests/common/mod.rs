@@ -385,14 +385,18 @@ pub fn start_long_run(out: &Path, followers: usize) -> (Group, Vec<u32>) {
     let deadline = Instant::now() + HANG_GUARD;
     loop {
         let kids = children_of(pid);
-        if kids.len() == followers + 2 {
-            // let it run a little: the recording has closed chunks
-            std::thread::sleep(Duration::from_millis(1500));
+        // under way once every process is up and the recording has closed chunks that hold
+        // more than 100 messages (how long that takes is the host's business: no sleep)
+        if kids.len() == followers + 2
+            && partials_of(out)
+                .first()
+                .is_some_and(|p| readable_messages(p) > 100)
+        {
             return (child, kids);
         }
         assert!(
             Instant::now() < deadline,
-            "children did not start: {kids:?}"
+            "the run did not get under way: children {kids:?}"
         );
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -522,6 +526,20 @@ pub fn assert_whole_steps(topics: &BTreeMap<String, Vec<Vec<u8>>>) {
             assert_eq!(messages.len(), steps, "{topic} against {steps} steps");
         }
     }
+}
+
+/// How many messages of a recording that is still being written (or was cut) can be read, in
+/// order, before the first record that cannot: its closed chunks.
+pub fn readable_messages(path: &Path) -> usize {
+    let Ok(bytes) = std::fs::read(path) else {
+        return 0;
+    };
+    let Ok(stream) =
+        mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
+    else {
+        return 0;
+    };
+    stream.take_while(Result::is_ok).count()
 }
 
 /// The `.partial` files a recording to `out` left.
