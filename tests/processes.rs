@@ -5,6 +5,7 @@
 mod common;
 
 use common::*;
+use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -424,13 +425,14 @@ fn signal(pid: u32, sig: i32) {
     }
 }
 
-/// Runs with an agent faulted by `act` and checks the common outcome: exit 0 (or the strict
+/// Runs with an agent faulted by `act` (given the children and the recording's path) and checks
+/// the common outcome: exit 0 (or the strict
 /// failure), no child survives, nothing left in shared memory; returns the recording's events
 /// and the metrics.
 fn unscheduled(
     tag: &str,
     extra: &[&str],
-    act: impl FnOnce(&[u32]),
+    act: impl FnOnce(&[u32], &Path),
 ) -> (
     std::process::Output,
     Vec<serde_json::Value>,
@@ -449,7 +451,7 @@ fn unscheduled(
         json.to_str().unwrap(),
     ];
     args.extend_from_slice(extra);
-    let (o, pid, kids) = run_and_act(&args, 3, act);
+    let (o, pid, kids) = run_and_act(&args, 3, |kids| act(kids, &mcap));
     for k in &kids {
         assert!(!alive(*k), "child {k} survived");
     }
@@ -460,8 +462,9 @@ fn unscheduled(
 
 #[test]
 fn an_unscheduled_sigkill_of_an_agent_is_detected_named_and_survived() {
-    let (o, events, m) = unscheduled("sigkill-agent", &["--duration", "60"], |kids| {
-        std::thread::sleep(Duration::from_millis(800));
+    let (o, events, m) = unscheduled("sigkill-agent", &["--duration", "60"], |kids, out| {
+        // once the run is stepping (its recording has closed chunks), not a guess of when
+        wait_until_recorded(out, 100);
         signal(agent_pid(kids, 2), libc::SIGKILL);
     });
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
@@ -491,8 +494,8 @@ fn with_strict_an_unscheduled_fault_fails_the_run_after_finishing_the_recording(
     let (o, events, _) = unscheduled(
         "strict",
         &["--duration", "60", "--strict", "--quiet"],
-        |kids| {
-            std::thread::sleep(Duration::from_millis(800));
+        |kids, out| {
+            wait_until_recorded(out, 100);
             signal(agent_pid(kids, 1), libc::SIGKILL);
         },
     );
@@ -503,10 +506,14 @@ fn with_strict_an_unscheduled_fault_fails_the_run_after_finishing_the_recording(
 
 #[test]
 fn an_unscheduled_sigstop_of_an_agent_in_lockstep_is_detected_and_the_run_finishes() {
-    let (o, events, m) = unscheduled("sigstop-agent", &["--duration", "40", "--quiet"], |kids| {
-        std::thread::sleep(Duration::from_millis(800));
-        signal(agent_pid(kids, 3), libc::SIGSTOP);
-    });
+    let (o, events, m) = unscheduled(
+        "sigstop-agent",
+        &["--duration", "40", "--quiet"],
+        |kids, out| {
+            wait_until_recorded(out, 100);
+            signal(agent_pid(kids, 3), libc::SIGSTOP);
+        },
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let detected = events_of(&events, "fault_detected", Some(3));
     assert_eq!(detected.len(), 1, "{events:?}");
@@ -580,7 +587,7 @@ fn in_real_time_a_stopped_agent_misses_alone_while_the_others_keep_their_pace() 
     let (o, events, m) = unscheduled(
         "realtime-stop",
         &["--mode", "realtime", "--duration", "3", "--quiet"],
-        |kids| {
+        |kids, _| {
             std::thread::sleep(Duration::from_millis(1000));
             signal(agent_pid(kids, 2), libc::SIGSTOP);
         },

@@ -387,11 +387,7 @@ pub fn start_long_run(out: &Path, followers: usize) -> (Group, Vec<u32>) {
         let kids = children_of(pid);
         // under way once every process is up and the recording has closed chunks that hold
         // more than 100 messages (how long that takes is the host's business: no sleep)
-        if kids.len() == followers + 2
-            && partials_of(out)
-                .first()
-                .is_some_and(|p| readable_messages(p) > 100)
-        {
+        if kids.len() == followers + 2 && recorded_more_than(out, 100) {
             return (child, kids);
         }
         assert!(
@@ -540,6 +536,28 @@ pub fn readable_messages(path: &Path) -> usize {
         return 0;
     };
     stream.take_while(Result::is_ok).count()
+}
+
+/// Whether the recording being written to `out` already holds more than `n` readable
+/// messages in its closed chunks.
+pub fn recorded_more_than(out: &Path, n: usize) -> bool {
+    partials_of(out)
+        .first()
+        .is_some_and(|p| readable_messages(p) > n)
+}
+
+/// Waits (up to [`HANG_GUARD`]) until the recording being written to `out` holds more than
+/// `n` readable messages: the run is stepping, however loaded the host.
+pub fn wait_until_recorded(out: &Path, n: usize) {
+    let deadline = Instant::now() + HANG_GUARD;
+    while !recorded_more_than(out, n) {
+        assert!(
+            Instant::now() < deadline,
+            "{} did not record {n} messages",
+            out.display()
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }
 
 /// The `.partial` files a recording to `out` left.
