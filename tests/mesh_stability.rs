@@ -1,8 +1,8 @@
-//! Mesh stability at scale (README, "Long platoons"): `scenarios/mesh-stable.toml` holds 16,
-//! 32 and 64 followers for 60 s, is mesh stable from one disturbed vehicle at a time
-//! (`platoon::mesh`), and keeps Table 2 at 6 followers; `scenarios/long-platoon.toml` holds
-//! too but lets a small error grow on its way to the tail of 64; and the run's own mesh ratio
-//! beyond 6 followers follows the disturbance schedule, not the controller.
+//! Long platoons (README, "Long platoons"): `scenarios/long-platoon.toml` and
+//! `scenarios/mesh-stable.toml` hold 16, 32 and 64 followers for 60 s and keep Table 2 at 6
+//! followers; mesh-stable.toml is mesh stable from one disturbed vehicle at a time
+//! (`platoon::mesh`), long-platoon.toml lets a small error grow on its way to the tail of 64;
+//! and the run's own mesh ratio beyond 6 followers follows the disturbance schedule.
 
 use platoon::mesh::{self, Direction};
 use platoon::run_and_measure;
@@ -16,32 +16,64 @@ fn shipped(file: &str, n: usize) -> Scenario {
     s
 }
 
-fn worst_run_mesh_ratio(r: &platoon::MetricsReport) -> f64 {
-    r.details
-        .vehicles
-        .iter()
-        .filter_map(|v| Some(v.mesh_ratio_x?.max(v.mesh_ratio_y?)))
-        .fold(0.0, f64::max)
-}
-
-#[test]
-fn the_mesh_stable_tuning_holds_16_32_and_64_followers_for_60_s() {
-    // The paper's method diverges at 15.9, 5.2 and 4.5 s here. The run's own worst mesh ratio
-    // stays above 1 (1.20, 1.14, 1.23 when pinned): see the forcing test below.
-    for n in [16, 32, 64] {
-        let mut s = shipped("mesh-stable.toml", n);
+/// Runs a shipped tuning at 16, 32 and 64 followers for 60 s: it holds, its e_xy MAE stays
+/// under 1 cm, and the run's worst mesh ratio lies in the band given per length.
+fn holds_60_s(file: &str, bands: [(usize, std::ops::Range<f64>); 3]) {
+    for (n, band) in bands {
+        let mut s = shipped(file, n);
         s.time.duration = 60.0;
         let r = run_and_measure(&s);
         assert!(
             !r.diverged && r.details.finite,
-            "{n}: diverged at step {}",
+            "{file}, {n}: diverged at step {}",
             r.steps
         );
         assert_eq!(r.steps, 60_000);
-        assert!(r.e_xy_mae_cm < 1.0, "{n}: e_xy MAE {} cm", r.e_xy_mae_cm);
-        let worst = worst_run_mesh_ratio(&r);
-        assert!((1.0..1.4).contains(&worst), "{n}: worst mesh ratio {worst}");
+        assert!(
+            r.e_xy_mae_cm < 1.0,
+            "{file}, {n}: e_xy MAE {} cm",
+            r.e_xy_mae_cm
+        );
+        let worst = r.details.worst_mesh_ratio().unwrap_or(0.0);
+        assert!(
+            band.contains(&worst),
+            "{file}, {n}: worst mesh ratio {worst}"
+        );
     }
+}
+
+/// The 6-follower paper scenario with a shipped tuning keeps Table 2's e_xy MAE within 10%
+/// of the paper's method and a worst mesh ratio <= 1; returns the scenario.
+fn keeps_table_2(file: &str) -> Scenario {
+    let paper = run_and_measure(&Scenario::resolve(ScenarioSource::BuiltIn, &[]).unwrap());
+    let s = shipped(file, 6);
+    let r = run_and_measure(&s);
+    assert!(!r.diverged);
+    let rel = r.e_xy_mae_cm / paper.e_xy_mae_cm - 1.0;
+    assert!(
+        rel.abs() <= 0.10,
+        "{file}: e_xy MAE {} vs {}",
+        r.e_xy_mae_cm,
+        paper.e_xy_mae_cm
+    );
+    let worst = r.details.worst_mesh_ratio().unwrap_or(0.0);
+    assert!(worst <= 1.0, "{file}: worst mesh ratio {worst}");
+    s
+}
+
+#[test]
+fn the_long_platoon_and_mesh_stable_tunings_hold_16_32_and_64_followers_for_60_s() {
+    // The paper's method diverges at 15.9, 5.2 and 4.5 s here. The runs' own worst mesh
+    // ratios stay above 1 (long-platoon 1.19, 1.14, 1.31; mesh-stable 1.20, 1.14, 1.23 when
+    // pinned): see the forcing test below.
+    holds_60_s(
+        "long-platoon.toml",
+        [(16, 1.0..1.3), (32, 1.0..1.3), (64, 1.0..1.45)],
+    );
+    holds_60_s(
+        "mesh-stable.toml",
+        [(16, 1.0..1.4), (32, 1.0..1.4), (64, 1.0..1.4)],
+    );
 }
 
 #[test]
@@ -84,21 +116,11 @@ fn the_long_platoon_tuning_lets_a_small_error_grow_towards_the_tail_of_64() {
 }
 
 #[test]
-fn the_mesh_stable_tuning_keeps_table_2_at_6_followers_and_is_mesh_stable_from_every_source() {
-    let paper = run_and_measure(&Scenario::resolve(ScenarioSource::BuiltIn, &[]).unwrap());
-    let s = shipped("mesh-stable.toml", 6);
-    let r = run_and_measure(&s);
-    assert!(!r.diverged);
-    // 2.858 cm against 2.863 cm when pinned (-0.2%)
-    let rel = r.e_xy_mae_cm / paper.e_xy_mae_cm - 1.0;
-    assert!(
-        rel.abs() <= 0.10,
-        "e_xy MAE {} vs {}",
-        r.e_xy_mae_cm,
-        paper.e_xy_mae_cm
-    );
-    let worst = worst_run_mesh_ratio(&r);
-    assert!(worst <= 1.0, "worst mesh ratio {worst} (0.92 when pinned)");
+fn both_tunings_keep_table_2_at_6_followers_and_mesh_stable_is_mesh_stable_from_every_source() {
+    // e_xy MAE 2.816 (long-platoon, -1.6%) and 2.858 cm (mesh-stable, -0.2%) against 2.863;
+    // worst mesh ratios 0.95 and 0.92 when pinned
+    keeps_table_2("long-platoon.toml");
+    let s = keeps_table_2("mesh-stable.toml");
     for p in mesh::propagations(&s, &[1, 2, 3, 4, 5, 6]).unwrap() {
         assert!(p.mesh_stable(), "source {}: {:?}", p.source, p.peaks);
     }

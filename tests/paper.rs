@@ -462,12 +462,7 @@ fn the_leader_speed_variant_holds_64_followers_at_q_0_5_but_is_not_mesh_stable()
         "diverged at step {}",
         r.steps
     );
-    let worst = r
-        .details
-        .vehicles
-        .iter()
-        .filter_map(|v| Some(v.mesh_ratio_x?.max(v.mesh_ratio_y?)))
-        .fold(0.0, f64::max);
+    let worst = r.details.worst_mesh_ratio().unwrap_or(0.0);
     assert!((1.9..2.1).contains(&worst), "worst mesh ratio {worst}");
     let mut s = paper_sim(ControllerKind::Proposed);
     s.controller.variant = platoon_model::ControllerVariant::LeaderSpeed;
@@ -478,69 +473,6 @@ fn the_leader_speed_variant_holds_64_followers_at_q_0_5_but_is_not_mesh_stable()
         "diverged at step {}",
         r.steps
     );
-}
-
-/// `scenarios/long-platoon.toml` with `n` followers.
-fn long_platoon(n: usize) -> Scenario {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../scenarios/long-platoon.toml"
-    );
-    let mut s = Scenario::resolve(ScenarioSource::File(path.into()), &[]).unwrap();
-    s.platoon.followers = n;
-    s
-}
-
-#[test]
-fn the_long_platoon_tuning_holds_16_32_and_64_followers_for_60_s() {
-    // README "Long platoons": q = 0.5 of (8) and the AISMDOB's eta = eta_bar = 3 on paper-sim
-    // (noise, disturbances, curves). The paper's method diverges at 15.9, 5.2 and 4.5 s here.
-    for (n, mesh_below) in [(16, 1.3), (32, 1.3), (64, 1.45)] {
-        let mut s = long_platoon(n);
-        s.time.duration = 60.0;
-        let r = run_and_measure(&s);
-        assert!(
-            !r.diverged && r.details.finite,
-            "{n}: diverged at step {}",
-            r.steps
-        );
-        assert_eq!(r.steps, 60_000);
-        assert!(r.e_xy_mae_cm < 1.0, "{n}: e_xy MAE {} cm", r.e_xy_mae_cm);
-        let worst = r
-            .details
-            .vehicles
-            .iter()
-            .filter_map(|v| Some(v.mesh_ratio_x?.max(v.mesh_ratio_y?)))
-            .fold(0.0, f64::max);
-        // not mesh stable: the rear vehicles' peaks are millimetres of noise (1.19, 1.14, 1.31
-        // when pinned)
-        assert!(
-            (1.0..mesh_below).contains(&worst),
-            "{n}: worst mesh ratio {worst}"
-        );
-    }
-}
-
-#[test]
-fn the_long_platoon_tuning_stays_within_10_percent_of_table_2_at_6_followers() {
-    let paper = measure(ControllerKind::Proposed);
-    let r = run_and_measure(&long_platoon(6));
-    assert!(!r.diverged);
-    let rel = r.e_xy_mae_cm / paper.e_xy_mae_cm - 1.0;
-    // 2.816 cm against 2.863 cm when pinned (-1.6%)
-    assert!(
-        rel.abs() <= 0.10,
-        "e_xy MAE {} vs {}",
-        r.e_xy_mae_cm,
-        paper.e_xy_mae_cm
-    );
-    let worst = r
-        .details
-        .vehicles
-        .iter()
-        .filter_map(|v| Some(v.mesh_ratio_x?.max(v.mesh_ratio_y?)))
-        .fold(0.0, f64::max);
-    assert!(worst <= 1.0, "worst mesh ratio {worst} (0.95 when pinned)");
 }
 
 #[test]

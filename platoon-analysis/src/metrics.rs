@@ -86,6 +86,18 @@ pub struct RunMetrics {
     pub link_round_trip: Vec<LinkRoundTrip>,
 }
 
+impl RunMetrics {
+    /// The largest mesh ratio of the run, over every follower and both axes; `None` when no
+    /// follower has one (a single follower, or every peak 0).
+    pub fn worst_mesh_ratio(&self) -> Option<f64> {
+        self.vehicles
+            .iter()
+            .flat_map(|v| [v.mesh_ratio_x, v.mesh_ratio_y])
+            .flatten()
+            .reduce(f64::max)
+    }
+}
+
 /// One remote vehicle's Zenoh link over one bridge's life ([`EventDetail::LinkLatency`]).
 #[derive(Debug, Clone, Copy, Serialize, PartialEq)]
 pub struct LinkRoundTrip {

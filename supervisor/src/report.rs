@@ -352,13 +352,7 @@ fn whole_run_rows(s: &mut String, scenario: &Scenario, rows: &[MetricsReport]) {
             .iter()
             .map(|v| v.path_departure_cm)
             .fold(0.0, f64::max);
-        let mesh = r
-            .details
-            .vehicles
-            .iter()
-            .flat_map(|v| [v.mesh_ratio_x, v.mesh_ratio_y])
-            .flatten()
-            .fold(f64::NAN, f64::max);
+        let mesh = r.details.worst_mesh_ratio().unwrap_or(f64::NAN);
         let flag = if r.diverged { " (diverged)" } else { "" };
         let _ = writeln!(
             s,

@@ -210,6 +210,8 @@ fn peaks_over_the_inclusive_disturbance_window_and_mesh_ratio() {
     assert_close(v[1].mesh_ratio_y.unwrap(), 0.4, 1e-12);
     assert_eq!(v[2].mesh_ratio_x, None, "tail vehicle");
     assert_eq!(v[2].mesh_ratio_y, None, "tail vehicle");
+    // the run's worst over every follower and both axes: vehicle 2's x
+    assert_close(m.worst_mesh_ratio().unwrap(), 3.0, 1e-12);
 }
 
 #[test]
