@@ -16,9 +16,9 @@
 //! the rear coupling q of (8), behind k + 1 through the predecessor's beacon of (2), (7).
 //! [`Propagation::worst_ratio`] is the largest ratio of one vehicle's peak to its neighbour's
 //! nearer the pair, going away from the pair (behind: H_i of (38); ahead: what the rear
-//! coupling carries to the front, which (38) does not look at); a ratio of two peaks that are
-//! both below [`RESOLUTION`] of the pair's is not counted (such peaks are the rounding and
-//! the noise's interplay with a trajectory that moved, not a travelling error).
+//! coupling carries to the front, which (38) does not look at); a ratio whose nearer peak is
+//! below [`RESOLUTION`] of the pair's is not counted (such peaks are the rounding and the
+//! noise's interplay with a trajectory that moved, not a travelling error).
 //!
 //! **What a run's mesh ratio is made of** ([`forcing`]). The run's mesh ratio (metrics,
 //! `mesh_ratio_x`, `mesh_ratio_y`) divides the peak errors of neighbours over the disturbance
