@@ -369,10 +369,14 @@ fn a_dropped_link_in_real_time_is_detected_like_a_killed_agent_and_deadline_miss
     assert_eq!(by_vehicle[3], misses.len() as u64);
     let all: u64 = by_vehicle.iter().map(|n| n.as_u64().unwrap()).sum();
     assert_eq!(all, m["deadline_misses"].as_u64().unwrap());
+    // measured until the cut: how many round trips fit in the 2 s before it is the host's
+    // business (up to one per step; 420 beside the suite, two busy loops and a build)
     let link = m["link_round_trip"].as_array().unwrap();
     assert!(
-        link.iter()
-            .any(|l| l["vehicle"] == 3 && l["samples"].as_u64().unwrap() > 500),
+        link.iter().any(|l| l["vehicle"] == 3
+            && l["samples"].as_u64().unwrap() > 0
+            && l["p50_us"].as_f64().unwrap() <= l["p99_us"].as_f64().unwrap()
+            && l["p99_us"].as_f64().unwrap() <= l["max_us"].as_f64().unwrap()),
         "{link:?}"
     );
     assert!(children_of(pid).is_empty(), "{:?}", children_of(pid));
