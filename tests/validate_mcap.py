@@ -283,6 +283,11 @@ def check_message(schema: Any, channel: Any, message: Any, validators: dict[int,
             if ids != list(range(1, expect_vehicles)):
                 chk.fail("truth", f"{where()}: error ids {ids}, expected 1..{expect_vehicles - 1}")
         return
+    if topic == "/platoon/events":
+        # logged at its time, or later when it reached the recorder after a later event
+        t = value.get("t")
+        if isinstance(t, (int, float)) and message.log_time < max(0, round(t * 1e9)):
+            chk.fail("time", f"{where()}: log_time {message.log_time} is before t = {t} s")
     if topic == "/platoon/events" and value.get("kind") == "fault_detected":
         detection = (value.get("detail") or {}).get("detection") or {}
         if detection.get("by") in ("wrong_step", "wrong_vehicle"):

@@ -84,6 +84,24 @@ pub fn assert_valid_recording(path: &Path) {
 /// and `steps`; panics with its report when it fails. The reader must have validated every
 /// message, as many as the file's statistics count (for a `.partial` file, which has none, as
 /// many as the Rust reader streams up to the first incomplete record).
+/// A copy of a rejected recording in `target/tmp/rejected/` (the test's own directory goes with
+/// the test), named after its process and file, so that a failure seen once on a loaded host
+/// can be read afterwards.
+fn keep_rejected(path: &Path) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("rejected");
+    let name = format!(
+        "{}-{}",
+        std::process::id(),
+        path.file_name()
+            .map_or("recording".into(), |n| n.to_string_lossy())
+    );
+    let kept = dir.join(name);
+    match std::fs::create_dir_all(&dir).and_then(|_| std::fs::copy(path, &kept)) {
+        Ok(_) => kept,
+        Err(e) => PathBuf::from(format!("(not kept: {e})")),
+    }
+}
+
 pub fn validate_recording(path: &Path, steps: Steps) {
     use std::collections::BTreeSet;
     use std::sync::Mutex;
@@ -126,12 +144,15 @@ pub fn validate_recording(path: &Path, steps: Steps) {
     };
     let o = cmd.output().expect("the Python of python_with_reader()");
     let report = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "the independent reader rejects {} ({steps:?}):\n{report}{}",
-        path.display(),
-        String::from_utf8_lossy(&o.stderr)
-    );
+    if !o.status.success() {
+        let kept = keep_rejected(path);
+        panic!(
+            "the independent reader rejects {} ({steps:?}), kept as {}:\n{report}{}",
+            path.display(),
+            kept.display(),
+            String::from_utf8_lossy(&o.stderr)
+        );
+    }
     // "N messages, M topics, all valid (K validated)"
     let last = report.lines().last().unwrap_or_default();
     let number = |s: &str| s.trim().parse::<u64>().ok();

@@ -108,6 +108,8 @@ pub struct Recorder {
     /// The message of `/plant/disturbance`, refilled every step (its buffer kept).
     disturbance: DisturbanceTruth,
     events_ch: usize,
+    /// The log time of the last event written [ns]: `/platoon/events` never goes back in time.
+    last_event_ns: u64,
     log_ch: usize,
     scene_ch: usize,
     tf_ch: usize,
@@ -308,6 +310,7 @@ impl Recorder {
                 ..DisturbanceTruth::default()
             },
             events_ch,
+            last_event_ns: 0,
             log_ch,
             scene_ch,
             tf_ch,
@@ -568,10 +571,14 @@ impl Recorder {
     }
 
     /// `/platoon/events`: `{"step", "t", "vehicle", "kind", "detail"}`, `vehicle` -1 when the
-    /// event concerns no single vehicle.
+    /// event concerns no single vehicle. Logged at its `t`, or at the last event's log time if
+    /// that is later: the channel's log times never go back, and an event that reaches the
+    /// recorder after a later one keeps its own `step` and `t` in its payload.
     pub fn event(&mut self, e: &Event) -> Result<(), RecordError> {
+        let ns = time_ns(e.t).max(self.last_event_ns);
+        self.last_event_ns = ns;
         let chan = &mut self.chans[self.events_ch];
-        self.sink.write(chan, time_ns(e.t), "event", e)
+        self.sink.write(chan, ns, "event", e)
     }
 
     /// `/log` as `foxglove.Log`; `level` 1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL (0 UNKNOWN;

@@ -547,6 +547,42 @@ fn records_reads_back() {
     assert_eq!(&att.data[..], text.as_bytes());
 }
 
+/// Regression (a real-time run with a remote agent killed and started again, on a loaded host:
+/// the independent reader found one `/platoon/events` message logged a step before the one
+/// written ahead of it): the channel's log times never go back, and the late event keeps its
+/// own step and time in its payload.
+#[test]
+fn regression_an_event_that_comes_after_a_later_one_is_logged_no_earlier_than_it() {
+    let tmp = TempPath::new("late-event");
+    let mut rec = Recorder::create(&tmp.0, &scenario(1), "", "realtime").unwrap();
+    let at = |k: u64| Event::new(k, k as f64 * 0.001, Some(1), EventDetail::DeadlineMiss {});
+    for k in [6713, 6714, 6713, 6715] {
+        rec.event(&at(k)).unwrap();
+    }
+    rec.finish().unwrap();
+    let buf = std::fs::read(&tmp.0).unwrap();
+    let logged: Vec<(u64, u64, u64)> = MessageStream::new(&buf)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == "/platoon/events")
+        .map(|m| {
+            let e: Value = serde_json::from_slice(&m.data).unwrap();
+            let t_ns = (e["t"].as_f64().unwrap() * 1e9).round() as u64;
+            (m.log_time, e["step"].as_u64().unwrap(), t_ns)
+        })
+        .collect();
+    let ms = 1_000_000;
+    assert_eq!(
+        logged,
+        [
+            (6713 * ms, 6713, 6713 * ms),
+            (6714 * ms, 6714, 6714 * ms),
+            (6714 * ms, 6713, 6713 * ms),
+            (6715 * ms, 6715, 6715 * ms),
+        ]
+    );
+}
+
 /// Bytes of `/scene` and `/tf` for a leader driving a circle for `seconds`, a scene every
 /// 50 ms.
 fn scene_bytes(seconds: f64) -> u64 {
