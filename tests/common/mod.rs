@@ -79,11 +79,6 @@ pub fn assert_valid_recording(path: &Path) {
     validate_recording(path, Steps::Whole);
 }
 
-/// Runs the independent reader (`tests/validate_mcap.py`: the PyPI `mcap` package, every message
-/// decoded and validated from the schema in the file) on a recording, once per file, content
-/// and `steps`; panics with its report when it fails. The reader must have validated every
-/// message, as many as the file's statistics count (for a `.partial` file, which has none, as
-/// many as the Rust reader streams up to the first incomplete record).
 /// A copy of a rejected recording in `target/tmp/rejected/` (the test's own directory goes with
 /// the test), named after its process and file, so that a failure seen once on a loaded host
 /// can be read afterwards.
@@ -102,6 +97,11 @@ fn keep_rejected(path: &Path) -> PathBuf {
     }
 }
 
+/// Runs the independent reader (`tests/validate_mcap.py`: the PyPI `mcap` package, every message
+/// decoded and validated from the schema in the file) on a recording, once per file, content
+/// and `steps`; panics with its report when it fails. The reader must have validated every
+/// message, as many as the file's statistics count (for a `.partial` file, which has none, as
+/// many as the Rust reader streams up to the first incomplete record).
 pub fn validate_recording(path: &Path, steps: Steps) {
     use std::collections::BTreeSet;
     use std::sync::Mutex;
