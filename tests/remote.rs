@@ -13,6 +13,20 @@ use std::process::{Child, Stdio};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+/// The platoons of this file's tests run one at a time. A real-time platoon beside a lockstep
+/// one (which takes every core it can) and two busy loops missed a fifth of its deadlines, and
+/// then the paper's controller can diverge: the rejoin test's run ended "the platoon diverged at
+/// step 6534" in a loaded round of `scripts/loaded-suite.sh`, and 1 of 14 rejoin runs beside six
+/// busy loops diverged. That is the product being honest about an overloaded host, not a fault
+/// of what these tests check, so they do not load the host with each other.
+fn one_platoon_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    static ONE_PLATOON: Mutex<()> = Mutex::new(());
+    // a failed test poisons the lock; the next one still runs alone
+    ONE_PLATOON
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner())
+}
+
 /// A TCP port nobody listens on now.
 fn free_port() -> u16 {
     TcpListener::bind("127.0.0.1:0")
@@ -98,6 +112,7 @@ fn finish(child: &mut Child, timeout: Duration) -> (Option<i32>, String) {
 
 #[test]
 fn vehicle_3_over_zenoh_in_lockstep_equals_the_all_local_run_bit_for_bit() {
+    let _alone = one_platoon_at_a_time();
     let dir = TempDir::new("zenoh-equal");
     let local = dir.path("local.mcap");
     let o = run(&[
@@ -240,6 +255,7 @@ fn run_killing_the_agent(
 
 #[test]
 fn a_killed_remote_agent_is_detected_the_run_goes_on_degraded_and_strict_fails() {
+    let _alone = one_platoon_at_a_time();
     let dir = TempDir::new("zenoh-kill");
     let (code, err, events, m, pid) =
         run_killing_the_agent(&dir, "kill", &[], Duration::from_millis(1000));
@@ -324,6 +340,7 @@ impl Relay {
 
 #[test]
 fn a_dropped_link_in_real_time_is_detected_like_a_killed_agent_and_deadline_misses_are_reported() {
+    let _alone = one_platoon_at_a_time();
     let dir = TempDir::new("zenoh-drop");
     let out = dir.path("drop.mcap");
     let json = dir.path("drop.json");
@@ -419,6 +436,7 @@ fn run_rejoining(dir: &TempDir, name: &str, extra: &[&str]) -> Rejoined {
 
 #[test]
 fn a_remote_agent_killed_and_started_again_rejoins_as_a_restart_in_real_time() {
+    let _alone = one_platoon_at_a_time();
     let dir = TempDir::new("zenoh-rejoin");
     let (code, err, topics, m, pid) = run_rejoining(&dir, "rejoin", &[]);
     assert_eq!(code, Some(0), "{err}");

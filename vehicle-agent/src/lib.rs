@@ -558,9 +558,14 @@ impl FollowerAgent {
             Some(last) if k > last + 1 => k - last - 1,
             _ => 0,
         };
-        if skipped > self.limits.reinit_steps {
+        // the telemetry reports a jump only when it re-initialised the agent: a step or two
+        // skipped under load is a deadline miss, and the observer goes on
+        let reinitialised = if skipped > self.limits.reinit_steps {
             self.reinitialise();
-        }
+            skipped
+        } else {
+            0
+        };
         self.last_step = Some(k);
         let mut modes = ModeSet::EMPTY;
         let window = self.limits.window;
@@ -626,7 +631,7 @@ impl FollowerAgent {
             pred_beacon_age: age(pred),
             rear_beacon_age: if self.is_tail { -1 } else { age(rear) },
             modes: modes.bits(),
-            skipped_steps: skipped.min(u64::from(u32::MAX)) as u32,
+            skipped_steps: reinitialised.min(u64::from(u32::MAX)) as u32,
             ..ObserverTelemetry::default()
         };
         let cmd = self.command(&step, pose.as_ref(), sensor.v, &mut tm);

@@ -295,3 +295,38 @@ fn a_follower_with_its_own_gains_and_look_ahead_computes_what_a_platoon_of_them_
         );
     }
 }
+
+#[test]
+fn regression_a_step_skipped_under_load_is_not_reported_as_a_re_initialisation() {
+    // a real-time run beside busy loops recorded "re-initialised after skipping 1 steps" for
+    // every missed step, though the agent re-initialises only after `degraded.reinit_after`
+    // (50 steps of the paper scenario)
+    let s = Scenario::paper_sim();
+    let limit = (s.degraded.reinit_after / s.time.dt).round() as u64;
+    let mut f = FollowerAgent::new(&s, 3);
+    let skipped_at = |f: &mut FollowerAgent, k: u64| {
+        let sensor = SensorSample {
+            step: k,
+            vehicle: 3,
+            has_predecessor: 1,
+            predecessor: platoon_model::geometry::RelativePose {
+                x: 0.6,
+                y: 0.01,
+                theta: 0.0,
+            },
+            v: 3.0,
+            ..SensorSample::default()
+        };
+        f.step(&sensor).telemetry.unwrap().skipped_steps
+    };
+    for k in 0..10 {
+        assert_eq!(skipped_at(&mut f, k), 0);
+    }
+    // one step, and then as many as the limit, skipped: the observer goes on
+    assert_eq!(skipped_at(&mut f, 11), 0);
+    assert_eq!(skipped_at(&mut f, 12 + limit), 0);
+    // one more than the limit: re-initialised, and reported
+    let k = 13 + limit + limit + 1;
+    assert_eq!(skipped_at(&mut f, k), limit as u32 + 1);
+    assert_eq!(skipped_at(&mut f, k + 1), 0);
+}
