@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The long-platoon candidates' table of README "Long platoons", measured.
+"""The long-platoon candidates' table of docs/studies.md, "Long platoons", measured.
 
     python3 scripts/long_platoons.py [--platoon target/release/platoon] [--duration 60]
 

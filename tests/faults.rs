@@ -72,14 +72,15 @@ fn a_middle_vehicle_killed_at_8_s_leaves_the_front_converged_and_the_rear_stoppe
     let truth = json_of(&topics, "/plant/truth");
     assert_eq!(truth.len(), 20_000);
     // measured (fused, which equals lockstep bit for bit), seeds 1-5: vehicle 1 3.55-3.64 mm,
-    // vehicle 2 1.16-1.20 mm after 12 s (README: "within 0.4 cm"). The bound (was 5 cm) is 8
-    // mm, twice the largest rounded up.
+    // vehicle 2 1.16-1.20 mm after 12 s (docs/faults.md: "within 0.4 cm"). The bound (was 5 cm) is
+    // 8 mm, twice the largest rounded up.
     for v in [1, 2] {
         let worst = worst_error_after(&truth, v, 12.0);
         assert!(worst < 0.008, "vehicle {v}: {worst} m after 12 s");
     }
-    // measured 0.410-0.413 m centre to centre, seeds 1-5 (README: 0.41 m). The bound (was 0.1
-    // m, which two 0.3 m vehicles only reach overlapping) is the vehicle length 0.3 m plus 5 cm.
+    // measured 0.410-0.413 m centre to centre, seeds 1-5 (docs/faults.md: 0.41 m). The bound
+    // (was 0.1 m, which two 0.3 m vehicles only reach overlapping) is the vehicle length 0.3 m
+    // plus 5 cm.
     let closest = closest_to_predecessor(&truth, 4);
     assert!(
         closest > 0.35,
@@ -129,7 +130,7 @@ fn a_stall_is_recorded_alike_twice_equals_fused_and_the_platoon_closes_up_again(
     assert!(!steps.contains(&9000) && !steps.contains(&9499) && steps.contains(&9500));
     let truth = json_of(&a, "/plant/truth");
     // measured (fused), seeds 1-5: 0.55-1.23 mm after 15 s, every vehicle (the studies' table
-    // in the README: 0.07-0.09 cm). The bound (was 10 cm) is 3 mm, 2.4 times the largest.
+    // in docs/faults.md: 0.07-0.09 cm). The bound (was 10 cm) is 3 mm, 2.4 times the largest.
     for v in 1..=6 {
         let worst = worst_error_after(&truth, v, 15.0);
         assert!(worst < 0.003, "vehicle {v}: {worst} m after 15 s");

@@ -1,4 +1,4 @@
-//! Long platoons (README, "Long platoons"): `scenarios/long-platoon.toml` and
+//! Long platoons (docs/studies.md, "Long platoons"): `scenarios/long-platoon.toml` and
 //! `scenarios/mesh-stable.toml` hold 16, 32 and 64 followers for 60 s and keep Table 2 at 6
 //! followers; mesh-stable.toml is mesh stable from one disturbed vehicle at a time
 //! (`platoon::mesh`), long-platoon.toml lets a small error grow on its way to the tail of 64;

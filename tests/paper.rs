@@ -223,9 +223,9 @@ fn proposed_stays_bounded_at_1_2_and_5_ms() {
         let mae = r.e_xy_mae_cm;
         let base = *base.get_or_insert(mae);
         // measured over seeds 1-8: 1.0095-1.0114 times the 1 ms error at 2 ms, 1.0491-1.0522 at
-        // 5 ms (README, "Control period"). The bound (was 1.5x) is twice the largest measured
-        // excess, 1 + 2 * 0.052, rounded to 1.1x: a discretisation that loses accuracy at 5 ms
-        // (as the explicit observer does) fails it.
+        // 5 ms (docs/paper.md, "Sampling period"). The bound (was 1.5x) is twice the largest
+        // measured excess, 1 + 2 * 0.052, rounded to 1.1x: a discretisation that loses accuracy at
+        // 5 ms (as the explicit observer does) fails it.
         assert!(
             mae <= 1.1 * base,
             "dt {dt}: e_xy MAE {mae} cm vs {base} cm at 1 ms"
@@ -294,12 +294,13 @@ fn paper_experiment_runs_for_every_method_and_the_papers_gains_destabilise_the_c
         s.controller.kind = kind;
         let r = run_and_measure(&s);
         match kind {
-            // Documented in the README: with the experiment's gains (eta = 3, l = 0.2 m,
-            // v = 0.15 m/s) the observer is fast against (lambda + q) v / l = 1.5 1/s and the
-            // coupled loop is unstable; C1 is far off. Measured, seeds 1-4: proposed diverges
-            // at 4.1-5.9 s; C1 at 71.3 s with the file's seed 1 (34.5 and 50.7 s with seeds 4
-            // and 3; seed 2 holds the 80 s), e_xy MAE 4339-9355 cm either way: the bound 100
-            // cm is 20 times what a controller that holds measures, and 40 times below C1's.
+            // Documented in docs/paper.md, "Reproducing Table 4": with the experiment's gains
+            // (eta = 3, l = 0.2 m, v = 0.15 m/s) the observer is fast against (lambda + q) v / l =
+            // 1.5 1/s and the coupled loop is unstable; C1 is far off. Measured, seeds 1-4:
+            // proposed diverges at 4.1-5.9 s; C1 at 71.3 s with the file's seed 1 (34.5 and 50.7 s
+            // with seeds 4 and 3; seed 2 holds the 80 s), e_xy MAE 4339-9355 cm either way: the
+            // bound 100 cm is 20 times what a controller that holds measures, and 40 times below
+            // C1's.
             ControllerKind::Proposed => assert!(r.diverged, "proposed: {}", r.e_xy_mae_cm),
             ControllerKind::C1 => assert!(r.e_xy_mae_cm > 100.0, "c1: {}", r.e_xy_mae_cm),
             _ => {
@@ -328,8 +329,8 @@ fn late_peak_error(s: &Scenario, from: f64) -> (FusedEnd, f64) {
 
 #[test]
 fn every_method_stays_bounded_and_converged_over_a_600_s_run() {
-    // Long runs (README, "Long runs"): with the default floor on exp(-varsigma t) the gains of
-    // (22) and (28) stop growing at t = 23 s and the platoon stays converged, noise on.
+    // Long runs (docs/studies.md, "Long runs"): with the default floor on exp(-varsigma t) the
+    // gains of (22) and (28) stop growing at t = 23 s and the platoon stays converged, noise on.
     for kind in ControllerKind::ALL {
         let mut s = paper_sim(kind);
         s.time.duration = 600.0;
@@ -340,8 +341,8 @@ fn every_method_stays_bounded_and_converged_over_a_600_s_run() {
             "{kind}: {end:?}"
         );
         // measured, seeds 1 and 2: proposed 1.12/1.15, c1 1.12/1.15, c2 1.38/1.24, c3 2.46/1.70,
-        // follow 1.71/1.21 mm (README, "Long runs"). The bound (was 10 mm) is twice the largest,
-        // c3's 2.46 mm, rounded to 5 mm.
+        // follow 1.71/1.21 mm (docs/studies.md, "Long runs"). The bound (was 10 mm) is twice the
+        // largest, c3's 2.46 mm, rounded to 5 mm.
         assert!(
             peak < 0.005,
             "{kind}: largest |e| over the last 10 s: {peak} m"
@@ -351,9 +352,9 @@ fn every_method_stays_bounded_and_converged_over_a_600_s_run() {
 
 #[test]
 fn the_decay_floor_leaves_the_papers_20_s_runs_unchanged_bit_for_bit() {
-    // The floor acts from t = 23 s on (README, "Long runs"), after the 20 s: measured, the four
-    // numbers are equal to the last bit for proposed and C1 on seeds 1-8. The check was "within
-    // 0.1%"; it is now equality (any change before 23 s is a regression of the floor).
+    // The floor acts from t = 23 s on (docs/studies.md, "Long runs"), after the 20 s: measured, the
+    // four numbers are equal to the last bit for proposed and C1 on seeds 1-8. The check was
+    // "within 0.1%"; it is now equality (any change before 23 s is a regression of the floor).
     for kind in [ControllerKind::Proposed, ControllerKind::C1] {
         let floored = paper_sim(kind);
         assert!(floored.controller.proposed.decay_floor > 0.0);
@@ -419,9 +420,9 @@ fn regression_as_printed_the_growing_gain_of_eq_22_and_28_destabilises_the_plato
 
 #[test]
 fn long_platoons_of_the_proposed_method_diverge_where_c3_and_follow_hold() {
-    // The open finding of README "Long platoons": pinned, so that a change that removes it (or
-    // moves it) is seen. 24 followers of the paper scenario: proposed diverges at 6.151 s
-    // (measured, seed 1; README's table still says 5.71 s, from an earlier build). Over seeds
+    // The open finding of docs/studies.md, "Long platoons": pinned, so that a change that removes
+    // it (or moves it) is seen. 24 followers of the paper scenario: proposed diverges at 6.151 s
+    // (measured, seed 1; the table there still says 5.71 s, from an earlier build). Over seeds
     // 1-4 it diverges at steps 5339-6624: the range (was 5000..6500, which seed 3 fails) is
     // that, widened by 5% either side, so that a change acting like another draw of the noise
     // passes and one that removes the divergence, or moves it by more than the noise does, fails.
@@ -447,11 +448,11 @@ fn long_platoons_of_the_proposed_method_diverge_where_c3_and_follow_hold() {
 
 #[test]
 fn the_leader_speed_variant_holds_64_followers_at_q_0_5_but_is_not_mesh_stable() {
-    // README "Long platoons", the candidates' table: `controller.variant = "leader_speed"`
-    // with q = 0.5 holds 64 followers for the 20 s where the paper's method diverges at 4.5 s,
-    // but its errors settle to e-bar = 0, e_i+1 = (lambda / q) e_i: the worst mesh ratio is
-    // lambda / q = 1.98 (2.01 measured), not <= 1; over 60 s it diverges at 21.9 s. With the
-    // paper's q = 1 it diverges at 6 followers.
+    // docs/studies.md, "Long platoons", the candidates' table: `controller.variant =
+    // "leader_speed"` with q = 0.5 holds 64 followers for the 20 s where the paper's method
+    // diverges at 4.5 s, but its errors settle to e-bar = 0, e_i+1 = (lambda / q) e_i: the worst
+    // mesh ratio is lambda / q = 1.98 (2.01 measured), not <= 1; over 60 s it diverges at 21.9 s.
+    // With the paper's q = 1 it diverges at 6 followers.
     let mut s = paper_sim(ControllerKind::Proposed);
     s.controller.variant = platoon_model::ControllerVariant::LeaderSpeed;
     s.controller.q = 0.5;

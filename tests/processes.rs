@@ -72,7 +72,7 @@ fn one_truth_per_step_and_one_message_per_vehicle_per_step_on_every_topic() {
             assert_eq!(topics[&format!("/vehicle/{i}/observer")].len(), steps);
         }
     }
-    // the /plant/truth contract (README, "The runtime"), in step order
+    // the /plant/truth contract (docs/recording.md, "What is recorded"), in step order
     for (k, m) in topics["/plant/truth"].iter().enumerate() {
         let v: serde_json::Value = serde_json::from_slice(m).unwrap();
         assert_eq!(v["step"], k as u64);
@@ -782,7 +782,7 @@ fn the_default_run_is_the_paper_scenario_in_lockstep_and_its_metrics_equal_fused
 
 #[test]
 fn a_diverging_platoon_stops_at_the_same_step_as_fused_and_exits_1() {
-    // paper-experiment with the paper's gains diverges (README, "Reproducing Table 4")
+    // paper-experiment with the paper's gains diverges (docs/paper.md, "Reproducing Table 4")
     let dir = TempDir::new("diverged");
     let scenario = concat!(
         env!("CARGO_MANIFEST_DIR"),

@@ -197,8 +197,8 @@ fn a_python_c3_vehicle_with_its_own_gains_and_look_ahead_equals_the_built_in_one
 
 #[test]
 fn a_python_follow_vehicle_equals_the_built_in_follow_bit_for_bit() {
-    // the platoon diverges at 3.3 s with vehicle 3 on follow (README, "Mixed platoons"); vehicle
-    // 3 is in the low-speed mode from 0.7 s on, again and again
+    // the platoon diverges at 3.3 s with vehicle 3 on follow (docs/own-vehicle.md, "Mixed
+    // platoons"); vehicle 3 is in the low-speed mode from 0.7 s on, again and again
     python_vehicle_equals_built_in("follow", "follow", "3", "");
 }
 

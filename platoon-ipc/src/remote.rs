@@ -1,5 +1,5 @@
-//! The Zenoh side of a remote vehicle (`[remote]`, README "A vehicle on another host"): the
-//! sessions, the key expressions named after the run, the payloads on the wire and the run's
+//! The Zenoh side of a remote vehicle (`[remote]`, docs/remote.md, "A vehicle on another host"):
+//! the sessions, the key expressions named after the run, the payloads on the wire and the run's
 //! description a remote agent asks for when it joins.
 //!
 //! A remote vehicle's streams keep their iceoryx2 names under `platoon/<run>/`, where `<run>`

@@ -402,7 +402,7 @@ pub enum EventDetail {
         p99_us: f64,
         max_us: f64,
     },
-    /// A remote vehicle's Zenoh link over the life of one bridge (README, "A vehicle on
+    /// A remote vehicle's Zenoh link over the life of one bridge (docs/remote.md, "A vehicle on
     /// another host"): the wall-clock time from the bridge putting a step's sensor sample on
     /// the link to the remote agent's control of that step arriving back at the bridge (two
     /// link hops plus the agent's own step), per step the agent answered [us]. A link that

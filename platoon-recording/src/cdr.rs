@@ -3,8 +3,8 @@
 //! The five streams of every vehicle (`/vehicle/<i>/sensor`, `actuation`, `control`, `v2v`,
 //! `observer`) are nine tenths of a recording. In JSON a 64-bit float takes about 19 bytes and
 //! the recorder spent most of its time formatting and compressing them; in CDR it takes 8, written
-//! as they are (README, "Performance"). The channels say message encoding `cdr` and schema
-//! encoding `ros2msg`: the schema is the `.msg` text of the message with its nested types
+//! as they are (docs/recording.md, "Performance"). The channels say message encoding `cdr` and
+//! schema encoding `ros2msg`: the schema is the `.msg` text of the message with its nested types
 //! appended, so any reader decodes a message from the file alone (Foxglove natively, Python
 //! `mcap` with `mcap-ros2-support`, the Rust reader of this crate with [`CdrMessage::decode`]).
 //! The schemas carry the units and meanings as `#` comments.

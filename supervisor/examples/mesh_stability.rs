@@ -1,4 +1,4 @@
-//! Mesh stability from runs (README, "Long platoons"; `platoon::mesh`): for each source
+//! Mesh stability from runs (docs/studies.md, "Long platoons"; `platoon::mesh`): for each source
 //! vehicle, the response of the string to that vehicle's disturbances alone (two fused runs,
 //! with and without, the same noise), its largest error ratios going away from the source
 //! ahead and behind (behind: H_i of (38)); with `--forcing`, each follower's peak errors over

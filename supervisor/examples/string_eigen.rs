@@ -1,6 +1,6 @@
-//! The linear analysis of the sampled closed loop against the platoon's length (README, "Long
-//! platoons"; `platoon::linear`): per length, the spectral radius of the Jacobian of the whole
-//! string's one-step map (finite differences of the real code), the growth rate of its power
+//! The linear analysis of the sampled closed loop against the platoon's length (docs/studies.md,
+//! "Long platoons"; `platoon::linear`): per length, the spectral radius of the Jacobian of the
+//! whole string's one-step map (finite differences of the real code), the growth rate of its power
 //! iteration, the transfer of a displacement from the tail to the front and back, and where
 //! the dominant mode lives (the follower with its largest share, the share behind the middle,
 //! the lateral share in the followers' body frames).

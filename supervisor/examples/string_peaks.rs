@@ -1,6 +1,6 @@
 //! The string-stability picture of one fused run, as text: per follower, the peak |e_x|,
 //! |e_y| [cm], |e_theta| [deg] of (3) over the whole run and the peak |v_i - v_0(0)| [m/s],
-//! printed for every follower (README, "Long platoons").
+//! printed for every follower (docs/studies.md, "Long platoons").
 //!
 //! ```text
 //! cargo run --release --example string_peaks -- platoon.followers=64 controller.q=0.0

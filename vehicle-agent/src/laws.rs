@@ -34,7 +34,7 @@ pub fn coupling_matrix(n: usize, lambda: f64, q: f64) -> nalgebra::DMatrix<f64> 
 /// 0 < lambda <= q it grows with n (linearly at q = lambda, geometrically beyond: 6.22 at 6
 /// followers, 90.3 at 64 with lambda = 0.99, q = 1), so residual coupled errors at the rear
 /// reach the front summed over the string; with q < lambda it stays at most 1 / (lambda - q)
-/// whatever n (README, "Long platoons").
+/// whatever n (docs/studies.md, "Long platoons").
 pub fn coupling_gain(n: usize, lambda: f64, q: f64) -> f64 {
     (0..n).map(|j| (q / lambda).powi(j as i32)).sum::<f64>() / lambda
 }
@@ -44,7 +44,7 @@ pub fn coupling_gain(n: usize, lambda: f64, q: f64) -> f64 {
 /// each robust term, `k + kbar^2 / decay` ([`robust_term`] at e -> 0), grows like
 /// `exp(varsigma t)` as printed; with a floor it stops at `k + kbar^2 / floor` from
 /// `t = ln(1 / floor) / varsigma` on. As printed, the coupled platoon of paper-sim loses
-/// stability once varsigma t reaches about 4 (README, "Long runs").
+/// stability once varsigma t reaches about 4 (docs/studies.md, "Long runs").
 pub fn robust_decay(varsigma: f64, t: f64, floor: f64) -> f64 {
     (-varsigma * t).exp().max(floor)
 }
@@ -592,7 +592,7 @@ mod tests {
         }
         // and it holds kbar^2 / decay of the x, y, theta lines (22), (28) at 2.5 1/s, a factor
         // 4 below where the literal law loses stability (kbar^2 e^(varsigma t) ~ 11-18 1/s,
-        // varsigma t ~ 3.8-4.3; README, "Long runs")
+        // varsigma t ~ 3.8-4.3; docs/studies.md, "Long runs")
         for kbar in [g.kbar_x, g.kbar_y, g.kbar_theta] {
             assert!(kbar * kbar / g.decay_floor <= 0.25 * 3.8f64.exp() / 4.0);
         }

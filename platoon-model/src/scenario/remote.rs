@@ -1,4 +1,4 @@
-//! `[remote]`: vehicles whose agent runs on another host, behind a Zenoh link (README, "A
+//! `[remote]`: vehicles whose agent runs on another host, behind a Zenoh link (docs/remote.md, "A
 //! vehicle on another host"). On the platoon's host a bridge process stands in for each such
 //! agent and listens on `listen` (the n-th remote vehicle, in increasing order, on its port +
 //! n); the agent joins with `platoon agent --vehicle I --zenoh-connect tcp/HOST:PORT`.

@@ -348,11 +348,11 @@ pub struct ControllerSpec {
     /// Speed-loop gain of the velocity-command methods (C2, C3, follow) [1/s].
     pub velocity_servo_gain: f64,
     /// Where a follower takes its neighbours' information from [ours]: `beacons` (the paper's
-    /// method over V2V) or `predicted` (latency-compensated; README, "Beyond the paper").
+    /// method over V2V) or `predicted` (latency-compensated; docs/studies.md, "Beyond the paper").
     pub neighbours: NeighbourInfo,
     /// A variant of the proposed method and C1 for long platoons [ours]: `paper` (the printed
     /// law) or `leader_speed` (the virtual leader's speed fed forward in place of the
-    /// predecessor's; README, "Long platoons").
+    /// predecessor's; docs/studies.md, "Long platoons").
     pub variant: ControllerVariant,
     pub observer: ObserverSpec,
     pub proposed: ProposedGains,
@@ -360,7 +360,7 @@ pub struct ControllerSpec {
     pub c3: LookAheadGains,
 }
 
-/// A variant of the proposed method (and of C1, the same law) [ours; README, "Long
+/// A variant of the proposed method (and of C1, the same law) [ours; docs/studies.md, "Long
 /// platoons"]. The other methods ignore it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
@@ -424,8 +424,8 @@ pub struct ProposedGains {
     /// [ours]: the x, y, theta and u lines use `max(exp(-varsigma t), decay_floor)`, so their
     /// small-signal gains `k + kbar^2 / decay` stop growing at `k + kbar^2 / decay_floor`, from
     /// `t = ln(1 / decay_floor) / varsigma` on. 0 = the paper's law, whose gains grow without
-    /// bound and which loses stability at varsigma t of about 4 (README, "Long runs"). With a
-    /// floor, the `4 exp(-varsigma t)` of (33)-(36) becomes `4 decay_floor`: ultimate
+    /// bound and which loses stability at varsigma t of about 4 (docs/studies.md, "Long runs").
+    /// With a floor, the `4 exp(-varsigma t)` of (33)-(36) becomes `4 decay_floor`: ultimate
     /// boundedness instead of asymptotic convergence. In [0, 1].
     pub decay_floor: f64,
     pub u_discretisation: Discretisation,
@@ -469,7 +469,7 @@ pub struct MetricsSpec {
     pub observer_steady: [f64; 2],
 }
 
-/// The degraded modes of the platoon (README, "Studying faults").
+/// The degraded modes of the platoon (docs/faults.md, "Studying faults").
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DegradedSpec {
