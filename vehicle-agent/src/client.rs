@@ -40,8 +40,7 @@
 //! [`PlatoonController`]: crate::PlatoonController
 
 pub use crate::process::Agent;
-use crate::process::{check_vehicle, run_loop};
-use crate::AgentProcessError;
+use crate::process::{check_vehicle, run_loop, AgentProcessError};
 use platoon_ipc::{RunEnvironment, RunEnvironmentError, RunNamespace};
 use platoon_model::Scenario;
 use std::process::ExitCode;
@@ -176,9 +175,11 @@ mod tests {
 
     #[test]
     fn a_custom_law_computing_the_built_in_one_gives_the_built_in_outputs_bit_for_bit() {
-        use crate::{
-            AgentOutput, Command, FollowerStep, Law, PlatoonController, Side, VehicleAgent,
-        };
+        use crate::agent::VehicleAgent;
+        use crate::laws::{Command, FollowerStep, PlatoonController};
+        use crate::method::Law;
+        use crate::neighbours::Side;
+        use crate::output::AgentOutput;
         use platoon_model::ObserverTelemetry;
         use platoon_model::{Beacon, SensorSample};
         // a law of the user's own that only passes through the built-in one

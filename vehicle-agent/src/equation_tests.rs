@@ -7,10 +7,19 @@
 //! 1e-12) against the printed right-hand sides at 1e-9; every term checked there is 1e-3 or
 //! more, so a flipped sign fails by six orders of magnitude.
 
-use super::*;
-use platoon_model::geometry::{relative_errors, relative_pose, target_posture, Posture};
+use crate::follower::FollowerAgent;
+use crate::laws::{phi, Command, FollowerStep, PlatoonController, ProposedLaw};
+use crate::leader::{leader_control, LeaderReference};
+use crate::neighbours::Side;
+use platoon_model::geometry::{
+    arc_angle, relative_errors, relative_errors_from_sensed, relative_pose, target_posture,
+    Posture, RelativeErrors, RelativePose,
+};
 use platoon_model::lumped;
-use platoon_model::ScenarioSource;
+use platoon_model::{
+    Beacon, ControllerVariant, NeighbourInfo, ObserverTelemetry, Scenario, ScenarioSource,
+    SensorSample,
+};
 
 /// |got - want| <= 1e-12 (1 + |want|): the tolerance of every equation test of the crate (the
 /// modules `equation_tests` of `laws` and `observer` use it too).

@@ -11,7 +11,9 @@
 //! kept for dead reckoning, the rear predictor; and gamma-hat of (17) (a parameter, see
 //! [`Aismdob::linear_state`]).
 
-use crate::{FollowerAgent, Law, VehicleAgent};
+use crate::agent::VehicleAgent;
+use crate::follower::FollowerAgent;
+use crate::method::Law;
 use platoon_model::Beacon;
 
 /// How many numbers [`FollowerAgent::linear_state`] writes.
@@ -93,8 +95,8 @@ mod tests {
             ..SensorSample::default()
         };
         let b = a.announce(&sensor);
-        a.receive(crate::Side::Predecessor, &b);
-        a.receive(crate::Side::Rear, &b);
+        a.receive(crate::neighbours::Side::Predecessor, &b);
+        a.receive(crate::neighbours::Side::Rear, &b);
         a.step(&sensor);
         let mut x = Vec::new();
         a.linear_state(&mut x);

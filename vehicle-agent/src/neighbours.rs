@@ -10,10 +10,20 @@
 //! - [`dead_reckon`]: the predecessor's relative pose carried forward through a sensor dropout.
 //! - [`Coupling`]: q of (8) in effect: 0 while the rear neighbour is silent or stale, ramped
 //!   back once it is fresh and inside a band.
+//! - [`Side`]: which neighbour a beacon comes from.
 
 use platoon_model::geometry::{wrap_angle, RelativePose};
 use platoon_model::{Beacon, FaultSchedule};
 use std::collections::VecDeque;
+
+/// Which neighbour a beacon comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// Vehicle i - 1, ahead.
+    Predecessor,
+    /// Vehicle i + 1, behind.
+    Rear,
+}
 
 /// The beacons of one neighbour, newest last, as a receiver holds them.
 #[derive(Debug, Clone)]

@@ -10,7 +10,10 @@
 //!
 //! [`Delivery::Latest`]: platoon_model::topics::Delivery::Latest
 
-use crate::{AgentOutput, FollowerAgent, Side, VehicleAgent};
+use crate::agent::VehicleAgent;
+use crate::follower::FollowerAgent;
+use crate::neighbours::Side;
+use crate::output::AgentOutput;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;

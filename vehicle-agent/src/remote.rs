@@ -4,8 +4,10 @@
 //! exactly what the built-in agent on the platoon's host would: a lockstep run stays a pure
 //! function of the scenario and seed, and the link's latency only slows it.
 
+use crate::agent::VehicleAgent;
+use crate::neighbours::Side;
+use crate::process::AgentProcessError;
 use crate::process::{run_loop_on, Agent, AgentLink};
-use crate::{AgentProcessError, Side, VehicleAgent};
 use platoon_ipc::remote::{self, RemoteError, RemoteKeys, RunInfo};
 use platoon_ipc::termination_requested;
 use platoon_model::{

@@ -4,7 +4,13 @@
 // Tolerances of 1e-15 to 1e-10 below are float error bounds (an ulp of 1 is 2.2e-16) of the
 // few operations between the code's value and the hand-computed one, with room; where a bound
 // is a statistic or copied from a run, its reason is written next to it.
-use super::*;
+use crate::follower::FollowerAgent;
+use crate::leader::{leader_control, LeaderReference};
+use crate::neighbours::Side;
+use crate::output::{AgentOutput, ReportedOmega};
+use crate::rear_predictor::RearPredictor;
+use platoon_model::geometry::arc_angle;
+use platoon_model::{Beacon, ControllerKind, Scenario, SensorSample};
 
 #[test]
 fn the_reported_angular_velocity_is_the_command_with_bounded_keyed_noise() {
