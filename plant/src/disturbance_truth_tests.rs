@@ -1,8 +1,9 @@
 //! [`Plant::true_disturbances`]: delta of (7) and the error rates (4)-(6) from the true states
 //! and the injected disturbances.
 
-use super::*;
+use crate::plant::Plant;
 use platoon_model::lumped::lumped_disturbance;
+use platoon_model::{Control, Scenario, TrueDisturbance, TruthAlpha, TruthSample};
 
 #[derive(serde::Deserialize)]
 struct DistList {

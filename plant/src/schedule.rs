@@ -36,7 +36,7 @@
 //! ```
 
 use crate::actuation::Actuator;
-use crate::{truth_diverged, Plant};
+use crate::plant::{truth_diverged, Plant};
 use platoon_model::{
     Control, ControlInput, Detection, EndReason, Event, EventDetail, FaultSchedule, Phase,
     PlantRow, Presence, ProcessAction, Scenario, ScheduledAction, SensorSample, TrueDisturbance,
