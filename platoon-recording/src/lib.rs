@@ -10,6 +10,7 @@
 //! [`StepSink`]: platoon_model::sink::StepSink
 
 mod cdr;
+mod parts;
 mod reader;
 mod recover;
 mod replay;
@@ -21,6 +22,7 @@ pub use cdr::{
     CdrWriter, SensorRecord, MESSAGE_ENCODING as CDR_MESSAGE_ENCODING,
     SCHEMA_ENCODING as CDR_SCHEMA_ENCODING,
 };
+pub use parts::{part_path, split_parts_of};
 pub use reader::{
     check_magic, read_file, read_recording, scan, AttachmentInfo, Break, ChannelInfo, FileInfo,
     Item, NotMcap, ReadError, Recording, Scan, Skip,
@@ -30,7 +32,7 @@ pub use replay::{
     identity, replay, replay_parts, DecodeError, DroppedStep, Identity, ReplayError, Replayed,
 };
 pub use writer::{
-    glob_matches, parse_every, part_path, split_parts_of, temp_path, ChannelSpec, RecordError,
-    RecordSummary, Recorder, SelectionError, Split, Tap, TopicSelection, PROTECTED_TOPICS,
-    SCENE_KEYFRAME,
+    glob_matches, parse_every, temp_path, ChannelSpec, RecordError, RecordSummary, Recorder,
+    RecordingPlan,
+    SelectionError, Split, Tap, TopicSelection, PROTECTED_TOPICS, SCENE_KEYFRAME,
 };

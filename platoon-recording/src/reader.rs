@@ -6,6 +6,7 @@ use std::collections::BTreeMap;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
+use crate::parts::split_parts_of;
 pub use crate::scan::{scan, Break, Item, Scan, Skip};
 
 /// A recording read whole: one file, or the parts of a split recording in order.
@@ -30,9 +31,9 @@ impl Recording {
 }
 
 /// Reads the recording `path`: the file, or every part of the split recording it names
-/// ([`crate::split_parts_of`]: `NAME.mcap` when only its parts exist, or any part).
+/// ([`split_parts_of`]: `NAME.mcap` when only its parts exist, or any part).
 pub fn read_recording(path: &Path) -> Result<Recording, ReadError> {
-    let parts = crate::split_parts_of(path).unwrap_or_else(|| vec![path.to_path_buf()]);
+    let parts = split_parts_of(path).unwrap_or_else(|| vec![path.to_path_buf()]);
     let data = parts
         .iter()
         .map(|p| read_file(p))

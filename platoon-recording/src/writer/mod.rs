@@ -70,6 +70,7 @@ use platoon_model::{
 };
 
 use crate::cdr::{ActuationRecord, SensorRecord};
+use crate::parts::part_path;
 use file::{create_file, finish_file, scenario_metadata, write_identity, PartIdentity};
 use layout::{Layout, VehicleChans};
 use scene::{LogMsg, Time};
@@ -79,7 +80,7 @@ pub use layout::ChannelSpec;
 pub use scene::SCENE_KEYFRAME;
 pub use selection::{glob_matches, parse_every, SelectionError, TopicSelection, PROTECTED_TOPICS};
 pub use sink::Tap;
-pub use split::{part_path, split_parts_of, Split};
+pub use split::Split;
 
 /// Target uncompressed chunk size.
 const CHUNK_SIZE: u64 = 1024 * 1024;
