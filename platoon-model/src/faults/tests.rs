@@ -1,6 +1,7 @@
 //! Tests of the fault grammar, validation and the compiled schedule.
 
 use super::*;
+use crate::problem::KeyProblem;
 
 fn parse(s: &str) -> FaultSpec {
     FaultSpec::parse(s).unwrap_or_else(|e| panic!("{e}"))
