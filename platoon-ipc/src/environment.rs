@@ -11,7 +11,7 @@
 //! assert!(e.to_string().contains("PLATOON_SCENARIO is not set"));
 //! ```
 
-use crate::{RunNamespace, IOX_ROOT};
+use crate::namespace::{RunNamespace, IOX_ROOT};
 use platoon_model::{Scenario, ScenarioError, PROTOCOL_VERSION};
 use std::path::{Path, PathBuf};
 
