@@ -1,6 +1,14 @@
-//! The supervisor of the platoon simulator: the `platoon` command, the process runtime and its
-//! collector, the in-process (`fused`) runner, the sinks a run's steps go to (recording,
-//! metrics), the metrics of the paper (eqs. (41), (42), mesh ratio, path departure) and reports.
+//! The supervisor of the platoon simulator: the `platoon` command (its subcommands, the
+//! arguments they share, their errors and the files they write), the multi-process runtime
+//! (the plant and one agent process per vehicle, the fault schedule's process actions, the
+//! collector), the in-process (`fused`) runner, running and measuring a run (the metrics JSON),
+//! readable reports, the live view (Foxglove over WebSocket), a user's own programs as vehicles,
+//! the Zenoh bridge of a remote vehicle, and the studies (`linear`: the linear analysis of the
+//! sampled closed loop; `mesh`: mesh stability from runs).
+//!
+//! The metrics of the paper (eqs. (41), (42), mesh ratio, path departure) live in
+//! `platoon-analysis`, the MCAP recording and its reading in `platoon-recording`; the types of
+//! theirs a run hands out are re-exported here.
 
 pub mod agents;
 mod args;
@@ -11,16 +19,15 @@ mod console;
 mod error;
 mod event_line;
 mod fused;
-pub mod linear;
 mod live;
 mod live_client;
 mod look;
 mod measure;
-pub mod mesh;
 pub mod outputs;
 mod report;
 mod runtime;
 pub mod signals;
+mod studies;
 
 pub use args::Mode;
 pub use commands::{command_line, execute, plant_main, sweep, vehicle_agent_main, Cli, Command};
@@ -43,5 +50,6 @@ pub use runtime::{
     run_processes, Pacing, ProcessOutcome, ProcessRun, RecordingError, RuntimeError, StreamCount,
     Unscheduled,
 };
+pub use studies::{linear, mesh};
 
 pub use platoon_ipc::quiet_iceoryx2;

@@ -1,5 +1,5 @@
 use super::*;
-use crate::run_fused_with;
+use crate::fused::run_fused_with;
 
 fn scenario(sets: &[&str]) -> Scenario {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
@@ -181,7 +181,7 @@ fn fused_diverges(s: &Scenario, omega_deg: f64, duration: f64) -> bool {
     clean.time.duration = duration;
     matches!(
         run_fused_with(&clean, |_| {}),
-        crate::FusedEnd::Diverged { .. }
+        crate::fused::FusedEnd::Diverged { .. }
     )
 }
 
