@@ -21,6 +21,8 @@
 //! assert_eq!(collector_buffer(7), 4096);
 //! assert_eq!(collector_buffer(65), 1008);
 //! ```
+//!
+//! [`Delivery::Latest`]: platoon_model::topics::Delivery::Latest
 
 mod capacities;
 pub mod environment;
