@@ -787,3 +787,224 @@ fn the_foxglove_layout_shows_topics_a_recording_has() {
         "{kinds:?}"
     );
 }
+
+/// A short fused recording for the options of `plot` (16 s, 3 followers: the disturbance
+/// window 8-12.5 s lies inside 5-15 s).
+fn short_fused() -> &'static Path {
+    static R: OnceLock<(TempDir, PathBuf)> = OnceLock::new();
+    &R.get_or_init(|| {
+        let dir = TempDir::new("look-plot-options");
+        let mcap = dir.path("short.mcap");
+        let o = run(&[
+            "run",
+            "--mode",
+            "fused",
+            "--duration",
+            "16",
+            "--followers",
+            "3",
+            "--out",
+            path(&mcap),
+            "--quiet",
+        ]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        (dir, mcap)
+    })
+    .1
+}
+
+/// The header and the rows of a CSV that `plot --csv` wrote (numbers; empty cells as NaN).
+fn figure_csv(p: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .unwrap_or_else(|| panic!("{}: empty", p.display()))
+        .split(',')
+        .map(String::from)
+        .collect();
+    let rows = lines
+        .map(|l| {
+            l.split(',')
+                .map(|c| {
+                    if c.is_empty() {
+                        f64::NAN
+                    } else {
+                        c.parse()
+                            .unwrap_or_else(|_| panic!("{}: `{c}` is not a number", p.display()))
+                    }
+                })
+                .collect::<Vec<f64>>()
+        })
+        .collect::<Vec<_>>();
+    for r in &rows {
+        assert_eq!(
+            r.len(),
+            header.len(),
+            "{}: a row of another width",
+            p.display()
+        );
+    }
+    (header, rows)
+}
+
+#[test]
+fn plot_draws_the_chosen_followers_and_window_as_svg_with_csvs_of_exactly_that() {
+    let mcap = short_fused();
+    let dir = TempDir::new("look-plot-svg");
+    let out = dir.path("figures");
+    let args = [
+        "plot",
+        path(mcap),
+        "--format",
+        "svg",
+        "--vehicles",
+        "1,2",
+        "--from",
+        "5",
+        "--to",
+        "15",
+        "--csv",
+        "--out",
+        path(&out),
+    ];
+    let o = run(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let listed: Vec<String> = stdout(&o).lines().map(String::from).collect();
+    for figure in [
+        "trajectories",
+        "errors_x",
+        "errors_y",
+        "errors_theta",
+        "velocity_control",
+        "observer",
+        "string_stability",
+    ] {
+        let svg = out.join(format!("{figure}.svg"));
+        assert!(listed.contains(&path(&svg).to_string()), "{listed:?}");
+        let text = std::fs::read_to_string(&svg).unwrap();
+        let open = text.find("<svg").expect("an <svg> element");
+        let end = open + text[open..].find('>').unwrap() + 1;
+        assert!(
+            text[end..]
+                .trim_start()
+                .starts_with("<!-- Software: platoon -->"),
+            "{figure}.svg: the mark after the opening tag"
+        );
+        assert!(text.trim_end().ends_with("</svg>"), "{figure}.svg");
+        let csv = out.join(format!("{figure}.csv"));
+        assert!(listed.contains(&path(&csv).to_string()), "{listed:?}");
+        let (header, rows) = figure_csv(&csv);
+        assert!(!rows.is_empty(), "{figure}.csv has no row");
+        // only vehicles 1 and 2 (and the leader's path in the trajectories)
+        for h in &header {
+            if let Some(v) = h.rsplit_once("vehicle_").map(|(_, v)| v) {
+                let allowed: &[&str] = if figure == "trajectories" {
+                    &["0", "1", "2"]
+                } else {
+                    &["1", "2"]
+                };
+                assert!(allowed.contains(&v), "{figure}.csv: column {h}");
+            }
+        }
+        if figure == "string_stability" {
+            assert_eq!(header[0], "vehicle", "{figure}.csv");
+            let vehicles: Vec<f64> = rows.iter().map(|r| r[0]).collect();
+            assert_eq!(vehicles, [1.0, 2.0], "{figure}.csv");
+            // the peaks over the disturbance window (8-12.5 s), not the initial offsets
+            for r in &rows {
+                assert!(r[4] >= 5.0 && r[5] <= 15.0, "{figure}.csv: {r:?}");
+            }
+        } else {
+            assert_eq!(header[0], "t_s", "{figure}.csv");
+            assert!(header.len() > 1, "{figure}.csv: {header:?}");
+            for r in &rows {
+                assert!((5.0..=15.0).contains(&r[0]), "{figure}.csv: t = {}", r[0]);
+            }
+            assert!(rows.first().unwrap()[0] < 5.1 && rows.last().unwrap()[0] > 14.9);
+            if figure != "observer" {
+                for v in ["1", "2"] {
+                    assert!(
+                        header.iter().any(|h| h.ends_with(&format!("vehicle_{v}"))),
+                        "{figure}.csv: no column of vehicle {v}: {header:?}"
+                    );
+                }
+            }
+        }
+    }
+    let events = std::fs::read_to_string(out.join("events.csv")).unwrap();
+    assert!(events.starts_with("t_s,kind,vehicle,label"), "{events}");
+    let names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        names
+            .iter()
+            .all(|n| !n.contains(".tmp") && !n.ends_with(".lock")),
+        "no temporary or lock file is left: {names:?}"
+    );
+    // plotting again replaces platoon's own figures and CSVs; a foreign CSV is refused
+    let o = run(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    std::fs::write(out.join("errors_y.csv"), "a,b\n1,2\n").unwrap();
+    let o = run(&args);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("errors_y.csv"), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(out.join("errors_y.csv")).unwrap(),
+        b"a,b\n1,2\n"
+    );
+}
+
+#[test]
+fn plot_writes_pdf_figures_that_it_replaces_later() {
+    let mcap = short_fused();
+    let dir = TempDir::new("look-plot-pdf");
+    let out = dir.path("figures");
+    for _ in 0..2 {
+        let o = run(&["plot", path(mcap), "--format", "pdf", "--out", path(&out)]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    }
+    for figure in ["errors_x", "velocity_control", "string_stability"] {
+        let bytes = std::fs::read(out.join(format!("{figure}.pdf"))).unwrap();
+        assert!(bytes.starts_with(b"%PDF-"), "{figure}.pdf");
+        assert!(bytes.ends_with(b"%%EOF\n"), "{figure}.pdf");
+        assert!(
+            bytes.windows(19).any(|w| w == b"/Producer (platoon)"),
+            "{figure}.pdf"
+        );
+    }
+}
+
+#[test]
+fn plot_refuses_followers_and_windows_the_run_does_not_have_with_exit_2_naming_the_option() {
+    let mcap = short_fused();
+    let dir = TempDir::new("look-plot-bad");
+    let out = dir.path("figures");
+    for (bad, option) in [
+        (&["--vehicles", "9"][..], "--vehicles"),
+        (&["--vehicles", ""][..], "--vehicles"),
+        (&["--vehicles", "1,x"][..], "--vehicles"),
+        (&["--from", "15", "--to", "5"][..], "--from"),
+        (&["--from", "-1"][..], "--from"),
+        (&["--to", "nan"][..], "--to"),
+        (&["--from", "100"][..], "--from"),
+        (&["--format", "gif"][..], "--format"),
+    ] {
+        let mut args = vec!["plot", path(mcap), "--out", path(&out)];
+        args.extend(bad);
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(2), "{bad:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains(option), "{bad:?}: {e}");
+        if option == "--vehicles" {
+            assert!(e.contains("1-3"), "{bad:?}: the run's followers: {e}");
+        }
+        assert!(
+            !out.exists(),
+            "{bad:?}: nothing is created for a bad option"
+        );
+    }
+}

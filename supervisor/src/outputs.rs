@@ -47,8 +47,13 @@ pub enum Kind {
     SweepJson,
     /// `summary.md` of `platoon sweep`.
     SweepMarkdown,
-    /// A PNG figure of `plot` or `compare` (it carries the text chunk `Software: platoon`).
+    /// A figure of `plot` or `compare`: a PNG with the text chunk `Software: platoon`, an
+    /// SVG with the comment `<!-- Software: platoon -->` after its opening tag, or a PDF with
+    /// `/Producer (platoon)`.
     Figure,
+    /// The CSV beside a figure of `plot --csv` (its header row: `t_s,...`, or
+    /// `vehicle,peak_abs_...` of the string-stability figure).
+    FigureCsv,
 }
 
 impl Kind {
@@ -62,7 +67,8 @@ impl Kind {
             Kind::SweepCsv => "a sweep CSV",
             Kind::SweepJson => "a sweep JSON",
             Kind::SweepMarkdown => "a sweep summary",
-            Kind::Figure => "a PNG figure",
+            Kind::Figure => "a figure",
+            Kind::FigureCsv => "a figure CSV",
         }
     }
 
@@ -95,9 +101,29 @@ impl Kind {
             }),
             Kind::SweepMarkdown => bytes.starts_with(b"Sweep of `"),
             Kind::Figure => {
+                let has = |text: &[u8]| bytes.windows(text.len()).any(|w| w == text);
                 let text = format!("Software\0{}", platoon_analysis::PNG_SOFTWARE);
-                bytes.starts_with(b"\x89PNG\r\n\x1a\n")
-                    && bytes.windows(text.len()).any(|w| w == text.as_bytes())
+                let svg = || {
+                    let start = bytes.windows(4).position(|w| w == b"<svg");
+                    let end = start.and_then(|i| bytes[i..].iter().position(|b| *b == b'>'));
+                    match (start, end) {
+                        (Some(i), Some(j)) => bytes[i + j + 1..]
+                            .trim_ascii_start()
+                            .starts_with(platoon_analysis::SVG_MARK.as_bytes()),
+                        _ => false,
+                    }
+                };
+                (bytes.starts_with(b"\x89PNG\r\n\x1a\n") && has(text.as_bytes()))
+                    || (bytes.starts_with(b"%PDF-") && has(platoon_analysis::PDF_MARK.as_bytes()))
+                    || svg()
+            }
+            Kind::FigureCsv => {
+                let header = bytes.split(|b| *b == b'\n').next().unwrap_or_default();
+                let header = header.strip_suffix(b"\r").unwrap_or(header);
+                (header.starts_with(b"t_s,") || header.starts_with(b"vehicle,peak_abs_e_x_cm,"))
+                    && header
+                        .iter()
+                        .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b"_,".contains(b))
             }
             Kind::CompareMarkdown => std::str::from_utf8(bytes).is_ok_and(|t| {
                 t.starts_with("Scenario `") && t.contains("\n| Method | e_xy MAE [cm] |")
@@ -441,8 +467,9 @@ fn sniff(path: &Path, kind: Kind) -> bool {
     };
     let limit = match kind {
         Kind::Recording => mcap::MAGIC.len() as u64,
-        // the text chunk comes before the image data
-        Kind::Figure => FIGURE_SNIFF_BYTES,
+        // the text chunk comes before the image data, the SVG comment after the opening tag,
+        // the PDF's info dictionary is its first object; a CSV's header row is its first line
+        Kind::Figure | Kind::FigureCsv => FIGURE_SNIFF_BYTES,
         _ => MAX_SNIFF_BYTES,
     };
     let mut bytes = Vec::new();

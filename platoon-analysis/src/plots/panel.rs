@@ -219,10 +219,125 @@ pub(crate) fn visible_markers(markers: &[Marker], window: [f64; 2], px: f64) -> 
     out
 }
 
-/// The legend's font size for `entries` entries in a panel `height` pixels high.
-fn legend_font(entries: usize, height: u32) -> u32 {
-    let fit = (f64::from(height) * 0.75 / (entries.max(1) as f64 * 1.45)) as u32;
-    fit.clamp(9, 17)
+/// More event lines of a kind than this in a panel are drawn as ticks at its top, unlabelled
+/// (a diverged run's hundreds of mode changes would hide the curves).
+const MAX_LINES: usize = 12;
+/// More legend entries than this go beside the panel instead of inside it.
+const MAX_INSIDE: usize = 8;
+/// The font sizes a legend beside the panel tries, largest first [px].
+const SIDE_FONTS: [u32; 4] = [15, 13, 11, 10];
+
+/// One entry of a legend.
+pub(crate) struct Entry {
+    pub label: String,
+    pub color: RGBColor,
+    /// An event line (a vertical bar), else a curve.
+    pub marker: bool,
+    pub dashed: bool,
+}
+
+/// The width of the legend of [`legend`] [px].
+fn legend_width(
+    area: &Area<'_>,
+    figure: &str,
+    entries: &[Entry],
+    height: u32,
+    font: u32,
+) -> Result<i32, PlotError> {
+    let err = draw_err(figure);
+    let style = TextStyle::from((FONT, font).into_font());
+    let row = (f64::from(font) * 1.4).ceil() as i32;
+    let per_column = ((height as i32 - 8) / row).max(1) as usize;
+    let mut total = 8;
+    for c in entries.chunks(per_column) {
+        let mut w = 0;
+        for e in c {
+            let (tw, _) = area
+                .estimate_text_size(&e.label, &style)
+                .map_err(|e| err(e.to_string()))?;
+            w = w.max(tw as i32);
+        }
+        total += w + 40;
+    }
+    Ok(total)
+}
+
+/// Draws `entries` as a legend in `area` (pixel coordinates): at `(x, y)` its upper right
+/// corner (`right`) or upper left, in columns of at most `height` pixels.
+pub(crate) fn legend(
+    area: &Area<'_>,
+    figure: &str,
+    entries: &[Entry],
+    (x, y): (i32, i32),
+    right: bool,
+    height: u32,
+    font: u32,
+) -> Result<(), PlotError> {
+    if entries.is_empty() {
+        return Ok(());
+    }
+    let err = draw_err(figure);
+    let style = TextStyle::from((FONT, font).into_font());
+    let row = (f64::from(font) * 1.4).ceil() as i32;
+    let per_column = ((height as i32 - 8) / row).max(1) as usize;
+    let columns: Vec<&[Entry]> = entries.chunks(per_column).collect();
+    let mut widths = Vec::new();
+    for c in &columns {
+        let mut w = 0;
+        for e in c.iter() {
+            let (tw, _) = area
+                .estimate_text_size(&e.label, &style)
+                .map_err(|e| err(e.to_string()))?;
+            w = w.max(tw as i32);
+        }
+        widths.push(w + 40);
+    }
+    let total: i32 = widths.iter().sum::<i32>() + 8;
+    let rows = columns.first().map_or(0, |c| c.len()) as i32;
+    let x0 = if right { x - total } else { x };
+    let (x1, y1) = (x0 + total, y + rows * row + 8);
+    area.draw(&Rectangle::new(
+        [(x0, y), (x1, y1)],
+        WHITE.mix(0.85).filled(),
+    ))
+    .map_err(|e| err(e.to_string()))?;
+    area.draw(&Rectangle::new(
+        [(x0, y), (x1, y1)],
+        RGBColor(160, 160, 160),
+    ))
+    .map_err(|e| err(e.to_string()))?;
+    let mut cx = x0 + 6;
+    for (c, w) in columns.iter().zip(&widths) {
+        for (k, e) in c.iter().enumerate() {
+            let cy = y + 4 + k as i32 * row + row / 2;
+            let line = if e.marker {
+                vec![(cx + 12, cy - row / 2 + 2), (cx + 12, cy + row / 2 - 2)]
+            } else {
+                vec![(cx, cy), (cx + 26, cy)]
+            };
+            if e.dashed && !e.marker {
+                for k in 0..3 {
+                    let a = cx + k * 10;
+                    area.draw(&PathElement::new(
+                        vec![(a, cy), (a + 6, cy)],
+                        e.color.stroke_width(3),
+                    ))
+                    .map_err(|e| err(e.to_string()))?;
+                }
+            } else {
+                area.draw(&PathElement::new(line, e.color.stroke_width(3)))
+                    .map_err(|e| err(e.to_string()))?;
+            }
+            area.draw(&Text::new(
+                e.label.clone(),
+                (cx + 34, cy - font as i32 / 2),
+                style.clone(),
+            ))
+            .map_err(|e| err(e.to_string()))?;
+        }
+        cx += w;
+    }
+    Ok(())
 }
 
 /// A time panel: the curves over `window`, the markers inside it labelled, a legend.
@@ -238,7 +353,89 @@ pub(crate) fn time_panel(
 ) -> Result<(), PlotError> {
     let err = draw_err(figure);
     let [y0, y1] = y_range(curves, window);
-    let mut chart = ChartBuilder::on(area)
+    let kinds = {
+        let mut k: Vec<MarkerKind> = Vec::new();
+        for m in markers
+            .iter()
+            .filter(|m| m.t >= window[0] && m.t <= window[1])
+        {
+            if !k.contains(&m.kind) {
+                k.push(m.kind);
+            }
+        }
+        k
+    };
+    // Event lines: a kind with too many is drawn as ticks at the top.
+    let (area_w, area_h) = area.dim_in_pixel();
+    let approx_columns = f64::from(area_w.saturating_sub(96 + 24).max(1));
+    let count = |k: MarkerKind| {
+        visible_markers(markers, window, approx_columns)
+            .iter()
+            .filter(|m| m.kind == k && !m.diverged)
+            .count()
+    };
+    let ticks = |m: &Marker| !m.diverged && count(m.kind) > MAX_LINES;
+    let mut entries: Vec<Entry> = Vec::new();
+    for kind in [
+        MarkerKind::ModeChange,
+        MarkerKind::Collision,
+        MarkerKind::Fault,
+    ] {
+        if !kinds.contains(&kind) {
+            continue;
+        }
+        let n = count(kind);
+        let label = if n > MAX_LINES {
+            format!("{} ({n}, ticks at the top)", kind.label())
+        } else {
+            kind.label().to_string()
+        };
+        entries.push(Entry {
+            label,
+            color: kind.color(),
+            marker: true,
+            dashed: kind.dashed(),
+        });
+    }
+    // A curve's legend says whether it has off-scale samples, and whether they leave the axis.
+    for c in curves.iter().filter(|c| !c.label.is_empty()) {
+        let off: Vec<f64> = c
+            .t
+            .iter()
+            .zip(c.y)
+            .filter(|(t, y)| **t >= window[0] && **t <= window[1] && y.is_finite() && c.is_off(**t))
+            .map(|(_, y)| *y)
+            .collect();
+        let label = match &c.off_note {
+            Some(note) if off.iter().any(|y| *y < y0 || *y > y1) => {
+                format!("{} ({note}, off scale)", c.label)
+            }
+            Some(note) if !off.is_empty() => format!("{} ({note})", c.label),
+            _ => c.label.clone(),
+        };
+        entries.push(Entry {
+            label,
+            color: c.color,
+            marker: false,
+            dashed: false,
+        });
+    }
+    let (main, beside) = if entries.len() > MAX_INSIDE {
+        let height = area_h.saturating_sub(16);
+        let mut pick = (SIDE_FONTS[SIDE_FONTS.len() - 1], 0);
+        for font in SIDE_FONTS {
+            let w = legend_width(area, figure, &entries, height, font)?;
+            pick = (font, w);
+            if f64::from(w) <= 0.3 * f64::from(area_w) {
+                break;
+            }
+        }
+        let (a, b) = area.split_horizontally(area_w.saturating_sub(pick.1 as u32 + 8));
+        (a, Some((b, pick.0)))
+    } else {
+        (area.clone(), None)
+    };
+    let mut chart = ChartBuilder::on(&main)
         .caption(title, (FONT, 24))
         .margin(12)
         .x_label_area_size(52)
@@ -260,36 +457,29 @@ pub(crate) fn time_panel(
     let pixel_y = (y1 - y0) / f64::from(plot_h.max(1));
     let pixel_t = (window[1] - window[0]) / columns;
 
-    // Event lines first, under the curves.
+    // Event lines first, under the curves; a kind with too many, as ticks at the top.
     let shown = visible_markers(markers, window, columns);
-    let mut labelled: Vec<MarkerKind> = Vec::new();
     for m in &shown {
         let c = m.kind.color();
         let style = c.mix(0.75).stroke_width(2);
-        let line = vec![(m.t, y0), (m.t, y1)];
-        let s = if m.kind.dashed() {
+        let bottom = if ticks(m) { y1 - 12.0 * pixel_y } else { y0 };
+        let line = vec![(m.t, bottom), (m.t, y1)];
+        if m.kind.dashed() && !ticks(m) {
             chart
                 .draw_series(DashedLineSeries::new(line, 7, 5, style))
-                .map_err(|e| err(e.to_string()))?
+                .map_err(|e| err(e.to_string()))?;
         } else {
             chart
                 .draw_series(std::iter::once(PathElement::new(line, style)))
-                .map_err(|e| err(e.to_string()))?
-        };
-        if !labelled.contains(&m.kind) {
-            labelled.push(m.kind);
-            s.label(m.kind.label()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y - 8), (x, y + 8)], c.stroke_width(3))
-            });
+                .map_err(|e| err(e.to_string()))?;
         }
     }
 
     // A line is drawn as 1-pixel strokes (one per pixel of its width, offset vertically):
     // plotters joins wider strokes with miters, which spike at the sharp turns of noise.
-    let mut legend: Vec<(String, RGBColor)> = Vec::new();
     for c in curves {
         if let Some((band, _)) = &c.band {
-            let faint = c.color.mix(0.18).stroke_width(1);
+            let faint = c.color.mix(0.07).stroke_width(1);
             for (_, seg) in segments(c, band, window) {
                 let (_, columns_band) = envelope(&seg, window, columns);
                 let lines: Vec<PathElement<(f64, f64)>> = if columns_band.is_empty() {
@@ -309,13 +499,9 @@ pub(crate) fn time_panel(
                 chart.draw_series(lines).map_err(|e| err(e.to_string()))?;
             }
         }
-        let mut off_outside = false;
-        let mut any_off = false;
         for (off, seg) in segments(c, c.y, window) {
             let (line, band) = envelope(&seg, window, columns);
             if off {
-                any_off = true;
-                off_outside |= seg.iter().any(|(_, y)| *y < y0 || *y > y1);
                 let faint = c.color.mix(0.4).stroke_width(1);
                 for part in clip_y(&line, y0, y1) {
                     chart
@@ -348,31 +534,23 @@ pub(crate) fn time_panel(
                 }
             }
         }
-        if !c.label.is_empty() {
-            let label = match (&c.off_note, any_off) {
-                (Some(note), true) if off_outside => format!("{} ({note}, off scale)", c.label),
-                (Some(note), true) => format!("{} ({note})", c.label),
-                _ => c.label.clone(),
-            };
-            legend.push((label, c.color));
-        }
-    }
-    for (label, color) in legend {
-        chart
-            .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
-            .map_err(|e| err(e.to_string()))?
-            .label(label)
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 24, y)], color.stroke_width(3))
-            });
     }
 
     // The labels of the event lines at their top, left out where they would overlap.
     let label_font = (FONT, 14).into_font();
+    let label_style = TextStyle::from(label_font.clone());
     let mut taken: Vec<(i64, i64, i64)> = Vec::new(); // (row, from px, to px)
-    for m in &shown {
+    let mut rows_used = 0;
+    // faults first, then collisions, then mode changes
+    let mut by_priority: Vec<&&Marker> = shown.iter().filter(|m| !ticks(m)).collect();
+    by_priority.sort_by_key(|m| match m.kind {
+        MarkerKind::Fault => 0,
+        MarkerKind::Collision => 1,
+        MarkerKind::ModeChange => 2,
+    });
+    for m in by_priority {
         let (w, h) = plot
-            .estimate_text_size(&m.label, &TextStyle::from(label_font.clone()))
+            .estimate_text_size(&m.label, &label_style)
             .map_err(|e| err(e.to_string()))?;
         let x = ((m.t - window[0]) / pixel_t) as i64 + 3;
         let (w, h) = (i64::from(w) + 4, i64::from(h) + 2);
@@ -387,6 +565,7 @@ pub(crate) fn time_panel(
             continue;
         };
         taken.push((row, x, x + w));
+        rows_used = rows_used.max(row + 1);
         let top = (2 + row * (h + 2)) as i32;
         let colour = m.kind.color();
         let text = EmptyElement::at((m.t, y1))
@@ -402,14 +581,31 @@ pub(crate) fn time_panel(
         plot.draw(&text).map_err(|e| err(e.to_string()))?;
     }
 
-    let entries = curves.len() + labelled.len();
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(160, 160, 160))
-        .label_font((FONT, legend_font(entries, plot_h)))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
-    Ok(())
+    match beside {
+        Some((b, font)) => {
+            let (_, h) = b.dim_in_pixel();
+            legend(
+                &b,
+                figure,
+                &entries,
+                (4, 8),
+                false,
+                h.saturating_sub(16),
+                font,
+            )
+        }
+        None => {
+            let pixels = plot.strip_coord_spec();
+            let top = 6 + rows_used as i32 * 18;
+            legend(
+                &pixels,
+                figure,
+                &entries,
+                (plot_w as i32 - 6, top),
+                true,
+                plot_h.saturating_sub(top as u32),
+                16,
+            )
+        }
+    }
 }

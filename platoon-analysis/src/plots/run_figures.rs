@@ -74,9 +74,9 @@ pub(crate) fn zoom(series: &RunSeries, within: [f64; 2]) -> ([f64; 2], String) {
     }
 }
 
-/// The samples of one curve that a diverged run blew up: from the first sample (after the
-/// first fifth of the window) whose magnitude exceeds 3 times the largest of the samples
-/// before it... of the first half of the window, on. `None` if there is none.
+/// Where a diverged run blew one curve up: the first sample in the second half of `window`
+/// that is not finite or exceeds 3 times the largest magnitude of the first half (from there
+/// on the curve is drawn off scale). `None` if there is none.
 fn blow_up(t: &[f64], y: &[f64], window: [f64; 2]) -> Option<f64> {
     let mid = window[0] + 0.5 * (window[1] - window[0]);
     let typical = t
@@ -123,7 +123,7 @@ impl<'a> Ctx<'a> {
             if let Some(from) = blow_up(t, y, self.window) {
                 return (
                     vec![[from, f64::INFINITY]],
-                    Some(format!("diverging from {from:.1} s")),
+                    Some(format!("diverging {from:.1} s")),
                 );
             }
         }
@@ -362,7 +362,28 @@ pub(crate) fn trajectories(
                 } else {
                     format!("vehicle {v}")
                 };
-                for (i, part) in clip(inside(s, v)).into_iter().enumerate() {
+                let stop = until(s, v);
+                let label = if stop.is_finite() {
+                    format!("{label} (faint from {stop:.1} s: diverging)")
+                } else {
+                    label
+                };
+                let (before, after): (Vec<_>, Vec<_>) =
+                    s.t.iter()
+                        .zip(s.x[v].iter().zip(&s.y[v]))
+                        .filter(|(t, (x, y))| {
+                            **t >= window[0] && **t <= window[1] && x.is_finite() && y.is_finite()
+                        })
+                        .partition(|(t, _)| **t < stop);
+                let pts = |p: Vec<(&f64, (&f64, &f64))>| -> Vec<(f64, f64)> {
+                    p.into_iter().map(|(_, (x, y))| (*x, *y)).collect()
+                };
+                for part in clip(pts(after)) {
+                    chart
+                        .draw_series(LineSeries::new(part, c.mix(0.25).stroke_width(1)))
+                        .map_err(|e| err(e.to_string()))?;
+                }
+                for (i, part) in clip(pts(before)).into_iter().enumerate() {
                     let series = chart
                         .draw_series(LineSeries::new(part, c.stroke_width(2)))
                         .map_err(|e| err(e.to_string()))?;
@@ -578,7 +599,7 @@ fn observer_figure(ctx: &Ctx<'_>) -> Result<Table, PlotError> {
         match s.diverged().then(|| blow_up(&s.t, y, w)).flatten() {
             Some(from) => (
                 vec![[from, f64::INFINITY]],
-                Some(format!("diverging from {from:.1} s")),
+                Some(format!("diverging {from:.1} s")),
             ),
             None => (Vec::new(), None),
         }
@@ -710,11 +731,28 @@ fn string_figure(ctx: &Ctx<'_>) -> Result<Table, PlotError> {
         .iter()
         .map(|&v| {
             let stop = stop_of(v);
+            if stop.is_some_and(|t| t <= window[0]) {
+                // stopped before the window: no peak of its own
+                return (v, [f64::NAN; 3], stop);
+            }
             let w = [window[0], stop.map_or(window[1], |t| t.min(window[1]))];
             let p = string_peaks_in(s, w);
             (v, [p[0][v - 1], p[1][v - 1], p[2][v - 1]], stop)
         })
         .collect();
+    let before: Vec<String> = rows
+        .iter()
+        .filter(|(_, p, stop)| stop.is_some() && p[0].is_nan())
+        .map(|(v, _, _)| v.to_string())
+        .collect();
+    let words = if before.is_empty() {
+        words
+    } else {
+        format!(
+            "{words}; stopped before it (no peak): vehicle {}",
+            before.join(", ")
+        )
+    };
     let n = s.followers().max(1) as f64;
     let what = [
         ("peak |e_x| [cm]", "|e_x|"),
@@ -725,7 +763,13 @@ fn string_figure(ctx: &Ctx<'_>) -> Result<Table, PlotError> {
         let err = draw_err(&name);
         let (top, rest) = root.split_vertically(48);
         top.draw(&Text::new(
-            format!("{}: peak errors along the string, {words}", s.label),
+            match s.markers.iter().find(|m| m.diverged) {
+                Some(m) => format!(
+                    "{}: peak errors along the string, {words}; the run diverged at {:.1} s",
+                    s.label, m.t
+                ),
+                None => format!("{}: peak errors along the string, {words}", s.label),
+            },
             (16, 12),
             (FONT, 26).into_font(),
         ))
@@ -734,10 +778,12 @@ fn string_figure(ctx: &Ctx<'_>) -> Result<Table, PlotError> {
         for (p, (desc, short)) in what.iter().enumerate() {
             let points: Vec<(f64, f64, bool)> = rows
                 .iter()
-                .filter(|(_, peaks, _)| peaks[p].is_finite())
                 .map(|(v, peaks, stop)| (*v as f64, peaks[p], stop.is_some()))
                 .collect();
-            let hi = points.iter().fold(0.0f64, |m, q| m.max(q.1));
+            let hi = points
+                .iter()
+                .filter(|q| q.1.is_finite())
+                .fold(0.0f64, |m, q| m.max(q.1));
             let hi = if hi > 0.0 { hi * 1.12 } else { 1.0 };
             string_panel(&panels[p], &name, desc, short, n, hi, &points, p)?;
         }
@@ -762,8 +808,12 @@ fn string_figure(ctx: &Ctx<'_>) -> Result<Table, PlotError> {
                     p[0],
                     p[1],
                     p[2],
-                    window[0],
-                    stop.map_or(window[1], |t| t.min(window[1])),
+                    if p[0].is_nan() { f64::NAN } else { window[0] },
+                    if p[0].is_nan() {
+                        f64::NAN
+                    } else {
+                        stop.map_or(window[1], |t| t.min(window[1]))
+                    },
                     stop.unwrap_or(f64::NAN),
                 ]
             })
@@ -784,58 +834,89 @@ fn string_panel(
     p: usize,
 ) -> Result<(), PlotError> {
     let err = draw_err(name);
-    let mut chart = ChartBuilder::on(area)
-        .margin(10)
-        .x_label_area_size(44)
-        .y_label_area_size(96)
-        .build_cartesian_2d(0.5..n + 0.5, 0.0..hi)
-        .map_err(|e| err(e.to_string()))?;
     let ticks = (n as usize).min(25);
-    chart
-        .configure_mesh()
-        .x_desc("follower i")
-        .y_desc(desc)
-        .x_labels(ticks)
-        .x_label_formatter(&|x| format!("{x:.0}"))
-        .label_style((FONT, 17))
-        .axis_desc_style((FONT, 18))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
     let c = color(p);
-    let line: Vec<(f64, f64)> = points.iter().map(|(x, y, _)| (*x, *y)).collect();
-    chart
-        .draw_series(LineSeries::new(line, c.stroke_width(2)))
-        .map_err(|e| err(e.to_string()))?
-        .label(format!("peak {short} of each follower"))
-        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(3)));
-    chart
-        .draw_series(
-            points
-                .iter()
-                .filter(|q| !q.2)
-                .map(|&(x, y, _)| Circle::new((x, y), 5, c.filled())),
-        )
-        .map_err(|e| err(e.to_string()))?;
+    // the line breaks at a follower without a peak (stopped before the window)
+    let lines: Vec<Vec<(f64, f64)>> = points
+        .split(|q| !q.1.is_finite())
+        .filter(|l| !l.is_empty())
+        .map(|l| l.iter().map(|q| (q.0, q.1)).collect())
+        .collect();
+    let points: Vec<(f64, f64, bool)> =
+        points.iter().copied().filter(|q| q.1.is_finite()).collect();
     let stopped: Vec<(f64, f64)> = points.iter().filter(|q| q.2).map(|q| (q.0, q.1)).collect();
-    if !stopped.is_empty() {
-        chart
-            .draw_series(
-                stopped
-                    .iter()
-                    .map(|&(x, y)| Circle::new((x, y), 6, c.stroke_width(2))),
-            )
-            .map_err(|e| err(e.to_string()))?
-            .label("stopped in the window: its peak before it stopped")
-            .legend(move |(x, y)| Circle::new((x + 12, y), 6, c.stroke_width(2)));
+    // peaks spanning more than two decades (a diverged run): a log axis, so every follower
+    // shows
+    let lo = points
+        .iter()
+        .map(|q| q.1)
+        .filter(|y| *y > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let log = lo.is_finite() && hi / lo > 100.0;
+    macro_rules! draw {
+        ($chart:ident, $desc:expr) => {{
+            $chart
+                .configure_mesh()
+                .x_desc("follower i")
+                .y_desc($desc)
+                .x_labels(ticks)
+                .x_label_formatter(&|x| format!("{x:.0}"))
+                .label_style((FONT, 17))
+                .axis_desc_style((FONT, 18))
+                .light_line_style(RGBColor(235, 235, 235))
+                .draw()
+                .map_err(|e| err(e.to_string()))?;
+            for line in &lines {
+                $chart
+                    .draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))
+                    .map_err(|e| err(e.to_string()))?;
+            }
+            $chart
+                .draw_series(
+                    points
+                        .iter()
+                        .filter(|q| !q.2)
+                        .map(|&(x, y, _)| Circle::new((x, y), 5, c.filled())),
+                )
+                .map_err(|e| err(e.to_string()))?;
+            if !stopped.is_empty() {
+                $chart
+                    .draw_series(
+                        stopped
+                            .iter()
+                            .map(|&(x, y)| Circle::new((x, y), 6, c.stroke_width(2))),
+                    )
+                    .map_err(|e| err(e.to_string()))?
+                    .label(format!(
+                        "hollow: stopped in the window, its peak {short} before it stopped (none: stopped before it)"
+                    ))
+                    .legend(move |(x, y)| Circle::new((x + 12, y), 6, c.stroke_width(2)));
+                $chart
+                    .configure_series_labels()
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(RGBColor(160, 160, 160))
+                    .label_font((FONT, 16))
+                    .position(SeriesLabelPosition::UpperRight)
+                    .draw()
+                    .map_err(|e| err(e.to_string()))?;
+            }
+        }};
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(RGBColor(160, 160, 160))
-        .label_font((FONT, 16))
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(|e| err(e.to_string()))?;
+    let builder = || {
+        let mut b = ChartBuilder::on(area);
+        b.margin(10).x_label_area_size(44).y_label_area_size(96);
+        b
+    };
+    if log {
+        let mut chart = builder()
+            .build_cartesian_2d(0.5..n + 0.5, (lo / 1.5..hi * 1.5).log_scale())
+            .map_err(|e| err(e.to_string()))?;
+        draw!(chart, format!("{desc}, log"));
+    } else {
+        let mut chart = builder()
+            .build_cartesian_2d(0.5..n + 0.5, 0.0..hi)
+            .map_err(|e| err(e.to_string()))?;
+        draw!(chart, desc.to_string());
+    }
     Ok(())
 }
