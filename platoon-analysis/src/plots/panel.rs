@@ -596,7 +596,9 @@ pub(crate) fn time_panel(
         }
         None => {
             let pixels = plot.strip_coord_spec();
-            let top = 6 + rows_used as i32 * 18;
+            // below the labels of the event lines, and below the ticks
+            let ticked = shown.iter().any(|m| ticks(m));
+            let top = 6 + rows_used as i32 * 18 + if ticked { 12 } else { 0 };
             legend(
                 &pixels,
                 figure,
