@@ -515,13 +515,8 @@ fn velocity_figure(ctx: &Ctx<'_>) -> Result<Table, PlotError> {
     let ms = (U_MEAN_S * 1000.0).round();
     let e_v = ctx.vehicle_curves(&s.e_v, "e_v_m_s");
     let mut u = ctx.vehicle_curves(&means, &format!("u_mean_{ms}ms_m_s2"));
-    for c in &mut u {
-        let v: usize = c
-            .column
-            .rsplit('_')
-            .next()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(1);
+    // the curves are in the order of the followers drawn
+    for (c, &v) in u.iter_mut().zip(&ctx.vehicles) {
         c.band = Some((&s.u[v - 1], format!("u_m_s2_vehicle_{v}")));
     }
     let omega = ctx.vehicle_curves(&s.omega, "omega_rad_s");
