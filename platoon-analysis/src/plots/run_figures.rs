@@ -471,7 +471,7 @@ fn followers_title(vehicles: &[usize], n: usize) -> String {
 /// The moving mean of `y` over `k` samples centred on each (of its finite values; NaN where
 /// there is none).
 pub(crate) fn moving_mean(y: &[f64], k: usize) -> Vec<f64> {
-    let k = k.max(1);
+    let k = k.clamp(1, y.len().max(1));
     let (before, after) = ((k - 1) / 2, k / 2);
     let mut sum = vec![0.0; y.len() + 1];
     let mut count = vec![0usize; y.len() + 1];
