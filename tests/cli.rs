@@ -141,7 +141,7 @@ fn metrics_json_into_a_missing_directory_is_bad_input_and_nothing_runs() {
     assert!(o.stdout.is_empty());
 }
 
-/// The metrics JSON contract: every key README.md lists in "Metrics", with its type, of a fused
+/// The metrics JSON contract: every key docs/paper.md lists in "Metrics", with its type, of a fused
 /// run and of a process run with a fault (which fills `faults`, `fault_events`, `streams`,
 /// `step_latency` and `supervisor_cpu_s`).
 #[test]
@@ -285,12 +285,21 @@ fn the_metrics_json_has_every_key_the_readme_lists_with_its_type() {
 
 #[test]
 fn the_readable_table_shows_ours_next_to_the_paper() {
-    let o = platoon(&["run", "--duration", "1", "--no-record"]);
+    // the paper's scenario as the paper ran it (20 s): its numbers, unlabelled
+    let o = platoon(&["run", "--mode", "fused", "--no-record"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let table = String::from_utf8_lossy(&o.stdout);
     assert!(
-        table.contains("e_xy [cm]") && table.contains("paper:"),
+        table.contains("e_xy [cm]") && table.contains("  paper:"),
         "{table}"
+    );
+    // a shorter run is not the paper's: its numbers are labelled as the paper's own set-up
+    let short = platoon(&["run", "--duration", "1", "--no-record"]);
+    assert_eq!(short.status.code(), Some(0), "{}", stderr(&short));
+    let short = String::from_utf8_lossy(&short.stdout);
+    assert!(
+        short.contains("paper, for its own set-up (this run has time.duration changed)"),
+        "{short}"
     );
     assert!(
         table
@@ -1046,10 +1055,10 @@ fn regression_a_full_disk_is_reported_as_no_space_left_on_device_with_the_path()
 
 #[test]
 fn regression_bench_says_when_the_platoon_diverged_and_over_which_steps_its_rates_are() {
-    // At 16 followers or more the paper scenario's proposed controller diverges (README,
+    // At 16 followers or more the paper scenario's proposed controller diverges (docs/recording.md,
     // "Performance"); the bench went on as if the whole run had been measured. A huge observer
     // gain makes a 2-follower platoon diverge at step 504 of 1000.
-    let dir = TempDir::new("bench-diverged");
+    let dir = TempDir::new("bench-steps-run");
     let json = dir.path("bench.json");
     let common = [
         "bench",

@@ -479,8 +479,21 @@ fn recover_never_writes_over_its_input_and_refuses_an_existing_output_unless_for
     let default = dir.path("run.recovered.mcap");
     assert!(default.exists());
     let first = std::fs::read(&default).unwrap();
-    // an existing output is refused without --force, whatever wrote it
+    // the default name never replaces an earlier file: the next free one is written
     let o = run(&["recover", path(&partial)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(&default).unwrap(),
+        first,
+        "the first copy stays"
+    );
+    assert_eq!(
+        std::fs::read(dir.path("run.recovered-1.mcap")).unwrap(),
+        first,
+        "the second copy is beside it"
+    );
+    // an existing explicit output is refused without --force, whatever wrote it
+    let o = run(&["recover", path(&partial), "--out", path(&default)]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
     let other = dir.path("other.bin");

@@ -248,8 +248,8 @@ pub fn agent_layouts() -> Vec<Layout> {
 
 fn banner(comment: &str) -> String {
     format!(
-        "{comment} Generated from the Rust types by platoon-model's `layout` module: do not edit.\n\
-         {comment} Regenerate with `PLATOON_UPDATE_LAYOUTS=1 cargo test -p platoon-model layouts`.\n\
+        "{comment} @generated from the Rust types by platoon-model's `layout` module: do not edit.\n\
+         {comment} Regenerate with `PLATOON_REGENERATE=1 cargo test -p platoon-model layouts`.\n\
          {comment} The agent protocol, version {PROTOCOL_VERSION}: docs/AGENT-PROTOCOL.md.\n"
     )
 }
@@ -414,7 +414,7 @@ mod tests {
 
     fn committed(rel: &str, fresh: &str) {
         let path = format!("{}/../{rel}", env!("CARGO_MANIFEST_DIR"));
-        if std::env::var_os("PLATOON_UPDATE_LAYOUTS").is_some() {
+        if std::env::var_os("PLATOON_REGENERATE").is_some() {
             if let Some(dir) = std::path::Path::new(&path).parent() {
                 std::fs::create_dir_all(dir).unwrap();
             }
@@ -423,7 +423,7 @@ mod tests {
         let text = std::fs::read_to_string(&path).unwrap_or_default();
         assert!(
             text == fresh,
-            "{rel} is stale: run `PLATOON_UPDATE_LAYOUTS=1 cargo test -p platoon-model layouts`"
+            "{rel} is stale: run `PLATOON_REGENERATE=1 cargo test -p platoon-model layouts`"
         );
     }
 

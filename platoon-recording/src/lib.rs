@@ -33,5 +33,5 @@ pub use replay::{
 };
 pub use writer::{
     glob_matches, parse_every, temp_path, ChannelSpec, RecordError, RecordSummary, Recorder,
-    SelectionError, Split, Tap, TopicSelection, PROTECTED_TOPICS, SCENE_KEYFRAME,
+    RecordingPlan, SelectionError, Split, Tap, TopicSelection, PROTECTED_TOPICS, SCENE_KEYFRAME,
 };

@@ -1,5 +1,5 @@
-# Generated from the Rust types by platoon-model's `layout` module: do not edit.
-# Regenerate with `PLATOON_UPDATE_LAYOUTS=1 cargo test -p platoon-model layouts`.
+# @generated from the Rust types by platoon-model's `layout` module: do not edit.
+# Regenerate with `PLATOON_REGENERATE=1 cargo test -p platoon-model layouts`.
 # The agent protocol, version 1: docs/AGENT-PROTOCOL.md.
 """The agent protocol's payloads as ctypes structures (generated)."""
 

@@ -37,8 +37,9 @@ impl Mode {
 pub struct ScenarioArgs {
     /// Scenario TOML file, read on top of the built-in paper-sim scenario.
     pub scenario: Option<PathBuf>,
-    /// Platoon control method.
-    #[arg(long, value_parser = parse_controller)]
+    /// Platoon control method: `proposed` (the paper's), `c1`, `c2`, `c3` (its comparison
+    /// methods) or `follow` (previous-vehicle following).
+    #[arg(long, value_name = "proposed|c1|c2|c3|follow", value_parser = parse_controller)]
     pub controller: Option<ControllerKind>,
     /// Number of followers.
     #[arg(long)]

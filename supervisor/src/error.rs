@@ -23,7 +23,7 @@ pub enum CliError {
     Output(#[from] OutputError),
     /// An agent program of the user's own cannot be started (`--agent`, `[[agents]]`).
     #[error(transparent)]
-    Agent(#[from] crate::agents::AgentSpecError),
+    Agent(#[from] crate::agent_programs::AgentSpecError),
     #[error(transparent)]
     Write(#[from] WriteError),
     #[error("cannot write to standard output: {0}")]

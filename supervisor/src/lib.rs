@@ -10,7 +10,7 @@
 //! `platoon-analysis`, the MCAP recording and its reading in `platoon-recording`; the types of
 //! theirs a run hands out are re-exported here.
 
-pub mod agents;
+pub mod agent_programs;
 mod args;
 #[cfg(feature = "zenoh")]
 mod bridge;

@@ -45,7 +45,7 @@ fn fault_reports(scenario: &Scenario, events: &[Event]) -> Vec<FaultReport> {
         .collect()
 }
 
-/// The metrics JSON, whose keys are a contract (README, "Metrics"), plus the details of
+/// The metrics JSON, whose keys are a contract (docs/paper.md, "Metrics"), plus the details of
 /// [`RunMetrics`].
 #[derive(Debug, Clone, Serialize)]
 pub struct MetricsReport {
@@ -297,14 +297,15 @@ pub(crate) fn process_run_live(
 ) -> Result<ProcessOutcome, CliError> {
     let run = ProcessRun {
         pacing,
-        record,
+        recording: platoon_recording::RecordingPlan {
+            path: record,
+            ..Default::default()
+        },
         scenario_text: s.to_toml(),
         progress: false,
         echo_logs: false,
         floor,
         live,
-        selection: platoon_recording::TopicSelection::default(),
-        split: platoon_recording::Split::default(),
     };
     let out = run_processes(s, &run)?;
     match out.interrupted {

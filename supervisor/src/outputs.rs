@@ -220,6 +220,26 @@ pub enum Unwritable {
 #[derive(Debug)]
 pub struct Claim {
     _locks: Vec<Lock>,
+    replaced: Vec<String>,
+}
+
+impl Claim {
+    /// One line per output that replaces an existing file, `replaced NAME (an earlier
+    /// recording)`: the command says it once its outputs are written.
+    pub fn replaced(&self) -> &[String] {
+        &self.replaced
+    }
+
+    /// [`Claim::replaced`] as at most three lines: the first two and how many more.
+    pub fn replaced_lines(&self) -> Vec<String> {
+        let mut lines: Vec<String> = self.replaced.iter().take(2).cloned().collect();
+        match self.replaced.len() {
+            0..=2 => {}
+            3 => lines.push(self.replaced[2].clone()),
+            n => lines.push(format!("... and replaced {} more earlier files", n - 2)),
+        }
+        lines
+    }
 }
 
 /// Checks `outputs` against the rules of the module docs and locks them. `inputs` are the
@@ -228,6 +248,7 @@ pub fn claim(inputs: &[&Path], outputs: &[Output], force: bool) -> Result<Claim,
     let inputs: Vec<(&Path, Identity)> =
         inputs.iter().map(|p| (*p, Identity::of_input(p))).collect();
     let mut seen: Vec<(&Output, Identity)> = Vec::new();
+    let mut replaced = Vec::new();
     for out in outputs {
         let id = check(out)?;
         if let Some((input, _)) = inputs.iter().find(|(_, i)| i.same(&id)) {
@@ -243,10 +264,27 @@ pub fn claim(inputs: &[&Path], outputs: &[Output], force: bool) -> Result<Claim,
             });
         }
         if let Some(existing) = &id.existing {
-            if !force && existing.len > 0 && !sniff(&out.path, out.kind) {
+            let ours = sniff(&out.path, out.kind);
+            if !force && existing.len > 0 && !ours {
                 return Err(OutputError::NotOurs {
                     output: out.label(),
                     expected: out.kind.expected(),
+                });
+            }
+            if existing.len > 0 {
+                let what = out.kind.expected();
+                let what = what
+                    .strip_prefix("an ")
+                    .or_else(|| what.strip_prefix("a "))
+                    .unwrap_or(what);
+                replaced.push(if ours {
+                    format!("replaced {} (an earlier {what})", out.path.display())
+                } else {
+                    format!(
+                        "replaced {} (not {}; --force)",
+                        out.path.display(),
+                        out.kind.expected()
+                    )
                 });
             }
         }
@@ -256,7 +294,10 @@ pub fn claim(inputs: &[&Path], outputs: &[Output], force: bool) -> Result<Claim,
     for out in outputs {
         locks.push(Lock::take(out)?);
     }
-    Ok(Claim { _locks: locks })
+    Ok(Claim {
+        _locks: locks,
+        replaced,
+    })
 }
 
 /// [`claim`] for files in the directory `dir` (`compare --out DIR`): `dir` may be missing (it is
@@ -304,7 +345,10 @@ pub fn claim_in_dir(
     })
 }
 
-/// The default recording of a scenario named `name`: `NAME.mcap` in the working directory.
+/// The default recording of a scenario named `name`, in the working directory: `NAME.mcap`, or
+/// the first free of `NAME-1.mcap`, `NAME-2.mcap`, ... when that name is taken
+/// ([`first_free`]): a default name never replaces an earlier recording (rosbag2, too, never
+/// writes over an existing bag by default).
 pub fn default_recording(name: &str) -> Result<PathBuf, OutputError> {
     let file = format!("{name}.mcap");
     let path = PathBuf::from(&file);
@@ -313,7 +357,7 @@ pub fn default_recording(name: &str) -> Result<PathBuf, OutputError> {
         && parts.next().is_none()
         && !file.starts_with('.');
     if plain {
-        Ok(path)
+        Ok(first_free(Path::new(""), name, "mcap"))
     } else {
         Err(OutputError::NoFileName {
             output: format!(
@@ -322,6 +366,25 @@ pub fn default_recording(name: &str) -> Result<PathBuf, OutputError> {
             ),
         })
     }
+}
+
+/// The first of `DIR/STEM.EXT`, `DIR/STEM-1.EXT`, `DIR/STEM-2.EXT`, ... that nothing takes: no
+/// entry of any kind at the name (a dangling symbolic link counts), at its first split part
+/// `STEM_0.EXT` (a split recording has no file of the name itself) or at its lock `.NAME.lock`
+/// (a command writing it right now).
+pub fn first_free(dir: &Path, stem: &str, ext: &str) -> PathBuf {
+    let taken = |p: &Path| std::fs::symlink_metadata(p).is_ok();
+    let lock_of = |p: &Path| {
+        let name = p.file_name().unwrap_or_default().to_string_lossy();
+        dir.join(format!(".{name}.lock"))
+    };
+    (0u64..)
+        .map(|k| match k {
+            0 => dir.join(format!("{stem}.{ext}")),
+            k => dir.join(format!("{stem}-{k}.{ext}")),
+        })
+        .find(|p| !taken(p) && !taken(&platoon_recording::part_path(p, 0)) && !taken(&lock_of(p)))
+        .expect("some number is free")
 }
 
 pub use platoon_recording::temp_path;
@@ -645,12 +708,31 @@ mod tests {
 
     #[test]
     fn a_default_recording_name_is_a_plain_file_name() {
-        assert_eq!(
-            default_recording("paper-sim").unwrap(),
-            PathBuf::from("paper-sim.mcap")
-        );
         for bad in ["../../evil", "/abs/name", "a/b", ".hidden", ""] {
             assert!(default_recording(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn a_default_name_never_takes_the_name_of_an_earlier_file_its_split_parts_or_a_lock() {
+        let dir = TempDir::new("free");
+        let d = dir.0.as_path();
+        let free = || first_free(d, "run", "mcap");
+        assert_eq!(free(), d.join("run.mcap"));
+        std::fs::write(d.join("run.mcap"), b"earlier").unwrap();
+        assert_eq!(free(), d.join("run-1.mcap"));
+        // a split recording of run-1.mcap has no file of that name, only its parts
+        std::fs::write(d.join("run-1_0.mcap"), b"part").unwrap();
+        assert_eq!(free(), d.join("run-2.mcap"));
+        // a command writing run-2.mcap right now
+        std::fs::write(d.join(".run-2.mcap.lock"), b"").unwrap();
+        assert_eq!(free(), d.join("run-3.mcap"));
+        std::os::unix::fs::symlink(d.join("nowhere"), d.join("run-3.mcap")).unwrap();
+        assert_eq!(free(), d.join("run-4.mcap"));
+        assert_eq!(
+            std::fs::read(d.join("run.mcap")).unwrap(),
+            b"earlier",
+            "looking for a name changes nothing"
+        );
     }
 }

@@ -1,7 +1,7 @@
 //! Readable tables of a run and of a comparison, next to the paper's numbers.
 
 use crate::measure::MetricsReport;
-use platoon_model::{ControllerKind, Scenario};
+use platoon_model::{ControllerKind, Mode, Scenario};
 use std::fmt::Write;
 
 fn opt(v: Option<f64>, digits: usize) -> String {
@@ -27,55 +27,46 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
         r.steps_per_s,
         r.deadline_misses
     );
+    let end_t = r.steps as f64 * r.dt;
+    if r.end != "completed" {
+        let why = match r.end {
+            "diverged" => "the platoon diverged",
+            "stopped" => "stopped by a signal",
+            other => other,
+        };
+        let _ = writeln!(
+            s,
+            "ENDED EARLY: {why} after {} of {} steps (t = {end_t:.3} of {} s); every metric below covers [0, {end_t:.3}] s only",
+            r.steps,
+            scenario.time.steps(),
+            scenario.time.duration
+        );
+    }
     eq41_table(
         &mut s,
         [r.e_xy_mae_cm, r.e_xy_rmse_cm],
         [r.e_theta_mae_deg, r.e_theta_rmse_deg],
     );
-    let _ = writeln!(
-        s,
-        "  from {} s:   e_xy {:.4} / {:.4} cm, e_th {:.4} / {:.4} deg",
-        platoon_analysis::SETTLED_FROM_S,
-        r.e_xy_mae_cm_from_5s,
-        r.e_xy_rmse_cm_from_5s,
-        r.e_theta_mae_deg_from_5s,
-        r.e_theta_rmse_deg_from_5s
-    );
+    settled_line(&mut s, &r.details, end_t);
     if let Some(p) = scenario.reference(r.controller) {
+        let differences = paper_setup_differences(scenario);
+        let label = if differences.is_empty() {
+            "paper:     ".to_string()
+        } else {
+            format!(
+                "paper, for its own set-up (this run has {}):\n            ",
+                differences.join(", ")
+            )
+        };
         let _ = writeln!(
             s,
-            "  paper:      e_xy {:.4} / {:.4} cm, e_th {:.4} / {:.4} deg",
+            "  {label} e_xy {:.4} / {:.4} cm, e_th {:.4} / {:.4} deg",
             p.e_xy_mae_cm, p.e_xy_rmse_cm, p.e_theta_mae_deg, p.e_theta_rmse_deg
         );
     }
-    let w = scenario.metrics.disturbance_window;
-    let _ = writeln!(
-        s,
-        "vehicle  MAE xy[cm] th[deg]  peak in [{}, {}] s: x[cm] y[cm] th[deg]  mesh x   mesh y   path dep.[cm]  gamma-hat max",
-        w[0], w[1]
-    );
-    for v in &r.details.vehicles {
-        let g = v
-            .max_gamma_hat
-            .map(|g| format!("{:.3} {:.3} {:.3}", g[0], g[1], g[2]))
-            .unwrap_or_else(|| "-".into());
-        let _ = writeln!(
-            s,
-            "{:>7}  {:>10.4} {:>7.4}  {:>29.3} {:>5.3} {:>7.3}  {:>7} {:>7}  {:>13.2}  {}",
-            v.id,
-            v.e_xy_mae_cm,
-            v.e_theta_mae_deg,
-            v.peak_e_x_cm,
-            v.peak_e_y_cm,
-            v.peak_e_theta_deg,
-            opt(v.mesh_ratio_x, 3),
-            opt(v.mesh_ratio_y, 3),
-            v.path_departure_cm,
-            g
-        );
-    }
+    vehicle_table(&mut s, scenario, &r.details, end_t);
     if let Some(o) = &r.details.observer {
-        observer_table(&mut s, scenario, r.controller, o);
+        observer_table(&mut s, scenario, r.controller, o, end_t);
     }
     faults_summary(&mut s, r);
     for e in &r.events {
@@ -106,6 +97,215 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
         }
     }
     s
+}
+
+/// eq. (41) from t = [`platoon_analysis::SETTLED_FROM_S`] on, or `-` and why when the run
+/// has no sample there.
+pub(crate) fn settled_line(s: &mut String, m: &platoon_analysis::RunMetrics, end_t: f64) {
+    let from = platoon_analysis::SETTLED_FROM_S;
+    if m.settled_steps == 0 {
+        let _ = writeln!(
+            s,
+            "  from {from} s:   - (not computed: the run ended at {end_t:.3} s, before {from} s)"
+        );
+    } else {
+        let _ = writeln!(
+            s,
+            "  from {from} s:   e_xy {:.4} / {:.4} cm, e_th {:.4} / {:.4} deg",
+            m.e_xy_mae_cm_from_5s,
+            m.e_xy_rmse_cm_from_5s,
+            m.e_theta_mae_deg_from_5s,
+            m.e_theta_rmse_deg_from_5s
+        );
+    }
+}
+
+/// How `scenario` differs from the set-up its reference results (the paper's Tables 2 and 3)
+/// were published for; empty when it is that set-up. Scheduled faults, vehicles of the user's
+/// own or on another host and a heterogeneous platoon always differ; the built-in paper-sim
+/// scenario also differs by any key other than the seed and the method.
+pub(crate) fn paper_setup_differences(scenario: &Scenario) -> Vec<String> {
+    let mut d = Vec::new();
+    match scenario.faults.len() {
+        0 => {}
+        1 => d.push("1 fault".to_string()),
+        n => d.push(format!("{n} faults")),
+    }
+    if !scenario.agents.is_empty() {
+        d.push("vehicles of your own".into());
+    }
+    if !scenario.remote.is_default() {
+        d.push("remote vehicles".into());
+    }
+    if scenario.is_heterogeneous() {
+        d.push("a mixed platoon".into());
+    }
+    let built_in = Scenario::paper_sim();
+    if scenario.name == built_in.name {
+        let normalised = |x: &Scenario| {
+            let mut x = x.clone();
+            x.seed = 0;
+            x.controller.kind = built_in.controller.kind;
+            x.faults.clear();
+            x.agents.clear();
+            x.remote = Default::default();
+            serde_json::to_value(&x).expect("a scenario serializes")
+        };
+        let mut keys = Vec::new();
+        changed_keys(&normalised(scenario), &normalised(&built_in), "", &mut keys);
+        match keys.len() {
+            0 => {}
+            1..=3 => d.push(format!("{} changed", keys.join(", "))),
+            n => d.push(format!("{}, ... changed ({n} keys)", keys[..3].join(", "))),
+        }
+    }
+    d
+}
+
+/// The dotted keys whose values differ between `a` and `b` (objects compared key by key).
+fn changed_keys(a: &serde_json::Value, b: &serde_json::Value, at: &str, out: &mut Vec<String>) {
+    use serde_json::Value;
+    match (a, b) {
+        (Value::Object(x), Value::Object(y)) => {
+            let keys: std::collections::BTreeSet<&String> = x.keys().chain(y.keys()).collect();
+            for k in keys {
+                let path = if at.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{at}.{k}")
+                };
+                match (x.get(k), y.get(k)) {
+                    (Some(p), Some(q)) => changed_keys(p, q, &path, out),
+                    _ => out.push(path),
+                }
+            }
+        }
+        _ if a != b => out.push(at.to_string()),
+        _ => {}
+    }
+}
+
+/// Modes in which a vehicle no longer drives as a member of the string: held, braked or
+/// stopped by the plant (its agent silent or killed).
+const STOPPED_MODES: [Mode; 3] = [Mode::Hold, Mode::Brake, Mode::Standstill];
+
+/// What a vehicle's modes say about its row: `stopped (...)`, `decoupled (...)` or nothing.
+fn vehicle_note(m: &platoon_analysis::RunMetrics, id: u32) -> (bool, String) {
+    let Some(v) = m.modes.iter().find(|v| v.id == id) else {
+        return (false, String::new());
+    };
+    let part = |modes: &[Mode]| -> Vec<String> {
+        modes
+            .iter()
+            .filter_map(|mode| v.time_s.get(mode).map(|t| (mode, t)))
+            .filter(|(_, t)| **t > 0.0)
+            .map(|(mode, t)| format!("{mode} {t:.2} s"))
+            .collect()
+    };
+    let stopped = part(&STOPPED_MODES);
+    let decoupled = part(&[Mode::Decoupled]);
+    let mut note = Vec::new();
+    if !stopped.is_empty() {
+        note.push(format!("stopped ({})", stopped.join(", ")));
+    }
+    if !decoupled.is_empty() {
+        note.push(format!("decoupled ({})", decoupled.join(", ")));
+    }
+    (
+        !stopped.is_empty() || !decoupled.is_empty(),
+        note.join("; "),
+    )
+}
+
+/// The per-follower table of `run` and `inspect`: the vehicle's own (41), its peaks over the
+/// disturbance window, the mesh ratios, the path departure, gamma-hat, and a note for a
+/// vehicle that was stopped or decoupled. A window the run did not reach shows `-` with the
+/// reason, never a zero; a mesh ratio that involves a stopped or decoupled vehicle is marked
+/// `*` (it measures the stop, not the string).
+pub(crate) fn vehicle_table(
+    s: &mut String,
+    scenario: &Scenario,
+    m: &platoon_analysis::RunMetrics,
+    end_t: f64,
+) {
+    let w = scenario.metrics.disturbance_window;
+    let pw = scenario.metrics.path_departure_window;
+    let peaks = end_t >= w[0];
+    let departure = end_t >= pw[0];
+    let cut = |win: [f64; 2]| {
+        if end_t >= win[0] && end_t < win[1] {
+            format!("[{}, {end_t:.3}]", win[0])
+        } else {
+            format!("[{}, {}]", win[0], win[1])
+        }
+    };
+    let _ = writeln!(
+        s,
+        "vehicle  MAE xy[cm] th[deg]  peak in {} s: x[cm] y[cm] th[deg]  mesh x   mesh y   path dep. {} s [cm]  gamma-hat max   note",
+        cut(w),
+        cut(pw)
+    );
+    let notes: Vec<(bool, String)> = m.vehicles.iter().map(|v| vehicle_note(m, v.id)).collect();
+    let mut marked = false;
+    for (i, v) in m.vehicles.iter().enumerate() {
+        let g = v
+            .max_gamma_hat
+            .map(|g| format!("{:.3} {:.3} {:.3}", g[0], g[1], g[2]))
+            .unwrap_or_else(|| "-".into());
+        let num = |x: f64, digits: usize, ok: bool| {
+            if ok {
+                format!("{x:.digits$}")
+            } else {
+                "-".to_string()
+            }
+        };
+        // the ratio of row i is vehicle i+1's peak over vehicle i's
+        let involved = notes[i].0 || notes.get(i + 1).is_some_and(|n| n.0);
+        let mut ratio = |r: Option<f64>| match (r, peaks) {
+            (Some(r), true) if involved => {
+                marked = true;
+                format!("{r:.3}*")
+            }
+            (Some(r), true) => format!("{r:.3}"),
+            _ => "-".to_string(),
+        };
+        let (mx, my) = (ratio(v.mesh_ratio_x), ratio(v.mesh_ratio_y));
+        let _ = writeln!(
+            s,
+            "{:>7}  {:>10.4} {:>7.4}  {:>29} {:>5} {:>7}  {:>7} {:>7}  {:>22}  {:<14}  {}",
+            v.id,
+            v.e_xy_mae_cm,
+            v.e_theta_mae_deg,
+            num(v.peak_e_x_cm, 3, peaks),
+            num(v.peak_e_y_cm, 3, peaks),
+            num(v.peak_e_theta_deg, 3, peaks),
+            mx,
+            my,
+            num(v.path_departure_cm, 2, departure),
+            g,
+            notes[i].1
+        );
+    }
+    if !peaks {
+        let _ = writeln!(
+            s,
+            "  peaks and mesh ratios not computed: the run ended at {end_t:.3} s, before the disturbance window [{}, {}] s",
+            w[0], w[1]
+        );
+    }
+    if !departure {
+        let _ = writeln!(
+            s,
+            "  path departure not computed: the run ended at {end_t:.3} s, before its window [{}, {}] s",
+            pw[0], pw[1]
+        );
+    }
+    if marked {
+        let _ = writeln!(
+            s,
+            "  * a ratio involving a stopped or decoupled vehicle: it measures the stop, not the string's response"
+        );
+    }
 }
 
 /// What a recording's selection thins (its metadata record `recording`, key `thinned`):
@@ -189,24 +389,41 @@ pub(crate) fn observer_table(
     scenario: &Scenario,
     controller: ControllerKind,
     o: &platoon_analysis::ObserverMetrics,
+    end_t: f64,
 ) {
+    // MAE and RMSE are taken from observer_from on: `-` when the run ended before
+    let from = scenario.metrics.observer_from;
+    let reached = end_t > from;
     let _ = writeln!(
         s,
         "eq. (42) from t = {} s, against        MAE    RMSE   peak [0,{}) s   settling [s]   (x, y: cm/s; theta: deg/s)",
         scenario.metrics.observer_from, scenario.metrics.observer_from
     );
     let paper = paper_table3(controller).filter(|_| scenario.reference(controller).is_some());
+    let own_setup = !paper_setup_differences(scenario).is_empty();
+    let paper_label = if own_setup {
+        "paper*, Table 3"
+    } else {
+        "paper, Table 3"
+    };
     let residual = [&o.x, &o.y, &o.theta];
     let truth = o.true_disturbance.as_ref().map(|t| [&t.x, &t.y, &t.theta]);
     for (p, name) in ["x", "y", "theta"].into_iter().enumerate() {
         let mut row = |against: &str, c: &platoon_analysis::ChannelEstimation| {
+            let window = |x: f64| {
+                if reached {
+                    format!("{x:.3}")
+                } else {
+                    "-".to_string()
+                }
+            };
             let _ = writeln!(
                 s,
-                "  {:<5}  {:<24} {:>7.3} {:>7.3} {:>15.3} {:>14}",
+                "  {:<5}  {:<24} {:>7} {:>7} {:>15.3} {:>14}",
                 name,
                 against,
-                c.mae,
-                c.rmse,
+                window(c.mae),
+                window(c.rmse),
                 c.peak,
                 opt(c.settling_time_s, 2)
             );
@@ -221,13 +438,25 @@ pub(crate) fn observer_table(
                 s,
                 "  {:<5}  {:<24} {:>7.3} {:>7.3} {:>15.3} {:>14.2}",
                 name,
-                format!("paper, Table 3 {observer}"),
+                format!("{paper_label} {observer}"),
                 mae,
                 rmse,
                 peak,
                 settle
             );
         }
+    }
+    if !reached {
+        let _ = writeln!(
+            s,
+            "  MAE and RMSE not computed: the run ended at {end_t:.3} s, before t = {from} s"
+        );
+    }
+    if own_setup && paper.is_some() {
+        let _ = writeln!(
+            s,
+            "  * the paper's numbers for its own set-up, not this run's"
+        );
     }
 }
 
@@ -259,7 +488,9 @@ fn faults_summary(s: &mut String, r: &MetricsReport) {
             g, r.collisions
         );
     }
-    if r.streams.iter().any(|c| c.published != c.recorded) {
+    if r.recording.is_none() {
+        // --no-record: nothing was recorded, so nothing is said of what the recording holds
+    } else if r.streams.iter().any(|c| c.published != c.recorded) {
         for c in r.streams.iter().filter(|c| c.published != c.recorded) {
             let _ = writeln!(
                 s,

@@ -51,13 +51,13 @@ fn committed_json_schema_is_up_to_date() {
         "/../scenarios/scenario.schema.json"
     );
     let fresh = Scenario::json_schema();
-    if std::env::var_os("PLATOON_UPDATE_SCHEMA").is_some() {
+    if std::env::var_os("PLATOON_REGENERATE").is_some() {
         std::fs::write(path, &fresh).unwrap();
     }
     let committed = std::fs::read_to_string(path).unwrap_or_default();
     assert!(
         committed == fresh,
-        "scenarios/scenario.schema.json is stale: run `PLATOON_UPDATE_SCHEMA=1 cargo test -p platoon-model`"
+        "scenarios/scenario.schema.json is stale: run `PLATOON_REGENERATE=1 cargo test -p platoon-model`"
     );
 }
 

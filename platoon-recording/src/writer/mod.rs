@@ -48,6 +48,7 @@
 
 mod file;
 mod layout;
+mod plan;
 mod scene;
 mod schemas;
 mod selection;
@@ -77,6 +78,7 @@ use scene::{LogMsg, Time};
 use sink::{mcap_error, Chan, Sink};
 
 pub use layout::ChannelSpec;
+pub use plan::RecordingPlan;
 pub use scene::SCENE_KEYFRAME;
 pub use selection::{glob_matches, parse_every, SelectionError, TopicSelection, PROTECTED_TOPICS};
 pub use sink::Tap;
@@ -84,7 +86,7 @@ pub use split::Split;
 
 /// Target uncompressed chunk size.
 const CHUNK_SIZE: u64 = 1024 * 1024;
-/// zstd level of the chunks. Measured on the recorded paper run (README, "Performance"): level
+/// zstd level of the chunks. Measured on the recorded paper run (docs/recording.md, "Performance"): level
 /// 1 took 20% less recorder CPU than the crate's default (3) for a file 0.6% larger (57.7 against
 /// 58.0 MB; with JSON everywhere level 1 was even 9% smaller); lz4 took about 10% less CPU again
 /// but wrote 71.7 MB.

@@ -16,7 +16,7 @@ use clap::Args;
 use platoon_model::sink::Fanout;
 use platoon_model::topics::mcap as topic;
 use platoon_model::{ControllerKind, Scenario, ScenarioError};
-use platoon_recording::Recorder;
+use platoon_recording::RecordingPlan;
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -161,7 +161,7 @@ pub struct SceneGrowth {
     pub ratio: f64,
 }
 
-/// The longest platoon the paper's proposed method and C1 hold on the paper scenario (README,
+/// The longest platoon the paper's proposed method and C1 hold on the paper scenario (docs/studies.md,
 /// "Long platoons": 16 followers diverge at 15.9 s, 64 at 4.5 s).
 pub const LONGEST_PAPER_PLATOON: usize = 14;
 
@@ -213,18 +213,18 @@ fn sized(base: &Scenario, n: usize) -> Result<(Scenario, String), CliError> {
 /// `platoon bench`: runs the bench (see the module docs).
 pub fn run(args: BenchArgs) -> Result<(), CliError> {
     let base = args.scenario.resolve()?;
-    crate::agents::refuse_agents(&base, "bench")?;
+    crate::agent_programs::refuse_agents(&base, "bench")?;
     let with_agents = match args.agent.is_empty() {
         true => None,
         false => {
             let mut s = base.clone();
-            crate::agents::add_agent_args(&mut s, &args.agent, Mode::Lockstep)?;
+            crate::agent_programs::add_agent_args(&mut s, &args.agent, Mode::Lockstep)?;
             Some(s)
         }
     };
     if let Some(v) = args.remote {
         let mut s = base.clone();
-        crate::agents::add_remote_args(&mut s, &[v], None, Mode::Lockstep)?;
+        crate::agent_programs::add_remote_args(&mut s, &[v], None, Mode::Lockstep)?;
     }
     // every size is checked before the first runs
     args.sizes
@@ -235,7 +235,7 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         .iter()
         .map(|p| Output::new("--json", p, Kind::BenchJson))
         .collect();
-    let _claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
+    let claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
     let tmp = std::env::temp_dir().join(format!("platoon-bench-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).map_err(|source| outputs::WriteError {
         path: tmp.clone(),
@@ -248,6 +248,9 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
     if let Some(p) = &args.json {
         let json = serde_json::to_string_pretty(&report).expect("bench serializes");
         write_atomically(p, json + "\n")?;
+        for line in claim.replaced_lines() {
+            note!("platoon bench: {line}");
+        }
     }
     Ok(())
 }
@@ -528,7 +531,9 @@ fn scene_bytes(base: &Scenario, seconds: f64, tmp: &Path) -> Result<u64, SceneGr
     let mut s = base.clone();
     s.time.duration = (seconds / s.time.dt).round() * s.time.dt;
     let file = tmp.join(format!("scene-{seconds}.mcap"));
-    let mut recorder = Recorder::create(&file, &s, "", Mode::Fused.name())?;
+    let mut recorder = RecordingPlan::to_file(&file)
+        .open(&s, "", Mode::Fused.name(), None)?
+        .ok_or(SceneGrowthError::NoFile)?;
     {
         let mut fanout = Fanout::new(&s, vec![&mut recorder]);
         run_fused(&s, &mut fanout, || false).map_err(SceneGrowthError::Sink)?;

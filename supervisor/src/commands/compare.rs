@@ -16,8 +16,8 @@ use std::path::{Path, PathBuf};
 pub struct CompareArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Comma-separated methods to compare.
-    #[arg(long, value_delimiter = ',', value_parser = parse_controller,
+    /// Comma-separated methods to compare, of `proposed`, `c1`, `c2`, `c3` and `follow`.
+    #[arg(long, value_name = "METHOD,...", value_delimiter = ',', value_parser = parse_controller,
           default_value = "proposed,c1,c2,c3")]
     pub controllers: Vec<ControllerKind>,
     /// Directory for compare.md, compare.json and the overlay figures (one curve per method).
@@ -33,14 +33,14 @@ pub struct CompareArgs {
 /// `platoon compare`.
 pub fn run(args: CompareArgs) -> Result<(), CliError> {
     let base = args.scenario.resolve()?;
-    crate::agents::refuse_agents(&base, "compare")?;
+    crate::agent_programs::refuse_agents(&base, "compare")?;
     let mut files = vec![
         ("compare.md", Kind::CompareMarkdown),
         ("compare.json", Kind::CompareJson),
     ];
     files.extend(OVERLAY_FIGURES.iter().map(|f| (*f, Kind::Figure)));
     let inputs = args.scenario.inputs();
-    let _claim = match &args.out {
+    let claim = match &args.out {
         Some(dir) => Some(outputs::claim_in_dir(
             "--out", dir, &files, &inputs, args.force,
         )?),
@@ -70,6 +70,9 @@ pub fn run(args: CompareArgs) -> Result<(), CliError> {
     }
     if !args.quiet {
         crate::console::out(&md).map_err(CliError::Stdout)?;
+        for line in claim.iter().flat_map(outputs::Claim::replaced_lines) {
+            note!("platoon compare: {line}");
+        }
     }
     Ok(())
 }

@@ -6,7 +6,7 @@
 use crate::error::{CliError, InspectError};
 use crate::event_line::event_line;
 use crate::look::{status_line, RunIdentity};
-use crate::report::{eq41_table, observer_table};
+use crate::report::{eq41_table, observer_table, settled_line, vehicle_table};
 use clap::Args;
 use platoon_analysis::{MetricsAccumulator, RunMetrics};
 use platoon_model::sink::{NotableEvents, SinkError, StepSink, StepView};
@@ -355,31 +355,20 @@ fn metrics_text(scenario: &Scenario, m: &RunMetrics) -> String {
         [m.e_xy_mae_cm, m.e_xy_rmse_cm],
         [m.e_theta_mae_deg, m.e_theta_rmse_deg],
     );
-    let w = scenario.metrics.disturbance_window;
-    let pw = scenario.metrics.path_departure_window;
-    let _ = writeln!(
-        s,
-        "vehicle  MAE xy[cm] th[deg]  peak in [{}, {}] s: x[cm] y[cm] th[deg]  mesh x   mesh y   path dep. [{}, {}] s / run [cm]",
-        w[0], w[1], pw[0], pw[1]
-    );
-    for v in &m.vehicles {
+    let end_t = m.steps as f64 * scenario.time.dt;
+    if m.steps < scenario.time.steps() {
         let _ = writeln!(
             s,
-            "{:>7}  {:>10.4} {:>7.4}  {:>29.3} {:>5.3} {:>7.3}  {:>7} {:>7}  {:>14.2} / {:.2}",
-            v.id,
-            v.e_xy_mae_cm,
-            v.e_theta_mae_deg,
-            v.peak_e_x_cm,
-            v.peak_e_y_cm,
-            v.peak_e_theta_deg,
-            opt(v.mesh_ratio_x, 3),
-            opt(v.mesh_ratio_y, 3),
-            v.path_departure_cm,
-            v.path_departure_all_cm
+            "ENDED EARLY: {} of {} steps recorded (t = {end_t:.3} of {} s); every metric covers [0, {end_t:.3}] s only",
+            m.steps,
+            scenario.time.steps(),
+            scenario.time.duration
         );
     }
+    settled_line(&mut s, m, end_t);
+    vehicle_table(&mut s, scenario, m, end_t);
     if let Some(o) = &m.observer {
-        observer_table(&mut s, scenario, scenario.controller.kind, o);
+        observer_table(&mut s, scenario, scenario.controller.kind, o, end_t);
     }
     let _ = writeln!(
         s,

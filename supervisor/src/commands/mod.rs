@@ -1,12 +1,12 @@
 //! The `platoon` command line: one module per subcommand, each with its arguments and its
-//! `run`. Its commands, flags and exit statuses are a contract other tools rely on (README,
+//! `run`. Its commands, flags and exit statuses are a contract other tools rely on (docs/cli.md,
 //! "Commands").
 //!
 //! The commands share only what lies below them (the scenario arguments, the error type,
 //! running and measuring a run, the outputs, the tables); none imports another, and `plant`
 //! and `vehicle-agent` share [`child`].
 
-mod agent;
+mod agent_process;
 mod bench;
 mod bench_remote;
 mod child;
@@ -17,14 +17,14 @@ mod inspect;
 mod plant;
 mod plot;
 mod recover;
+mod remote_agent;
 mod run;
 mod schema;
 mod show;
 pub mod sweep;
-mod vehicle_agent;
 
+pub use self::agent_process::main as vehicle_agent_main;
 pub use self::plant::main as plant_main;
-pub use self::vehicle_agent::main as vehicle_agent_main;
 
 use crate::args::ScenarioArgs;
 use crate::error::{exit_status, CliError};
@@ -68,16 +68,16 @@ pub enum Command {
     Plot(plot::PlotArgs),
     /// Drive a vehicle of a run on another host, over Zenoh: `--vehicle I --zenoh-connect
     /// tcp/HOST:PORT` (the run made the vehicle remote with `--remote`).
-    Agent(agent::AgentArgs),
+    Agent(remote_agent::AgentArgs),
     /// (internal) Run the Zenoh bridge of a remote vehicle of a supervised run.
     #[command(name = "__zenoh-bridge", hide = true)]
-    ZenohBridge(agent::BridgeRoleArgs),
+    ZenohBridge(remote_agent::BridgeRoleArgs),
     /// (internal) Run the plant of a supervised run.
     #[command(name = "__plant", hide = true)]
     Plant(plant::PlantRoleArgs),
     /// (internal) Run one vehicle agent of a supervised run.
     #[command(name = "__vehicle-agent", hide = true)]
-    VehicleAgent(vehicle_agent::AgentRoleArgs),
+    VehicleAgent(agent_process::AgentRoleArgs),
 }
 
 /// The whole `platoon` command: parses the arguments, runs the command, prints its error, and
@@ -116,9 +116,9 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Inspect(args) => inspect::run(&args),
         Command::Recover(args) => recover::run(&args),
         Command::Plot(args) => plot::run(&args),
-        Command::Agent(args) => agent::run(&args),
-        Command::ZenohBridge(args) => agent::bridge(&args),
+        Command::Agent(args) => remote_agent::run(&args),
+        Command::ZenohBridge(args) => remote_agent::bridge(&args),
         Command::Plant(args) => plant::run(&args),
-        Command::VehicleAgent(args) => vehicle_agent::run(&args),
+        Command::VehicleAgent(args) => agent_process::run(&args),
     }
 }

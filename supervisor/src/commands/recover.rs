@@ -14,7 +14,8 @@ pub struct RecoverArgs {
     /// The recording to recover (a `.partial` or a truncated file); it is only read.
     #[arg(value_name = "FILE")]
     pub file: PathBuf,
-    /// The finished copy [default: beside FILE, `NAME.recovered.mcap`].
+    /// The finished copy [default: beside FILE, `NAME.recovered.mcap`, or the first free
+    /// `NAME.recovered-1.mcap`, `-2`, ... when that is taken].
     #[arg(long, value_name = "FIXED.mcap")]
     pub out: Option<PathBuf>,
     /// Replace an existing output file (never the input).
@@ -25,10 +26,16 @@ pub struct RecoverArgs {
 /// `platoon recover FILE [--out FIXED.mcap] [--force]`.
 pub fn run(args: &RecoverArgs) -> Result<(), CliError> {
     let data = read_file(&args.file).map_err(RecoverCommandError::from)?;
-    let output = args
-        .out
-        .clone()
-        .unwrap_or_else(|| default_output(&args.file));
+    // the default name never replaces an earlier file: `NAME.recovered-1.mcap` and on
+    let output = args.out.clone().unwrap_or_else(|| {
+        let d = default_output(&args.file);
+        let stem = d
+            .file_stem()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .into_owned();
+        outputs::first_free(d.parent().unwrap_or(Path::new("")), &stem, "mcap")
+    });
     let option = if args.out.is_some() {
         "--out"
     } else {

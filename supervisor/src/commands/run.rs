@@ -11,7 +11,7 @@ use crate::outputs::{self, Kind, Output};
 use crate::runtime::{run_processes, Pacing, ProcessRun};
 use clap::Args;
 use platoon_model::{EventDetail, Scenario};
-use platoon_recording::{Recorder, Split, TopicSelection};
+use platoon_recording::{Recorder, RecordingPlan, Split, TopicSelection};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -125,8 +125,8 @@ fn parse_split_duration(v: &str) -> Result<f64, String> {
 /// `platoon run`.
 pub fn run(args: RunArgs) -> Result<(), CliError> {
     let mut scenario = args.scenario.resolve()?;
-    crate::agents::add_agent_args(&mut scenario, &args.agent, args.mode)?;
-    crate::agents::add_remote_args(
+    crate::agent_programs::add_agent_args(&mut scenario, &args.agent, args.mode)?;
+    crate::agent_programs::add_remote_args(
         &mut scenario,
         &args.remote,
         args.zenoh_listen.as_deref(),
@@ -143,27 +143,24 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         max_duration_s: args.split_duration,
     };
     let outs = run_outputs(&args, &scenario)?;
-    let _claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
-    let record = outs
-        .iter()
-        .find(|o| o.kind == Kind::Recording)
-        .map(|o| o.path.clone());
+    let claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
+    let recording = RecordingPlan {
+        path: outs
+            .iter()
+            .find(|o| o.kind == Kind::Recording)
+            .map(|o| o.path.clone()),
+        selection,
+        split,
+    };
     crate::signals::install_stop_handlers();
     let rate = args.live_rate.unwrap_or(LiveRate::Hz(DEFAULT_RATE_HZ));
     let live = start_live(args.live.as_deref(), rate)?;
     if !args.quiet {
-        announce(&args, &scenario, record.as_deref());
+        announce(&args, &scenario, recording.path.as_deref());
     }
     let text = scenario_text(&args.scenario, &scenario);
     let (report, interrupted) = match args.mode {
-        Mode::Fused => run_fused_mode(
-            &scenario,
-            record.as_deref(),
-            &text,
-            live.as_ref(),
-            &selection,
-            split,
-        )?,
+        Mode::Fused => run_fused_mode(&scenario, &recording, &text, live.as_ref())?,
         Mode::Lockstep | Mode::Realtime => {
             let run = ProcessRun {
                 pacing: if args.mode == Mode::Lockstep {
@@ -171,14 +168,12 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
                 } else {
                     Pacing::Realtime
                 },
-                record,
+                recording,
                 scenario_text: text,
                 progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
                 echo_logs: false,
                 floor: false,
                 live,
-                selection,
-                split,
             };
             let out = run_processes(&scenario, &run)?;
             let interrupted = out.interrupted;
@@ -186,6 +181,11 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
         }
     };
     print_report(&args, &scenario, &report)?;
+    if !args.quiet {
+        for line in claim.replaced_lines() {
+            note!("platoon: {line}");
+        }
+    }
     check_outcome(&args, &report, interrupted)
 }
 
@@ -243,27 +243,16 @@ fn scenario_text(args: &ScenarioArgs, resolved: &Scenario) -> String {
         .unwrap_or_else(|| resolved.to_toml())
 }
 
-/// `--mode fused`: the run in this process, recorded to `record` and served to `live`; the
-/// report and the stop signal that cut it short.
+/// `--mode fused`: the run in this process, recorded as `recording` plans and served to
+/// `live`; the report and the stop signal that cut it short.
 fn run_fused_mode(
     scenario: &Scenario,
-    record: Option<&Path>,
+    recording: &RecordingPlan,
     text: &str,
     live: Option<&Arc<LiveServer>>,
-    selection: &TopicSelection,
-    split: Split,
 ) -> Result<(MetricsReport, Option<i32>), CliError> {
-    let mut recorder = match record {
-        Some(p) => Some(Recorder::create(p, scenario, text, Mode::Fused.name())?),
-        None => live.map(|_| Recorder::without_file(scenario, Mode::Fused.name())),
-    };
-    if let Some(r) = recorder.as_mut() {
-        r.select(selection)?;
-        r.split(split)?;
-    }
-    if let (Some(r), Some(l)) = (recorder.as_mut(), live) {
-        r.add_tap(l.tap());
-    }
+    let tap = live.map(|l| l.tap());
+    let recorder = recording.open(scenario, text, Mode::Fused.name(), tap)?;
     let report = run_fused_recorded(scenario, recorder, || {
         crate::signals::stop_signal().is_some()
     })?;

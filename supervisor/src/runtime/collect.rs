@@ -305,26 +305,10 @@ fn open_ports(scenario: &Scenario, ns: &RunNamespace) -> Result<(Node<Ipc>, Port
 /// The recorder of the run: to its file, or without one for the live view alone (which it
 /// taps); none when the run neither records nor serves.
 fn open_recorder(scenario: &Scenario, run: &ProcessRun) -> Result<Option<Recorder>, RuntimeError> {
-    let mut recorder = match &run.record {
-        Some(path) => Some(Recorder::create(
-            path,
-            scenario,
-            &run.scenario_text,
-            run.pacing.name(),
-        )?),
-        None => run
-            .live
-            .as_ref()
-            .map(|_| Recorder::without_file(scenario, run.pacing.name())),
-    };
-    if let Some(r) = recorder.as_mut() {
-        r.select(&run.selection)?;
-        r.split(run.split)?;
-    }
-    if let (Some(r), Some(live)) = (recorder.as_mut(), &run.live) {
-        r.add_tap(live.tap());
-    }
-    Ok(recorder)
+    let tap = run.live.as_ref().map(|live| live.tap());
+    Ok(run
+        .recording
+        .open(scenario, &run.scenario_text, run.pacing.name(), tap)?)
 }
 
 struct Collector<'a> {

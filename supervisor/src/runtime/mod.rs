@@ -34,7 +34,6 @@ use platoon_ipc::IpcError;
 use platoon_model::sink::SinkError;
 use platoon_model::{EndReason, Event, ExitCause};
 use platoon_recording::{RecordError, RecordSummary};
-use std::path::PathBuf;
 
 /// How the plant paces a process run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -56,8 +55,8 @@ impl Pacing {
 #[derive(Clone)]
 pub struct ProcessRun {
     pub pacing: Pacing,
-    /// Record to this MCAP file; `None` with `--no-record`.
-    pub record: Option<PathBuf>,
+    /// What the run records and where (no file with `--no-record`).
+    pub recording: platoon_recording::RecordingPlan,
     /// The scenario file's text (attached to the recording), or the resolved TOML.
     pub scenario_text: String,
     pub progress: bool,
@@ -67,10 +66,6 @@ pub struct ProcessRun {
     pub floor: bool,
     /// Serve the run live (the recorder's steps go to it too).
     pub live: Option<std::sync::Arc<crate::live::LiveServer>>,
-    /// What the recording keeps (`--topics`, `--exclude`, `--every`; checked).
-    pub selection: platoon_recording::TopicSelection,
-    /// When the recording starts a new file (`--split-size`, `--split-duration`).
-    pub split: platoon_recording::Split,
 }
 
 /// Published and recorded samples of one stream.

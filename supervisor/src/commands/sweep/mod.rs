@@ -49,8 +49,9 @@ pub struct SweepArgs {
     /// `noise=on,off` and `disturbances=on,off` switch every noise / disturbance off or leave it.
     #[arg(long = "vary", value_name = "KEY=VALUES")]
     pub vary: Vec<String>,
-    /// Comma-separated methods [default: the scenario's].
-    #[arg(long, value_delimiter = ',', value_parser = parse_controller,
+    /// Comma-separated methods, of `proposed`, `c1`, `c2`, `c3` and `follow` [default: the
+    /// scenario's].
+    #[arg(long, value_name = "METHOD,...", value_delimiter = ',', value_parser = parse_controller,
           conflicts_with = "controller")]
     pub controllers: Vec<ControllerKind>,
     /// Seeds `A..B` (both included) or one seed [default: the scenario's].
@@ -288,7 +289,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         }));
     }
     let base = args.scenario.resolve()?;
-    crate::agents::refuse_agents(&base, "sweep")?;
+    crate::agent_programs::refuse_agents(&base, "sweep")?;
     let jobs = build_grid(&args.scenario, &varies, &args.controllers, seeds.as_deref())?;
     let keys: Vec<String> = varies.iter().map(|v| v.key.clone()).collect();
     if args.list {
@@ -299,7 +300,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         .out
         .as_deref()
         .expect("clap requires --out without --list");
-    let _claim = claim_out("--out", out_dir, &args.scenario.inputs(), args.force)?;
+    let claim = claim_out("--out", out_dir, &args.scenario.inputs(), args.force)?;
     crate::signals::install_stop_handlers();
     let selected: Vec<(usize, &Job)> = jobs
         .iter()
@@ -352,6 +353,9 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
             out_dir.display()
         );
         crate::console::out(&summary).map_err(CliError::Stdout)?;
+        for line in claim.replaced_lines() {
+            note!("platoon sweep: {line}");
+        }
     }
     Ok(())
 }

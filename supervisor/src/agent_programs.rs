@@ -52,7 +52,7 @@ pub enum AgentSpecError {
 /// elsewhere a backslash escapes the next character.
 ///
 /// ```
-/// use platoon::agents::split_command;
+/// use platoon::agent_programs::split_command;
 /// assert_eq!(
 ///     split_command(r#"python3 "my agent.py" --gain='0.5 1' a\ b"#).unwrap(),
 ///     ["python3", "my agent.py", "--gain=0.5 1", "a b"]

@@ -1,5 +1,5 @@
 //! `platoon agent --vehicle I --zenoh-connect tcp/HOST:PORT`: vehicle I's agent on another
-//! host, joining a run whose bridge listens there (README, "A vehicle on another host"); and
+//! host, joining a run whose bridge listens there (docs/remote.md, "A vehicle on another host"); and
 //! the hidden `__zenoh-bridge` role, the bridge on the platoon's host.
 
 use super::child::init_child_logging;
