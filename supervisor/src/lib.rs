@@ -21,7 +21,6 @@ mod event_line;
 mod fused;
 mod live;
 mod live_client;
-mod look;
 mod measure;
 pub mod outputs;
 mod report;

@@ -12,11 +12,8 @@ mod bench_remote;
 mod child;
 mod clean;
 mod compare;
-mod info;
-mod inspect;
 mod plant;
-mod plot;
-mod recover;
+mod recording;
 mod remote_agent;
 mod run;
 mod schema;
@@ -59,13 +56,13 @@ pub enum Command {
     /// write one row per run (CSV, JSON), a summary over the seeds and a plot per metric.
     Sweep(sweep::SweepArgs),
     /// Sum up a recording: duration, steps, channels, compression, metadata, the run's identity.
-    Info(info::InfoArgs),
+    Info(recording::info::InfoArgs),
     /// Tell a recorded run's story: identity, events in step order, metrics recomputed.
-    Inspect(inspect::InspectArgs),
+    Inspect(recording::inspect::InspectArgs),
     /// Write what is intact of a truncated recording as a finished, indexed copy.
-    Recover(recover::RecoverArgs),
+    Recover(recording::recover::RecoverArgs),
     /// Draw the paper's figures of a recorded run as PNG files.
-    Plot(plot::PlotArgs),
+    Plot(recording::plot::PlotArgs),
     /// Drive a vehicle of a run on another host, over Zenoh: `--vehicle I --zenoh-connect
     /// tcp/HOST:PORT` (the run made the vehicle remote with `--remote`).
     Agent(remote_agent::AgentArgs),
@@ -112,10 +109,10 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Clean => clean::run(),
         Command::Bench(args) => bench::run(args),
         Command::Sweep(args) => sweep::run(args),
-        Command::Info(args) => info::run(&args),
-        Command::Inspect(args) => inspect::run(&args),
-        Command::Recover(args) => recover::run(&args),
-        Command::Plot(args) => plot::run(&args),
+        Command::Info(args) => recording::info::run(&args),
+        Command::Inspect(args) => recording::inspect::run(&args),
+        Command::Recover(args) => recording::recover::run(&args),
+        Command::Plot(args) => recording::plot::run(&args),
         Command::Agent(args) => remote_agent::run(&args),
         Command::ZenohBridge(args) => remote_agent::bridge(&args),
         Command::Plant(args) => plant::run(&args),

@@ -2,8 +2,8 @@
 //! [--format png|svg|pdf] [--csv]`: the paper's figures of a recorded run, and beside each
 //! figure (with `--csv`) a CSV of exactly what it draws.
 
+use super::look::warn_damaged;
 use crate::error::{CliError, InspectError, PlotCommandError};
-use crate::look::warn_damaged;
 use crate::outputs::{self, Kind};
 use clap::Args;
 use platoon_analysis::{plot_run_with, run_outputs, Format, PlotOptions, RunSeries};

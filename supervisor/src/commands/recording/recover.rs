@@ -1,8 +1,8 @@
 //! `platoon recover FILE [--out FIXED.mcap] [--force]`: what is intact of a truncated
 //! recording, written as a finished, indexed copy; the input is only read, never an output.
 
+use super::look::bytes;
 use crate::error::{CliError, RecoverCommandError};
-use crate::look::bytes;
 use crate::outputs::{self, Kind, Output};
 use clap::Args;
 use platoon_recording::{default_output, read_file, recover, Recovery};

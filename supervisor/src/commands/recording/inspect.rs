@@ -3,9 +3,9 @@
 //! truncated file is told up to its break, said so and exits 1; a file that cannot be read or
 //! is no platoon recording exits 2.
 
+use super::look::{status_line, RunIdentity};
 use crate::error::{CliError, InspectError};
 use crate::event_line::event_line;
-use crate::look::{status_line, RunIdentity};
 use crate::report::{eq41_table, observer_table, settled_line, vehicle_table};
 use clap::Args;
 use platoon_analysis::{MetricsAccumulator, RunMetrics};

@@ -2,8 +2,8 @@
 //! compression, metadata, the run's identity), as far as the file is intact. A truncated file
 //! is summed up to its break, said so and exits 1; a file that cannot be read exits 2.
 
+use super::look::{bytes, status_line, RunIdentity};
 use crate::error::{CliError, InfoError};
-use crate::look::{bytes, status_line, RunIdentity};
 use clap::Args;
 use platoon_recording::{identity, read_recording, FileInfo, Identity, ReplayError};
 use serde::Serialize;
