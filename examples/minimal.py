@@ -5,6 +5,7 @@ The package sends the beacon: own speed, this omega with odometry noise, and the
 """
 
 import math
+from typing import Optional
 
 import platoon_agent as pa
 from platoon_agent.geometry import Arc
@@ -13,7 +14,9 @@ ENV = pa.env()
 arc = Arc(ENV.look_ahead, ENV.controller["curvature_tau"], ENV.dt)
 
 
-def step(sensor, predecessor, rear):
+def step(
+    sensor: pa.SensorSample, predecessor: Optional[pa.Beacon], rear: Optional[pa.Beacon]
+) -> pa.Control:
     v_r = predecessor.v if predecessor else sensor.v  # its beacon, else my own speed
     w_r = predecessor.omega if predecessor else 0.0
     alpha, alpha_dot = arc.update(v_r, w_r)  # (2), from the predecessor's path curvature

@@ -70,6 +70,19 @@ impl Scalar {
             Scalar::F64 => "ctypes.c_double",
         }
     }
+
+    /// The generated Python's name of its bounds (`_U8`, ..., `_F64`: the values a field of it
+    /// takes, both bounds excluded) and the Python type of its values.
+    fn python(self) -> (&'static str, &'static str) {
+        match self {
+            Scalar::U8 => ("_U8", "int"),
+            Scalar::U16 => ("_U16", "int"),
+            Scalar::U32 => ("_U32", "int"),
+            Scalar::I32 => ("_I32", "int"),
+            Scalar::U64 => ("_U64", "int"),
+            Scalar::F64 => ("_F64", "float"),
+        }
+    }
 }
 
 /// The wire type of a field.
@@ -301,16 +314,161 @@ pub fn c_header() -> String {
     h
 }
 
+/// The Python base class of the payloads (`_Payload`) and what it needs: a field is set by its
+/// name only (a constructor's keyword, an assignment), to a value in its range (a float must be
+/// finite); anything else raises at once, naming the field.
+const PYTHON_PAYLOAD_BASE: &str = r#"#: The values a scalar field takes: (lower, upper), both excluded (a float must be finite).
+_F64 = (-float("inf"), float("inf"))
+_U8 = (-1, 1 << 8)
+_U16 = (-1, 1 << 16)
+_U32 = (-1, 1 << 32)
+_I32 = (-(1 << 31) - 1, 1 << 31)
+_U64 = (-1, 1 << 64)
+_set = ctypes.Structure.__setattr__
+
+
+class _Payload(ctypes.Structure):
+    """The base of the payloads: a field is set by its name only, in the constructor (by
+    keyword, or by position in the order of `_public_`) or by an assignment, to a value in its
+    range. A name that is not a field (a typo, a reserved `_` field) raises `TypeError` in the
+    constructor and `AttributeError` in an assignment; a float that is not finite, an integer
+    out of its field's range or an array of another length raises `ValueError`; each names the
+    field. A payload read from memory (`from_buffer_copy`, a sample) is not checked."""
+
+    #: The fields a user sets, in order (no reserved `_` field).
+    _public_: ClassVar[tuple[str, ...]] = ()
+    #: The bounds of each scalar field (both excluded).
+    _ranges_: ClassVar[dict[str, tuple[float, float]]] = {}
+    #: The bounds of the elements and the length of each array field.
+    _arrays_: ClassVar[dict[str, tuple[float, float, int]]] = {}
+    #: The fields that hold another payload (ctypes checks its type).
+    _structs_: ClassVar[frozenset[str]] = frozenset()
+
+    if not TYPE_CHECKING:  # each payload declares its constructor's signature for a checker
+
+        def __init__(self, *values, **fields):
+            if values:
+                public = self._public_
+                if len(values) > len(public) or not fields.keys().isdisjoint(public[: len(values)]):
+                    _positional(self, values, fields)  # raises
+                fields = dict(zip(public, values), **fields) if fields else dict(zip(public, values))
+            ranges = self._ranges_
+            for name, value in fields.items():
+                r = ranges.get(name)
+                if r is not None:
+                    try:
+                        ok = r[0] < value < r[1]
+                    except TypeError:
+                        ok = False
+                    if not ok:
+                        raise _bad_value(f"{type(self).__name__}.{name}", r, value)
+                elif name in self._arrays_:
+                    value = _array(self, name, value)
+                elif name not in self._structs_:
+                    raise TypeError(_no_field(self, name))
+                try:
+                    _set(self, name, value)
+                except TypeError as err:
+                    raise TypeError(f"{type(self).__name__}.{name}: {err}") from None
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        r = self._ranges_.get(name)
+        if r is not None:
+            try:
+                ok = r[0] < value < r[1]
+            except TypeError:
+                ok = False
+            if not ok:
+                raise _bad_value(f"{type(self).__name__}.{name}", r, value)
+        elif name in self._arrays_:
+            value = _array(self, name, value)
+        elif name not in self._structs_:
+            raise AttributeError(_no_field(self, name))
+        try:
+            _set(self, name, value)
+        except TypeError as err:
+            raise TypeError(f"{type(self).__name__}.{name}: {err}") from None
+
+
+def _positional(p: _Payload, values: tuple[Any, ...], fields: dict[str, Any]) -> None:
+    """Why a constructor's positional values (the fields of `_public_` in order) are wrong."""
+    name, public = type(p).__name__, p._public_
+    if len(values) > len(public):
+        raise TypeError(
+            f"{name} takes at most {len(public)} positional values ({', '.join(public)}), "
+            f"got {len(values)}"
+        )
+    for field in public[: len(values)]:
+        if field in fields:
+            raise TypeError(f"{name} got field {field!r} twice")
+
+
+def _no_field(p: _Payload, name: str) -> str:
+    """What is wrong with setting `name`, which is not a field a user sets."""
+    cls = type(p)
+    fields = ", ".join(cls._public_)
+    if any(f[0] == name for f in cls._fields_):
+        return f"{cls.__name__}.{name} is reserved (fields: {fields})"
+    import difflib
+
+    text = f"{cls.__name__} has no field {name!r} (fields: {fields})"
+    close = difflib.get_close_matches(name, cls._public_, n=1)
+    return f"{text}; did you mean {close[0]!r}?" if close else text
+
+
+def _bad_value(field: str, bounds: tuple[float, float], value: Any) -> Exception:
+    """The error of a value out of `bounds` (or not a number) for `field`."""
+    try:
+        bounds[0] < value
+    except TypeError:
+        return TypeError(f"{field} must be a number, not {type(value).__name__}")
+    if bounds == _F64:
+        return ValueError(f"{field} is not finite: {value!r}")
+    low, high = int(bounds[0]) + 1, int(bounds[1]) - 1
+    return ValueError(f"{field} is out of range {low}..={high}: {value!r}")
+
+
+def _array(p: _Payload, name: str, value: Any) -> tuple[Any, ...]:
+    """The values of array field `name`, checked: as many as it holds, each in its range."""
+    low, high, n = p._arrays_[name]
+    field = f"{type(p).__name__}.{name}"
+    try:
+        values = tuple(value)
+    except TypeError:
+        raise TypeError(f"{field} takes {n} numbers, not {type(value).__name__}") from None
+    if len(values) != n:
+        raise ValueError(f"{field} takes {n} values, got {len(values)}")
+    for i, x in enumerate(values):
+        try:
+            ok = low < x < high
+        except TypeError:
+            ok = False
+        if not ok:
+            raise _bad_value(f"{field}[{i}]", (low, high), x)
+    return values
+"#;
+
 /// The Python `ctypes` definitions of the payloads, for PyPI `iceoryx2` (a payload class with a
 /// static `type_name()`), with the sizes and offsets the module checks when it is imported.
+/// Each is a `_Payload` ([`PYTHON_PAYLOAD_BASE`]: set by field names only, to values in range)
+/// and declares its fields and constructor for a type checker (`mypy --strict`).
 pub fn python_ctypes() -> String {
     let mut p = banner("#");
-    p.push_str("\"\"\"The agent protocol's payloads as ctypes structures (generated).\"\"\"\n\nfrom __future__ import annotations\n\nimport ctypes\n\n");
+    p.push_str(
+        "\"\"\"The agent protocol's payloads as ctypes structures (generated).\n\n\
+         A payload is built and changed by its field names only: a name that is not one of its\n\
+         fields (a typo, a reserved `_` field), a float that is not finite, an integer out of its\n\
+         field's range or an array of another length raises at once, naming the field\n\
+         (`Control(omga=1.0)`: `TypeError: Control has no field 'omga' ...`).\n\"\"\"\n\n\
+         from __future__ import annotations\n\nimport ctypes\n\
+         from typing import TYPE_CHECKING, Any, ClassVar, Iterable\n\n",
+    );
     let _ = writeln!(p, "PROTOCOL_VERSION = {PROTOCOL_VERSION}\n");
+    p.push_str(PYTHON_PAYLOAD_BASE);
     let mut names = Vec::new();
     for l in agent_layouts() {
         names.push(l.name);
-        let _ = writeln!(p, "\nclass {}(ctypes.Structure):", l.name);
+        let _ = writeln!(p, "\n\nclass {}(_Payload):", l.name);
         let _ = writeln!(p, "    \"\"\"`{}`, {} bytes.\"\"\"\n", l.type_name, l.size);
         p.push_str("    _fields_ = [\n");
         for f in &l.fields {
@@ -321,9 +479,58 @@ pub fn python_ctypes() -> String {
             };
             let _ = writeln!(p, "        (\"{}\", {ty}),", f.name);
         }
-        p.push_str("    ]\n\n    @staticmethod\n    def type_name() -> str:\n");
-        let _ = writeln!(p, "        return \"{}\"\n", l.type_name);
+        p.push_str("    ]\n");
+        // the fields a user sets, with their bounds, their types and the constructor's
+        // parameters (the reserved `_` fields are none of them)
+        let public: Vec<&Field> = l
+            .fields
+            .iter()
+            .filter(|f| !f.name.starts_with('_'))
+            .collect();
+        let (mut ranges, mut arrays, mut structs) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut annotations, mut params) = (String::new(), String::new());
+        for f in &public {
+            let (ty, param) = match f.wire {
+                WireType::Scalar(s) => {
+                    ranges.push(format!("\"{}\": {}", f.name, s.python().0));
+                    (s.python().1.to_string(), s.python().1.to_string())
+                }
+                WireType::Array(s, n) => {
+                    let (bounds, py) = s.python();
+                    arrays.push(format!("\"{}\": (*{bounds}, {n})", f.name));
+                    (
+                        format!("ctypes.Array[{}]", s.ctypes()),
+                        format!("Iterable[{py}]"),
+                    )
+                }
+                WireType::Struct(t) => {
+                    structs.push(format!("\"{}\"", f.name));
+                    (t.to_string(), t.to_string())
+                }
+            };
+            let _ = writeln!(annotations, "    {}: {ty}", f.name);
+            let _ = writeln!(params, "            {}: {param} = ...,", f.name);
+        }
+        let quoted: Vec<String> = public.iter().map(|f| format!("\"{}\"", f.name)).collect();
+        let comma = if quoted.len() == 1 { "," } else { "" };
+        let _ = writeln!(p, "    _public_ = ({}{comma})", quoted.join(", "));
+        if !ranges.is_empty() {
+            let _ = writeln!(p, "    _ranges_ = {{{}}}", ranges.join(", "));
+        }
+        if !arrays.is_empty() {
+            let _ = writeln!(p, "    _arrays_ = {{{}}}", arrays.join(", "));
+        }
+        if !structs.is_empty() {
+            let _ = writeln!(p, "    _structs_ = frozenset({{{}}})", structs.join(", "));
+        }
+        let _ = write!(
+            p,
+            "\n{annotations}\n    if TYPE_CHECKING:\n\n        def __init__(\n            self,\n{params}        ) -> None: ...\n"
+        );
+        p.push_str("\n    @staticmethod\n    def type_name() -> str:\n");
+        let _ = writeln!(p, "        return \"{}\"", l.type_name);
     }
+    p.push('\n');
     p.push_str(
         "\n# (size, alignment, {field: offset}) of each payload, as the Rust types have them.\n",
     );

@@ -336,7 +336,7 @@ class _Ports:
     """The node and one port per service (section 3)."""
 
     def __init__(self, e: Env, record: bool, rear: bool, check: Callable[[], None]) -> None:
-        import iceoryx2 as iox2
+        import iceoryx2 as iox2  # type: ignore[import-untyped, import-not-found, unused-ignore]
 
         self.iox2 = iox2
         iox2.set_log_level_from_env_or(iox2.LogLevel.Warn)
