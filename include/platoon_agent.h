@@ -1,6 +1,7 @@
 // @generated from the Rust types by platoon-model's `layout` module: do not edit.
 // Regenerate with `PLATOON_REGENERATE=1 cargo test -p platoon-model layouts`.
 // The agent protocol, version 1: docs/AGENT-PROTOCOL.md.
+// A vehicle's step with it: examples/c/step.c (cc -std=c11 -Wall -Wextra -Werror).
 #ifndef PLATOON_AGENT_H
 #define PLATOON_AGENT_H
 

@@ -88,6 +88,70 @@ fn the_python_unit_tests_pass() {
     assert!(text.contains("\nOK"), "{text}");
 }
 
+/// A Python with `python/requirements-dev.txt` (mypy and its dependencies, pinned): a virtual
+/// environment of its own under the target directory, made once (`pinned_venv`'s stamp).
+fn python_with_mypy() -> PathBuf {
+    static PYTHON: OnceLock<PathBuf> = OnceLock::new();
+    PYTHON
+        .get_or_init(|| {
+            let requirements = Path::new(REPO).join("python/requirements-dev.txt");
+            pinned_venv("platoon-mypy-venv", &requirements, |_| true).0
+        })
+        .clone()
+}
+
+/// `mypy --strict` (no configuration file) on `paths`, from the repository, with the package
+/// importable: its output and whether it passed.
+fn mypy_strict(paths: &[PathBuf]) -> (bool, String) {
+    let o = Command::new(python_with_mypy())
+        .args(["-m", "mypy", "--strict", "--config-file=", "--cache-dir"])
+        .arg(Path::new(env!("CARGO_TARGET_TMPDIR")).join("platoon-mypy-cache"))
+        .args(paths)
+        .current_dir(REPO)
+        .env("MYPYPATH", Path::new(REPO).join("python"))
+        .env("PYTHONDONTWRITEBYTECODE", "1")
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    (o.status.success(), text)
+}
+
+#[test]
+fn mypy_strict_passes_on_the_python_examples_and_the_package_and_catches_a_misspelled_field() {
+    // every Python example, as a user's checker sees it, and the package
+    let mut paths: Vec<PathBuf> = std::fs::read_dir(Path::new(REPO).join("examples"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "py"))
+        .collect();
+    paths.sort();
+    assert!(paths.len() >= 3, "{paths:?}");
+    paths.push(Path::new(REPO).join("python/platoon_agent"));
+    let (passed, text) = mypy_strict(&paths);
+    assert!(passed, "mypy --strict failed:\n{text}");
+    assert!(text.contains("Success: no issues found"), "{text}");
+    // the generated payload classes declare their constructors: a typo is a checker's error
+    let dir = TempDir::new("mypy-typo");
+    let typo = dir.path("typo.py");
+    std::fs::write(
+        &typo,
+        "import platoon_agent as pa\n\nc = pa.Control(u=1.0, omga=2.0)\n",
+    )
+    .unwrap();
+    let (passed, text) = mypy_strict(&[typo]);
+    assert!(!passed, "{text}");
+    assert!(
+        text.contains("Unexpected keyword argument \"omga\" for \"Control\""),
+        "{text}"
+    );
+}
+
 /// The `--agent` argument that makes vehicle 3 the Python example `name`.
 fn python_vehicle(name: &str) -> String {
     format!(

@@ -271,6 +271,9 @@ fn banner(comment: &str) -> String {
 /// by `_Static_assert` when it is compiled, and the type names and protocol version as macros.
 pub fn c_header() -> String {
     let mut h = banner("//");
+    h.push_str(
+        "// A vehicle's step with it: examples/c/step.c (cc -std=c11 -Wall -Wextra -Werror).\n",
+    );
     h.push_str("#ifndef PLATOON_AGENT_H\n#define PLATOON_AGENT_H\n\n#include <stddef.h>\n#include <stdint.h>\n\n");
     let _ = writeln!(h, "#define PLATOON_PROTOCOL_VERSION {PROTOCOL_VERSION}\n");
     for l in agent_layouts() {
@@ -704,6 +707,58 @@ mod tests {
             .output()
             .unwrap();
         assert_eq!(String::from_utf8_lossy(&run.stdout), listing(false));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn the_c_usage_example_compiles_with_every_warning_an_error_and_a_misspelled_field_does_not() {
+        // examples/c/step.c with the generated header: a step's Control and Beacon from its
+        // SensorSample, and a non-finite command caught where it is made
+        let dir = scratch("c-example");
+        std::fs::write(dir.join("platoon_agent.h"), c_header()).unwrap();
+        let example = std::path::PathBuf::from(format!(
+            "{}/../examples/c/step.c",
+            env!("CARGO_MANIFEST_DIR")
+        ));
+        let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+        let compile = |source: &std::path::Path, program: &str| {
+            std::process::Command::new(&cc)
+                .args(["-std=c11", "-Wall", "-Wextra", "-Werror", "-I"])
+                .arg(&dir)
+                .arg(source)
+                .arg("-o")
+                .arg(dir.join(program))
+                .arg("-lm")
+                .output()
+                .unwrap_or_else(|e| panic!("cannot run the C compiler `{cc}` (set CC): {e}"))
+        };
+        let out = compile(&example, "step");
+        assert!(
+            out.status.success(),
+            "{cc} refused examples/c/step.c: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let run = std::process::Command::new(dir.join("step"))
+            .output()
+            .unwrap();
+        assert!(run.status.success(), "{run:?}");
+        assert_eq!(
+            String::from_utf8_lossy(&run.stdout),
+            "platoon.Control.v1 step 7 vehicle 3 u 1.000 omega 0.050\n\
+             platoon.Beacon.v1 step 7 vehicle 3 v 1.000 e_x 0.500\n"
+        );
+        assert_eq!(
+            String::from_utf8_lossy(&run.stderr),
+            "vehicle 3, step 8: Control.u is not finite\n"
+        );
+        // a misspelled field is a compile error that names it
+        let text = std::fs::read_to_string(&example).unwrap();
+        let typo = text.replacen(".omega = 1.5", ".omga = 1.5", 1);
+        assert_ne!(typo, text);
+        std::fs::write(dir.join("typo.c"), typo).unwrap();
+        let out = compile(&dir.join("typo.c"), "typo");
+        assert!(!out.status.success());
+        assert!(String::from_utf8_lossy(&out.stderr).contains("omga"));
         let _ = std::fs::remove_dir_all(&dir);
     }
 

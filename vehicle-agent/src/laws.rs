@@ -115,10 +115,53 @@ pub struct FollowerStep {
 }
 
 /// What a law commands: the inputs of (1) and its internals for telemetry.
+///
+/// Make one with [`Command::new`], which refuses a value that is not finite and names it (a
+/// NaN or an infinity would reach the plant and end the run far from where it was made). The
+/// fields stay public for the laws that take a command apart; a law of your own that builds
+/// `Command { u, omega }` itself is run as it is, and the follower says once on stderr when it
+/// returns a value that is not finite.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Command {
+    /// The acceleration input u of (1) [m/s^2].
     pub u: f64,
+    /// The angular velocity omega of (1) [rad/s].
     pub omega: f64,
+}
+
+/// A [`Command`] field that is not finite, with its value.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum NonFiniteCommand {
+    #[error("Command.u is not finite: {0}")]
+    U(f64),
+    #[error("Command.omega is not finite: {0}")]
+    Omega(f64),
+}
+
+impl Command {
+    /// The command of `u` and `omega`, both finite; else the first that is not.
+    ///
+    /// ```
+    /// use vehicle_agent::{Command, NonFiniteCommand};
+    /// assert_eq!(Command::new(0.5, -0.1), Ok(Command { u: 0.5, omega: -0.1 }));
+    /// let e = Command::new(0.5, f64::NAN).unwrap_err();
+    /// assert!(matches!(e, NonFiniteCommand::Omega(_)));
+    /// assert_eq!(e.to_string(), "Command.omega is not finite: NaN");
+    /// ```
+    pub fn new(u: f64, omega: f64) -> Result<Command, NonFiniteCommand> {
+        if !u.is_finite() {
+            Err(NonFiniteCommand::U(u))
+        } else if !omega.is_finite() {
+            Err(NonFiniteCommand::Omega(omega))
+        } else {
+            Ok(Command { u, omega })
+        }
+    }
+
+    /// This command if both its fields are finite ([`Command::new`] of them).
+    pub fn checked(self) -> Result<Command, NonFiniteCommand> {
+        Command::new(self.u, self.omega)
+    }
 }
 
 /// A follower's platoon control law. One implementation per method of the paper.
@@ -356,6 +399,39 @@ mod equation_tests;
 mod tests {
     use super::*;
     use platoon_model::geometry::{relative_errors, target_posture, Posture};
+
+    #[test]
+    fn a_command_is_made_of_finite_values_only_and_the_error_names_the_field() {
+        assert_eq!(
+            Command::new(1.5, -0.25),
+            Ok(Command {
+                u: 1.5,
+                omega: -0.25
+            })
+        );
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let e = Command::new(bad, 0.0).unwrap_err();
+            assert!(matches!(e, NonFiniteCommand::U(_)), "{e:?}");
+            assert!(
+                e.to_string().starts_with("Command.u is not finite: "),
+                "{e}"
+            );
+            let e = Command::new(0.0, bad).unwrap_err();
+            assert!(matches!(e, NonFiniteCommand::Omega(_)), "{e:?}");
+            assert!(
+                e.to_string().starts_with("Command.omega is not finite: "),
+                "{e}"
+            );
+            assert!(Command { u: 1.0, omega: bad }.checked().is_err());
+        }
+        assert_eq!(
+            Command::new(f64::INFINITY, f64::NAN)
+                .unwrap_err()
+                .to_string(),
+            "Command.u is not finite: inf"
+        );
+        assert!(Command::default().checked().is_ok());
+    }
 
     /// e of (3) for a follower and predecessor moving with constant inputs from given poses,
     /// with an arbitrary smooth alpha(t).

@@ -103,8 +103,8 @@ pub use agent::VehicleAgent;
 pub use follower::FollowerAgent;
 pub use laws::{
     coupled_error, coupling_gain, coupling_matrix, phi, pseudo_variables, robust_decay,
-    robust_term, velocity_input, Command, FollowerStep, LookAheadLaw, Phi, PlatoonController,
-    ProposedLaw, SmcLaw,
+    robust_term, velocity_input, Command, FollowerStep, LookAheadLaw, NonFiniteCommand, Phi,
+    PlatoonController, ProposedLaw, SmcLaw,
 };
 pub use leader::{LeaderAgent, LeaderReference};
 pub use linear_state::FOLLOWER_STATE;

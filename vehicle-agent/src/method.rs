@@ -1,7 +1,9 @@
 //! The method a follower runs ([`Law`]): one of the built-in laws, or a law of the user's own
 //! ([`CustomLaw`]).
 
-use crate::laws::{Command, FollowerStep, LookAheadLaw, PlatoonController, ProposedLaw, SmcLaw};
+use crate::laws::{
+    Command, FollowerStep, LookAheadLaw, NonFiniteCommand, PlatoonController, ProposedLaw, SmcLaw,
+};
 use platoon_model::{ControllerKind, ObserverTelemetry, Scenario};
 
 /// The method a follower runs; each variant implements [`PlatoonController`].
@@ -41,8 +43,27 @@ impl PlatoonController for Law {
             Law::Proposed(l) => l.control(step, telemetry),
             Law::Smc(l) => l.control(step, telemetry),
             Law::LookAhead(l) => l.control(step, telemetry),
-            Law::Custom(l) => l.0.control(step, telemetry),
+            Law::Custom(l) => {
+                let c = l.0.control(step, telemetry);
+                if let Err(e) = c.checked() {
+                    tell_non_finite(step.t, e);
+                }
+                c
+            }
         }
+    }
+}
+
+/// Says on stderr, once per process, that a user's law returned a command that is not finite
+/// (it is applied as it is: the run goes on as the law asked).
+fn tell_non_finite(t: f64, e: NonFiniteCommand) {
+    use std::sync::atomic::{AtomicBool, Ordering};
+    static TOLD: AtomicBool = AtomicBool::new(false);
+    if !TOLD.swap(true, Ordering::Relaxed) {
+        eprintln!(
+            "vehicle_agent: the law's command at t = {t} s: {e} (applied as it is; \
+             `Command::new` refuses it where it is made)"
+        );
     }
 }
 

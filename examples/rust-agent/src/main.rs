@@ -37,14 +37,10 @@ impl SafeLaw {
 impl PlatoonController for SafeLaw {
     fn control(&mut self, step: &FollowerStep, telemetry: &mut ObserverTelemetry) -> Command {
         let c = self.proposed.control(step, telemetry);
-        if c.u.is_finite() && c.omega.is_finite() {
-            c
-        } else {
-            Command {
-                u: -self.brake.min(step.v.max(0.0) / self.h),
-                omega: 0.0,
-            }
-        }
+        // `Command::new` refuses a value that is not finite (`NonFiniteCommand` names it)
+        Command::new(c.u, c.omega)
+            .or_else(|_| Command::new(-self.brake.min(step.v.max(0.0) / self.h), 0.0))
+            .unwrap_or_default()
     }
 }
 
