@@ -52,7 +52,8 @@ typedef struct platoon_Beacon {
     uint64_t step; /* offset 0 */
     uint32_t vehicle; /* offset 8 */
     uint8_t announce; /* offset 12 */
-    uint8_t _reserved[3]; /* offset 13 */
+    uint8_t coupled_law; /* offset 13 */
+    uint8_t _reserved[2]; /* offset 14 */
     double v; /* offset 16 */
     double omega; /* offset 24 */
     double e_x; /* offset 32 */
@@ -64,7 +65,8 @@ _Static_assert(_Alignof(platoon_Beacon) == 8, "platoon_Beacon: aligned to 8");
 _Static_assert(offsetof(platoon_Beacon, step) == 0, "platoon_Beacon.step at 0");
 _Static_assert(offsetof(platoon_Beacon, vehicle) == 8, "platoon_Beacon.vehicle at 8");
 _Static_assert(offsetof(platoon_Beacon, announce) == 12, "platoon_Beacon.announce at 12");
-_Static_assert(offsetof(platoon_Beacon, _reserved) == 13, "platoon_Beacon._reserved at 13");
+_Static_assert(offsetof(platoon_Beacon, coupled_law) == 13, "platoon_Beacon.coupled_law at 13");
+_Static_assert(offsetof(platoon_Beacon, _reserved) == 14, "platoon_Beacon._reserved at 14");
 _Static_assert(offsetof(platoon_Beacon, v) == 16, "platoon_Beacon.v at 16");
 _Static_assert(offsetof(platoon_Beacon, omega) == 24, "platoon_Beacon.omega at 24");
 _Static_assert(offsetof(platoon_Beacon, e_x) == 32, "platoon_Beacon.e_x at 32");

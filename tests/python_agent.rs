@@ -343,3 +343,35 @@ fn a_python_vehicle_without_a_record_drives_the_same_and_is_absent_from_the_reco
         assert_eq!(python[&format!("/vehicle/4/{stream}")].len(), 2000);
     }
 }
+
+#[test]
+fn a_python_proportional_follower_among_proposed_vehicles_holds_for_20_s() {
+    // examples/proportional.py as vehicle 3 of the paper scenario, the others proposed: it does
+    // not declare the coupled law in its beacons, so vehicle 2 acts as the tail towards it
+    // (docs/own-vehicle.md, "Mixed platoons"). When vehicle 2 coupled its errors into (8): 6
+    // collisions from 1.8 s and a divergence at 4.2 s. Measured since: 0 collisions, e_xy MAE
+    // 3.34 cm, smallest gap 0.126 m.
+    let dir = TempDir::new("python-proportional");
+    let json = dir.path("metrics.json");
+    let agent = python_vehicle("proportional");
+    let mut args = vec![
+        "run",
+        "--duration",
+        "20",
+        "--quiet",
+        "--no-record",
+        "--metrics-json",
+        json.to_str().unwrap(),
+        "--agent",
+        &agent,
+    ];
+    args.extend(NO_STEP_TIMEOUT);
+    let o = run(&args);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let m = metrics(&json);
+    assert_eq!(m["end"], "completed", "{m}");
+    assert_eq!(m["collisions"], 0);
+    // the bound is the measured 3.34 cm plus a fifth
+    let mae = m["e_xy_mae_cm"].as_f64().unwrap();
+    assert!(mae < 4.0, "e_xy MAE {mae} cm");
+}

@@ -233,8 +233,9 @@ pub fn agent_layouts() -> Vec<Layout> {
             _reserved: A(U8, 2), predecessor: St("RelativePose"), v: S(F64), omega: S(F64),
         ]),
         layout!(Beacon, [
-            step: S(U64), vehicle: S(U32), announce: S(U8), _reserved: A(U8, 3),
-            v: S(F64), omega: S(F64), e_x: S(F64), e_y: S(F64), e_theta: S(F64),
+            step: S(U64), vehicle: S(U32), announce: S(U8), coupled_law: S(U8),
+            _reserved: A(U8, 2), v: S(F64), omega: S(F64),
+            e_x: S(F64), e_y: S(F64), e_theta: S(F64),
         ]),
         layout!(Control, [
             step: S(U64), vehicle: S(U32), _reserved: S(U32),
@@ -584,7 +585,7 @@ mod tests {
         assert!(matches!(
             missing.check(&layouts),
             Err(LayoutError::Gap {
-                field: "_reserved",
+                field: "coupled_law",
                 ..
             })
         ));

@@ -84,8 +84,14 @@ pub struct Beacon {
     /// 1 for the announcement sent before step 0 (it stands for step -1).
     #[serde(skip)]
     pub announce: u8,
+    /// 1 when the sender runs the coupled law of (8) with the paper's error definition (3)
+    /// (the built-in proposed method and C1, or an agent that says so): only then does a
+    /// proposed predecessor couple its errors into (8); 0, what an agent that predates the
+    /// field sends, is "not declared" and the predecessor acts as the tail towards it.
+    #[serde(default)]
+    pub coupled_law: u8,
     #[serde(skip)]
-    pub _reserved: [u8; 3],
+    pub _reserved: [u8; 2],
     /// Own odometry speed [m/s].
     pub v: f64,
     /// Own angular velocity [rad/s]: the commanded one, with the odometry's noise.
@@ -97,6 +103,12 @@ pub struct Beacon {
 }
 
 impl Beacon {
+    /// The sender declares it runs the coupled law of (8) with the error definition (3)
+    /// (`coupled_law`).
+    pub fn declares_coupled_law(&self) -> bool {
+        self.coupled_law != 0
+    }
+
     /// The step after which it was sent: -1 for the announcement.
     pub fn sent_after(&self) -> i64 {
         if self.announce != 0 {

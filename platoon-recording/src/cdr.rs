@@ -508,6 +508,7 @@ cdr_message! {
     "# What vehicle `vehicle` broadcast over V2V after computing step `step`.";
     u64 step;
     u32 vehicle;
+    u8 coupled_law # "1: it runs the coupled law of (8) with the errors (3); 0: not declared";
     f64 v # "its speed [m/s]";
     f64 omega # "its angular velocity [rad/s]";
     f64 e_x # "its relative posture errors (3) [m]";
@@ -594,6 +595,7 @@ mod tests {
         roundtrip(Beacon {
             step: 3,
             vehicle: 1,
+            coupled_law: 1,
             v: 3.0,
             omega: 0.1,
             e_x: 0.01,
@@ -651,6 +653,33 @@ mod tests {
         assert_eq!(&body[16..24], &1.0f64.to_le_bytes());
         assert_eq!(&body[48..56], &(-2.0f64).to_le_bytes());
         assert_eq!(body[56], 1);
+    }
+
+    #[test]
+    fn a_beacon_recorded_before_its_coupled_law_byte_reads_as_not_declared() {
+        // the byte sits in what was the padding after `vehicle` (zero in every recording
+        // written before it): the message keeps its 56 bytes, and an old one decodes with
+        // coupled_law 0, "not declared"
+        let declared = Beacon {
+            step: 9,
+            vehicle: 4,
+            coupled_law: 1,
+            e_theta: 0.5,
+            ..Beacon::default()
+        };
+        let buf = roundtrip(declared);
+        let body = &buf[4..];
+        assert_eq!(body.len(), 56);
+        assert_eq!(&body[12..16], &[1, 0, 0, 0]);
+        let mut old = buf.clone();
+        old[4 + 12] = 0;
+        assert_eq!(
+            Beacon::decode(&old).unwrap(),
+            Beacon {
+                coupled_law: 0,
+                ..declared
+            }
+        );
     }
 
     #[test]

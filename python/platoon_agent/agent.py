@@ -432,9 +432,13 @@ class AgentCore:
         agent: _Stepper,
         record: Optional[AgentRecord] = None,
         rear: bool = True,
+        coupled_law: bool = False,
     ) -> None:
         i = e.vehicle
         self.env = e
+        #: the beacons' `coupled_law` byte: 1 when the vehicle declares it runs the coupled law
+        #: of (8) with the errors (3) (`run(..., coupled_law=True)`)
+        self.coupled_law = 1 if coupled_law and i > 0 else 0
         self.agent = agent
         self.vehicle = i
         self.rec = rec = record if record is not None else AgentRecord()
@@ -443,6 +447,7 @@ class AgentCore:
         self.beacon = rec.beacon
         self.control.vehicle = i
         self.beacon.vehicle = i
+        self.beacon.coupled_law = self.coupled_law
         self.pred = BeaconLink(i - 1, i, e.window, e.faults) if i > 0 else None
         self.rear = (
             BeaconLink(i + 1, i, e.window, e.faults) if rear and i < e.followers else None
@@ -473,6 +478,7 @@ class AgentCore:
         b = self.beacon
         b.step = 0
         b.announce = 1
+        b.coupled_law = self.coupled_law
         b.v = sensor.v
         b.omega = sensor.omega
         b.e_x, b.e_y, b.e_theta = errors
@@ -568,6 +574,7 @@ class AgentCore:
             k,
             i,
             0,
+            self.coupled_law,
             sensor.v,
             self.measure(omega, k),
             e_x,
@@ -578,8 +585,8 @@ class AgentCore:
 
 #: `AgentRecord` from `step` (offset 8) to the end of `beacon` (offset 120): step, vehicle,
 #: phase, has_telemetry, control (step, vehicle, u, omega, omega_dot), beacon (step, vehicle,
-#: announce, v, omega, e_x, e_y, e_theta), native byte order, no implicit padding.
-_RECORD_STEP = struct.Struct("=QIBB2xQI4x3dQIB3x5d")
+#: announce, coupled_law, v, omega, e_x, e_y, e_theta), native byte order, no implicit padding.
+_RECORD_STEP = struct.Struct("=QIBB2xQI4x3dQIBB2x5d")
 assert _RECORD_STEP.size == 112
 for _name, _offset in (("step", 8), ("control", 24), ("beacon", 64)):
     assert getattr(AgentRecord, _name).offset == _offset
@@ -626,6 +633,7 @@ def run(
     *,
     record: bool = True,
     rear: bool = True,
+    coupled_law: bool = False,
     environment: Optional[Env] = None,
     yields: Optional[int] = None,
 ) -> int:
@@ -637,13 +645,18 @@ def run(
     beacon the neighbours get carries the own measured speed, the commanded angular velocity
     with the scenario's odometry noise (`noise.omega_ratio`), and the errors (3) the step
     returned, else those the built-in followers report: with the alpha of (2) from the
-    predecessor's low-passed path curvature (`geometry.Arc`). A neighbour ahead that runs the
-    proposed method, C1 or C2 couples them into its own law (8).
+    predecessor's low-passed path curvature (`geometry.Arc`). A neighbour ahead that runs C2
+    couples them into its own law (8); one that runs the proposed method or C1 only when this
+    vehicle declares it runs the coupled law of (8) with the errors (3) (`coupled_law`).
 
     `record=False` publishes no `AgentRecord`: the vehicle's `/vehicle/<i>/control`, `v2v` and
     `observer` streams are then absent from the recording (section 6).
     `rear=False` does not subscribe to the rear neighbour's beacons (`rear` is always `None`):
     a step that never looks at them saves taking them in.
+    `coupled_law=True` declares in the beacons (their `coupled_law` byte) that the vehicle runs
+    the coupled law of (8) on the errors (3) the beacons carry, as the built-in proposed method
+    and C1 do: only then does a proposed or C1 vehicle ahead couple them into its own (8);
+    without (the default) it acts as the tail towards this vehicle (q = 0).
     `yields`: `sched_yield` calls before a wait blocks (default `PLATOON_YIELDS` or 20).
 
     Raises `Terminated` (exit status 1) on SIGTERM or when the parent process is gone.
@@ -675,7 +688,7 @@ def run(
             raise Terminated(f"platoon_agent: vehicle {i}: the parent process is gone")
 
     ports = _Ports(e, record, rear, check)
-    core = AgentCore(e, agent, rear=rear)
+    core = AgentCore(e, agent, rear=rear, coupled_law=coupled_law)
     faults = e.faults
     delays = e.mode == "realtime" and bool(faults.delays)
 

@@ -226,19 +226,21 @@ class Beacon(_Payload):
         ("step", ctypes.c_uint64),
         ("vehicle", ctypes.c_uint32),
         ("announce", ctypes.c_uint8),
-        ("_reserved", ctypes.c_uint8 * 3),
+        ("coupled_law", ctypes.c_uint8),
+        ("_reserved", ctypes.c_uint8 * 2),
         ("v", ctypes.c_double),
         ("omega", ctypes.c_double),
         ("e_x", ctypes.c_double),
         ("e_y", ctypes.c_double),
         ("e_theta", ctypes.c_double),
     ]
-    _public_ = ("step", "vehicle", "announce", "v", "omega", "e_x", "e_y", "e_theta")
-    _ranges_ = {"step": _U64, "vehicle": _U32, "announce": _U8, "v": _F64, "omega": _F64, "e_x": _F64, "e_y": _F64, "e_theta": _F64}
+    _public_ = ("step", "vehicle", "announce", "coupled_law", "v", "omega", "e_x", "e_y", "e_theta")
+    _ranges_ = {"step": _U64, "vehicle": _U32, "announce": _U8, "coupled_law": _U8, "v": _F64, "omega": _F64, "e_x": _F64, "e_y": _F64, "e_theta": _F64}
 
     step: int
     vehicle: int
     announce: int
+    coupled_law: int
     v: float
     omega: float
     e_x: float
@@ -252,6 +254,7 @@ class Beacon(_Payload):
             step: int = ...,
             vehicle: int = ...,
             announce: int = ...,
+            coupled_law: int = ...,
             v: float = ...,
             omega: float = ...,
             e_x: float = ...,
@@ -460,7 +463,7 @@ class AgentRecord(_Payload):
 RUST_LAYOUTS: dict[str, tuple[int, int, dict[str, int]]] = {
     "RelativePose": (24, 8, {"x": 0, "y": 8, "theta": 16}),
     "SensorSample": (56, 8, {"step": 0, "vehicle": 8, "has_predecessor": 12, "phase": 13, "_reserved": 14, "predecessor": 16, "v": 40, "omega": 48}),
-    "Beacon": (56, 8, {"step": 0, "vehicle": 8, "announce": 12, "_reserved": 13, "v": 16, "omega": 24, "e_x": 32, "e_y": 40, "e_theta": 48}),
+    "Beacon": (56, 8, {"step": 0, "vehicle": 8, "announce": 12, "coupled_law": 13, "_reserved": 14, "v": 16, "omega": 24, "e_x": 32, "e_y": 40, "e_theta": 48}),
     "Control": (40, 8, {"step": 0, "vehicle": 8, "_reserved": 12, "u": 16, "omega": 24, "omega_dot": 32}),
     "ControlMsg": (48, 8, {"phase": 0, "_reserved": 1, "protocol": 2, "_reserved2": 4, "control": 8}),
     "ObserverTelemetry": (224, 8, {"step": 0, "vehicle": 8, "coupled": 12, "e_bar": 16, "gamma": 40, "delta_hat": 64, "gamma_hat": 88, "s": 112, "s_bar": 136, "v_pse": 160, "theta_pse": 168, "kappa": 176, "alpha": 184, "alpha_dot": 192, "q_coupling": 200, "pred_beacon_age": 208, "rear_beacon_age": 212, "modes": 216, "skipped_steps": 220}),

@@ -12,7 +12,8 @@
 //! ```
 //!
 //! Every other argument is a scenario override `key.path=value` (as `platoon run --set`) on
-//! the built-in paper-sim scenario. `--sources` takes vehicle ids or `all` (default: 1, the
+//! the built-in paper-sim scenario, or on `--scenario FILE` (read on top of it, as `platoon
+//! run FILE`: a mixed platoon's `[[vehicles]]`). `--sources` takes vehicle ids or `all` (default: 1, the
 //! middle one and the tail); `--peaks` also prints each follower's peak response per source.
 
 use platoon::mesh::{self, Direction};
@@ -23,16 +24,20 @@ fn main() {
     let mut sources: Option<String> = None;
     let mut forcing = false;
     let mut peaks = false;
+    let mut source = ScenarioSource::BuiltIn;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--sources" => sources = args.next(),
             "--forcing" => forcing = true,
             "--peaks" => peaks = true,
+            "--scenario" => {
+                source = ScenarioSource::File(args.next().unwrap_or_default().into());
+            }
             _ => sets.push(a),
         }
     }
-    let s = match Scenario::resolve(ScenarioSource::BuiltIn, &sets) {
+    let s = match Scenario::resolve(source, &sets) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");

@@ -39,6 +39,16 @@ impl VehicleAgent {
         }
     }
 
+    /// Declares in the follower's beacons that it runs the coupled law of (8) with the
+    /// error definition (3), or not ([`FollowerAgent::declaring_coupled_law`]): a law of the
+    /// user's own does not unless it says so here. The leader has nothing to declare.
+    pub fn declaring_coupled_law(self, declares: bool) -> Self {
+        match self {
+            VehicleAgent::Follower(f) => VehicleAgent::Follower(f.declaring_coupled_law(declares)),
+            leader => leader,
+        }
+    }
+
     /// The beacon sent before step 0.
     pub fn announce(&mut self, sensor: &SensorSample) -> Beacon {
         match self {

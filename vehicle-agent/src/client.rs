@@ -12,7 +12,8 @@
 //! Algorithm 1 (curvature, alpha of (2), errors (3), coupling (8), the degraded modes) around
 //! a [`PlatoonController`] ([`VehicleAgent::with_controller`]). A lockstep run stays a pure
 //! function of the scenario and seed: a law that computes what a built-in law computes gives a
-//! recording identical to the built-in run's, bit for bit.
+//! recording identical to the built-in run's, bit for bit (with the same declaration in its
+//! beacons: [`VehicleAgent::declaring_coupled_law`]).
 //!
 //! ```no_run
 //! use platoon_model::ObserverTelemetry;
@@ -32,7 +33,10 @@
 //! fn main() -> std::process::ExitCode {
 //!     client::main(|scenario, vehicle| {
 //!         let law = ProposedLaw::new(&scenario.controller, true, scenario.time.dt);
+//!         // it runs the coupled law of (8) on the errors (3): a proposed vehicle ahead may
+//!         // couple its errors (a law of your own does not declare it unless it says so)
 //!         VehicleAgent::with_controller(scenario, vehicle, Gentle(law))
+//!             .declaring_coupled_law(true)
 //!     })
 //! }
 //! ```
@@ -193,7 +197,9 @@ mod tests {
         let s = Scenario::paper_sim();
         let id = 3;
         let mut built_in = VehicleAgent::new(&s, id);
-        let mut custom = VehicleAgent::with_controller(&s, id, Through(Law::built_in(&s, id)));
+        // it computes what the proposed law computes, and says so in its beacons
+        let mut custom = VehicleAgent::with_controller(&s, id, Through(Law::built_in(&s, id)))
+            .declaring_coupled_law(true);
         assert!(matches!(
             &custom,
             VehicleAgent::Follower(f) if format!("{f:?}").contains("Custom(CustomLaw(..))")
@@ -233,6 +239,7 @@ mod tests {
                     Side::Rear,
                     &Beacon {
                         vehicle: id + 1,
+                        coupled_law: 1,
                         e_x: 0.01,
                         ..b
                     },

@@ -335,6 +335,7 @@ fn variant_leader_speed_the_pipeline_feeds_forward_eq_7_phi_with_the_leaders_spe
                 step: k.saturating_sub(1),
                 vehicle,
                 announce: u8::from(k == 0),
+                coupled_law: 1, // the rear neighbour runs the coupled law: (8) couples it
                 v: 3.1,
                 omega: 0.35,
                 e_x: 0.01,
@@ -427,6 +428,7 @@ fn eq_2_3_7_8_the_follower_pipeline_feeds_the_law_the_printed_alpha_errors_phi_a
                 step,
                 vehicle: 2,
                 announce,
+                coupled_law: 1, // a proposed rear neighbour: (8) couples its errors
                 v: 2.9,
                 e_x: rear.0,
                 e_y: rear.1,

@@ -86,6 +86,17 @@ pub struct FollowerAgent {
     /// The virtual leader's reference, whose speed the X, Y lines of (22) feed forward in
     /// the `leader_speed` variant (`controller.variant`); `None` in the paper's method.
     leader_speed: Option<LeaderReference>,
+    /// The beacons say this vehicle runs the coupled law of (8) with the error definition (3)
+    /// (`Beacon::coupled_law`): the built-in proposed law and C1, or a law whose author says
+    /// so ([`FollowerAgent::declaring_coupled_law`]).
+    declares_coupled_law: bool,
+    /// The vehicle's method is the proposed one or C1: it couples (8) only to a rear neighbour
+    /// that declares the coupled law, and acts as the tail (q = 0) towards one that does not.
+    /// (C2 couples whatever its rear neighbour runs, as in the paper's Table 2.)
+    couples_declaring_rear_only: bool,
+    /// What the rear neighbour's newest beacon in the link window declared (`None` before
+    /// any).
+    rear_declares: Option<bool>,
 }
 
 impl FollowerAgent {
@@ -115,6 +126,7 @@ impl FollowerAgent {
         let limits = Limits::new(scenario);
         let d = &scenario.degraded;
         let i = id as usize;
+        let declares_coupled_law = matches!(law, Law::Proposed(_));
         FollowerAgent {
             id,
             h,
@@ -152,7 +164,29 @@ impl FollowerAgent {
             ),
             leader_speed: (c.variant == ControllerVariant::LeaderSpeed)
                 .then(|| LeaderReference::new(scenario)),
+            declares_coupled_law,
+            couples_declaring_rear_only: matches!(
+                kind,
+                ControllerKind::Proposed | ControllerKind::C1
+            ),
+            rear_declares: None,
         }
+    }
+
+    /// Declares in its beacons (`Beacon::coupled_law`) that this vehicle runs the coupled law
+    /// of (8) with the paper's error definition (3), or not: a proposed predecessor couples
+    /// this vehicle's errors into its own (8) only when it declares. The built-in proposed
+    /// law and C1 declare; `follow`, C2, C3 and a law of the user's own
+    /// ([`FollowerAgent::with_controller`]) do not unless they say so here.
+    pub fn declaring_coupled_law(mut self, declares: bool) -> Self {
+        self.declares_coupled_law = declares;
+        self
+    }
+
+    /// Whether the beacons declare the coupled law of (8)
+    /// ([`FollowerAgent::declaring_coupled_law`]).
+    pub fn declares_coupled_law(&self) -> bool {
+        self.declares_coupled_law
     }
 
     /// A beacon of a neighbour arrived (the receiver keeps it until a step can use it).
@@ -171,7 +205,8 @@ impl FollowerAgent {
             step: 0,
             vehicle: self.id,
             announce: 1,
-            _reserved: [0; 3],
+            coupled_law: u8::from(self.declares_coupled_law),
+            _reserved: [0; 2],
             v: sensor.v,
             omega: sensor.omega,
             e_x: e.e_x,
@@ -334,15 +369,27 @@ impl FollowerAgent {
     }
 
     /// The coupling of (8) at step `k`: q from the coupling state and the rear neighbour's
-    /// errors (predicted to step `k` in the `predicted` variant), q = 0 at the tail.
+    /// errors (predicted to step `k` in the `predicted` variant), q = 0 at the tail. A
+    /// proposed or C1 vehicle whose rear neighbour does not declare the coupled law (its
+    /// newest beacon in the link window, fresh or not) acts as the tail towards it: q = 0,
+    /// without the `decoupled` mode (that is for a silent or stale neighbour that couples).
     fn coupling_now(&mut self, k: u64, rear: Option<(Beacon, u32)>) -> CouplingNow {
+        let tail = CouplingNow {
+            q: 0.0,
+            rear_errors: (0.0, 0.0),
+            decoupled: false,
+            recoupling: false,
+        };
         if self.is_tail {
-            return CouplingNow {
-                q: 0.0,
-                rear_errors: (0.0, 0.0),
-                decoupled: false,
-                recoupling: false,
-            };
+            return tail;
+        }
+        if let Some((b, _)) = &rear {
+            self.rear_declares = Some(b.declares_coupled_law());
+        }
+        if self.couples_declaring_rear_only && self.rear_declares == Some(false) {
+            // a rear neighbour that later declares comes in through the band and the ramp
+            self.coupling.release();
+            return tail;
         }
         let fresh_rear = rear.filter(|(_, age)| *age <= self.limits.stale_steps);
         let fresh_rear = match fresh_rear {
@@ -413,7 +460,8 @@ impl FollowerAgent {
                 step: k,
                 vehicle: self.id,
                 announce: 0,
-                _reserved: [0; 3],
+                coupled_law: u8::from(self.declares_coupled_law),
+                _reserved: [0; 2],
                 v: sensor.v,
                 omega: self.reported_omega.measure(cmd.omega, k),
                 e_x: e.e_x,

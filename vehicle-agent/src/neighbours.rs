@@ -233,6 +233,13 @@ impl Coupling {
         }
     }
 
+    /// Lets the rear neighbour go without the degraded mode (it does not run the coupled law,
+    /// and the vehicle acts as the tail towards it): a coupling that starts again later comes
+    /// in through the band and the ramp, as after a silence.
+    pub fn release(&mut self) {
+        self.state = CouplingState::Decoupled;
+    }
+
     /// With the rear neighbour's fresh beacon at step `k`, or `None` when it is silent or
     /// stale.
     pub fn update(&mut self, k: u64, rear: Option<&Beacon>) -> CouplingNow {

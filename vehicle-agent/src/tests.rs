@@ -193,6 +193,8 @@ fn outputs_of(s: &Scenario, id: u32) -> Vec<AgentOutput> {
                 step: k.saturating_sub(1),
                 vehicle,
                 announce: u8::from(k == 0),
+                // neighbours of the proposed method: a proposed follower couples the rear one
+                coupled_law: 1,
                 v: 3.0,
                 omega: 0.4 * (2.0 * t).sin(),
                 e_x: e,
@@ -335,4 +337,152 @@ fn regression_a_step_skipped_under_load_is_not_reported_as_a_re_initialisation()
     let k = 13 + limit + limit + 1;
     assert_eq!(skipped_at(&mut f, k), limit as u32 + 1);
     assert_eq!(skipped_at(&mut f, k + 1), 0);
+}
+
+/// Follower `id` of `s` (its own method `kind`) over `steps` steps behind a predecessor at
+/// cruise, its rear neighbour declaring the coupled law or not by step (`declares`): the
+/// telemetry of each step.
+fn with_rear_declaring(
+    kind: ControllerKind,
+    declares: impl Fn(u64) -> bool,
+    steps: u64,
+) -> Vec<platoon_model::ObserverTelemetry> {
+    let mut s = Scenario::paper_sim();
+    s.controller.kind = kind;
+    let mut f = FollowerAgent::new(&s, 3);
+    (0..steps)
+        .map(|k| {
+            let sent = |vehicle: u32, coupled_law: u8| Beacon {
+                step: k.saturating_sub(1),
+                vehicle,
+                announce: u8::from(k == 0),
+                coupled_law,
+                v: 3.0,
+                e_x: 0.01,
+                e_y: -0.02,
+                ..Beacon::default()
+            };
+            f.receive(Side::Predecessor, &sent(2, 1));
+            f.receive(Side::Rear, &sent(4, u8::from(declares(k))));
+            let out = f.step(&SensorSample {
+                step: k,
+                vehicle: 3,
+                has_predecessor: 1,
+                predecessor: platoon_model::geometry::RelativePose {
+                    x: 0.52,
+                    y: 0.01,
+                    theta: 0.0,
+                },
+                v: 3.0,
+                ..SensorSample::default()
+            });
+            out.telemetry.unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn regression_mixed_platoons_a_proposed_follower_is_the_tail_to_a_rear_neighbour_of_another_law() {
+    // paper-sim with vehicle 5 on `follow` among proposed ones: vehicle 4 coupled (8) the
+    // errors of a vehicle that defines (alpha = 0) and drives them differently, was pulled by
+    // them for ever, and the platoon collided (7 collisions in 20 s) and diverged at 5.4 s
+    use platoon_model::{Mode, ModeSet};
+    let decoupled = |t: &platoon_model::ObserverTelemetry| {
+        ModeSet::from_bits(t.modes).contains(Mode::Decoupled)
+    };
+    for kind in [ControllerKind::Proposed, ControllerKind::C1] {
+        // a rear neighbour that declares the coupled law: q = 1 of (8), the paper's
+        let coupled = with_rear_declaring(kind, |_| true, 20);
+        assert!(coupled
+            .iter()
+            .all(|t| t.q_coupling == 1.0 && t.coupled == 1));
+        // one that does not (`follow`, C2, C3, a program that does not say so): the tail's
+        // q = 0, without the degraded `decoupled` mode (that is for a silent rear neighbour)
+        let tail = with_rear_declaring(kind, |_| false, 20);
+        assert!(
+            tail.iter()
+                .all(|t| t.q_coupling == 0.0 && t.coupled == 0 && !decoupled(t)),
+            "{kind}"
+        );
+        // the rear errors are in the coupled errors (8) only when coupled
+        assert_ne!(coupled[10].e_bar[0], tail[10].e_bar[0]);
+        // one that stops declaring is let go at once; when it declares again the coupling
+        // comes back through the band and the ramp, as after a silence
+        let switching = with_rear_declaring(kind, |k| !(5..10).contains(&k), 20);
+        assert_eq!(switching[4].q_coupling, 1.0);
+        assert!(switching[5..10]
+            .iter()
+            .all(|t| t.q_coupling == 0.0 && !decoupled(t)));
+        assert!(switching[10].q_coupling < 1.0);
+        assert!(ModeSet::from_bits(switching[11].modes).contains(Mode::Recoupling));
+    }
+    // C2 couples its rear neighbour whatever it runs, as in the paper's Table 2; follow and
+    // C3 never couple
+    let c2 = with_rear_declaring(ControllerKind::C2, |_| false, 20);
+    assert!(c2.iter().all(|t| t.q_coupling == 1.0));
+    for kind in [ControllerKind::Follow, ControllerKind::C3] {
+        assert!(with_rear_declaring(kind, |_| true, 20)
+            .iter()
+            .all(|t| t.q_coupling == 0.0));
+    }
+}
+
+#[test]
+fn the_built_in_proposed_and_c1_followers_declare_the_coupled_law_and_the_others_do_not() {
+    use crate::agent::VehicleAgent;
+    let sensor = SensorSample {
+        vehicle: 3,
+        has_predecessor: 1,
+        predecessor: platoon_model::geometry::RelativePose {
+            x: 0.5,
+            y: 0.0,
+            theta: 0.0,
+        },
+        v: 3.0,
+        ..SensorSample::default()
+    };
+    let declared = |mut a: VehicleAgent| {
+        let announced = a.announce(&sensor).coupled_law;
+        (announced, a.step(&sensor).beacon.coupled_law)
+    };
+    for (kind, declares) in [
+        (ControllerKind::Proposed, 1),
+        (ControllerKind::C1, 1),
+        (ControllerKind::C2, 0),
+        (ControllerKind::C3, 0),
+        (ControllerKind::Follow, 0),
+    ] {
+        let mut s = Scenario::paper_sim();
+        s.controller.kind = kind;
+        assert_eq!(
+            declared(VehicleAgent::new(&s, 3)),
+            (declares, declares),
+            "{kind}"
+        );
+    }
+    // a law of the user's own does not, unless it says so
+    #[derive(Clone)]
+    struct Still;
+    impl crate::laws::PlatoonController for Still {
+        fn control(
+            &mut self,
+            _: &crate::laws::FollowerStep,
+            _: &mut platoon_model::ObserverTelemetry,
+        ) -> crate::laws::Command {
+            crate::laws::Command { u: 0.0, omega: 0.0 }
+        }
+    }
+    let s = Scenario::paper_sim();
+    assert_eq!(
+        declared(VehicleAgent::with_controller(&s, 3, Still)),
+        (0, 0)
+    );
+    assert_eq!(
+        declared(VehicleAgent::with_controller(&s, 3, Still).declaring_coupled_law(true)),
+        (1, 1)
+    );
+    assert_eq!(
+        declared(VehicleAgent::new(&s, 3).declaring_coupled_law(false)),
+        (0, 0)
+    );
 }

@@ -15,7 +15,8 @@ use vehicle_agent::{client, Command, FollowerStep, PlatoonController, ProposedLa
 /// acceleration `u` and the angular velocity `omega` of the model (1).
 ///
 /// As long as the net never catches anything, this vehicle computes what the built-in one
-/// computes, and a lockstep run is bit for bit the all-built-in run.
+/// computes (and declares the coupled law in its beacons as the built-in one does), and a
+/// lockstep run is bit for bit the all-built-in run.
 #[derive(Clone)]
 struct SafeLaw {
     proposed: ProposedLaw,
@@ -47,7 +48,11 @@ impl PlatoonController for SafeLaw {
 fn main() -> std::process::ExitCode {
     // The run (scenario, vehicle, iceoryx2 namespace, pacing) comes from the environment
     // `platoon run` gives its agents; exit status 0 when the plant says stop.
+    // It runs the proposed law on the errors (3) and the coupling (8), and says so in its
+    // beacons: a proposed vehicle ahead couples its errors into (8) (a law of your own does not
+    // declare it unless it says so, and the vehicle ahead then acts as the tail towards it).
     client::main(|scenario, vehicle| {
         VehicleAgent::with_controller(scenario, vehicle, SafeLaw::new(scenario))
+            .declaring_coupled_law(true)
     })
 }
