@@ -1,10 +1,12 @@
-//! `platoon sweep`: the grid, its outputs (CSV, JSON, summary, plots), bad specs, and that a
-//! sweep's rows are the runs `platoon run --mode fused` makes of the same points.
+//! `platoon sweep`: the grid, its outputs (CSV, JSON, summary, plots), bad specs, that a
+//! sweep's rows are the runs `platoon run --mode fused` makes of the same points, and sweeps of
+//! a program of one's own (`--agent`: lockstep runs of processes) that equal the sweep of the
+//! built-in vehicle.
 
 use std::path::Path;
 
 mod common;
-use common::{run as platoon, stderr, TempDir};
+use common::{assert_valid_recording, python_with_agent, run as platoon, stderr, TempDir};
 
 fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
@@ -344,4 +346,198 @@ fn a_sweep_run_as_four_parts_and_merged_equals_the_whole_sweep_but_for_wall_time
         stderr(&o)
     );
     assert!(!dir.0.join("beyond").exists());
+}
+
+/// `--agent 3=...` with the Python package's `examples/follow.py` as `PY` would run it.
+fn python_follower() -> String {
+    format!(
+        "3='{}' '{}/../examples/follow.py'",
+        python_with_agent().display(),
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+/// The rows of `sweep.csv` as (header, cells) per row.
+fn csv_rows(p: &Path) -> Vec<Vec<(String, String)>> {
+    let text = std::fs::read_to_string(p).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(String::from).collect();
+    lines
+        .map(|l| {
+            header
+                .iter()
+                .cloned()
+                .zip(l.split(',').map(String::from))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn a_sweep_of_your_own_vehicle_equals_the_sweep_of_the_built_in_one_but_for_wall_times() {
+    let dir = TempDir::new("own-vehicle");
+    let own = dir.path("own");
+    let agent = python_follower();
+    let o = platoon(&[
+        "sweep",
+        "--agent",
+        &agent,
+        "--seeds",
+        "1..2",
+        "--set",
+        "time.duration=2",
+        "--jobs",
+        "2",
+        "--out",
+        own.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("lockstep runs of processes"),
+        "{}",
+        stderr(&o)
+    );
+    let file = dir.path("follow-3.toml");
+    std::fs::write(&file, "[[vehicles]]\nid = 3\ncontroller = \"follow\"\n").unwrap();
+    let built_in = dir.path("built-in");
+    let o = platoon(&[
+        "sweep",
+        file.to_str().unwrap(),
+        "--seeds",
+        "1..2",
+        "--set",
+        "time.duration=2",
+        "--out",
+        built_in.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (a, b) = (
+        csv_rows(&own.join("sweep.csv")),
+        csv_rows(&built_in.join("sweep.csv")),
+    );
+    assert_eq!(a.len(), 2);
+    assert_eq!(a.len(), b.len());
+    for (ra, rb) in a.iter().zip(&b) {
+        assert_eq!(ra.len(), rb.len());
+        for ((k, x), (kb, y)) in ra.iter().zip(rb) {
+            assert_eq!(k, kb);
+            if k.starts_with("wall") {
+                continue;
+            }
+            match (x.parse::<f64>(), y.parse::<f64>()) {
+                (Ok(x), Ok(y)) => assert!(
+                    (x - y).abs() <= 1e-6 * (1.0 + y.abs()),
+                    "{k}: {x} (own) vs {y} (built-in)"
+                ),
+                _ => assert_eq!(x, y, "{k}"),
+            }
+        }
+    }
+    // the row of seed 2 is the single `platoon run` of its point
+    let m = dir.path("m.json");
+    let o = platoon(&[
+        "run",
+        "--no-record",
+        "--agent",
+        &agent,
+        "--seed",
+        "2",
+        "--set",
+        "time.duration=2",
+        "--metrics-json",
+        m.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (run, rows) = (json(&m), json(&own.join("sweep.json")));
+    let row = &rows["rows"][1];
+    assert_eq!(row["seed"], 2);
+    for k in [
+        "e_xy_mae_cm",
+        "e_theta_mae_deg",
+        "e_xy_rmse_cm",
+        "e_theta_rmse_deg",
+        "min_gap_m",
+    ] {
+        assert_eq!(row[k], run[k], "{k}");
+    }
+}
+
+#[test]
+fn a_sweep_that_keeps_its_recordings_leaves_one_readable_mcap_per_run() {
+    let dir = TempDir::new("keep-recordings");
+    let out = dir.path("out");
+    let agent = python_follower();
+    let o = platoon(&[
+        "sweep",
+        "--agent",
+        &agent,
+        "--seeds",
+        "1..2",
+        "--duration",
+        "2",
+        "--keep-recordings",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut kept: Vec<String> = std::fs::read_dir(out.join("recordings"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    kept.sort();
+    assert_eq!(kept, ["run-0.mcap", "run-1.mcap"]);
+    for k in &kept {
+        assert_valid_recording(&out.join("recordings").join(k));
+    }
+}
+
+#[test]
+fn a_sweep_with_an_agent_of_a_vehicle_the_platoon_lacks_or_that_never_joins_exits_2_naming_it() {
+    let dir = TempDir::new("bad-agent");
+    let out = dir.path("out");
+    let o = platoon(&[
+        "sweep",
+        "--agent",
+        "9=sh",
+        "--seeds",
+        "1..2",
+        "--duration",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--agent `9=sh`: key `agents[0].vehicle`")
+            && stderr(&o).contains("got 9"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.join("sweep.csv").exists());
+    // a program that exits before it joins: the run and the vehicle are named
+    let o = platoon(&[
+        "sweep",
+        "--agent",
+        "3=sh -c 'echo no such controller >&2; exit 4'",
+        "--seeds",
+        "1..2",
+        "--duration",
+        "2",
+        "--jobs",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains(
+            "platoon sweep: run 0 (proposed, seed 1): the platoon did not start: vehicle 3"
+        ) && err.contains("no such controller"),
+        "{err}"
+    );
+    assert!(!out.join("sweep.csv").exists());
 }

@@ -1,5 +1,6 @@
-//! `platoon sweep`: a grid of fused runs over scenario keys, controllers, seeds and faults, run
-//! in parallel on every core.
+//! `platoon sweep`: a grid of runs over scenario keys, controllers, seeds and faults, run in
+//! parallel on every core: fused, or, with programs of the user's own (`--agent`,
+//! `[[agents]]`), as lockstep runs of processes.
 //!
 //! The grid is the product of every `--vary` key's values (the first key outermost), the
 //! controllers and the seeds. Each point is the base scenario (file, `--set`, named options,
@@ -8,8 +9,12 @@
 //! validated before the first run, so a bad value exits 2 without running anything. The runs
 //! are fused (which equals lockstep bit for bit, faults included), spread over worker threads
 //! that take the next run from a shared counter; each result goes to its grid index, so the
-//! output does not depend on the thread count. The tables and plots are
-//! [`platoon_analysis::sweep_table`] and [`platoon_analysis::sweep_plot`].
+//! output does not depend on the thread count. With agent programs of the user's own, every
+//! run is a lockstep run of processes (the program as its vehicle, the built-in agents the
+//! others; each run in an iceoryx2 namespace of its own), `--jobs` at a time: its row is the
+//! `platoon run` of its point. `--keep-recordings` keeps each run's MCAP as
+//! `OUT/recordings/run-N.mcap`. The tables and plots are [`platoon_analysis::sweep_table`] and
+//! [`platoon_analysis::sweep_plot`].
 //!
 //! A grid too big for one machine runs in parts (`shard`): `--list` numbers its runs,
 //! `--runs A..B` or `--shard I/N` runs a part (on a cluster's scheduler: one job per part), and
@@ -21,17 +26,20 @@ mod shard;
 pub use grid::{build_grid, parse_seeds, parse_vary, Job, Vary, FAULT_KEY, MAX_RUNS};
 pub use shard::Selection;
 
-use crate::args::{parse_controller, ScenarioArgs};
+use crate::agent_programs::{add_agent_args, AgentSpecError};
+use crate::args::{parse_controller, Mode, ScenarioArgs};
 use crate::console::note;
 use crate::error::CliError;
-use crate::measure::{run_fused_recorded, MetricsReport};
+use crate::measure::{process_report, run_fused_recorded, MetricsReport};
 use crate::outputs::{self, write_atomically, Kind};
+use crate::runtime::{run_processes, Pacing, ProcessRun, RuntimeError};
 use clap::{Args, Subcommand};
 use grid::bad;
 use platoon_analysis::sweep_plot::{plot_files, sweep_plots};
 use platoon_analysis::sweep_table::{Sweep, SweepRow};
-use platoon_model::{ControllerKind, EventDetail, ScenarioError};
-use std::path::PathBuf;
+use platoon_model::{ControllerKind, EventDetail, Scenario, ScenarioError};
+use platoon_recording::RecordingPlan;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
@@ -49,6 +57,15 @@ pub struct SweepArgs {
     /// `noise=on,off` and `disturbances=on,off` switch every noise / disturbance off or leave it.
     #[arg(long = "vary", value_name = "KEY=VALUES")]
     pub vary: Vec<String>,
+    /// Run a program of your own as vehicle VEHICLE's agent in every run: `VEHICLE=COMMAND`,
+    /// e.g. `--agent '3=python3 examples/follow.py'` (repeatable; added to the scenario's
+    /// `[[agents]]`, as `platoon run --agent`). The runs are then lockstep runs of processes,
+    /// `--jobs` at a time; each row is the `platoon run` of its point.
+    #[arg(long = "agent", value_name = "VEHICLE=COMMAND")]
+    pub agent: Vec<String>,
+    /// Keep each run's MCAP recording, as OUT/recordings/run-N.mcap (N: the run's number).
+    #[arg(long)]
+    pub keep_recordings: bool,
     /// Comma-separated methods, of `proposed`, `c1`, `c2`, `c3` and `follow` [default: the
     /// scenario's].
     #[arg(long, value_name = "METHOD,...", value_delimiter = ',', value_parser = parse_controller,
@@ -72,7 +89,8 @@ pub struct SweepArgs {
     /// `--shard $SLURM_ARRAY_TASK_ID/8`.
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
-    /// Worker threads [default: one per core].
+    /// Worker threads, or runs of processes at a time (with agent programs) [default: one per
+    /// core].
     #[arg(long)]
     pub jobs: Option<usize>,
     /// Replace existing outputs that platoon did not write.
@@ -144,14 +162,102 @@ pub fn row_of(run: usize, params: Vec<String>, r: &MetricsReport) -> SweepRow {
     }
 }
 
-/// Runs every job on `threads` worker threads; `Err(signal)` if a stop signal came.
+/// How the runs of a sweep run: fused, or as lockstep runs of processes (with agent programs
+/// of the user's own); recorded into `recordings` (`run-N.mcap`) or not at all.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunPlan<'a> {
+    pub processes: bool,
+    pub recordings: Option<&'a Path>,
+}
+
+impl RunPlan<'_> {
+    /// The recording of run `run`.
+    fn recording(&self, run: usize) -> RecordingPlan {
+        self.recordings
+            .map(|d| RecordingPlan::to_file(d.join(recording_name(run))))
+            .unwrap_or_default()
+    }
+}
+
+/// The file name of run `run`'s recording under `OUT/recordings`.
+fn recording_name(run: usize) -> String {
+    format!("run-{run}.mcap")
+}
+
+/// What a run of the grid is, for messages: its number, controller, seed and varied values.
+fn describe_run(run: usize, job: &Job, keys: &[String]) -> String {
+    let mut s = format!(
+        "run {run} ({}, seed {}",
+        job.scenario.controller.kind.name(),
+        job.scenario.seed
+    );
+    for (k, v) in keys.iter().zip(&job.params) {
+        s.push_str(&format!(", {k}={v}"));
+    }
+    s.push(')');
+    s
+}
+
+/// Runs `job` (run `run` of the grid) as `plan` says; `stop` is asked between steps (fused).
+fn run_job(
+    run: usize,
+    job: &Job,
+    plan: &RunPlan,
+    stop: impl FnMut() -> bool,
+) -> Result<MetricsReport, CliError> {
+    let s: &Scenario = &job.scenario;
+    let recording = plan.recording(run);
+    if !plan.processes {
+        let recorder = recording.open(s, &s.to_toml(), Mode::Fused.name(), None)?;
+        return run_fused_recorded(s, recorder, stop);
+    }
+    let spec = ProcessRun {
+        pacing: Pacing::Lockstep,
+        recording,
+        scenario_text: s.to_toml(),
+        progress: false,
+        echo_logs: false,
+        floor: false,
+        agents_must_join: true,
+        live: None,
+    };
+    let out = run_processes(s, &spec)?;
+    Ok(process_report(s, Mode::Lockstep, out))
+}
+
+/// A run's failure as the sweep reports it: a program of the user's own that did not join
+/// its run is bad input (exit 2), named with the run.
+fn run_failed(what: String, e: CliError) -> CliError {
+    match e {
+        CliError::Runtime(e @ RuntimeError::AgentsFailedBeforeStart(_)) => {
+            CliError::Scenario(ScenarioError::Override {
+                origin: format!("platoon sweep: {what}"),
+                message: e.to_string(),
+            })
+        }
+        e => e,
+    }
+}
+
+/// A run of a grid: its row, and its vehicles that failed in a way nobody scheduled (one line
+/// each).
+type Done = (SweepRow, Vec<String>);
+
+/// Runs every job on `threads` worker threads (or `threads` process runs at a time), as
+/// `plan` says; the rows in the order of `jobs`, and per run the vehicles that failed in a way
+/// nobody scheduled. The first run that fails ends the sweep with its error (naming the run,
+/// `keys` the varied keys); a stop signal ends it with [`CliError::Interrupted`].
 pub fn run_grid(
     jobs: &[(usize, &Job)],
+    keys: &[String],
     threads: usize,
+    plan: &RunPlan,
     progress: bool,
-) -> Result<Vec<SweepRow>, i32> {
+) -> Result<Vec<Done>, CliError> {
     let next = AtomicUsize::new(0);
-    let rows: Mutex<Vec<Option<SweepRow>>> = Mutex::new(vec![None; jobs.len()]);
+    let rows: Mutex<Vec<Option<Done>>> = Mutex::new(vec![None; jobs.len()]);
+    let failure: Mutex<Option<CliError>> = Mutex::new(None);
+    let failed = std::sync::atomic::AtomicBool::new(false);
     let bar = progress.then(|| {
         let b = indicatif::ProgressBar::new(jobs.len() as u64);
         b.set_style(
@@ -162,7 +268,7 @@ pub fn run_grid(
         );
         b
     });
-    let stop = || crate::signals::stop_signal().is_some();
+    let stop = || crate::signals::stop_signal().is_some() || failed.load(Ordering::Relaxed);
     std::thread::scope(|scope| {
         for _ in 0..threads.clamp(1, jobs.len().max(1)) {
             scope.spawn(|| loop {
@@ -171,13 +277,37 @@ pub fn run_grid(
                     break;
                 }
                 let (run, job) = jobs[i];
-                let report = run_fused_recorded(&job.scenario, None, stop)
-                    .expect("no recorder, no recording error");
+                let report = match run_job(run, job, plan, stop) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        let e = run_failed(describe_run(run, job, keys), e);
+                        let mut first = failure.lock().expect("no worker panics holding it");
+                        if first.is_none() && crate::signals::stop_signal().is_none() {
+                            if !matches!(e, CliError::Scenario(_)) {
+                                note!("platoon sweep: {} failed", describe_run(run, job, keys));
+                            }
+                            *first = Some(e);
+                        }
+                        failed.store(true, Ordering::Relaxed);
+                        break;
+                    }
+                };
                 if report.end == "stopped" {
                     break;
                 }
+                let unscheduled = report
+                    .failed_vehicles
+                    .iter()
+                    .map(|f| {
+                        format!(
+                            "vehicle {} at step {} ({}): {}",
+                            f.vehicle, f.step, f.program, f.cause
+                        )
+                    })
+                    .collect();
                 let row = row_of(run, job.params.clone(), &report);
-                rows.lock().expect("no worker panics holding the lock")[i] = Some(row);
+                rows.lock().expect("no worker panics holding the lock")[i] =
+                    Some((row, unscheduled));
                 if let Some(b) = &bar {
                     b.inc(1);
                 }
@@ -188,7 +318,10 @@ pub fn run_grid(
         b.finish_and_clear();
     }
     if let Some(sig) = crate::signals::stop_signal() {
-        return Err(sig);
+        return Err(CliError::Interrupted(sig));
+    }
+    if let Some(e) = failure.into_inner().expect("no worker panicked") {
+        return Err(e);
     }
     Ok(rows
         .into_inner()
@@ -288,9 +421,21 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
             message: "expected at least one worker thread".into(),
         }));
     }
-    let base = args.scenario.resolve()?;
-    crate::agent_programs::refuse_agents(&base, "sweep")?;
-    let jobs = build_grid(&args.scenario, &varies, &args.controllers, seeds.as_deref())?;
+    let mut base = args.scenario.resolve()?;
+    refuse_remote(&base)?;
+    add_agent_args(&mut base, &args.agent, Mode::Lockstep)?;
+    let mut jobs = build_grid(&args.scenario, &varies, &args.controllers, seeds.as_deref())?;
+    // every point gets the programs (checked against its platoon: a varied
+    // `platoon.followers` may leave a vehicle out)
+    for (r, job) in jobs.iter_mut().enumerate() {
+        add_agent_args(&mut job.scenario, &args.agent, Mode::Lockstep).map_err(|e| {
+            CliError::Scenario(ScenarioError::Override {
+                origin: format!("platoon sweep: run {r}"),
+                message: e.to_string(),
+            })
+        })?;
+    }
+    let processes = !base.agents.is_empty();
     let keys: Vec<String> = varies.iter().map(|v| v.key.clone()).collect();
     if args.list {
         return shard::list(&jobs, &keys);
@@ -301,12 +446,34 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         .as_deref()
         .expect("clap requires --out without --list");
     let claim = claim_out("--out", out_dir, &args.scenario.inputs(), args.force)?;
-    crate::signals::install_stop_handlers();
     let selected: Vec<(usize, &Job)> = jobs
         .iter()
         .enumerate()
         .filter(|(r, _)| selection.has(*r))
         .collect();
+    let recordings = out_dir.join("recordings");
+    let recordings_claim = match args.keep_recordings {
+        true => {
+            let names: Vec<String> = selected.iter().map(|(r, _)| recording_name(*r)).collect();
+            let named: Vec<(&str, Kind)> = names
+                .iter()
+                .map(|n| (n.as_str(), Kind::Recording))
+                .collect();
+            Some(outputs::claim_in_dir(
+                "--keep-recordings",
+                &recordings,
+                &named,
+                &args.scenario.inputs(),
+                args.force,
+            )?)
+        }
+        false => None,
+    };
+    let plan = RunPlan {
+        processes,
+        recordings: args.keep_recordings.then_some(recordings.as_path()),
+    };
+    crate::signals::install_stop_handlers();
     let threads = args.jobs.unwrap_or_else(|| {
         std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
     });
@@ -314,15 +481,25 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         let part = selection
             .describe()
             .map_or_else(String::new, |p| format!(" ({p} of {})", jobs.len()));
+        let how = match processes {
+            true => "lockstep runs of processes at a time (agent programs of your own)",
+            false => "threads",
+        };
         note!(
-            "platoon sweep: {} runs{part} of {} on {} threads",
+            "platoon sweep: {} runs{part} of {} on {} {how}",
             selected.len(),
             base.name,
             threads.min(selected.len().max(1))
         );
     }
     let progress = !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr());
-    let rows = run_grid(&selected, threads, progress).map_err(CliError::Interrupted)?;
+    let done = run_grid(&selected, &keys, threads, &plan, progress)?;
+    let mut rows = Vec::with_capacity(done.len());
+    let mut unscheduled = Vec::new();
+    for (row, failed) in done {
+        unscheduled.extend(failed.into_iter().map(|f| format!("run {}: {f}", row.run)));
+        rows.push(row);
+    }
     let grid = shard::grid_identity(
         base.to_toml(),
         &args.vary,
@@ -356,8 +533,36 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         for line in claim.replaced_lines() {
             note!("platoon sweep: {line}");
         }
+        if let Some(c) = &recordings_claim {
+            note!(
+                "platoon sweep: kept {} recordings in {}",
+                sweep.rows.len(),
+                recordings.display()
+            );
+            for line in c.replaced_lines() {
+                note!("platoon sweep: {line}");
+            }
+        }
+    }
+    // their rows are in the tables, as runs that survived degraded
+    if !args.quiet {
+        for line in &unscheduled {
+            note!("platoon sweep: a fault nobody scheduled: {line}");
+        }
     }
     Ok(())
+}
+
+/// Refuses remote vehicles (`remote.vehicles`): a sweep runs its points on this host.
+fn refuse_remote(scenario: &Scenario) -> Result<(), AgentSpecError> {
+    match scenario.remote.vehicles.first() {
+        Some(&v) => Err(AgentSpecError::Invalid {
+            origin: "platoon sweep: scenario".into(),
+            key: "remote.vehicles".into(),
+            message: format!("vehicle {v} is remote (over Zenoh); a sweep runs every vehicle on this host (`--agent VEHICLE=COMMAND` runs a program of your own as a vehicle)"),
+        }),
+        None => Ok(()),
+    }
 }
 
 /// `platoon sweep merge`.
