@@ -255,7 +255,7 @@ pub fn add_remote_args(
 }
 
 /// Refuses a scenario with agent programs in a command that runs its scenarios fused
-/// (`compare`, `sweep`).
+/// (`compare`, `bench`).
 pub fn refuse_agents(scenario: &Scenario, command: &str) -> Result<(), AgentSpecError> {
     let remote = scenario
         .remote

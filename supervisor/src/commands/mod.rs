@@ -52,8 +52,9 @@ pub enum Command {
     Clean,
     /// Measure steps/s per platoon size: fused, the process floor, lockstep, lockstep recorded.
     Bench(bench::BenchArgs),
-    /// Run a grid of fused runs over scenario keys, controllers, seeds and faults in parallel;
-    /// write one row per run (CSV, JSON), a summary over the seeds and a plot per metric.
+    /// Run a grid of runs over scenario keys, controllers, seeds and faults in parallel (fused,
+    /// or lockstep processes with `--agent`); write one row per run (CSV, JSON), a summary over
+    /// the seeds and a plot per metric.
     Sweep(sweep::SweepArgs),
     /// Sum up a recording: duration, steps, channels, compression, metadata, the run's identity.
     Info(recording::info::InfoArgs),
