@@ -541,3 +541,59 @@ fn a_sweep_with_an_agent_of_a_vehicle_the_platoon_lacks_or_that_never_joins_exit
     );
     assert!(!out.join("sweep.csv").exists());
 }
+
+#[test]
+fn a_run_whose_program_fails_midway_is_a_row_that_counts_it_and_is_named_on_stderr() {
+    let dir = TempDir::new("agent-fails");
+    let script = dir.path("raises.py");
+    // examples/minimal.py (which holds the platoon) until its step 1000 raises
+    let minimal = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../examples/minimal.py"
+    ))
+    .unwrap();
+    let raising = minimal.replace(
+        "\npa.run(step)\n",
+        "\n\ndef raising(sensor, predecessor, rear):\n    \
+         if sensor.step == 1000:\n        \
+         raise RuntimeError('broke at step 1000')\n    \
+         return step(sensor, predecessor, rear)\n\n\npa.run(raising)\n",
+    );
+    assert_ne!(
+        raising, minimal,
+        "examples/minimal.py ends with `pa.run(step)`"
+    );
+    std::fs::write(&script, raising).unwrap();
+    let agent = format!(
+        "3='{}' '{}'",
+        python_with_agent().display(),
+        script.display()
+    );
+    let out = dir.path("out");
+    let o = platoon(&[
+        "sweep",
+        "--agent",
+        &agent,
+        "--seeds",
+        "1..2",
+        "--duration",
+        "2",
+        common::NO_STEP_TIMEOUT[0],
+        common::NO_STEP_TIMEOUT[1],
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = csv_rows(&out.join("sweep.csv"));
+    for (i, r) in rows.iter().enumerate() {
+        assert_eq!(r[5], ("unscheduled".into(), "1".into()), "{r:?}");
+        assert!(
+            stderr(&o).contains(&format!(
+                "platoon sweep: a fault nobody scheduled: run {i}: vehicle 3 at step 1000"
+            )),
+            "{}",
+            stderr(&o)
+        );
+    }
+    assert_eq!(json(&out.join("sweep.json"))["rows"][1]["unscheduled"], 1);
+}

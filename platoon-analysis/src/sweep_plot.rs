@@ -438,6 +438,7 @@ mod tests {
                         params: keys.iter().map(|_| v.to_string()).collect(),
                         diverged: i == 2 && j == 1,
                         diverged_at_s: (i == 2 && j == 1).then_some(seed as f64 + 3.0),
+                        unscheduled: 0,
                         metrics: vec![e; SWEEP_METRICS.len()],
                         wall_s: 0.0,
                     });

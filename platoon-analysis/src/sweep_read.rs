@@ -127,6 +127,11 @@ fn row(r: &Value, keys: &[String], at: &str) -> Result<SweepRow, SweepReadError>
             Value::Null => None,
             v => Some(number(v, &format!("{at}.diverged_at_s"))?),
         },
+        // absent in the sweeps of earlier versions, which ran fused only
+        unscheduled: match &r["unscheduled"] {
+            Value::Null => 0,
+            v => count(v, &format!("{at}.unscheduled"))? as usize,
+        },
         metrics,
         wall_s: number(&r["wall_s"], &format!("{at}.wall_s"))?,
     })
@@ -145,6 +150,7 @@ mod tests {
                 params: vec![format!("0.00{i}"), "none".into()],
                 diverged: i == 3,
                 diverged_at_s: (i == 3).then_some(4.125),
+                unscheduled: usize::from(i == 2),
                 metrics: (0..SWEEP_METRICS.len())
                     .map(|m| match m {
                         9 => f64::NAN,

@@ -87,6 +87,9 @@ pub struct SweepRow {
     pub diverged: bool,
     /// Simulated time at which it diverged [s].
     pub diverged_at_s: Option<f64>,
+    /// How many vehicles failed in a way nobody scheduled (runs of processes: a program that
+    /// crashed, exited or timed out; the platoon went on degraded); 0 in a fused run.
+    pub unscheduled: usize,
     /// [`SWEEP_METRICS`], in that order (NaN where a metric has no value, e.g. the mesh ratio
     /// of a single follower).
     pub metrics: Vec<f64>,
@@ -206,12 +209,17 @@ fn number(x: f64) -> String {
 }
 
 impl Sweep {
-    /// One line per run: `run,controller,seed,<keys...>,diverged,diverged_at_s,<metrics...>,wall_s`.
+    /// One line per run:
+    /// `run,controller,seed,<keys...>,diverged,diverged_at_s,unscheduled,<metrics...>,wall_s`.
     pub fn csv(&self) -> String {
         let mut s = String::new();
         let mut header = vec!["run".to_string(), "controller".into(), "seed".into()];
         header.extend(self.keys.iter().map(|k| csv_field(k)));
-        header.extend(["diverged".into(), "diverged_at_s".into()]);
+        header.extend([
+            "diverged".into(),
+            "diverged_at_s".into(),
+            "unscheduled".into(),
+        ]);
         header.extend(SWEEP_METRICS.iter().map(|m| m.key.to_string()));
         header.push("wall_s".into());
         let _ = writeln!(s, "{}", header.join(","));
@@ -224,6 +232,7 @@ impl Sweep {
             f.extend(r.params.iter().map(|p| csv_field(p)));
             f.push(r.diverged.to_string());
             f.push(r.diverged_at_s.map(number).unwrap_or_default());
+            f.push(r.unscheduled.to_string());
             f.extend(r.metrics.iter().map(|m| number(*m)));
             f.push(format!("{:.4}", r.wall_s));
             let _ = writeln!(s, "{}", f.join(","));
@@ -261,6 +270,7 @@ impl Sweep {
                     "diverged_at_s".into(),
                     r.diverged_at_s.map_or(Value::Null, num),
                 );
+                o.insert("unscheduled".into(), json!(r.unscheduled));
                 for (m, v) in SWEEP_METRICS.iter().zip(&r.metrics) {
                     o.insert(m.key.into(), num(*v));
                 }
@@ -401,6 +411,7 @@ mod tests {
             params: vec![x.into()],
             diverged,
             diverged_at_s: diverged.then_some(4.2),
+            unscheduled: 0,
             metrics,
             wall_s: 0.1,
         }
@@ -459,12 +470,12 @@ mod tests {
         let csv = sw.csv();
         let lines: Vec<&str> = csv.lines().collect();
         assert_eq!(lines.len(), 7);
-        assert!(
-            lines[0].starts_with("run,controller,seed,time.dt,diverged,diverged_at_s,e_xy_mae_cm,")
-        );
+        assert!(lines[0].starts_with(
+            "run,controller,seed,time.dt,diverged,diverged_at_s,unscheduled,e_xy_mae_cm,"
+        ));
         assert_eq!(lines[0].split(',').count(), lines[5].split(',').count());
         assert!(
-            lines[5].starts_with("4,c2,2,0.001,true,4.2,1000000000,"),
+            lines[5].starts_with("4,c2,2,0.001,true,4.2,0,1000000000,"),
             "{}",
             lines[5]
         );
@@ -476,6 +487,7 @@ mod tests {
         assert_eq!(rows.len(), 6);
         assert_eq!(rows[4]["params"]["time.dt"], "0.001");
         assert_eq!(rows[4]["diverged"], true);
+        assert_eq!(rows[4]["unscheduled"], 0);
         assert_eq!(rows[0]["e_xy_mae_cm"], 2.0);
         assert!(rows[0]["worst_mesh_ratio"].is_null());
         assert_eq!(csv_field("a,b"), "\"a,b\"");

@@ -139,6 +139,7 @@ pub fn row_of(run: usize, params: Vec<String>, r: &MetricsReport) -> SweepRow {
         params,
         diverged: r.diverged,
         diverged_at_s,
+        unscheduled: r.failed_vehicles.len(),
         metrics: vec![
             r.e_xy_mae_cm,
             r.e_theta_mae_deg,
