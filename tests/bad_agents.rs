@@ -109,7 +109,7 @@ fn an_agent_program_that_cannot_be_started_exits_2_before_anything_starts() {
 }
 
 #[test]
-fn an_agent_that_never_joins_is_detected_at_step_0_and_its_vehicle_held_then_braked() {
+fn an_agent_program_that_never_joins_fails_the_run_before_it_starts_and_accepted_starts_silent() {
     let dir = TempDir::new("never-joins");
     let args = [
         "--agent",
@@ -117,7 +117,26 @@ fn an_agent_that_never_joins_is_detected_at_step_0_and_its_vehicle_held_then_bra
         "--set",
         "degraded.restart_timeout=0.5",
     ];
-    let (code, err, topics) = short_run(&dir, "never", &args, None);
+    // a program of the user's own that does not join is a mistake to fix before a run: the
+    // platoon does not start (exit 2), names the vehicle and the program, and keeps nothing
+    let (code, err, topics) = short_run(&dir, "refused", &args, None);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("the platoon did not start: vehicle 2: its program `sleep 29.75` did not join the run within degraded.restart_timeout = 0.5 s"),
+        "{err}"
+    );
+    assert!(
+        topics.is_empty(),
+        "the run that never started left a recording"
+    );
+    assert!(!dir.path("refused.mcap").exists());
+    assert!(
+        !running("sleep\u{0}29.75"),
+        "the agent program outlived its run"
+    );
+    // accepted (a chaos study), its vehicle starts silent: held, then braked
+    let accepted = [&args[..], &["--accept-unscheduled"]].concat();
+    let (code, err, topics) = short_run(&dir, "never", &accepted, None);
     assert_eq!(code, Some(0), "{err}");
     let events = json_of(&topics, "/platoon/events");
     let d = detection(&events, 2, "never_joined");
@@ -143,16 +162,17 @@ fn an_agent_that_never_joins_is_detected_at_step_0_and_its_vehicle_held_then_bra
         "the agent program outlived its run"
     );
     assert_eq!(start[0]["detail"]["process"], "external-agent 2");
+    // --strict too: it does not start
     let (code, err, _) = short_run(&dir, "strict", &[&args[..], &["--strict"]].concat(), None);
-    assert_eq!(code, Some(1), "{err}");
-    assert!(err.contains("its agent did not join within"), "{err}");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("did not join the run"), "{err}");
     // the run's summary says which streams the recording lacks
     let mcap = dir.path("summary.mcap");
     let (o, _) = output_with_pid(
         platoon()
             .args(["run", "--followers", "3", "--duration", "0.2"])
             .args(["--out", mcap.to_str().unwrap()])
-            .args(args),
+            .args(accepted),
     );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_valid_recording(&mcap);
@@ -166,12 +186,22 @@ fn an_agent_that_never_joins_is_detected_at_step_0_and_its_vehicle_held_then_bra
 #[test]
 fn agents_that_exit_at_once_or_before_the_stop_are_detected_where_they_exit() {
     let dir = TempDir::new("exits");
-    let (code, err, topics) = short_run(
-        &dir,
-        "at-once",
-        &["--agent", "2=true", "--agent", "3=false"],
-        None,
+    let both = ["--agent", "2=true", "--agent", "3=false"];
+    let (code, err, topics) = short_run(&dir, "not-started", &both, None);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("vehicle 2: its program `true` exited normally before it joined the run")
+            && err.contains(
+                "vehicle 3: its program `false` exited with status 1 before it joined the run"
+            ),
+        "{err}"
     );
+    assert!(
+        topics.is_empty(),
+        "the run that never started left a recording"
+    );
+    let accepted = [&both[..], &["--accept-unscheduled"]].concat();
+    let (code, err, topics) = short_run(&dir, "at-once", &accepted, None);
     assert_eq!(code, Some(0), "{err}");
     let events = json_of(&topics, "/platoon/events");
     let ok = detection(&events, 2, "exited");
@@ -202,7 +232,12 @@ fn controls_that_break_the_protocol_are_refused_at_their_step_and_the_vehicle_he
         ("huge:2:300", "invalid_control"),
     ] {
         let (code, err, topics) = short_run(&dir, by, &[], Some(hook));
-        assert_eq!(code, Some(0), "{hook}: {err}");
+        // survived, degraded, but a fault nobody scheduled: exit 3, naming the vehicle
+        assert_eq!(code, Some(3), "{hook}: {err}");
+        assert!(
+            err.contains("the run completed with faults nobody scheduled: vehicle 2 at step 300"),
+            "{hook}: {err}"
+        );
         let events = json_of(&topics, "/platoon/events");
         let d = detection(&events, 2, by);
         assert_eq!(d["step"], 300, "{hook}");
@@ -249,7 +284,7 @@ fn an_agent_that_joins_with_another_protocol_version_is_refused_naming_both_vers
     // names both versions; `--strict` fails the run
     let dir = TempDir::new("protocol");
     let (code, err, topics) = short_run(&dir, "protocol", &[], Some("protocol:2:7"));
-    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(code, Some(3), "{err}");
     let events = json_of(&topics, "/platoon/events");
     let d = detection(&events, 2, "protocol_mismatch");
     assert_eq!(d["step"], 0);
@@ -263,6 +298,108 @@ fn an_agent_that_joins_with_another_protocol_version_is_refused_naming_both_vers
         err.contains(
             "its agent joined speaking agent protocol version 7, but this platoon speaks version 1"
         ),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_script_that_does_not_exist_fails_the_run_before_it_starts_naming_it_and_its_stderr() {
+    // the program (python3) exists, so the check before the run passes; the script does not
+    let dir = TempDir::new("nope");
+    let (code, err, topics) = short_run(&dir, "nope", &["--agent", "3=python3 nope.py"], None);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("the platoon did not start: vehicle 3: its program `python3 nope.py` exited with status 2 before it joined the run; the last lines of its stderr:"),
+        "{err}"
+    );
+    assert!(
+        err.contains("nope.py': [Errno 2] No such file or directory"),
+        "{err}"
+    );
+    assert!(
+        topics.is_empty(),
+        "the run that never started left a recording"
+    );
+}
+
+#[test]
+fn a_fault_nobody_scheduled_exits_3_with_a_block_per_failed_vehicle_and_the_flag_accepts_it() {
+    let dir = TempDir::new("exit-3");
+    let run = |extra: &[&str]| {
+        let json = dir.path("m.json");
+        let o = platoon()
+            .args(["run", "--followers", "3", "--duration", "1", "--no-record"])
+            .args(["--metrics-json", json.to_str().unwrap()])
+            .args(extra)
+            .env("PLATOON_TEST_HOOK", "nan:2:300")
+            .output()
+            .unwrap();
+        (o, metrics(&json))
+    };
+    let (o, m) = run(&[]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let summary = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        summary.contains("vehicle 2 FAILED (a fault nobody scheduled):")
+            && summary.contains("  program: built-in (proposed)")
+            && summary.contains("  at:      step 300 (t = 0.300 s)")
+            && summary.contains("  cause:   it sent u = NaN"),
+        "{summary}"
+    );
+    // the metrics list it, as the summary does
+    assert_eq!(m["unscheduled"][0]["vehicle"], 2, "{m}");
+    assert_eq!(m["failed_vehicles"][0]["vehicle"], 2, "{m}");
+    assert_eq!(m["failed_vehicles"][0]["step"], 300, "{m}");
+    let (o, _) = run(&["--accept-unscheduled"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let (o, _) = run(&["--strict"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    // a scheduled fault is no failure
+    let o = platoon()
+        .args([
+            "run",
+            "--followers",
+            "3",
+            "--duration",
+            "1",
+            "--no-record",
+            "--quiet",
+        ])
+        .args(["--fault", "kill:3@0.3"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+#[test]
+fn regression_an_agent_that_sends_nan_at_every_step_makes_two_log_lines_not_one_per_step() {
+    // a vehicle 3 sending omega_dot = NaN from step 5000 on gave 7,000 WARN lines, one a step
+    let dir = TempDir::new("nan-flood");
+    let o = platoon()
+        .args([
+            "run",
+            "--followers",
+            "3",
+            "--duration",
+            "1",
+            "--no-record",
+            "--quiet",
+        ])
+        .args(["--accept-unscheduled"])
+        .env("PLATOON_TEST_HOOK", "nan-from:2:300")
+        .current_dir(&dir.0)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let err = stderr(&o);
+    let refused: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains("plant: refused a control"))
+        .collect();
+    assert_eq!(refused.len(), 1, "{err}");
+    assert!(refused[0].contains("it sent u = NaN"), "{err}");
+    assert!(
+        err.contains("plant: vehicle 2: 700 controls refused in all, the first at step 300; the worst: it sent u = NaN"),
         "{err}"
     );
 }

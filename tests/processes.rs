@@ -467,7 +467,7 @@ fn an_unscheduled_sigkill_of_an_agent_is_detected_named_and_survived() {
         wait_until_recorded(out, 100);
         signal(agent_pid(kids, 2), libc::SIGKILL);
     });
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     let detected = events_of(&events, "fault_detected", Some(2));
     assert_eq!(detected.len(), 1, "{events:?}");
     let d = &detected[0]["detail"]["detection"];
@@ -514,7 +514,7 @@ fn an_unscheduled_sigstop_of_an_agent_in_lockstep_is_detected_and_the_run_finish
             signal(agent_pid(kids, 3), libc::SIGSTOP);
         },
     );
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     let detected = events_of(&events, "fault_detected", Some(3));
     assert_eq!(detected.len(), 1, "{events:?}");
     assert_eq!(detected[0]["detail"]["detection"]["by"], "stopped");
@@ -536,7 +536,7 @@ fn a_panic_of_an_agent_is_named_as_its_own_crash_and_its_message_is_an_error_log
         .env("PLATOON_TEST_HOOK", "panic:2:3000")
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     let topics = read_mcap(&mcap);
     let events = json_of(&topics, "/platoon/events");
     let detected = events_of(&events, "fault_detected", Some(2));
@@ -573,7 +573,7 @@ fn an_agent_that_stops_answering_is_declared_silent_after_the_step_timeout() {
         .env("PLATOON_TEST_HOOK", "hang:1:2000")
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     let m = metrics(&json);
     let d = &m["details"]["detections"][0];
     assert_eq!(d["vehicle"], 1);
@@ -592,7 +592,7 @@ fn in_real_time_a_stopped_agent_misses_alone_while_the_others_keep_their_pace() 
             signal(agent_pid(kids, 2), libc::SIGSTOP);
         },
     );
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     assert_eq!(m["steps"], 3000);
     assert_eq!(events_of(&events, "fault_detected", Some(2)).len(), 1);
     let misses = |v: i64| events_of(&events, "deadline_miss", Some(v)).len();

@@ -375,3 +375,88 @@ fn a_python_proportional_follower_among_proposed_vehicles_holds_for_20_s() {
     let mae = m["e_xy_mae_cm"].as_f64().unwrap();
     assert!(mae < 4.0, "e_xy MAE {mae} cm");
 }
+
+#[test]
+fn a_python_controller_that_raises_at_step_3000_exits_3_naming_vehicle_3_and_its_exception() {
+    let dir = TempDir::new("python-raises");
+    let script = dir.path("raises.py");
+    // examples/minimal.py (which holds the platoon) until its step 3000 raises
+    let minimal = std::fs::read_to_string(Path::new(REPO).join("examples/minimal.py")).unwrap();
+    let raising = minimal.replace(
+        "\npa.run(step)\n",
+        "\n\ndef raising(sensor, predecessor, rear):\n    \
+         if sensor.step == 3000:\n        \
+         raise RuntimeError('my controller broke at step 3000')\n    \
+         return step(sensor, predecessor, rear)\n\n\npa.run(raising)\n",
+    );
+    assert_ne!(
+        raising, minimal,
+        "examples/minimal.py ends with `pa.run(step)`"
+    );
+    std::fs::write(&script, raising).unwrap();
+    let agent = format!(
+        "3='{}' '{}'",
+        python_with_agent().display(),
+        script.display()
+    );
+    let mcap = dir.path("raises.mcap");
+    let o = run(&[
+        "run",
+        "--duration",
+        "3.5",
+        "--out",
+        mcap.to_str().unwrap(),
+        "--agent",
+        &agent,
+        NO_STEP_TIMEOUT[0],
+        NO_STEP_TIMEOUT[1],
+    ]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let summary = String::from_utf8_lossy(&o.stdout);
+    let block = summary
+        .split("vehicle 3 FAILED (a fault nobody scheduled):")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no block for vehicle 3: {summary}"));
+    assert!(
+        block.contains("raises.py (a program of your own)"),
+        "{block}"
+    );
+    assert!(
+        block.contains("  at:      step 3000 (t = 3.000 s)"),
+        "{block}"
+    );
+    assert!(
+        block.contains("RuntimeError: my controller broke at step 3000"),
+        "the traceback: {block}"
+    );
+    assert!(
+        stderr(&o)
+            .contains("the run completed with faults nobody scheduled: vehicle 3 at step 3000"),
+        "{}",
+        stderr(&o)
+    );
+    // the recording tells it too: which vehicle was a program of its own, what it wrote, where
+    // it failed
+    let o = run(&["inspect", mcap.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let story = String::from_utf8_lossy(&o.stdout);
+    assert!(story.contains("own programs: 1"), "{story}");
+    assert!(
+        story.contains("raises.py` (agent protocol version 1)"),
+        "{story}"
+    );
+    assert!(
+        story.contains("failed at step 3000 (t = 3.000 s): its process exited with status 1"),
+        "{story}"
+    );
+    assert!(
+        story.contains("RuntimeError: my controller broke at step 3000"),
+        "{story}"
+    );
+    let o = run(&["info", mcap.to_str().unwrap()]);
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("own programs: 1"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+}

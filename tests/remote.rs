@@ -259,7 +259,7 @@ fn a_killed_remote_agent_is_detected_the_run_goes_on_degraded_and_strict_fails()
     let dir = TempDir::new("zenoh-kill");
     let (code, err, events, m, pid) =
         run_killing_the_agent(&dir, "kill", &[], Duration::from_millis(1000));
-    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(code, Some(3), "{err}");
     let detected = events_of(&events, "fault_detected", Some(3));
     assert_eq!(detected.len(), 1, "{detected:?}");
     let step = detected[0]["step"].as_u64().unwrap();
@@ -356,7 +356,7 @@ fn a_dropped_link_in_real_time_is_detected_like_a_killed_agent_and_deadline_miss
     std::thread::sleep(Duration::from_secs(2));
     relay.cut();
     let (code, err) = finish(&mut supervisor.0, HANG_GUARD);
-    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(code, Some(3), "{err}");
     // the remote agent notices the lost link too and exits with a failure
     let (agent_code, _) = finish(&mut agent.0, HANG_GUARD);
     let agent_err = rest.join().unwrap();
@@ -439,7 +439,7 @@ fn a_remote_agent_killed_and_started_again_rejoins_as_a_restart_in_real_time() {
     let _alone = one_platoon_at_a_time();
     let dir = TempDir::new("zenoh-rejoin");
     let (code, err, topics, m, pid) = run_rejoining(&dir, "rejoin", &[]);
-    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(code, Some(3), "{err}");
     let events = json_of(&topics, "/platoon/events");
     let detected = events_of(&events, "fault_detected", Some(3));
     assert_eq!(detected.len(), 1, "{detected:?}");

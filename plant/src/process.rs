@@ -176,6 +176,45 @@ struct PlantLoop<'a> {
     answered: Vec<Option<u64>>,
     /// The last step whose control of each agent was refused ([`PlantLoop::take_answer`]).
     refused_at: Vec<Option<u64>>,
+    /// Each agent's refused controls over the run: one log line at the first, one at the end.
+    refusals: Vec<RefusalTally>,
+}
+
+/// A vehicle's refused controls over a run: how many, the step of the first and the worst
+/// (the largest magnitude of an invalid value; a non-finite one is the worst of all), so that
+/// a broken agent makes two log lines, not one per step.
+#[derive(Debug, Clone, Copy, Default)]
+struct RefusalTally {
+    count: u64,
+    first_step: u64,
+    worst: Option<Detection>,
+}
+
+impl RefusalTally {
+    /// How bad a refusal is: the magnitude of its value (infinite for a non-finite one), 0
+    /// for a wrong step or vehicle.
+    fn badness(d: &Detection) -> f64 {
+        match d {
+            Detection::InvalidControl { value, .. } if value.is_finite() => value.abs(),
+            Detection::InvalidControl { .. } => f64::INFINITY,
+            _ => 0.0,
+        }
+    }
+
+    /// Counts a refusal; true for the vehicle's first.
+    fn add(&mut self, step: u64, d: Detection) -> bool {
+        self.count += 1;
+        if self
+            .worst
+            .is_none_or(|w| Self::badness(&d) > Self::badness(&w))
+        {
+            self.worst = Some(d);
+        }
+        if self.count == 1 {
+            self.first_step = step;
+        }
+        self.count == 1
+    }
 }
 
 impl PlantLoop<'_> {
@@ -312,7 +351,13 @@ impl PlantLoop<'_> {
         if let Some(d) = fault {
             if self.refused_at[v] != Some(step) {
                 self.refused_at[v] = Some(step);
-                tracing::warn!(vehicle = v, step, "plant: refused a control: {d}");
+                if self.refusals[v].add(step, d) {
+                    tracing::warn!(
+                        vehicle = v,
+                        step,
+                        "plant: refused a control: {d} (the vehicle's next refusals are counted, and summed up at the end)"
+                    );
+                }
                 sched.refuse(v, d);
             }
             return;
@@ -371,6 +416,7 @@ pub fn run_plant_process(
             refused: vec![false; n],
             answered: vec![None; n],
             refused_at: vec![None; n],
+            refusals: vec![RefusalTally::default(); n],
         },
         joined: vec![false; n],
         pacing,
@@ -668,6 +714,16 @@ impl PlantRun<'_> {
     /// The end: the step latencies as an event, the `End` record, and the stop to every agent.
     fn finish(mut self, end: EndReason) -> Result<u64, PlantProcessError> {
         let ports = self.plant.ports;
+        for (v, r) in self.plant.refusals.iter().enumerate() {
+            if let Some(worst) = r.worst.filter(|_| r.count > 1) {
+                tracing::warn!(
+                    vehicle = v,
+                    "plant: vehicle {v}: {} controls refused in all, the first at step {}; the worst: {worst}",
+                    r.count,
+                    r.first_step
+                );
+            }
+        }
         if let Some(p) = self.latency.percentiles() {
             let detail = EventDetail::StepLatency {
                 steps: p.samples,

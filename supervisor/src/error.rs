@@ -52,6 +52,10 @@ pub enum CliError {
     /// `run --strict` saw faults nobody scheduled (their event lines).
     #[error("--strict: faults nobody scheduled: {}", .0.join("; "))]
     Unscheduled(Vec<String>),
+    /// The run completed, degraded, after faults nobody scheduled (one line per failed
+    /// vehicle): exit 3 unless `--accept-unscheduled`.
+    #[error("the run completed with faults nobody scheduled: {}; `--accept-unscheduled` accepts them (exit 0)", .0.join("; "))]
+    CompletedWithUnscheduled(Vec<String>),
     /// A figure of `compare --out` could not be drawn or written.
     #[error(transparent)]
     Figure(#[from] PlotError),
@@ -151,7 +155,8 @@ impl CliError {
             | CliError::Agent(_)
             | CliError::Live(_)
             | CliError::SweepSelection(_)
-            | CliError::TopicSelection(_) => 2,
+            | CliError::TopicSelection(_)
+            | CliError::Runtime(crate::runtime::RuntimeError::AgentsFailedBeforeStart(_)) => 2,
             CliError::Write(_)
             | CliError::Stdout(_)
             | CliError::Record(_)
@@ -164,6 +169,7 @@ impl CliError {
             | CliError::Bench(_)
             | CliError::Plant(_)
             | CliError::VehicleAgent { .. } => 1,
+            CliError::CompletedWithUnscheduled(_) => 3,
             CliError::Interrupted(sig) => 128 + sig,
             CliError::SweepMerge(e) => e.exit_code(),
             CliError::Info(e) => e.exit_code(),

@@ -97,7 +97,65 @@ pub struct MetricsReport {
     pub streams: Vec<StreamCount>,
     /// The finished recording, if the run recorded.
     pub recording: Option<RecordSummary>,
+    /// The vehicles that failed in a way nobody scheduled (process runs), one each: what the
+    /// summary ends with, and why the run exits 3.
+    pub failed_vehicles: Vec<FailedVehicle>,
     pub details: RunMetrics,
+}
+
+/// A vehicle whose agent failed in a way nobody scheduled (it crashed, exited, was stopped or
+/// killed from outside, timed out, or sent controls the plant refused), as the run's summary
+/// shows it.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct FailedVehicle {
+    pub vehicle: u32,
+    /// Its program: the command line of a program of the user's own, else `built-in`.
+    pub program: String,
+    /// A program of the user's own (`--agent`, `[[agents]]`).
+    pub external: bool,
+    /// Where the first detection was.
+    pub step: u64,
+    pub t: f64,
+    /// The first detection, in words.
+    pub cause: String,
+    /// How many detections the vehicle had in all.
+    pub detections: usize,
+    /// The last lines of its agent's stderr (its traceback).
+    pub stderr_tail: Vec<String>,
+}
+
+/// One [`FailedVehicle`] per vehicle that had a detection (`fault_detected` event), in the
+/// order of their first detections.
+fn failed_vehicles(
+    scenario: &Scenario,
+    events: &[Event],
+    agent_stderr: &[Vec<String>],
+) -> Vec<FailedVehicle> {
+    let mut out: Vec<FailedVehicle> = Vec::new();
+    for e in events {
+        let (EventDetail::FaultDetected { detection }, Some(v)) = (&e.detail, e.vehicle) else {
+            continue;
+        };
+        if let Some(f) = out.iter_mut().find(|f| f.vehicle == v) {
+            f.detections += 1;
+            continue;
+        }
+        let command = scenario.agent_command(v as usize);
+        out.push(FailedVehicle {
+            vehicle: v,
+            program: command.map_or_else(
+                || format!("built-in ({})", scenario.controller_of(v as usize)),
+                |c| c.join(" "),
+            ),
+            external: command.is_some(),
+            step: e.step,
+            t: e.t,
+            cause: detection.to_string(),
+            detections: 1,
+            stderr_tail: agent_stderr.get(v as usize).cloned().unwrap_or_default(),
+        });
+    }
+    out
 }
 
 impl MetricsReport {
@@ -152,6 +210,7 @@ impl MetricsReport {
             fault_events: notable,
             streams,
             recording,
+            failed_vehicles: Vec::new(),
             details,
         }
     }
@@ -246,6 +305,26 @@ pub(crate) fn process_report(
         out.streams,
     );
     report.supervisor_cpu_s = Some(supervisor_cpu_s);
+    report.failed_vehicles = failed_vehicles(scenario, &report.fault_events, &out.agent_stderr);
+    // the metrics' `unscheduled` lists every failed vehicle, also one the plant detected (a
+    // timeout, refused controls) whose process the supervisor saw nothing wrong with
+    for f in &report.failed_vehicles {
+        if !report
+            .unscheduled
+            .iter()
+            .any(|u| u.vehicle == Some(f.vehicle as usize))
+        {
+            report.unscheduled.push(Unscheduled {
+                process: if f.external {
+                    format!("external-agent {}", f.vehicle)
+                } else {
+                    format!("vehicle-agent {}", f.vehicle)
+                },
+                vehicle: Some(f.vehicle as usize),
+                what: f.cause.clone(),
+            });
+        }
+    }
     report
 }
 
@@ -305,6 +384,7 @@ pub(crate) fn process_run_live(
         progress: false,
         echo_logs: false,
         floor,
+        agents_must_join: true,
         live,
     };
     let out = run_processes(s, &run)?;

@@ -69,6 +69,9 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
         observer_table(&mut s, scenario, r.controller, o, end_t);
     }
     faults_summary(&mut s, r);
+    if let Some(d) = diagnosis(&r.fault_events).filter(|_| r.diverged || r.collisions > 0) {
+        let _ = writeln!(s, "{d}");
+    }
     for e in &r.events {
         let _ = writeln!(s, "event: {e}");
     }
@@ -96,7 +99,67 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
             );
         }
     }
+    failed_blocks(&mut s, &r.failed_vehicles);
     s
+}
+
+/// Of a run that diverged or collided: the first vehicle that left the envelope, and how
+/// (its first refused control, or its first collision), with the step; `None` when no event
+/// says.
+pub(crate) fn diagnosis(events: &[platoon_model::Event]) -> Option<String> {
+    use platoon_model::{Detection, EventDetail};
+    let first = events
+        .iter()
+        .filter(|e| e.vehicle.is_some())
+        .filter_map(|e| {
+            let how = match &e.detail {
+                EventDetail::FaultDetected {
+                    detection: d @ Detection::InvalidControl { .. },
+                } => format!("the plant refused its control: {d}"),
+                EventDetail::Collision { gap_m } => {
+                    format!("it collided with its predecessor (gap {gap_m:.3} m)")
+                }
+                _ => return None,
+            };
+            Some((e.step, e.t, e.vehicle?, how))
+        })
+        .min_by_key(|(step, ..)| *step)?;
+    let (step, t, v, how) = first;
+    Some(format!(
+        "diagnosis: the first vehicle to leave the envelope was vehicle {v}, at step {step} (t = {t:.3} s): {how}"
+    ))
+}
+
+/// One block per vehicle that failed in a way nobody scheduled: its program, where and why,
+/// and the last lines of its stderr (a traceback).
+fn failed_blocks(s: &mut String, failed: &[crate::measure::FailedVehicle]) {
+    for f in failed {
+        let _ = writeln!(
+            s,
+            "vehicle {} FAILED (a fault nobody scheduled):",
+            f.vehicle
+        );
+        let own = if f.external {
+            " (a program of your own)"
+        } else {
+            ""
+        };
+        let _ = writeln!(s, "  program: {}{own}", f.program);
+        let _ = writeln!(s, "  at:      step {} (t = {:.3} s)", f.step, f.t);
+        let more = match f.detections {
+            1 => String::new(),
+            n => format!(" ({} more detections after it)", n - 1),
+        };
+        let _ = writeln!(s, "  cause:   {}{more}", f.cause);
+        if f.stderr_tail.is_empty() {
+            let _ = writeln!(s, "  stderr:  nothing");
+        } else {
+            let _ = writeln!(s, "  stderr, its last lines:");
+            for l in &f.stderr_tail {
+                let _ = writeln!(s, "    {l}");
+            }
+        }
+    }
 }
 
 /// eq. (41) from t = [`platoon_analysis::SETTLED_FROM_S`] on, or `-` and why when the run
@@ -711,5 +774,39 @@ fn observer_rows(s: &mut String, scenario: &Scenario, rows: &[MetricsReport]) {
                 );
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use platoon_model::{ControlInput, Detection, Event, EventDetail};
+
+    #[test]
+    fn the_diagnosis_names_the_first_refused_control_or_collision_whichever_came_first() {
+        let refused = Event::new(
+            840,
+            0.84,
+            Some(3),
+            EventDetail::FaultDetected {
+                detection: Detection::InvalidControl {
+                    input: ControlInput::U,
+                    value: -1.5e6,
+                },
+            },
+        );
+        let collision = Event::new(900, 0.9, Some(4), EventDetail::Collision { gap_m: -0.2 });
+        let mode = Event::new(10, 0.01, Some(1), EventDetail::Diverged {});
+        let d = diagnosis(&[collision.clone(), mode.clone(), refused.clone()]).unwrap();
+        assert!(
+            d.starts_with("diagnosis: the first vehicle to leave the envelope was vehicle 3, at step 840 (t = 0.840 s): the plant refused its control:"),
+            "{d}"
+        );
+        let d = diagnosis(&[collision]).unwrap();
+        assert!(
+            d.contains("vehicle 4, at step 900") && d.contains("collided"),
+            "{d}"
+        );
+        assert_eq!(diagnosis(&[mode]), None);
     }
 }

@@ -72,6 +72,8 @@ enum TestHook {
     WrongStep,
     WrongVehicle,
     NotFinite,
+    /// `nan-from:<vehicle>:<step>`: u = NaN at that step and every one after it.
+    NotFiniteFrom,
     Huge,
 }
 
@@ -415,13 +417,15 @@ fn run_test_hook(
 
 /// The test hook's broken control at step `k` (`r` as it is published).
 fn break_protocol(hook: Option<(TestHook, u64)>, k: u64, r: &mut AgentRecord) {
-    let Some((hook, _)) = hook.filter(|(_, at)| *at == k) else {
+    let Some((hook, _)) =
+        hook.filter(|(h, at)| *at == k || (*h == TestHook::NotFiniteFrom && k >= *at))
+    else {
         return;
     };
     match hook {
         TestHook::WrongStep => r.control.step = k + 5,
         TestHook::WrongVehicle => r.control.vehicle += 100,
-        TestHook::NotFinite => r.control.u = f64::NAN,
+        TestHook::NotFinite | TestHook::NotFiniteFrom => r.control.u = f64::NAN,
         TestHook::Huge => r.control.omega = 1e9,
         _ => {}
     }
@@ -464,6 +468,7 @@ fn test_hook(vehicle: usize) -> Option<(TestHook, u64)> {
         "wrong-step" => TestHook::WrongStep,
         "wrong-vehicle" => TestHook::WrongVehicle,
         "nan" => TestHook::NotFinite,
+        "nan-from" => TestHook::NotFiniteFrom,
         "huge" => TestHook::Huge,
         _ => return None,
     };

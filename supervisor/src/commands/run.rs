@@ -90,6 +90,11 @@ pub struct RunArgs {
     /// or crashed from outside the schedule, or timed out), instead of going on degraded.
     #[arg(long)]
     pub strict: bool,
+    /// Exit 0 after faults nobody scheduled that the platoon survived degraded (for chaos
+    /// studies); without it such a run exits 3 ("completed with unscheduled faults"). A program
+    /// of your own that does not join then starts silent instead of failing the run (exit 2).
+    #[arg(long, conflicts_with = "strict")]
+    pub accept_unscheduled: bool,
     /// Serve the running platoon to Foxglove over its WebSocket protocol at ADDR (HOST:PORT;
     /// port 0 picks a free one), on the same topics as the recording [default ADDR:
     /// 127.0.0.1:8765]. Most useful with `--mode realtime`.
@@ -173,6 +178,7 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
                 progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
                 echo_logs: false,
                 floor: false,
+                agents_must_join: !args.accept_unscheduled,
                 live,
             };
             let out = run_processes(&scenario, &run)?;
@@ -279,7 +285,8 @@ fn print_report(
 }
 
 /// How the run ends for the command: interrupted (128 + the signal), diverged, or with
-/// faults nobody scheduled under `--strict` (exit 1), else fine.
+/// faults nobody scheduled under `--strict` (exit 1), completed after faults nobody scheduled
+/// (exit 3, unless `--accept-unscheduled`), else fine.
 fn check_outcome(
     args: &RunArgs,
     report: &MetricsReport,
@@ -312,6 +319,15 @@ fn check_outcome(
         if !unscheduled.is_empty() {
             return Err(CliError::Unscheduled(unscheduled));
         }
+    }
+    if !args.accept_unscheduled && !report.failed_vehicles.is_empty() {
+        return Err(CliError::CompletedWithUnscheduled(
+            report
+                .failed_vehicles
+                .iter()
+                .map(|f| format!("vehicle {} at step {} ({})", f.vehicle, f.step, f.cause))
+                .collect(),
+        ));
     }
     Ok(())
 }

@@ -64,6 +64,10 @@ pub struct ProcessRun {
     pub echo_logs: bool,
     /// Agents answer at once with a zero control, without their controllers (bench floor).
     pub floor: bool,
+    /// A program of the user's own that does not join before the first step fails the run
+    /// before it starts ([`RuntimeError::AgentsFailedBeforeStart`]); without, its vehicle
+    /// starts silent, a fault survived degraded (`run --accept-unscheduled`).
+    pub agents_must_join: bool,
     /// Serve the run live (the recorder's steps go to it too).
     pub live: Option<std::sync::Arc<crate::live::LiveServer>>,
 }
@@ -101,6 +105,8 @@ pub struct ProcessOutcome {
     pub interrupted: Option<i32>,
     pub unscheduled: Vec<Unscheduled>,
     pub streams: Vec<StreamCount>,
+    /// Per vehicle: the last lines of the stderr of its agent's last process.
+    pub agent_stderr: Vec<Vec<String>>,
     /// CPU time of the supervisor process (collecting, recording, supervising) [s].
     pub supervisor_cpu_s: f64,
 }
@@ -132,8 +138,65 @@ pub enum RuntimeError {
     RecorderStalled { stalled_at: u64, patience_s: u64 },
     #[error("the collector thread ended before it was ready")]
     CollectorNotReady,
+    /// Programs of the user's own did not join the run before its first step (bad input: the
+    /// run never started, nothing of it is kept).
+    #[error("{}", start_failures(.0))]
+    AgentsFailedBeforeStart(Vec<AgentStartFailure>),
     #[error("the collector thread panicked")]
     CollectorPanicked,
+}
+
+/// A program of the user's own that did not join its run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AgentStartFailure {
+    pub vehicle: usize,
+    /// Its command line.
+    pub command: Vec<String>,
+    /// How its process ended before it joined; `None`: it was still running (silent, or
+    /// refused for another protocol version).
+    pub exited: Option<ExitCause>,
+    /// How long the plant waited for it (`degraded.restart_timeout`) [s].
+    pub waited_s: f64,
+    /// The last lines of its stderr.
+    pub stderr: Vec<String>,
+}
+
+impl std::fmt::Display for AgentStartFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let how = match self.exited {
+            Some(cause) => format!("{cause} before it joined the run"),
+            None => format!(
+                "did not join the run within degraded.restart_timeout = {} s (it stayed silent, or the plant refused its join: the log names another protocol version)",
+                self.waited_s
+            ),
+        };
+        write!(
+            f,
+            "vehicle {}: its program `{}` {how}",
+            self.vehicle,
+            self.command.join(" ")
+        )?;
+        if self.stderr.is_empty() {
+            write!(f, "; it wrote nothing on stderr")
+        } else {
+            write!(f, "; the last lines of its stderr:")?;
+            for l in &self.stderr {
+                write!(f, "\n    {l}")?;
+            }
+            Ok(())
+        }
+    }
+}
+
+fn start_failures(failed: &[AgentStartFailure]) -> String {
+    let mut s = String::from("the platoon did not start: ");
+    for (i, a) in failed.iter().enumerate() {
+        if i > 0 {
+            s.push('\n');
+        }
+        s.push_str(&a.to_string());
+    }
+    s
 }
 
 /// Why the collector could not pass the run's messages on to its sinks (the recorder, the

@@ -6,11 +6,36 @@
 
 use super::{Note, RuntimeError, LINK_LINE};
 use platoon_model::{Event, EventDetail, ExitCause};
+use std::collections::VecDeque;
 use std::io::{BufRead, BufReader, Read};
 use std::os::unix::process::CommandExt;
 use std::process::{Child, Command, Stdio};
-use std::sync::mpsc;
+use std::sync::{mpsc, Arc, Mutex};
 use std::thread::JoinHandle;
+
+/// How many of a child's last stderr lines a failure's summary shows.
+pub(crate) const STDERR_TAIL: usize = 12;
+
+/// The last [`STDERR_TAIL`] lines of a child's stderr, kept by its log reader thread (never
+/// touched on a step's path).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct StderrTail(Arc<Mutex<VecDeque<String>>>);
+
+impl StderrTail {
+    fn push(&self, line: &str) {
+        let mut t = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if t.len() == STDERR_TAIL {
+            t.pop_front();
+        }
+        t.push_back(line.to_string());
+    }
+
+    /// The lines kept, oldest first.
+    pub fn lines(&self) -> Vec<String> {
+        let t = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        t.iter().cloned().collect()
+    }
+}
 
 /// What a child process is in the run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -36,6 +61,9 @@ pub(crate) struct ChildProc {
     pub stopped: bool,
     /// The threads that read its stderr (and stdout) into the log.
     pub log_readers: Vec<JoinHandle<()>>,
+    /// The last [`STDERR_TAIL`] lines of its stderr (complete once its log readers are
+    /// joined): what a failure's summary shows.
+    pub stderr_tail: StderrTail,
     /// The command line of a user's own agent program.
     pub command: Option<Vec<String>>,
 }
@@ -107,15 +135,23 @@ pub(crate) fn spawn(
     }
     let mut child = cmd.spawn().map_err(spawn_error)?;
     let mut log_readers = Vec::new();
+    let stderr_tail = StderrTail::default();
     if let Some(stderr) = child.stderr.take() {
-        log_readers.push(log_reader(stderr, name.clone(), None, notes.clone()));
+        let tail = Some(stderr_tail.clone());
+        log_readers.push(log_reader(stderr, name.clone(), None, tail, notes.clone()));
     }
     if let Some(stdout) = child.stdout.take() {
         let link_of = match role {
             Role::Agent { vehicle } if is_bridge => Some(vehicle as u32),
             _ => None,
         };
-        log_readers.push(log_reader(stdout, name.clone(), link_of, notes.clone()));
+        log_readers.push(log_reader(
+            stdout,
+            name.clone(),
+            link_of,
+            None,
+            notes.clone(),
+        ));
     }
     let pid = child.id() as libc::pid_t;
     Ok(ChildProc {
@@ -128,6 +164,7 @@ pub(crate) fn spawn(
         stop_scheduled: false,
         stopped: false,
         log_readers,
+        stderr_tail,
         command: match program {
             Program::External(c) => Some(c.to_vec()),
             Program::BuiltIn(_) => None,
@@ -135,16 +172,21 @@ pub(crate) fn spawn(
     })
 }
 
-/// A thread that sends every line of `pipe` to the log as `process`'s; with `link_of`, a
-/// bridge's [`LINK_LINE`] becomes a `link_latency` event of that vehicle.
+/// A thread that sends every line of `pipe` to the log as `process`'s (and keeps the last ones
+/// in `tail`); with `link_of`, a bridge's [`LINK_LINE`] becomes a `link_latency` event of that
+/// vehicle.
 fn log_reader(
     pipe: impl Read + Send + 'static,
     process: String,
     link_of: Option<u32>,
+    tail: Option<StderrTail>,
     tx: mpsc::Sender<Note>,
 ) -> JoinHandle<()> {
     std::thread::spawn(move || {
         for line in BufReader::new(pipe).lines().map_while(Result::ok) {
+            if let Some(t) = &tail {
+                t.push(&line);
+            }
             let link = link_of.and_then(|v| Some((v, link_latency(&line)?)));
             let note = match link {
                 Some((v, detail)) => Note::Event(Event::new(0, 0.0, Some(v), detail)),

@@ -7,7 +7,9 @@
 use super::collect::{collect, CollectorFlags};
 use super::spawn::{agent_args, bridge_args, spawn, ChildChange, ChildProc, Program, Role};
 use super::stop::stop_children;
-use super::{Collected, Note, ProcessOutcome, ProcessRun, RuntimeError, Unscheduled};
+use super::{
+    AgentStartFailure, Collected, Note, ProcessOutcome, ProcessRun, RuntimeError, Unscheduled,
+};
 use crate::signals;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -141,6 +143,13 @@ struct Supervisor<'a> {
     notices: Vec<(usize, NoticeKind, Option<ExitCause>, i32)>,
     /// Agents seen exiting with status 0, not judged yet ([`Supervisor::judge_clean_exits`]).
     clean_exits: Vec<(String, usize)>,
+    /// Per vehicle: the plant said its agent joined.
+    joined: Vec<bool>,
+    /// Per vehicle: how its agent's first process ended before it joined, if it did.
+    exited_before_join: Vec<Option<ExitCause>>,
+    /// The vehicles whose program of the user's own did not join before the first step: the
+    /// run fails before it starts ([`RuntimeError::AgentsFailedBeforeStart`]).
+    failed_before_start: Vec<usize>,
 }
 
 impl Supervisor<'_> {
@@ -222,10 +231,25 @@ impl Supervisor<'_> {
             Some(RequestKind::Action) => {}
             Some(RequestKind::Joined) => {
                 flags.joined(v, vehicles);
+                if let Some(j) = self.joined.get_mut(v) {
+                    *j = true;
+                }
                 return Ok(());
             }
             Some(RequestKind::RosterComplete) => {
                 flags.roster_complete(vehicles);
+                // a program of the user's own that did not join (it exited, was refused or
+                // stayed silent) is a mistake to fix before a run, not a fault to survive
+                self.failed_before_start = (0..vehicles)
+                    .filter(|_| self.run.agents_must_join)
+                    .filter(|&v| !self.joined[v] && self.scenario.agent_command(v).is_some())
+                    .filter(|&v| !self.scenario.remote.is_remote(v))
+                    .collect();
+                if !self.failed_before_start.is_empty() {
+                    // the plant ends the run before its first step; the others exit as usual
+                    self.ending = true;
+                    self.notices.push((0, NoticeKind::EndRun, None, 0));
+                }
                 return Ok(());
             }
             Some(RequestKind::Stopping) => {
@@ -302,6 +326,11 @@ impl Supervisor<'_> {
             match (change, c.role) {
                 (ChildChange::Exited(cause), role) => {
                     let _ = self.notes.send(exit_note(c, cause));
+                    if let Role::Agent { vehicle } = role {
+                        if !self.joined[vehicle] && self.exited_before_join[vehicle].is_none() {
+                            self.exited_before_join[vehicle] = Some(cause);
+                        }
+                    }
                     match role {
                         Role::Plant => self.plant_exit = Some(cause),
                         // an agent ends normally when the plant tells it to: judged once the
@@ -401,6 +430,9 @@ impl<'a> Supervisor<'a> {
             failure: None,
             notices: Vec::new(),
             clean_exits: Vec::new(),
+            joined: vec![false; n],
+            exited_before_join: vec![None; n],
+            failed_before_start: Vec::new(),
         }
     }
 
@@ -652,8 +684,27 @@ fn supervise(
         children,
         unscheduled,
         mut failure,
+        failed_before_start,
+        exited_before_join,
         ..
     } = sup;
+    if !failed_before_start.is_empty() {
+        let failed = failed_before_start
+            .iter()
+            .map(|&v| AgentStartFailure {
+                vehicle: v,
+                command: scenario.agent_command(v).unwrap_or_default().to_vec(),
+                exited: exited_before_join[v],
+                waited_s: scenario.degraded.restart_timeout,
+                stderr: children
+                    .iter()
+                    .find(|c| c.role == Role::Agent { vehicle: v })
+                    .map(|c| c.stderr_tail.lines())
+                    .unwrap_or_default(),
+            })
+            .collect();
+        failure.get_or_insert(RuntimeError::AgentsFailedBeforeStart(failed));
+    }
     drop(notes_tx);
     if let Some(stalled_at) = await_collector(&collector, &flags) {
         failure.get_or_insert(RuntimeError::RecorderStalled {
@@ -670,14 +721,31 @@ fn supervise(
             recording: Some(r), ..
         }) = &collected
         {
-            eprintln!(
-                "platoon: the recording of the failed run is in {}",
-                r.path.display()
-            );
+            if matches!(f, RuntimeError::AgentsFailedBeforeStart(_)) {
+                // the run never started: nothing of it is left
+                for p in r.parts.iter().chain(std::iter::once(&r.path)) {
+                    let _ = std::fs::remove_file(p);
+                }
+            } else {
+                eprintln!(
+                    "platoon: the recording of the failed run is in {}",
+                    r.path.display()
+                );
+            }
         }
         return Err(f);
     }
     let c = collected?;
+    let agent_stderr = (0..scenario.platoon.followers + 1)
+        .map(|v| {
+            children
+                .iter()
+                .rev()
+                .find(|c| c.role == Role::Agent { vehicle: v })
+                .map(|c| c.stderr_tail.lines())
+                .unwrap_or_default()
+        })
+        .collect();
     drop(children);
     Ok(ProcessOutcome {
         end: c.end,
@@ -688,6 +756,7 @@ fn supervise(
         interrupted: watched.interrupted,
         unscheduled,
         streams: c.streams,
+        agent_stderr,
         supervisor_cpu_s: c.cpu_s,
     })
 }

@@ -3,7 +3,7 @@
 //! truncated file is told up to its break, said so and exits 1; a file that cannot be read or
 //! is no platoon recording exits 2.
 
-use super::look::{status_line, RunIdentity};
+use super::look::{own_program_logs, status_line, OwnProgramLog, RunIdentity};
 use crate::error::{CliError, InspectError};
 use crate::event_line::event_line;
 use crate::report::{eq41_table, observer_table, settled_line, vehicle_table};
@@ -41,6 +41,8 @@ pub struct Inspection {
     /// The metrics the file cannot give back, each with why (the recording left out what
     /// they need): they are not printed, and are null in `--json`.
     pub not_recomputed: Vec<String>,
+    /// What each program of the user's own wrote on its stderr (the recording's `/log`).
+    pub own_program_logs: Vec<OwnProgramLog>,
 }
 
 /// Keeps every event.
@@ -138,6 +140,8 @@ pub fn inspect_file(
             v.final_gamma_hat = None;
         }
     }
+    let own: Vec<usize> = identity.scenario.agents.iter().map(|a| a.vehicle).collect();
+    let own_program_logs = own_program_logs(&recording.bytes(), &own);
     Ok(Inspection {
         info,
         identity,
@@ -147,7 +151,38 @@ pub fn inspect_file(
         metrics,
         thinned,
         not_recomputed,
+        own_program_logs,
     })
+}
+
+/// Per program of the user's own: its log lines and errors on `/log`, its last lines, and its
+/// first detection (a fault nobody scheduled), if any.
+fn own_programs_text(s: &mut String, r: &Inspection) {
+    for log in &r.own_program_logs {
+        let failed = r.events.iter().find_map(|e| match &e.detail {
+            EventDetail::FaultDetected { detection } if e.vehicle == Some(log.vehicle as u32) => {
+                Some(format!(
+                    "failed at step {} (t = {:.3} s): {detection}",
+                    e.step, e.t
+                ))
+            }
+            _ => None,
+        });
+        let _ = writeln!(
+            s,
+            "  vehicle {}: {} lines on /log ({} errors); {}",
+            log.vehicle,
+            log.lines,
+            log.errors,
+            failed.unwrap_or_else(|| "no fault detected".to_string())
+        );
+        if !log.last_lines.is_empty() {
+            let _ = writeln!(s, "    its last lines:");
+            for l in &log.last_lines {
+                let _ = writeln!(s, "      {l}");
+            }
+        }
+    }
 }
 
 /// "none of its messages" or "every 10th message".
@@ -201,6 +236,8 @@ struct InspectJson<'a> {
     thinned: &'a std::collections::BTreeMap<String, u32>,
     /// The metrics the file cannot give back, and why (they are null above).
     not_recomputed: &'a [String],
+    /// What each program of the user's own wrote on its stderr (`/log`).
+    own_program_logs: &'a [OwnProgramLog],
 }
 
 /// `platoon inspect FILE.mcap [--json]`.
@@ -244,6 +281,7 @@ pub fn run(args: &InspectArgs) -> Result<(), CliError> {
             details: m,
             thinned: &r.thinned,
             not_recomputed: &r.not_recomputed,
+            own_program_logs: &r.own_program_logs,
             identity: id.clone(),
         };
         let text = serde_json::to_string_pretty(&j).expect("inspect serializes") + "\n";
@@ -270,6 +308,7 @@ fn inspect_text(file: &Path, r: &Inspection, id: &RunIdentity) -> String {
     let _ = writeln!(s, "file:         {}", file.display());
     let _ = writeln!(s, "status:       {}", status_line(&r.info));
     id.lines(&mut s);
+    own_programs_text(&mut s, r);
     let p = &r.replayed;
     let _ = writeln!(
         s,

@@ -32,6 +32,18 @@ pub struct RunIdentity {
     pub duration: f64,
     pub look_ahead: f64,
     pub faults: Vec<FaultLine>,
+    /// The vehicles driven by a program of the user's own (`--agent`, `[[agents]]`).
+    pub own_programs: Vec<OwnProgram>,
+}
+
+/// A vehicle of the run driven by a program of the user's own.
+#[derive(Debug, Clone, Serialize)]
+pub struct OwnProgram {
+    pub vehicle: usize,
+    pub command: Vec<String>,
+    /// The agent protocol version the run spoke (a program of another one is refused at its
+    /// join: a `protocol_mismatch` detection).
+    pub protocol: u16,
 }
 
 /// A scheduled fault of the run's identity.
@@ -64,6 +76,15 @@ impl RunIdentity {
                     description: f.describe(),
                 })
                 .collect(),
+            own_programs: s
+                .agents
+                .iter()
+                .map(|a| OwnProgram {
+                    vehicle: a.vehicle,
+                    command: a.command.clone(),
+                    protocol: platoon_model::PROTOCOL_VERSION,
+                })
+                .collect(),
         }
     }
 
@@ -89,7 +110,82 @@ impl RunIdentity {
                 let _ = writeln!(s, "  {} (step {})", f.description, f.step);
             }
         }
+        if !self.own_programs.is_empty() {
+            let _ = writeln!(s, "own programs: {}", self.own_programs.len());
+            for p in &self.own_programs {
+                let _ = writeln!(
+                    s,
+                    "  vehicle {}: `{}` (agent protocol version {})",
+                    p.vehicle,
+                    p.command.join(" "),
+                    p.protocol
+                );
+            }
+        }
     }
+}
+
+/// What the programs of the user's own wrote on their stderr, as the recording's `/log` holds
+/// it: per vehicle, the lines, the error lines, and the last [`LAST_LOG_LINES`].
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct OwnProgramLog {
+    pub vehicle: usize,
+    pub lines: usize,
+    pub errors: usize,
+    pub last_lines: Vec<String>,
+}
+
+/// How many of an own program's last log lines `inspect` shows.
+pub(crate) const LAST_LOG_LINES: usize = 12;
+
+/// The `/log` lines of each vehicle in `vehicles` whose program is the user's own (the log's
+/// `name` is `external-agent V`, or `external-agent V (restart R)`), read from the recording's
+/// files as far as they are intact.
+pub(crate) fn own_program_logs(parts: &[&[u8]], vehicles: &[usize]) -> Vec<OwnProgramLog> {
+    let mut logs: Vec<OwnProgramLog> = vehicles
+        .iter()
+        .map(|&vehicle| OwnProgramLog {
+            vehicle,
+            ..OwnProgramLog::default()
+        })
+        .collect();
+    if logs.is_empty() {
+        return logs;
+    }
+    let of = |name: &str| -> Option<usize> {
+        let rest = name.strip_prefix("external-agent ")?;
+        rest.split(' ').next()?.parse().ok()
+    };
+    for bytes in parts {
+        let Ok(stream) = mcap::MessageStream::new(bytes) else {
+            continue;
+        };
+        for m in stream.map_while(Result::ok) {
+            if m.channel.topic != platoon_model::topics::mcap::LOG {
+                continue;
+            }
+            let Ok(v) = serde_json::from_slice::<serde_json::Value>(&m.data) else {
+                continue;
+            };
+            let Some(vehicle) = v["name"].as_str().and_then(of) else {
+                continue;
+            };
+            let Some(log) = logs.iter_mut().find(|l| l.vehicle == vehicle) else {
+                continue;
+            };
+            log.lines += 1;
+            // foxglove.Log levels: 4 ERROR, 5 FATAL
+            if v["level"].as_u64().is_some_and(|l| l >= 4) {
+                log.errors += 1;
+            }
+            if log.last_lines.len() == LAST_LOG_LINES {
+                log.last_lines.remove(0);
+            }
+            log.last_lines
+                .push(v["message"].as_str().unwrap_or_default().to_string());
+        }
+    }
+    logs
 }
 
 /// Finished and indexed, or truncated or corrupt and where.

@@ -399,6 +399,43 @@ fn write_sweep(dir: &std::path::Path, sweep: &Sweep) -> Result<String, CliError>
     Ok(summary)
 }
 
+/// Every point gets the programs of `--agent`, checked against its platoon (a varied
+/// `platoon.followers` may leave a vehicle out).
+fn add_agents_to_every_point(jobs: &mut [Job], agent: &[String]) -> Result<(), CliError> {
+    for (r, job) in jobs.iter_mut().enumerate() {
+        add_agent_args(&mut job.scenario, agent, Mode::Lockstep).map_err(|e| {
+            CliError::Scenario(ScenarioError::Override {
+                origin: format!("platoon sweep: run {r}"),
+                message: e.to_string(),
+            })
+        })?;
+    }
+    Ok(())
+}
+
+/// With `--keep-recordings`, the recordings of the `selected` runs in `recordings`, claimed.
+fn claim_recordings(
+    args: &SweepArgs,
+    recordings: &std::path::Path,
+    selected: &[(usize, &Job)],
+) -> Result<Option<outputs::Claim>, CliError> {
+    if !args.keep_recordings {
+        return Ok(None);
+    }
+    let names: Vec<String> = selected.iter().map(|(r, _)| recording_name(*r)).collect();
+    let named: Vec<(&str, Kind)> = names
+        .iter()
+        .map(|n| (n.as_str(), Kind::Recording))
+        .collect();
+    Ok(Some(outputs::claim_in_dir(
+        "--keep-recordings",
+        recordings,
+        &named,
+        &args.scenario.inputs(),
+        args.force,
+    )?))
+}
+
 /// `platoon sweep`.
 pub fn run(args: SweepArgs) -> Result<(), CliError> {
     if let Some(SweepCommand::Merge(merge)) = args.command {
@@ -426,16 +463,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
     refuse_remote(&base)?;
     add_agent_args(&mut base, &args.agent, Mode::Lockstep)?;
     let mut jobs = build_grid(&args.scenario, &varies, &args.controllers, seeds.as_deref())?;
-    // every point gets the programs (checked against its platoon: a varied
-    // `platoon.followers` may leave a vehicle out)
-    for (r, job) in jobs.iter_mut().enumerate() {
-        add_agent_args(&mut job.scenario, &args.agent, Mode::Lockstep).map_err(|e| {
-            CliError::Scenario(ScenarioError::Override {
-                origin: format!("platoon sweep: run {r}"),
-                message: e.to_string(),
-            })
-        })?;
-    }
+    add_agents_to_every_point(&mut jobs, &args.agent)?;
     let processes = !base.agents.is_empty();
     let keys: Vec<String> = varies.iter().map(|v| v.key.clone()).collect();
     if args.list {
@@ -453,23 +481,7 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         .filter(|(r, _)| selection.has(*r))
         .collect();
     let recordings = out_dir.join("recordings");
-    let recordings_claim = match args.keep_recordings {
-        true => {
-            let names: Vec<String> = selected.iter().map(|(r, _)| recording_name(*r)).collect();
-            let named: Vec<(&str, Kind)> = names
-                .iter()
-                .map(|n| (n.as_str(), Kind::Recording))
-                .collect();
-            Some(outputs::claim_in_dir(
-                "--keep-recordings",
-                &recordings,
-                &named,
-                &args.scenario.inputs(),
-                args.force,
-            )?)
-        }
-        false => None,
-    };
+    let recordings_claim = claim_recordings(&args, &recordings, &selected)?;
     let plan = RunPlan {
         processes,
         recordings: args.keep_recordings.then_some(recordings.as_path()),
@@ -521,6 +533,31 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
     );
     let summary = write_sweep(out_dir, &sweep)?;
     if !args.quiet {
+        say_done(
+            &sweep,
+            started,
+            out_dir,
+            &summary,
+            &claim,
+            recordings_claim.as_ref().map(|c| (c, recordings.as_path())),
+            &unscheduled,
+        )?;
+    }
+    Ok(())
+}
+
+/// What a sweep says at its end: how many runs, what it wrote, the table, the files it
+/// replaced, the recordings it kept, and its runs with faults nobody scheduled.
+fn say_done(
+    sweep: &Sweep,
+    started: Instant,
+    out_dir: &std::path::Path,
+    summary: &str,
+    claim: &outputs::Claim,
+    recordings: Option<(&outputs::Claim, &std::path::Path)>,
+    unscheduled: &[String],
+) -> Result<(), CliError> {
+    {
         let diverged = sweep.rows.iter().filter(|r| r.diverged).count();
         note!(
             "platoon sweep: {} runs ({} diverged) in {:.1} s; wrote sweep.csv, sweep.json, summary.md and {} plots to {}",
@@ -530,15 +567,15 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
             plot_files().len(),
             out_dir.display()
         );
-        crate::console::out(&summary).map_err(CliError::Stdout)?;
+        crate::console::out(summary).map_err(CliError::Stdout)?;
         for line in claim.replaced_lines() {
             note!("platoon sweep: {line}");
         }
-        if let Some(c) = &recordings_claim {
+        if let Some((c, dir)) = recordings {
             note!(
                 "platoon sweep: kept {} recordings in {}",
                 sweep.rows.len(),
-                recordings.display()
+                dir.display()
             );
             for line in c.replaced_lines() {
                 note!("platoon sweep: {line}");
@@ -546,10 +583,8 @@ pub fn run(args: SweepArgs) -> Result<(), CliError> {
         }
     }
     // their rows are in the tables, as runs that survived degraded
-    if !args.quiet {
-        for line in &unscheduled {
-            note!("platoon sweep: a fault nobody scheduled: {line}");
-        }
+    for line in unscheduled {
+        note!("platoon sweep: a fault nobody scheduled: {line}");
     }
     Ok(())
 }
