@@ -13,63 +13,6 @@ use std::sync::OnceLock;
 
 const REPO: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
 
-/// A Python with `python/requirements.txt` (PyPI iceoryx2 0.10.0, pinned) and the package
-/// installed as `pip install ./python` does: a virtual environment under the target directory,
-/// made once and reused. A stamp holding the requirements tells a finished environment, and one
-/// holding the package's sources an up-to-date install (a copy of `python/` is installed, so the
-/// source tree gets no build files); a `flock` keeps parallel test processes from racing.
-fn python_with_agent() -> PathBuf {
-    static PYTHON: OnceLock<PathBuf> = OnceLock::new();
-    PYTHON
-        .get_or_init(|| {
-            let python_dir = Path::new(REPO).join("python");
-            let requirements = python_dir.join("requirements.txt");
-            let mut sources = std::fs::read_to_string(python_dir.join("pyproject.toml")).unwrap();
-            let package = python_dir.join("platoon_agent");
-            let mut files: Vec<PathBuf> = std::fs::read_dir(&package)
-                .unwrap()
-                .flatten()
-                .map(|e| e.path())
-                .filter(|p| p.is_file() && p.extension().is_none_or(|x| x != "pyc"))
-                .collect();
-            files.sort();
-            for f in &files {
-                sources.push_str(&format!("\n# {}\n", f.display()));
-                sources.push_str(&std::fs::read_to_string(f).unwrap());
-            }
-            let tmp = Path::new(env!("CARGO_TARGET_TMPDIR"));
-            let (python, _lock) = pinned_venv("platoon-agent-venv", &requirements, |_| true);
-            let venv = python
-                .parent()
-                .and_then(Path::parent)
-                .unwrap()
-                .to_path_buf();
-            let package_stamp = venv.join("platoon-agent-sources.txt");
-            if !std::fs::read_to_string(&package_stamp).is_ok_and(|s| s == sources) {
-                let copy = tmp.join("platoon-agent-src");
-                let _ = std::fs::remove_dir_all(&copy);
-                std::fs::create_dir_all(copy.join("platoon_agent")).unwrap();
-                std::fs::copy(
-                    python_dir.join("pyproject.toml"),
-                    copy.join("pyproject.toml"),
-                )
-                .unwrap();
-                for f in &files {
-                    let to = copy.join("platoon_agent").join(f.file_name().unwrap());
-                    std::fs::copy(f, to).unwrap();
-                }
-                run_checked(
-                    pip_install(&python)
-                        .args(["--no-deps", "--force-reinstall"])
-                        .arg(&copy),
-                );
-                std::fs::write(&package_stamp, &sources).unwrap();
-            }
-            python
-        })
-        .clone()
-}
-
 #[test]
 fn the_python_unit_tests_pass() {
     let o = Command::new(python_with_agent())

@@ -310,10 +310,16 @@ impl fmt::Display for Detection {
                 write!(f, "its process was stopped by {}", signal_name(signal))
             }
             Detection::Timeout { waited_ms } => {
-                write!(f, "it did not answer within {waited_ms} ms")
+                write!(
+                    f,
+                    "it did not answer within {waited_ms} ms (degraded.step_timeout)"
+                )
             }
             Detection::NeverJoined { waited_ms } => {
-                write!(f, "its agent did not join within {waited_ms} ms")
+                write!(
+                    f,
+                    "its agent did not join within {waited_ms} ms (degraded.restart_timeout)"
+                )
             }
             Detection::ProtocolMismatch { agent, plant } => write!(
                 f,
