@@ -21,11 +21,17 @@ pub struct RunNamespace {
 impl RunNamespace {
     /// A fresh namespace for a run of `scenario` started by this process.
     pub fn fresh(scenario: &Scenario) -> Self {
+        use std::sync::atomic::{AtomicU32, Ordering};
         use std::time::{SystemTime, UNIX_EPOCH};
+        // runs started in one process (a sweep's parallel runs of processes) differ by the
+        // count even when they start in the same nanosecond
+        static RUNS: AtomicU32 = AtomicU32::new(0);
+        let nth = RUNS.fetch_add(1, Ordering::Relaxed);
         let nanos = SystemTime::now()
             .duration_since(UNIX_EPOCH)
             .map(|d| d.subsec_nanos() ^ (d.as_secs() as u32))
-            .unwrap_or(0);
+            .unwrap_or(0)
+            ^ nth.wrapping_mul(0x9E37_79B9);
         RunNamespace {
             prefix: format!("plt{}x{:08x}_", std::process::id(), nanos),
             capacities: Capacities::for_scenario(scenario),
@@ -149,4 +155,34 @@ fn remove_prefixed_in(dir: &std::path::Path, prefix: &str, depth: usize) -> usiz
         }
     }
     removed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn regression_runs_started_at_once_in_one_process_get_namespaces_of_their_own() {
+        // a sweep starts its runs of processes from parallel threads of one process: the
+        // prefix was the pid and the clock alone
+        let s = Scenario::paper_sim();
+        let prefixes: Vec<String> = std::thread::scope(|t| {
+            let runs: Vec<_> = (0..16)
+                .map(|_| t.spawn(|| RunNamespace::fresh(&s).prefix))
+                .collect();
+            runs.into_iter().map(|r| r.join().unwrap()).collect()
+        });
+        let mut unique = prefixes.clone();
+        unique.sort();
+        unique.dedup();
+        assert_eq!(unique.len(), prefixes.len(), "{prefixes:?}");
+        let pid = format!("plt{}x", std::process::id());
+        for p in &prefixes {
+            let hex = p.strip_prefix(&pid).and_then(|r| r.strip_suffix('_'));
+            assert!(
+                hex.is_some_and(|h| h.len() == 8 && h.chars().all(|c| c.is_ascii_hexdigit())),
+                "{p}"
+            );
+        }
+    }
 }
