@@ -646,11 +646,18 @@ fn whole_run_rows(s: &mut String, scenario: &Scenario, rows: &[MetricsReport]) {
             .iter()
             .map(|v| v.path_departure_cm)
             .fold(0.0, f64::max);
+        // `-` for a run that ended before the path-departure window, not a zero
+        let reached = r.steps as f64 * r.dt >= scenario.metrics.path_departure_window[0];
+        let departure = if reached {
+            format!("{departure:.2}")
+        } else {
+            "-".to_string()
+        };
         let mesh = r.details.worst_mesh_ratio().unwrap_or(f64::NAN);
         let flag = if r.diverged { " (diverged)" } else { "" };
         let _ = writeln!(
             s,
-            "| {}{} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.2} | {} |",
+            "| {}{} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {:.4} | {} | {} | {} |",
             r.controller,
             flag,
             r.e_xy_mae_cm,
@@ -667,6 +674,18 @@ fn whole_run_rows(s: &mut String, scenario: &Scenario, rows: &[MetricsReport]) {
             } else {
                 format!("{mesh:.3}")
             }
+        );
+    }
+    let differences = paper_setup_differences(scenario);
+    if !differences.is_empty()
+        && rows
+            .iter()
+            .any(|r| scenario.reference(r.controller).is_some())
+    {
+        let _ = writeln!(
+            s,
+            "\n`paper`: the paper's numbers for its own set-up; this comparison has {}.",
+            differences.join(", ")
         );
     }
 }
