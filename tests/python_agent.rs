@@ -322,26 +322,7 @@ fn a_python_proportional_follower_among_proposed_vehicles_holds_for_20_s() {
 #[test]
 fn a_python_controller_that_raises_at_step_3000_exits_3_naming_vehicle_3_and_its_exception() {
     let dir = TempDir::new("python-raises");
-    let script = dir.path("raises.py");
-    // examples/minimal.py (which holds the platoon) until its step 3000 raises
-    let minimal = std::fs::read_to_string(Path::new(REPO).join("examples/minimal.py")).unwrap();
-    let raising = minimal.replace(
-        "\npa.run(step)\n",
-        "\n\ndef raising(sensor, predecessor, rear):\n    \
-         if sensor.step == 3000:\n        \
-         raise RuntimeError('my controller broke at step 3000')\n    \
-         return step(sensor, predecessor, rear)\n\n\npa.run(raising)\n",
-    );
-    assert_ne!(
-        raising, minimal,
-        "examples/minimal.py ends with `pa.run(step)`"
-    );
-    std::fs::write(&script, raising).unwrap();
-    let agent = format!(
-        "3='{}' '{}'",
-        python_with_agent().display(),
-        script.display()
-    );
+    let agent = minimal_raising_at(&dir, 3000, "my controller broke at step 3000");
     let mcap = dir.path("raises.mcap");
     let o = run(&[
         "run",

@@ -6,7 +6,9 @@
 use std::path::Path;
 
 mod common;
-use common::{assert_valid_recording, python_with_agent, run as platoon, stderr, TempDir};
+use common::{
+    assert_valid_recording, minimal_raising_at, python_with_agent, run as platoon, stderr, TempDir,
+};
 
 fn json(p: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
@@ -545,30 +547,7 @@ fn a_sweep_with_an_agent_of_a_vehicle_the_platoon_lacks_or_that_never_joins_exit
 #[test]
 fn a_run_whose_program_fails_midway_is_a_row_that_counts_it_and_is_named_on_stderr() {
     let dir = TempDir::new("agent-fails");
-    let script = dir.path("raises.py");
-    // examples/minimal.py (which holds the platoon) until its step 1000 raises
-    let minimal = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../examples/minimal.py"
-    ))
-    .unwrap();
-    let raising = minimal.replace(
-        "\npa.run(step)\n",
-        "\n\ndef raising(sensor, predecessor, rear):\n    \
-         if sensor.step == 1000:\n        \
-         raise RuntimeError('broke at step 1000')\n    \
-         return step(sensor, predecessor, rear)\n\n\npa.run(raising)\n",
-    );
-    assert_ne!(
-        raising, minimal,
-        "examples/minimal.py ends with `pa.run(step)`"
-    );
-    std::fs::write(&script, raising).unwrap();
-    let agent = format!(
-        "3='{}' '{}'",
-        python_with_agent().display(),
-        script.display()
-    );
+    let agent = minimal_raising_at(&dir, 1000, "broke at step 1000");
     let out = dir.path("out");
     let o = platoon(&[
         "sweep",

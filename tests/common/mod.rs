@@ -754,3 +754,33 @@ pub fn python_with_agent() -> PathBuf {
         })
         .clone()
 }
+
+/// `3='PYTHON' 'DIR/raises.py'`: examples/minimal.py (which holds the platoon) as vehicle 3,
+/// raising `RuntimeError(MESSAGE)` at step `at`, for `--agent`.
+pub fn minimal_raising_at(dir: &TempDir, at: u64, message: &str) -> String {
+    let script = dir.path("raises.py");
+    let minimal = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../examples/minimal.py"
+    ))
+    .unwrap();
+    let raising = minimal.replace(
+        "\npa.run(step)\n",
+        &format!(
+            "\n\ndef raising(sensor, predecessor, rear):\n    \
+             if sensor.step == {at}:\n        \
+             raise RuntimeError('{message}')\n    \
+             return step(sensor, predecessor, rear)\n\n\npa.run(raising)\n"
+        ),
+    );
+    assert_ne!(
+        raising, minimal,
+        "examples/minimal.py ends with `pa.run(step)`"
+    );
+    std::fs::write(&script, raising).unwrap();
+    format!(
+        "3='{}' '{}'",
+        python_with_agent().display(),
+        script.display()
+    )
+}
