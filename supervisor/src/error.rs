@@ -95,6 +95,9 @@ pub enum CliError {
     /// A vehicle on another host: a bad flag, a build without Zenoh, a failed link.
     #[error(transparent)]
     Remote(#[from] RemoteCliError),
+    /// `check-agent`: the program failed these checks (their names).
+    #[error("the program failed {} of {total} checks: {}", .failed.len(), .failed.join(", "))]
+    ChecksFailed { failed: Vec<String>, total: usize },
 }
 
 /// Why a vehicle on another host (`--remote`, `platoon agent`, the bridge) failed.
@@ -168,7 +171,8 @@ impl CliError {
             | CliError::SweepPlots(_)
             | CliError::Bench(_)
             | CliError::Plant(_)
-            | CliError::VehicleAgent { .. } => 1,
+            | CliError::VehicleAgent { .. }
+            | CliError::ChecksFailed { .. } => 1,
             CliError::CompletedWithUnscheduled(_) => 3,
             CliError::Interrupted(sig) => 128 + sig,
             CliError::SweepMerge(e) => e.exit_code(),

@@ -46,8 +46,8 @@ pub use platoon_model::sink::{
 };
 pub use platoon_recording::{RecordError, RecordSummary, Recorder};
 pub use runtime::{
-    run_processes, Pacing, ProcessOutcome, ProcessRun, RecordingError, RuntimeError, StreamCount,
-    Unscheduled,
+    run_processes, AgentEnd, Pacing, ProcessOutcome, ProcessRun, RecordingError, RuntimeError,
+    StreamCount, Unscheduled,
 };
 pub use studies::{linear, mesh};
 

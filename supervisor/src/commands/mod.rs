@@ -9,6 +9,7 @@
 mod agent_process;
 mod bench;
 mod bench_remote;
+mod check_agent;
 mod child;
 mod clean;
 mod compare;
@@ -56,6 +57,11 @@ pub enum Command {
     /// or lockstep processes with `--agent`); write one row per run (CSV, JSON), a summary over
     /// the seeds and a plot per metric.
     Sweep(sweep::SweepArgs),
+    /// Check a vehicle program of your own for your CI: the protocol (joins, answers every
+    /// step, ids, finite values, beacons, a clean exit) and the closed loop (straight road,
+    /// the paper's curves among proposed and follow neighbours, V2V loss, a one-step delay).
+    /// Exit 0 only if every check passes.
+    CheckAgent(check_agent::CheckAgentArgs),
     /// Sum up a recording: duration, steps, channels, compression, metadata, the run's identity.
     Info(recording::info::InfoArgs),
     /// Tell a recorded run's story: identity, events in step order, metrics recomputed.
@@ -110,6 +116,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Clean => clean::run(),
         Command::Bench(args) => bench::run(args),
         Command::Sweep(args) => sweep::run(args),
+        Command::CheckAgent(args) => check_agent::run(args),
         Command::Info(args) => recording::info::run(&args),
         Command::Inspect(args) => recording::inspect::run(&args),
         Command::Recover(args) => recording::recover::run(&args),

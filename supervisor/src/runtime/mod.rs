@@ -80,6 +80,24 @@ pub struct StreamCount {
     pub recorded: u64,
 }
 
+/// How an agent process ended: by itself after the plant's Stop (docs/AGENT-PROTOCOL.md,
+/// section 5.4), before it, or only when the supervisor signalled it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct AgentEnd {
+    pub cause: ExitCause,
+    /// It was still running when the run ended.
+    pub running_at_stop: bool,
+    /// The strongest signal the supervisor had to send it after the patience of the Stop.
+    pub signalled: Option<i32>,
+}
+
+impl AgentEnd {
+    /// It exited by itself with status 0 after the Stop, as an agent must.
+    pub fn is_clean(&self) -> bool {
+        self.running_at_stop && self.signalled.is_none() && self.cause.is_success()
+    }
+}
+
 /// A fault nobody scheduled, as the supervisor saw it.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Unscheduled {
@@ -107,6 +125,9 @@ pub struct ProcessOutcome {
     pub streams: Vec<StreamCount>,
     /// Per vehicle: the last lines of the stderr of its agent's last process.
     pub agent_stderr: Vec<Vec<String>>,
+    /// Per vehicle 0..=n: how its (last) agent process ended (`None`: none was started, a
+    /// remote vehicle's bridge aside).
+    pub agent_ends: Vec<Option<AgentEnd>>,
     /// CPU time of the supervisor process (collecting, recording, supervising) [s].
     pub supervisor_cpu_s: f64,
 }

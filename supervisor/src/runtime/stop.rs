@@ -25,6 +25,9 @@ pub(crate) fn stop_children(
         }
         running
     };
+    for c in children.iter_mut() {
+        c.running_at_stop = c.exit.is_none();
+    }
     let until = Instant::now() + patience;
     while reap(children) > 0 && Instant::now() < until {
         std::thread::sleep(Duration::from_millis(2));
@@ -32,18 +35,20 @@ pub(crate) fn stop_children(
     if reap(children) == 0 {
         return;
     }
-    for c in children.iter().filter(|c| c.exit.is_none()) {
+    for c in children.iter_mut().filter(|c| c.exit.is_none()) {
         if c.stopped || c.stop_scheduled {
             c.signal(libc::SIGCONT);
         }
         c.signal(libc::SIGTERM);
+        c.signalled_at_stop = Some(libc::SIGTERM);
     }
     let until = Instant::now() + GRACE;
     while reap(children) > 0 && Instant::now() < until {
         std::thread::sleep(Duration::from_millis(5));
     }
-    for c in children.iter().filter(|c| c.exit.is_none()) {
+    for c in children.iter_mut().filter(|c| c.exit.is_none()) {
         c.signal(libc::SIGKILL);
+        c.signalled_at_stop = Some(libc::SIGKILL);
     }
     while reap(children) > 0 {
         std::thread::sleep(Duration::from_millis(2));

@@ -8,7 +8,8 @@ use super::collect::{collect, CollectorFlags};
 use super::spawn::{agent_args, bridge_args, spawn, ChildChange, ChildProc, Program, Role};
 use super::stop::stop_children;
 use super::{
-    AgentStartFailure, Collected, Note, ProcessOutcome, ProcessRun, RuntimeError, Unscheduled,
+    AgentEnd, AgentStartFailure, Collected, Note, ProcessOutcome, ProcessRun, RuntimeError,
+    Unscheduled,
 };
 use crate::signals;
 use iceoryx2::port::listener::Listener;
@@ -746,6 +747,19 @@ fn supervise(
                 .unwrap_or_default()
         })
         .collect();
+    let agent_ends = (0..scenario.platoon.followers + 1)
+        .map(|v| {
+            let c = children
+                .iter()
+                .rev()
+                .find(|c| c.role == Role::Agent { vehicle: v })?;
+            Some(AgentEnd {
+                cause: c.exit?,
+                running_at_stop: c.running_at_stop,
+                signalled: c.signalled_at_stop,
+            })
+        })
+        .collect();
     drop(children);
     Ok(ProcessOutcome {
         end: c.end,
@@ -757,6 +771,7 @@ fn supervise(
         unscheduled,
         streams: c.streams,
         agent_stderr,
+        agent_ends,
         supervisor_cpu_s: c.cpu_s,
     })
 }
