@@ -80,21 +80,20 @@ pub struct StreamCount {
     pub recorded: u64,
 }
 
-/// How an agent process ended: by itself after the plant's Stop (docs/AGENT-PROTOCOL.md,
-/// section 5.4), before it, or only when the supervisor signalled it.
+/// How an agent process ended: by itself (after the plant's Stop, docs/AGENT-PROTOCOL.md,
+/// section 5.4, or before it, which the plant detects as an exit), or only when the supervisor
+/// signalled it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub struct AgentEnd {
     pub cause: ExitCause,
-    /// It was still running when the run ended.
-    pub running_at_stop: bool,
     /// The strongest signal the supervisor had to send it after the patience of the Stop.
     pub signalled: Option<i32>,
 }
 
 impl AgentEnd {
-    /// It exited by itself with status 0 after the Stop, as an agent must.
+    /// It exited by itself with status 0, as an agent must after the Stop.
     pub fn is_clean(&self) -> bool {
-        self.running_at_stop && self.signalled.is_none() && self.cause.is_success()
+        self.signalled.is_none() && self.cause.is_success()
     }
 }
 

@@ -66,8 +66,6 @@ pub(crate) struct ChildProc {
     pub stderr_tail: StderrTail,
     /// The command line of a user's own agent program.
     pub command: Option<Vec<String>>,
-    /// It was still running when the run ended (the plant's Stop, or a failure).
-    pub running_at_stop: bool,
     /// The strongest signal the end of the run had to send it (SIGTERM, SIGKILL): it did not
     /// exit by itself in time.
     pub signalled_at_stop: Option<i32>,
@@ -174,7 +172,6 @@ pub(crate) fn spawn(
             Program::External(c) => Some(c.to_vec()),
             Program::BuiltIn(_) => None,
         },
-        running_at_stop: false,
         signalled_at_stop: None,
     })
 }

@@ -25,9 +25,6 @@ pub(crate) fn stop_children(
         }
         running
     };
-    for c in children.iter_mut() {
-        c.running_at_stop = c.exit.is_none();
-    }
     let until = Instant::now() + patience;
     while reap(children) > 0 && Instant::now() < until {
         std::thread::sleep(Duration::from_millis(2));

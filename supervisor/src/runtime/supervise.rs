@@ -755,7 +755,6 @@ fn supervise(
                 .find(|c| c.role == Role::Agent { vehicle: v })?;
             Some(AgentEnd {
                 cause: c.exit?,
-                running_at_stop: c.running_at_stop,
                 signalled: c.signalled_at_stop,
             })
         })

@@ -133,6 +133,7 @@ pub fn run(args: CheckAgentArgs) -> Result<(), CliError> {
             base.time.duration
         );
     }
+    let case_names: Vec<&str> = cases.iter().map(|c| c.name).collect();
     let mut runs: Vec<CaseRun> = Vec::new();
     for (n, case) in cases.into_iter().enumerate() {
         let ran = run_case(
@@ -152,6 +153,7 @@ pub fn run(args: CheckAgentArgs) -> Result<(), CliError> {
     }
     let checks = evaluate(
         &runs,
+        &case_names,
         args.vehicle,
         args.max_error_cm,
         base.look_ahead_of(args.vehicle),
@@ -287,7 +289,7 @@ fn ran_line(ran: &Ran) -> String {
         ),
         Ran::Failed(e) => format!("failed: {e}"),
         Ran::Done { report, .. } => format!(
-            "{}, {} collisions, e_xy MAE {:.2} cm, {:.0} steps/s",
+            "{}, {} collisions, platoon e_xy MAE {:.2} cm, {:.0} steps/s",
             report.end, report.collisions, report.e_xy_mae_cm, report.steps_per_s
         ),
     }
@@ -334,9 +336,10 @@ fn last_stderr_line(report: &MetricsReport, vehicle: usize) -> String {
         .unwrap_or_default()
 }
 
-/// Every check, from the runs.
+/// Every check, from the runs of `cases` (those after a run it did not join were not run).
 fn evaluate(
     runs: &[CaseRun],
+    cases: &[&str],
     vehicle: usize,
     max_error_cm: f64,
     look_ahead: f64,
@@ -384,9 +387,9 @@ fn evaluate(
                 Some("not run: the program never joined".into()),
             ));
         }
-        for c in runs.iter().map(|r| &r.case).chain(std::iter::empty()) {
+        for name in cases {
             out.push(CheckResult {
-                check: c.name.to_string(),
+                check: name.to_string(),
                 kind: "closed_loop",
                 passed: false,
                 measured: "-".into(),
@@ -499,22 +502,33 @@ fn evaluate(
     ));
 
     // a clean exit after the Stop
-    let unclean = done(runs).find_map(|(case, _, end, _)| match end {
-        Some(e) if e.is_clean() => None,
-        Some(e) if !e.running_at_stop => Some(format!(
-            "{}: its process had ended before the run did: it {}",
-            case.name, e.cause
-        )),
-        Some(AgentEnd {
-            signalled: Some(sig),
-            ..
-        }) => Some(format!(
-            "{}: it did not exit within 2 s of the Stop (docs/AGENT-PROTOCOL.md, 5.4): the supervisor ended it with {}",
-            case.name,
-            signal_name(*sig)
-        )),
-        Some(e) => Some(format!("{}: after the Stop its process {}", case.name, e.cause)),
-        None => Some(format!("{}: no process of it was seen", case.name)),
+    let unclean = done(runs).find_map(|(case, report, end, _)| {
+        let early = detections(report, vehicle).find_map(|(k, t, d)| match d {
+            Detection::Exited { .. } => Some((k, t)),
+            _ => None,
+        });
+        match (early, end) {
+            (Some((k, t)), _) => Some(format!(
+                "{}: its process ended before the run did, at step {k} ({t:.3} s){}",
+                case.name,
+                end.as_ref()
+                    .map_or(String::new(), |e| format!(": it {}", e.cause))
+            )),
+            (None, Some(e)) if e.is_clean() => None,
+            (
+                None,
+                Some(AgentEnd {
+                    signalled: Some(sig),
+                    ..
+                }),
+            ) => Some(format!(
+                "{}: it did not exit within 2 s of the Stop (docs/AGENT-PROTOCOL.md, 5.4): the supervisor ended it with {}",
+                case.name,
+                signal_name(*sig)
+            )),
+            (None, Some(e)) => Some(format!("{}: after the Stop its process {}", case.name, e.cause)),
+            (None, None) => Some(format!("{}: no process of it was seen", case.name)),
+        }
     });
     out.push(protocol(
         "clean exit",
