@@ -1,7 +1,7 @@
 //! The documentation as a newcomer meets it: every relative link and anchor of README.md and
 //! docs/*.md resolves, the README stays a guide (under 300 lines, the run and test commands
-//! first), and every command of its quick start runs, as written, in a scratch copy of the
-//! repository's `python/`, `examples/` and `scenarios/`.
+//! first), and every command of its quick start and of "Your own vehicle" runs, as written, in a
+//! scratch copy of the repository's `python/`, `examples/` and `scenarios/`.
 
 mod common;
 
@@ -221,12 +221,12 @@ fn the_readme_is_a_guide_under_300_lines_that_starts_with_the_run_and_test_comma
     );
 }
 
-/// Every line of the `sh` blocks of `## Quick start`, in order.
-fn quick_start_commands() -> Vec<String> {
+/// Every line of the `sh` blocks of the README's section `## HEADING`, in order.
+fn section_commands(heading: &str) -> Vec<String> {
     let text = readme();
     let start = text
-        .find("\n## Quick start")
-        .expect("README.md has a `## Quick start` section");
+        .find(&format!("\n## {heading}\n"))
+        .unwrap_or_else(|| panic!("README.md has a `## {heading}` section"));
     let section = &text[start + 1..];
     let section = match section[3..].find("\n## ") {
         Some(end) => &section[..end + 3],
@@ -247,21 +247,33 @@ fn quick_start_commands() -> Vec<String> {
     commands
 }
 
-/// The quick start as a newcomer follows it: every command line runs and exits 0, in one
-/// scratch directory (the repository's `python/`, `examples/` and `scenarios/` copied in), with
+/// The quick start and then `## Your own vehicle` (write, run, check, sweep) as a newcomer
+/// follows them: every command line runs and exits 0, in one scratch directory (the repository's `python/`, `examples/` and `scenarios/` copied in), with
 /// the built `platoon` first on PATH. A line that is none of the kinds known here fails the
 /// test, so that a new step of the quick start cannot go untested.
 #[test]
-fn every_command_of_the_quick_start_runs() {
-    let commands = quick_start_commands();
+fn every_command_of_the_quick_start_and_of_your_own_vehicle_runs() {
+    let quick_start = section_commands("Quick start");
     assert!(
-        commands
+        quick_start
             .iter()
             .filter(|c| c.starts_with("platoon "))
             .count()
             >= 5,
-        "the quick start has fewer than 5 platoon commands: {commands:?}"
+        "the quick start has fewer than 5 platoon commands: {quick_start:?}"
     );
+    let own_vehicle = section_commands("Your own vehicle");
+    for step in [
+        "platoon run --agent",
+        "platoon check-agent",
+        "platoon sweep --agent",
+    ] {
+        assert!(
+            own_vehicle.iter().any(|c| c.starts_with(step)),
+            "`## Your own vehicle` has no `{step}`: {own_vehicle:?}"
+        );
+    }
+    let commands: Vec<String> = quick_start.into_iter().chain(own_vehicle).collect();
     let dir = TempDir::new("quick-start");
     for part in ["python", "examples", "scenarios"] {
         run_checked(
@@ -290,7 +302,7 @@ fn every_command_of_the_quick_start_runs() {
         .any(|k| c.starts_with(k));
         assert!(
             known,
-            "a quick-start line this test does not know how to run: `{c}`"
+            "a README line this test does not know how to run: `{c}`"
         );
         if c.starts_with("export PATH=") || c.starts_with("cargo ") {
             // PATH is set as that line would set it; the build is the one under test
@@ -311,7 +323,7 @@ fn every_command_of_the_quick_start_runs() {
         let err = std::fs::read_to_string(&log).unwrap_or_default();
         assert!(
             status.success(),
-            "quick-start command `{c}` failed ({status}, after {:.1} s):\n{err}",
+            "README command `{c}` failed ({status}, after {:.1} s):\n{err}",
             started.elapsed().as_secs_f64()
         );
     }

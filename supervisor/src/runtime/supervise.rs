@@ -737,28 +737,7 @@ fn supervise(
         return Err(f);
     }
     let c = collected?;
-    let agent_stderr = (0..scenario.platoon.followers + 1)
-        .map(|v| {
-            children
-                .iter()
-                .rev()
-                .find(|c| c.role == Role::Agent { vehicle: v })
-                .map(|c| c.stderr_tail.lines())
-                .unwrap_or_default()
-        })
-        .collect();
-    let agent_ends = (0..scenario.platoon.followers + 1)
-        .map(|v| {
-            let c = children
-                .iter()
-                .rev()
-                .find(|c| c.role == Role::Agent { vehicle: v })?;
-            Some(AgentEnd {
-                cause: c.exit?,
-                signalled: c.signalled_at_stop,
-            })
-        })
-        .collect();
+    let (agent_stderr, agent_ends) = agent_outcomes(&children, scenario.platoon.followers + 1);
     drop(children);
     Ok(ProcessOutcome {
         end: c.end,
@@ -773,6 +752,33 @@ fn supervise(
         agent_ends,
         supervisor_cpu_s: c.cpu_s,
     })
+}
+
+/// Of each of `vehicles` vehicles, from its last agent process: the last lines of its stderr,
+/// and how it ended (`None`: no process of it ended, or none was started).
+fn agent_outcomes(
+    children: &[ChildProc],
+    vehicles: usize,
+) -> (Vec<Vec<String>>, Vec<Option<AgentEnd>>) {
+    let last = |v: usize| {
+        children
+            .iter()
+            .rev()
+            .find(|c| c.role == Role::Agent { vehicle: v })
+    };
+    let stderr = (0..vehicles)
+        .map(|v| last(v).map(|c| c.stderr_tail.lines()).unwrap_or_default())
+        .collect();
+    let ends = (0..vehicles)
+        .map(|v| {
+            let c = last(v)?;
+            Some(AgentEnd {
+                cause: c.exit?,
+                signalled: c.signalled_at_stop,
+            })
+        })
+        .collect();
+    (stderr, ends)
 }
 
 /// The notice [`NoticeKind::RecorderReady`]: sent once the recorder is connected and the

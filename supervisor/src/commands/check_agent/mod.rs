@@ -344,69 +344,76 @@ fn evaluate(
     max_error_cm: f64,
     look_ahead: f64,
 ) -> Vec<CheckResult> {
-    let mut out = Vec::new();
-    let protocol = |check: &str, passed: bool, measured: String, why: Option<String>| CheckResult {
+    if let Some(not_joined) = runs.iter().find_map(|r| match &r.ran {
+        Ran::NotJoined(f) => Some((r.case.name, f)),
+        _ => None,
+    }) {
+        return never_joined(not_joined, cases);
+    }
+    let mut out = vec![
+        protocol(
+            "joins in time",
+            true,
+            format!("joined all {} runs", done(runs).count()),
+            None,
+        ),
+        answers_every_step(runs, vehicle),
+        ids_and_steps(runs, vehicle),
+        finite_values(runs, vehicle),
+        beacons_consistent(runs, look_ahead),
+        clean_exit(runs, vehicle),
+    ];
+    // the closed loop, one check per case
+    for r in runs {
+        out.push(closed_loop(r, vehicle, max_error_cm));
+    }
+    out
+}
+
+/// A protocol check's result (`why` only when it failed).
+fn protocol(check: &str, passed: bool, measured: String, why: Option<String>) -> CheckResult {
+    CheckResult {
         check: check.to_string(),
         kind: "protocol",
         passed,
         measured,
         why: if passed { None } else { why },
-    };
-    // joins in time
-    let not_joined = runs.iter().find_map(|r| match &r.ran {
-        Ran::NotJoined(f) => Some((r.case.name, f)),
-        _ => None,
-    });
-    let joined = done(runs).count();
-    out.push(match not_joined {
-        Some((case, f)) => protocol(
-            "joins in time",
-            false,
-            "did not join".into(),
-            Some(format!("{case}: {f}").replace('\n', " ")),
-        ),
-        None => protocol(
-            "joins in time",
-            true,
-            format!("joined all {joined} runs"),
-            None,
-        ),
-    });
-    if not_joined.is_some() {
-        for name in [
-            "answers every step",
-            "ids and steps",
-            "finite values",
-            "beacon consistent with its sensor",
-            "clean exit",
-        ] {
-            out.push(protocol(
-                name,
-                false,
-                "-".into(),
-                Some("not run: the program never joined".into()),
-            ));
-        }
-        for name in cases {
-            out.push(CheckResult {
-                check: name.to_string(),
-                kind: "closed_loop",
-                passed: false,
-                measured: "-".into(),
-                why: Some("not run: the program never joined".into()),
-            });
-        }
-        return out;
     }
-    let failed_runs: Vec<String> = runs
-        .iter()
-        .filter_map(|r| match &r.ran {
-            Ran::Failed(e) => Some(format!("{}: {e}", r.case.name)),
-            _ => None,
-        })
-        .collect();
+}
 
-    // answers every step: no exit, stop or timeout detected
+/// The checks of a program that did not join the run of `case`: that one fails, naming the
+/// failure, and every other fails as not run.
+fn never_joined((case, f): (&str, &AgentStartFailure), cases: &[&str]) -> Vec<CheckResult> {
+    let not_run = || Some("not run: the program never joined".to_string());
+    let mut out = vec![protocol(
+        "joins in time",
+        false,
+        "did not join".into(),
+        Some(format!("{case}: {f}").replace('\n', " ")),
+    )];
+    for name in [
+        "answers every step",
+        "ids and steps",
+        "finite values",
+        "beacon consistent with its sensor",
+        "clean exit",
+    ] {
+        out.push(protocol(name, false, "-".into(), not_run()));
+    }
+    for name in cases {
+        out.push(CheckResult {
+            check: name.to_string(),
+            kind: "closed_loop",
+            passed: false,
+            measured: "-".into(),
+            why: not_run(),
+        });
+    }
+    out
+}
+
+/// Answers every step: no exit, stop or timeout detected, every step's control in time.
+fn answers_every_step(runs: &[CaseRun], vehicle: usize) -> CheckResult {
     let (answered, steps) =
         done(runs).fold((0, 0), |(a, s), (_, _, _, c)| (a + c.answered, s + c.steps));
     let silent = done(runs).find_map(|(case, report, _, _)| {
@@ -427,14 +434,24 @@ fn evaluate(
                 )
             })
     });
-    out.push(protocol(
+    protocol(
         "answers every step",
         silent.is_none() && answered == steps,
         format!("{answered} of {steps} steps answered in time"),
         silent.or_else(|| Some(format!("{} steps unanswered", steps - answered))),
-    ));
+    )
+}
 
-    // ids and steps right
+/// Ids and steps right: no control for another step or vehicle, and no run that failed
+/// otherwise (its recording broken by the agent's records).
+fn ids_and_steps(runs: &[CaseRun], vehicle: usize) -> CheckResult {
+    let failed_runs: Vec<String> = runs
+        .iter()
+        .filter_map(|r| match &r.ran {
+            Ran::Failed(e) => Some(format!("{}: {e}", r.case.name)),
+            _ => None,
+        })
+        .collect();
     let wrong = done(runs).find_map(|(case, report, _, _)| {
         detections(report, vehicle)
             .find(|(_, _, d)| {
@@ -445,7 +462,7 @@ fn evaluate(
             })
             .map(|(k, t, d)| format!("{}: at step {k} ({t:.3} s) {d}", case.name))
     });
-    out.push(protocol(
+    protocol(
         "ids and steps",
         wrong.is_none() && failed_runs.is_empty(),
         if wrong.is_none() {
@@ -454,9 +471,11 @@ fn evaluate(
             "a control for another step or vehicle".into()
         },
         wrong.or_else(|| failed_runs.first().cloned()),
-    ));
+    )
+}
 
-    // finite values within the actuator limits
+/// Finite values within the actuator limits: no control the plant refused.
+fn finite_values(runs: &[CaseRun], vehicle: usize) -> CheckResult {
     let (max_u, max_omega) = done(runs).fold((0.0f64, 0.0f64), |(u, w), (_, _, _, c)| {
         (u.max(c.max_abs_u), w.max(c.max_abs_omega))
     });
@@ -465,14 +484,16 @@ fn evaluate(
             .find(|(_, _, d)| matches!(d, Detection::InvalidControl { .. }))
             .map(|(k, t, d)| format!("{}: at step {k} ({t:.3} s) {d}", case.name))
     });
-    out.push(protocol(
+    protocol(
         "finite values",
         invalid.is_none(),
         format!("largest |u| {max_u:.3} m/s^2, |omega| {max_omega:.3} rad/s"),
         invalid,
-    ));
+    )
+}
 
-    // beacons consistent with the sensor samples
+/// Beacons consistent with the sensor samples of their steps.
+fn beacons_consistent(runs: &[CaseRun], look_ahead: f64) -> CheckResult {
     let recorded: u64 = done(runs).map(|(_, _, _, c)| c.recorded).sum();
     let declared: u64 = done(runs).map(|(_, _, _, c)| c.declared).sum();
     let checked: u64 = done(runs).map(|(_, _, _, c)| c.errors_checked).sum();
@@ -492,16 +513,19 @@ fn evaluate(
             "{recorded} beacons: step, vehicle, v as sensed; (3) within {deviation:.1e} m in {checked} (l = {look_ahead} m, tolerance {ERRORS_TOLERANCE_M:.0e} m)"
         )
     };
-    out.push(protocol(
+    protocol(
         "beacon consistent with its sensor",
         disagreement.is_none() && recorded > 0,
         measured,
         disagreement.or_else(|| {
             Some("it published no AgentRecord (Python run(record=False)?): its beacons cannot be checked".into())
         }),
-    ));
+    )
+}
 
-    // a clean exit after the Stop
+/// A clean exit after the Stop, in every run.
+fn clean_exit(runs: &[CaseRun], vehicle: usize) -> CheckResult {
+    let joined = done(runs).count();
     let unclean = done(runs).find_map(|(case, report, end, _)| {
         let early = detections(report, vehicle).find_map(|(k, t, d)| match d {
             Detection::Exited { .. } => Some((k, t)),
@@ -530,7 +554,7 @@ fn evaluate(
             (None, None) => Some(format!("{}: no process of it was seen", case.name)),
         }
     });
-    out.push(protocol(
+    protocol(
         "clean exit",
         unclean.is_none(),
         if unclean.is_none() {
@@ -539,13 +563,7 @@ fn evaluate(
             "no clean exit".into()
         },
         unclean,
-    ));
-
-    // the closed loop, one check per case
-    for r in runs {
-        out.push(closed_loop(r, vehicle, max_error_cm));
-    }
-    out
+    )
 }
 
 /// The closed-loop check of one run: it completed, without a collision or a detection, with
