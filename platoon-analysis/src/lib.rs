@@ -14,9 +14,9 @@ mod sweep_read;
 pub mod sweep_table;
 
 pub use metrics::{
-    ChannelEstimation, DetectionRecord, LinkRoundTrip, MetricsAccumulator, ObserverChannels,
-    ObserverMetrics, RunMetrics, StepLatencyMetrics, VehicleMetrics, VehicleModes, RESIDUAL_FORM,
-    SETTLED_FROM_S, TRUE_FORM,
+    ChannelEstimation, DetectionRecord, EnvelopeExit, LinkRoundTrip, MetricsAccumulator,
+    ObserverChannels, ObserverMetrics, RunMetrics, StepLatencyMetrics, VehicleMetrics,
+    VehicleModes, ENVELOPE_M, RESIDUAL_FORM, SETTLED_FROM_S, TRUE_FORM,
 };
 pub use plots::{
     plot_overlays, plot_run, plot_run_with, run_outputs, string_peaks, string_peaks_in, write_png,

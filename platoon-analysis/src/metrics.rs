@@ -29,6 +29,23 @@ const TIME_TOLERANCE: f64 = 1e-6;
 /// the start-up transient from the initial postures of Table 1 is over (disturbance
 /// rejection), as (42) takes k_0 at 5 s for Table 3.
 pub const SETTLED_FROM_S: f64 = 5.0;
+
+/// The envelope a follower's position error stays in: e_xy = |e_x| + |e_y| of (41) [m] at one
+/// step. 0.5 m is the look-ahead l of Table 1, ten times the largest error the shipped methods
+/// reach in the paper's scenario: a vehicle past it is a look-ahead away from its target, at
+/// its predecessor's bumper or beside it. A vehicle leaves it when it passes it after it was
+/// within it (the paper's followers start up to 1.2 m from their targets). A run's diagnosis
+/// names the first vehicle to leave it.
+pub const ENVELOPE_M: f64 = 0.5;
+
+/// The first step at which a follower's e_xy passed [`ENVELOPE_M`] after it was within it.
+#[derive(Debug, Clone, Copy, Serialize, PartialEq)]
+pub struct EnvelopeExit {
+    pub step: u64,
+    pub t: f64,
+    /// e_xy = |e_x| + |e_y| at that step [m] (not finite when the error was not).
+    pub e_xy_m: f64,
+}
 /// At most this many per-step entries are reserved up front (amortized pushes beyond).
 const MAX_RESERVE: usize = 1 << 20;
 
@@ -164,6 +181,9 @@ pub struct VehicleMetrics {
     pub max_gamma_hat: Option<[f64; 3]>,
     /// Smallest bumper-to-bumper gap to the predecessor [m].
     pub min_gap_m: Option<f64>,
+    /// The first step its e_xy passed [`ENVELOPE_M`] after it was within it (`None`: it never
+    /// did).
+    pub first_past_envelope: Option<EnvelopeExit>,
 }
 
 /// [`ObserverMetrics::form`]: `x`, `y`, `theta` are against the residual of (14) from the
@@ -306,6 +326,16 @@ impl MetricsAccumulator {
             if let Some(i) = follower_index(e.id, n) {
                 let f = &mut self.followers[i];
                 f.push_error(e.e_x, e.e_y, e.e_theta, in_disturbance_window);
+                let e_xy = e.e_x.abs() + e.e_y.abs();
+                if e_xy <= ENVELOPE_M {
+                    f.within_envelope = true;
+                } else if f.within_envelope && f.first_past_envelope.is_none() {
+                    f.first_past_envelope = Some(EnvelopeExit {
+                        step: truth.step,
+                        t,
+                        e_xy_m: e_xy,
+                    });
+                }
                 if settled {
                     f.settled.add(e.e_x, e.e_y, e.e_theta);
                 }
@@ -455,6 +485,7 @@ impl MetricsAccumulator {
                     final_gamma_hat: f.last_telemetry.map(|t| t.gamma_hat),
                     max_gamma_hat: f.max_gamma_hat,
                     min_gap_m: f.min_gap.is_finite().then_some(f.min_gap),
+                    first_past_envelope: f.first_past_envelope,
                 }
             })
             .collect();
@@ -690,6 +721,9 @@ struct FollowerAccumulator {
     max_gamma_hat: Option<[f64; 3]>,
     /// [m]
     min_gap: f64,
+    first_past_envelope: Option<EnvelopeExit>,
+    /// Its e_xy has been within [`ENVELOPE_M`] (a start outside it is not leaving it).
+    within_envelope: bool,
 }
 
 impl FollowerAccumulator {
@@ -710,6 +744,8 @@ impl FollowerAccumulator {
             last_telemetry: None,
             max_gamma_hat: None,
             min_gap: f64::INFINITY,
+            first_past_envelope: None,
+            within_envelope: false,
         }
     }
 

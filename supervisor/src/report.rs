@@ -69,7 +69,9 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
         observer_table(&mut s, scenario, r.controller, o, end_t);
     }
     faults_summary(&mut s, r);
-    if let Some(d) = diagnosis(&r.fault_events).filter(|_| r.diverged || r.collisions > 0) {
+    if let Some(d) =
+        diagnosis(&r.fault_events, &r.details.vehicles).filter(|_| r.diverged || r.collisions > 0)
+    {
         let _ = writeln!(s, "{d}");
     }
     for e in &r.events {
@@ -104,11 +106,15 @@ pub fn run_table(scenario: &Scenario, r: &MetricsReport) -> String {
 }
 
 /// Of a run that diverged or collided: the first vehicle that left the envelope, and how
-/// (its first refused control, or its first collision), with the step; `None` when no event
-/// says.
-pub(crate) fn diagnosis(events: &[platoon_model::Event]) -> Option<String> {
+/// (its first refused control, its first error past [`platoon_analysis::ENVELOPE_M`] or its
+/// first collision), with the step; the earliest of these over every vehicle (an event before
+/// an error at the same step); `None` when nothing says.
+pub(crate) fn diagnosis(
+    events: &[platoon_model::Event],
+    vehicles: &[platoon_analysis::VehicleMetrics],
+) -> Option<String> {
     use platoon_model::{Detection, EventDetail};
-    let first = events
+    let from_events = events
         .iter()
         .filter(|e| e.vehicle.is_some())
         .filter_map(|e| {
@@ -122,9 +128,23 @@ pub(crate) fn diagnosis(events: &[platoon_model::Event]) -> Option<String> {
                 _ => return None,
             };
             Some((e.step, e.t, e.vehicle?, how))
-        })
+        });
+    let from_errors = vehicles.iter().filter_map(|v| {
+        let x = v.first_past_envelope?;
+        let how = if x.e_xy_m.is_finite() {
+            format!(
+                "its position error e_xy = |e_x| + |e_y| of (41) reached {:.3} m, past the envelope of {} m",
+                x.e_xy_m,
+                platoon_analysis::ENVELOPE_M
+            )
+        } else {
+            "its position error e_xy of (41) was not finite".to_string()
+        };
+        Some((x.step, x.t, v.id, how))
+    });
+    let (step, t, v, how) = from_events
+        .chain(from_errors)
         .min_by_key(|(step, ..)| *step)?;
-    let (step, t, v, how) = first;
     Some(format!(
         "diagnosis: the first vehicle to leave the envelope was vehicle {v}, at step {step} (t = {t:.3} s): {how}"
     ))
@@ -802,7 +822,7 @@ mod tests {
     use platoon_model::{ControlInput, Detection, Event, EventDetail};
 
     #[test]
-    fn the_diagnosis_names_the_first_refused_control_or_collision_whichever_came_first() {
+    fn the_diagnosis_names_the_first_refused_control_error_past_the_envelope_or_collision() {
         let refused = Event::new(
             840,
             0.84,
@@ -816,16 +836,61 @@ mod tests {
         );
         let collision = Event::new(900, 0.9, Some(4), EventDetail::Collision { gap_m: -0.2 });
         let mode = Event::new(10, 0.01, Some(1), EventDetail::Diverged {});
-        let d = diagnosis(&[collision.clone(), mode.clone(), refused.clone()]).unwrap();
+        let d = diagnosis(&[collision.clone(), mode.clone(), refused.clone()], &[]).unwrap();
         assert!(
             d.starts_with("diagnosis: the first vehicle to leave the envelope was vehicle 3, at step 840 (t = 0.840 s): the plant refused its control:"),
             "{d}"
         );
-        let d = diagnosis(&[collision]).unwrap();
+        let d = diagnosis(std::slice::from_ref(&collision), &[]).unwrap();
         assert!(
             d.contains("vehicle 4, at step 900") && d.contains("collided"),
             "{d}"
         );
-        assert_eq!(diagnosis(&[mode]), None);
+        assert_eq!(diagnosis(std::slice::from_ref(&mode), &[]), None);
+        // an error past the envelope before both names its vehicle, after them does not
+        let past = |id: u32, step: u64, e_xy_m: f64| {
+            let mut v = vehicle_metrics(id);
+            v.first_past_envelope = Some(platoon_analysis::EnvelopeExit {
+                step,
+                t: step as f64 * 1e-3,
+                e_xy_m,
+            });
+            v
+        };
+        let events = [collision, mode, refused];
+        let d = diagnosis(&events, &[vehicle_metrics(1), past(5, 700, 0.61)]).unwrap();
+        assert!(
+            d.contains("vehicle 5, at step 700 (t = 0.700 s)")
+                && d.contains("reached 0.610 m, past the envelope of 0.5 m"),
+            "{d}"
+        );
+        let d = diagnosis(&events, &[past(5, 841, f64::NAN)]).unwrap();
+        assert!(d.contains("vehicle 3, at step 840"), "{d}");
+        let d = diagnosis(&[], &[past(2, 12, f64::NAN)]).unwrap();
+        assert!(
+            d.contains("vehicle 2, at step 12") && d.contains("not finite"),
+            "{d}"
+        );
+        assert_eq!(diagnosis(&[], &[vehicle_metrics(1)]), None);
+    }
+
+    /// A follower's metrics with nothing past the envelope.
+    fn vehicle_metrics(id: u32) -> platoon_analysis::VehicleMetrics {
+        platoon_analysis::VehicleMetrics {
+            id,
+            e_xy_mae_cm: 1.0,
+            e_theta_mae_deg: 0.1,
+            peak_e_x_cm: 2.0,
+            peak_e_y_cm: 2.0,
+            peak_e_theta_deg: 0.2,
+            mesh_ratio_x: None,
+            mesh_ratio_y: None,
+            path_departure_cm: 0.0,
+            path_departure_all_cm: 0.0,
+            final_gamma_hat: None,
+            max_gamma_hat: None,
+            min_gap_m: None,
+            first_past_envelope: None,
+        }
     }
 }

@@ -169,6 +169,39 @@ fn rmse_of_41_sums_over_vehicles_outside_the_root() {
 }
 
 #[test]
+fn the_first_step_past_the_envelope_is_the_first_e_xy_above_it_after_a_step_within_it() {
+    let dt = 0.01;
+    let mut acc = MetricsAccumulator::new(&scenario(3, dt));
+    for k in 0..8 {
+        let mut errors = [(0.0, 0.0, 0.0); 3];
+        match k {
+            // vehicle 3 starts outside it (the paper's initial errors): that is not leaving it
+            0 => errors[2] = (1.2, 0.0, 0.0),
+            // vehicle 1 exactly on the envelope (|e_x| + |e_y| = 0.5 m): not past it
+            1 => errors[0] = (0.25, -0.25, 0.0),
+            // vehicle 2 past it by the sum, though neither component is
+            3 => errors[1] = (-0.3, 0.25, 0.0),
+            // later and larger: the first crossing stays
+            4 => errors[1] = (2.0, 0.0, 0.0),
+            // vehicle 1 not finite
+            5 => errors[0] = (f64::NAN, 0.0, 0.0),
+            // a large heading error alone is not a position error
+            6 => errors[2] = (0.0, 0.0, 3.0),
+            _ => {}
+        }
+        acc.push_truth(&truth(k, dt, &[], &errors));
+    }
+    let v = acc.finish().vehicles;
+    let v1 = v[0].first_past_envelope.unwrap();
+    assert_eq!(v1.step, 5);
+    assert!(v1.e_xy_m.is_nan());
+    let v2 = v[1].first_past_envelope.unwrap();
+    assert_eq!((v2.step, v2.t), (3, 3.0 * dt));
+    assert_close(v2.e_xy_m, 0.55, 1e-15);
+    assert_eq!(v[2].first_past_envelope, None);
+}
+
+#[test]
 fn peaks_over_the_inclusive_disturbance_window_and_mesh_ratio() {
     let dt = 0.5;
     let mut s = scenario(3, dt);
