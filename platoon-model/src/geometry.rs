@@ -160,9 +160,16 @@ pub fn path_curvature(v: f64, omega: f64) -> f64 {
 /// First-order low-pass `tau kappa_f' = kappa - kappa_f` on a path curvature, discretised
 /// exactly for an input held over the sample. alpha and alpha-dot of (2), (3) and (7) are both
 /// taken from its output, so that a chattering yaw rate is not differentiated raw.
+///
+/// Over n periods with the input held, the exact solution is
+/// `kappa_f(t + n dt) = kappa + (kappa_f(t) - kappa) exp(-n dt / tau)`:
+/// [`CurvatureFilter::update_over`] takes that step at once (after samples that did not come),
+/// and equals n calls of [`CurvatureFilter::update`] with the same input up to rounding.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CurvatureFilter {
     tau: f64,
+    dt: f64,
+    /// `1 - exp(-dt / tau)`, the gain of one period.
     gain: f64,
     value: f64,
     initialized: bool,
@@ -172,6 +179,7 @@ impl CurvatureFilter {
     pub fn new(tau: f64, dt: f64) -> Self {
         CurvatureFilter {
             tau,
+            dt,
             gain: 1.0 - (-dt / tau).exp(),
             value: 0.0,
             initialized: false,
@@ -179,14 +187,31 @@ impl CurvatureFilter {
     }
 
     /// Feeds the raw curvature of this sample; returns the filtered curvature and its rate.
-    /// The first sample initialises the filter at rest (rate 0).
+    /// The first sample initialises the filter at rest (rate 0). One period since the last
+    /// sample: [`CurvatureFilter::update_over`] of 1.
     pub fn update(&mut self, kappa: f64) -> (f64, f64) {
+        self.update_over(kappa, 1)
+    }
+
+    /// Feeds the raw curvature of a sample `periods` control periods after the last one (more
+    /// than 1 when samples were skipped), the input held over the whole interval: the gain is
+    /// `1 - exp(-periods dt / tau)`, the exact solution over `periods dt`. Returns the
+    /// filtered curvature and its rate, as [`CurvatureFilter::update`]; the first sample
+    /// initialises the filter at rest whatever `periods` is, and 0 periods leave the value
+    /// as it is.
+    pub fn update_over(&mut self, kappa: f64, periods: u64) -> (f64, f64) {
         if !self.initialized {
             self.value = kappa;
             self.initialized = true;
             return (kappa, 0.0);
         }
-        self.value += self.gain * (kappa - self.value);
+        // one period: the gain computed in `new`, so that `update` keeps its bits
+        let gain = match periods {
+            1 => self.gain,
+            0 => 0.0,
+            n => 1.0 - (-(n as f64) * self.dt / self.tau).exp(),
+        };
+        self.value += gain * (kappa - self.value);
         (self.value, (kappa - self.value) / self.tau)
     }
 
@@ -345,6 +370,55 @@ mod tests {
         // the rate is 3.7 1/s, a quotient by tau = 0.1 of 100 steps' rounded products: 1e-9
         // is rounding with room (an error of one step, dt / tau = 1%, is 0.037)
         assert!((out.1 - (-1.0f64).exp() / tau).abs() < 1e-9);
+    }
+
+    #[test]
+    fn curvature_filter_over_n_periods_is_n_single_periods_of_the_held_input_and_the_exact_solution(
+    ) {
+        // a stall of n - 1 skipped samples: one update over n periods of a held input is the
+        // exact solution kappa + (v0 - kappa) exp(-n dt / tau), and n updates of one period
+        // compose to it since exp(-dt / tau)^n = exp(-n dt / tau). Both differ only by the
+        // rounding of n (at most 101) products on values of order 1: 1e-12 is over 40 ulps of
+        // room per step. The unpropagated filter (one period per sample) is off by far more.
+        let (tau, dt) = (0.1, 0.001);
+        let (v0, kappa) = (0.3, -0.45);
+        for n in [2u64, 6, 21, 51, 101] {
+            let mut once = CurvatureFilter::new(tau, dt);
+            once.update(v0);
+            let (value, rate) = once.update_over(kappa, n);
+            let mut stepped = CurvatureFilter::new(tau, dt);
+            stepped.update(v0);
+            let mut last = (0.0, 0.0);
+            for _ in 0..n {
+                last = stepped.update(kappa);
+            }
+            assert!(
+                (value - last.0).abs() < 1e-12,
+                "n {n}: {value} vs {}",
+                last.0
+            );
+            // the rate is the difference divided by tau = 0.1: ten times the bound
+            assert!((rate - last.1).abs() < 1e-11, "n {n}: {rate} vs {}", last.1);
+            let exact = kappa + (v0 - kappa) * (-(n as f64) * dt / tau).exp();
+            assert!((value - exact).abs() < 1e-12, "n {n}: {value} vs {exact}");
+            // one period per sample (the old behaviour) is the n = 1 value: off by
+            // (v0 - kappa) (exp(-dt/tau) - exp(-n dt/tau)), 0.0074 at n = 2 and more beyond
+            let mut old = CurvatureFilter::new(tau, dt);
+            old.update(v0);
+            let (one, _) = old.update(kappa);
+            assert!((one - exact).abs() > 7e-3, "n {n}");
+        }
+        // one period is `update`, bit for bit (recordings are compared by their bytes)
+        let mut a = CurvatureFilter::new(tau, dt);
+        let mut b = CurvatureFilter::new(tau, dt);
+        for k in 0..50 {
+            let x = 0.2 * (0.37 * k as f64).sin();
+            assert_eq!(a.update(x), b.update_over(x, 1));
+        }
+        // the first sample initialises at rest whatever the interval; 0 periods hold
+        let mut f = CurvatureFilter::new(tau, dt);
+        assert_eq!(f.update_over(0.7, 9), (0.7, 0.0));
+        assert_eq!(f.update_over(-0.2, 0).0, 0.7);
     }
 
     #[test]

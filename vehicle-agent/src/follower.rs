@@ -234,12 +234,21 @@ impl FollowerAgent {
             _ => 0,
         };
         // the telemetry reports a jump only when it re-initialised the agent: a step or two
-        // skipped under load is a deadline miss, and the observer goes on
-        let reinitialised = if skipped > self.limits.reinit_steps {
+        // skipped under load is a deadline miss, and the observer goes on over the periods
+        // that passed: the plant held the last control, so the law's observers (15)-(20)
+        // propagate with Gamma of (13)-(14) and Delta-hat held, and the curvature filter
+        // behind alpha of (2) steps over all of them with its input held
+        let (reinitialised, periods) = if skipped > self.limits.reinit_steps {
             self.reinitialise();
-            skipped
+            (skipped, 1)
+        } else if skipped > 0 {
+            // (not when the stop-and-go law had the command: the law starts afresh after it)
+            if !self.low_speed {
+                self.law.propagate(skipped);
+            }
+            (0, skipped + 1)
         } else {
-            0
+            (0, 1)
         };
         self.last_step = Some(k);
         let mut modes = ModeSet::EMPTY;
@@ -248,7 +257,9 @@ impl FollowerAgent {
         let rear = self.rear.visible(k, &self.faults, window);
         let pose = self.predecessor_pose(k, sensor, &mut modes);
         let (v_pred, omega_pred) = self.predecessor_motion(pred, sensor, &mut modes);
-        let (kappa, kappa_dot) = self.curvature.update(path_curvature(v_pred, omega_pred));
+        let (kappa, kappa_dot) = self
+            .curvature
+            .update_over(path_curvature(v_pred, omega_pred), periods);
         let (alpha, alpha_dot) = if self.use_arc {
             (
                 arc_angle(self.look_ahead, kappa),

@@ -168,6 +168,18 @@ impl Command {
 pub trait PlatoonController {
     /// Computes this step's command; fills the law's fields of `telemetry`.
     fn control(&mut self, step: &FollowerStep, telemetry: &mut ObserverTelemetry) -> Command;
+
+    /// The plant held your last command over `extra_periods` more control periods: that many
+    /// samples were skipped (the agent was starved or stopped for less than
+    /// `degraded.reinit_after`), and the next [`PlatoonController::control`] comes
+    /// `(1 + extra_periods) h` after the last one, not h. Called just before that `control`,
+    /// never with 0 (not after a gap that re-initialised the agent, which starts from a copy
+    /// of the law as constructed, and not while the stop-and-go law of the `low_speed` mode
+    /// had the command). A law with memory integrated per period (an observer, a filter) can
+    /// carry it over the gap here; the default does nothing. The built-in proposed law and C1
+    /// propagate their AISMDOBs of (15)-(20) with Gamma of (13)-(14) and Delta-hat held
+    /// ([`Aismdob::propagate`]).
+    fn propagate(&mut self, _extra_periods: u64) {}
 }
 
 /// Proposed method (AISMDOB (15)-(20), (22), (24), (28)); with `adaptive = false`, C1.
@@ -247,6 +259,14 @@ impl PlatoonController for ProposedLaw {
         tm.v_pse = v_pse;
         tm.theta_pse = theta_pse;
         Command { u, omega }
+    }
+
+    /// The three observers of (15)-(20) over the skipped periods, Gamma of (13) and
+    /// Delta-hat held ([`Aismdob::propagate`]).
+    fn propagate(&mut self, extra_periods: u64) {
+        for obs in &mut self.observers {
+            obs.propagate(extra_periods);
+        }
     }
 }
 

@@ -14,7 +14,7 @@
 //! | (8), (37) coupled errors, Q, the norm of Q^-1 against n | [`coupled_error`], [`coupling_matrix`], [`coupling_gain`] |
 //! | (9) e-bar-theta | in [`ProposedLaw`] and [`SmcLaw`] (`e_theta - theta_pse`) |
 //! | (13)-(14) Gamma | in [`ProposedLaw`] |
-//! | (15)-(20) AISMDOB | [`Aismdob::estimate`], [`Aismdob::advance`] |
+//! | (15)-(20) AISMDOB | [`Aismdob::estimate`], [`Aismdob::advance`]; over skipped samples [`Aismdob::propagate`] |
 //! | (22) X, Y | [`ProposedLaw`], with [`robust_term`] |
 //! | (24) v_pse, theta_pse | [`pseudo_variables`] |
 //! | (28) omega, u | [`ProposedLaw`], [`velocity_input`] |
@@ -39,7 +39,7 @@
 //! | (9) | `laws::eq_9_e_bar_theta_is_e_theta_minus_the_pseudo_heading_of_the_estimates` |
 //! | (10)-(12), (14) | `eq_10_to_14_coupled_error_dynamics_are_the_laws_gamma_plus_the_lumped_disturbance` |
 //! | (13) | `laws::eq_13_gamma_has_each_term_of_the_printed_definition_and_drives_the_prediction_15`, the (10)-(14) and pipeline tests |
-//! | (15)-(20) | `observer::eq_15_to_20_explicit_observer_sample_has_each_term_of_the_printed_observer`, `observer::eq_17_to_20_implicit_observer_sample_off_the_surface_has_each_term`, `observer::eq_17_to_20_implicit_observer_sample_reaching_the_surface_lands_on_s_bar_zero`, `observer::eq_17_frozen_for_c1_the_ismdob_keeps_gamma_hat`; (15) in the law also by the (13) test |
+//! | (15)-(20) | `observer::eq_15_to_20_explicit_observer_sample_has_each_term_of_the_printed_observer`, `observer::eq_17_to_20_implicit_observer_sample_off_the_surface_has_each_term`, `observer::eq_17_to_20_implicit_observer_sample_reaching_the_surface_lands_on_s_bar_zero`, `observer::eq_17_frozen_for_c1_the_ismdob_keeps_gamma_hat`; (15) in the law also by the (13) test; over skipped samples `observer::regression_a_stall_of_k_steps_advances_the_observer_over_k_plus_1_periods` |
 //! | (21) | `laws::eq_21_the_closed_loop_x_y_rows_are_gamma_plus_delta_with_x_y_of_22` |
 //! | (22) | `laws::eq_22_and_24_x_y_lines_have_each_term_of_the_printed_law_at_a_generic_point`; the `leader_speed` variant (Phi of (7) with v_0): `laws::variant_leader_speed_eq_22_x_y_lines_feed_forward_eq_7_phi_of_v0_while_eq_13_gamma_keeps_v_pred`, `variant_leader_speed_the_pipeline_feeds_forward_eq_7_phi_with_the_leaders_speed_of_eq_40` |
 //! | (37) Q^-1 norm | `laws::tests::coupling_gain_is_the_infinity_norm_of_q_inverse_of_eq_37_and_grows_with_n_iff_q_ge_lambda` |
@@ -65,6 +65,14 @@
 //!   distance and never turns on the spot ([`stop_and_go`]), mode `low_speed`; the paper's laws
 //!   are tuned for cruise speed and lose stability near standstill (their pseudo heading (24)
 //!   swings round as the speed vanishes);
+//! - the sensor steps jump by k + 1 with k skipped steps, k at most `reinit_after / dt` (a
+//!   deadline miss, an agent starved for a while): not reported, and the agent goes on over the
+//!   (k+1) h that passed, not one period. The plant held the last command over the gap, so the
+//!   observers (15)-(20) propagate with Gamma of (13)-(14) and Delta-hat held
+//!   ([`Aismdob::propagate`], through [`PlatoonController::propagate`], which a law of the
+//!   user's own may implement too), and the curvature filter behind alpha of (2) steps over
+//!   the k+1 periods with its input held
+//!   ([`platoon_model::geometry::CurvatureFilter::update_over`]);
 //! - the sensor steps jump by more than `reinit_after` (the agent was stopped, or is a restart):
 //!   the observer and filters start again from the sensor.
 //!

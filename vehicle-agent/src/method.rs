@@ -52,6 +52,17 @@ impl PlatoonController for Law {
             }
         }
     }
+
+    /// The proposed law and C1 propagate their observers (15)-(20); C2 and C3 have no memory
+    /// across periods; a user's law gets its own [`PlatoonController::propagate`].
+    fn propagate(&mut self, extra_periods: u64) {
+        match self {
+            Law::Proposed(l) => l.propagate(extra_periods),
+            Law::Smc(l) => l.propagate(extra_periods),
+            Law::LookAhead(l) => l.propagate(extra_periods),
+            Law::Custom(l) => l.0.propagate(extra_periods),
+        }
+    }
 }
 
 /// Says on stderr, once per process, that a user's law returned a command that is not finite

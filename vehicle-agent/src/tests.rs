@@ -486,3 +486,219 @@ fn the_built_in_proposed_and_c1_followers_declare_the_coupled_law_and_the_others
         (0, 0)
     );
 }
+
+/// Follower 3 of the paper scenario over `steps` steps of a drive whose coupled errors (8)
+/// move (the predecessor drifts away and sideways, the rear neighbour's errors oscillate),
+/// the predecessor's beacons saying omega = 0.2 up to step `turn - 1` and 0.5 from step `turn`
+/// on (v = 3); the sensor samples of the steps in `stall` do not reach the agent (the beacons
+/// do). Returns the agent after each step it computed (`None` at the skipped ones) and its
+/// telemetry.
+fn stalled_follower(
+    s: &Scenario,
+    stall: std::ops::Range<u64>,
+    turn: u64,
+    steps: u64,
+) -> Vec<Option<(FollowerAgent, platoon_model::ObserverTelemetry)>> {
+    let mut f = FollowerAgent::new(s, 3);
+    (0..steps)
+        .map(|k| {
+            let t = k as f64 * s.time.dt;
+            let sent = |vehicle: u32, omega: f64, e: f64| Beacon {
+                step: k.saturating_sub(1),
+                vehicle,
+                announce: u8::from(k == 0),
+                coupled_law: 1,
+                v: 3.0,
+                omega,
+                e_x: e,
+                e_y: -0.5 * e,
+                ..Beacon::default()
+            };
+            let omega_pred = if k.saturating_sub(1) >= turn {
+                0.5
+            } else {
+                0.2
+            };
+            f.receive(Side::Predecessor, &sent(2, omega_pred, 0.01));
+            f.receive(Side::Rear, &sent(4, 0.3, 0.02 * (3.0 * t).cos()));
+            if stall.contains(&k) {
+                return None;
+            }
+            let out = f.step(&SensorSample {
+                step: k,
+                vehicle: 3,
+                has_predecessor: 1,
+                predecessor: platoon_model::geometry::RelativePose {
+                    x: 0.55 + 0.05 * t,
+                    y: 0.02 * (2.0 * t).sin(),
+                    theta: 0.05 * t,
+                },
+                v: 3.0,
+                omega: 0.3,
+                ..SensorSample::default()
+            });
+            Some((f.clone(), out.telemetry.unwrap()))
+        })
+        .collect()
+}
+
+fn observers_of(f: &FollowerAgent) -> &[crate::observer::Aismdob; 3] {
+    match &f.law {
+        crate::method::Law::Proposed(l) => l.observers(),
+        _ => panic!("not the proposed law"),
+    }
+}
+
+#[test]
+fn regression_a_stall_of_k_steps_advances_the_followers_observer_and_curvature_filter_over_k_plus_1_periods(
+) {
+    // A follower starved for k steps (below `degraded.reinit_after / dt`, 50 here) went on
+    // with its AISMDOB (15)-(20) and the curvature filter behind alpha of (2) moved one
+    // period per sample, though (k+1) h passed. The plant held its command over the gap, so
+    // the agent now carries both over (k+1) h with the inputs held.
+    let s = Scenario::paper_sim();
+    let h = s.time.dt;
+    let limit = (s.degraded.reinit_after / s.time.dt).round() as u64;
+    let tau = s.gains_of(3).curvature_tau;
+    let obs_spec = &s.gains_of(3).observer;
+    for k in [5u64, 20] {
+        assert!(k <= limit);
+        // the stall starts at step 1501; the predecessor's curvature steps there
+        let last = 1500u64;
+        let next = last + k + 1;
+        let every = stalled_follower(&s, 0..0, last, next + 1);
+        let stalled = stalled_follower(&s, last + 1..next, last, next + 1);
+        let (before, tm0) = stalled[last as usize].clone().unwrap();
+        let (after, tm1) = stalled[next as usize].clone().unwrap();
+        let (_, tm_every) = every[next as usize].clone().unwrap();
+        assert_eq!(tm1.skipped_steps, 0, "not a re-initialisation");
+
+        // The curvature filter: the raw curvature 0.5 / 3 held over (k+1) h, the exact
+        // solution kappa + (kappa_0 - kappa) exp(-(k+1) h / tau); and the uninterrupted
+        // follower's k+1 updates with the same input, exp(-h / tau)^(k+1): both to rounding
+        // (1e-12 is thousands of ulps of a curvature of 0.17 1/m)
+        let raw = 0.5 / 3.0;
+        let exact = raw + (tm0.kappa - raw) * (-((k + 1) as f64) * h / tau).exp();
+        assert!(
+            (tm1.kappa - exact).abs() < 1e-12,
+            "k {k}: {} vs {exact}",
+            tm1.kappa
+        );
+        assert!(
+            (tm1.kappa - tm_every.kappa).abs() < 1e-12,
+            "k {k}: {} vs {}",
+            tm1.kappa,
+            tm_every.kappa
+        );
+        // one period (the old agent) would be off by (kappa - kappa_0)(exp(-h/tau) -
+        // exp(-(k+1) h/tau)) = 0.1 (0.990 - 0.942) = 4.8e-3 at k = 5 (tau = 0.1 s)
+        let one_period = tm0.kappa + (1.0 - (-h / tau).exp()) * (raw - tm0.kappa);
+        assert!((one_period - exact).abs() > 4e-3, "k {k}");
+
+        // The observers (15)-(20), each channel: e-hat and the integral of (16) held over the
+        // k more periods from the state `advance` left after step 1500. The next sample's
+        // eps = e-bar - e-hat and s of (16) show them; the bound is the 1e-12 (1 + |x|) of the
+        // equation tests (a few roundings of values of order 1).
+        let t0 = last as f64 * h;
+        let c0 = obs_spec.a + obs_spec.b * t0;
+        let kh = k as f64 * h;
+        for p in 0..3 {
+            let obs0 = &observers_of(&before)[p];
+            let [e_hat, integral, _, _] = obs0.linear_state();
+            let st0 = obs0.state();
+            let e_hat_held = e_hat + kh * (tm0.gamma[p] + tm0.delta_hat[p]);
+            let integral_held = integral + kh * tm0.gamma_hat[p] * (c0 * st0.eps).tanh();
+            let st1 = observers_of(&after)[p].state();
+            let eps = tm1.e_bar[p] - e_hat_held;
+            crate::equation_tests::close(st1.eps, eps, &format!("k {k} channel {p}: eps"));
+            crate::equation_tests::close(
+                st1.s,
+                eps + integral_held,
+                &format!("k {k} channel {p}: s (16)"),
+            );
+            // Delta-hat of the telemetry is that of the observers propagated over k (the law
+            // passes the k on to each channel once, before its estimates): bit for bit
+            let mut propagated = obs0.clone();
+            propagated.propagate(k);
+            let t1 = next as f64 * h;
+            assert_eq!(
+                propagated.estimate(tm1.e_bar[p], t1),
+                tm1.delta_hat[p],
+                "k {k} channel {p}"
+            );
+            assert_eq!(propagated.state(), st1, "k {k} channel {p}");
+            // one period per sample (the old agent) predicted e-hat short by k h (Gamma +
+            // Delta-hat), 4.3e-4 to 4.0e-3 on this drive: 1e8 times the tolerance above
+            let shortfall = kh * (tm0.gamma[p] + tm0.delta_hat[p]);
+            assert!(shortfall.abs() > 1e-4, "k {k} channel {p}: {shortfall}");
+            // Against the follower that got every sample: this drive's samples do not answer
+            // the commands, so over the gap they are not those of the held command, and the
+            // propagated Delta-hat is off the uninterrupted one by what Gamma of (13) moved
+            // (measured 7e-5 to 2.4e-3); the old agent's observer, fed the same e-bar, was off
+            // 5e-3 to 5.6e-2, 16 to 75 times more. The bound asks for 5 times less.
+            let mut old = obs0.clone();
+            let old_delta_hat = old.estimate(tm1.e_bar[p], t1);
+            let prop_off = (tm1.delta_hat[p] - tm_every.delta_hat[p]).abs();
+            let old_off = (old_delta_hat - tm_every.delta_hat[p]).abs();
+            assert!(
+                prop_off < old_off / 5.0,
+                "k {k} channel {p}: {prop_off} vs {old_off}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_law_of_the_users_own_is_told_of_the_periods_that_passed_and_only_within_the_re_initialisation_limit(
+) {
+    use std::sync::{Arc, Mutex};
+    // the plant held the command over the skipped steps: a law with memory hears of them
+    // before its next `control`; a gap beyond the limit re-initialises it instead
+    #[derive(Clone)]
+    struct Told(Arc<Mutex<Vec<u64>>>);
+    impl crate::laws::PlatoonController for Told {
+        fn control(
+            &mut self,
+            _: &crate::laws::FollowerStep,
+            _: &mut platoon_model::ObserverTelemetry,
+        ) -> crate::laws::Command {
+            self.0.lock().unwrap().push(0);
+            crate::laws::Command { u: 0.0, omega: 0.0 }
+        }
+        fn propagate(&mut self, extra_periods: u64) {
+            self.0.lock().unwrap().push(extra_periods);
+        }
+    }
+    let s = Scenario::paper_sim();
+    let limit = (s.degraded.reinit_after / s.time.dt).round() as u64;
+    let told = Arc::new(Mutex::new(Vec::new()));
+    let mut f = FollowerAgent::with_controller(&s, 3, Told(told.clone()));
+    let sensor = SensorSample {
+        vehicle: 3,
+        has_predecessor: 1,
+        predecessor: platoon_model::geometry::RelativePose {
+            x: 0.5,
+            y: 0.0,
+            theta: 0.0,
+        },
+        v: 3.0,
+        ..SensorSample::default()
+    };
+    let mut k = 0;
+    for gap in [0, 0, 3, 0, limit, limit + 1, 0] {
+        k += gap + 1;
+        f.receive(
+            Side::Predecessor,
+            &Beacon {
+                step: k - 1,
+                vehicle: 2,
+                v: 3.0,
+                ..Beacon::default()
+            },
+        );
+        f.step(&SensorSample { step: k, ..sensor });
+    }
+    // 0 is a `control`; the gap of limit + 1 starts the law afresh (a copy made before any
+    // step) and is not propagated
+    assert_eq!(*told.lock().unwrap(), vec![0, 0, 3, 0, 0, limit, 0, 0, 0]);
+}

@@ -52,6 +52,8 @@ fn generic(implicit: bool, nu_smooth_next: f64) -> Aismdob {
         delta_hat: 0.0,
         s_prev: S_PREV,
         c_prev: A + B * (T - H),
+        held: Held::default(),
+        pending: 0,
     }
 }
 
@@ -198,4 +200,142 @@ fn eq_17_frozen_for_c1_the_ismdob_keeps_gamma_hat() {
         delta_hat_20(s, obs.nu, GAMMA_HAT, c, eps),
         "Delta-hat (20)",
     );
+}
+
+#[test]
+fn regression_a_stall_of_k_steps_advances_the_observer_over_k_plus_1_periods() {
+    // k samples skipped (k below `degraded.reinit_after / dt`) at h = 1 ms: the plant held the
+    // command, so Gamma of (13)-(14) and Delta-hat of (20) are held over the (k+1) h since the
+    // last sample. (15), the integral of (16) and the smooth part of (19) (explicit form:
+    // (17) too) move by (k+1) h times their derivative at that sample, and the next sample's
+    // implicit steps of (19) and (17) span (k+1) h. The explicit form's sgn terms of (19)
+    // act over the one period of `advance` only (observer module docs). The old agent moved
+    // one h per sample: its e-hat was short by k h (Gamma + Delta-hat), 5.7e-3 to 2.3e-2 here
+    // (asserted above 4e-3, 1e9 times the tolerance).
+    const HS: f64 = 0.001;
+    for implicit in [true, false] {
+        for k in [5u64, 20] {
+            let what = |x: &str| format!("{x}, implicit {implicit}, k {k}");
+            let mut obs = Aismdob {
+                h: HS,
+                ..generic(implicit, 0.047)
+            };
+            let c = A + B * T;
+            let d0 = obs.estimate(E_BAR, T);
+            let st = obs.state();
+            let (e_hat, integral, nu, gamma_hat) = (obs.e_hat, obs.integral, obs.nu, st.gamma_hat);
+            let (s, eps, s_bar) = (st.s, st.eps, st.s_bar);
+            obs.advance(GAMMA);
+            obs.propagate(k);
+            let span = (k + 1) as f64 * HS;
+            // (15): e-hat_before + (k+1) h (Gamma + Delta-hat)
+            let e_hat_next = E_HAT + span * (GAMMA + d0);
+            close(obs.e_hat, e_hat_next, &what("e-hat (15)"));
+            assert!(e_hat == E_HAT && (k as f64 * HS * (GAMMA + d0)).abs() > 4e-3);
+            // (16): the integral gains (k+1) h gamma-hat tanh(c eps)
+            let integral_next = integral + span * gamma_hat * (c * eps).tanh();
+            close(obs.integral, integral_next, &what("integral (16)"));
+            let smooth = smooth_19(s, c, d0, gamma_hat, eps);
+            let nu_smooth = nu + span * smooth;
+            // explicit form: (19) and (17) by forward Euler over (k+1) h, the sgn terms of
+            // (19) over h; sgn(s-bar) = +1 here
+            assert!(s_bar > 0.0);
+            let nu_explicit = nu_smooth - HS * ETA_BAR - HS * gamma_hat * c * sech2(c * s);
+            let gamma_hat_explicit = gamma_hat
+                + span * MU * s * (c * s).tanh()
+                + span * MU * s_bar.abs() * c * sech2(c * s);
+            if implicit {
+                // the smooth part of (19), carried to the next sample; (17) waits for it
+                close(obs.nu_smooth_next, nu_smooth, &what("smooth part of (19)"));
+            } else {
+                close(obs.nu, nu_explicit, &what("nu (19)"));
+                close(obs.gamma_hat, gamma_hat_explicit, &what("gamma-hat (17)"));
+            }
+            // the next sample, (k+1) h later, 0.3 off the prediction
+            let t1 = T + span;
+            let c1 = A + B * t1;
+            let e_bar1 = e_hat_next + 0.3;
+            let d1 = obs.estimate(e_bar1, t1);
+            let st1 = obs.state();
+            let eps1 = e_bar1 - e_hat_next;
+            let s1 = eps1 + integral_next;
+            close(st1.eps, eps1, &what("eps"));
+            close(st1.s, s1, &what("s (16)"));
+            if implicit {
+                // backward Euler of the sgn terms of (19) over (k+1) h: off the surface here
+                let g = ETA_BAR + gamma_hat * c1 * sech2(c1 * s1);
+                let z = nu_smooth + (c1 * s1).tanh();
+                assert!(z > span * g, "{}", what("off the surface"));
+                let nu1 = nu_smooth - span * g;
+                let s_bar1 = z - span * g;
+                close(obs.nu, nu1, &what("nu (19)"));
+                close(st1.s_bar, s_bar1, &what("s-bar (18)"));
+                // (17) over (k+1) h: the first term at the last sample, the second now
+                let g1 = gamma_hat
+                    + span * MU * s * (c * s).tanh()
+                    + span * MU * s_bar1.abs() * c1 * sech2(c1 * s1);
+                close(st1.gamma_hat, g1, &what("gamma-hat (17)"));
+                close(
+                    d1,
+                    delta_hat_20(s1, nu1, g1, c1, eps1),
+                    &what("Delta-hat (20)"),
+                );
+            } else {
+                close(
+                    st1.s_bar,
+                    nu_explicit + (c1 * s1).tanh(),
+                    &what("s-bar (18)"),
+                );
+                close(
+                    d1,
+                    delta_hat_20(s1, nu_explicit, gamma_hat_explicit, c1, eps1),
+                    &what("Delta-hat (20)"),
+                );
+            }
+            // and the sample after is one period again
+            let mut again = obs.clone();
+            again.advance(GAMMA);
+            let before = again.clone();
+            again.propagate(0);
+            assert_eq!(again.linear_state(), before.linear_state());
+            assert_eq!(again.pending, 0);
+        }
+    }
+}
+
+#[test]
+fn without_skipped_samples_propagation_changes_no_bit_and_before_the_first_sample_nothing() {
+    // golden files and recordings are compared by their bytes: propagate(0) and the
+    // bookkeeping of `advance` leave the one-period path as it was
+    for implicit in [true, false] {
+        let mut a = generic(implicit, 0.047);
+        let mut b = a.clone();
+        for n in 0..40 {
+            let t = T + n as f64 * H;
+            let e_bar = E_BAR + 0.01 * (3.0 * t).sin();
+            assert_eq!(
+                a.estimate(e_bar, t).to_bits(),
+                b.estimate(e_bar, t).to_bits()
+            );
+            a.advance(GAMMA);
+            b.advance(GAMMA);
+            b.propagate(0);
+            assert_eq!(a.linear_state(), b.linear_state());
+            assert_eq!(a.state(), b.state());
+        }
+    }
+    // before the first sample there is nothing to hold
+    let spec = ObserverSpec {
+        a: A,
+        b: B,
+        gamma0: GAMMA_HAT,
+        mu: MU,
+        eta: ETA,
+        eta_bar: ETA_BAR,
+        discretisation: Discretisation::Implicit,
+    };
+    let mut fresh = Aismdob::new(&spec, true, H);
+    fresh.propagate(7);
+    assert_eq!(fresh.pending, 0);
+    assert_eq!(fresh.estimate(0.3, 0.0), 0.0);
 }
