@@ -92,6 +92,8 @@ pub enum CliError {
     Recover(#[from] RecoverCommandError),
     #[error(transparent)]
     Plot(#[from] PlotCommandError),
+    #[error(transparent)]
+    Export(#[from] ExportError),
     /// A vehicle on another host: a bad flag, a build without Zenoh, a failed link.
     #[error(transparent)]
     Remote(#[from] RemoteCliError),
@@ -180,6 +182,7 @@ impl CliError {
             CliError::Inspect(e) => e.exit_code(),
             CliError::Recover(e) => e.exit_code(),
             CliError::Plot(e) => e.exit_code(),
+            CliError::Export(e) => e.exit_code(),
             CliError::Remote(e) => e.exit_code(),
         }
     }
@@ -337,6 +340,43 @@ impl PlotCommandError {
             PlotCommandError::Inspect(InspectError::Read(_) | InspectError::NotPlatoon { .. })
             | PlotCommandError::Output(_) => 2,
             _ => 1,
+        }
+    }
+}
+
+/// Why `platoon export` failed.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    #[error(transparent)]
+    Read(#[from] ReadError),
+    /// `--topics` matched no topic of the file.
+    #[error("{}: --topics `{globs}` matches none of its topics (`platoon info` lists them)", .file.display())]
+    NoTopics { file: PathBuf, globs: String },
+    /// A message that does not decode (nothing was written).
+    #[error("{}: topic {topic}, message {index} (log time {log_time_ns} ns): {message}", .file.display())]
+    Decode {
+        file: PathBuf,
+        topic: String,
+        /// Its number on its topic, from 1.
+        index: u64,
+        log_time_ns: u64,
+        message: String,
+    },
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    #[error(transparent)]
+    Write(#[from] crate::outputs::WriteError),
+    #[error("cannot write to standard output: {0}")]
+    Stdout(#[source] std::io::Error),
+}
+
+impl ExportError {
+    /// 2 for bad input (the file, a message of it, `--topics`, the outputs), 1 for a write
+    /// that failed.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            ExportError::Write(_) | ExportError::Stdout(_) => 1,
+            _ => 2,
         }
     }
 }

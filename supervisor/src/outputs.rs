@@ -54,6 +54,8 @@ pub enum Kind {
     /// The CSV beside a figure of `plot --csv` (its header row: `t_s,...`, or
     /// `vehicle,peak_abs_...` of the string-stability figure).
     FigureCsv,
+    /// A topic's CSV of `export --csv` (its header row: `log_time_ns` and the fields).
+    TopicCsv,
 }
 
 impl Kind {
@@ -69,6 +71,7 @@ impl Kind {
             Kind::SweepMarkdown => "a sweep summary",
             Kind::Figure => "a figure",
             Kind::FigureCsv => "a figure CSV",
+            Kind::TopicCsv => "a topic CSV",
         }
     }
 
@@ -124,6 +127,10 @@ impl Kind {
                     && header
                         .iter()
                         .all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b"_,".contains(b))
+            }
+            Kind::TopicCsv => {
+                let header = bytes.split(|b| *b == b'\n').next().unwrap_or_default();
+                header == b"log_time_ns" || header.starts_with(b"log_time_ns,")
             }
             Kind::CompareMarkdown => std::str::from_utf8(bytes).is_ok_and(|t| {
                 t.starts_with("Scenario `") && t.contains("\n| Method | e_xy MAE [cm] |")

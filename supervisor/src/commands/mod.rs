@@ -70,6 +70,9 @@ pub enum Command {
     Recover(recording::recover::RecoverArgs),
     /// Draw the paper's figures of a recorded run as PNG files.
     Plot(recording::plot::PlotArgs),
+    /// Export a recording for other tools: `--csv` writes one CSV per topic, a row per
+    /// message, its fields flattened (`vehicles.3.x`), for MATLAB, R, pandas, spreadsheets.
+    Export(recording::export::ExportArgs),
     /// Drive a vehicle of a run on another host, over Zenoh: `--vehicle I --zenoh-connect
     /// tcp/HOST:PORT` (the run made the vehicle remote with `--remote`).
     Agent(remote_agent::AgentArgs),
@@ -121,6 +124,7 @@ pub fn execute(cli: Cli) -> Result<(), CliError> {
         Command::Inspect(args) => recording::inspect::run(&args),
         Command::Recover(args) => recording::recover::run(&args),
         Command::Plot(args) => recording::plot::run(&args),
+        Command::Export(args) => recording::export::run(&args),
         Command::Agent(args) => remote_agent::run(&args),
         Command::ZenohBridge(args) => remote_agent::bridge(&args),
         Command::Plant(args) => plant::run(&args),
