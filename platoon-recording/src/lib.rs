@@ -14,6 +14,7 @@ mod parts;
 mod reader;
 mod recover;
 mod replay;
+mod ros2_bag;
 mod ros2_package;
 mod scan;
 mod writer;
@@ -32,6 +33,7 @@ pub use recover::{default_output, recover, RecoverError, Recovery};
 pub use replay::{
     identity, replay, replay_parts, DecodeError, DroppedStep, Identity, ReplayError, Replayed,
 };
+pub use ros2_bag::{write_ros2_mcap, Ros2Export, Ros2ExportError};
 pub use ros2_package::{package_files as ros2_package_files, PACKAGE as ROS2_PACKAGE};
 pub use writer::{
     glob_matches, parse_every, temp_path, ChannelSpec, RecordError, RecordSummary, Recorder,

@@ -1,4 +1,5 @@
-//! The ROS 2 interface package `ros2/platoon_msgs` of the messages recorded in CDR: its
+//! The ROS 2 interface package `ros2/platoon_msgs` of the messages recorded in CDR and of those
+//! `export --ros2` converts the JSON topics to (`Truth`, `Disturbance`, `Event`): its
 //! `msg/*.msg` files, `CMakeLists.txt` and `package.xml`, generated from the one declaration of
 //! each message (the field list of [`CdrMessage`], whose `ros2msg` schema the recording embeds).
 //! A ROS 2 user builds it with colcon, and `ros2 topic echo` or `ros2 bag play` then know the
@@ -7,6 +8,7 @@
 //! them.
 
 use crate::cdr::{ActuationRecord, CdrMessage, SensorRecord};
+use crate::ros2_bag::CONVERTED_PLATOON_MSGS;
 use platoon_model::{Beacon, Control, ObserverTelemetry};
 
 /// The separator of a nested type in a `ros2msg` schema, before its name.
@@ -16,15 +18,18 @@ const NESTED: &str =
 /// The package's name.
 pub const PACKAGE: &str = "platoon_msgs";
 
-/// The `ros2msg` schemas of the messages recorded in CDR, nested types appended.
-fn schemas() -> [(&'static str, &'static str); 5] {
-    [
+/// The `ros2msg` schemas of the messages recorded in CDR and of those `export --ros2` converts
+/// the JSON topics to, nested types appended.
+fn schemas() -> Vec<(&'static str, &'static str)> {
+    let mut s = vec![
         (SensorRecord::SCHEMA_NAME, SensorRecord::SCHEMA),
         (ActuationRecord::SCHEMA_NAME, ActuationRecord::SCHEMA),
         (Control::SCHEMA_NAME, Control::SCHEMA),
         (Beacon::SCHEMA_NAME, Beacon::SCHEMA),
         (ObserverTelemetry::SCHEMA_NAME, ObserverTelemetry::SCHEMA),
-    ]
+    ];
+    s.extend(CONVERTED_PLATOON_MSGS);
+    s
 }
 
 /// The `.msg` files, by file name (`SensorSample.msg`), in name order: each message and each
@@ -87,7 +92,7 @@ pub fn package_xml() -> String {
          <package format=\"3\">\n\
          \x20 <name>{PACKAGE}</name>\n\
          \x20 <version>{}</version>\n\
-         \x20 <description>The messages of platoon recordings: the per-vehicle streams (sensor, actuation, control, V2V beacon, observer telemetry) as platoon records them in CDR.</description>\n\
+         \x20 <description>The messages of platoon recordings: the per-vehicle streams (sensor, actuation, control, V2V beacon, observer telemetry) as platoon records them in CDR, and the truth, disturbances and events of a rosbag2 export.</description>\n\
          \x20 <maintainer email=\"platoon@localhost\">platoon</maintainer>\n\
          \x20 <license>MIT</license>\n\
          \x20 <license>Apache-2.0</license>\n\
@@ -171,6 +176,10 @@ mod tests {
             "Control.msg",
             "Beacon.msg",
             "ObserverTelemetry.msg",
+            "Truth.msg",
+            "VehicleTruth.msg",
+            "Disturbance.msg",
+            "Event.msg",
         ] {
             assert!(names.contains(&m), "{m} in {names:?}");
         }
@@ -185,7 +194,7 @@ mod tests {
                 let ty = line.split_whitespace().next().unwrap();
                 let base = ty.trim_end_matches("[]").split('[').next().unwrap();
                 let primitive = [
-                    "bool", "uint8", "int32", "uint32", "uint64", "float64", "string",
+                    "bool", "uint8", "int32", "uint32", "uint64", "float64", "string", "byte",
                 ]
                 .contains(&base);
                 assert!(

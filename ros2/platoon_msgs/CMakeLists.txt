@@ -10,9 +10,15 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Actuation.msg"
   "msg/Beacon.msg"
   "msg/Control.msg"
+  "msg/Disturbance.msg"
+  "msg/ErrorTruth.msg"
+  "msg/Event.msg"
   "msg/ObserverTelemetry.msg"
   "msg/RelativePose.msg"
   "msg/SensorSample.msg"
+  "msg/TrueDisturbance.msg"
+  "msg/Truth.msg"
+  "msg/VehicleTruth.msg"
 )
 
 ament_export_dependencies(rosidl_default_runtime)

@@ -3,7 +3,7 @@
 <package format="3">
   <name>platoon_msgs</name>
   <version>0.1.0</version>
-  <description>The messages of platoon recordings: the per-vehicle streams (sensor, actuation, control, V2V beacon, observer telemetry) as platoon records them in CDR.</description>
+  <description>The messages of platoon recordings: the per-vehicle streams (sensor, actuation, control, V2V beacon, observer telemetry) as platoon records them in CDR, and the truth, disturbances and events of a rosbag2 export.</description>
   <maintainer email="platoon@localhost">platoon</maintainer>
   <license>MIT</license>
   <license>Apache-2.0</license>

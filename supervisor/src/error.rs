@@ -364,6 +364,18 @@ pub enum ExportError {
     },
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// `--ros2`: OUT_DIR cannot be the new bag directory.
+    #[error("OUT_DIR {}: {why}", .dir.display())]
+    BagDirectory { dir: PathBuf, why: String },
+    /// `--ros2`: a message that does not convert (nothing was written).
+    #[error("{}: {source}", .file.display())]
+    Ros2Message {
+        file: PathBuf,
+        source: platoon_recording::Ros2ExportError,
+    },
+    /// `--ros2`: the bag's MCAP file could not be written.
+    #[error(transparent)]
+    Ros2Write(platoon_recording::Ros2ExportError),
     #[error(transparent)]
     Write(#[from] crate::outputs::WriteError),
     #[error("cannot write to standard output: {0}")]
@@ -375,7 +387,7 @@ impl ExportError {
     /// that failed.
     pub fn exit_code(&self) -> i32 {
         match self {
-            ExportError::Write(_) | ExportError::Stdout(_) => 1,
+            ExportError::Write(_) | ExportError::Stdout(_) | ExportError::Ros2Write(_) => 1,
             _ => 2,
         }
     }

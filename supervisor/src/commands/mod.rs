@@ -71,7 +71,8 @@ pub enum Command {
     /// Draw the paper's figures of a recorded run as PNG files.
     Plot(recording::plot::PlotArgs),
     /// Export a recording for other tools: `--csv` writes one CSV per topic, a row per
-    /// message, its fields flattened (`vehicles.3.x`), for MATLAB, R, pandas, spreadsheets.
+    /// message, its fields flattened (`vehicles.3.x`), for MATLAB, R, pandas, spreadsheets;
+    /// `--ros2` a rosbag2 directory for ROS 2's bag tools.
     Export(recording::export::ExportArgs),
     /// Drive a vehicle of a run on another host, over Zenoh: `--vehicle I --zenoh-connect
     /// tcp/HOST:PORT` (the run made the vehicle remote with `--remote`).

@@ -1,5 +1,9 @@
-//! `platoon export --csv IN.mcap OUT_DIR [--topics GLOB,...]`: a recording as one CSV per
-//! topic, for MATLAB (`readtable`), R, pandas and spreadsheets.
+//! `platoon export --csv|--ros2 IN.mcap OUT_DIR [--topics GLOB,...]`: a recording as one CSV
+//! per topic, for MATLAB (`readtable`), R, pandas and spreadsheets, or as a rosbag2 directory
+//! for ROS 2's bag tools (`platoon_recording::write_ros2_mcap` says what becomes of each
+//! topic; OUT_DIR must be new, and is written as a temporary directory renamed when complete).
+//!
+//! # CSV
 //!
 //! Each message is a row: `log_time_ns` (the message's log time, the simulation time of its
 //! step), then its fields flattened by their path in the message (`vehicles.3.x` is field `x`
@@ -29,11 +33,16 @@ use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
-#[command(group(ArgGroup::new("format").required(true).args(["csv"])))]
+#[command(group(ArgGroup::new("format").required(true).args(["csv", "ros2"])))]
 pub struct ExportArgs {
     /// One CSV per topic: a row per message, its fields flattened (`vehicles.3.x`).
     #[arg(long)]
     pub csv: bool,
+    /// A rosbag2 directory (`metadata.yaml` and an MCAP file of profile `ros2`, every topic
+    /// CDR) that ROS 2's bag tools, `rosbags` and MATLAB's `ros2bagreader` read. OUT_DIR must
+    /// not exist.
+    #[arg(long)]
+    pub ros2: bool,
     /// The recording (a finished `.mcap`, a split one by any part's name, or what is intact of
     /// a truncated one).
     #[arg(value_name = "IN.mcap")]
@@ -243,6 +252,9 @@ impl Written {
 pub fn run(args: &ExportArgs) -> Result<(), crate::error::CliError> {
     let recording = read_recording(&args.file).map_err(ExportError::Read)?;
     let info = FileInfo::of_recording(&recording);
+    if args.ros2 {
+        return run_ros2(args, &recording, &info);
+    }
     let keep =
         |topic: &str| args.topics.is_empty() || args.topics.iter().any(|g| glob_matches(g, topic));
     let mut topics: Vec<String> = Vec::new();
@@ -341,6 +353,102 @@ pub fn run(args: &ExportArgs) -> Result<(), crate::error::CliError> {
         for p in &paths {
             text.push_str(&format!("{}\n", p.display()));
         }
+        crate::console::out(&text).map_err(ExportError::Stdout)?;
+    }
+    Ok(())
+}
+
+/// `platoon export --ros2`: the bag directory, written as a temporary directory beside it and
+/// renamed when complete.
+fn run_ros2(
+    args: &ExportArgs,
+    recording: &platoon_recording::Recording,
+    info: &FileInfo,
+) -> Result<(), crate::error::CliError> {
+    let keep =
+        |topic: &str| args.topics.is_empty() || args.topics.iter().any(|g| glob_matches(g, topic));
+    if !info.channels.iter().any(|c| keep(&c.topic)) {
+        return Err(ExportError::NoTopics {
+            file: args.file.clone(),
+            globs: args.topics.join(","),
+        }
+        .into());
+    }
+    let out = &args.out;
+    let name = out
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .filter(|n| n != "." && n != "..")
+        .ok_or_else(|| ExportError::BagDirectory {
+            dir: out.clone(),
+            why: "expected the name of a new directory".into(),
+        })?;
+    if std::fs::symlink_metadata(out).is_ok() {
+        return Err(ExportError::BagDirectory {
+            dir: out.clone(),
+            why: "it exists; a rosbag2 directory is written new (as ros2 bag record does)".into(),
+        }
+        .into());
+    }
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if !parent.is_dir() {
+        return Err(ExportError::BagDirectory {
+            dir: out.clone(),
+            why: format!("{} is not a directory", parent.display()),
+        }
+        .into());
+    }
+    let tmp = temp_path(out, "tmp");
+    let io = |source| {
+        ExportError::Write(WriteError {
+            path: out.clone(),
+            source,
+        })
+    };
+    std::fs::create_dir(&tmp).map_err(io)?;
+    let mcap_file = format!("{name}_0.mcap");
+    let written =
+        platoon_recording::write_ros2_mcap(&recording.bytes(), &keep, &tmp.join(&mcap_file))
+            .map_err(|e| match e {
+                platoon_recording::Ros2ExportError::Message { .. } => ExportError::Ros2Message {
+                    file: args.file.clone(),
+                    source: e,
+                },
+                e => ExportError::Ros2Write(e),
+            })
+            .and_then(|export| {
+                let yaml = export.metadata_yaml(&mcap_file);
+                std::fs::write(tmp.join("metadata.yaml"), yaml)
+                    .and_then(|()| std::fs::rename(&tmp, out))
+                    .map_err(io)?;
+                Ok(export)
+            });
+    let export = match written {
+        Ok(e) => e,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&tmp);
+            return Err(e.into());
+        }
+    };
+    if info.scan.damaged() {
+        warn_damaged(&args.file, &info.scan);
+    }
+    for (topic, n) in &export.left_out {
+        if keep(topic) {
+            crate::console::note!(
+                "platoon export: left out {topic} ({n} messages): it has no ROS 2 type here"
+            );
+        }
+    }
+    if !args.quiet {
+        let text = format!(
+            "{}\n{}\n",
+            out.join("metadata.yaml").display(),
+            out.join(&mcap_file).display()
+        );
         crate::console::out(&text).map_err(ExportError::Stdout)?;
     }
     Ok(())

@@ -1,0 +1,682 @@
+//! A recording as a rosbag2 directory (`platoon export --ros2`): `metadata.yaml` and one MCAP
+//! file whose header profile is `ros2` and whose every channel is CDR with a `ros2msg` schema,
+//! so that ROS 2's bag tools (and `rosbags`, `rosbags-dataframe`, MATLAB's `ros2bagreader`)
+//! read it.
+//!
+//! The per-vehicle streams are CDR already and are copied as they are, with the schema the
+//! recording embeds. The JSON topics are converted, field for field: `/plant/truth` to
+//! `platoon_msgs/msg/Truth`, `/plant/disturbance` to `platoon_msgs/msg/Disturbance`,
+//! `/platoon/events` to `platoon_msgs/msg/Event` (its typed fields, the detail as JSON text),
+//! `/log` to `rcl_interfaces/msg/Log` and `/tf` to `tf2_msgs/msg/TFMessage`. `/scene` (the 3D
+//! view's `foxglove.SceneUpdate`) has no ROS 2 type in the standard stores and is left out, as
+//! is any topic this module does not know; [`Ros2Export::left_out`] names them.
+//!
+//! The `platoon_msgs` types are declared once here and in `cdr.rs`; `ros2/platoon_msgs` (the
+//! package a ROS 2 workspace builds) is generated from those declarations.
+
+use crate::cdr::CdrWriter;
+use crate::scan::{scan, Item};
+use platoon_model::{DisturbanceTruth, TruthSample};
+use serde_json::Value;
+use std::collections::BTreeMap;
+use std::io::BufWriter;
+use std::ops::ControlFlow;
+use std::path::{Path, PathBuf};
+
+/// The separator before a nested type in a `ros2msg` schema.
+macro_rules! nested {
+    ($name:literal) => {
+        concat!(
+            "================================================================================\n",
+            "MSG: ",
+            $name,
+            "\n"
+        )
+    };
+}
+
+/// `platoon_msgs/msg/Truth`: `/plant/truth`.
+pub const TRUTH_SCHEMA: &str = concat!(
+    "# Ground truth at one step (/plant/truth): the plant's true states and the true relative\n",
+    "# posture errors (2)-(3) of the followers.\n",
+    "uint64 step\n",
+    "float64 t # simulation time [s]\n",
+    "VehicleTruth[] vehicles # the leader first, in id order\n",
+    "ErrorTruth[] errors # the followers 1..n\n",
+    nested!("platoon_msgs/VehicleTruth"),
+    "# The true state of vehicle `id`.\n",
+    "uint32 id\n",
+    "float64 x # [m]\n",
+    "float64 y # [m]\n",
+    "float64 theta # heading [rad]\n",
+    "float64 v # speed [m/s]\n",
+    "float64 omega # yaw rate, disturbance included [rad/s]\n",
+    nested!("platoon_msgs/ErrorTruth"),
+    "# The true relative posture errors (2)-(3) of follower `id`.\n",
+    "uint32 id\n",
+    "float64 e_x # [m]\n",
+    "float64 e_y # [m]\n",
+    "float64 e_theta # [rad]\n",
+);
+
+/// `platoon_msgs/msg/Disturbance`: `/plant/disturbance`.
+pub const DISTURBANCE_SCHEMA: &str = concat!(
+    "# The true kinematic disturbances of the followers at one step (/plant/disturbance).\n",
+    "uint64 step\n",
+    "float64 t # simulation time [s]\n",
+    "TrueDisturbance[] followers # the followers 1..n\n",
+    nested!("platoon_msgs/TrueDisturbance"),
+    "# The true kinematic disturbances of follower `id`: delta of (7), the error rates (4)-(6).\n",
+    "uint32 id\n",
+    "float64[3] delta # delta_x, delta_y, delta_theta [m/s, m/s, rad/s]\n",
+    "float64[3] e_dot # e-dot_x, e-dot_y, e-dot_theta [m/s, m/s, rad/s]\n",
+);
+
+/// `platoon_msgs/msg/Event`: `/platoon/events`.
+pub const EVENT_SCHEMA: &str = concat!(
+    "# One event of a run (/platoon/events): a process started or ended, a fault, a mode, ...\n",
+    "uint64 step\n",
+    "float64 t # simulation time [s]\n",
+    "int32 vehicle # the vehicle concerned, -1 for none\n",
+    "string kind # process_start, fault_detected, mode_entered, ...\n",
+    "string detail # the kind's fields, as a JSON object\n",
+);
+
+/// `rcl_interfaces/msg/Log`, as ROS 2 defines it.
+const LOG_SCHEMA: &str = concat!(
+    "byte DEBUG=10\n",
+    "byte INFO=20\n",
+    "byte WARN=30\n",
+    "byte ERROR=40\n",
+    "byte FATAL=50\n",
+    "builtin_interfaces/Time stamp\n",
+    "uint8 level\n",
+    "string name\n",
+    "string msg\n",
+    "string file\n",
+    "string function\n",
+    "uint32 line\n",
+    nested!("builtin_interfaces/Time"),
+    "int32 sec\n",
+    "uint32 nanosec\n",
+);
+
+/// `tf2_msgs/msg/TFMessage`, as ROS 2 defines it.
+const TF_SCHEMA: &str = concat!(
+    "geometry_msgs/TransformStamped[] transforms\n",
+    nested!("geometry_msgs/TransformStamped"),
+    "std_msgs/Header header\n",
+    "string child_frame_id\n",
+    "Transform transform\n",
+    nested!("std_msgs/Header"),
+    "builtin_interfaces/Time stamp\n",
+    "string frame_id\n",
+    nested!("builtin_interfaces/Time"),
+    "int32 sec\n",
+    "uint32 nanosec\n",
+    nested!("geometry_msgs/Transform"),
+    "Vector3 translation\n",
+    "Quaternion rotation\n",
+    nested!("geometry_msgs/Vector3"),
+    "float64 x\n",
+    "float64 y\n",
+    "float64 z\n",
+    nested!("geometry_msgs/Quaternion"),
+    "float64 x 0\n",
+    "float64 y 0\n",
+    "float64 z 0\n",
+    "float64 w 1\n",
+);
+
+/// The `platoon_msgs` types of the converted topics, for the package: (name, schema).
+pub(crate) const CONVERTED_PLATOON_MSGS: [(&str, &str); 3] = [
+    ("platoon_msgs/msg/Truth", TRUTH_SCHEMA),
+    ("platoon_msgs/msg/Disturbance", DISTURBANCE_SCHEMA),
+    ("platoon_msgs/msg/Event", EVENT_SCHEMA),
+];
+
+/// What becomes of a topic in the export.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Conversion {
+    /// CDR already: copied, with its schema.
+    Copy,
+    Truth,
+    Disturbance,
+    Event,
+    Log,
+    Tf,
+}
+
+impl Conversion {
+    /// The conversion of `topic` recorded in `encoding`; `None`: left out.
+    fn of(topic: &str, encoding: &str) -> Option<Conversion> {
+        match (topic, encoding) {
+            (_, "cdr") => Some(Conversion::Copy),
+            ("/plant/truth", "json") => Some(Conversion::Truth),
+            ("/plant/disturbance", "json") => Some(Conversion::Disturbance),
+            ("/platoon/events", "json") => Some(Conversion::Event),
+            ("/log", "json") => Some(Conversion::Log),
+            ("/tf", "json") => Some(Conversion::Tf),
+            _ => None,
+        }
+    }
+
+    /// Its ROS 2 type and `ros2msg` schema (`None` for a copy: the recording's own).
+    fn schema(self) -> Option<(&'static str, &'static str)> {
+        match self {
+            Conversion::Copy => None,
+            Conversion::Truth => Some(CONVERTED_PLATOON_MSGS[0]),
+            Conversion::Disturbance => Some(CONVERTED_PLATOON_MSGS[1]),
+            Conversion::Event => Some(CONVERTED_PLATOON_MSGS[2]),
+            Conversion::Log => Some(("rcl_interfaces/msg/Log", LOG_SCHEMA)),
+            Conversion::Tf => Some(("tf2_msgs/msg/TFMessage", TF_SCHEMA)),
+        }
+    }
+
+    /// The message `data` in CDR, into `buf` (cleared first).
+    fn convert(self, data: &[u8], buf: &mut Vec<u8>) -> Result<(), String> {
+        buf.clear();
+        let json = || serde_json::from_slice::<Value>(data).map_err(|e| format!("not JSON: {e}"));
+        match self {
+            Conversion::Copy => buf.extend_from_slice(data),
+            Conversion::Truth => {
+                let m: TruthSample =
+                    serde_json::from_slice(data).map_err(|e| format!("not a truth sample: {e}"))?;
+                let mut w = CdrWriter::new(buf);
+                w.u64(m.step);
+                w.f64(m.t);
+                w.u32(m.vehicles.len() as u32);
+                for v in &m.vehicles {
+                    w.u32(v.id);
+                    for x in [v.x, v.y, v.theta, v.v, v.omega] {
+                        w.f64(x);
+                    }
+                }
+                w.u32(m.errors.len() as u32);
+                for e in &m.errors {
+                    w.u32(e.id);
+                    for x in [e.e_x, e.e_y, e.e_theta] {
+                        w.f64(x);
+                    }
+                }
+            }
+            Conversion::Disturbance => {
+                let m: DisturbanceTruth = serde_json::from_slice(data)
+                    .map_err(|e| format!("not a disturbance sample: {e}"))?;
+                let mut w = CdrWriter::new(buf);
+                w.u64(m.step);
+                w.f64(m.t);
+                w.u32(m.followers.len() as u32);
+                for f in &m.followers {
+                    w.u32(f.id);
+                    w.f64_array(&f.delta);
+                    w.f64_array(&f.e_dot);
+                }
+            }
+            Conversion::Event => {
+                let v = json()?;
+                let mut detail = v.get("detail").cloned().unwrap_or(Value::Null);
+                if detail.is_null() {
+                    detail = Value::Object(Default::default());
+                }
+                let vehicle = v["vehicle"].as_i64().unwrap_or(-1);
+                let mut w = CdrWriter::new(buf);
+                w.u64(field_u64(&v, "step")?);
+                w.f64(field_f64(&v, "t")?);
+                w.i32(i32::try_from(vehicle).map_err(|_| format!("vehicle {vehicle}"))?);
+                w.string(field_str(&v, "kind")?);
+                w.string(&detail.to_string());
+            }
+            Conversion::Log => {
+                let v = json()?;
+                let stamp = &v["timestamp"];
+                let mut w = CdrWriter::new(buf);
+                w.i32(field_u64(stamp, "sec")? as i32);
+                w.u32(field_u64(stamp, "nsec")? as u32);
+                // foxglove.Log levels 1-5 are DEBUG, INFO, WARNING, ERROR, FATAL
+                w.u8((field_u64(&v, "level")?.min(5) * 10) as u8);
+                w.string(v["name"].as_str().unwrap_or_default());
+                w.string(field_str(&v, "message")?);
+                w.string(v["file"].as_str().unwrap_or_default());
+                w.string("");
+                w.u32(v["line"].as_u64().unwrap_or(0) as u32);
+            }
+            Conversion::Tf => {
+                let v = json()?;
+                let stamp = &v["timestamp"];
+                let mut w = CdrWriter::new(buf);
+                w.u32(1);
+                w.i32(field_u64(stamp, "sec")? as i32);
+                w.u32(field_u64(stamp, "nsec")? as u32);
+                w.string(field_str(&v, "parent_frame_id")?);
+                w.string(field_str(&v, "child_frame_id")?);
+                for k in ["x", "y", "z"] {
+                    w.f64(field_f64(&v["translation"], k)?);
+                }
+                for k in ["x", "y", "z", "w"] {
+                    w.f64(field_f64(&v["rotation"], k)?);
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+fn field_u64(v: &Value, key: &str) -> Result<u64, String> {
+    v[key]
+        .as_u64()
+        .ok_or_else(|| format!("`{key}`: expected an unsigned integer"))
+}
+
+fn field_f64(v: &Value, key: &str) -> Result<f64, String> {
+    v[key]
+        .as_f64()
+        .ok_or_else(|| format!("`{key}`: expected a number"))
+}
+
+fn field_str<'a>(v: &'a Value, key: &str) -> Result<&'a str, String> {
+    v[key]
+        .as_str()
+        .ok_or_else(|| format!("`{key}`: expected a string"))
+}
+
+/// Why an export failed.
+#[derive(Debug, thiserror::Error)]
+pub enum Ros2ExportError {
+    /// A message of the recording that does not convert (bad input).
+    #[error("topic {topic}, message {index} (log time {log_time_ns} ns): {message}")]
+    Message {
+        topic: String,
+        index: u64,
+        log_time_ns: u64,
+        message: String,
+    },
+    #[error("{}: {source}", .path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{}: {source}", .path.display())]
+    Mcap {
+        path: PathBuf,
+        #[source]
+        source: mcap::McapError,
+    },
+}
+
+/// What [`write_ros2_mcap`] wrote.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ros2Export {
+    /// Messages per topic exported, with its ROS 2 type, in the order the channels came.
+    pub topics: Vec<(String, String, u64)>,
+    /// Topics left out (no ROS 2 type, or not chosen) with their message counts.
+    pub left_out: BTreeMap<String, u64>,
+    /// The log times of the first and the last message exported [ns] (0 for none).
+    pub first_ns: u64,
+    pub last_ns: u64,
+}
+
+impl Ros2Export {
+    /// Messages exported.
+    pub fn messages(&self) -> u64 {
+        self.topics.iter().map(|(_, _, n)| n).sum()
+    }
+
+    /// rosbag2's `metadata.yaml` of the export whose MCAP file is `mcap_file` (a name in the
+    /// bag directory): version 8, storage `mcap`, every topic `cdr` with its type and count.
+    pub fn metadata_yaml(&self, mcap_file: &str) -> String {
+        let duration = self.last_ns - self.first_ns;
+        let mut y = String::from(
+            "# Written by platoon export --ros2 (rosbag2 metadata, version 8).\nrosbag2_bagfile_information:\n",
+        );
+        let mut line = |s: String| {
+            y.push_str(&s);
+            y.push('\n');
+        };
+        line("  version: 8".into());
+        line("  storage_identifier: mcap".into());
+        line("  duration:".into());
+        line(format!("    nanoseconds: {duration}"));
+        line("  starting_time:".into());
+        line(format!("    nanoseconds_since_epoch: {}", self.first_ns));
+        line(format!("  message_count: {}", self.messages()));
+        line("  topics_with_message_count:".into());
+        for (topic, ros_type, count) in &self.topics {
+            line("    - topic_metadata:".into());
+            line(format!("        name: {topic}"));
+            line(format!("        type: {ros_type}"));
+            line("        serialization_format: cdr".into());
+            line("        offered_qos_profiles: \"\"".into());
+            line("        type_description_hash: \"\"".into());
+            line(format!("      message_count: {count}"));
+        }
+        line("  compression_format: \"\"".into());
+        line("  compression_mode: \"\"".into());
+        line("  relative_file_paths:".into());
+        line(format!("    - {mcap_file}"));
+        line("  files:".into());
+        line(format!("    - path: {mcap_file}"));
+        line("      starting_time:".into());
+        line(format!(
+            "        nanoseconds_since_epoch: {}",
+            self.first_ns
+        ));
+        line("      duration:".into());
+        line(format!("        nanoseconds: {duration}"));
+        line(format!("      message_count: {}", self.messages()));
+        line("  custom_data: ~".into());
+        line("  ros_distro: \"\"".into());
+        y
+    }
+}
+
+/// A channel of the export.
+struct Out {
+    id: u16,
+    topic: String,
+    ros_type: String,
+    conversion: Conversion,
+    count: u64,
+}
+
+/// Writes the messages of `parts` (a recording's files, in order) as the rosbag2 MCAP file
+/// `mcap_path` (created: it must not exist). Returns what it wrote, for `metadata.yaml`.
+pub fn write_ros2_mcap(
+    parts: &[&[u8]],
+    keep: &dyn Fn(&str) -> bool,
+    mcap_path: &Path,
+) -> Result<Ros2Export, Ros2ExportError> {
+    let io = |source| Ros2ExportError::Io {
+        path: mcap_path.to_path_buf(),
+        source,
+    };
+    let mcap_err = |source| Ros2ExportError::Mcap {
+        path: mcap_path.to_path_buf(),
+        source,
+    };
+    let file = std::fs::File::options()
+        .write(true)
+        .create_new(true)
+        .open(mcap_path)
+        .map_err(io)?;
+    let mut w = mcap::WriteOptions::new()
+        .profile("ros2")
+        .library(concat!("platoon ", env!("CARGO_PKG_VERSION")))
+        .compression(Some(mcap::Compression::Zstd))
+        .chunk_size(Some(1024 * 1024))
+        .compression_threads(0)
+        .create(BufWriter::with_capacity(256 * 1024, file))
+        .map_err(mcap_err)?;
+    let mut outs: Vec<Out> = Vec::new();
+    let mut schema_ids: BTreeMap<String, u16> = BTreeMap::new();
+    let mut left_out: BTreeMap<String, u64> = BTreeMap::new();
+    let mut buf = Vec::new();
+    let mut failure: Option<Ros2ExportError> = None;
+    let (mut first_ns, mut last_ns) = (u64::MAX, 0u64);
+    for bytes in parts {
+        // each part has its own ids
+        let mut schemas: BTreeMap<u16, (String, Vec<u8>)> = BTreeMap::new();
+        // a channel's index in `outs`, or the topic it leaves out
+        let mut channel_of: BTreeMap<u16, Result<usize, String>> = BTreeMap::new();
+        scan(bytes, |item| {
+            let r: Result<(), Ros2ExportError> = (|| {
+                match item {
+                    Item::Schema { id, name, data, .. } => {
+                        schemas.insert(id, (name.to_string(), data.to_vec()));
+                    }
+                    Item::Channel {
+                        id,
+                        schema_id,
+                        topic,
+                        message_encoding,
+                        ..
+                    } => {
+                        let conversion =
+                            Conversion::of(topic, message_encoding).filter(|_| keep(topic));
+                        let Some(conversion) = conversion else {
+                            left_out.entry(topic.to_string()).or_default();
+                            channel_of.insert(id, Err(topic.to_string()));
+                            return Ok(());
+                        };
+                        if let Some(i) = outs.iter().position(|o| o.topic == topic) {
+                            channel_of.insert(id, Ok(i));
+                            return Ok(());
+                        }
+                        let (ros_type, schema) = match conversion.schema() {
+                            Some((t, s)) => (t.to_string(), s.as_bytes().to_vec()),
+                            None => match schemas.get(&schema_id) {
+                                Some((t, s)) => (t.clone(), s.clone()),
+                                None => {
+                                    left_out.entry(topic.to_string()).or_default();
+                                    channel_of.insert(id, Err(topic.to_string()));
+                                    return Ok(());
+                                }
+                            },
+                        };
+                        let sid = match schema_ids.get(&ros_type) {
+                            Some(&s) => s,
+                            None => {
+                                let s = w
+                                    .add_schema(&ros_type, "ros2msg", &schema)
+                                    .map_err(mcap_err)?;
+                                schema_ids.insert(ros_type.clone(), s);
+                                s
+                            }
+                        };
+                        let mut metadata = BTreeMap::new();
+                        metadata.insert("offered_qos_profiles".to_string(), String::new());
+                        let cid = w
+                            .add_channel(sid, topic, "cdr", &metadata)
+                            .map_err(mcap_err)?;
+                        channel_of.insert(id, Ok(outs.len()));
+                        outs.push(Out {
+                            id: cid,
+                            topic: topic.to_string(),
+                            ros_type,
+                            conversion,
+                            count: 0,
+                        });
+                    }
+                    Item::Message {
+                        channel,
+                        log_time,
+                        publish_time,
+                        data,
+                        ..
+                    } => match channel_of.get(&channel) {
+                        Some(Ok(i)) => {
+                            let o = &mut outs[*i];
+                            o.count += 1;
+                            first_ns = first_ns.min(log_time);
+                            last_ns = last_ns.max(log_time);
+                            o.conversion.convert(data, &mut buf).map_err(|message| {
+                                Ros2ExportError::Message {
+                                    topic: o.topic.clone(),
+                                    index: o.count,
+                                    log_time_ns: log_time,
+                                    message,
+                                }
+                            })?;
+                            let header = mcap::records::MessageHeader {
+                                channel_id: o.id,
+                                sequence: o.count as u32,
+                                log_time,
+                                publish_time,
+                            };
+                            w.write_to_known_channel(&header, &buf).map_err(mcap_err)?;
+                        }
+                        Some(Err(topic)) => *left_out.entry(topic.clone()).or_default() += 1,
+                        None => {}
+                    },
+                    _ => {}
+                }
+                Ok(())
+            })();
+            match r {
+                Ok(()) => ControlFlow::Continue(()),
+                Err(e) => {
+                    failure = Some(e);
+                    ControlFlow::Break(())
+                }
+            }
+        });
+        if let Some(e) = failure.take() {
+            return Err(e);
+        }
+    }
+    w.finish().map_err(mcap_err)?;
+    let file = w
+        .into_inner()
+        .into_inner()
+        .map_err(|e| io(e.into_error()))?;
+    file.sync_all().map_err(io)?;
+    Ok(Ros2Export {
+        topics: outs
+            .into_iter()
+            .map(|o| (o.topic, o.ros_type, o.count))
+            .collect(),
+        left_out,
+        first_ns: if first_ns == u64::MAX { 0 } else { first_ns },
+        last_ns,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cdr::CdrReader;
+
+    fn cdr(conversion: Conversion, json: &str) -> Vec<u8> {
+        let mut buf = Vec::new();
+        conversion.convert(json.as_bytes(), &mut buf).unwrap();
+        buf
+    }
+
+    #[test]
+    fn a_truth_sample_converts_field_for_field_in_the_order_of_its_schema() {
+        let json = r#"{"step":7,"t":0.007,
+            "vehicles":[{"id":0,"x":1.5,"y":-2.0,"theta":0.1,"v":3.0,"omega":0.01},
+                        {"id":1,"x":0.25,"y":-2.5,"theta":0.2,"v":2.9,"omega":-0.02}],
+            "errors":[{"id":1,"e_x":-0.6,"e_y":0.05,"e_theta":1e-3}]}"#;
+        let buf = cdr(Conversion::Truth, json);
+        let mut r = CdrReader::new(&buf).unwrap();
+        assert_eq!(r.u64("step").unwrap(), 7);
+        assert_eq!(r.f64("t").unwrap(), 0.007);
+        assert_eq!(r.u32("vehicles").unwrap(), 2);
+        let mut vehicles = Vec::new();
+        for _ in 0..2 {
+            let id = r.u32("id").unwrap();
+            let x: Vec<f64> = (0..5).map(|_| r.f64("x").unwrap()).collect();
+            vehicles.push((id, x));
+        }
+        assert_eq!(vehicles[0], (0, vec![1.5, -2.0, 0.1, 3.0, 0.01]));
+        assert_eq!(vehicles[1], (1, vec![0.25, -2.5, 0.2, 2.9, -0.02]));
+        assert_eq!(r.u32("errors").unwrap(), 1);
+        assert_eq!(r.u32("id").unwrap(), 1);
+        assert_eq!(
+            [
+                r.f64("e_x").unwrap(),
+                r.f64("e_y").unwrap(),
+                r.f64("e_theta").unwrap()
+            ],
+            [-0.6, 0.05, 1e-3]
+        );
+        r.finish().unwrap();
+    }
+
+    #[test]
+    fn an_event_keeps_its_typed_fields_and_its_detail_as_json_text() {
+        let json = r#"{"step":800,"t":0.8,"vehicle":3,"kind":"fault_detected",
+            "detail":{"detection":{"by":"timeout","waited_ms":300}}}"#;
+        let buf = cdr(Conversion::Event, json);
+        let mut r = CdrReader::new(&buf).unwrap();
+        assert_eq!(r.u64("step").unwrap(), 800);
+        assert_eq!(r.f64("t").unwrap(), 0.8);
+        assert_eq!(r.i32("vehicle").unwrap(), 3);
+        assert_eq!(r.string("kind").unwrap(), "fault_detected");
+        let detail: Value = serde_json::from_str(r.string("detail").unwrap()).unwrap();
+        assert_eq!(detail["detection"]["waited_ms"], 300);
+        r.finish().unwrap();
+        // no vehicle (-1 in the recording) stays -1; no detail is an empty object
+        let buf = cdr(
+            Conversion::Event,
+            r#"{"step":0,"t":0.0,"vehicle":-1,"kind":"deadline_miss"}"#,
+        );
+        let mut r = CdrReader::new(&buf).unwrap();
+        r.u64("step").unwrap();
+        r.f64("t").unwrap();
+        assert_eq!(r.i32("vehicle").unwrap(), -1);
+        assert_eq!(r.string("kind").unwrap(), "deadline_miss");
+        assert_eq!(r.string("detail").unwrap(), "{}");
+    }
+
+    #[test]
+    fn a_log_line_takes_rcl_levels_and_a_transform_is_one_stamped_transform() {
+        let log = r#"{"timestamp":{"sec":2,"nsec":5000},"level":3,"message":"late","name":"plant","file":"plant.rs","line":42}"#;
+        let buf = cdr(Conversion::Log, log);
+        let mut r = CdrReader::new(&buf).unwrap();
+        assert_eq!(
+            (r.i32("sec").unwrap(), r.u32("nanosec").unwrap()),
+            (2, 5000)
+        );
+        assert_eq!(r.u8("level").unwrap(), 30, "foxglove WARNING is rcl WARN");
+        assert_eq!(r.string("name").unwrap(), "plant");
+        assert_eq!(r.string("msg").unwrap(), "late");
+        assert_eq!(r.string("file").unwrap(), "plant.rs");
+        assert_eq!(r.string("function").unwrap(), "");
+        assert_eq!(r.u32("line").unwrap(), 42);
+        r.finish().unwrap();
+        let tf = r#"{"timestamp":{"sec":0,"nsec":1000000},"parent_frame_id":"world","child_frame_id":"vehicle_1",
+            "translation":{"x":6.6,"y":3.4,"z":0.0},"rotation":{"x":0.0,"y":0.0,"z":0.5,"w":0.75}}"#;
+        let buf = cdr(Conversion::Tf, tf);
+        let mut r = CdrReader::new(&buf).unwrap();
+        assert_eq!(r.u32("transforms").unwrap(), 1);
+        assert_eq!(
+            (r.i32("sec").unwrap(), r.u32("nanosec").unwrap()),
+            (0, 1_000_000)
+        );
+        assert_eq!(r.string("frame_id").unwrap(), "world");
+        assert_eq!(r.string("child_frame_id").unwrap(), "vehicle_1");
+        let v: Vec<f64> = (0..7).map(|_| r.f64("v").unwrap()).collect();
+        assert_eq!(v, [6.6, 3.4, 0.0, 0.0, 0.0, 0.5, 0.75]);
+        r.finish().unwrap();
+    }
+
+    #[test]
+    fn a_message_that_does_not_convert_names_the_field() {
+        let mut buf = Vec::new();
+        let e = Conversion::Event
+            .convert(br#"{"step":1,"t":"soon","vehicle":1,"kind":"x"}"#, &mut buf)
+            .unwrap_err();
+        assert!(e.contains("`t`: expected a number"), "{e}");
+        let e = Conversion::Truth.convert(b"[1,2]", &mut buf).unwrap_err();
+        assert!(e.starts_with("not a truth sample"), "{e}");
+    }
+
+    #[test]
+    fn the_metadata_counts_every_topic_and_spans_the_log_times() {
+        let export = Ros2Export {
+            topics: vec![
+                ("/plant/truth".into(), "platoon_msgs/msg/Truth".into(), 3),
+                ("/log".into(), "rcl_interfaces/msg/Log".into(), 2),
+            ],
+            left_out: BTreeMap::new(),
+            first_ns: 1_000,
+            last_ns: 3_000_000,
+        };
+        let y = export.metadata_yaml("run_0.mcap");
+        for needle in [
+            "  version: 8\n",
+            "  storage_identifier: mcap\n",
+            "  duration:\n    nanoseconds: 2999000\n",
+            "  starting_time:\n    nanoseconds_since_epoch: 1000\n",
+            "  message_count: 5\n",
+            "        name: /plant/truth\n        type: platoon_msgs/msg/Truth\n        serialization_format: cdr\n",
+            "      message_count: 3\n",
+            "  relative_file_paths:\n    - run_0.mcap\n",
+        ] {
+            assert!(y.contains(needle), "{needle:?} in\n{y}");
+        }
+    }
+}

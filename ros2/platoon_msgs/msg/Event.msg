@@ -1,0 +1,6 @@
+# One event of a run (/platoon/events): a process started or ended, a fault, a mode, ...
+uint64 step
+float64 t # simulation time [s]
+int32 vehicle # the vehicle concerned, -1 for none
+string kind # process_start, fault_detected, mode_entered, ...
+string detail # the kind's fields, as a JSON object
