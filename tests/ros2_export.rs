@@ -1,0 +1,171 @@
+//! `platoon export --ros2` at process level: the rosbag2 directory of a short run (with a
+//! scheduled kill, so that the events and logs hold faults and modes) is read by the PyPI
+//! `rosbags` package with the types of `ros2/platoon_msgs` (`tests/ros2_reader.py`, in a
+//! virtual environment of `tests/ros2_reader.requirements.txt`): every message deserializes,
+//! and the values equal the recording's. Two exports are the same bytes; a directory that
+//! exists or a file that is no recording exits 2 and writes nothing.
+
+mod common;
+
+use common::*;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::OnceLock;
+
+/// A Python with the packages of `tests/ros2_reader.requirements.txt` ([`pinned_venv`]).
+fn python_with_rosbags() -> PathBuf {
+    static PYTHON: OnceLock<PathBuf> = OnceLock::new();
+    PYTHON
+        .get_or_init(|| {
+            let imports = |python: &Path| {
+                Command::new(python)
+                    .args(["-c", "import rosbags, rosbags.dataframe, mcap, pandas"])
+                    .stderr(Stdio::null())
+                    .status()
+                    .is_ok_and(|s| s.success())
+            };
+            let requirements = Path::new(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../tests/ros2_reader.requirements.txt"
+            ));
+            let (python, _lock) = pinned_venv("ros2-reader-venv", requirements, imports);
+            assert!(imports(&python), "{} lacks rosbags", python.display());
+            python
+        })
+        .clone()
+}
+
+fn export(mcap: &Path, out: &Path) -> std::process::Output {
+    run(&[
+        "export",
+        "--ros2",
+        mcap.to_str().unwrap(),
+        out.to_str().unwrap(),
+    ])
+}
+
+#[test]
+fn rosbags_reads_the_export_whole_with_the_package_types_and_the_recorded_values() {
+    let dir = TempDir::new("ros2-export");
+    let mcap = dir.path("run.mcap");
+    let o = run(&[
+        "run",
+        "--followers",
+        "3",
+        "--duration",
+        "0.5",
+        "--fault",
+        "kill:2@0.2",
+        "--quiet",
+        "--out",
+        mcap.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let bag = dir.path("bag");
+    let o = export(&mcap, &bag);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("left out /scene"),
+        "the topic without a ROS 2 type is named: {}",
+        stderr(&o)
+    );
+    let mut files: Vec<String> = std::fs::read_dir(&bag)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    files.sort();
+    assert_eq!(files, ["bag_0.mcap", "metadata.yaml"]);
+
+    let msg_dir = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../ros2/platoon_msgs/msg"
+    ));
+    let o = Command::new(python_with_rosbags())
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../tests/ros2_reader.py"
+        ))
+        .arg(&bag)
+        .arg(msg_dir)
+        .arg(&mcap)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "tests/ros2_reader.py failed:\n{out}\n{}",
+        stderr(&o)
+    );
+    let summary: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    assert_eq!(summary["ok"], true);
+    let topics = read_mcap(&mcap);
+    let exported: usize = topics
+        .iter()
+        .filter(|(t, _)| t.as_str() != "/scene")
+        .map(|(_, m)| m.len())
+        .sum();
+    assert_eq!(summary["messages"], exported, "{summary}");
+    for topic in [
+        "/plant/truth",
+        "/platoon/events",
+        "/log",
+        "/tf",
+        "/vehicle/3/sensor",
+    ] {
+        assert_eq!(
+            summary["topics"][topic],
+            topics[topic].len(),
+            "{topic}: {summary}"
+        );
+    }
+
+    // the same recording, the same bytes
+    let again = dir.path("again");
+    let o = export(&mcap, &again);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read(bag.join("bag_0.mcap")).unwrap(),
+        std::fs::read(again.join("again_0.mcap")).unwrap()
+    );
+    let yaml = |d: &Path| std::fs::read_to_string(d.join("metadata.yaml")).unwrap();
+    assert_eq!(yaml(&bag).replace("bag_0", "again_0"), yaml(&again));
+}
+
+#[test]
+fn an_existing_directory_or_a_file_that_is_no_recording_exits_2_and_writes_nothing() {
+    let dir = TempDir::new("ros2-export-bad");
+    let mcap = dir.path("run.mcap");
+    let o = run(&[
+        "run",
+        "--followers",
+        "1",
+        "--duration",
+        "0.05",
+        "--quiet",
+        "--out",
+        mcap.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // a directory that exists is kept as it is
+    let existing = dir.path("existing");
+    std::fs::create_dir(&existing).unwrap();
+    std::fs::write(existing.join("notes.txt"), "mine").unwrap();
+    let o = export(&mcap, &existing);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("it exists"), "{}", stderr(&o));
+    assert_eq!(std::fs::read_dir(&existing).unwrap().count(), 1);
+    // not a recording: nothing is created
+    let text = dir.path("notes.mcap");
+    std::fs::write(&text, "not a recording").unwrap();
+    let new = dir.path("new");
+    let o = export(&text, &new);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("notes.mcap"), "{}", stderr(&o));
+    assert!(!new.exists());
+    // nothing of a temporary directory is left beside them
+    let names: Vec<String> = std::fs::read_dir(&dir.0)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(!names.iter().any(|n| n.contains(".tmp")), "{names:?}");
+}
