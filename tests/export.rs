@@ -46,6 +46,13 @@ fn table(path: &Path) -> (Vec<String>, Vec<BTreeMap<String, String>>) {
     (header, rows)
 }
 
+/// `platoon export --csv ARGS`.
+fn export_csv(args: &[&str]) -> std::process::Output {
+    let mut all = vec!["export", "--csv"];
+    all.extend_from_slice(args);
+    run(&all)
+}
+
 fn recorded(dir: &TempDir) -> std::path::PathBuf {
     let mcap = dir.path("run.mcap");
     let o = run(&[
@@ -67,12 +74,7 @@ fn every_topic_becomes_a_csv_whose_rows_are_its_messages_with_the_recorded_value
     let dir = TempDir::new("export-csv");
     let mcap = recorded(&dir);
     let out = dir.path("csv");
-    let o = run(&[
-        "export",
-        "--csv",
-        mcap.to_str().unwrap(),
-        out.to_str().unwrap(),
-    ]);
+    let o = export_csv(&[mcap.to_str().unwrap(), out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let topics = read_mcap(&mcap);
     let mut files: Vec<String> = std::fs::read_dir(&out)
@@ -142,13 +144,7 @@ fn every_topic_becomes_a_csv_whose_rows_are_its_messages_with_the_recorded_value
 
     // the same recording, the same bytes
     let again = dir.path("again");
-    let o = run(&[
-        "export",
-        "--csv",
-        "--quiet",
-        mcap.to_str().unwrap(),
-        again.to_str().unwrap(),
-    ]);
+    let o = export_csv(&["--quiet", mcap.to_str().unwrap(), again.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(o.stdout.is_empty());
     for f in &files {
@@ -167,9 +163,7 @@ fn topics_choose_the_files_and_bad_input_exits_2_writing_nothing() {
     let m = mcap.to_str().unwrap();
     // --topics
     let some = dir.path("some");
-    let o = run(&[
-        "export",
-        "--csv",
+    let o = export_csv(&[
         m,
         some.to_str().unwrap(),
         "--topics",
@@ -192,14 +186,7 @@ fn topics_choose_the_files_and_bad_input_exits_2_writing_nothing() {
     );
     // a glob that matches nothing
     let none = dir.path("none");
-    let o = run(&[
-        "export",
-        "--csv",
-        m,
-        none.to_str().unwrap(),
-        "--topics",
-        "/nope/*",
-    ]);
+    let o = export_csv(&[m, none.to_str().unwrap(), "--topics", "/nope/*"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
         stderr(&o).contains("--topics `/nope/*` matches none"),
@@ -210,12 +197,7 @@ fn topics_choose_the_files_and_bad_input_exits_2_writing_nothing() {
     // not an MCAP file
     let text = dir.path("notes.txt");
     std::fs::write(&text, "not a recording\n").unwrap();
-    let o = run(&[
-        "export",
-        "--csv",
-        text.to_str().unwrap(),
-        none.to_str().unwrap(),
-    ]);
+    let o = export_csv(&[text.to_str().unwrap(), none.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("notes.txt"), "{}", stderr(&o));
     assert!(!none.exists());
@@ -226,14 +208,7 @@ fn topics_choose_the_files_and_bad_input_exits_2_writing_nothing() {
     // a file platoon did not write is kept, and replaced with --force
     let mine = some.join("plant.truth.csv");
     std::fs::write(&mine, "my notes\n").unwrap();
-    let o = run(&[
-        "export",
-        "--csv",
-        m,
-        some.to_str().unwrap(),
-        "--topics",
-        "/plant/truth",
-    ]);
+    let o = export_csv(&[m, some.to_str().unwrap(), "--topics", "/plant/truth"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
         stderr(&o).contains("plant.truth.csv") && stderr(&o).contains("--force"),
@@ -241,9 +216,7 @@ fn topics_choose_the_files_and_bad_input_exits_2_writing_nothing() {
         stderr(&o)
     );
     assert_eq!(std::fs::read_to_string(&mine).unwrap(), "my notes\n");
-    let o = run(&[
-        "export",
-        "--csv",
+    let o = export_csv(&[
         m,
         some.to_str().unwrap(),
         "--topics",
@@ -255,14 +228,7 @@ fn topics_choose_the_files_and_bad_input_exits_2_writing_nothing() {
         .unwrap()
         .starts_with("log_time_ns,"));
     // a platoon CSV is replaced without --force, and no temporary file is left
-    let o = run(&[
-        "export",
-        "--csv",
-        m,
-        some.to_str().unwrap(),
-        "--topics",
-        "/plant/truth",
-    ]);
+    let o = export_csv(&[m, some.to_str().unwrap(), "--topics", "/plant/truth"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(std::fs::read_dir(&some).unwrap().count(), 4);
 }

@@ -76,27 +76,7 @@ fn rosbags_reads_the_export_whole_with_the_package_types_and_the_recorded_values
     files.sort();
     assert_eq!(files, ["bag_0.mcap", "metadata.yaml"]);
 
-    let msg_dir = Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../ros2/platoon_msgs/msg"
-    ));
-    let o = Command::new(python_with_rosbags())
-        .arg(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../tests/ros2_reader.py"
-        ))
-        .arg(&bag)
-        .arg(msg_dir)
-        .arg(&mcap)
-        .output()
-        .unwrap();
-    let out = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "tests/ros2_reader.py failed:\n{out}\n{}",
-        stderr(&o)
-    );
-    let summary: serde_json::Value = serde_json::from_str(out.lines().last().unwrap()).unwrap();
+    let summary = read_with_rosbags(&bag, &mcap);
     assert_eq!(summary["ok"], true);
     let topics = read_mcap(&mcap);
     let exported: usize = topics
@@ -129,6 +109,50 @@ fn rosbags_reads_the_export_whole_with_the_package_types_and_the_recorded_values
     );
     let yaml = |d: &Path| std::fs::read_to_string(d.join("metadata.yaml")).unwrap();
     assert_eq!(yaml(&bag).replace("bag_0", "again_0"), yaml(&again));
+}
+
+/// Runs tests/ros2_reader.py on the export `bag` of `original`; its JSON summary.
+fn read_with_rosbags(bag: &Path, original: &Path) -> serde_json::Value {
+    let msg_dir = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../ros2/platoon_msgs/msg"
+    ));
+    let o = Command::new(python_with_rosbags())
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../tests/ros2_reader.py"
+        ))
+        .arg(bag)
+        .arg(msg_dir)
+        .arg(original)
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "tests/ros2_reader.py failed:\n{out}\n{}",
+        stderr(&o)
+    );
+    serde_json::from_str(out.lines().last().unwrap()).unwrap()
+}
+
+#[test]
+fn regression_an_older_recordings_beacons_export_with_this_versions_schema() {
+    // a recording of an earlier version (its Beacon schema has no `coupled_law`, written as
+    // padding): the bag embeds this version's Beacon, so its types are ros2/platoon_msgs's,
+    // and its (truncated) messages read whole
+    let dir = TempDir::new("ros2-export-old");
+    let old = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tests/fixtures/fuzz/partial-lockstep-2-followers-kill.mcap"
+    ));
+    let bag = dir.path("old");
+    let o = export(old, &bag);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("truncated"), "{}", stderr(&o));
+    let summary = read_with_rosbags(&bag, old);
+    assert_eq!(summary["ok"], true);
+    assert_eq!(summary["topics"]["/vehicle/1/v2v"], 20, "{summary}");
 }
 
 #[test]

@@ -29,8 +29,9 @@ original with the PyPI `mcap` package, and checks:
   replaces the reader's typestore with ours: every message of every connection is deserialized
   with our types (and must encode back to the same bytes, up to 3 bytes of final padding), and a
   non-empty type_description_hash must be the RIHS01 hash of our type;
-- against the original: the same message count on every exported topic, at the same log times;
-  the CDR topics byte for byte; `/plant/truth` (step, t, every vehicle's id, x, y, theta, v,
+- against the original (a part without a summary, an unfinished one, read record by record up to
+  the first incomplete record): the same message count on every exported topic, at the same log
+  times; the CDR topics byte for byte; `/plant/truth` (step, t, every vehicle's id, x, y, theta, v,
   omega and every error's id, e_x, e_y, e_theta), `/plant/disturbance` (step, t, every
   follower's id, delta, e_dot), `/platoon/events` (step, t, kind, vehicle with a JSON null as
   -1, json.loads(detail) equal to the original detail, {} for a null one), `/log` (stamp, level
@@ -55,12 +56,13 @@ import re
 import sys
 from collections import Counter, defaultdict
 from pathlib import Path
-from typing import Any, Callable, Iterator
+from typing import Any, Callable, Iterator, Sequence
 
 try:
     import pandas as pd
-    from mcap.exceptions import EndOfFile
-    from mcap.reader import NonSeekingReader, make_reader
+    from mcap.reader import make_reader
+    from mcap.records import Channel, Message
+    from mcap.stream_reader import StreamReader
     from rosbags.dataframe import get_dataframe
     from rosbags.highlevel import AnyReader
     from rosbags.interfaces import Nodetype
@@ -172,17 +174,16 @@ def closure(ts: Typestore, msgtype: str) -> list[str]:
         if name not in ts.fielddefs:
             continue
         _, fields = ts.fielddefs[name]
-        for _, (nodetype, desc) in fields:
-            if nodetype == Nodetype.NAME:
-                todo.append(desc)
-            elif nodetype in (Nodetype.ARRAY, Nodetype.SEQUENCE):
-                (inner, _) = desc
-                if inner[0] == Nodetype.NAME:
-                    todo.append(inner[1])
+        for _, desc in fields:
+            node: Any = desc
+            if node[0] in (Nodetype.ARRAY, Nodetype.SEQUENCE):
+                node = node[1][0]  # (element type, length)
+            if node[0] == Nodetype.NAME:
+                todo.append(str(node[1]))
     return seen
 
 
-def normalized_constants(consts: list[tuple[str, str, Any]]) -> list[tuple[str, str, Any]]:
+def normalized_constants(consts: Sequence[tuple[str, str, Any]]) -> list[tuple[str, str, Any]]:
     # `byte` (ROS 2's octet) and `uint8` hold the same values; ROS 2's Log.msg says byte.
     return [(n, "uint8" if t in ("byte", "char") else t, v) for n, t, v in consts]
 
@@ -215,15 +216,15 @@ def check_metadata_yaml(export_dir: Path, f: Failures) -> dict[str, Any]:
         "version", "storage_identifier", "duration", "starting_time", "message_count",
         "topics_with_message_count", "compression_format", "compression_mode",
         "relative_file_paths", "files", "custom_data", "ros_distro",
-    }  # fmt: skip
+    }
     f.check(not (missing := expected_keys - set(info)), k, f"keys missing: {sorted(missing)}")
     f.check(not (extra := set(info) - expected_keys), k, f"unknown keys: {sorted(extra)}")
     f.check(info.get("storage_identifier") == "mcap", k,
-            f"storage_identifier {info.get('storage_identifier')!r}, expected 'mcap'")  # fmt: skip
+            f"storage_identifier {info.get('storage_identifier')!r}, expected 'mcap'")
 
     def ns(node: Any, key: str, where: str) -> int | None:
         if not (isinstance(node, dict) and set(node) == {key} and is_int(node[key])
-                and node[key] >= 0):  # fmt: skip
+                and node[key] >= 0):
             f.add(k, f"{where}: {node!r}, expected {{{key}: <unsigned integer>}}")
             return None
         return int(node[key])
@@ -233,33 +234,36 @@ def check_metadata_yaml(export_dir: Path, f: Failures) -> dict[str, Any]:
     f.check(is_int(info.get("message_count")), k, "message_count is not an integer")
     f.check(info.get("compression_format") == "", k,
             f"compression_format {info.get('compression_format')!r}, expected '' (the MCAP "
-            "chunks carry their own compression)")  # fmt: skip
+            "chunks carry their own compression)")
     f.check(info.get("compression_mode") == "", k,
-            f"compression_mode {info.get('compression_mode')!r}, expected ''")  # fmt: skip
+            f"compression_mode {info.get('compression_mode')!r}, expected ''")
     rel = info.get("relative_file_paths")
-    if f.check(isinstance(rel, list) and len(rel) == 1 and isinstance(rel[0], str), k,
-               f"relative_file_paths {rel!r}, expected one file name"):  # fmt: skip
+    if isinstance(rel, list) and len(rel) == 1 and isinstance(rel[0], str):
         name = rel[0]
         f.check("/" not in name and "\\" not in name and name.endswith(".mcap"), k,
-                f"relative_file_paths[0] {name!r}: expected a bare *.mcap file name")  # fmt: skip
+                f"relative_file_paths[0] {name!r}: expected a bare *.mcap file name")
         f.check((export_dir / name).is_file(), k, f"{name} is not in {export_dir}")
         files = info.get("files")
-        if f.check(isinstance(files, list) and len(files) == 1 and isinstance(files[0], dict),
-                   k, f"files {files!r}, expected one entry"):  # fmt: skip
+        if not (isinstance(files, list) and len(files) == 1 and isinstance(files[0], dict)):
+            f.add(k, f"files {files!r}, expected one entry")
+        else:
             entry = files[0]
             f.check(set(entry) == {"path", "starting_time", "duration", "message_count"}, k,
-                    f"files[0] keys {sorted(entry)}")  # fmt: skip
-            f.check(entry.get("path") == name, k, f"files[0].path {entry.get('path')!r} != {name!r}")
+                    f"files[0] keys {sorted(entry)}")
+            f.check(entry.get("path") == name, k,
+                    f"files[0].path {entry.get('path')!r} != {name!r}")
             f.check(entry.get("starting_time") == info.get("starting_time"), k,
-                    "files[0].starting_time != starting_time")  # fmt: skip
+                    "files[0].starting_time != starting_time")
             f.check(entry.get("duration") == info.get("duration"), k,
-                    "files[0].duration != duration")  # fmt: skip
+                    "files[0].duration != duration")
             f.check(entry.get("message_count") == info.get("message_count"), k,
-                    "files[0].message_count != message_count")  # fmt: skip
+                    "files[0].message_count != message_count")
+    else:
+        f.add(k, f"relative_file_paths {rel!r}, expected one file name")
     custom = info.get("custom_data")
     f.check(custom is None or (isinstance(custom, dict) and all(
         isinstance(a, str) and isinstance(b, str) for a, b in custom.items())), k,
-        f"custom_data {custom!r}: expected null or a mapping of strings to strings")  # fmt: skip
+        f"custom_data {custom!r}: expected null or a mapping of strings to strings")
     f.check(isinstance(info.get("ros_distro"), str), k, "ros_distro is not a string")
 
     topics = info.get("topics_with_message_count")
@@ -269,36 +273,36 @@ def check_metadata_yaml(export_dir: Path, f: Failures) -> dict[str, Any]:
     for i, t in enumerate(topics):
         where = f"topics_with_message_count[{i}]"
         if not (isinstance(t, dict) and set(t) == {"topic_metadata", "message_count"}
-                and isinstance(md := t["topic_metadata"], dict)):  # fmt: skip
+                and isinstance(md := t["topic_metadata"], dict)):
             f.add(k, f"{where}: expected exactly topic_metadata and message_count")
             continue
         f.check(is_int(t["message_count"]), k, f"{where}.message_count is not an integer")
         want = {"name", "type", "serialization_format", "offered_qos_profiles",
-                "type_description_hash"}  # fmt: skip
+                "type_description_hash"}
         f.check(set(md) == want, k, f"{where}.topic_metadata keys {sorted(md)}, expected "
-                f"{sorted(want)}")  # fmt: skip
-        name = md.get("name")
-        f.check(isinstance(name, str) and name.startswith("/"), k, f"{where}.name {name!r}")
-        names.append(str(name))
+                f"{sorted(want)}")
+        topic = md.get("name")
+        f.check(isinstance(topic, str) and topic.startswith("/"), k, f"{where}.name {topic!r}")
+        names.append(str(topic))
         f.check(isinstance(md.get("type"), str) and "/msg/" in md.get("type", ""), k,
-                f"{where} ({name}): type {md.get('type')!r}, expected pkg/msg/Type")  # fmt: skip
+                f"{where} ({topic}): type {md.get('type')!r}, expected pkg/msg/Type")
         f.check(md.get("serialization_format") == "cdr", k,
-                f"{where} ({name}): serialization_format {md.get('serialization_format')!r}")  # fmt: skip
+                f"{where} ({topic}): serialization_format {md.get('serialization_format')!r}")
         qos = md.get("offered_qos_profiles")
         if version >= 9:
-            f.check(isinstance(qos, list), k, f"{where} ({name}): offered_qos_profiles {qos!r}: a "
-                    "list at version 9")  # fmt: skip
+            f.check(isinstance(qos, list), k, f"{where} ({topic}): offered_qos_profiles {qos!r}: a "
+                    "list at version 9")
         else:
-            f.check(isinstance(qos, str), k, f"{where} ({name}): offered_qos_profiles {qos!r}: a "
-                    "string at version 8")  # fmt: skip
+            f.check(isinstance(qos, str), k, f"{where} ({topic}): offered_qos_profiles {qos!r}: a "
+                    "string at version 8")
         f.check(isinstance(md.get("type_description_hash"), str), k,
-                f"{where} ({name}): type_description_hash is not a string")  # fmt: skip
+                f"{where} ({topic}): type_description_hash is not a string")
     dup = [n for n, c in Counter(names).items() if c > 1]
     f.check(not dup, k, f"topics listed twice: {dup}")
     if all(is_int(t.get("message_count")) for t in topics if isinstance(t, dict)):
         total = sum(t["message_count"] for t in topics if isinstance(t, dict))
         f.check(total == info.get("message_count"), k,
-                f"message_count {info.get('message_count')} != the topics' sum {total}")  # fmt: skip
+                f"message_count {info.get('message_count')} != the topics' sum {total}")
     return info
 
 
@@ -309,9 +313,9 @@ def check_metadata_yaml(export_dir: Path, f: Failures) -> dict[str, Any]:
 def check_mcap_file(mcap_path: Path, info: dict[str, Any], f: Failures) -> None:
     k = "mcap"
     types = {t["topic_metadata"]["name"]: t["topic_metadata"]["type"]
-             for t in info["topics_with_message_count"]}  # fmt: skip
+             for t in info["topics_with_message_count"]}
     counts = {t["topic_metadata"]["name"]: t["message_count"]
-              for t in info["topics_with_message_count"]}  # fmt: skip
+              for t in info["topics_with_message_count"]}
     with mcap_path.open("rb") as stream:
         reader = make_reader(stream)
         header = reader.get_header()
@@ -324,16 +328,16 @@ def check_mcap_file(mcap_path: Path, info: dict[str, Any], f: Failures) -> None:
         for ch in summary.channels.values():
             topics_seen[ch.topic] += 1
             f.check(ch.message_encoding == "cdr", k,
-                    f"{ch.topic}: message encoding {ch.message_encoding!r}")  # fmt: skip
+                    f"{ch.topic}: message encoding {ch.message_encoding!r}")
             schema = summary.schemas.get(ch.schema_id)
             if not f.check(schema is not None, k, f"{ch.topic}: no schema"):
                 continue
             assert schema is not None
             f.check(schema.encoding == "ros2msg", k,
-                    f"{ch.topic}: schema encoding {schema.encoding!r}")  # fmt: skip
+                    f"{ch.topic}: schema encoding {schema.encoding!r}")
             f.check(schema.name == types.get(ch.topic), k,
                     f"{ch.topic}: schema name {schema.name!r}, metadata type "
-                    f"{types.get(ch.topic)!r}")  # fmt: skip
+                    f"{types.get(ch.topic)!r}")
             text = schema.data.decode("utf-8", "replace")
             f.check(bool(text.strip()), k, f"{ch.topic}: empty schema text")
             try:
@@ -341,15 +345,15 @@ def check_mcap_file(mcap_path: Path, info: dict[str, Any], f: Failures) -> None:
                 alone.register(get_types_from_msg(text, schema.name))
                 missing = [n for n in closure(alone, schema.name) if n not in alone.fielddefs]
                 f.check(not missing, k, f"{ch.topic}: the schema text of {schema.name} lacks "
-                        f"the nested types {missing}")  # fmt: skip
+                        f"the nested types {missing}")
             except Exception as exc:
                 f.add(k, f"{ch.topic}: schema text of {schema.name} does not parse: {exc}")
             n = summary.statistics.channel_message_counts.get(ch.id, 0)
             f.check(n == counts.get(ch.topic), k,
                     f"{ch.topic}: {n} messages in the MCAP statistics, "
-                    f"{counts.get(ch.topic)} in metadata.yaml")  # fmt: skip
+                    f"{counts.get(ch.topic)} in metadata.yaml")
         f.check(set(topics_seen) == set(types), k,
-                f"channels {sorted(topics_seen)} != metadata topics {sorted(types)}")  # fmt: skip
+                f"channels {sorted(topics_seen)} != metadata topics {sorted(types)}")
         f.check(all(c == 1 for c in topics_seen.values()), k,
                 f"a topic with several channels: {[t for t, c in topics_seen.items() if c > 1]}")
         total = summary.statistics.message_count
@@ -358,7 +362,7 @@ def check_mcap_file(mcap_path: Path, info: dict[str, Any], f: Failures) -> None:
         for chunk in summary.chunk_indexes:
             f.check(bool(chunk.message_index_offsets) or chunk.message_end_time == 0, k,
                     f"chunk at {chunk.chunk_start_offset} has no message indexes (rosbags "
-                    "skips such a chunk's messages)")  # fmt: skip
+                    "skips such a chunk's messages)")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -376,7 +380,7 @@ def truth_export(m: Any) -> dict[str, Any]:
                       "v": f64(v.v), "omega": f64(v.omega)} for v in m.vehicles],
         "errors": [{"id": int(e.id), "e_x": f64(e.e_x), "e_y": f64(e.e_y),
                     "e_theta": f64(e.e_theta)} for e in m.errors],
-    }  # fmt: skip
+    }
 
 
 def truth_original(j: dict[str, Any]) -> dict[str, Any]:
@@ -386,7 +390,7 @@ def truth_original(j: dict[str, Any]) -> dict[str, Any]:
                       ("x", "y", "theta", "v", "omega")}} for v in j["vehicles"]],
         "errors": [{"id": int(e["id"]), **{a: f64(e[a]) for a in ("e_x", "e_y", "e_theta")}}
                    for e in j["errors"]],
-    }  # fmt: skip
+    }
 
 
 def disturbance_export(m: Any) -> dict[str, Any]:
@@ -394,7 +398,7 @@ def disturbance_export(m: Any) -> dict[str, Any]:
         "step": int(m.step), "t": f64(m.t),
         "followers": [{"id": int(x.id), "delta": [f64(a) for a in x.delta],
                        "e_dot": [f64(a) for a in x.e_dot]} for x in m.followers],
-    }  # fmt: skip
+    }
 
 
 def disturbance_original(j: dict[str, Any]) -> dict[str, Any]:
@@ -402,7 +406,7 @@ def disturbance_original(j: dict[str, Any]) -> dict[str, Any]:
         "step": int(j["step"]), "t": f64(j["t"]),
         "followers": [{"id": int(x["id"]), "delta": [f64(a) for a in x["delta"]],
                        "e_dot": [f64(a) for a in x["e_dot"]]} for x in j["followers"]],
-    }  # fmt: skip
+    }
 
 
 def event_export(m: Any) -> dict[str, Any]:
@@ -411,7 +415,7 @@ def event_export(m: Any) -> dict[str, Any]:
     except ValueError as exc:
         raise ValueError(f"detail is not JSON: {exc}: {m.detail!r}") from None
     return {"step": int(m.step), "t": f64(m.t), "vehicle": int(m.vehicle), "kind": m.kind,
-            "detail": detail}  # fmt: skip
+            "detail": detail}
 
 
 def event_original(j: dict[str, Any]) -> dict[str, Any]:
@@ -419,19 +423,19 @@ def event_original(j: dict[str, Any]) -> dict[str, Any]:
     detail = j.get("detail")
     return {"step": int(j["step"]), "t": f64(j["t"]),
             "vehicle": -1 if vehicle is None else int(vehicle), "kind": j["kind"],
-            "detail": {} if detail is None else detail}  # fmt: skip
+            "detail": {} if detail is None else detail}
 
 
 def log_export(m: Any) -> dict[str, Any]:
     return {"stamp": [int(m.stamp.sec), int(m.stamp.nanosec)], "level": int(m.level),
-            "name": m.name, "msg": m.msg, "file": m.file, "line": int(m.line)}  # fmt: skip
+            "name": m.name, "msg": m.msg, "file": m.file, "line": int(m.line)}
 
 
 def log_original(j: dict[str, Any]) -> dict[str, Any]:
     # foxglove.Log levels 1-5 (DEBUG, INFO, WARNING, ERROR, FATAL) are rcl's 10-50
     return {"stamp": [int(j["timestamp"]["sec"]), int(j["timestamp"]["nsec"])],
             "level": min(int(j["level"]), 5) * 10, "name": j.get("name", ""),
-            "msg": j["message"], "file": j.get("file", ""), "line": int(j.get("line", 0))}  # fmt: skip
+            "msg": j["message"], "file": j.get("file", ""), "line": int(j.get("line", 0))}
 
 
 def tf_export(m: Any) -> list[dict[str, Any]]:
@@ -441,7 +445,7 @@ def tf_export(m: Any) -> list[dict[str, Any]]:
                              f64(x.transform.translation.z)],
              "rotation": [f64(x.transform.rotation.x), f64(x.transform.rotation.y),
                           f64(x.transform.rotation.z), f64(x.transform.rotation.w)]}
-            for x in m.transforms]  # fmt: skip
+            for x in m.transforms]
 
 
 def tf_original(j: dict[str, Any]) -> list[dict[str, Any]]:
@@ -449,7 +453,7 @@ def tf_original(j: dict[str, Any]) -> list[dict[str, Any]]:
     return [{"stamp": [int(j["timestamp"]["sec"]), int(j["timestamp"]["nsec"])],
              "parent": j["parent_frame_id"], "child": j["child_frame_id"],
              "translation": [f64(t["x"]), f64(t["y"]), f64(t["z"])],
-             "rotation": [f64(r["x"]), f64(r["y"]), f64(r["z"]), f64(r["w"])]}]  # fmt: skip
+             "rotation": [f64(r["x"]), f64(r["y"]), f64(r["z"]), f64(r["w"])]}]
 
 
 # topic -> (from the exported message, from the original JSON)
@@ -494,28 +498,39 @@ def digest(data: bytes | memoryview) -> str:
 
 def read_original(paths: list[Path], topics: dict[str, str]) -> Iterator[tuple[str, int, bytes]]:
     """(topic, log time, data) of every message of every part, in file order; fills `topics`
-    (topic -> message encoding) with every channel, those without messages too."""
+    (topic -> message encoding) with every channel, those without messages too. A part without
+    a summary (an unfinished file) is read record by record up to the first incomplete one."""
     for path in paths:
         with path.open("rb") as stream:
-            reader: Any = make_reader(stream)
             try:
-                summary = reader.get_summary()
+                summary = make_reader(stream).get_summary()
             except Exception:
                 summary = None
+            stream.seek(0)
             if summary is not None:
                 for channel in summary.channels.values():
                     topics.setdefault(channel.topic, channel.message_encoding)
-                items = reader.iter_messages(log_time_order=False)
-            else:  # no summary (an unfinished file): read it linearly
-                stream.seek(0)
-                items = NonSeekingReader(stream).iter_messages()
-            try:
-                for _, channel, message in items:
-                    topics.setdefault(channel.topic, channel.message_encoding)
+                for _, channel, message in make_reader(stream).iter_messages(
+                    log_time_order=False
+                ):
                     yield channel.topic, message.log_time, message.data
-            except EndOfFile:  # an unfinished file ends inside a record: up to there
-                if summary is not None:
-                    raise
+                continue
+            channels: dict[int, Channel] = {}
+            records = StreamReader(stream, skip_magic=False, validate_crcs=False).records
+            while True:
+                try:
+                    record = next(records)
+                except StopIteration:
+                    break
+                except Exception as exc:
+                    print(f"note: {path}: unfinished, read up to an incomplete record ({exc!r})",
+                          file=sys.stderr)
+                    break
+                if isinstance(record, Channel):
+                    channels[record.id] = record
+                    topics.setdefault(record.topic, record.message_encoding)
+                elif isinstance(record, Message) and record.channel_id in channels:
+                    yield channels[record.channel_id].topic, record.log_time, record.data
 
 
 # ---------------------------------------------------------------------------------------------
@@ -523,10 +538,10 @@ def read_original(paths: list[Path], topics: dict[str, str]) -> Iterator[tuple[s
 
 def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any]:
     f = Failures()
-    ts, platoon_types = build_typestore(msg_dir)
+    ts, _ = build_typestore(msg_dir)
     info = check_metadata_yaml(export_dir, f)
     md_topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]
-                 if isinstance(t, dict) and isinstance(t.get("topic_metadata"), dict)}  # fmt: skip
+                 if isinstance(t, dict) and isinstance(t.get("topic_metadata"), dict)}
 
     # the topics and their types
     for topic, t in md_topics.items():
@@ -536,14 +551,14 @@ def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any
             f.check(msgtype == want, "topics", f"{topic}: type {msgtype!r}, expected {want!r}")
         if not f.check(msgtype in ts.fielddefs, "types",
                        f"{topic}: type {msgtype!r} is in neither {msg_dir} nor the {STORE.name} "
-                       "store"):  # fmt: skip
+                       "store"):
             continue
         rihs = t["topic_metadata"].get("type_description_hash")
         if rihs:
             f.check(rihs == ts.hash_rihs01(msgtype), "types",
                     f"{topic}: type_description_hash {rihs} != {ts.hash_rihs01(msgtype)} (the "
-                    f"RIHS01 hash of our {msgtype}; write it or leave it '')")  # fmt: skip
-    if f:  # nothing can be read with the wrong types
+                    f"RIHS01 hash of our {msgtype}; write it or leave it '')")
+    if f:  # what follows needs a sound metadata.yaml and known types
         return {"ok": False, "messages": 0, "topics": {}, "failures": f.report()}
 
     # 1. rosbags' rosbag2 Reader: it opens, and yields what the metadata counts
@@ -553,9 +568,9 @@ def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any
     try:
         with Reader(export_dir) as reader:
             f.check(reader.message_count == info["message_count"], "rosbag2.Reader",
-                    f"message_count {reader.message_count} != {info['message_count']}")  # fmt: skip
+                    f"message_count {reader.message_count} != {info['message_count']}")
             f.check(sorted(c.topic for c in reader.connections) == sorted(md_topics),
-                    "rosbag2.Reader", "its connections are not metadata.yaml's topics")  # fmt: skip
+                    "rosbag2.Reader", "its connections are not metadata.yaml's topics")
             for conn, timestamp, _ in reader.messages():
                 counts_rd[conn.topic] += 1
                 first = timestamp if first is None else min(first, timestamp)
@@ -563,17 +578,19 @@ def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any
     except Exception as exc:
         raise Fatal(f"rosbags.rosbag2.Reader({export_dir}): {type(exc).__name__}: {exc}") from None
     for topic, n in counts_md.items():
+        hint = (" (rosbags pairs a channel with its metadata entry by topic, type = schema name, "
+                "serialization format and the parsed offered_qos_profiles of both: they must "
+                "agree)") if counts_rd[topic] < n else ""
         f.check(counts_rd[topic] == n, "rosbag2.Reader",
-                f"{topic}: metadata.yaml counts {n} messages, rosbags read {counts_rd[topic]} (a "
-                "channel is paired with its metadata entry by topic, type, serialization format "
-                "and the parsed offered_qos_profiles of both: they must agree)")  # fmt: skip
+                f"{topic}: metadata.yaml counts {n} messages, rosbags read {counts_rd[topic]}"
+                f"{hint}")
     if first is not None and last is not None:
         start = info["starting_time"]["nanoseconds_since_epoch"]
         duration = info["duration"]["nanoseconds"]
         f.check(start == first, "metadata.yaml",
-                f"starting_time {start} != the first log time {first}")  # fmt: skip
+                f"starting_time {start} != the first log time {first}")
         f.check(duration == last - first, "metadata.yaml",
-                f"duration {duration} != last - first log time {last - first}")  # fmt: skip
+                f"duration {duration} != last - first log time {last - first}")
 
     # 2. the MCAP file itself
     check_mcap_file(export_dir / info["relative_file_paths"][0], info, f)
@@ -582,12 +599,13 @@ def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any
     exported: dict[str, dict[int, list[str]]] = defaultdict(lambda: defaultdict(list))
     counts: Counter[str] = Counter()
     deser_failures = 0
+    df_steps: list[int] | None = None
     try:
         areader = AnyReader([export_dir], default_typestore=ts)
         areader.open()
     except Exception as exc:
         raise Fatal(f"rosbags.highlevel.AnyReader([{export_dir}]): {type(exc).__name__}: "
-                    f"{exc}") from None  # fmt: skip
+                    f"{exc}") from None
     try:
         embedded = areader.typestore  # built from the file's own definitions
         checked: set[str] = set()
@@ -601,16 +619,16 @@ def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any
                 checked.add(name)
                 if not f.check(name in embedded.fielddefs, "schema",
                                f"{conn.topic}: the embedded definition of {conn.msgtype} lacks "
-                               f"its nested type {name}"):  # fmt: skip
+                               f"its nested type {name}"):
                     continue
                 if not f.check(name in ts.fielddefs, "schema",
-                               f"the embedded type {name} is not one of ours"):  # fmt: skip
+                               f"the embedded type {name} is not one of ours"):
                     continue
                 (ec, ef), (oc, of) = embedded.fielddefs[name], ts.fielddefs[name]
                 f.check(ef == of, "schema", f"the embedded {name} declares the fields {ef}, "
-                        f"ours (MSG_DIR or the store) {of}")  # fmt: skip
+                        f"ours (MSG_DIR or the store) {of}")
                 f.check(normalized_constants(ec) == normalized_constants(oc), "schema",
-                        f"the embedded {name} declares the constants {ec}, ours {oc}")  # fmt: skip
+                        f"the embedded {name} declares the constants {ec}, ours {oc}")
         # deserialize with ours, not with the embedded definitions
         areader.typestore = ts
         for conn, timestamp, raw in areader.messages():
@@ -630,27 +648,28 @@ def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any
             except Exception as exc:
                 deser_failures += 1
                 f.add("deserialize", f"{topic} ({conn.msgtype}) message {counts[topic]}, log "
-                      f"time {timestamp}: {type(exc).__name__}: {exc}")  # fmt: skip
+                      f"time {timestamp}: {type(exc).__name__}: {exc}")
 
         # 4. the DataFrames
-        truth_rows = 0
-        if "/plant/truth" in md_topics:
-            df = get_dataframe(areader, "/plant/truth", ["step", "t", "vehicles", "errors"])
-            truth_rows = len(df)
-            f.check(isinstance(df, pd.DataFrame) and len(df) == counts["/plant/truth"],
-                    "dataframe", f"/plant/truth: {len(df)} rows, "
-                    f"{counts['/plant/truth']} messages")  # fmt: skip
-            steps = [int(s) for s in df["step"]]
-            f.check(len(set(steps)) == len(steps), "dataframe",
-                    f"/plant/truth: steps repeated: "
-                    f"{sorted(s for s, c in Counter(steps).items() if c > 1)[:10]}")  # fmt: skip
-            f.check(df.index.is_monotonic_increasing, "dataframe",
-                    "/plant/truth: the index (log times) decreases")  # fmt: skip
-        sensors = sorted(t for t in md_topics if re.fullmatch(r"/vehicle/\d+/sensor", t))
-        if sensors:
-            df = get_dataframe(areader, sensors[0], ["step", "vehicle", "predecessor.x", "v"])
-            f.check(len(df) == counts[sensors[0]], "dataframe",
-                    f"{sensors[0]}: {len(df)} rows, {counts[sensors[0]]} messages")  # fmt: skip
+        try:
+            if "/plant/truth" in md_topics:
+                df = get_dataframe(areader, "/plant/truth", ["step", "t", "vehicles", "errors"])
+                f.check(isinstance(df, pd.DataFrame) and len(df) == counts["/plant/truth"],
+                        "dataframe", f"/plant/truth: {len(df)} rows, "
+                        f"{counts['/plant/truth']} messages")
+                df_steps = [int(s) for s in df["step"]]
+                f.check(len(set(df_steps)) == len(df_steps), "dataframe",
+                        f"/plant/truth: steps repeated: "
+                        f"{sorted(x for x, c in Counter(df_steps).items() if c > 1)[:10]}")
+                f.check(df.index.is_monotonic_increasing, "dataframe",
+                        "/plant/truth: the index (log times) decreases")
+            sensors = sorted(t for t in md_topics if re.fullmatch(r"/vehicle/\d+/sensor", t))
+            if sensors:
+                df = get_dataframe(areader, sensors[0], ["step", "vehicle", "predecessor.x", "v"])
+                f.check(len(df) == counts[sensors[0]], "dataframe",
+                        f"{sensors[0]}: {len(df)} rows, {counts[sensors[0]]} messages")
+        except Exception as exc:
+            f.add("dataframe", f"{type(exc).__name__}: {exc}")
     finally:
         areader.close()
     f.check(deser_failures == 0, "deserialize", f"{deser_failures} messages failed")
@@ -659,6 +678,7 @@ def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any
     original: dict[str, dict[int, list[str]]] = defaultdict(lambda: defaultdict(list))
     counts_orig: Counter[str] = Counter()
     channel_topics: dict[str, str] = {}
+    orig_steps: list[int] = []
     for topic, log_time, data in read_original(originals, channel_topics):
         encoding = channel_topics[topic]
         counts_orig[topic] += 1
@@ -667,16 +687,19 @@ def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any
         try:
             if topic in CONVERTED and encoding == "json":
                 value = CONVERTED[topic][1](json.loads(data))
+                if topic == "/plant/truth":
+                    orig_steps.append(value["step"])
             else:
                 value = digest(data)
         except Exception as exc:
             f.add("original", f"{topic} at log time {log_time}: {type(exc).__name__}: {exc}")
             continue
         original[topic][log_time].append(canonical(value))
-    if "/plant/truth" in md_topics:
-        f.check(truth_rows == counts_orig["/plant/truth"], "dataframe",
-                f"/plant/truth: {truth_rows} rows, {counts_orig['/plant/truth']} steps in the "
-                "original")  # fmt: skip
+    if df_steps is not None:  # one row per step of the original
+        f.check(sorted(df_steps) == sorted(orig_steps), "dataframe",
+                f"/plant/truth: the DataFrame's {len(df_steps)} rows are not the original's "
+                f"{len(orig_steps)} steps (first differing: "
+                f"{sorted(set(df_steps) ^ set(orig_steps))[:5]})")
     left_out: dict[str, int] = {}
     for topic in channel_topics:
         if topic in md_topics:
@@ -684,20 +707,20 @@ def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any
         left_out[topic] = counts_orig[topic]
         f.check(export_type_of(topic) is None, "compare",
                 f"{topic} ({counts_orig[topic]} messages) is in the original, not in the "
-                "export")  # fmt: skip
+                "export")
     for topic in md_topics:
         if not f.check(topic in channel_topics, "compare", f"{topic} is not in the original"):
             continue
         f.check(counts[topic] == counts_orig[topic], "compare",
                 f"{topic}: {counts[topic]} messages exported, {counts_orig[topic]} in the "
-                "original")  # fmt: skip
+                "original")
         ex, orig = exported[topic], original[topic]
         if set(ex) != set(orig):
             only_ex = sorted(set(ex) - set(orig))
             only_or = sorted(set(orig) - set(ex))
             f.add("compare", f"{topic}: log times only in the export {only_ex[:5]}"
                   f"{' ...' if len(only_ex) > 5 else ''}, only in the original {only_or[:5]}"
-                  f"{' ...' if len(only_or) > 5 else ''}")  # fmt: skip
+                  f"{' ...' if len(only_or) > 5 else ''}")
         for log_time in sorted(set(ex) & set(orig)):
             a, b = Counter(ex[log_time]), Counter(orig[log_time])
             if a != b:

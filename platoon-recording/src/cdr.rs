@@ -271,6 +271,19 @@ pub fn decode_to_json(
     })
 }
 
+/// The schema name and `ros2msg` text of a per-vehicle stream's messages as this version
+/// records them; `None` for another stream.
+pub fn schema_of_stream(stream: &str) -> Option<(&'static str, &'static str)> {
+    Some(match stream {
+        "sensor" => (SensorRecord::SCHEMA_NAME, SensorRecord::SCHEMA),
+        "actuation" => (ActuationRecord::SCHEMA_NAME, ActuationRecord::SCHEMA),
+        "control" => (Control::SCHEMA_NAME, Control::SCHEMA),
+        "v2v" => (Beacon::SCHEMA_NAME, Beacon::SCHEMA),
+        "observer" => (ObserverTelemetry::SCHEMA_NAME, ObserverTelemetry::SCHEMA),
+        _ => return None,
+    })
+}
+
 /// A message recorded in CDR: its schema and both directions of its encoding.
 pub trait CdrMessage: Sized {
     /// The schema name, `platoon_msgs/msg/<Type>`.

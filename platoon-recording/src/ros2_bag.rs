@@ -3,8 +3,8 @@
 //! so that ROS 2's bag tools (and `rosbags`, `rosbags-dataframe`, MATLAB's `ros2bagreader`)
 //! read it.
 //!
-//! The per-vehicle streams are CDR already and are copied as they are, with the schema the
-//! recording embeds. The JSON topics are converted, field for field: `/plant/truth` to
+//! The per-vehicle streams are CDR already and are copied as they are, with this version's
+//! schema of their message (another CDR topic with the schema the recording embeds). The JSON topics are converted, field for field: `/plant/truth` to
 //! `platoon_msgs/msg/Truth`, `/plant/disturbance` to `platoon_msgs/msg/Disturbance`,
 //! `/platoon/events` to `platoon_msgs/msg/Event` (its typed fields, the detail as JSON text),
 //! `/log` to `rcl_interfaces/msg/Log` and `/tf` to `tf2_msgs/msg/TFMessage`. `/scene` (the 3D
@@ -380,8 +380,173 @@ struct Out {
     count: u64,
 }
 
-/// Writes the messages of `parts` (a recording's files, in order) as the rosbag2 MCAP file
-/// `mcap_path` (created: it must not exist). Returns what it wrote, for `metadata.yaml`.
+/// The bag's MCAP file being written, and what went into it.
+struct Bag<'p> {
+    path: &'p Path,
+    w: mcap::Writer<BufWriter<std::fs::File>>,
+    outs: Vec<Out>,
+    schema_ids: BTreeMap<String, u16>,
+    left_out: BTreeMap<String, u64>,
+    buf: Vec<u8>,
+    first_ns: u64,
+    last_ns: u64,
+}
+
+/// What a channel of a part of the recording becomes: its index in [`Bag::outs`], or the
+/// topic it leaves out.
+type Destination = Result<usize, String>;
+
+impl Bag<'_> {
+    fn mcap_err(&self, source: mcap::McapError) -> Ros2ExportError {
+        Ros2ExportError::Mcap {
+            path: self.path.to_path_buf(),
+            source,
+        }
+    }
+
+    /// The channel `topic` of a part, recorded in `encoding` with the schema `recorded` (the
+    /// part's schema record of it, if any).
+    fn channel(
+        &mut self,
+        topic: &str,
+        encoding: &str,
+        recorded: Option<&(String, Vec<u8>)>,
+        keep: &dyn Fn(&str) -> bool,
+    ) -> Result<Destination, Ros2ExportError> {
+        let mut leave_out = |topic: &str| {
+            self.left_out.entry(topic.to_string()).or_default();
+            Ok(Err(topic.to_string()))
+        };
+        let Some(conversion) = Conversion::of(topic, encoding).filter(|_| keep(topic)) else {
+            return leave_out(topic);
+        };
+        if let Some(i) = self.outs.iter().position(|o| o.topic == topic) {
+            return Ok(Ok(i));
+        }
+        // a per-vehicle stream takes this version's schema (an older recording's Beacon lacks
+        // `coupled_law`, which it wrote as padding, 0: not declared), so that the bag's types
+        // are those of ros2/platoon_msgs
+        let stream = topic.rsplit('/').next().unwrap_or_default();
+        let known = match conversion {
+            Conversion::Copy => crate::cdr::schema_of_stream(stream),
+            c => c.schema(),
+        };
+        let (ros_type, schema) = match (known, recorded) {
+            (Some((t, s)), _) => (t.to_string(), s.as_bytes().to_vec()),
+            (None, Some((t, s))) => (t.clone(), s.clone()),
+            (None, None) => return leave_out(topic),
+        };
+        let sid = match self.schema_ids.get(&ros_type) {
+            Some(&s) => s,
+            None => {
+                let s = self
+                    .w
+                    .add_schema(&ros_type, "ros2msg", &schema)
+                    .map_err(|e| self.mcap_err(e))?;
+                self.schema_ids.insert(ros_type.clone(), s);
+                s
+            }
+        };
+        let mut metadata = BTreeMap::new();
+        metadata.insert("offered_qos_profiles".to_string(), String::new());
+        let id = self
+            .w
+            .add_channel(sid, topic, "cdr", &metadata)
+            .map_err(|e| self.mcap_err(e))?;
+        self.outs.push(Out {
+            id,
+            topic: topic.to_string(),
+            ros_type,
+            conversion,
+            count: 0,
+        });
+        Ok(Ok(self.outs.len() - 1))
+    }
+
+    /// A message of the channel that goes to `to`.
+    fn message(
+        &mut self,
+        to: &Destination,
+        log_time: u64,
+        publish_time: u64,
+        data: &[u8],
+    ) -> Result<(), Ros2ExportError> {
+        let i = match to {
+            Ok(i) => *i,
+            Err(topic) => {
+                *self.left_out.entry(topic.clone()).or_default() += 1;
+                return Ok(());
+            }
+        };
+        let o = &mut self.outs[i];
+        o.count += 1;
+        self.first_ns = self.first_ns.min(log_time);
+        self.last_ns = self.last_ns.max(log_time);
+        o.conversion
+            .convert(data, &mut self.buf)
+            .map_err(|message| Ros2ExportError::Message {
+                topic: o.topic.clone(),
+                index: o.count,
+                log_time_ns: log_time,
+                message,
+            })?;
+        let header = mcap::records::MessageHeader {
+            channel_id: o.id,
+            sequence: o.count as u32,
+            log_time,
+            publish_time,
+        };
+        let written = self.w.write_to_known_channel(&header, &self.buf);
+        written.map_err(|e| self.mcap_err(e))
+    }
+
+    /// One part of the recording (each has its own schema and channel ids).
+    fn part(&mut self, bytes: &[u8], keep: &dyn Fn(&str) -> bool) -> Result<(), Ros2ExportError> {
+        let mut schemas: BTreeMap<u16, (String, Vec<u8>)> = BTreeMap::new();
+        let mut channels: BTreeMap<u16, Destination> = BTreeMap::new();
+        let mut failure = None;
+        scan(bytes, |item| {
+            let r = match item {
+                Item::Schema { id, name, data, .. } => {
+                    schemas.insert(id, (name.to_string(), data.to_vec()));
+                    Ok(())
+                }
+                Item::Channel {
+                    id,
+                    schema_id,
+                    topic,
+                    message_encoding,
+                    ..
+                } => self
+                    .channel(topic, message_encoding, schemas.get(&schema_id), keep)
+                    .map(|to| drop(channels.insert(id, to))),
+                Item::Message {
+                    channel,
+                    log_time,
+                    publish_time,
+                    data,
+                    ..
+                } => match channels.get(&channel) {
+                    Some(to) => self.message(to, log_time, publish_time, data),
+                    None => Ok(()),
+                },
+                _ => Ok(()),
+            };
+            match r {
+                Ok(()) => ControlFlow::Continue(()),
+                Err(e) => {
+                    failure = Some(e);
+                    ControlFlow::Break(())
+                }
+            }
+        });
+        failure.map_or(Ok(()), Err)
+    }
+}
+
+/// Writes the messages of `parts` (a recording's files, in order) on the topics `keep`
+/// accepts as the rosbag2 MCAP file `mcap_path` (created: it must not exist). Returns what it
+/// wrote, for `metadata.yaml`.
 pub fn write_ros2_mcap(
     parts: &[&[u8]],
     keep: &dyn Fn(&str) -> bool,
@@ -400,7 +565,7 @@ pub fn write_ros2_mcap(
         .create_new(true)
         .open(mcap_path)
         .map_err(io)?;
-    let mut w = mcap::WriteOptions::new()
+    let w = mcap::WriteOptions::new()
         .profile("ros2")
         .library(concat!("platoon ", env!("CARGO_PKG_VERSION")))
         .compression(Some(mcap::Compression::Zstd))
@@ -408,137 +573,39 @@ pub fn write_ros2_mcap(
         .compression_threads(0)
         .create(BufWriter::with_capacity(256 * 1024, file))
         .map_err(mcap_err)?;
-    let mut outs: Vec<Out> = Vec::new();
-    let mut schema_ids: BTreeMap<String, u16> = BTreeMap::new();
-    let mut left_out: BTreeMap<String, u64> = BTreeMap::new();
-    let mut buf = Vec::new();
-    let mut failure: Option<Ros2ExportError> = None;
-    let (mut first_ns, mut last_ns) = (u64::MAX, 0u64);
+    let mut bag = Bag {
+        path: mcap_path,
+        w,
+        outs: Vec::new(),
+        schema_ids: BTreeMap::new(),
+        left_out: BTreeMap::new(),
+        buf: Vec::new(),
+        first_ns: u64::MAX,
+        last_ns: 0,
+    };
     for bytes in parts {
-        // each part has its own ids
-        let mut schemas: BTreeMap<u16, (String, Vec<u8>)> = BTreeMap::new();
-        // a channel's index in `outs`, or the topic it leaves out
-        let mut channel_of: BTreeMap<u16, Result<usize, String>> = BTreeMap::new();
-        scan(bytes, |item| {
-            let r: Result<(), Ros2ExportError> = (|| {
-                match item {
-                    Item::Schema { id, name, data, .. } => {
-                        schemas.insert(id, (name.to_string(), data.to_vec()));
-                    }
-                    Item::Channel {
-                        id,
-                        schema_id,
-                        topic,
-                        message_encoding,
-                        ..
-                    } => {
-                        let conversion =
-                            Conversion::of(topic, message_encoding).filter(|_| keep(topic));
-                        let Some(conversion) = conversion else {
-                            left_out.entry(topic.to_string()).or_default();
-                            channel_of.insert(id, Err(topic.to_string()));
-                            return Ok(());
-                        };
-                        if let Some(i) = outs.iter().position(|o| o.topic == topic) {
-                            channel_of.insert(id, Ok(i));
-                            return Ok(());
-                        }
-                        let (ros_type, schema) = match conversion.schema() {
-                            Some((t, s)) => (t.to_string(), s.as_bytes().to_vec()),
-                            None => match schemas.get(&schema_id) {
-                                Some((t, s)) => (t.clone(), s.clone()),
-                                None => {
-                                    left_out.entry(topic.to_string()).or_default();
-                                    channel_of.insert(id, Err(topic.to_string()));
-                                    return Ok(());
-                                }
-                            },
-                        };
-                        let sid = match schema_ids.get(&ros_type) {
-                            Some(&s) => s,
-                            None => {
-                                let s = w
-                                    .add_schema(&ros_type, "ros2msg", &schema)
-                                    .map_err(mcap_err)?;
-                                schema_ids.insert(ros_type.clone(), s);
-                                s
-                            }
-                        };
-                        let mut metadata = BTreeMap::new();
-                        metadata.insert("offered_qos_profiles".to_string(), String::new());
-                        let cid = w
-                            .add_channel(sid, topic, "cdr", &metadata)
-                            .map_err(mcap_err)?;
-                        channel_of.insert(id, Ok(outs.len()));
-                        outs.push(Out {
-                            id: cid,
-                            topic: topic.to_string(),
-                            ros_type,
-                            conversion,
-                            count: 0,
-                        });
-                    }
-                    Item::Message {
-                        channel,
-                        log_time,
-                        publish_time,
-                        data,
-                        ..
-                    } => match channel_of.get(&channel) {
-                        Some(Ok(i)) => {
-                            let o = &mut outs[*i];
-                            o.count += 1;
-                            first_ns = first_ns.min(log_time);
-                            last_ns = last_ns.max(log_time);
-                            o.conversion.convert(data, &mut buf).map_err(|message| {
-                                Ros2ExportError::Message {
-                                    topic: o.topic.clone(),
-                                    index: o.count,
-                                    log_time_ns: log_time,
-                                    message,
-                                }
-                            })?;
-                            let header = mcap::records::MessageHeader {
-                                channel_id: o.id,
-                                sequence: o.count as u32,
-                                log_time,
-                                publish_time,
-                            };
-                            w.write_to_known_channel(&header, &buf).map_err(mcap_err)?;
-                        }
-                        Some(Err(topic)) => *left_out.entry(topic.clone()).or_default() += 1,
-                        None => {}
-                    },
-                    _ => {}
-                }
-                Ok(())
-            })();
-            match r {
-                Ok(()) => ControlFlow::Continue(()),
-                Err(e) => {
-                    failure = Some(e);
-                    ControlFlow::Break(())
-                }
-            }
-        });
-        if let Some(e) = failure.take() {
-            return Err(e);
-        }
+        bag.part(bytes, keep)?;
     }
-    w.finish().map_err(mcap_err)?;
-    let file = w
+    bag.w.finish().map_err(mcap_err)?;
+    let file = bag
+        .w
         .into_inner()
         .into_inner()
         .map_err(|e| io(e.into_error()))?;
     file.sync_all().map_err(io)?;
     Ok(Ros2Export {
-        topics: outs
+        topics: bag
+            .outs
             .into_iter()
             .map(|o| (o.topic, o.ros_type, o.count))
             .collect(),
-        left_out,
-        first_ns: if first_ns == u64::MAX { 0 } else { first_ns },
-        last_ns,
+        left_out: bag.left_out,
+        first_ns: if bag.first_ns == u64::MAX {
+            0
+        } else {
+            bag.first_ns
+        },
+        last_ns: bag.last_ns,
     })
 }
 

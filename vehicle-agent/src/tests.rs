@@ -427,11 +427,11 @@ fn regression_mixed_platoons_a_proposed_follower_is_the_tail_to_a_rear_neighbour
     }
 }
 
-#[test]
-fn the_built_in_proposed_and_c1_followers_declare_the_coupled_law_and_the_others_do_not() {
-    use crate::agent::VehicleAgent;
-    let sensor = SensorSample {
-        vehicle: 3,
+/// A sample of follower `vehicle` at 3 m/s with its predecessor a look-ahead (0.5 m) straight
+/// ahead: on its target.
+fn on_its_target(vehicle: u32) -> SensorSample {
+    SensorSample {
+        vehicle,
         has_predecessor: 1,
         predecessor: platoon_model::geometry::RelativePose {
             x: 0.5,
@@ -440,7 +440,13 @@ fn the_built_in_proposed_and_c1_followers_declare_the_coupled_law_and_the_others
         },
         v: 3.0,
         ..SensorSample::default()
-    };
+    }
+}
+
+#[test]
+fn the_built_in_proposed_and_c1_followers_declare_the_coupled_law_and_the_others_do_not() {
+    use crate::agent::VehicleAgent;
+    let sensor = on_its_target(3);
     let declared = |mut a: VehicleAgent| {
         let announced = a.announce(&sensor).coupled_law;
         (announced, a.step(&sensor).beacon.coupled_law)
@@ -673,17 +679,7 @@ fn a_law_of_the_users_own_is_told_of_the_periods_that_passed_and_only_within_the
     let limit = (s.degraded.reinit_after / s.time.dt).round() as u64;
     let told = Arc::new(Mutex::new(Vec::new()));
     let mut f = FollowerAgent::with_controller(&s, 3, Told(told.clone()));
-    let sensor = SensorSample {
-        vehicle: 3,
-        has_predecessor: 1,
-        predecessor: platoon_model::geometry::RelativePose {
-            x: 0.5,
-            y: 0.0,
-            theta: 0.0,
-        },
-        v: 3.0,
-        ..SensorSample::default()
-    };
+    let sensor = on_its_target(3);
     let mut k = 0;
     for gap in [0, 0, 3, 0, limit, limit + 1, 0] {
         k += gap + 1;

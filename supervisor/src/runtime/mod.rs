@@ -32,7 +32,7 @@ pub const LINK_LINE: &str = "platoon-link-latency ";
 use platoon_analysis::RunMetrics;
 use platoon_ipc::IpcError;
 use platoon_model::sink::SinkError;
-use platoon_model::{EndReason, Event, ExitCause};
+use platoon_model::{EndReason, Event, ExitCause, Scenario};
 use platoon_recording::{RecordError, RecordSummary};
 
 /// How the plant paces a process run.
@@ -70,6 +70,27 @@ pub struct ProcessRun {
     pub agents_must_join: bool,
     /// Serve the run live (the recorder's steps go to it too).
     pub live: Option<std::sync::Arc<crate::live::LiveServer>>,
+}
+
+impl ProcessRun {
+    /// A lockstep run of `scenario` recorded as `recording`, quiet (no progress, no echoed
+    /// logs), whose programs of the user's own must join before the first step: a run of a
+    /// sweep or of `check-agent`.
+    pub fn quiet_lockstep(
+        scenario: &Scenario,
+        recording: platoon_recording::RecordingPlan,
+    ) -> ProcessRun {
+        ProcessRun {
+            pacing: Pacing::Lockstep,
+            recording,
+            scenario_text: scenario.to_toml(),
+            progress: false,
+            echo_logs: false,
+            floor: false,
+            agents_must_join: true,
+            live: None,
+        }
+    }
 }
 
 /// Published and recorded samples of one stream.

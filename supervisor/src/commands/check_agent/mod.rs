@@ -19,9 +19,7 @@ use crate::console::note;
 use crate::error::CliError;
 use crate::event_line::event_line;
 use crate::measure::{process_report, MetricsReport};
-use crate::runtime::{
-    run_processes, AgentEnd, AgentStartFailure, Pacing, ProcessRun, RuntimeError,
-};
+use crate::runtime::{run_processes, AgentEnd, AgentStartFailure, ProcessRun, RuntimeError};
 use clap::Args;
 use platoon_model::{signal_name, Detection, EventDetail, Scenario, ScenarioError};
 use platoon_recording::{read_recording, replay_parts, FileInfo, RecordingPlan};
@@ -234,16 +232,7 @@ impl Drop for Scratch {
 /// `vehicle`. A stop signal ends the command (exit 128 + signal).
 fn run_case(case: &Case, vehicle: usize, mcap: &Path) -> Result<Ran, CliError> {
     let s = &case.scenario;
-    let spec = ProcessRun {
-        pacing: Pacing::Lockstep,
-        recording: RecordingPlan::to_file(mcap.to_path_buf()),
-        scenario_text: s.to_toml(),
-        progress: false,
-        echo_logs: false,
-        floor: false,
-        agents_must_join: true,
-        live: None,
-    };
+    let spec = ProcessRun::quiet_lockstep(s, RecordingPlan::to_file(mcap.to_path_buf()));
     let out = match run_processes(s, &spec) {
         Ok(out) => out,
         Err(RuntimeError::AgentsFailedBeforeStart(mut failed)) => {

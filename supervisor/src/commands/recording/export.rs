@@ -18,7 +18,7 @@
 //! input: exit 2, naming the topic and the message); the files are written as temporary files
 //! and renamed when all are complete, so a failed export leaves none of them.
 
-use super::look::warn_damaged;
+use super::look::{paths_text, warn_damaged};
 use crate::error::ExportError;
 use crate::outputs::{self, Kind, WriteError};
 use clap::{ArgGroup, Args};
@@ -349,11 +349,7 @@ pub fn run(args: &ExportArgs) -> Result<(), crate::error::CliError> {
         warn_damaged(&args.file, &info.scan);
     }
     if !args.quiet {
-        let mut text = String::new();
-        for p in &paths {
-            text.push_str(&format!("{}\n", p.display()));
-        }
-        crate::console::out(&text).map_err(ExportError::Stdout)?;
+        crate::console::out(&paths_text(&paths)).map_err(ExportError::Stdout)?;
     }
     Ok(())
 }

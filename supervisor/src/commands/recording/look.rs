@@ -214,6 +214,11 @@ pub(crate) fn status_line(info: &FileInfo) -> String {
     line
 }
 
+/// The files a command wrote, one a line, for stdout.
+pub fn paths_text(paths: &[std::path::PathBuf]) -> String {
+    paths.iter().map(|p| format!("{}\n", p.display())).collect()
+}
+
 /// Prints a warning on stderr that `file` is truncated or corrupt (for commands that go on).
 pub fn warn_damaged(file: &Path, scan: &Scan) {
     note!("warning: {}: {}", file.display(), damage_note(file, scan));

@@ -2,7 +2,7 @@
 //! [--format png|svg|pdf] [--csv]`: the paper's figures of a recorded run, and beside each
 //! figure (with `--csv`) a CSV of exactly what it draws.
 
-use super::look::warn_damaged;
+use super::look::{paths_text, warn_damaged};
 use crate::error::{CliError, InspectError, PlotCommandError};
 use crate::outputs::{self, Kind};
 use clap::Args;
@@ -201,11 +201,7 @@ pub fn run(args: &PlotArgs) -> Result<(), CliError> {
         warn_damaged(&args.file, &info.scan);
     }
     if !args.quiet {
-        let mut text = String::new();
-        for p in &paths {
-            text.push_str(&format!("{}\n", p.display()));
-        }
-        crate::console::out(&text).map_err(PlotCommandError::Stdout)?;
+        crate::console::out(&paths_text(&paths)).map_err(PlotCommandError::Stdout)?;
     }
     Ok(())
 }

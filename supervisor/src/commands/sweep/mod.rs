@@ -32,7 +32,7 @@ use crate::console::note;
 use crate::error::CliError;
 use crate::measure::{process_report, run_fused_recorded, MetricsReport};
 use crate::outputs::{self, write_atomically, Kind};
-use crate::runtime::{run_processes, Pacing, ProcessRun, RuntimeError};
+use crate::runtime::{run_processes, ProcessRun, RuntimeError};
 use clap::{Args, Subcommand};
 use grid::bad;
 use platoon_analysis::sweep_plot::{plot_files, sweep_plots};
@@ -212,16 +212,7 @@ fn run_job(
         let recorder = recording.open(s, &s.to_toml(), Mode::Fused.name(), None)?;
         return run_fused_recorded(s, recorder, stop);
     }
-    let spec = ProcessRun {
-        pacing: Pacing::Lockstep,
-        recording,
-        scenario_text: s.to_toml(),
-        progress: false,
-        echo_logs: false,
-        floor: false,
-        agents_must_join: true,
-        live: None,
-    };
+    let spec = ProcessRun::quiet_lockstep(s, recording);
     let out = run_processes(s, &spec)?;
     Ok(process_report(s, Mode::Lockstep, out))
 }
