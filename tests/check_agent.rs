@@ -206,6 +206,8 @@ fn a_python_exception_fails_answers_every_step_and_names_it() {
         "{tail:?}"
     );
     assert!(c.stderr.contains("answers every step"), "{}", c.stderr);
+    // the traceback is in the report once, not echoed from each of the five runs
+    assert!(!c.stderr.contains("[external-agent 3]"), "{}", c.stderr);
 }
 
 #[test]

@@ -98,7 +98,7 @@ pub enum CliError {
     #[error(transparent)]
     Remote(#[from] RemoteCliError),
     /// `check-agent`: the program failed these checks (their names).
-    #[error("the program failed {} of {total} checks: {}", .failed.len(), .failed.join(", "))]
+    #[error("the program failed {} of {total} checks: {}", .failed.len(), .failed.join("; "))]
     ChecksFailed { failed: Vec<String>, total: usize },
 }
 

@@ -62,6 +62,10 @@ pub struct ProcessRun {
     pub progress: bool,
     /// Print the children's log lines on stderr (warnings and errors are always printed).
     pub echo_logs: bool,
+    /// Print the children's warnings and errors on stderr as they come (an external program's
+    /// stderr lines among them); without, they are in the recording's `/log` only (a sweep's or
+    /// `check-agent`'s runs, which name a failed vehicle with the last lines of its stderr).
+    pub echo_warnings: bool,
     /// Agents answer at once with a zero control, without their controllers (bench floor).
     pub floor: bool,
     /// A program of the user's own that does not join before the first step fails the run
@@ -73,8 +77,8 @@ pub struct ProcessRun {
 }
 
 impl ProcessRun {
-    /// A lockstep run of `scenario` recorded as `recording`, quiet (no progress, no echoed
-    /// logs), whose programs of the user's own must join before the first step: a run of a
+    /// A lockstep run of `scenario` recorded as `recording`, quiet (no progress; only warnings
+    /// and errors on stderr), whose programs of the user's own must join before the first step: a run of a
     /// sweep or of `check-agent`.
     pub fn quiet_lockstep(
         scenario: &Scenario,
@@ -86,6 +90,7 @@ impl ProcessRun {
             scenario_text: scenario.to_toml(),
             progress: false,
             echo_logs: false,
+            echo_warnings: true,
             floor: false,
             agents_must_join: true,
             live: None,

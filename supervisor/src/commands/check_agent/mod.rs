@@ -232,7 +232,11 @@ impl Drop for Scratch {
 /// `vehicle`. A stop signal ends the command (exit 128 + signal).
 fn run_case(case: &Case, vehicle: usize, mcap: &Path) -> Result<Ran, CliError> {
     let s = &case.scenario;
-    let spec = ProcessRun::quiet_lockstep(s, RecordingPlan::to_file(mcap.to_path_buf()));
+    let spec = ProcessRun {
+        // the table names a failure with the last lines of the program's stderr
+        echo_warnings: false,
+        ..ProcessRun::quiet_lockstep(s, RecordingPlan::to_file(mcap.to_path_buf()))
+    };
     let out = match run_processes(s, &spec) {
         Ok(out) => out,
         Err(RuntimeError::AgentsFailedBeforeStart(mut failed)) => {
