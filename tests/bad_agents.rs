@@ -38,6 +38,21 @@ fn short_run(
     (o.status.code(), stderr(&o), topics)
 }
 
+/// `platoon run` of 3 followers for 1 s, unrecorded and quiet.
+fn quiet_second_of_3_followers() -> Command {
+    let mut cmd = platoon();
+    cmd.args([
+        "run",
+        "--followers",
+        "3",
+        "--duration",
+        "1",
+        "--no-record",
+        "--quiet",
+    ]);
+    cmd
+}
+
 /// Runs `cmd` to its end and returns its output and pid.
 fn output_with_pid(cmd: &mut Command) -> (std::process::Output, u32) {
     let child = cmd
@@ -355,16 +370,7 @@ fn a_fault_nobody_scheduled_exits_3_with_a_block_per_failed_vehicle_and_the_flag
     let (o, _) = run(&["--strict"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     // a scheduled fault is no failure
-    let o = platoon()
-        .args([
-            "run",
-            "--followers",
-            "3",
-            "--duration",
-            "1",
-            "--no-record",
-            "--quiet",
-        ])
+    let o = quiet_second_of_3_followers()
         .args(["--fault", "kill:3@0.3"])
         .output()
         .unwrap();
@@ -375,16 +381,7 @@ fn a_fault_nobody_scheduled_exits_3_with_a_block_per_failed_vehicle_and_the_flag
 fn regression_an_agent_that_sends_nan_at_every_step_makes_two_log_lines_not_one_per_step() {
     // a vehicle 3 sending omega_dot = NaN from step 5000 on gave 7,000 WARN lines, one a step
     let dir = TempDir::new("nan-flood");
-    let o = platoon()
-        .args([
-            "run",
-            "--followers",
-            "3",
-            "--duration",
-            "1",
-            "--no-record",
-            "--quiet",
-        ])
+    let o = quiet_second_of_3_followers()
         .args(["--accept-unscheduled"])
         .env("PLATOON_TEST_HOOK", "nan-from:2:300")
         .current_dir(&dir.0)

@@ -382,7 +382,6 @@ pub(crate) fn process_run_live(
         },
         scenario_text: s.to_toml(),
         progress: false,
-        echo_logs: false,
         echo_warnings: true,
         floor,
         agents_must_join: true,

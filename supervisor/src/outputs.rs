@@ -396,6 +396,30 @@ pub fn first_free(dir: &Path, stem: &str, ext: &str) -> PathBuf {
 
 pub use platoon_recording::temp_path;
 
+/// A scratch directory of a command's own under the system's temporary directory
+/// (`platoon-TAG-PID`), removed with everything in it when it drops: the recordings `bench`
+/// and `check-agent` measure and throw away.
+pub struct ScratchDir {
+    pub path: PathBuf,
+}
+
+impl ScratchDir {
+    pub fn new(tag: &str) -> Result<ScratchDir, WriteError> {
+        let path = std::env::temp_dir().join(format!("platoon-{tag}-{}", std::process::id()));
+        std::fs::create_dir_all(&path).map_err(|source| WriteError {
+            path: path.clone(),
+            source,
+        })?;
+        Ok(ScratchDir { path })
+    }
+}
+
+impl Drop for ScratchDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.path);
+    }
+}
+
 /// A file that could not be written.
 #[derive(Debug, thiserror::Error)]
 #[error("{}: cannot write: {source}", .path.display())]

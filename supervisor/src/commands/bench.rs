@@ -236,14 +236,9 @@ pub fn run(args: BenchArgs) -> Result<(), CliError> {
         .map(|p| Output::new("--json", p, Kind::BenchJson))
         .collect();
     let claim = outputs::claim(&args.scenario.inputs(), &outs, args.force)?;
-    let tmp = std::env::temp_dir().join(format!("platoon-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&tmp).map_err(|source| outputs::WriteError {
-        path: tmp.clone(),
-        source,
-    })?;
-    let result = measure(&args, &base, with_agents.as_ref(), &tmp);
-    let _ = std::fs::remove_dir_all(&tmp);
-    let report = result?;
+    let tmp = outputs::ScratchDir::new("bench")?;
+    let report = measure(&args, &base, with_agents.as_ref(), &tmp.path)?;
+    drop(tmp);
     crate::console::out(&bench_markdown(&report)).map_err(CliError::Stdout)?;
     if let Some(p) = &args.json {
         let json = serde_json::to_string_pretty(&report).expect("bench serializes");

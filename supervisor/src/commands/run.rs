@@ -176,7 +176,6 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
                 recording,
                 scenario_text: text,
                 progress: !args.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()),
-                echo_logs: false,
                 echo_warnings: true,
                 floor: false,
                 agents_must_join: !args.accept_unscheduled,

@@ -234,13 +234,7 @@ pub(crate) fn collect(
     let _guard = ipc("attach tick", waitset.attach_notification(&ports.tick))?;
     let mut metrics = MetricsAccumulator::new(scenario);
     let mut notable = NotableEvents::default();
-    let mut c = Collector::new(
-        (run.echo_logs, run.echo_warnings),
-        &ports,
-        &waitset,
-        flags,
-        scenario,
-    );
+    let mut c = Collector::new(run.echo_warnings, &ports, &waitset, flags, scenario);
     let (result, tail) = {
         let mut sinks: Vec<&mut dyn StepSink> = vec![&mut metrics, &mut notable];
         if let Some(r) = recorder.as_mut() {
@@ -318,8 +312,6 @@ fn open_recorder(scenario: &Scenario, run: &ProcessRun) -> Result<Option<Recorde
 }
 
 struct Collector<'a> {
-    /// Print every child's log line on stderr (warnings and errors are always printed).
-    echo: bool,
     /// Warnings and errors on stderr ([`ProcessRun::echo_warnings`]).
     echo_warnings: bool,
     ports: &'a Ports,
@@ -351,7 +343,7 @@ struct Collector<'a> {
 
 impl<'a> Collector<'a> {
     fn new(
-        (echo, echo_warnings): (bool, bool),
+        echo_warnings: bool,
         ports: &'a Ports,
         waitset: &'a WaitSet<Ipc>,
         flags: &'a CollectorFlags,
@@ -359,7 +351,6 @@ impl<'a> Collector<'a> {
     ) -> Self {
         let n = scenario.platoon.followers + 1;
         Collector {
-            echo,
             echo_warnings,
             ports,
             waitset,
@@ -610,7 +601,7 @@ impl<'a> Collector<'a> {
         match note {
             Note::Log { process, line } => {
                 let parsed: LogLine<'_> = parse_log_line(&process, &line, &mut self.log_buf);
-                if self.echo || (self.echo_warnings && parsed.level >= 3) {
+                if self.echo_warnings && parsed.level >= 3 {
                     eprintln!("[{process}] {line}");
                 }
                 fanout.log(self.t_now, &parsed)

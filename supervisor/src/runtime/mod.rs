@@ -60,11 +60,9 @@ pub struct ProcessRun {
     /// The scenario file's text (attached to the recording), or the resolved TOML.
     pub scenario_text: String,
     pub progress: bool,
-    /// Print the children's log lines on stderr (warnings and errors are always printed).
-    pub echo_logs: bool,
     /// Print the children's warnings and errors on stderr as they come (an external program's
-    /// stderr lines among them); without, they are in the recording's `/log` only (a sweep's or
-    /// `check-agent`'s runs, which name a failed vehicle with the last lines of its stderr).
+    /// stderr lines among them); without, they are in the recording's `/log` only (the runs of
+    /// `check-agent`, whose report names a failed vehicle with the last lines of its stderr).
     pub echo_warnings: bool,
     /// Agents answer at once with a zero control, without their controllers (bench floor).
     pub floor: bool,
@@ -89,7 +87,6 @@ impl ProcessRun {
             recording,
             scenario_text: scenario.to_toml(),
             progress: false,
-            echo_logs: false,
             echo_warnings: true,
             floor: false,
             agents_must_join: true,

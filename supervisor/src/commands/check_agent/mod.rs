@@ -119,7 +119,8 @@ pub fn run(args: CheckAgentArgs) -> Result<(), CliError> {
     )?;
     let cases = cases(&checked, args.vehicle)?;
     crate::signals::install_stop_handlers();
-    let scratch = Scratch::new()?;
+    // the runs' recordings, removed with it at the end
+    let scratch = crate::outputs::ScratchDir::new("check-agent")?;
     if !args.json {
         note!(
             "platoon check-agent: `{}` as vehicle {} of {} ({} followers), {} lockstep runs of {} s",
@@ -137,7 +138,7 @@ pub fn run(args: CheckAgentArgs) -> Result<(), CliError> {
         let ran = run_case(
             &case,
             args.vehicle,
-            &scratch.dir.join(format!("run-{n}.mcap")),
+            &scratch.path.join(format!("run-{n}.mcap")),
         )?;
         let never_joined = matches!(ran, Ran::NotJoined(_));
         if !args.json {
@@ -196,36 +197,6 @@ fn base_scenario(args: &CheckAgentArgs) -> Result<Scenario, ScenarioError> {
         ..ScenarioArgs::default()
     }
     .resolve()
-}
-
-/// The directory of the runs' scratch recordings, removed with everything in it at the end.
-struct Scratch {
-    dir: PathBuf,
-}
-
-impl Scratch {
-    fn new() -> Result<Scratch, CliError> {
-        let nanos = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.subsec_nanos());
-        let dir = std::env::temp_dir().join(format!(
-            "platoon-check-agent-{}-{nanos}",
-            std::process::id()
-        ));
-        std::fs::create_dir_all(&dir).map_err(|source| {
-            CliError::Runtime(RuntimeError::Spawn {
-                what: format!("the checks: cannot create {}", dir.display()),
-                source,
-            })
-        })?;
-        Ok(Scratch { dir })
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.dir);
-    }
 }
 
 /// Runs `case` recorded to `mcap` and plays the recording back to the conformance sink of
