@@ -104,7 +104,15 @@ fn one_truth_per_step_and_one_message_per_vehicle_per_step_on_every_topic() {
 
 #[test]
 fn an_independent_reader_validates_every_message_against_its_embedded_schema() {
-    let dir = TempDir::new("python");
+    for profile in ["default", "ros2"] {
+        independent_reader_validates_every_message_in(profile);
+    }
+}
+
+/// [`an_independent_reader_validates_every_message_against_its_embedded_schema`] of a
+/// recording in `profile`.
+fn independent_reader_validates_every_message_in(profile: &str) {
+    let dir = TempDir::new(&format!("python-{profile}"));
     let mcap = dir.path("run.mcap");
     let o = run(&[
         "run",
@@ -112,6 +120,8 @@ fn an_independent_reader_validates_every_message_against_its_embedded_schema() {
         "0.3",
         "--followers",
         "2",
+        "--profile",
+        profile,
         "--out",
         mcap.to_str().unwrap(),
         "--quiet",

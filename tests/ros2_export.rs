@@ -2,8 +2,10 @@
 //! scheduled kill, so that the events and logs hold faults and modes) is read by the PyPI
 //! `rosbags` package with the types of `ros2/platoon_msgs` (`tests/ros2_reader.py`, in a
 //! virtual environment of `tests/ros2_reader.requirements.txt`): every message deserializes,
-//! and the values equal the recording's. Two exports are the same bytes; a directory that
-//! exists or a file that is no recording exits 2 and writes nothing.
+//! and the values equal the recording's. A `run --profile ros2` recording reads the same way, as
+//! a bare file and exported, with the values of the same run in the default profile. Two
+//! exports are the same bytes; a directory that exists or a file that is no recording exits 2
+//! and writes nothing.
 
 mod common;
 
@@ -65,8 +67,8 @@ fn rosbags_reads_the_export_whole_with_the_package_types_and_the_recorded_values
     let o = export(&mcap, &bag);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("left out /scene"),
-        "the topic without a ROS 2 type is named: {}",
+        !stderr(&o).contains("left out"),
+        "every topic has a ROS 2 type, /scene too: {}",
         stderr(&o)
     );
     let mut files: Vec<String> = std::fs::read_dir(&bag)
@@ -79,17 +81,14 @@ fn rosbags_reads_the_export_whole_with_the_package_types_and_the_recorded_values
     let summary = read_with_rosbags(&bag, &mcap);
     assert_eq!(summary["ok"], true);
     let topics = read_mcap(&mcap);
-    let exported: usize = topics
-        .iter()
-        .filter(|(t, _)| t.as_str() != "/scene")
-        .map(|(_, m)| m.len())
-        .sum();
+    let exported: usize = topics.values().map(|m| m.len()).sum();
     assert_eq!(summary["messages"], exported, "{summary}");
     for topic in [
         "/plant/truth",
         "/platoon/events",
         "/log",
         "/tf",
+        "/scene",
         "/vehicle/3/sensor",
     ] {
         assert_eq!(
@@ -134,6 +133,50 @@ fn read_with_rosbags(bag: &Path, original: &Path) -> serde_json::Value {
         stderr(&o)
     );
     serde_json::from_str(out.lines().last().unwrap()).unwrap()
+}
+
+#[test]
+fn rosbags_reads_a_ros2_profile_run_whole_with_the_package_types_and_the_default_runs_values() {
+    // fused runs are a pure function of (scenario, seed): the same run in both profiles
+    let dir = TempDir::new("ros2-profile-rosbags");
+    let fixture = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tests/fixtures/every-fault.toml"
+    );
+    let recorded = |name: &str, profile: &str| {
+        let mcap = dir.path(name);
+        let o = run(&[
+            "run",
+            fixture,
+            "--mode",
+            "fused",
+            "--profile",
+            profile,
+            "--quiet",
+            "--out",
+            mcap.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        mcap
+    };
+    let default = recorded("default.mcap", "default");
+    let ros2 = recorded("ros2.mcap", "ros2");
+    // the bare file, as AnyReader opens it, against the default profile's recording
+    let summary = read_with_rosbags(&ros2, &default);
+    assert_eq!(summary["ok"], true, "{summary}");
+    let topics = read_mcap(&default);
+    let all: usize = topics.values().map(|m| m.len()).sum();
+    assert_eq!(summary["messages"], all, "{summary}");
+    for topic in ["/plant/truth", "/platoon/events", "/scene", "/tf"] {
+        assert_eq!(summary["topics"][topic], topics[topic].len(), "{topic}");
+    }
+    // and its export, a rosbag2 directory
+    let bag = dir.path("bag");
+    let o = export(&ros2, &bag);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let summary = read_with_rosbags(&bag, &default);
+    assert_eq!(summary["ok"], true, "{summary}");
+    assert_eq!(summary["messages"], all, "{summary}");
 }
 
 #[test]

@@ -2,10 +2,16 @@
 """Independent check of a `platoon export --ros2` directory (for CI).
 
     python3 tests/ros2_reader.py EXPORT_DIR MSG_DIR ORIGINAL.mcap [PART.mcap ...]
+    python3 tests/ros2_reader.py RUN.mcap MSG_DIR ORIGINAL.mcap [PART.mcap ...]
 
 EXPORT_DIR is the rosbag2 directory the export wrote (`metadata.yaml` and one MCAP file),
 MSG_DIR the `platoon_msgs/msg` folder of the ROS 2 package (ros2/platoon_msgs/msg), ORIGINAL the
-recording it was exported from (every part, in order, of a split one). Reads the export with the
+recording it was exported from (every part, in order, of a split one), in either profile.
+Given a bare RUN.mcap instead (a `platoon run --profile ros2` recording), the checks of
+`metadata.yaml` and of rosbag2's Reader are skipped and the rest is done on RUN.mcap, which is
+compared with ORIGINAL: a recording of the same run in the default profile (or RUN.mcap itself).
+`foxglove_msgs/msg/SceneUpdate` (`/scene`) is not in rosbags' stores: its types are read from the
+definition Foxglove publishes, vendored in platoon-recording/schemas/foxglove_msgs/. Reads the export with the
 PyPI package `rosbags` (not the Rust crate that wrote it) as a ROS 2 user's script would, and the
 original with the PyPI `mcap` package, and checks:
 
@@ -88,7 +94,13 @@ EXPORT_TYPES: list[tuple[str, str]] = [
     (r"/platoon/events", "platoon_msgs/msg/Event"),
     (r"/log", "rcl_interfaces/msg/Log"),
     (r"/tf", "tf2_msgs/msg/TFMessage"),
+    (r"/scene", "foxglove_msgs/msg/SceneUpdate"),
 ]
+
+# Foxglove's ROS 2 definition of SceneUpdate and the types it uses (only the foxglove_msgs ones
+# are registered: geometry_msgs and builtin_interfaces are the store's).
+FOXGLOVE_MSGS = (Path(__file__).resolve().parent.parent
+                 / "platoon-recording/schemas/foxglove_msgs/SceneUpdate.msg")
 
 MAX_LISTED = 20  # failures of one kind listed before "... and N more"
 
@@ -125,6 +137,21 @@ class Fatal(Exception):
     """A failure after which nothing else can be checked."""
 
 
+class _NoReader:
+    """In place of rosbag2's Reader for a bare MCAP file (no metadata.yaml to check)."""
+    message_count = None
+    connections: list[Any] = []
+
+    def __enter__(self) -> "_NoReader":
+        return self
+
+    def __exit__(self, *_: Any) -> None:
+        return None
+
+    def messages(self) -> Iterator[tuple[Any, int, bytes]]:
+        return iter(())
+
+
 def export_type_of(topic: str) -> str | None:
     for pattern, msgtype in EXPORT_TYPES:
         if re.fullmatch(pattern, topic):
@@ -152,6 +179,12 @@ def build_typestore(msg_dir: Path) -> tuple[Typestore, set[str]]:
         if set(parsed) != {name}:
             raise Fatal(f"{f}: declares {sorted(parsed)}, expected only {name}")
         types.update(parsed)
+    try:
+        foxglove = get_types_from_msg(FOXGLOVE_MSGS.read_text(encoding="utf-8"),
+                                      "foxglove_msgs/msg/SceneUpdate")
+    except Exception as exc:
+        raise Fatal(f"{FOXGLOVE_MSGS}: does not parse: {exc}") from None
+    types.update({k: v for k, v in foxglove.items() if k.startswith("foxglove_msgs/")})
     ts.register(types)
     for name in types:
         try:
@@ -456,6 +489,62 @@ def tf_original(j: dict[str, Any]) -> list[dict[str, Any]]:
              "rotation": [f64(r["x"]), f64(r["y"]), f64(r["z"]), f64(r["w"])]}]
 
 
+def scene_export(m: Any) -> dict[str, Any]:
+    def pose(p: Any) -> list[float]:
+        return [f64(p.position.x), f64(p.position.y), f64(p.position.z), f64(p.orientation.x),
+                f64(p.orientation.y), f64(p.orientation.z), f64(p.orientation.w)]
+
+    def color(c: Any) -> list[float]:
+        return [f64(c.r), f64(c.g), f64(c.b), f64(c.a)]
+
+    def vec(v: Any) -> list[float]:
+        return [f64(v.x), f64(v.y), f64(v.z)]
+
+    return {"deletions": len(m.deletions), "entities": [{
+        "timestamp": [int(e.timestamp.sec), int(e.timestamp.nanosec)],
+        "frame_id": e.frame_id, "id": e.id,
+        "lifetime": [int(e.lifetime.sec), int(e.lifetime.nanosec)],
+        "frame_locked": bool(e.frame_locked),
+        "metadata": [[kv.key, kv.value] for kv in e.metadata],
+        "others": [len(e.arrows), len(e.spheres), len(e.cylinders), len(e.triangles),
+                   len(e.models)],
+        "cubes": [[pose(c.pose), vec(c.size), color(c.color)] for c in e.cubes],
+        "lines": [[int(x.type), pose(x.pose), f64(x.thickness), bool(x.scale_invariant),
+                   [vec(p) for p in x.points], color(x.color), len(x.colors), len(x.indices)]
+                  for x in e.lines],
+        "texts": [[pose(t.pose), bool(t.billboard), f64(t.font_size), bool(t.scale_invariant),
+                   color(t.color), t.text] for t in e.texts],
+    } for e in m.entities]}
+
+
+def scene_original(j: dict[str, Any]) -> dict[str, Any]:
+    def pose(p: dict[str, Any]) -> list[float]:
+        a, b = p["position"], p["orientation"]
+        return [f64(a["x"]), f64(a["y"]), f64(a["z"]), f64(b["x"]), f64(b["y"]), f64(b["z"]),
+                f64(b["w"])]
+
+    def color(c: dict[str, Any]) -> list[float]:
+        return [f64(c["r"]), f64(c["g"]), f64(c["b"]), f64(c["a"])]
+
+    def vec(v: dict[str, Any]) -> list[float]:
+        return [f64(v["x"]), f64(v["y"]), f64(v["z"])]
+
+    return {"deletions": len(j["deletions"]), "entities": [{
+        "timestamp": [int(e["timestamp"]["sec"]), int(e["timestamp"]["nsec"])],
+        "frame_id": e["frame_id"], "id": e["id"],
+        "lifetime": [int(e["lifetime"]["sec"]), int(e["lifetime"]["nsec"])],
+        "frame_locked": bool(e["frame_locked"]),
+        "metadata": [[kv["key"], kv["value"]] for kv in e["metadata"]],
+        "others": [len(e[k]) for k in ("arrows", "spheres", "cylinders", "triangles", "models")],
+        "cubes": [[pose(c["pose"]), vec(c["size"]), color(c["color"])] for c in e["cubes"]],
+        "lines": [[int(x["type"]), pose(x["pose"]), f64(x["thickness"]),
+                   bool(x["scale_invariant"]), [vec(p) for p in x["points"]], color(x["color"]),
+                   len(x["colors"]), len(x["indices"])] for x in e["lines"]],
+        "texts": [[pose(t["pose"]), bool(t["billboard"]), f64(t["font_size"]),
+                   bool(t["scale_invariant"]), color(t["color"]), t["text"]] for t in e["texts"]],
+    } for e in j["entities"]]}
+
+
 # topic -> (from the exported message, from the original JSON)
 CONVERTED: dict[str, tuple[Callable[[Any], Any], Callable[[Any], Any]]] = {
     "/plant/truth": (truth_export, truth_original),
@@ -463,6 +552,7 @@ CONVERTED: dict[str, tuple[Callable[[Any], Any], Callable[[Any], Any]]] = {
     "/platoon/events": (event_export, event_original),
     "/log": (log_export, log_original),
     "/tf": (tf_export, tf_original),
+    "/scene": (scene_export, scene_original),
 }
 
 
@@ -536,10 +626,29 @@ def read_original(paths: list[Path], topics: dict[str, str]) -> Iterator[tuple[s
 # ---------------------------------------------------------------------------------------------
 
 
+def info_of_mcap(path: Path) -> dict[str, Any]:
+    """What metadata.yaml would say of a bare MCAP file, from its summary."""
+    with path.open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    if summary is None or summary.statistics is None:
+        raise Fatal(f"{path}: no summary with statistics")
+    stats = summary.statistics
+    topics = [{"topic_metadata": {"name": ch.topic, "type": summary.schemas[ch.schema_id].name,
+                                  "serialization_format": ch.message_encoding,
+                                  "offered_qos_profiles": "", "type_description_hash": ""},
+               "message_count": stats.channel_message_counts.get(ch.id, 0)}
+              for ch in summary.channels.values() if ch.schema_id in summary.schemas]
+    return {"version": 0, "message_count": stats.message_count,
+            "starting_time": {"nanoseconds_since_epoch": stats.message_start_time},
+            "duration": {"nanoseconds": stats.message_end_time - stats.message_start_time},
+            "topics_with_message_count": topics, "relative_file_paths": [path.name]}
+
+
 def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any]:
     f = Failures()
     ts, _ = build_typestore(msg_dir)
-    info = check_metadata_yaml(export_dir, f)
+    bare = export_dir.is_file()  # a ros2-profile recording, not a rosbag2 directory
+    info = info_of_mcap(export_dir) if bare else check_metadata_yaml(export_dir, f)
     md_topics = {t["topic_metadata"]["name"]: t for t in info["topics_with_message_count"]
                  if isinstance(t, dict) and isinstance(t.get("topic_metadata"), dict)}
 
@@ -563,14 +672,15 @@ def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any
 
     # 1. rosbags' rosbag2 Reader: it opens, and yields what the metadata counts
     counts_md: dict[str, int] = {n: int(t["message_count"]) for n, t in md_topics.items()}
-    counts_rd: Counter[str] = Counter()
+    counts_rd: Counter[str] = Counter(counts_md if bare else {})
     first = last = None
     try:
-        with Reader(export_dir) as reader:
-            f.check(reader.message_count == info["message_count"], "rosbag2.Reader",
-                    f"message_count {reader.message_count} != {info['message_count']}")
-            f.check(sorted(c.topic for c in reader.connections) == sorted(md_topics),
-                    "rosbag2.Reader", "its connections are not metadata.yaml's topics")
+        with Reader(export_dir) if not bare else _NoReader() as reader:
+            if not bare:
+                f.check(reader.message_count == info["message_count"], "rosbag2.Reader",
+                        f"message_count {reader.message_count} != {info['message_count']}")
+                f.check(sorted(c.topic for c in reader.connections) == sorted(md_topics),
+                        "rosbag2.Reader", "its connections are not metadata.yaml's topics")
             for conn, timestamp, _ in reader.messages():
                 counts_rd[conn.topic] += 1
                 first = timestamp if first is None else min(first, timestamp)
@@ -593,7 +703,7 @@ def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any
                 f"duration {duration} != last - first log time {last - first}")
 
     # 2. the MCAP file itself
-    check_mcap_file(export_dir / info["relative_file_paths"][0], info, f)
+    check_mcap_file(export_dir if bare else export_dir / info["relative_file_paths"][0], info, f)
 
     # 3. AnyReader with our types; every message deserialized
     exported: dict[str, dict[int, list[str]]] = defaultdict(lambda: defaultdict(list))
@@ -687,10 +797,13 @@ def run(export_dir: Path, msg_dir: Path, originals: list[Path]) -> dict[str, Any
         try:
             if topic in CONVERTED and encoding == "json":
                 value = CONVERTED[topic][1](json.loads(data))
-                if topic == "/plant/truth":
-                    orig_steps.append(value["step"])
+            elif topic in CONVERTED:  # a ros2-profile original: CDR with our types
+                msgtype = md_topics[topic]["topic_metadata"]["type"]
+                value = CONVERTED[topic][0](ts.deserialize_cdr(data, msgtype))
             else:
                 value = digest(data)
+            if topic == "/plant/truth":
+                orig_steps.append(value["step"])
         except Exception as exc:
             f.add("original", f"{topic} at log time {log_time}: {type(exc).__name__}: {exc}")
             continue

@@ -37,6 +37,8 @@ exactly once, every agent stream each step at most once.
   record instead of through the summary; the summary checks are skipped.
 A part of a split recording (metadata record `split`) is checked from its `first_step`, as if
 its steps were counted from 0 there.
+A file of header profile `ros2` (`platoon run --profile ros2`) must have every channel `cdr`
+(an event's detail is then JSON text, parsed for the checks above).
 A recording that thins topics (`platoon run --exclude/--topics/--every`: its metadata record
 `recording`, key `thinned`, topic -> N) holds no message of a topic with N = 0 and at most one
 in N steps of the others; a thinned /plant/truth holds steps 0, N, 2N, ... in order.
@@ -289,7 +291,14 @@ def check_message(schema: Any, channel: Any, message: Any, validators: dict[int,
         if isinstance(t, (int, float)) and message.log_time < max(0, round(t * 1e9)):
             chk.fail("time", f"{where()}: log_time {message.log_time} is before t = {t} s")
     if topic == "/platoon/events" and value.get("kind") == "fault_detected":
-        detection = (value.get("detail") or {}).get("detection") or {}
+        detail = value.get("detail") or {}
+        if isinstance(detail, str):  # platoon_msgs/msg/Event (the ros2 profile): JSON text
+            try:
+                detail = json.loads(detail)
+            except ValueError as e:
+                chk.fail("event", f"{where()}: detail is not JSON: {e}")
+                detail = {}
+        detection = detail.get("detection") or {}
         if detection.get("by") in ("wrong_step", "wrong_vehicle"):
             rd.refused.add((value.get("vehicle"), detection["by"], detection.get("got")))
     m = VEHICLE_TOPIC.match(topic)
@@ -314,9 +323,13 @@ def read_finished(path, chk, expect_vehicles):
         else:
             for sid, schema in summary.schemas.items():
                 validators[sid] = compile_schema(schema, chk)
+            ros2 = reader.get_header().profile == "ros2"
             for ch in summary.channels.values():
                 rd.topics.add(ch.topic)
                 check_channel(ch, summary.schemas, chk)
+                if ros2 and ch.message_encoding != "cdr":
+                    chk.fail("profile", f"{ch.topic}: message encoding {ch.message_encoding!r} "
+                                        "in a file of profile 'ros2' (every channel is cdr)")
             if summary.statistics is not None:
                 rd.summary_count = summary.statistics.message_count
         try:

@@ -221,6 +221,24 @@ impl<'a> CdrReader<'a> {
         })
     }
 
+    /// The length of a sequence whose elements take at least `min_bytes` each: refused when
+    /// the rest of the message cannot hold that many, so a corrupt count allocates nothing.
+    pub fn sequence(
+        &mut self,
+        field: &'static str,
+        min_bytes: usize,
+    ) -> Result<usize, CdrDecodeError> {
+        let n = self.u32(field)? as usize;
+        let rest = self.data.len().saturating_sub(self.pos);
+        if n.saturating_mul(min_bytes.max(1)) > rest {
+            return Err(CdrDecodeError::Truncated {
+                field,
+                len: self.data.len(),
+            });
+        }
+        Ok(n)
+    }
+
     /// `string[]` of mode names.
     pub fn modes(&mut self, field: &'static str) -> Result<ModeSet, CdrDecodeError> {
         let count = self.u32(field)?;

@@ -15,6 +15,7 @@ mod reader;
 mod recover;
 mod replay;
 mod ros2_bag;
+mod ros2_msgs;
 mod ros2_package;
 mod scan;
 mod writer;
@@ -34,8 +35,13 @@ pub use replay::{
     identity, replay, replay_parts, DecodeError, DroppedStep, Identity, ReplayError, Replayed,
 };
 pub use ros2_bag::{write_ros2_mcap, Ros2Export, Ros2ExportError};
+pub use ros2_msgs::{
+    decode_event, decode_log, decode_to_default_json as decode_ros2_to_default_json, ros2_type_of,
+    EventDecodeError, RclLog, SCENE_UPDATE_TYPE,
+};
 pub use ros2_package::{package_files as ros2_package_files, PACKAGE as ROS2_PACKAGE};
 pub use writer::{
-    glob_matches, parse_every, temp_path, ChannelSpec, RecordError, RecordSummary, Recorder,
-    RecordingPlan, SelectionError, Split, Tap, TopicSelection, PROTECTED_TOPICS, SCENE_KEYFRAME,
+    glob_matches, parse_every, temp_path, ChannelSpec, ChunkCompression, Profile, RecordError,
+    RecordSummary, Recorder, RecordingPlan, SelectionError, Split, Tap, TopicSelection,
+    PROTECTED_TOPICS, SCENE_KEYFRAME,
 };

@@ -402,3 +402,37 @@ mod tests {
         }
     }
 }
+
+/// The `profile` of the header record that opens an MCAP file (`ros2` for a `--profile ros2`
+/// recording, empty for the default one); `None` when the file does not start with a readable
+/// header.
+pub fn header_profile(bytes: &[u8]) -> Option<&str> {
+    let record = bytes.get(mcap::MAGIC.len()..)?;
+    if *record.first()? != mcap::records::op::HEADER {
+        return None;
+    }
+    let len = u32::from_le_bytes(record.get(9..13)?.try_into().ok()?) as usize;
+    std::str::from_utf8(record.get(13..13 + len)?).ok()
+}
+
+#[cfg(test)]
+mod header_tests {
+    use super::header_profile;
+
+    #[test]
+    fn the_header_profile_is_read_from_the_first_record() {
+        for profile in ["", "ros2"] {
+            let mut buf = Vec::new();
+            let w = mcap::WriteOptions::new()
+                .profile(profile)
+                .create(std::io::Cursor::new(&mut buf))
+                .unwrap();
+            let mut w = w;
+            w.finish().unwrap();
+            drop(w);
+            assert_eq!(header_profile(&buf), Some(profile));
+        }
+        assert_eq!(header_profile(b"\x89MCAP0\r\n"), None);
+        assert_eq!(header_profile(b""), None);
+    }
+}

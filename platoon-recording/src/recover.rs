@@ -13,6 +13,7 @@ use std::io::BufWriter;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
+use crate::reader::header_profile;
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, McapError, WriteOptions};
 
@@ -158,6 +159,7 @@ fn write_copy(
         .open(path)
         .map_err(io_err)?;
     let mut w = WriteOptions::new()
+        .profile(header_profile(bytes).unwrap_or_default())
         .compression(Some(Compression::Zstd))
         .chunk_size(Some(1024 * 1024))
         .compression_threads(0)

@@ -7,8 +7,8 @@
 //! a recording without it leaves them unknown), and each agent's record from
 //! `/vehicle/<i>/control`, `/vehicle/<i>/v2v` and `/vehicle/<i>/observer` (the agent-side
 //! modes), each in the encoding its channel names: CDR (the per-vehicle streams of current
-//! recordings) or JSON (`/plant/truth`, `/platoon/events`, and every topic of older
-//! recordings). The events of `/platoon/events` go to the sinks as recorded, derived ones
+//! recordings, and every topic of the `ros2` profile's) or JSON (`/plant/truth`,
+//! `/platoon/events` of the default profile, and every topic of older recordings). The events of `/platoon/events` go to the sinks as recorded, derived ones
 //! included, so nothing is derived twice. A metrics sink fed this way computes what the run
 //! computed, bit for bit: CDR carries the f64 bits, and JSON the shortest round-trip form of
 //! every number, parsed back to the same `f64`.
@@ -187,6 +187,8 @@ pub enum DecodeError {
     Cdr(#[from] CdrDecodeError),
     #[error(transparent)]
     Json(#[from] serde_json::Error),
+    #[error(transparent)]
+    Event(#[from] crate::ros2_msgs::EventDecodeError),
 }
 
 /// A per-vehicle message in its channel's encoding: CDR, or JSON read as `J` and converted.
@@ -392,14 +394,18 @@ impl Player<'_, '_> {
         let decoded = match route {
             Route::Truth => {
                 self.emit()?;
-                let truth: TruthSample = serde_json::from_slice(data).map_err(decode_err)?;
+                let truth: TruthSample = match cdr {
+                    true => TruthSample::decode(data).map_err(|e| failed(e.into()))?,
+                    false => serde_json::from_slice(data).map_err(decode_err)?,
+                };
                 self.actuation_seen.iter_mut().for_each(|s| *s = false);
                 self.open = Some(OpenStep::new(truth, log_time, index, self.n));
                 return Ok(());
             }
-            Route::Disturbance => {
-                Decoded::Disturbance(serde_json::from_slice(data).map_err(decode_err)?)
-            }
+            Route::Disturbance => Decoded::Disturbance(match cdr {
+                true => DisturbanceTruth::decode(data).map_err(|e| failed(e.into()))?,
+                false => serde_json::from_slice(data).map_err(decode_err)?,
+            }),
             Route::Sensor(v) => {
                 Decoded::Sensor(v, per_vehicle(cdr, data, SensorIn::record).map_err(failed)?)
             }
@@ -417,7 +423,10 @@ impl Player<'_, '_> {
                 v,
                 per_vehicle(cdr, data, |t: ObserverTelemetry| t).map_err(failed)?,
             ),
-            Route::Events => Decoded::Event(serde_json::from_slice(data).map_err(decode_err)?),
+            Route::Events => Decoded::Event(match cdr {
+                true => crate::ros2_msgs::decode_event(data).map_err(|e| failed(e.into()))?,
+                false => serde_json::from_slice(data).map_err(decode_err)?,
+            }),
             Route::Scene => Decoded::Scene,
             Route::Other => Decoded::Other,
         };

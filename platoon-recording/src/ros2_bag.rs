@@ -4,17 +4,17 @@
 //! read it.
 //!
 //! The per-vehicle streams are CDR already and are copied as they are, with this version's
-//! schema of their message (another CDR topic with the schema the recording embeds). The JSON topics are converted, field for field: `/plant/truth` to
+//! schema of their message (another CDR topic, e.g. of a `ros2`-profile recording, with the
+//! schema the recording embeds). The JSON topics of a default-profile recording are converted,
+//! field for field, to the types of [`crate::ros2_msgs`]: `/plant/truth` to
 //! `platoon_msgs/msg/Truth`, `/plant/disturbance` to `platoon_msgs/msg/Disturbance`,
 //! `/platoon/events` to `platoon_msgs/msg/Event` (its typed fields, the detail as JSON text),
-//! `/log` to `rcl_interfaces/msg/Log` and `/tf` to `tf2_msgs/msg/TFMessage`. `/scene` (the 3D
-//! view's `foxglove.SceneUpdate`) has no ROS 2 type in the standard stores and is left out, as
-//! is any topic this module does not know; [`Ros2Export::left_out`] names them.
-//!
-//! The `platoon_msgs` types are declared once here and in `cdr.rs`; `ros2/platoon_msgs` (the
-//! package a ROS 2 workspace builds) is generated from those declarations.
+//! `/log` to `rcl_interfaces/msg/Log`, `/tf` to `tf2_msgs/msg/TFMessage` and `/scene` to
+//! `foxglove_msgs/msg/SceneUpdate`. A topic this module does not know is left out;
+//! [`Ros2Export::left_out`] names them.
 
-use crate::cdr::CdrWriter;
+use crate::cdr::{CdrMessage, CdrWriter};
+use crate::ros2_msgs::{self, field_f64, field_str, field_u64};
 use crate::scan::{scan, Item};
 use platoon_model::{DisturbanceTruth, TruthSample};
 use serde_json::Value;
@@ -23,117 +23,7 @@ use std::io::BufWriter;
 use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 
-/// The separator before a nested type in a `ros2msg` schema.
-macro_rules! nested {
-    ($name:literal) => {
-        concat!(
-            "================================================================================\n",
-            "MSG: ",
-            $name,
-            "\n"
-        )
-    };
-}
-
-/// `platoon_msgs/msg/Truth`: `/plant/truth`.
-pub const TRUTH_SCHEMA: &str = concat!(
-    "# Ground truth at one step (/plant/truth): the plant's true states and the true relative\n",
-    "# posture errors (2)-(3) of the followers.\n",
-    "uint64 step\n",
-    "float64 t # simulation time [s]\n",
-    "VehicleTruth[] vehicles # the leader first, in id order\n",
-    "ErrorTruth[] errors # the followers 1..n\n",
-    nested!("platoon_msgs/VehicleTruth"),
-    "# The true state of vehicle `id`.\n",
-    "uint32 id\n",
-    "float64 x # [m]\n",
-    "float64 y # [m]\n",
-    "float64 theta # heading [rad]\n",
-    "float64 v # speed [m/s]\n",
-    "float64 omega # yaw rate, disturbance included [rad/s]\n",
-    nested!("platoon_msgs/ErrorTruth"),
-    "# The true relative posture errors (2)-(3) of follower `id`.\n",
-    "uint32 id\n",
-    "float64 e_x # [m]\n",
-    "float64 e_y # [m]\n",
-    "float64 e_theta # [rad]\n",
-);
-
-/// `platoon_msgs/msg/Disturbance`: `/plant/disturbance`.
-pub const DISTURBANCE_SCHEMA: &str = concat!(
-    "# The true kinematic disturbances of the followers at one step (/plant/disturbance).\n",
-    "uint64 step\n",
-    "float64 t # simulation time [s]\n",
-    "TrueDisturbance[] followers # the followers 1..n\n",
-    nested!("platoon_msgs/TrueDisturbance"),
-    "# The true kinematic disturbances of follower `id`: delta of (7), the error rates (4)-(6).\n",
-    "uint32 id\n",
-    "float64[3] delta # delta_x, delta_y, delta_theta [m/s, m/s, rad/s]\n",
-    "float64[3] e_dot # e-dot_x, e-dot_y, e-dot_theta [m/s, m/s, rad/s]\n",
-);
-
-/// `platoon_msgs/msg/Event`: `/platoon/events`.
-pub const EVENT_SCHEMA: &str = concat!(
-    "# One event of a run (/platoon/events): a process started or ended, a fault, a mode, ...\n",
-    "uint64 step\n",
-    "float64 t # simulation time [s]\n",
-    "int32 vehicle # the vehicle concerned, -1 for none\n",
-    "string kind # process_start, fault_detected, mode_entered, ...\n",
-    "string detail # the kind's fields, as a JSON object\n",
-);
-
-/// `rcl_interfaces/msg/Log`, as ROS 2 defines it.
-const LOG_SCHEMA: &str = concat!(
-    "byte DEBUG=10\n",
-    "byte INFO=20\n",
-    "byte WARN=30\n",
-    "byte ERROR=40\n",
-    "byte FATAL=50\n",
-    "builtin_interfaces/Time stamp\n",
-    "uint8 level\n",
-    "string name\n",
-    "string msg\n",
-    "string file\n",
-    "string function\n",
-    "uint32 line\n",
-    nested!("builtin_interfaces/Time"),
-    "int32 sec\n",
-    "uint32 nanosec\n",
-);
-
-/// `tf2_msgs/msg/TFMessage`, as ROS 2 defines it.
-const TF_SCHEMA: &str = concat!(
-    "geometry_msgs/TransformStamped[] transforms\n",
-    nested!("geometry_msgs/TransformStamped"),
-    "std_msgs/Header header\n",
-    "string child_frame_id\n",
-    "Transform transform\n",
-    nested!("std_msgs/Header"),
-    "builtin_interfaces/Time stamp\n",
-    "string frame_id\n",
-    nested!("builtin_interfaces/Time"),
-    "int32 sec\n",
-    "uint32 nanosec\n",
-    nested!("geometry_msgs/Transform"),
-    "Vector3 translation\n",
-    "Quaternion rotation\n",
-    nested!("geometry_msgs/Vector3"),
-    "float64 x\n",
-    "float64 y\n",
-    "float64 z\n",
-    nested!("geometry_msgs/Quaternion"),
-    "float64 x 0\n",
-    "float64 y 0\n",
-    "float64 z 0\n",
-    "float64 w 1\n",
-);
-
-/// The `platoon_msgs` types of the converted topics, for the package: (name, schema).
-pub(crate) const CONVERTED_PLATOON_MSGS: [(&str, &str); 3] = [
-    ("platoon_msgs/msg/Truth", TRUTH_SCHEMA),
-    ("platoon_msgs/msg/Disturbance", DISTURBANCE_SCHEMA),
-    ("platoon_msgs/msg/Event", EVENT_SCHEMA),
-];
+use platoon_model::topics::mcap as topic;
 
 /// What becomes of a topic in the export.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -145,6 +35,7 @@ enum Conversion {
     Event,
     Log,
     Tf,
+    Scene,
 }
 
 impl Conversion {
@@ -157,6 +48,7 @@ impl Conversion {
             ("/platoon/events", "json") => Some(Conversion::Event),
             ("/log", "json") => Some(Conversion::Log),
             ("/tf", "json") => Some(Conversion::Tf),
+            ("/scene", "json") => Some(Conversion::Scene),
             _ => None,
         }
     }
@@ -165,11 +57,12 @@ impl Conversion {
     fn schema(self) -> Option<(&'static str, &'static str)> {
         match self {
             Conversion::Copy => None,
-            Conversion::Truth => Some(CONVERTED_PLATOON_MSGS[0]),
-            Conversion::Disturbance => Some(CONVERTED_PLATOON_MSGS[1]),
-            Conversion::Event => Some(CONVERTED_PLATOON_MSGS[2]),
-            Conversion::Log => Some(("rcl_interfaces/msg/Log", LOG_SCHEMA)),
-            Conversion::Tf => Some(("tf2_msgs/msg/TFMessage", TF_SCHEMA)),
+            Conversion::Truth => ros2_msgs::ros2_type_of(topic::TRUTH),
+            Conversion::Disturbance => ros2_msgs::ros2_type_of(topic::DISTURBANCE),
+            Conversion::Event => ros2_msgs::ros2_type_of(topic::EVENTS),
+            Conversion::Log => ros2_msgs::ros2_type_of(topic::LOG),
+            Conversion::Tf => ros2_msgs::ros2_type_of(topic::TF),
+            Conversion::Scene => ros2_msgs::ros2_type_of(topic::SCENE),
         }
     }
 
@@ -182,102 +75,46 @@ impl Conversion {
             Conversion::Truth => {
                 let m: TruthSample =
                     serde_json::from_slice(data).map_err(|e| format!("not a truth sample: {e}"))?;
-                let mut w = CdrWriter::new(buf);
-                w.u64(m.step);
-                w.f64(m.t);
-                w.u32(m.vehicles.len() as u32);
-                for v in &m.vehicles {
-                    w.u32(v.id);
-                    for x in [v.x, v.y, v.theta, v.v, v.omega] {
-                        w.f64(x);
-                    }
-                }
-                w.u32(m.errors.len() as u32);
-                for e in &m.errors {
-                    w.u32(e.id);
-                    for x in [e.e_x, e.e_y, e.e_theta] {
-                        w.f64(x);
-                    }
-                }
+                m.encode(&mut CdrWriter::new(buf));
             }
             Conversion::Disturbance => {
                 let m: DisturbanceTruth = serde_json::from_slice(data)
                     .map_err(|e| format!("not a disturbance sample: {e}"))?;
-                let mut w = CdrWriter::new(buf);
-                w.u64(m.step);
-                w.f64(m.t);
-                w.u32(m.followers.len() as u32);
-                for f in &m.followers {
-                    w.u32(f.id);
-                    w.f64_array(&f.delta);
-                    w.f64_array(&f.e_dot);
-                }
+                m.encode(&mut CdrWriter::new(buf));
             }
-            Conversion::Event => {
-                let v = json()?;
-                let mut detail = v.get("detail").cloned().unwrap_or(Value::Null);
-                if detail.is_null() {
-                    detail = Value::Object(Default::default());
-                }
-                let vehicle = v["vehicle"].as_i64().unwrap_or(-1);
-                let mut w = CdrWriter::new(buf);
-                w.u64(field_u64(&v, "step")?);
-                w.f64(field_f64(&v, "t")?);
-                w.i32(i32::try_from(vehicle).map_err(|_| format!("vehicle {vehicle}"))?);
-                w.string(field_str(&v, "kind")?);
-                w.string(&detail.to_string());
-            }
+            Conversion::Event => ros2_msgs::encode_event_json(&json()?, buf)?,
+            Conversion::Scene => ros2_msgs::encode_scene_json(&json()?, buf)?,
             Conversion::Log => {
                 let v = json()?;
                 let stamp = &v["timestamp"];
+                let ns = field_u64(stamp, "sec")? * 1_000_000_000 + field_u64(stamp, "nsec")?;
+                let level = field_u64(&v, "level")?.min(5) as u8;
+                let message = field_str(&v, "message")?;
+                let line = v["line"].as_u64().unwrap_or(0) as u32;
+                let text = |k: &str| v[k].as_str().unwrap_or_default();
                 let mut w = CdrWriter::new(buf);
-                w.i32(field_u64(stamp, "sec")? as i32);
-                w.u32(field_u64(stamp, "nsec")? as u32);
-                // foxglove.Log levels 1-5 are DEBUG, INFO, WARNING, ERROR, FATAL
-                w.u8((field_u64(&v, "level")?.min(5) * 10) as u8);
-                w.string(v["name"].as_str().unwrap_or_default());
-                w.string(field_str(&v, "message")?);
-                w.string(v["file"].as_str().unwrap_or_default());
-                w.string("");
-                w.u32(v["line"].as_u64().unwrap_or(0) as u32);
+                ros2_msgs::encode_log(&mut w, ns, level, text("name"), message, text("file"), line);
             }
             Conversion::Tf => {
                 let v = json()?;
                 let stamp = &v["timestamp"];
+                let ns = field_u64(stamp, "sec")? * 1_000_000_000 + field_u64(stamp, "nsec")?;
+                let mut translation = [0.0; 3];
+                for (x, k) in translation.iter_mut().zip(["x", "y", "z"]) {
+                    *x = field_f64(&v["translation"], k)?;
+                }
+                let mut rotation = [0.0; 4];
+                for (x, k) in rotation.iter_mut().zip(["x", "y", "z", "w"]) {
+                    *x = field_f64(&v["rotation"], k)?;
+                }
+                let parent = field_str(&v, "parent_frame_id")?;
+                let child = field_str(&v, "child_frame_id")?;
                 let mut w = CdrWriter::new(buf);
-                w.u32(1);
-                w.i32(field_u64(stamp, "sec")? as i32);
-                w.u32(field_u64(stamp, "nsec")? as u32);
-                w.string(field_str(&v, "parent_frame_id")?);
-                w.string(field_str(&v, "child_frame_id")?);
-                for k in ["x", "y", "z"] {
-                    w.f64(field_f64(&v["translation"], k)?);
-                }
-                for k in ["x", "y", "z", "w"] {
-                    w.f64(field_f64(&v["rotation"], k)?);
-                }
+                ros2_msgs::encode_tf(&mut w, ns, parent, child, translation, rotation);
             }
         }
         Ok(())
     }
-}
-
-fn field_u64(v: &Value, key: &str) -> Result<u64, String> {
-    v[key]
-        .as_u64()
-        .ok_or_else(|| format!("`{key}`: expected an unsigned integer"))
-}
-
-fn field_f64(v: &Value, key: &str) -> Result<f64, String> {
-    v[key]
-        .as_f64()
-        .ok_or_else(|| format!("`{key}`: expected a number"))
-}
-
-fn field_str<'a>(v: &'a Value, key: &str) -> Result<&'a str, String> {
-    v[key]
-        .as_str()
-        .ok_or_else(|| format!("`{key}`: expected a string"))
 }
 
 /// Why an export failed.

@@ -8,7 +8,7 @@
 //! them.
 
 use crate::cdr::{ActuationRecord, CdrMessage, SensorRecord};
-use crate::ros2_bag::CONVERTED_PLATOON_MSGS;
+use crate::ros2_msgs::TOPIC_PLATOON_MSGS;
 use platoon_model::{Beacon, Control, ObserverTelemetry};
 
 /// The separator of a nested type in a `ros2msg` schema, before its name.
@@ -28,7 +28,7 @@ fn schemas() -> Vec<(&'static str, &'static str)> {
         (Beacon::SCHEMA_NAME, Beacon::SCHEMA),
         (ObserverTelemetry::SCHEMA_NAME, ObserverTelemetry::SCHEMA),
     ];
-    s.extend(CONVERTED_PLATOON_MSGS);
+    s.extend(TOPIC_PLATOON_MSGS);
     s
 }
 

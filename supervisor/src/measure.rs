@@ -363,23 +363,24 @@ pub(crate) fn process_run(
     record: Option<PathBuf>,
     floor: bool,
 ) -> Result<ProcessOutcome, CliError> {
-    process_run_live(s, pacing, record, floor, None)
+    let recording = platoon_recording::RecordingPlan {
+        path: record,
+        ..Default::default()
+    };
+    process_run_live(s, pacing, recording, floor, None)
 }
 
-/// [`process_run`], served to `live` as well.
+/// [`process_run`] recording as `recording` says, served to `live` as well.
 pub(crate) fn process_run_live(
     s: &Scenario,
     pacing: Pacing,
-    record: Option<PathBuf>,
+    recording: platoon_recording::RecordingPlan,
     floor: bool,
     live: Option<std::sync::Arc<LiveServer>>,
 ) -> Result<ProcessOutcome, CliError> {
     let run = ProcessRun {
         pacing,
-        recording: platoon_recording::RecordingPlan {
-            path: record,
-            ..Default::default()
-        },
+        recording,
         scenario_text: s.to_toml(),
         progress: false,
         echo_warnings: true,

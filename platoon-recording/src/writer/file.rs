@@ -13,7 +13,7 @@ use mcap::records::Metadata;
 use mcap::{Attachment, Compression, McapError, WriteOptions, Writer};
 use platoon_model::Scenario;
 
-use super::layout::Layout;
+use super::layout::{Layout, Profile};
 use super::sink::mcap_error;
 use super::split::PartFile;
 use super::{RecordError, CHUNK_SIZE, COMPRESSION_THREADS, ZSTD_LEVEL};
@@ -29,8 +29,8 @@ pub(super) struct PartIdentity {
 }
 
 /// The run's identity: the metadata record `scenario`.
-pub(super) fn scenario_metadata(scenario: &Scenario, mode: &str) -> Metadata {
-    Metadata {
+pub(super) fn scenario_metadata(scenario: &Scenario, mode: &str, profile: Profile) -> Metadata {
+    let mut metadata = Metadata {
         name: "scenario".into(),
         metadata: BTreeMap::from([
             ("name".to_string(), scenario.name.clone()),
@@ -46,7 +46,13 @@ pub(super) fn scenario_metadata(scenario: &Scenario, mode: &str) -> Metadata {
             ("mode".to_string(), mode.to_string()),
             ("resolved_toml".to_string(), scenario.to_toml()),
         ]),
+    };
+    // the default profile's records stay as they were
+    if profile != Profile::Default {
+        let name = profile.name().to_string();
+        metadata.metadata.insert("profile".to_string(), name);
     }
+    metadata
 }
 
 /// Writes the run's identity at the start of a file (or part): the metadata record
@@ -71,12 +77,53 @@ pub(super) fn write_identity(
     Ok(())
 }
 
+/// How the chunks of a recording are compressed (`platoon run --compression`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ChunkCompression {
+    /// zstd at level 1 on a worker thread: about half the bytes.
+    Zstd,
+    /// Written as they are: the least CPU, about twice the bytes.
+    None,
+}
+
+impl ChunkCompression {
+    /// The names `--compression` takes.
+    pub const NAMES: [&'static str; 2] = ["zstd", "none"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            ChunkCompression::Zstd => "zstd",
+            ChunkCompression::None => "none",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<ChunkCompression> {
+        match name {
+            "zstd" => Some(ChunkCompression::Zstd),
+            "none" => Some(ChunkCompression::None),
+            _ => None,
+        }
+    }
+
+    /// What a recording in `profile` uses unless told: zstd in the default profile; none in the
+    /// `ros2` profile, which is the one to record with when recording speed matters
+    /// (docs/recording.md, "Performance").
+    pub fn default_for(profile: Profile) -> ChunkCompression {
+        match profile {
+            Profile::Default => ChunkCompression::Zstd,
+            Profile::Ros2 => ChunkCompression::None,
+        }
+    }
+}
+
 /// Creates `partial` (a new file) and an MCAP writer on it with every schema and channel of a
-/// platoon of `n` followers registered; returns the writer, its channels and the counter of
-/// the file's bytes.
+/// platoon of `n` followers registered in `profile`, its chunks compressed with `compression`;
+/// returns the writer, its channels and the counter of the file's bytes.
 pub(super) fn create_file(
     partial: &Path,
     n: usize,
+    profile: Profile,
+    compression: ChunkCompression,
 ) -> Result<(Writer<PartFile>, Layout, Arc<AtomicU64>), RecordError> {
     let file = File::options()
         .write(true)
@@ -88,8 +135,13 @@ pub(super) fn create_file(
         })?;
     let mk_err = |source| mcap_error(partial, source);
     let position = Arc::new(AtomicU64::new(0));
+    let compression = match compression {
+        ChunkCompression::Zstd => Some(Compression::Zstd),
+        ChunkCompression::None => None,
+    };
     let mut writer = WriteOptions::new()
-        .compression(Some(Compression::Zstd))
+        .profile(profile.header())
+        .compression(compression)
         .chunk_size(Some(CHUNK_SIZE))
         .compression_level(ZSTD_LEVEL)
         .compression_threads(COMPRESSION_THREADS)
@@ -101,7 +153,7 @@ pub(super) fn create_file(
             position.clone(),
         ))
         .map_err(mk_err)?;
-    let layout = Layout::register(Some(&mut writer), n).map_err(mk_err)?;
+    let layout = Layout::register(Some(&mut writer), n, profile).map_err(mk_err)?;
     Ok((writer, layout, position))
 }
 

@@ -70,14 +70,15 @@ use platoon_model::{
     Scenario, SensorSample, TruthSample,
 };
 
-use crate::cdr::{ActuationRecord, SensorRecord};
+use crate::cdr::{ActuationRecord, CdrWriter, SensorRecord};
 use crate::parts::part_path;
+pub use file::ChunkCompression;
 use file::{create_file, finish_file, scenario_metadata, write_identity, PartIdentity};
 use layout::{Layout, VehicleChans};
 use scene::{LogMsg, Time};
 use sink::{mcap_error, Chan, Sink};
 
-pub use layout::ChannelSpec;
+pub use layout::{ChannelSpec, Profile};
 pub use plan::RecordingPlan;
 pub use scene::SCENE_KEYFRAME;
 pub use selection::{glob_matches, parse_every, SelectionError, TopicSelection, PROTECTED_TOPICS};
@@ -147,6 +148,10 @@ pub struct Recorder {
     finished_parts: Vec<(PathBuf, u64)>,
     followers: usize,
     dt: f64,
+    /// How the topics beyond the per-vehicle streams are encoded.
+    profile: Profile,
+    /// How the chunks of its file (and of every part) are compressed.
+    compression: ChunkCompression,
 }
 
 /// What a finished recording holds.
@@ -243,12 +248,32 @@ impl Recorder {
         scenario_text: &str,
         mode: &str,
     ) -> Result<Recorder, RecordError> {
-        Recorder::open(Some(path), scenario, scenario_text, mode)
+        let default = (Profile::Default, ChunkCompression::Zstd);
+        Recorder::open(Some(path), scenario, scenario_text, mode, default)
+    }
+
+    /// [`Recorder::create`] in `profile`, its chunks compressed with `compression` (the `ros2`
+    /// profile also writes the key `profile` into the metadata record `scenario`).
+    pub fn create_in(
+        (profile, compression): (Profile, ChunkCompression),
+        path: &Path,
+        scenario: &Scenario,
+        scenario_text: &str,
+        mode: &str,
+    ) -> Result<Recorder, RecordError> {
+        Recorder::open(
+            Some(path),
+            scenario,
+            scenario_text,
+            mode,
+            (profile, compression),
+        )
     }
 
     /// A recorder that writes no file, only to its taps (the live view of `--no-record`).
-    pub fn without_file(scenario: &Scenario, mode: &str) -> Recorder {
-        Recorder::open(None, scenario, "", mode).expect("no file, nothing to fail")
+    pub fn without_file(scenario: &Scenario, mode: &str, profile: Profile) -> Recorder {
+        let encoding = (profile, ChunkCompression::default_for(profile));
+        Recorder::open(None, scenario, "", mode, encoding).expect("no file, nothing to fail")
     }
 
     fn open(
@@ -256,21 +281,23 @@ impl Recorder {
         scenario: &Scenario,
         scenario_text: &str,
         mode: &str,
+        (profile, compression): (Profile, ChunkCompression),
     ) -> Result<Recorder, RecordError> {
         let n = scenario.platoon.followers;
         let Some(path) = path else {
-            let layout = Layout::register(None, n).expect("no file, nothing to fail");
+            let layout = Layout::register(None, n, profile).expect("no file, nothing to fail");
             return Ok(Recorder::new(
                 Sink::new(None, PathBuf::new()),
                 layout,
                 PathBuf::new(),
                 scenario,
+                (profile, compression),
             ));
         };
         let partial = temp_path(path, "partial");
-        let (mut writer, layout, position) = create_file(&partial, n)?;
+        let (mut writer, layout, position) = create_file(&partial, n, profile, compression)?;
         let identity = PartIdentity {
-            scenario: scenario_metadata(scenario, mode),
+            scenario: scenario_metadata(scenario, mode, profile),
             scenario_text: scenario_text.to_string(),
             selection: None,
         };
@@ -278,7 +305,13 @@ impl Recorder {
         write_identity(&mut writer, &identity).map_err(mk_err)?;
         writer.flush().map_err(mk_err)?;
         let sink = Sink::new(Some(writer), partial.clone());
-        let mut r = Recorder::new(sink, layout, path.to_path_buf(), scenario);
+        let mut r = Recorder::new(
+            sink,
+            layout,
+            path.to_path_buf(),
+            scenario,
+            (profile, compression),
+        );
         r.identity = identity;
         r.position = position;
         Ok(r)
@@ -286,7 +319,13 @@ impl Recorder {
 
     /// A recorder of `scenario` writing to `sink` the channels of `layout`; `path` is the final
     /// path of its file.
-    fn new(sink: Sink, layout: Layout, path: PathBuf, scenario: &Scenario) -> Recorder {
+    fn new(
+        sink: Sink,
+        layout: Layout,
+        path: PathBuf,
+        scenario: &Scenario,
+        (profile, compression): (Profile, ChunkCompression),
+    ) -> Recorder {
         let n = scenario.platoon.followers;
         let Layout {
             chans,
@@ -326,7 +365,7 @@ impl Recorder {
             scene_every: ((0.05 / scenario.time.dt).round() as u64).max(1),
             thinned: BTreeMap::new(),
             identity: PartIdentity {
-                scenario: scenario_metadata(scenario, ""),
+                scenario: scenario_metadata(scenario, "", profile),
                 scenario_text: String::new(),
                 selection: None,
             },
@@ -338,12 +377,14 @@ impl Recorder {
             finished_parts: Vec::new(),
             followers: n,
             dt: scenario.time.dt,
+            profile,
+            compression,
         }
     }
 
     /// The topics of a recording of a platoon of `followers` followers, in channel order.
     pub fn topics(followers: usize) -> Vec<String> {
-        Layout::register(None, followers)
+        Layout::register(None, followers, Profile::Default)
             .expect("no file, nothing to fail")
             .names
     }
@@ -458,7 +499,8 @@ impl Recorder {
         self.finished_parts.push((done, bytes));
         self.part += 1;
         let partial = temp_path(&part_path(&self.path, self.part), "partial");
-        let (mut writer, layout, position) = create_file(&partial, self.followers)?;
+        let (mut writer, layout, position) =
+            create_file(&partial, self.followers, self.profile, self.compression)?;
         for (chan, fresh) in self.chans.iter_mut().zip(&layout.chans) {
             chan.id = fresh.id;
         }
@@ -505,7 +547,10 @@ impl Recorder {
     /// `/plant/truth`, at `truth.t`.
     pub fn truth(&mut self, truth: &TruthSample) -> Result<(), RecordError> {
         let chan = &mut self.chans[self.truth_ch];
-        self.sink.write(chan, time_ns(truth.t), "truth", truth)
+        match self.profile {
+            Profile::Default => self.sink.write(chan, time_ns(truth.t), "truth", truth),
+            Profile::Ros2 => self.sink.write_cdr(chan, time_ns(truth.t), truth),
+        }
     }
 
     /// `/plant/disturbance`: the followers' true kinematic disturbances of the step of `rows`
@@ -521,8 +566,12 @@ impl Recorder {
                 .filter(|d| d.known != 0),
         );
         let chan = &mut self.chans[self.disturbance_ch];
-        self.sink
-            .write(chan, time_ns(t), "disturbance", &self.disturbance)
+        match self.profile {
+            Profile::Default => self
+                .sink
+                .write(chan, time_ns(t), "disturbance", &self.disturbance),
+            Profile::Ros2 => self.sink.write_cdr(chan, time_ns(t), &self.disturbance),
+        }
     }
 
     /// `/vehicle/<s.vehicle>/sensor`; `delivered` when the sample reached the agent.
@@ -581,13 +630,34 @@ impl Recorder {
         let ns = time_ns(e.t).max(self.last_event_ns);
         self.last_event_ns = ns;
         let chan = &mut self.chans[self.events_ch];
-        self.sink.write(chan, ns, "event", e)
+        match self.profile {
+            Profile::Default => self.sink.write(chan, ns, "event", e),
+            Profile::Ros2 => self
+                .sink
+                .write_with(chan, ns, |buf| crate::ros2_msgs::encode_event(e, buf)),
+        }
     }
 
     /// `/log` as `foxglove.Log`; `level` 1 DEBUG, 2 INFO, 3 WARNING, 4 ERROR, 5 FATAL (0 UNKNOWN;
     /// above 5 is written as 5).
     pub fn log(&mut self, t: f64, line: &LogLine<'_>) -> Result<(), RecordError> {
         let ns = time_ns(t);
+        if self.profile == Profile::Ros2 {
+            let chan = &mut self.chans[self.log_ch];
+            return self.sink.write_with(chan, ns, |buf| {
+                let w = &mut CdrWriter::new(buf);
+                let (name, file) = (line.name, line.file);
+                crate::ros2_msgs::encode_log(
+                    w,
+                    ns,
+                    line.level,
+                    name,
+                    line.message,
+                    file,
+                    line.line,
+                );
+            });
+        }
         let msg = LogMsg {
             timestamp: Time::from_ns(ns),
             level: line.level.min(5),

@@ -1,12 +1,12 @@
 //! [`RecordingPlan`]: what a run records and where, opened in one place for every mode.
 
-use super::{RecordError, Recorder, Split, Tap, TopicSelection};
+use super::{ChunkCompression, Profile, RecordError, Recorder, Split, Tap, TopicSelection};
 use platoon_model::Scenario;
 use std::path::PathBuf;
 
 /// What a run records and where: the file (`--out`, or none with `--no-record`), the topics
 /// kept (`--topics`, `--exclude`, `--every`) and where the file splits (`--split-size`,
-/// `--split-duration`). The fused, lockstep and real-time runs and the bench each describe
+/// `--split-duration`) and how it encodes them (`--profile`). The fused, lockstep and real-time runs and the bench each describe
 /// their recording with one and open it with [`RecordingPlan::open`], the one place a
 /// [`Recorder`] is set up.
 ///
@@ -25,6 +25,11 @@ pub struct RecordingPlan {
     pub selection: TopicSelection,
     /// When the recording starts a new file.
     pub split: Split,
+    /// How the recording encodes its topics.
+    pub profile: Profile,
+    /// How its chunks are compressed; `None`: the profile's default
+    /// ([`ChunkCompression::default_for`]).
+    pub compression: Option<ChunkCompression>,
 }
 
 impl RecordingPlan {
@@ -47,8 +52,14 @@ impl RecordingPlan {
         tap: Option<Box<dyn Tap>>,
     ) -> Result<Option<Recorder>, RecordError> {
         let mut recorder = match (&self.path, &tap) {
-            (Some(path), _) => Recorder::create(path, scenario, scenario_text, mode)?,
-            (None, Some(_)) => Recorder::without_file(scenario, mode),
+            (Some(path), _) => {
+                let compression = self
+                    .compression
+                    .unwrap_or(ChunkCompression::default_for(self.profile));
+                let encoding = (self.profile, compression);
+                Recorder::create_in(encoding, path, scenario, scenario_text, mode)?
+            }
+            (None, Some(_)) => Recorder::without_file(scenario, mode, self.profile),
             (None, None) => return Ok(None),
         };
         recorder.select(&self.selection)?;

@@ -1,6 +1,8 @@
 //! The Foxglove messages of a recording (field names and nesting of the vendored JSON schemas):
 //! `/scene` (`foxglove.SceneUpdate`), `/tf` (`foxglove.FrameTransform`) and `/log`
-//! (`foxglove.Log`), and what [`Recorder::scene`] sends when.
+//! (`foxglove.Log`), and what [`Recorder::scene`] sends when. In the `ros2` profile the same
+//! messages are CDR: `/scene` as `foxglove_msgs/msg/SceneUpdate` (the same fields in the order of
+//! its `.msg` definition, each struct's `cdr` below), `/tf` as `tf2_msgs/msg/TFMessage`.
 
 use std::borrow::Cow;
 
@@ -8,7 +10,8 @@ use platoon_model::TruthSample;
 use serde::ser::{SerializeSeq, Serializer};
 use serde::Serialize;
 
-use super::{time_ns, RecordError, Recorder};
+use super::{time_ns, Profile, RecordError, Recorder};
+use crate::cdr::CdrWriter;
 
 /// The leader path of `/scene` gets a new point once the leader is this far from the last one [m].
 const PATH_STEP: f64 = 0.05;
@@ -53,7 +56,12 @@ impl Recorder {
                 },
             };
             let chan = &mut self.chans[self.scene_ch];
-            self.sink.write(chan, ns, "scene", &update)?;
+            match self.profile {
+                Profile::Default => self.sink.write(chan, ns, "scene", &update)?,
+                Profile::Ros2 => self
+                    .sink
+                    .write_with(chan, ns, |buf| update.cdr(&mut CdrWriter::new(buf)))?,
+            }
             if vehicles {
                 self.vehicles_sent = Some(truth.t);
             }
@@ -78,7 +86,20 @@ impl Recorder {
                 rotation: Quat::yaw(v.theta),
             };
             let chan = &mut self.chans[self.tf_ch];
-            self.sink.write(chan, ns, "tf", &tf)?;
+            match self.profile {
+                Profile::Default => self.sink.write(chan, ns, "tf", &tf)?,
+                Profile::Ros2 => self.sink.write_with(chan, ns, |buf| {
+                    let (t, r) = (tf.translation, tf.rotation);
+                    crate::ros2_msgs::encode_tf(
+                        &mut CdrWriter::new(buf),
+                        ns,
+                        tf.parent_frame_id,
+                        tf.child_frame_id,
+                        [t.x, t.y, t.z],
+                        [r.x, r.y, r.z, r.w],
+                    )
+                })?,
+            }
         }
         Ok(())
     }
@@ -97,6 +118,12 @@ impl Time {
             sec: ns / 1_000_000_000,
             nsec: (ns % 1_000_000_000) as u32,
         }
+    }
+
+    /// `builtin_interfaces/Time` (or `Duration`; seconds saturate at `i32::MAX`).
+    fn cdr(self, w: &mut CdrWriter<'_>) {
+        w.i32(i32::try_from(self.sec).unwrap_or(i32::MAX));
+        w.u32(self.nsec);
     }
 }
 
@@ -123,6 +150,26 @@ struct Quat {
     y: f64,
     z: f64,
     w: f64,
+}
+
+impl Vec3 {
+    fn cdr(self, w: &mut CdrWriter<'_>) {
+        w.f64_array(&[self.x, self.y, self.z]);
+    }
+}
+
+impl Pose {
+    fn cdr(self, w: &mut CdrWriter<'_>) {
+        self.position.cdr(w);
+        let q = self.orientation;
+        w.f64_array(&[q.x, q.y, q.z, q.w]);
+    }
+}
+
+impl Color {
+    fn cdr(self, w: &mut CdrWriter<'_>) {
+        w.f64_array(&[self.r, self.g, self.b, self.a]);
+    }
 }
 
 impl Quat {
@@ -197,6 +244,19 @@ struct FrameTransform<'a> {
 struct SceneUpdate<'a> {
     deletions: [(); 0],
     entities: Entities<'a>,
+}
+
+impl SceneUpdate<'_> {
+    /// `foxglove_msgs/msg/SceneUpdate`: no deletions, the entities.
+    fn cdr(&self, w: &mut CdrWriter<'_>) {
+        w.u32(0);
+        w.u32(self.entities.count() as u32);
+        let done: Result<(), std::convert::Infallible> = self.entities.each(|e| {
+            e.cdr(w);
+            Ok(())
+        });
+        done.unwrap_or_else(|never| match never {});
+    }
 }
 
 /// The entities of one `/scene` message: the vehicles (if any) and a new path segment (if any).
@@ -286,6 +346,57 @@ struct Entity<'a> {
     models: [(); 0],
 }
 
+impl Entity<'_> {
+    /// `foxglove_msgs/msg/SceneEntity`, in the order of its definition; the empty arrays as
+    /// zero counts.
+    fn cdr(&self, w: &mut CdrWriter<'_>) {
+        self.timestamp.cdr(w);
+        w.string(self.frame_id);
+        w.string(self.id);
+        self.lifetime.cdr(w);
+        w.bool(self.frame_locked);
+        w.u32(self.metadata.len() as u32);
+        for kv in &self.metadata {
+            w.string(kv.key);
+            w.string(kv.value);
+        }
+        w.u32(0); // arrows
+        w.u32(u32::from(self.cubes.0.is_some()));
+        if let Some(c) = &self.cubes.0 {
+            c.pose.cdr(w);
+            c.size.cdr(w);
+            c.color.cdr(w);
+        }
+        w.u32(0); // spheres
+        w.u32(0); // cylinders
+        w.u32(u32::from(self.lines.0.is_some()));
+        if let Some(l) = &self.lines.0 {
+            w.u8(l.kind);
+            l.pose.cdr(w);
+            w.f64(l.thickness);
+            w.bool(l.scale_invariant);
+            w.u32(l.points.0.len() as u32);
+            for p in l.points.0 {
+                w.f64_array(&[p[0], p[1], 0.0]);
+            }
+            l.color.cdr(w);
+            w.u32(0); // colors
+            w.u32(0); // indices
+        }
+        w.u32(0); // triangles
+        w.u32(u32::from(self.texts.0.is_some()));
+        if let Some(t) = &self.texts.0 {
+            t.pose.cdr(w);
+            w.bool(t.billboard);
+            w.f64(t.font_size);
+            w.bool(t.scale_invariant);
+            t.color.cdr(w);
+            w.string(t.text);
+        }
+        w.u32(0); // models
+    }
+}
+
 /// `names[id]`, or `<prefix><id>` for an id beyond the platoon.
 fn name_of<'a>(names: &'a [String], id: u32, prefix: &str) -> Cow<'a, str> {
     match names.get(id as usize) {
@@ -296,8 +407,19 @@ fn name_of<'a>(names: &'a [String], id: u32, prefix: &str) -> Cow<'a, str> {
 
 impl Serialize for Entities<'_> {
     fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        let count = self.vehicles.len() + usize::from(self.segment.is_some());
-        let mut seq = s.serialize_seq(Some(count))?;
+        let mut seq = s.serialize_seq(Some(self.count()))?;
+        self.each(|e| seq.serialize_element(e))?;
+        seq.end()
+    }
+}
+
+impl Entities<'_> {
+    fn count(&self) -> usize {
+        self.vehicles.len() + usize::from(self.segment.is_some())
+    }
+
+    /// Hands each entity to `f`, in order: the vehicles, then the path segment.
+    fn each<E>(&self, mut f: impl FnMut(&Entity<'_>) -> Result<(), E>) -> Result<(), E> {
         let origin = Pose {
             position: Vec3 {
                 x: 0.0,
@@ -316,7 +438,7 @@ impl Serialize for Entities<'_> {
             let leader = v.id == 0;
             let (l, w, h) = VEHICLE_SIZE;
             // in its own frame, which `/tf` moves: sent once, drawn forever
-            seq.serialize_element(&Entity {
+            f(&Entity {
                 timestamp: self.timestamp,
                 frame_id: &id,
                 id: &id,
@@ -348,7 +470,7 @@ impl Serialize for Entities<'_> {
             })?;
         }
         if let Some((id, points)) = self.segment {
-            seq.serialize_element(&Entity {
+            f(&Entity {
                 timestamp: self.timestamp,
                 frame_id: "world",
                 id,
@@ -377,6 +499,6 @@ impl Serialize for Entities<'_> {
                 models: [],
             })?;
         }
-        seq.end()
+        Ok(())
     }
 }

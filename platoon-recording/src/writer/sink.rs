@@ -115,10 +115,20 @@ impl Sink {
         ns: u64,
         msg: &T,
     ) -> Result<(), RecordError> {
+        self.write_with(chan, ns, |buf| msg.encode(&mut CdrWriter::new(buf)))
+    }
+
+    /// Writes the message `encode` appends to the (cleared) buffer like [`Sink::write`].
+    pub(super) fn write_with(
+        &mut self,
+        chan: &mut Chan,
+        ns: u64,
+        encode: impl FnOnce(&mut Vec<u8>),
+    ) -> Result<(), RecordError> {
         let Some((kept, tapped)) = self.next_message(chan) else {
             return Ok(());
         };
-        msg.encode(&mut CdrWriter::new(&mut self.buf));
+        encode(&mut self.buf);
         self.emit(chan, ns, kept, tapped)
     }
 

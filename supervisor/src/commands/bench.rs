@@ -16,7 +16,7 @@ use clap::Args;
 use platoon_model::sink::Fanout;
 use platoon_model::topics::mcap as topic;
 use platoon_model::{ControllerKind, Scenario, ScenarioError};
-use platoon_recording::RecordingPlan;
+use platoon_recording::{Profile, RecordingPlan};
 use serde::Serialize;
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
@@ -100,6 +100,11 @@ pub struct BenchRow {
     pub lockstep_recorded_wall_s: f64,
     pub lockstep_wall_s: f64,
     pub recording_bytes: u64,
+    /// The same recorded run in the `ros2` profile (`run --profile ros2`, its default
+    /// compression: none): steps/s, over unrecorded lockstep per repetition, bytes.
+    pub lockstep_ros2_recorded_steps_per_s: f64,
+    pub ros2_recorded_over_lockstep: Stat,
+    pub ros2_recording_bytes: u64,
     /// Bytes of `/scene` and `/tf` in the recording.
     pub scene_bytes: u64,
     pub spread: RowSpread,
@@ -113,6 +118,7 @@ pub struct RowSpread {
     pub lockstep_steps_per_s: Stat,
     pub lockstep_recorded_steps_per_s: Stat,
     pub lockstep_recorded_wall_s: Stat,
+    pub lockstep_ros2_recorded_steps_per_s: Stat,
 }
 
 /// The real-time runs: deadline misses and the plant's step latency.
@@ -361,6 +367,7 @@ fn size_row(
     let (mut fused, mut floor, mut lockstep, mut recorded, mut recorded_wall) =
         (vec![], vec![], vec![], vec![], vec![]);
     let (mut ratio, mut lockstep_wall) = (vec![], vec![]);
+    let (mut ros2, mut ros2_ratio, mut ros2_bytes) = (vec![], vec![], 0);
     let (mut bytes, mut scene_bytes) = (0, 0);
     let mut steps_run = s.time.steps();
     for _ in 0..repeats {
@@ -370,6 +377,15 @@ fn size_row(
         let file = tmp.join(format!("bench-{n}.mcap"));
         let rec = process_run(s, Pacing::Lockstep, Some(file.clone()), false)?;
         let _ = std::fs::remove_file(&file);
+        let as_ros2 = RecordingPlan {
+            profile: Profile::Ros2,
+            ..RecordingPlan::to_file(file.clone())
+        };
+        let rec_ros2 = process_run_live(s, Pacing::Lockstep, as_ros2, false, None)?;
+        let _ = std::fs::remove_file(&file);
+        ros2.push(rate(&rec_ros2));
+        ros2_ratio.push(rate(&rec_ros2) / rate(&plain));
+        ros2_bytes = rec_ros2.recording.as_ref().map_or(0, |r| r.bytes);
         lockstep.push(rate(&plain));
         lockstep_wall.push(plain.wall_s);
         recorded.push(rate(&rec));
@@ -392,6 +408,7 @@ fn size_row(
         lockstep_steps_per_s: Stat::of(&lockstep),
         lockstep_recorded_steps_per_s: Stat::of(&recorded),
         lockstep_recorded_wall_s: Stat::of(&recorded_wall),
+        lockstep_ros2_recorded_steps_per_s: Stat::of(&ros2),
     };
     let row = BenchRow {
         followers: n,
@@ -407,18 +424,23 @@ fn size_row(
         lockstep_recorded_wall_s: spread.lockstep_recorded_wall_s.median,
         lockstep_wall_s: Stat::of(&lockstep_wall).median,
         recording_bytes: bytes,
+        lockstep_ros2_recorded_steps_per_s: spread.lockstep_ros2_recorded_steps_per_s.median,
+        ros2_recorded_over_lockstep: Stat::of(&ros2_ratio),
+        ros2_recording_bytes: ros2_bytes,
         scene_bytes,
         spread,
     };
     note!(
-        "{n:>4} followers ({}): fused {:>9.0}  floor {:>7.0}  lockstep {:>7.0}  recorded {:>7.0} steps/s ({:.0}% of lockstep, {:.2} s end to end), medians of {repeats}",
+        "{n:>4} followers ({}): fused {:>9.0}  floor {:>7.0}  lockstep {:>7.0}  recorded {:>7.0} steps/s ({:.0}% of lockstep, {:.2} s end to end)  ros2 profile {:>7.0} steps/s ({:.0}%), medians of {repeats}",
         row.controller,
         row.fused_steps_per_s,
         row.floor_steps_per_s,
         row.lockstep_steps_per_s,
         row.lockstep_recorded_steps_per_s,
         100.0 * row.recorded_over_lockstep.median,
-        row.lockstep_recorded_wall_s
+        row.lockstep_recorded_wall_s,
+        row.lockstep_ros2_recorded_steps_per_s,
+        100.0 * row.ros2_recorded_over_lockstep.median,
     );
     if row.steps_run < row.steps {
         note!(
@@ -449,7 +471,13 @@ fn realtime_bench(
         );
         let addr = server.addr();
         let client = std::thread::spawn(move || watch_everything(addr));
-        let o = process_run_live(&s, Pacing::Realtime, None, false, Some(server))?;
+        let o = process_run_live(
+            &s,
+            Pacing::Realtime,
+            RecordingPlan::default(),
+            false,
+            Some(server),
+        )?;
         let counts = client
             .join()
             .expect("the live client does not panic")

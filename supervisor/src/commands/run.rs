@@ -11,7 +11,9 @@ use crate::outputs::{self, Kind, Output};
 use crate::runtime::{run_processes, Pacing, ProcessRun};
 use clap::Args;
 use platoon_model::{EventDetail, Scenario};
-use platoon_recording::{Recorder, RecordingPlan, Split, TopicSelection};
+use platoon_recording::{
+    ChunkCompression, Profile, Recorder, RecordingPlan, Split, TopicSelection,
+};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
@@ -77,6 +79,20 @@ pub struct RunArgs {
     /// `--max-bag-duration`): a 200 s run with `--split-duration 50` writes 4 files.
     #[arg(long, value_name = "S", value_parser = parse_split_duration, conflicts_with = "no_record")]
     pub split_duration: Option<f64>,
+    /// How the recording encodes its topics: `default` (the truth, the events, the log and
+    /// the 3D scene in JSON; the per-vehicle streams in CDR) or `ros2` (every channel CDR with a
+    /// `ros2msg` schema, MCAP profile `ros2`, as ROS 2's bag tools and `rosbags` read it; the
+    /// truth as `platoon_msgs/msg/Truth`, the scene as `foxglove_msgs/msg/SceneUpdate`). Every
+    /// reading command reads both.
+    #[arg(long, value_name = "default|ros2", value_parser = parse_profile,
+          default_value = "default")]
+    pub profile: Profile,
+    /// How the recording's chunks are compressed: `zstd` (about half the bytes) or `none` (the
+    /// least CPU: the fastest recorded run) [default: zstd in the default profile, none in the
+    /// ros2 profile].
+    #[arg(long, value_name = "zstd|none", value_parser = parse_compression,
+          conflicts_with = "no_record")]
+    pub compression: Option<ChunkCompression>,
     /// Write the metrics JSON here (`-`: to stdout, instead of the table).
     #[arg(long, value_name = "FILE")]
     pub metrics_json: Option<PathBuf>,
@@ -105,6 +121,22 @@ pub struct RunArgs {
     /// or `full` for every message [default: 50].
     #[arg(long, value_name = "HZ|full", value_parser = LiveRate::parse, requires = "live")]
     pub live_rate: Option<LiveRate>,
+}
+
+/// `--profile default|ros2`.
+pub(crate) fn parse_profile(v: &str) -> Result<Profile, String> {
+    Profile::from_name(v.trim())
+        .ok_or_else(|| format!("expected one of {}, got `{v}`", Profile::NAMES.join(", ")))
+}
+
+/// `--compression zstd|none`.
+pub(crate) fn parse_compression(v: &str) -> Result<ChunkCompression, String> {
+    ChunkCompression::from_name(v.trim()).ok_or_else(|| {
+        format!(
+            "expected one of {}, got `{v}`",
+            ChunkCompression::NAMES.join(", ")
+        )
+    })
 }
 
 /// `--split-size MB`: a whole number of megabytes (10^6 bytes), at least 1.
@@ -156,6 +188,8 @@ pub fn run(args: RunArgs) -> Result<(), CliError> {
             .map(|o| o.path.clone()),
         selection,
         split,
+        profile: args.profile,
+        compression: args.compression,
     };
     crate::signals::install_stop_handlers();
     let rate = args.live_rate.unwrap_or(LiveRate::Hz(DEFAULT_RATE_HZ));

@@ -196,13 +196,16 @@ fn each_message(
     Ok(())
 }
 
-/// A message as JSON: CDR by the fields of its stream's schema, JSON as it is.
+/// A message as JSON: CDR by the fields of its stream's schema (the `ros2` profile's other
+/// topics as the default profile records them), JSON as it is.
 fn decode(topic: &str, encoding: &str, data: &[u8]) -> Result<Value, String> {
     match encoding {
         "json" => serde_json::from_slice(data).map_err(|e| format!("not JSON: {e}")),
         e if e == CDR_MESSAGE_ENCODING => {
             let stream = topic.rsplit('/').next().unwrap_or_default();
-            match decode_cdr_to_json(stream, data) {
+            let decoded = decode_cdr_to_json(stream, data)
+                .or_else(|| platoon_recording::decode_ros2_to_default_json(topic, data));
+            match decoded {
                 Some(r) => r.map_err(|e| e.to_string()),
                 None => Err(format!("no CDR message of platoon is recorded on {topic}")),
             }

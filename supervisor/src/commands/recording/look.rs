@@ -164,10 +164,25 @@ pub(crate) fn own_program_logs(parts: &[&[u8]], vehicles: &[usize]) -> Vec<OwnPr
             if m.channel.topic != platoon_model::topics::mcap::LOG {
                 continue;
             }
-            let Ok(v) = serde_json::from_slice::<serde_json::Value>(&m.data) else {
-                continue;
+            // (name, foxglove.Log level, message) of either profile's log line
+            let line = if m.channel.message_encoding == platoon_recording::CDR_MESSAGE_ENCODING {
+                let Ok(l) = platoon_recording::decode_log(&m.data) else {
+                    continue;
+                };
+                (l.name.clone(), l.foxglove_level(), l.msg)
+            } else {
+                let Ok(v) = serde_json::from_slice::<serde_json::Value>(&m.data) else {
+                    continue;
+                };
+                let text = |k: &str| v[k].as_str().unwrap_or_default().to_string();
+                (
+                    text("name"),
+                    v["level"].as_u64().unwrap_or(0) as u8,
+                    text("message"),
+                )
             };
-            let Some(vehicle) = v["name"].as_str().and_then(of) else {
+            let (name, level, message) = line;
+            let Some(vehicle) = of(&name) else {
                 continue;
             };
             let Some(log) = logs.iter_mut().find(|l| l.vehicle == vehicle) else {
@@ -175,14 +190,13 @@ pub(crate) fn own_program_logs(parts: &[&[u8]], vehicles: &[usize]) -> Vec<OwnPr
             };
             log.lines += 1;
             // foxglove.Log levels: 4 ERROR, 5 FATAL
-            if v["level"].as_u64().is_some_and(|l| l >= 4) {
+            if level >= 4 {
                 log.errors += 1;
             }
             if log.last_lines.len() == LAST_LOG_LINES {
                 log.last_lines.remove(0);
             }
-            log.last_lines
-                .push(v["message"].as_str().unwrap_or_default().to_string());
+            log.last_lines.push(message);
         }
     }
     logs
