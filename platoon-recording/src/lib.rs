@@ -1,6 +1,8 @@
 //! The MCAP recording of a platoon run. [`Recorder`] writes one: a [`StepSink`] that turns each
-//! step into messages on the topics of `platoon_model::topics`, every one with its JSON Schema
-//! in the file, and Foxglove's well-known schemas for the 3D scene, the transforms and the log.
+//! step into messages on the topics of `platoon_model::topics`, every one with its schema in the
+//! file: in the default [`Profile`] CDR for the per-vehicle streams and JSON (with Foxglove's
+//! well-known schemas for the 3D scene, the transforms and the log) for the rest; in the `ros2`
+//! profile CDR for every channel, with the ROS 2 types of `ros2_msgs`.
 //!
 //! Reading needs no process runtime: [`scan`] reads a file as far as it is intact (a
 //! `.partial` or a truncated copy included) and says where it breaks, [`FileInfo`] sums it up,

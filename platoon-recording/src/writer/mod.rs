@@ -18,6 +18,12 @@
 //! | `/scene`                | `foxglove.SceneUpdate`                  | json     | `scene()` call             |
 //! | `/tf`                   | `foxglove.FrameTransform`               | json     | vehicle per `scene()` call |
 //!
+//! That is the default [`Profile`]. In the `ros2` profile every channel is CDR with a `ros2msg`
+//! schema and the header's profile is `ros2`: the topics above that are JSON take the ROS 2 types
+//! of [`crate::ros2_msgs`] (`platoon_msgs/msg/Truth`, `Disturbance`, `Event`,
+//! `rcl_interfaces/msg/Log`, `tf2_msgs/msg/TFMessage`, `foxglove_msgs/msg/SceneUpdate`), with
+//! the same messages at the same times. The chunks are compressed as [`ChunkCompression`] says.
+//!
 //! `log_time` = `publish_time` = simulation time in ns, `sequence` counts per channel from 1.
 //! A JSON body is `serde_json` of the whole struct and a CDR body is written field by field, so
 //! the same message always gives the same bytes; the JSON Schemas of our own topics are derived
