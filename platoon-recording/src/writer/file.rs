@@ -82,7 +82,9 @@ pub(super) fn write_identity(
 pub enum ChunkCompression {
     /// zstd at level 1 on a worker thread: about half the bytes.
     Zstd,
-    /// Written as they are: the least CPU, about twice the bytes.
+    /// Written as they are, without CRCs (0: "not computed", which every MCAP reader accepts),
+    /// as rosbag2's `fastwrite` preset writes them: the least CPU, about twice the bytes.
+    /// Measured on the paper run, the CRCs alone were a tenth of the recorded run's wall time.
     None,
 }
 
@@ -135,13 +137,15 @@ pub(super) fn create_file(
         })?;
     let mk_err = |source| mcap_error(partial, source);
     let position = Arc::new(AtomicU64::new(0));
-    let compression = match compression {
-        ChunkCompression::Zstd => Some(Compression::Zstd),
-        ChunkCompression::None => None,
+    let (compression, crcs) = match compression {
+        ChunkCompression::Zstd => (Some(Compression::Zstd), true),
+        ChunkCompression::None => (None, false),
     };
     let mut writer = WriteOptions::new()
         .profile(profile.header())
         .compression(compression)
+        .calculate_chunk_crcs(crcs)
+        .calculate_data_section_crc(crcs)
         .chunk_size(Some(CHUNK_SIZE))
         .compression_level(ZSTD_LEVEL)
         .compression_threads(COMPRESSION_THREADS)

@@ -873,3 +873,36 @@ fn the_lossless_default_writes_no_selection_record_and_the_same_bytes() {
     };
     assert!(write(true) == write(false));
 }
+
+#[test]
+fn uncompressed_chunks_go_without_crcs_and_zstd_chunks_with_them() {
+    // (compression of the chunks, whether every chunk has its CRC)
+    let n = 1;
+    for (compression, name, crc) in [
+        (ChunkCompression::Zstd, "zstd", true),
+        (ChunkCompression::None, "", false),
+    ] {
+        let tmp = TempPath::new(&format!("crc-{name}"));
+        let encoding = (Profile::Ros2, compression);
+        let mut rec = Recorder::create_in(encoding, &tmp.0, &scenario(n), "", "fused").unwrap();
+        for step in 0..50 {
+            write_step(&mut rec, step, n);
+        }
+        rec.finish().unwrap();
+        let bytes = std::fs::read(&tmp.0).unwrap();
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        assert!(!summary.chunk_indexes.is_empty());
+        let mut chunks = 0;
+        for record in mcap::read::LinearReader::new(&bytes).unwrap() {
+            if let mcap::records::Record::Chunk { header, .. } = record.unwrap() {
+                chunks += 1;
+                assert_eq!(header.compression, name);
+                assert_eq!(header.uncompressed_crc != 0, crc, "{name}");
+            }
+        }
+        assert!(chunks > 0);
+        // and the messages read back either way
+        let read = mcap::MessageStream::new(&bytes).unwrap().count();
+        assert_eq!(read as u64, summary.stats.unwrap().message_count);
+    }
+}
