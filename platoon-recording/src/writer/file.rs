@@ -16,7 +16,7 @@ use platoon_model::Scenario;
 use super::layout::{Layout, Profile};
 use super::sink::mcap_error;
 use super::split::PartFile;
-use super::{RecordError, CHUNK_SIZE, COMPRESSION_THREADS, ZSTD_LEVEL};
+use super::{RecordError, CHUNK_SIZE, COMPRESSION_THREADS, UNCOMPRESSED_CHUNK_SIZE, ZSTD_LEVEL};
 
 /// The records every part of a recording starts with.
 pub(super) struct PartIdentity {
@@ -137,16 +137,16 @@ pub(super) fn create_file(
         })?;
     let mk_err = |source| mcap_error(partial, source);
     let position = Arc::new(AtomicU64::new(0));
-    let (compression, crcs) = match compression {
-        ChunkCompression::Zstd => (Some(Compression::Zstd), true),
-        ChunkCompression::None => (None, false),
+    let (compression, crcs, chunk_size) = match compression {
+        ChunkCompression::Zstd => (Some(Compression::Zstd), true, CHUNK_SIZE),
+        ChunkCompression::None => (None, false, UNCOMPRESSED_CHUNK_SIZE),
     };
     let mut writer = WriteOptions::new()
         .profile(profile.header())
         .compression(compression)
         .calculate_chunk_crcs(crcs)
         .calculate_data_section_crc(crcs)
-        .chunk_size(Some(CHUNK_SIZE))
+        .chunk_size(Some(chunk_size))
         .compression_level(ZSTD_LEVEL)
         .compression_threads(COMPRESSION_THREADS)
         // Assemble each chunk in memory and write it whole, instead of streaming it behind a

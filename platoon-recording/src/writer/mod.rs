@@ -93,6 +93,11 @@ pub use split::Split;
 
 /// Target uncompressed chunk size.
 const CHUNK_SIZE: u64 = 1024 * 1024;
+/// Target chunk size of uncompressed chunks ([`ChunkCompression::None`]): a chunk assembled in
+/// a buffer that stays in cache. Measured on the paper run in the ros2 profile (farm-bench -n
+/// 11, paired, lockstep): 0.93 of the wall time with 1 MiB chunks, for a file 0.3% larger; 64
+/// KiB chunks were no faster (1.04 of 256 KiB).
+const UNCOMPRESSED_CHUNK_SIZE: u64 = 256 * 1024;
 /// zstd level of the chunks. Measured on the recorded paper run (docs/recording.md, "Performance"): level
 /// 1 took 20% less recorder CPU than the crate's default (3) for a file 0.6% larger (57.7 against
 /// 58.0 MB; with JSON everywhere level 1 was even 9% smaller); lz4 took about 10% less CPU again
