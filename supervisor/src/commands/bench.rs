@@ -583,14 +583,17 @@ fn bench_markdown(b: &BenchReport) -> String {
     );
     let _ = writeln!(
         s,
-        "| followers | method | fused [steps/s] | floor [steps/s] | lockstep [steps/s] | lockstep recorded [steps/s] | recorded / lockstep | recorded, launch to finished MCAP [s] | MCAP [MB] | /scene + /tf [MB] |"
+        "| followers | method | fused [steps/s] | floor [steps/s] | lockstep [steps/s] | lockstep recorded [steps/s] | recorded / lockstep | recorded, launch to finished MCAP [s] | MCAP [MB] | /scene + /tf [MB] | ros2 profile recorded [steps/s] | ros2 / lockstep | ros2 MCAP [MB] |"
     );
-    let _ = writeln!(s, "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let _ = writeln!(
+        s,
+        "|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"
+    );
     for r in &b.rows {
         let range = |st: &Stat| format!("{:.0} [{:.0}-{:.0}]", st.median, st.min, st.max);
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {:.0}% [{:.0}-{:.0}] | {:.2} [{:.2}-{:.2}] | {:.1} | {:.2} |",
+            "| {} | {} | {} | {} | {} | {} | {:.0}% [{:.0}-{:.0}] | {:.2} [{:.2}-{:.2}] | {:.1} | {:.2} | {} | {:.0}% [{:.0}-{:.0}] | {:.1} |",
             r.followers,
             r.controller,
             range(&r.spread.fused_steps_per_s),
@@ -604,7 +607,12 @@ fn bench_markdown(b: &BenchReport) -> String {
             r.spread.lockstep_recorded_wall_s.min,
             r.spread.lockstep_recorded_wall_s.max,
             r.recording_bytes as f64 / 1e6,
-            r.scene_bytes as f64 / 1e6
+            r.scene_bytes as f64 / 1e6,
+            range(&r.spread.lockstep_ros2_recorded_steps_per_s),
+            100.0 * r.ros2_recorded_over_lockstep.median,
+            100.0 * r.ros2_recorded_over_lockstep.min,
+            100.0 * r.ros2_recorded_over_lockstep.max,
+            r.ros2_recording_bytes as f64 / 1e6
         );
     }
     for r in b.rows.iter().filter(|r| r.steps_run < r.steps) {
