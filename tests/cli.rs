@@ -1099,7 +1099,12 @@ fn regression_bench_says_when_the_platoon_diverged_and_over_which_steps_its_rate
     assert!(row["lockstep_recorded_steps_per_s"].as_f64().unwrap() > 0.0);
     // the same run recorded in the ros2 profile, beside the default one
     assert!(row["lockstep_ros2_recorded_steps_per_s"].as_f64().unwrap() > 0.0);
-    assert!(row["ros2_recorded_over_lockstep"]["median"].as_f64().unwrap() > 0.0);
+    assert!(
+        row["ros2_recorded_over_lockstep"]["median"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
     assert!(row["ros2_recording_bytes"].as_u64().unwrap() > 10_000);
     assert!(text.contains("ros2 profile"), "{text}");
 
