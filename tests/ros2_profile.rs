@@ -147,6 +147,12 @@ fn the_ros2_profile_is_all_cdr_and_reads_back_as_the_same_run_in_the_default_pro
         serde_json::from_slice(&o.stdout).unwrap()
     };
     let (ia, ib) = (info(&default), info(&ros2));
+    assert_eq!(
+        (ia["profile"].as_str(), ib["profile"].as_str()),
+        (Some(""), Some("ros2"))
+    );
+    let o = run(&["info", path(&ros2)]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("profile:      ros2"));
     assert_eq!(ia["messages"], ib["messages"]);
     assert_eq!(ia["steps"], ib["steps"]);
 

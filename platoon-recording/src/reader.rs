@@ -167,6 +167,9 @@ pub struct AttachmentInfo {
 /// What `platoon info` shows: the file's records summed up.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
 pub struct FileInfo {
+    /// The MCAP header's profile: `ros2` for a `--profile ros2` recording, empty for the
+    /// default profile (and for a file without a readable header).
+    pub profile: String,
     pub scan: Scan,
     pub messages: u64,
     /// log_time of the first and last message [ns].
@@ -247,6 +250,7 @@ impl FileInfo {
             ControlFlow::Continue(())
         });
         info.scan = scan;
+        info.profile = header_profile(bytes).unwrap_or_default().to_string();
         info
     }
 

@@ -147,6 +147,12 @@ fn file_lines(s: &mut String, file: &Path, info: &FileInfo) {
     }
     let _ = writeln!(s, "steps:        {}", steps(info));
     let _ = writeln!(s, "messages:     {}", info.messages);
+    let profile = match info.profile.as_str() {
+        "" => "default (JSON and CDR)",
+        "ros2" => "ros2 (every channel CDR)",
+        other => other,
+    };
+    let _ = writeln!(s, "profile:      {profile}");
     let compression: Vec<String> = info
         .scan
         .compression
