@@ -86,8 +86,7 @@ impl Conversion {
             Conversion::Scene => ros2_msgs::encode_scene_json(&json()?, buf)?,
             Conversion::Log => {
                 let v = json()?;
-                let stamp = &v["timestamp"];
-                let ns = field_u64(stamp, "sec")? * 1_000_000_000 + field_u64(stamp, "nsec")?;
+                let ns = ros2_msgs::stamp_ns(&v["timestamp"])?;
                 let level = field_u64(&v, "level")?.min(5) as u8;
                 let message = field_str(&v, "message")?;
                 let line = v["line"].as_u64().unwrap_or(0) as u32;
@@ -97,8 +96,7 @@ impl Conversion {
             }
             Conversion::Tf => {
                 let v = json()?;
-                let stamp = &v["timestamp"];
-                let ns = field_u64(stamp, "sec")? * 1_000_000_000 + field_u64(stamp, "nsec")?;
+                let ns = ros2_msgs::stamp_ns(&v["timestamp"])?;
                 let mut translation = [0.0; 3];
                 for (x, k) in translation.iter_mut().zip(["x", "y", "z"]) {
                     *x = field_f64(&v["translation"], k)?;

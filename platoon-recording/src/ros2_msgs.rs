@@ -504,8 +504,7 @@ pub fn encode_scene_json(v: &serde_json::Value, buf: &mut Vec<u8>) -> Result<(),
             .ok_or_else(|| format!("`{key}`: expected true or false"))
     }
     fn time(w: &mut CdrWriter<'_>, v: &Value) -> Result<(), String> {
-        let ns = field_u64(v, "sec")? * 1_000_000_000 + field_u64(v, "nsec")?;
-        write_time(w, ns);
+        write_time(w, stamp_ns(v)?);
         Ok(())
     }
     fn pose(w: &mut CdrWriter<'_>, v: &Value) -> Result<(), String> {
@@ -710,6 +709,11 @@ fn decode_scene(data: &[u8]) -> Result<serde_json::Value, CdrDecodeError> {
     }
     r.finish()?;
     Ok(json!({"deletions": deletions, "entities": entities}))
+}
+
+/// A `foxglove` `time` (`{"sec", "nsec"}`) in ns.
+pub(crate) fn stamp_ns(v: &serde_json::Value) -> Result<u64, String> {
+    Ok(field_u64(v, "sec")? * 1_000_000_000 + field_u64(v, "nsec")?)
 }
 
 pub(crate) fn field_u64(v: &serde_json::Value, key: &str) -> Result<u64, String> {

@@ -1,8 +1,9 @@
 //! The Foxglove messages of a recording (field names and nesting of the vendored JSON schemas):
 //! `/scene` (`foxglove.SceneUpdate`), `/tf` (`foxglove.FrameTransform`) and `/log`
 //! (`foxglove.Log`), and what [`Recorder::scene`] sends when. In the `ros2` profile the same
-//! messages are CDR: `/scene` as `foxglove_msgs/msg/SceneUpdate` (the same fields in the order of
-//! its `.msg` definition, each struct's `cdr` below), `/tf` as `tf2_msgs/msg/TFMessage`.
+//! messages are CDR: `/scene` as `foxglove_msgs/msg/SceneUpdate` (its JSON converted by the one
+//! encoder `export --ros2` uses too, `ros2_msgs::encode_scene_json`; a `/scene` message goes out
+//! about every 50 ms, not every step), `/tf` as `tf2_msgs/msg/TFMessage`.
 
 use std::borrow::Cow;
 
@@ -58,9 +59,18 @@ impl Recorder {
             let chan = &mut self.chans[self.scene_ch];
             match self.profile {
                 Profile::Default => self.sink.write(chan, ns, "scene", &update)?,
-                Profile::Ros2 => self
-                    .sink
-                    .write_with(chan, ns, |buf| update.cdr(&mut CdrWriter::new(buf)))?,
+                Profile::Ros2 => {
+                    let json =
+                        serde_json::to_value(&update).map_err(|source| RecordError::Json {
+                            path: self.sink.path.clone(),
+                            what: "scene",
+                            source,
+                        })?;
+                    self.sink.write_with(chan, ns, |buf| {
+                        crate::ros2_msgs::encode_scene_json(&json, buf)
+                            .expect("the recorder's own scene has every field of SceneUpdate")
+                    })?
+                }
             }
             if vehicles {
                 self.vehicles_sent = Some(truth.t);
@@ -119,12 +129,6 @@ impl Time {
             nsec: (ns % 1_000_000_000) as u32,
         }
     }
-
-    /// `builtin_interfaces/Time` (or `Duration`; seconds saturate at `i32::MAX`).
-    fn cdr(self, w: &mut CdrWriter<'_>) {
-        w.i32(i32::try_from(self.sec).unwrap_or(i32::MAX));
-        w.u32(self.nsec);
-    }
 }
 
 #[derive(Serialize)]
@@ -150,26 +154,6 @@ struct Quat {
     y: f64,
     z: f64,
     w: f64,
-}
-
-impl Vec3 {
-    fn cdr(self, w: &mut CdrWriter<'_>) {
-        w.f64_array(&[self.x, self.y, self.z]);
-    }
-}
-
-impl Pose {
-    fn cdr(self, w: &mut CdrWriter<'_>) {
-        self.position.cdr(w);
-        let q = self.orientation;
-        w.f64_array(&[q.x, q.y, q.z, q.w]);
-    }
-}
-
-impl Color {
-    fn cdr(self, w: &mut CdrWriter<'_>) {
-        w.f64_array(&[self.r, self.g, self.b, self.a]);
-    }
 }
 
 impl Quat {
@@ -244,19 +228,6 @@ struct FrameTransform<'a> {
 struct SceneUpdate<'a> {
     deletions: [(); 0],
     entities: Entities<'a>,
-}
-
-impl SceneUpdate<'_> {
-    /// `foxglove_msgs/msg/SceneUpdate`: no deletions, the entities.
-    fn cdr(&self, w: &mut CdrWriter<'_>) {
-        w.u32(0);
-        w.u32(self.entities.count() as u32);
-        let done: Result<(), std::convert::Infallible> = self.entities.each(|e| {
-            e.cdr(w);
-            Ok(())
-        });
-        done.unwrap_or_else(|never| match never {});
-    }
 }
 
 /// The entities of one `/scene` message: the vehicles (if any) and a new path segment (if any).
@@ -344,57 +315,6 @@ struct Entity<'a> {
     triangles: [(); 0],
     texts: Prims<Text<'a>>,
     models: [(); 0],
-}
-
-impl Entity<'_> {
-    /// `foxglove_msgs/msg/SceneEntity`, in the order of its definition; the empty arrays as
-    /// zero counts.
-    fn cdr(&self, w: &mut CdrWriter<'_>) {
-        self.timestamp.cdr(w);
-        w.string(self.frame_id);
-        w.string(self.id);
-        self.lifetime.cdr(w);
-        w.bool(self.frame_locked);
-        w.u32(self.metadata.len() as u32);
-        for kv in &self.metadata {
-            w.string(kv.key);
-            w.string(kv.value);
-        }
-        w.u32(0); // arrows
-        w.u32(u32::from(self.cubes.0.is_some()));
-        if let Some(c) = &self.cubes.0 {
-            c.pose.cdr(w);
-            c.size.cdr(w);
-            c.color.cdr(w);
-        }
-        w.u32(0); // spheres
-        w.u32(0); // cylinders
-        w.u32(u32::from(self.lines.0.is_some()));
-        if let Some(l) = &self.lines.0 {
-            w.u8(l.kind);
-            l.pose.cdr(w);
-            w.f64(l.thickness);
-            w.bool(l.scale_invariant);
-            w.u32(l.points.0.len() as u32);
-            for p in l.points.0 {
-                w.f64_array(&[p[0], p[1], 0.0]);
-            }
-            l.color.cdr(w);
-            w.u32(0); // colors
-            w.u32(0); // indices
-        }
-        w.u32(0); // triangles
-        w.u32(u32::from(self.texts.0.is_some()));
-        if let Some(t) = &self.texts.0 {
-            t.pose.cdr(w);
-            w.bool(t.billboard);
-            w.f64(t.font_size);
-            w.bool(t.scale_invariant);
-            t.color.cdr(w);
-            w.string(t.text);
-        }
-        w.u32(0); // models
-    }
 }
 
 /// `names[id]`, or `<prefix><id>` for an id beyond the platoon.
